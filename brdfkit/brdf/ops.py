@@ -1,0 +1,196 @@
+"""The tiny array namespace every BRDF formula is written against.
+
+A formula is written once, as a function of ``ops`` and of its arrays.  With
+:data:`NP` it evaluates numpy float64 arrays — directions ``(..., 3)``,
+scalars ``(...)``, colours ``(..., 3)`` — for plots and tests.  With
+:func:`drjit_ops` it traces Dr.Jit arrays — ``Vector3f``, ``Float``,
+``Color3f`` of the active Mitsuba variant — inside the BSDF plugin and the
+local renderer.  The two namespaces expose the same names; nothing else in
+:mod:`brdfkit.brdf` knows which one it has.
+
+Scalars and colours differ only in numpy, where a scalar field must gain a
+trailing axis before it meets an RGB array: use :meth:`rgb` to lift a
+scalar to colour and :meth:`where_rgb` to select colours by a scalar mask.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import special
+
+
+class NumpyOps:
+    """float64 numpy arrays: directions and colours are ``(..., 3)``."""
+
+    name = "numpy"
+    pi = math.pi
+
+    # Elementary functions.
+    sqrt = staticmethod(np.sqrt)
+    exp = staticmethod(np.exp)
+    log = staticmethod(np.log)
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+    tan = staticmethod(np.tan)
+    acos = staticmethod(np.arccos)
+    atan2 = staticmethod(np.arctan2)
+    abs = staticmethod(np.abs)
+    maximum = staticmethod(np.maximum)
+    minimum = staticmethod(np.minimum)
+    erf = staticmethod(special.erf)
+    erfinv = staticmethod(special.erfinv)
+
+    @staticmethod
+    def safe_sqrt(x):
+        return np.sqrt(np.maximum(x, 0.0))
+
+    @staticmethod
+    def clip(x, lo, hi):
+        return np.clip(x, lo, hi)
+
+    @staticmethod
+    def powr(base, exponent: float):
+        """``base**exponent`` for a non-negative base (clamped) and a constant exponent; 0**0 = 1."""
+        return np.power(np.maximum(base, 0.0), exponent)
+
+    @staticmethod
+    def where(mask, a, b):
+        return np.where(mask, a, b)
+
+    @staticmethod
+    def where_rgb(mask, a, b):
+        return np.where(np.asarray(mask)[..., None], a, b)
+
+    @staticmethod
+    def rgb(s):
+        """Lift a scalar field to a grey colour that broadcasts against RGB."""
+        return np.asarray(s, dtype=np.float64)[..., None]
+
+    @staticmethod
+    def color(c):
+        """A constant colour (a model parameter)."""
+        return np.asarray(c, dtype=np.float64)
+
+    @staticmethod
+    def luminance(c) -> float:
+        """Rec.709 luminance of a constant colour (used for lobe-selection weights)."""
+        c = np.asarray(c, dtype=np.float64)
+        return float(0.212671 * c[0] + 0.715160 * c[1] + 0.072169 * c[2])
+
+    @staticmethod
+    def full_like(x, value):
+        return np.full(np.shape(x), value, dtype=np.float64)
+
+    # Vectors.
+    @staticmethod
+    def vec(x, y, z):
+        return np.stack(np.broadcast_arrays(x, y, z), axis=-1)
+
+    @staticmethod
+    def x(v):
+        return v[..., 0]
+
+    @staticmethod
+    def y(v):
+        return v[..., 1]
+
+    @staticmethod
+    def z(v):
+        return v[..., 2]
+
+    @staticmethod
+    def dot(a, b):
+        return np.sum(a * b, axis=-1)
+
+    @staticmethod
+    def cross(a, b):
+        return np.cross(a, b)
+
+    @staticmethod
+    def scale(v, s):
+        """A vector times a scalar field."""
+        return v * np.asarray(s)[..., None]
+
+    @staticmethod
+    def normalize(v):
+        n = np.linalg.norm(v, axis=-1, keepdims=True)
+        return v / np.where(n > 0, n, 1.0)
+
+
+NP = NumpyOps()
+
+
+class DrJitOps:
+    """Dr.Jit arrays of the active Mitsuba variant (``Float``, ``Vector3f``, ``Color3f``)."""
+
+    name = "drjit"
+    pi = math.pi
+
+    def __init__(self, mi, dr):
+        self.mi, self.dr = mi, dr
+        self.sqrt, self.exp, self.log = dr.sqrt, dr.exp, dr.log
+        self.sin, self.cos, self.tan = dr.sin, dr.cos, dr.tan
+        self.acos, self.atan2, self.abs = dr.acos, dr.atan2, dr.abs
+        self.maximum, self.minimum = dr.maximum, dr.minimum
+        self.erf, self.erfinv = dr.erf, dr.erfinv
+        self.safe_sqrt = dr.safe_sqrt
+        self.where = self.where_rgb = dr.select
+        self.dot, self.cross, self.normalize = dr.dot, dr.cross, dr.normalize
+
+    def clip(self, x, lo, hi):
+        return self.dr.clip(x, lo, hi)
+
+    def powr(self, base, exponent: float):
+        dr = self.dr
+        base = dr.maximum(base, 0.0)
+        if exponent == 0:
+            return dr.full(self.mi.Float, 1.0, dr.width(base))
+        # dr.power goes through log2: keep log2(0) = -inf out of the product.
+        return dr.select(base > 0, dr.power(base, float(exponent)), 0.0)
+
+    def rgb(self, s):
+        return s
+
+    def color(self, c):
+        return self.mi.Color3f(*[float(v) for v in np.asarray(c, dtype=np.float64)])
+
+    luminance = staticmethod(NumpyOps.luminance)
+
+    def full_like(self, x, value):
+        return self.dr.full(self.mi.Float, value, self.dr.width(x))
+
+    def vec(self, x, y, z):
+        return self.mi.Vector3f(x, y, z)
+
+    @staticmethod
+    def x(v):
+        return v.x
+
+    @staticmethod
+    def y(v):
+        return v.y
+
+    @staticmethod
+    def z(v):
+        return v.z
+
+    @staticmethod
+    def scale(v, s):
+        return v * s
+
+
+_drjit_ops: dict[str, DrJitOps] = {}
+
+
+def drjit_ops() -> DrJitOps:
+    """The Dr.Jit namespace for brdfkit's Mitsuba variant (chosen by :mod:`brdfkit.backend`)."""
+    from brdfkit.backend import mitsuba
+
+    mi = mitsuba()
+    import drjit as dr
+
+    if mi.variant() not in _drjit_ops:
+        _drjit_ops[mi.variant()] = DrJitOps(mi, dr)
+    return _drjit_ops[mi.variant()]

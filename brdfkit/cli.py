@@ -1,0 +1,68 @@
+"""The ``brdfkit`` command.
+
+Each subcommand lives in the module of the stage it belongs to, which
+exposes ``configure(parser)`` and ``run(args) -> int``.  A :class:`UserError`
+(bad input) is printed as one line on stderr with exit status 2, no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+
+from .errors import UserError
+
+#: subcommand → (module, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "info": ("brdfkit.backend_cli", "print the Mitsuba variant, the libLLVM in use and why"),
+    "validate": ("brdfkit.validate", "run the BRDF checks (quick form) and print/write the table"),
+    "scenes": ("brdfkit.scene.cli", "list the built-in scenes, or print one as TOML"),
+    "render": ("brdfkit.render.cli", "render a scene with the local renderer or Mitsuba"),
+    "compare": ("brdfkit.compare.cli", "compare a test image with a reference: metrics and error maps"),
+    "plot": ("brdfkit.plot.cli", "plot BRDF lobes, slices and albedo"),
+    "report": ("brdfkit.report.cli", "run the default suite and write the accuracy report"),
+    "bench": ("brdfkit.bench.cli", "run a benchmark (candidate and peer timed side by side)"),
+}
+
+
+def _available() -> dict[str, tuple[str, str]]:
+    found = {}
+    for name, (module, help_) in COMMANDS.items():
+        try:
+            if importlib.util.find_spec(module) is not None:
+                found[name] = (module, help_)
+        except ModuleNotFoundError:  # the stage's package is not there yet
+            pass
+    return found
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="brdfkit", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, help_) in _available().items():
+        p = sub.add_parser(name, help=help_, description=help_)
+        importlib.import_module(module).configure(p)
+        p.set_defaults(_module=module)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(importlib.import_module(args._module).run(args) or 0)
+    except UserError as err:
+        print(f"brdfkit {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"brdfkit {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
