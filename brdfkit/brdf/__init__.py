@@ -10,6 +10,7 @@ from typing import Any
 
 from .base import BRDF, Sample
 from .lambert import Lambert
+from .phong import BlinnPhong, Phong
 
 #: model name → class; models register here as they are added.
 MODELS: dict[str, type[BRDF]] = {cls.model: cls for cls in (Lambert,)}
@@ -18,6 +19,10 @@ MODELS: dict[str, type[BRDF]] = {cls.model: cls for cls in (Lambert,)}
 def register(cls: type[BRDF]) -> type[BRDF]:
     MODELS[cls.model] = cls
     return cls
+
+
+register(Phong)
+register(BlinnPhong)
 
 
 def from_spec(spec: dict[str, Any], *, where: str = "material") -> BRDF:
@@ -46,4 +51,4 @@ def from_spec(spec: dict[str, Any], *, where: str = "material") -> BRDF:
         raise ValueError(f"{where}.{err}") from None
 
 
-__all__ = ["BRDF", "Sample", "Lambert", "MODELS", "register", "from_spec"]
+__all__ = ["BRDF", "Sample", "Lambert", "Phong", "BlinnPhong", "MODELS", "register", "from_spec"]
