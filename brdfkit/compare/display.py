@@ -1,0 +1,113 @@
+"""THE display transform: linear radiance → an sRGB-encoded image in [0, 1].
+
+Every LDR metric (SSIM, PSNR, LDR-FLIP, ΔE2000), every PNG, plot and report
+goes through :func:`display`; nothing else in brdfkit encodes radiance for a
+screen.  The transform, in the words the report quotes
+(:data:`DISPLAY_TRANSFORM_TEXT`):
+
+1. exposure: multiply linear radiance by ``2**exposure`` (``exposure`` in stops, 0 = unchanged);
+2. clip each channel to [0, 1] (no tone curve: values above 1 saturate);
+3. encode with the sRGB OETF (IEC 61966-2-1) through colour-science,
+   ``colour.cctf_encoding(x, function="sRGB")``.
+
+Its inverse on [0, 1], :func:`decode_display`, is only used where a metric is
+defined on the displayed colour (ΔE2000: display → linear sRGB → XYZ → Lab).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import UserError
+
+#: One sentence the report and ``brdfkit compare`` print to state how images were displayed.
+DISPLAY_TRANSFORM_TEXT = (
+    "Display transform: linear RGB radiance (sRGB/Rec.709 primaries) × 2^exposure "
+    "(exposure in stops), clipped to [0, 1] per channel, then encoded with the sRGB OETF "
+    "(IEC 61966-2-1, colour-science cctf_encoding 'sRGB'); no tone curve."
+)
+
+#: Largest exposure magnitude accepted, in stops: ±64 stops already spans 2^±64 ≈ 1.8e19,
+#: far beyond any radiance scale; larger values are a typo and would overflow float32.
+MAX_ABS_EXPOSURE = 64.0
+
+
+def check_exposure(exposure: float, *, name: str = "exposure") -> float:
+    """Return ``exposure`` as a float after checking it is finite and within ±:data:`MAX_ABS_EXPOSURE`."""
+    try:
+        e = float(exposure)
+    except (TypeError, ValueError):
+        raise UserError(f"{name}={exposure!r}: expected a number of stops (e.g. 0, -1.5, 2)") from None
+    if not np.isfinite(e) or abs(e) > MAX_ABS_EXPOSURE:
+        raise UserError(f"{name}={exposure!r}: expected a finite number of stops in "
+                        f"[-{MAX_ABS_EXPOSURE:g}, {MAX_ABS_EXPOSURE:g}]")
+    return e
+
+
+def display(radiance: np.ndarray, *, exposure: float = 0.0) -> np.ndarray:
+    """Apply the display transform to linear radiance.
+
+    Parameters
+    ----------
+    radiance
+        Linear RGB radiance, W/(m²·sr) (or any consistent linear scale), shape ``(..., 3)``,
+        non-negative and finite (callers validate; see :mod:`brdfkit.compare.checks`).
+    exposure
+        Exposure in stops; the radiance is multiplied by ``2**exposure`` before clipping.
+
+    Returns
+    -------
+    np.ndarray
+        float32 sRGB-encoded values in [0, 1], same shape as ``radiance``.
+    """
+    import colour
+
+    e = check_exposure(exposure)
+    scaled = np.clip(np.asarray(radiance, dtype=np.float64) * (2.0 ** e), 0.0, 1.0)
+    encoded = colour.cctf_encoding(scaled, function="sRGB")
+    # The OETF maps [0, 1] onto [0, 1]; clip again only to absorb float rounding at the ends.
+    return np.clip(encoded, 0.0, 1.0).astype(np.float32)
+
+
+def decode_display(display_image: np.ndarray) -> np.ndarray:
+    """Invert the sRGB OETF of a display image in [0, 1]: linear sRGB in [0, 1], float64.
+
+    This undoes step 3 only; clipping and exposure are not invertible and are not undone.
+    """
+    import colour
+
+    return np.asarray(colour.cctf_decoding(np.asarray(display_image, dtype=np.float64),
+                                           function="sRGB"), dtype=np.float64)
+
+
+def to_uint8(display_image: np.ndarray) -> np.ndarray:
+    """Quantise a display image in [0, 1] to uint8 (round to nearest) for a PNG."""
+    d = np.clip(np.asarray(display_image, dtype=np.float64), 0.0, 1.0)
+    return np.rint(d * 255.0).astype(np.uint8)
+
+
+def display_u8(radiance: np.ndarray, *, exposure: float = 0.0) -> np.ndarray:
+    """Linear radiance → uint8 sRGB image ready for :func:`brdfkit.io.write_png`."""
+    return to_uint8(display(radiance, exposure=exposure))
+
+
+def colormap_u8(values: np.ndarray, *, vmin: float, vmax: float, cmap: str = "magma") -> np.ndarray:
+    """Map a scalar ``(H, W)`` error map to a uint8 RGB image with a Matplotlib colour map.
+
+    ``values`` are scaled linearly so ``vmin`` → the map's first colour and ``vmax`` → its
+    last; values outside are clipped; NaN (e.g. pixels outside a mask) is drawn black.
+    ``magma`` is FLIP's own colour map; use a diverging map (``RdBu_r``) with a symmetric
+    range for signed differences.
+    """
+    import matplotlib
+
+    if not (np.isfinite(vmin) and np.isfinite(vmax) and vmax > vmin):
+        raise UserError(f"colour map range vmin={vmin!r}, vmax={vmax!r}: expected finite vmin < vmax")
+    v = np.asarray(values, dtype=np.float64)
+    if v.ndim != 2:
+        raise UserError(f"values: expected an (H, W) map, got shape {v.shape}")
+    t = np.clip((v - vmin) / (vmax - vmin), 0.0, 1.0)
+    rgba = matplotlib.colormaps[cmap](np.nan_to_num(t, nan=0.0))
+    rgb = np.rint(rgba[..., :3] * 255.0).astype(np.uint8)
+    rgb[~np.isfinite(v)] = 0
+    return rgb

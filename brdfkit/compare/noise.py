@@ -1,0 +1,166 @@
+"""Noise is measured, not ignored (DESIGN.md, principle 6).
+
+A reference is a Monte Carlo estimate. The reference store keeps, next to its radiance, an
+``(H, W, 3)`` float32 image of the *variance of the mean* per pixel and channel. From it:
+
+- :func:`z_test` marks the pixels whose difference from the reference is larger than the
+  reference's (and the test's) noise can explain — the test Mitsuba's render tests run;
+- :func:`noise_floor` is every metric between two independent references at the reference's
+  sample count: a metric value at or below its floor is noise, not model error
+  (:func:`is_below_noise`).
+
+Choice of threshold. The default, ``correction="bonferroni"``, tests at α for the *whole
+image*: each of the 3·N channel tests (N pixels) is run at α/(3N), so on pure noise the chance
+that even one pixel is marked is at most α. The map is meant to be read as "these differences
+are real"; with a per-pixel α = 0.01, a 512×512 image of pure noise would show ~2600 marked
+pixels, which a reader would take for model error. The price is sensitivity: a difference that
+is small per pixel but present everywhere may not be marked — it shows up instead as a metric
+above its noise floor. ``correction="per-pixel"`` tests each pixel at α (α/3 per channel), so on
+pure noise the marked fraction is at most α; compare :attr:`ZTest.fraction` with
+:attr:`ZTest.null_fraction` for a whole-image check that is sensitive to small, widespread bias.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable
+
+import numpy as np
+
+from ..errors import UserError
+from .checks import check_mask, check_pair, check_variance
+from .metrics import METRICS, compare
+from .result import MetricResult
+
+#: Relative precision of a pixel mean accumulated in float32 over many samples: a pixel with zero
+#: variance (an emitter seen directly, the empty background) must not turn a rounding-level
+#: difference into an infinitely significant one, so σ is never taken below 1e-5·|radiance|.
+MEAN_ROUNDING_REL = 1e-5
+
+#: Multiple-testing corrections accepted by :func:`z_test`.
+CORRECTIONS = ("bonferroni", "per-pixel")
+
+#: Channels tested per pixel (RGB).
+_CHANNELS = 3
+
+
+@dataclass(frozen=True)
+class ZTest:
+    """Result of :func:`z_test`.
+
+    Attributes
+    ----------
+    z
+        ``(H, W, 3)`` float32 z-scores ``(t − r) / σ`` (sign: test brighter → positive).
+    significant
+        ``(H, W)`` bool: some channel has ``|z| > threshold`` (False outside the mask).
+    fraction
+        Fraction of (masked) pixels marked significant.
+    alpha, correction
+        The chosen significance level and correction (see the module docstring).
+    threshold
+        The two-sided ``|z|`` threshold every channel was tested against.
+    null_fraction
+        Upper bound on the expected marked fraction if test and reference differed only by noise.
+    """
+
+    z: np.ndarray
+    significant: np.ndarray
+    fraction: float
+    alpha: float
+    correction: str
+    threshold: float
+    null_fraction: float
+
+
+def z_test(reference: np.ndarray, test: np.ndarray, *, reference_variance: np.ndarray,
+           test_variance: np.ndarray | None = None, alpha: float = 0.01, correction: str = "bonferroni",
+           mask: np.ndarray | None = None) -> ZTest:
+    """Per-pixel, per-channel two-sided z-test of ``test − reference`` against their noise.
+
+    Parameters
+    ----------
+    reference, test
+        Linear RGB radiance ``(H, W, 3)``, finite, non-negative, same shape.
+    reference_variance
+        Variance of the reference's pixel mean, ``(H, W, 3)``, in radiance².
+    test_variance
+        The same for the test image if it is a Monte Carlo estimate too; ``None`` for a
+        deterministic test (the local renderer), i.e. zero.
+    alpha
+        Significance level in (0, 1).
+    correction
+        ``"bonferroni"`` (α for the whole image, default) or ``"per-pixel"`` (α per pixel).
+    mask
+        Optional ``(H, W)`` boolean array of the pixels tested.
+
+    ``σ² = var_r + var_t + (MEAN_ROUNDING_REL · max(r, t))²`` per channel; see
+    :data:`MEAN_ROUNDING_REL`. Where σ = 0 both values are 0 and z = 0.
+    """
+    from scipy.stats import norm
+
+    r, t = check_pair(reference, test)
+    vr = check_variance("reference_variance", reference_variance, r.shape)
+    vt = np.zeros_like(r) if test_variance is None else check_variance("test_variance", test_variance, r.shape)
+    m = check_mask(mask, r.shape)
+    try:
+        a = float(alpha)
+    except (TypeError, ValueError):
+        a = math.nan
+    if not 0.0 < a < 1.0:
+        raise UserError(f"alpha={alpha!r}: expected a significance level strictly between 0 and 1 (e.g. 0.01)")
+    if correction not in CORRECTIONS:
+        raise UserError(f"correction={correction!r}: expected one of {', '.join(CORRECTIONS)}")
+
+    n_pixels = int(r.shape[0] * r.shape[1] if m is None else m.sum())
+    if correction == "bonferroni":
+        per_test = a / (_CHANNELS * n_pixels)
+        null_fraction = a / n_pixels  # P(any false mark) <= α, spread over N pixels
+    else:
+        per_test = a / _CHANNELS
+        null_fraction = a
+    threshold = float(norm.isf(per_test / 2.0))
+
+    sigma = np.sqrt(vr + vt + (MEAN_ROUNDING_REL * np.maximum(r, t)) ** 2)
+    diff = t - r
+    z = np.divide(diff, sigma, out=np.zeros_like(diff), where=sigma > 0)
+    significant = (np.abs(z) > threshold).any(axis=2)
+    if m is not None:
+        significant &= m
+    return ZTest(z.astype(np.float32), significant, float(significant.sum()) / n_pixels, a, correction,
+                 threshold, null_fraction)
+
+
+def noise_floor(reference_a: np.ndarray, reference_b: np.ndarray, *, metrics: Iterable[str] | None = None,
+                exposure: float = 0.0, mask: np.ndarray | None = None) -> dict[str, MetricResult]:
+    """Every metric between two independent references at the same sample count: the noise floor.
+
+    ``reference_a`` and ``reference_b`` must be rendered with different seeds (otherwise the
+    floor is 0 and meaningless); options are those of :func:`brdfkit.compare.compare`.
+
+    Interpretation: between two references each of per-pixel variance σ², the squared-error
+    metrics see 2σ²; between a reference and a *noise-free* test (the local renderer) they see
+    bias² + σ². The floor is therefore conservative (up to 2× in MSE, √2× in RMSE) for a
+    deterministic test, and exact for a test with the reference's own noise (a Mitsuba render at
+    the same spp).
+    """
+    a, b = check_pair(reference_a, reference_b)
+    if np.array_equal(a, b):
+        raise UserError("reference_b: identical to reference_a; the noise floor needs two independent "
+                        "renders (different seeds)")
+    return compare(a, b, metrics=metrics, exposure=exposure, mask=mask)
+
+
+def is_below_noise(metric: str, value: float, floor: float) -> bool:
+    """True when ``value`` is no worse than the metric's noise ``floor`` (respecting its direction).
+
+    For error metrics (FLIP, ΔE, RMSE, relMSE) that is ``value <= floor``; for similarity
+    metrics (SSIM, PSNR) ``value >= floor``. PSNR's ``inf`` compares as usual.
+    """
+    if metric not in METRICS:
+        raise UserError(f"metric: unknown metric {metric!r}; choose from {', '.join(METRICS)}")
+    v, f = float(value), float(floor)
+    if math.isnan(v) or math.isnan(f):
+        raise UserError(f"{metric}: value={value!r}, floor={floor!r}: expected numbers, not NaN")
+    return v >= f if METRICS[metric].higher_is_better else v <= f
