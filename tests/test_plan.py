@@ -1,0 +1,38 @@
+"""The planner: which effects a scene can show."""
+
+from brdfkit.brdf import Lambert
+from brdfkit.plan import mesh_is_convex, plan
+from brdfkit.scene.meshes import triangulate
+from brdfkit.scene.model import AmbientLight, Camera, PointLight, Scene, Shape
+
+M = Lambert(0.5)
+
+
+def _scene(shapes, lights):
+    return Scene("t", Camera(), shapes, lights)
+
+
+def test_mesh_convexity_is_computed_not_assumed():
+    assert mesh_is_convex(triangulate(Shape("icosphere", M, {"subdivisions": 2})))
+    assert mesh_is_convex(triangulate(Shape("cube", M)))
+    torus = Shape("torus", M, {"major_radius": 1.0, "minor_radius": 0.3, "segments": (24, 12)})
+    assert not mesh_is_convex(triangulate(torus))
+
+
+def test_single_sphere_under_a_point_light_needs_no_shadows_or_bounces():
+    p = plan(_scene([Shape("sphere", M, {"radius": 1.0})], [PointLight((0, 0, 3), (1, 1, 1))]))
+    assert not p.shadows and not p.interreflection and not p.meshes and not p.ambient
+    assert p.mitsuba_depths() == [2]
+    assert "convex" in p.reasons["shadows"]
+
+
+def test_two_shapes_call_for_shadows_and_interreflection():
+    shapes = [Shape("sphere", M, {"radius": 1.0}), Shape("rectangle", M)]
+    p = plan(_scene(shapes, [PointLight((0, 0, 3), (1, 1, 1)), AmbientLight((0.1, 0.1, 0.1))]))
+    assert p.shadows and p.interreflection and p.meshes and p.ambient
+    assert p.mitsuba_depths() == [2, 3, 5, -1]
+
+
+def test_a_torus_alone_shadows_itself():
+    torus = Shape("torus", M, {"major_radius": 1.0, "minor_radius": 0.3, "segments": (24, 12)})
+    assert plan(_scene([torus], [PointLight((0, 0, 3), (1, 1, 1))])).shadows
