@@ -1,0 +1,87 @@
+"""A scene as plain data, and its content hash.
+
+:func:`scene_to_dict` is the one canonical, JSON-ready picture of a
+:class:`~brdfkit.scene.model.Scene` (floats as Python floats, transforms as
+4×4 nested lists, materials as their ``to_spec()``).  :func:`scene_hash` is a
+sha256 over the parts of it that affect pixels — camera, shapes, materials,
+transforms, lights and the *bytes* of every mesh file — so the reference
+store re-renders exactly when a render could differ.  Names, descriptions,
+where the file lives and how it was written (a table or an array of
+transform steps, named or inline materials) do not change the hash.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .model import AmbientLight, AreaLight, DirectionalLight, PointLight, Scene, SpotLight
+
+#: Bumped when the meaning of a hashed field changes, so old references are not reused by mistake.
+HASH_VERSION = 1
+
+_LIGHT_TYPE = {PointLight: "point", DirectionalLight: "directional", SpotLight: "spot", AreaLight: "area",
+               AmbientLight: "ambient"}
+
+
+def _plain(x: Any) -> Any:
+    """numpy arrays/scalars and tuples → lists and Python numbers, recursively."""
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, (list, tuple)):
+        return [_plain(a) for a in x]
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, float):
+        return x + 0.0  # -0.0 → 0.0: the same pixels, the same hash
+    return x
+
+
+def scene_to_dict(scene: Scene) -> dict[str, Any]:
+    """Everything in ``scene`` as plain JSON-ready data (names and description included)."""
+    cam = dataclasses.asdict(scene.camera)
+    shapes = [{"kind": s.kind, "name": s.name, "material": s.material.to_spec(), "params": s.params,
+               "to_world": s.to_world} for s in scene.shapes]
+    lights = []
+    for light in scene.lights:
+        d = {"type": _LIGHT_TYPE[type(light)]}
+        d.update({f.name: getattr(light, f.name) for f in dataclasses.fields(light)})
+        lights.append(d)
+    return _plain({"name": scene.name, "description": scene.description, "camera": cam,
+                   "shapes": shapes, "lights": lights})
+
+
+def scene_hash(scene: Scene) -> str:
+    """sha256 hex digest of what affects ``scene``'s pixels (see the module docstring)."""
+    d = scene_to_dict(scene)
+    del d["name"], d["description"]
+    for s in d["shapes"]:
+        del s["name"]
+        if "filename" in s["params"]:
+            s["params"]["filename"] = {"sha256": _file_sha256(s["params"].pop("filename"))}
+    blob = json.dumps({"brdfkit_scene_hash": HASH_VERSION, "scene": d}, sort_keys=True,
+                      separators=(",", ":"), allow_nan=False)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _file_sha256(path: str) -> str:
+    p = Path(path)
+    st = p.stat()
+    return _sha256_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=64)
+def _sha256_cached(path: str, _mtime: int, _size: int) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()

@@ -1,0 +1,580 @@
+"""Triangle meshes in world space: OBJ/PLY readers, generated shapes and vertex normals.
+
+:func:`triangulate` turns a :class:`~brdfkit.scene.model.Shape` (or the
+geometry of an :class:`~brdfkit.scene.model.AreaLight`) into a :class:`Mesh`
+whose vertices, normals and face normals are already in world space (after
+``to_world``).  Both renderers read shapes through it, so the local render
+and the Mitsuba reference see the same triangles.
+
+Vertex normals come from the file (OBJ ``vn``, PLY ``nx ny nz``) or, for
+generated shapes, from the exact surface (icosphere, torus) or the flat face
+(rectangle, cube).  Where a file has none they are **angle-weighted** averages
+of the adjacent face normals (Thürmer & Wüthrich 1998, the scheme Mitsuba's
+own ``recompute_vertex_normals`` uses): unlike area weighting it does not
+depend on how a flat region happens to be split into triangles.
+
+Degenerate (zero-area) triangles are kept — the renderers never hit them —
+but contribute nothing to vertex normals and get a finite unit face normal,
+so no NaN ever leaves this module.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from brdfkit.errors import UserError
+
+#: A triangle whose doubled area |e1 × e2| is below this fraction of its longest squared edge is
+#: degenerate: its normal is then rounding noise (float64 has ~1e-16 relative precision).
+DEGENERATE_REL = 1e-12
+#: A summed vertex normal shorter than this (the sum of unit vectors times weights ≤ 2π) has
+#: cancelled — e.g. a vertex shared by two opposite-facing sheets — and is replaced by a fallback.
+NORMAL_CANCEL_EPS = 1e-9
+#: The unit normal used when nothing else defines one (isolated vertices, all-degenerate fans).
+FALLBACK_NORMAL = (0.0, 0.0, 1.0)
+#: Analytic spheres approximated as icospheres (only when a caller asks for a sphere's mesh):
+#: level 5 = 20480 faces, a silhouette error under 1e-3 of the radius.
+SPHERE_SUBDIVISIONS = 5
+#: Most icosphere subdivisions allowed: level 8 has 1,310,720 faces (the top of the 10⁶ scaling study).
+MAX_SUBDIVISIONS = 8
+#: Most torus segments per direction: 4096² × 2 ≈ 3.4·10⁷ faces, far beyond any useful study.
+MAX_TORUS_SEGMENTS = 4096
+
+
+@dataclass(frozen=True)
+class Mesh:
+    """A world-space triangle mesh.
+
+    - ``vertices``: ``(V, 3)`` float64 positions;
+    - ``faces``: ``(F, 3)`` int64 vertex indices, counter-clockwise seen from the front side
+      (the geometric normal ``(v1 − v0) × (v2 − v0)`` points out of the front);
+    - ``normals``: ``(V, 3)`` float64 unit shading normals, or ``None`` when the caller passed
+      ``vertex_normals=False``;
+    - ``face_normals``: ``(F, 3)`` float64 unit geometric normals (finite for degenerate faces too);
+    - ``face_areas``: ``(F,)`` float64 areas in world units² (0 for degenerate faces).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None
+    face_normals: np.ndarray
+    face_areas: np.ndarray
+
+    @property
+    def n_faces(self) -> int:
+        return int(self.faces.shape[0])
+
+
+# --- public entry point --------------------------------------------------------------------------
+
+def triangulate(shape, *, vertex_normals: bool = True) -> Mesh:
+    """The world-space mesh of ``shape``.
+
+    ``shape`` is a :class:`~brdfkit.scene.model.Shape` (``kind`` in ``sphere``, ``rectangle``,
+    ``cube``, ``mesh``, ``icosphere``, ``torus``) or an :class:`~brdfkit.scene.model.AreaLight`
+    (``shape`` in ``rectangle``, ``sphere``).  Spheres are analytic for the renderers; asked for
+    a mesh, they give an icosphere of :data:`SPHERE_SUBDIVISIONS` with exact normals.
+    Mesh files are read from ``shape.params["filename"]`` (an absolute path once loaded).
+    """
+    kind = getattr(shape, "kind", None) or getattr(shape, "shape", None)
+    params = dict(getattr(shape, "params", {}) or {})
+    to_world = np.asarray(getattr(shape, "to_world", np.eye(4)), dtype=np.float64)
+    if kind == "sphere":
+        v, f, n = icosphere(SPHERE_SUBDIVISIONS)
+        c = np.asarray(params.get("center", (0.0, 0.0, 0.0)), dtype=np.float64)
+        r = float(params.get("radius", 1.0))
+        local = np.eye(4)
+        local[:3, :3] *= r
+        local[:3, 3] = c
+        to_world = to_world @ local
+    elif kind == "rectangle":
+        v, f, n = rectangle()
+    elif kind == "cube":
+        v, f, n = cube()
+    elif kind == "icosphere":
+        v, f, n = icosphere(int(params.get("subdivisions", 2)))
+    elif kind == "torus":
+        seg = params.get("segments", (48, 24))
+        v, f, n = torus(float(params.get("major_radius", 1.0)), float(params.get("minor_radius", 0.25)),
+                        int(seg[0]), int(seg[1]))
+    elif kind == "mesh":
+        v, f, n = read_mesh(params["filename"])
+    else:
+        raise ValueError(f"triangulate: unknown shape kind {kind!r}")
+    return build_mesh(v, f, n, to_world, vertex_normals=vertex_normals)
+
+
+def build_mesh(vertices, faces, normals, to_world=None, *, vertex_normals: bool = True) -> Mesh:
+    """Transform local ``vertices``/``normals`` by ``to_world`` and derive the missing normals.
+
+    ``normals`` (``(V, 3)`` or ``None``) are the file's or the generator's; zero-length ones are
+    replaced by angle-weighted normals.  A mirroring ``to_world`` (negative determinant) reverses
+    the winding so that the face normals stay on the same side as the shading normals.
+    """
+    m = np.eye(4) if to_world is None else np.asarray(to_world, dtype=np.float64)
+    lin, t = m[:3, :3], m[:3, 3]
+    verts = np.asarray(vertices, dtype=np.float64) @ lin.T + t
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if np.linalg.det(lin) < 0:
+        faces = faces[:, ::-1].copy()
+    fn_raw, areas, ok = _face_geometry(verts, faces)
+    computed = _angle_weighted_normals(verts, faces, fn_raw, ok)
+    if normals is not None:
+        # Normals are covectors: they transform by the inverse transpose of the linear part.
+        nrm = np.asarray(normals, dtype=np.float64) @ np.linalg.inv(lin)
+        length = np.linalg.norm(nrm, axis=1)
+        good = length > NORMAL_CANCEL_EPS
+        nrm = np.where(good[:, None], nrm / np.where(good, length, 1.0)[:, None], computed)
+    else:
+        nrm = computed
+    face_normals = _finish_face_normals(fn_raw, ok, nrm, faces)
+    return Mesh(vertices=verts, faces=faces, normals=nrm if vertex_normals else None,
+                face_normals=face_normals, face_areas=areas)
+
+
+# --- normals ---------------------------------------------------------------------------------------
+
+def _face_geometry(verts: np.ndarray, faces: np.ndarray):
+    """Unnormalised face normals, areas and the non-degenerate mask."""
+    if faces.size == 0:
+        return np.zeros((0, 3)), np.zeros(0), np.zeros(0, dtype=bool)
+    p0, p1, p2 = verts[faces[:, 0]], verts[faces[:, 1]], verts[faces[:, 2]]
+    cross = np.cross(p1 - p0, p2 - p0)
+    twice_area = np.linalg.norm(cross, axis=1)
+    longest2 = np.max(np.stack([np.sum((p1 - p0) ** 2, 1), np.sum((p2 - p1) ** 2, 1),
+                                np.sum((p0 - p2) ** 2, 1)]), axis=0)
+    ok = twice_area > DEGENERATE_REL * longest2
+    return cross, np.where(ok, 0.5 * twice_area, 0.0), ok
+
+
+def _angle_weighted_normals(verts, faces, fn_raw, ok) -> np.ndarray:
+    """Per-vertex normals: each face's unit normal weighted by its corner angle at the vertex."""
+    n = np.zeros_like(verts)
+    fallback = np.broadcast_to(np.asarray(FALLBACK_NORMAL), verts.shape)
+    if faces.size == 0:
+        return fallback.copy()
+    f, fr = faces[ok], fn_raw[ok]
+    unit = fr / np.linalg.norm(fr, axis=1, keepdims=True)
+    for k in range(3):
+        a, b, c = verts[f[:, k]], verts[f[:, (k + 1) % 3]], verts[f[:, (k + 2) % 3]]
+        e1, e2 = b - a, c - a
+        # atan2(|e1×e2|, e1·e2) is accurate at every angle, unlike acos of a normalised dot.
+        angle = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.sum(e1 * e2, axis=1))
+        np.add.at(n, f[:, k], unit * angle[:, None])
+    length = np.linalg.norm(n, axis=1)
+    good = length > NORMAL_CANCEL_EPS
+    out = np.where(good[:, None], n / np.where(good, length, 1.0)[:, None], fallback)
+    # A vertex whose normals cancelled takes the normal of its first non-degenerate face.
+    bad = np.flatnonzero(~good)
+    if bad.size:
+        first = np.full(len(verts), -1, dtype=np.int64)
+        idx = np.repeat(np.arange(len(f)), 3)[::-1]
+        first[f.reshape(-1)[::-1]] = idx  # the last write wins: the first face in file order
+        has = first[bad] >= 0
+        out[bad[has]] = unit[first[bad[has]]]
+    return out
+
+
+def _finish_face_normals(fn_raw, ok, vertex_normals, faces) -> np.ndarray:
+    """Unit face normals; a degenerate face takes the mean of its vertex normals, else the fallback."""
+    if faces.size == 0:
+        return np.zeros((0, 3))
+    mean = vertex_normals[faces].sum(axis=1)
+    length_m = np.linalg.norm(mean, axis=1)
+    fallback = np.where((length_m > NORMAL_CANCEL_EPS)[:, None],
+                        mean / np.where(length_m > NORMAL_CANCEL_EPS, length_m, 1.0)[:, None],
+                        np.asarray(FALLBACK_NORMAL))
+    length = np.linalg.norm(fn_raw, axis=1)
+    return np.where(ok[:, None], fn_raw / np.where(ok, length, 1.0)[:, None], fallback)
+
+
+# --- generated shapes (local space) ----------------------------------------------------------------
+
+def rectangle():
+    """Mitsuba's rectangle: the square [-1, 1]² in z = 0, front side +z, 2 triangles."""
+    v = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], dtype=np.float64)
+    f = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
+    return v, f, np.tile([0.0, 0.0, 1.0], (4, 1))
+
+
+def cube():
+    """Mitsuba's cube: [-1, 1]³, 4 vertices per side (sharp edges), outward normals, 12 triangles."""
+    verts, norms, faces = [], [], []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            u = np.zeros(3)
+            u[(axis + 1) % 3] = 1.0
+            w = np.cross(n, u)  # u × ... chosen so that (u, w, n) is right-handed: CCW seen from outside
+            base = len(verts)
+            for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                verts.append(n + a * u + b * w)
+                norms.append(n)
+            faces += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
+    return np.array(verts), np.array(faces, dtype=np.int64), np.array(norms)
+
+
+def icosphere(subdivisions: int):
+    """Unit icosphere: an icosahedron with each triangle split in 4, ``subdivisions`` times.
+
+    20·4^s faces, 10·4^s + 2 vertices; normals are the exact sphere normals (the positions).
+    """
+    if not 0 <= subdivisions <= MAX_SUBDIVISIONS:
+        raise ValueError(f"icosphere subdivisions: expected an integer in [0, {MAX_SUBDIVISIONS}], "
+                         f"got {subdivisions}")
+    p = (1.0 + math.sqrt(5.0)) / 2.0
+    v = np.array([[-1, p, 0], [1, p, 0], [-1, -p, 0], [1, -p, 0], [0, -1, p], [0, 1, p],
+                  [0, -1, -p], [0, 1, -p], [p, 0, -1], [p, 0, 1], [-p, 0, -1], [-p, 0, 1]], dtype=np.float64)
+    f = np.array([[0, 11, 5], [0, 5, 1], [0, 1, 7], [0, 7, 10], [0, 10, 11], [1, 5, 9], [5, 11, 4],
+                  [11, 10, 2], [10, 7, 6], [7, 1, 8], [3, 9, 4], [3, 4, 2], [3, 2, 6], [3, 6, 8],
+                  [3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]], dtype=np.int64)
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    for _ in range(subdivisions):
+        # One midpoint per undirected edge, shared by the two faces that meet there.
+        edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+        key = np.sort(edges, axis=1)
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        mid = v[uniq[:, 0]] + v[uniq[:, 1]]
+        mid /= np.linalg.norm(mid, axis=1, keepdims=True)
+        m = inv.reshape(-1) + len(v)
+        nf = len(f)
+        a, b, c = f[:, 0], f[:, 1], f[:, 2]
+        ab, bc, ca = m[:nf], m[nf:2 * nf], m[2 * nf:]
+        f = np.concatenate([np.stack([a, ab, ca], 1), np.stack([b, bc, ab], 1),
+                            np.stack([c, ca, bc], 1), np.stack([ab, bc, ca], 1)])
+        v = np.concatenate([v, mid])
+    return v, f, v.copy()
+
+
+def torus(major_radius: float, minor_radius: float, n_major: int, n_minor: int):
+    """Torus about the z axis: tube centre circle of radius ``major_radius`` in z = 0.
+
+    ``n_major × n_minor`` vertices on a periodic grid, 2·n_major·n_minor faces, exact normals.
+    """
+    if not (3 <= n_major <= MAX_TORUS_SEGMENTS and 3 <= n_minor <= MAX_TORUS_SEGMENTS):
+        raise ValueError(f"torus segments: expected 2 integers in [3, {MAX_TORUS_SEGMENTS}], "
+                         f"got {[n_major, n_minor]}")
+    u = np.arange(n_major) * (2 * math.pi / n_major)
+    w = np.arange(n_minor) * (2 * math.pi / n_minor)
+    uu, ww = np.meshgrid(u, w, indexing="ij")
+    nrm = np.stack([np.cos(ww) * np.cos(uu), np.cos(ww) * np.sin(uu), np.sin(ww)], -1).reshape(-1, 3)
+    ring = np.stack([np.cos(uu), np.sin(uu), np.zeros_like(uu)], -1).reshape(-1, 3)
+    verts = major_radius * ring + minor_radius * nrm
+    i, j = np.meshgrid(np.arange(n_major), np.arange(n_minor), indexing="ij")
+    i, j = i.reshape(-1), j.reshape(-1)
+    i1, j1 = (i + 1) % n_major, (j + 1) % n_minor
+
+    def idx(a, b):
+        return a * n_minor + b
+
+    # (i, j) → (i+1, j) → (i+1, j+1) runs counter-clockwise seen from outside the tube.
+    faces = np.concatenate([np.stack([idx(i, j), idx(i1, j), idx(i1, j1)], 1),
+                            np.stack([idx(i, j), idx(i1, j1), idx(i, j1)], 1)])
+    return verts, faces, nrm
+
+
+# --- file readers ----------------------------------------------------------------------------------
+
+def read_mesh(filename) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Read an OBJ or PLY file: local ``(vertices, faces, normals or None)``.
+
+    Cached by path, modification time and size, so loading a scene (which validates its meshes)
+    and rendering it read each file once.  Errors are :class:`UserError` naming the file and line.
+    """
+    path = Path(filename)
+    try:
+        st = path.stat()
+    except OSError:
+        raise UserError(f"{path}: no such mesh file") from None
+    v, f, n = _read_cached(str(path.resolve()), st.st_mtime_ns, st.st_size)
+    return v, f, n
+
+
+@lru_cache(maxsize=16)
+def _read_cached(path: str, _mtime: int, _size: int):
+    suffix = Path(path).suffix.lower()
+    if suffix == ".obj":
+        out = read_obj(path)
+    elif suffix == ".ply":
+        out = read_ply(path)
+    else:
+        raise UserError(f"{path}: unsupported mesh format {suffix!r}; expected '.obj' or '.ply'")
+    for a in out:
+        if a is not None:
+            a.setflags(write=False)  # shared by the cache: nobody may modify it
+    return out
+
+
+def _check_arrays(path, v, f, n) -> None:
+    if len(f) == 0:
+        raise UserError(f"{path}: no faces")
+    if not np.all(np.isfinite(v)):
+        raise UserError(f"{path}: vertex positions must be finite numbers")
+    if n is not None and not np.all(np.isfinite(n)):
+        raise UserError(f"{path}: normals must be finite numbers")
+
+
+def read_obj(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Wavefront OBJ: ``v``, ``vn``, ``vt`` and ``f`` (``a``, ``a/b``, ``a/b/c``, ``a//c``, negative
+    indices relative to the end); polygons are fan-triangulated.  ``o g s usemtl mtllib`` and point
+    or line elements (``p``, ``l``) are ignored; any other statement is an error.
+
+    Vertices are split per distinct (position, normal) pair, as Mitsuba's reader does, so a sharp
+    edge keeps its two normals.  Either every face corner names a normal or none does.
+    """
+    positions: list[list[float]] = []
+    file_normals: list[list[float]] = []
+    n_tex = 0
+    corners: list[tuple[int, int]] = []  # (position index, normal index or -1)
+    tris: list[tuple[int, int, int]] = []
+    with_normals: bool | None = None
+    first_face_line = 0
+    ignored = {"o", "g", "s", "usemtl", "mtllib", "p", "l"}
+    try:
+        text = Path(path).read_text(encoding="utf-8", errors="strict")
+    except UnicodeDecodeError as err:
+        raise UserError(f"{path}: not a text OBJ file ({err.reason} at byte {err.start})") from None
+    for lineno, raw in enumerate(text.splitlines(), 1):
+        line = raw.split("#", 1)[0].strip()
+        if not line:
+            continue
+        tok = line.split()
+        key, args = tok[0], tok[1:]
+        where = f"{path}:{lineno}"
+        if key in ("v", "vn"):
+            if len(args) < 3 or (key == "vn" and len(args) != 3) or len(args) > 4:
+                raise UserError(f"{where}: '{key}' expects 3 numbers, got {' '.join(args)!r}")
+            try:
+                xyz = [float(a) for a in args[:3]]
+            except ValueError:
+                raise UserError(f"{where}: '{key}' expects 3 numbers, got {' '.join(args)!r}") from None
+            if not all(math.isfinite(x) for x in xyz):
+                raise UserError(f"{where}: '{key}' expects finite numbers, got {' '.join(args)!r}")
+            (positions if key == "v" else file_normals).append(xyz)
+        elif key == "vt":
+            n_tex += 1
+        elif key == "f":
+            if len(args) < 3:
+                raise UserError(f"{where}: a face needs at least 3 vertices, got {len(args)}")
+            face = []
+            for a in args:
+                parts = a.split("/")
+                if len(parts) > 3 or parts[0] == "":
+                    raise UserError(f"{where}: bad face vertex {a!r}; expected v, v/vt, v/vt/vn or v//vn")
+                try:
+                    vi = _obj_index(parts[0], len(positions))
+                    if len(parts) >= 2 and parts[1]:
+                        _obj_index(parts[1], n_tex)
+                    ni = _obj_index(parts[2], len(file_normals)) if len(parts) == 3 and parts[2] else -1
+                except (ValueError, IndexError) as err:
+                    raise UserError(f"{where}: bad face vertex {a!r}: {err}") from None
+                has_n = ni >= 0
+                if with_normals is None:
+                    with_normals, first_face_line = has_n, lineno
+                elif with_normals != has_n:
+                    raise UserError(f"{where}: face vertex {a!r} {'has' if has_n else 'lacks'} a normal, but "
+                                    f"line {first_face_line} {'did not' if has_n else 'did'}; either every "
+                                    f"face vertex names a normal or none does")
+                face.append((vi, ni))
+            base = len(corners)
+            corners.extend(face)
+            for k in range(1, len(face) - 1):  # fan: (0, k, k+1)
+                tris.append((base, base + k, base + k + 1))
+        elif key in ignored:
+            continue
+        else:
+            raise UserError(f"{path}:{lineno}: unsupported OBJ statement {key!r}; "
+                            f"supported: v, vn, vt, f (ignored: {', '.join(sorted(ignored))})")
+    if not tris:
+        raise UserError(f"{path}: no faces ('f' lines)")
+    # Merge corners that share (position, normal) into one vertex.
+    keys = np.array(corners, dtype=np.int64)
+    uniq, inv = np.unique(keys, axis=0, return_inverse=True)
+    pos = np.array(positions, dtype=np.float64)
+    verts = pos[uniq[:, 0]]
+    normals = np.array(file_normals, dtype=np.float64)[uniq[:, 1]] if with_normals else None
+    faces = inv.reshape(-1)[np.array(tris, dtype=np.int64)]
+    _check_arrays(path, verts, faces, normals)
+    return verts, faces, normals
+
+
+def _obj_index(s: str, count: int) -> int:
+    """OBJ's 1-based (or negative, relative) index as a 0-based one, checked against ``count``."""
+    i = int(s)
+    j = i - 1 if i > 0 else count + i
+    if i == 0 or not 0 <= j < count:
+        raise IndexError(f"index {i} out of range (1..{count} defined so far)")
+    return j
+
+
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+
+
+def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Stanford PLY, ``ascii 1.0`` or ``binary_little_endian 1.0``.
+
+    Needs a ``vertex`` element with ``x y z`` (optionally ``nx ny nz``) and a ``face`` element with a
+    list property ``vertex_indices`` (or ``vertex_index``); polygons are fan-triangulated; other
+    elements and properties are read and ignored.
+    """
+    data = Path(path).read_bytes()
+    # --- header -------------------------------------------------------------------------------
+    end = re.search(rb"end_header[ \t]*\r?\n", data)
+    if not data.startswith(b"ply") or end is None:
+        raise UserError(f"{path}: not a PLY file (expected 'ply' on line 1 and an 'end_header' line)")
+    header = data[:end.start()].decode("ascii", errors="replace").splitlines()
+    body = data[end.end():]
+    fmt = None
+    elements: list[dict] = []
+    for lineno, line in enumerate(header, 1):
+        tok = line.split()
+        if not tok or tok[0] in ("ply", "comment", "obj_info"):
+            continue
+        where = f"{path}:{lineno}"
+        if tok[0] == "format":
+            if len(tok) != 3 or tok[1] not in ("ascii", "binary_little_endian"):
+                raise UserError(f"{where}: unsupported PLY format {' '.join(tok[1:])!r}; "
+                                f"supported: 'ascii 1.0', 'binary_little_endian 1.0'")
+            fmt = tok[1]
+        elif tok[0] == "element":
+            if len(tok) != 3 or not tok[2].isdigit():
+                raise UserError(f"{where}: expected 'element NAME COUNT', got {line.strip()!r}")
+            elements.append({"name": tok[1], "count": int(tok[2]), "props": [], "line": lineno})
+        elif tok[0] == "property":
+            if not elements:
+                raise UserError(f"{where}: 'property' before any 'element'")
+            if len(tok) == 5 and tok[1] == "list" and tok[2] in _PLY_TYPES and tok[3] in _PLY_TYPES:
+                elements[-1]["props"].append((tok[4], _PLY_TYPES[tok[2]], _PLY_TYPES[tok[3]]))
+            elif len(tok) == 3 and tok[1] in _PLY_TYPES:
+                elements[-1]["props"].append((tok[2], _PLY_TYPES[tok[1]], None))
+            else:
+                raise UserError(f"{where}: bad property {line.strip()!r}; types: {', '.join(_PLY_TYPES)}")
+        else:
+            raise UserError(f"{where}: unknown PLY header keyword {tok[0]!r}")
+    if fmt is None:
+        raise UserError(f"{path}: PLY header has no 'format' line")
+    names = [e["name"] for e in elements]
+    if "vertex" not in names or "face" not in names:
+        raise UserError(f"{path}: PLY needs 'vertex' and 'face' elements, found {names}")
+    header_lines = len(header) + 1  # the body starts on the line after end_header
+    values: dict[str, dict[str, object]] = {}
+    if fmt == "ascii":
+        lines = body.decode("ascii", errors="replace").splitlines()
+        cursor = 0
+        for e in elements:
+            rows = []
+            for _ in range(e["count"]):
+                while cursor < len(lines) and not lines[cursor].strip():
+                    cursor += 1
+                if cursor >= len(lines):
+                    raise UserError(f"{path}: file ends inside element {e['name']!r} "
+                                    f"(expected {e['count']} lines)")
+                rows.append((header_lines + cursor + 1, lines[cursor].split()))
+                cursor += 1
+            values[e["name"]] = _ply_ascii_element(path, e, rows)
+    else:
+        offset = 0
+        for e in elements:
+            offset, values[e["name"]] = _ply_binary_element(path, e, body, offset)
+    # --- assemble -----------------------------------------------------------------------------
+    vert = values["vertex"]
+    for k in ("x", "y", "z"):
+        if k not in vert:
+            raise UserError(f"{path}: PLY vertex element lacks property {k!r}")
+    verts = np.stack([np.asarray(vert[k], dtype=np.float64) for k in ("x", "y", "z")], 1)
+    normals = None
+    if all(k in vert for k in ("nx", "ny", "nz")):
+        normals = np.stack([np.asarray(vert[k], dtype=np.float64) for k in ("nx", "ny", "nz")], 1)
+    face = values["face"]
+    key = "vertex_indices" if "vertex_indices" in face else "vertex_index" if "vertex_index" in face else None
+    if key is None:
+        raise UserError(f"{path}: PLY face element lacks a 'vertex_indices' list property")
+    tris = []
+    for fi, poly in enumerate(face[key]):
+        poly = np.asarray(poly, dtype=np.int64)
+        if len(poly) < 3:
+            raise UserError(f"{path}: face {fi} has {len(poly)} vertices; at least 3 are needed")
+        tris.append(np.stack([np.repeat(poly[0], len(poly) - 2), poly[1:-1], poly[2:]], 1))
+    faces = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+    if faces.size and (faces.min() < 0 or faces.max() >= len(verts)):
+        bad = int(faces.min() if faces.min() < 0 else faces.max())
+        raise UserError(f"{path}: face vertex index {bad} out of range [0, {len(verts) - 1}]")
+    _check_arrays(path, verts, faces, normals)
+    return verts, faces, normals
+
+
+def _ply_ascii_element(path, e, rows) -> dict:
+    out: dict[str, list] = {p[0]: [] for p in e["props"]}
+    for lineno, tok in rows:
+        i = 0
+        try:
+            for name, t, item in e["props"]:
+                if item is None:
+                    out[name].append(float(tok[i]) if t.startswith("f") else int(tok[i]))
+                    i += 1
+                else:
+                    n = int(tok[i])
+                    out[name].append([int(x) for x in tok[i + 1:i + 1 + n]])
+                    if len(out[name][-1]) != n:
+                        raise IndexError
+                    i += 1 + n
+        except (IndexError, ValueError):
+            raise UserError(f"{path}:{lineno}: bad {e['name']!r} line {' '.join(tok)!r}; expected "
+                            f"{', '.join(p[0] for p in e['props'])}") from None
+        if i != len(tok):
+            raise UserError(f"{path}:{lineno}: {len(tok) - i} extra values on a {e['name']!r} line")
+    return out
+
+
+def _ply_binary_element(path, e, body: bytes, offset: int):
+    props, count = e["props"], e["count"]
+    short = UserError(f"{path}: file ends inside element {e['name']!r} ({count} expected)")
+    if all(item is None for _, _, item in props):
+        # Fixed-size records: one vectorised read.
+        dt = np.dtype([(name, "<" + t) for name, t, _ in props])
+        if offset + dt.itemsize * count > len(body):
+            raise short
+        arr = np.frombuffer(body, dtype=dt, count=count, offset=offset)
+        return offset + dt.itemsize * count, {name: arr[name] for name, _, _ in props}
+    if len(props) == 1 and count:
+        # A single list property (the usual face element): fast path when every list has one length.
+        name, ct, it = props[0]
+        csize, isize = np.dtype(ct).itemsize, np.dtype(it).itemsize
+        if offset + csize > len(body):
+            raise short
+        n0 = int(np.frombuffer(body, dtype="<" + ct, count=1, offset=offset)[0])
+        rec = np.dtype([("n", "<" + ct), ("i", "<" + it, (n0,))])
+        if offset + rec.itemsize * count <= len(body):
+            arr = np.frombuffer(body, dtype=rec, count=count, offset=offset)
+            if np.all(arr["n"] == n0):
+                return offset + rec.itemsize * count, {name: arr["i"].astype(np.int64)}
+    out: dict[str, list] = {p[0]: [] for p in props}
+    for _ in range(count):
+        for name, t, item in props:
+            if item is None:
+                size = np.dtype(t).itemsize
+                if offset + size > len(body):
+                    raise short
+                out[name].append(np.frombuffer(body, "<" + t, 1, offset)[0])
+                offset += size
+            else:
+                csize, isize = np.dtype(t).itemsize, np.dtype(item).itemsize
+                if offset + csize > len(body):
+                    raise short
+                n = int(np.frombuffer(body, "<" + t, 1, offset)[0])
+                offset += csize
+                if offset + n * isize > len(body):
+                    raise short
+                out[name].append(np.frombuffer(body, "<" + item, n, offset).astype(np.int64))
+                offset += n * isize
+    return offset, out
+
