@@ -10,6 +10,7 @@ from typing import Any
 
 from .base import BRDF, Sample
 from .lambert import Lambert
+from .microfacet import Microfacet
 from .phong import BlinnPhong, Phong
 
 #: model name → class; models register here as they are added.
@@ -23,6 +24,7 @@ def register(cls: type[BRDF]) -> type[BRDF]:
 
 register(Phong)
 register(BlinnPhong)
+register(Microfacet)
 
 
 def from_spec(spec: dict[str, Any], *, where: str = "material") -> BRDF:

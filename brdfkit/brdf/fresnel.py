@@ -1,0 +1,233 @@
+"""Fresnel reflectance as objects, each a kernel ``F(ops, cos_theta)`` → RGB.
+
+Symbols: ``cos_theta`` is the cosine between the incident direction and the
+(micro)surface normal, in [0, 1] (light arrives from outside; values outside
+[0, 1] from rounding are clamped into it).  ``eta`` is the relative index of
+refraction inside/outside, ``k`` the extinction coefficient (the imaginary
+part of a complex index n + ik).  Every colour parameter is RGB (one number
+is repeated); the result is the unpolarised reflectance, RGB in [0, 1].
+
+The kernels are written once against :mod:`brdfkit.brdf.ops`, so numpy
+float64 and Dr.Jit (inside the Mitsuba plugin) share them.
+
+=============  =================================================================
+``Conductor``  exact for a complex index n + ik, in real arithmetic
+``Dielectric`` exact unpolarised dielectric; total internal reflection gives 1
+``Schlick``    Schlick's 1994 approximation F0 + (1 − F0)(1 − cosθ)^5
+``One``        F = 1 (a lossless mirror, for white-furnace tests)
+=============  =================================================================
+
+Specs are plain dicts, ``{"type": "conductor", "eta": [..], "k": [..]}``;
+:func:`fresnel_from_spec` builds an object from one and :meth:`Fresnel.to_spec`
+writes it back.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .base import check_rgb
+from .ops import NP
+
+
+class Fresnel:
+    """Base class: a kernel ``F(ops, cos_theta)``, a numpy wrapper, a spec round trip."""
+
+    #: The ``"type"`` under which :func:`fresnel_from_spec` knows this Fresnel.
+    type: ClassVar[str] = ""
+
+    def F(self, ops, cos_theta):
+        """Reflectance (RGB) for ``cos_theta`` in [0, 1] (clamped into it)."""
+        raise NotImplementedError
+
+    def eval(self, cos_theta) -> np.ndarray:
+        """numpy float64: reflectance, shape ``cos_theta.shape + (3,)``."""
+        c = np.asarray(cos_theta, dtype=np.float64)
+        with np.errstate(all="ignore"):
+            return np.broadcast_to(self.F(NP, c), c.shape + (3,)).copy()
+
+    def params(self) -> dict[str, Any]:
+        return {}
+
+    def to_spec(self) -> dict[str, Any]:
+        return {"type": self.type, **self.params()}
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
+        return f"{type(self).__name__}({args})"
+
+    def __eq__(self, other) -> bool:
+        return type(self) is type(other) and self.to_spec() == other.to_spec()
+
+    def __hash__(self):
+        return hash(repr(self))
+
+
+def _unit_cos(ops, cos_theta):
+    # The formulas assume light from outside; rounding may push a cosine just past [0, 1].
+    return ops.clip(cos_theta, 0.0, 1.0)
+
+
+class Conductor(Fresnel):
+    """Exact unpolarised Fresnel reflectance of a conductor with complex index ``eta + i·k``.
+
+    ``eta`` (real part, > 0) and ``k`` (extinction, ≥ 0) are RGB.  The formula
+    is the real-arithmetic form of the complex Fresnel equations (as in
+    Moeller's *Optics*, which Mitsuba's ``fresnel_conductor`` also follows):
+    with c = cosθ, s² = 1 − c², t = η² − k² − s², A = √(t² + 4η²k²) (= a² + b²)
+    and a = √((A + t)/2),
+
+        Rs = (A + c² − 2ac) / (A + c² + 2ac)
+        Rp = Rs · (A c² + s⁴ − 2ac s²) / (A c² + s⁴ + 2ac s²)
+        F  = (Rs + Rp) / 2.
+
+    Limits: F(0) = 1; F(1) = ((η−1)² + k²)/((η+1)² + k²).  With k = 0 it is the
+    exact dielectric (including total internal reflection for η < 1).  An
+    index-matched channel (η = 1, k = 0) reflects nothing, also at grazing
+    incidence, as :class:`Dielectric` with η = 1.
+    """
+
+    type = "conductor"
+
+    def __init__(self, eta, k):
+        self.eta = check_rgb("eta", eta, 0.0)
+        if any(e == 0.0 for e in self.eta):
+            raise ValueError(f"eta: expected one number or 3 numbers in (0, inf], got {eta!r}")
+        self.k = check_rgb("k", k, 0.0)
+        self._matched = tuple(float(e == 1.0 and kk == 0.0) for e, kk in zip(self.eta, self.k))
+
+    def params(self):
+        return {"eta": list(self.eta), "k": list(self.k)}
+
+    def F(self, ops, cos_theta):
+        c = ops.rgb(_unit_cos(ops, cos_theta))
+        eta, k = ops.color(self.eta), ops.color(self.k)
+        c2 = c * c
+        s2 = 1.0 - c2
+        t = eta * eta - k * k - s2
+        a2b2 = ops.sqrt(t * t + 4.0 * eta * eta * k * k)
+        a = ops.safe_sqrt(0.5 * (a2b2 + t))
+        two_ac = 2.0 * a * c
+        # The denominators vanish together only for η = 1, k = 0 at c = 0 (handled below).
+        den_s = a2b2 + c2 + two_ac
+        rs = (a2b2 + c2 - two_ac) / ops.where(den_s > 0, den_s, 1.0)
+        q1, q2 = a2b2 * c2 + s2 * s2, two_ac * s2
+        den_p = q1 + q2
+        rp = rs * (q1 - q2) / ops.where(den_p > 0, den_p, 1.0)
+        f = 0.5 * (rs + rp)
+        if any(self._matched):
+            # An index-matched channel has no interface at all: F = 0 everywhere.
+            f = f * (1.0 - ops.color(self._matched))
+        return f
+
+
+class Dielectric(Fresnel):
+    """Exact unpolarised Fresnel reflectance at a dielectric interface, relative index ``eta`` (> 0, RGB).
+
+    ``eta`` = n_inside / n_outside for light arriving from outside at cosθ; η < 1
+    (leaving a denser medium) shows total internal reflection, where F = 1.
+    With c = cosθ and cos θt = √(1 − (1 − c²)/η²):
+
+        rs = (c − η cosθt)/(c + η cosθt),  rp = (η c − cosθt)/(η c + cosθt),  F = (rs² + rp²)/2.
+
+    η = 1 gives F = 0 exactly (no interface), also at c = 0.
+    """
+
+    type = "dielectric"
+
+    def __init__(self, eta=1.5):
+        self.eta = check_rgb("eta", eta, 0.0)
+        if any(e == 0.0 for e in self.eta):
+            raise ValueError(f"eta: expected one number or 3 numbers in (0, inf], got {eta!r}")
+        self._matched = tuple(float(e == 1.0) for e in self.eta)
+
+    def params(self):
+        return {"eta": list(self.eta)}
+
+    def F(self, ops, cos_theta):
+        c = ops.rgb(_unit_cos(ops, cos_theta))
+        eta = ops.color(self.eta)
+        cos_t2 = 1.0 - (1.0 - c * c) / (eta * eta)
+        tir = cos_t2 <= 0.0
+        cos_t = ops.safe_sqrt(cos_t2)
+        den_s, den_p = c + eta * cos_t, eta * c + cos_t
+        # Both denominators vanish only at c = 0 with no transmitted ray: grazing, F = 1.
+        rs = (c - eta * cos_t) / ops.where(den_s > 0, den_s, 1.0)
+        rp = (eta * c - cos_t) / ops.where(den_p > 0, den_p, 1.0)
+        f = ops.where(tir | (den_s <= 0), 1.0, 0.5 * (rs * rs + rp * rp))
+        if any(self._matched):
+            f = f * (1.0 - ops.color(self._matched))
+        return f
+
+
+class Schlick(Fresnel):
+    """Schlick's approximation F = F0 + (1 − F0)(1 − cosθ)^5, ``f0`` RGB in [0, 1].
+
+    An approximation (labelled as such): exact at cosθ = 1 and 0, within a few
+    percent of :class:`Dielectric` for η ≈ 1.5 in between.  Stays in [F0, 1] for
+    any input, as cosθ is clamped to [0, 1].
+    """
+
+    type = "schlick"
+
+    def __init__(self, f0=0.04):
+        self.f0 = check_rgb("f0", f0, 0.0, 1.0)
+
+    def params(self):
+        return {"f0": list(self.f0)}
+
+    def F(self, ops, cos_theta):
+        c = _unit_cos(ops, cos_theta)
+        f0 = ops.color(self.f0)
+        return f0 + (1.0 - f0) * ops.rgb(ops.powr(1.0 - c, 5.0))
+
+
+class One(Fresnel):
+    """F = 1 for every angle: a lossless reflector (for white-furnace tests)."""
+
+    type = "one"
+
+    def F(self, ops, cos_theta):
+        return ops.color((1.0, 1.0, 1.0)) * ops.rgb(ops.full_like(cos_theta, 1.0))
+
+
+#: spec ``"type"`` → class.
+FRESNELS: dict[str, type[Fresnel]] = {cls.type: cls for cls in (Conductor, Dielectric, Schlick, One)}
+
+
+def fresnel_from_spec(spec: Any, *, where: str = "fresnel") -> Fresnel:
+    """A :class:`Fresnel` from an object (returned as is) or a spec dict ``{"type": ..., **params}``.
+
+    Errors are ``ValueError`` messages that start with ``where`` and name the
+    key, the value and what is allowed.
+    """
+    if isinstance(spec, Fresnel):
+        return spec
+    if not isinstance(spec, dict):
+        raise ValueError(f"{where}: expected a Fresnel object or a table with a 'type' key "
+                         f"(one of {', '.join(map(repr, FRESNELS))}), got {spec!r}")
+    name = spec.get("type")
+    if name not in FRESNELS:
+        raise ValueError(f"{where}.type: expected one of {', '.join(map(repr, FRESNELS))}, got {name!r}")
+    cls = FRESNELS[name]
+    params = {key: val for key, val in spec.items() if key != "type"}
+    import inspect
+
+    accepted = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+    unknown = sorted(set(params) - set(accepted))
+    if unknown:
+        raise ValueError(f"{where}.{unknown[0]}: unknown parameter for Fresnel {name!r}; "
+                         f"allowed: {', '.join(accepted) or 'none'}")
+    try:
+        return cls(**params)
+    except ValueError as err:
+        raise ValueError(f"{where}.{err}") from None
+    except TypeError:
+        missing = [p for p in accepted if p not in params]
+        raise ValueError(f"{where}: Fresnel {name!r} requires {', '.join(missing)}") from None
+
+
+__all__ = ["Fresnel", "Conductor", "Dielectric", "Schlick", "One", "FRESNELS", "fresnel_from_spec"]
