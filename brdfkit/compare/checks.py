@@ -14,7 +14,7 @@ from ..errors import UserError
 def _describe_bad(a: np.ndarray, bad: np.ndarray) -> str:
     idx = np.argwhere(bad)
     first = tuple(int(i) for i in idx[0])
-    return f"{int(bad.sum())} value(s), first at index {first} = {a[first]!r}"
+    return f"{int(bad.sum())} value(s), first at index {first} = {float(a[first]):.6g}"
 
 
 def check_image(name: str, image, *, allow_negative: bool = False, quantity: str = "radiance") -> np.ndarray:
