@@ -1,0 +1,85 @@
+"""The switches both renderers read (DESIGN.md principle 4: every effect is a switch).
+
+One :class:`Effects` value describes what a render simulates.  The local
+renderer honours every field; the Mitsuba scene builder
+(:mod:`brdfkit.render.mitsuba_scene`) honours those that have a meaning in a
+path tracer (``ambient``, ``area_lights``, ``specular``) and refuses the one
+it cannot simulate (``shadows=False``) with a clear error, so a comparison
+never pairs two renders that silently simulate different things.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from brdfkit.brdf import BRDF
+from brdfkit.errors import UserError
+
+SHADING_MODES = ("flat", "gouraud", "phong")
+LIGHTING_FORMS = ("physical", "classic")
+#: More than this many area-light samples per pixel sample buys nothing a higher spp would not.
+MAX_AREA_SAMPLES = 4096
+
+
+@dataclass(frozen=True)
+class Effects:
+    """What a render simulates.
+
+    - ``shading``: ``"flat"`` (face normal, lighting once per face), ``"gouraud"`` (lighting at
+      the vertices, interpolated) or ``"phong"`` (interpolated normal, lighting per pixel).
+      Spheres are always shaded analytically, per pixel.  Local renderer only.
+    - ``shadows``: trace shadow rays toward each light.
+    - ``ambient``: include ambient lights (a ``constant`` emitter in Mitsuba).
+    - ``specular``: keep the glossy lobe of each material (``False``: its diffuse part only).
+    - ``area_lights``: include area lights.
+    - ``area_samples``: stratified light samples per area light per pixel sample (local only;
+      Mitsuba's path tracer samples area lights its own way).
+    - ``form``: ``"physical"`` (inverse-square falloff, ambient = radiance × directional albedo)
+      or ``"classic"`` (the lecture's attenuation ``1/(a + b·d + c·d²)``, ambient ``ka·Ia``).
+      Local renderer only.
+    """
+
+    shading: str = "phong"
+    shadows: bool = True
+    ambient: bool = True
+    specular: bool = True
+    area_lights: bool = True
+    area_samples: int = 16
+    form: str = "physical"
+
+    def __post_init__(self):
+        if self.shading not in SHADING_MODES:
+            raise UserError(f"effects.shading: expected one of {', '.join(map(repr, SHADING_MODES))}, "
+                            f"got {self.shading!r}")
+        if self.form not in LIGHTING_FORMS:
+            raise UserError(f"effects.form: expected one of {', '.join(map(repr, LIGHTING_FORMS))}, "
+                            f"got {self.form!r}")
+        for name in ("shadows", "ambient", "specular", "area_lights"):
+            if not isinstance(getattr(self, name), bool):
+                raise UserError(f"effects.{name}: expected true or false, got {getattr(self, name)!r}")
+        n = self.area_samples
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_AREA_SAMPLES:
+            raise UserError(f"effects.area_samples: expected an integer in [1, {MAX_AREA_SAMPLES}], got {n!r}")
+
+    def with_(self, **changes) -> "Effects":
+        """A copy with some switches changed (validated again)."""
+        return replace(self, **changes)
+
+
+def diffuse_part(model: BRDF) -> BRDF:
+    """The model without its glossy lobe, for ``specular=False``.
+
+    A model with only a diffuse lobe is returned as is.  A model with a glossy lobe must offer
+    ``diffuse_part()`` (returning a BRDF); otherwise the switch cannot be honoured and a
+    :class:`UserError` names the model.
+    """
+    if "glossy" not in model.lobes:
+        return model
+    method = getattr(model, "diffuse_part", None)
+    if method is None:
+        raise UserError(f"effects.specular=false: model {model.model!r} has no diffuse-only form "
+                        "(it defines no diffuse_part())")
+    part = method()
+    if not isinstance(part, BRDF):
+        raise TypeError(f"{type(model).__name__}.diffuse_part() returned {part!r}, not a BRDF")
+    return part

@@ -1,0 +1,336 @@
+"""The local-illumination renderer: a Mitsuba integrator that lights each hit point analytically.
+
+Same pixels as the reference (DESIGN.md principle 2): it renders the very
+``mi.Scene`` that :func:`~brdfkit.render.mitsuba_scene.build_mitsuba_scene`
+builds, through Mitsuba's own film, sampler, camera rays and box filter; only
+``sample()`` differs from the path tracer.  That ``sample()``:
+
+1. finds the primary hit with ``scene.ray_intersect``;
+2. adds the radiance of a directly seen area light (or, for a missed ray, of the
+   ambient ``constant`` emitter) — as the path tracer does at depth 0;
+3. lights the hit with every light — point, spot and directional analytically
+   (:mod:`brdfkit.render.lights`), area lights with ``area_samples`` stratified
+   samples of Mitsuba's own emitter sampling, each with a ``ray_test`` shadow ray —
+   and multiplies by f·cosθ from the material's own ``_eval`` kernel (the brdfkit
+   model held by the shape's BSDF plugin, traced with :func:`~brdfkit.brdf.ops.drjit_ops`);
+4. adds the ambient term (see below).
+
+With shadows, Phong shading and only point, spot and directional lights, this is
+exactly the expectation of Mitsuba's ``path`` integrator at ``max_depth = 2``.
+
+Shading modes (meshes; spheres are always shaded analytically, per pixel):
+
+- ``phong``: Mitsuba's shading frame — the interpolated vertex normal — lighting per pixel;
+- ``gouraud``: a pre-pass lights every vertex (its normal, the view direction from the camera,
+  shadows from the vertex); pixels interpolate that colour (a mesh vertex attribute read with
+  ``eval_attribute_3``);
+- ``flat``: a pre-pass lights every face once, at its centroid with its face normal; pixels
+  take their face's colour (a mesh face attribute).
+
+Ambient light (physical form): ambient radiance × the material's directional albedo
+ρ(θv) = ∫ f cosθ dω over the hemisphere — what a constant environment would give a surface
+that nothing occludes (no ambient occlusion).  ρ is tabulated per material over cosθv
+(:mod:`brdfkit.render.ambient`).  Classic form: ``ka·Ia`` with the model's ``ka`` where it
+defines one, else the same ρ.
+
+Output: float32 ``(H, W, 3)`` linear radiance, and AOVs: ``mask`` (pixel coverage in [0, 1]),
+``normal`` (world-space shading normal used, averaged over the pixel's samples) and
+``depth`` (distance along the camera ray, world units; 0 where nothing was hit).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from brdfkit.brdf.ops import drjit_ops
+from brdfkit.scene.model import AmbientLight, AreaLight, Scene
+
+from .ambient import albedo_table
+from .effects import Effects
+from .lights import delta_light, incident
+from .mitsuba_scene import build_mitsuba_scene, light_id, shape_id
+
+AOV_NAMES = ("mask", "normal.x", "normal.y", "normal.z", "depth")
+#: A shading normal whose squared length is below this after interpolation has cancelled (or is
+#: NaN): the geometric normal is used instead, so no NaN reaches the BRDF.
+MIN_NORMAL_SQ = 0.25
+#: Vertex-attribute and face-attribute names the Gouraud and flat pre-passes write on each mesh.
+GOURAUD_ATTR = "vertex_brdfkit_gouraud"
+FLAT_ATTR = "face_brdfkit_flat"
+#: Seed of the fixed random offsets the pre-passes use for area-light strata (they have no sampler).
+PREPASS_SEED = 0x6272646B
+
+
+@dataclass
+class LocalRender:
+    """A local render: radiance and the AOVs a comparison needs."""
+
+    image: np.ndarray  # (H, W, 3) float32 linear radiance
+    mask: np.ndarray  # (H, W) float32 coverage
+    normal: np.ndarray  # (H, W, 3) float32 world-space normal
+    depth: np.ndarray  # (H, W) float32 ray distance
+    seconds: float  # wall time of the render call (kernel compilation included on a first call)
+
+
+@dataclass
+class _Material:
+    index: int
+    shape: object  # the Mitsuba shape
+    model: object  # the brdfkit BRDF held by its plugin
+    is_mesh: bool
+    albedo: object | None = None  # mi Float table of ρ(cosθv), RGB interleaved
+    ka: tuple | None = None
+
+
+def _strata(n: int) -> np.ndarray:
+    """``n`` stratum corners of a near-square grid on [0, 1)², shape (n, 2)."""
+    nx = max(d for d in range(1, int(np.sqrt(n)) + 1) if n % d == 0)
+    ny = n // nx
+    i = np.arange(n)
+    return np.stack([(i % nx) / nx, (i // nx) / ny], axis=1), np.array([1.0 / nx, 1.0 / ny])
+
+
+class LocalRenderer:
+    """Local illumination for one scene and one set of :class:`Effects`.
+
+    ``mi_scene`` may be passed to share an already built Mitsuba scene (it must have been built
+    from ``scene`` with the same ``specular`` and ``area_lights`` switches); otherwise it is built
+    here.  The Gouraud/flat pre-pass runs once, at construction.
+    """
+
+    def __init__(self, scene: Scene, *, effects: Effects | None = None, mi_scene=None):
+        self.ops = ops = drjit_ops()
+        self.mi, self.dr = ops.mi, ops.dr
+        self.scene = scene
+        self.effects = effects = effects or Effects()
+        self.mi_scene = mi_scene if mi_scene is not None else build_mitsuba_scene(
+            scene, integrator="brdfkit_local", spp=1, effects=effects)
+        self._collect()
+        self._integrator = _make_integrator(self)
+        if effects.shading in ("gouraud", "flat"):
+            self._prepass()
+
+    # --- what the scene holds ------------------------------------------------------------------
+    def _collect(self) -> None:
+        mi = self.mi
+        by_id = {s.id(): s for s in self.mi_scene.shapes()}
+        self.materials: list[_Material] = []
+        for i, shape in enumerate(self.scene.shapes):
+            s = by_id.get(shape_id(i))
+            model = getattr(s.bsdf(), "model", None) if s is not None else None
+            if model is None:
+                raise RuntimeError(f"shape {shape_id(i)}: not a brdfkit material in the Mitsuba scene")
+            self.materials.append(_Material(len(self.materials), s, model, s.is_mesh()))
+        self.delta = [delta_light(l) for l in self.scene.lights if not isinstance(l, (AreaLight, AmbientLight))]
+        self.area = []
+        if self.effects.area_lights:
+            for i, l in enumerate(self.scene.lights):
+                if isinstance(l, AreaLight):
+                    self.area.append(by_id[light_id(i)].emitter())
+        amb = [l for l in self.scene.lights if isinstance(l, AmbientLight)] if self.effects.ambient else []
+        self.ambient = tuple(float(sum(l.radiance[c] for l in amb)) for c in range(3)) if amb else None
+        if self.ambient is not None:
+            for m in self.materials:
+                ka = getattr(m.model, "ka", None)
+                if self.effects.form == "classic" and ka is not None:
+                    m.ka = tuple(float(x) for x in np.broadcast_to(np.asarray(ka, float), 3))
+                else:
+                    m.albedo = mi.Float(albedo_table(m.model).reshape(-1).astype(np.float32))
+        self.corners, self.cell = _strata(self.effects.area_samples)
+        cam = self.scene.camera
+        self.cam_origin = np.asarray(cam.origin, float)
+        fwd = np.asarray(cam.target, float) - self.cam_origin
+        self.cam_forward = fwd / np.linalg.norm(fwd)
+
+    # --- lighting at a set of points (shared by the per-pixel pass and the pre-passes) ----------
+    def _light_samples(self, it, offsets, active):
+        """``[(l, E)]``: unit world directions to the light samples and what multiplies f·cosθ there.
+
+        ``it`` is an interaction (``p``, ``n`` set) used to spawn shadow rays; ``offsets`` holds one
+        ``mi.Point2f`` per area light (the random shift of its stratified pattern).
+        """
+        mi, dr = self.mi, self.dr
+        scene, fx = self.mi_scene, self.effects
+        out = []
+        for dl in self.delta:
+            l, E, target = incident(dl, it.p, it.n, classic=fx.form == "classic", mi=mi, dr=dr)
+            if fx.shadows:
+                ray = it.spawn_ray(l) if target is None else it.spawn_ray_to(target)
+                E = dr.select(scene.ray_test(ray, active), 0.0, E)
+            out.append((l, E))
+        n = len(self.corners)
+        for emitter, off in zip(self.area, offsets):
+            for (cx, cy) in self.corners:
+                u = mi.Point2f(cx + off.x * self.cell[0], cy + off.y * self.cell[1])
+                ds, w = emitter.sample_direction(it, u, active)  # w = radiance / pdf (solid angle)
+                E = w * (1.0 / n)
+                if fx.shadows:
+                    E = dr.select(scene.ray_test(it.spawn_ray_to(ds.p), active & (ds.pdf > 0)), 0.0, E)
+                out.append((ds.d, dr.select(ds.pdf > 0, E, 0.0)))
+        return out
+
+    def _shade(self, mat: _Material, frame, wi, samples):
+        """Σ f(l, v)·cosθ·E over the light samples, plus the ambient term, for one material."""
+        mi, dr, ops = self.mi, self.dr, self.ops
+        model = mat.model if self.effects.specular else _diffuse(mat.model)
+        L = mi.Color3f(0.0)
+        for l, E in samples:
+            ll = frame.to_local(l)
+            f = model._eval(ops, ll, wi)
+            L += f * dr.maximum(ll.z, 0.0) * E
+        if self.ambient is not None:
+            amb = mi.Color3f(*self.ambient)
+            if mat.ka is not None:
+                L += mi.Color3f(*mat.ka) * amb
+            else:
+                L += _lookup(mat.albedo, wi.z, mi, dr) * dr.select(wi.z > 0, amb, 0.0)
+        return L
+
+    # --- Gouraud and flat pre-passes --------------------------------------------------------------
+    def _view_dirs(self, p):
+        mi = self.mi
+        if self.scene.camera.kind == "orthographic":
+            return -mi.Vector3f(*map(float, self.cam_forward))
+        return self.dr.normalize(mi.Point3f(*map(float, self.cam_origin)) - p)
+
+    def _light_points(self, mat: _Material, p, n):
+        """Lighting of material ``mat`` at points ``p`` with unit normals ``n`` (numpy → numpy (N, 3))."""
+        mi, dr = self.mi, self.dr
+        count = dr.width(p)
+        it = dr.zeros(mi.SurfaceInteraction3f, count)
+        it.p, it.n, it.t = p, n, mi.Float(0.0)
+        it.sh_frame = mi.Frame3f(n)
+        it.wi = it.sh_frame.to_local(self._view_dirs(p))
+        ok = dr.squared_norm(n) > MIN_NORMAL_SQ
+        rng = mi.PCG32(count, mi.UInt64(PREPASS_SEED + mat.index))
+        offsets = [mi.Point2f(rng.next_float32(), rng.next_float32()) for _ in self.area]
+        L = self._shade(mat, it.sh_frame, it.wi, self._light_samples(it, offsets, ok))
+        L = dr.select(ok, L, 0.0)
+        dr.eval(L)
+        return np.array(L, dtype=np.float32).reshape(-1, 3) if count else np.zeros((0, 3), np.float32)
+
+    def _prepass(self) -> None:
+        mi, dr = self.mi, self.dr
+        for mat in self.materials:
+            if not mat.is_mesh:
+                continue
+            mesh = mat.shape
+            if self.effects.shading == "gouraud":
+                idx = dr.arange(mi.UInt32, mesh.vertex_count())
+                L = self._light_points(mat, mesh.vertex_position(idx), dr.normalize(mesh.vertex_normal(idx)))
+                name = GOURAUD_ATTR
+            else:
+                idx = dr.arange(mi.UInt32, mesh.face_count())
+                fi = mesh.face_indices(idx)
+                c = (mesh.vertex_position(fi.x) + mesh.vertex_position(fi.y) + mesh.vertex_position(fi.z)) / 3.0
+                n = mesh.face_normal(idx)
+                n = dr.select(dr.squared_norm(n) > MIN_NORMAL_SQ, n, 0.0)  # degenerate face: never lit
+                L = self._light_points(mat, c, n)
+                name = FLAT_ATTR
+            if mesh.has_attribute(name):
+                mesh.remove_attribute(name)
+            mesh.add_attribute(name, 3, L.reshape(-1).tolist())
+
+    # --- the per-sample kernel ----------------------------------------------------------------------
+    def sample(self, scene, sampler, ray, active):
+        mi, dr = self.mi, self.dr
+        fx = self.effects
+        si = scene.ray_intersect(ray, active)
+        valid = active & si.is_valid()
+        L = mi.Color3f(0.0)
+        # What the path tracer adds at depth 0: a directly seen emitter, or the environment.
+        if self.area:
+            L += si.emitter(scene).eval(si, valid)
+        env = scene.environment()
+        if env is not None and fx.ambient:
+            L += dr.select(valid, 0.0, env.eval(si, active & ~valid))
+
+        # Shading frame: Mitsuba's (interpolated normal), unless interpolation cancelled it.
+        bad = ~(dr.squared_norm(si.sh_frame.n) > MIN_NORMAL_SQ)
+        geo = mi.Frame3f(si.n)
+        frame = mi.Frame3f(dr.select(bad, geo.s, si.sh_frame.s), dr.select(bad, geo.t, si.sh_frame.t),
+                           dr.select(bad, geo.n, si.sh_frame.n))
+        wi = dr.select(bad, geo.to_local(-ray.d), si.wi)
+        normal = frame.n
+
+        per_pixel = [m for m in self.materials if not (m.is_mesh and fx.shading != "phong")]
+        samples = None
+        if per_pixel:
+            offsets = [sampler.next_2d(valid) for _ in self.area]
+            samples = self._light_samples(si, offsets, valid)
+        for mat in self.materials:
+            hit = valid & (si.shape == mi.ShapePtr(mat.shape))
+            if mat.is_mesh and fx.shading == "gouraud":
+                L += dr.select(hit, mat.shape.eval_attribute_3(GOURAUD_ATTR, si, hit), 0.0)
+            elif mat.is_mesh and fx.shading == "flat":
+                L += dr.select(hit, mat.shape.eval_attribute_3(FLAT_ATTR, si, hit), 0.0)
+                normal = dr.select(hit, si.n, normal)
+            else:
+                L += dr.select(hit, self._shade(mat, frame, wi, samples), 0.0)
+        aovs = [dr.select(valid, 1.0, 0.0), dr.select(valid, normal.x, 0.0), dr.select(valid, normal.y, 0.0),
+                dr.select(valid, normal.z, 0.0), dr.select(valid, si.t, 0.0)]
+        return L, active, aovs
+
+    # --- public ---------------------------------------------------------------------------------------
+    def render(self, *, spp: int = 4, seed: int = 0) -> LocalRender:
+        """Render with ``spp`` samples per pixel (supersampling) and sampler ``seed``."""
+        from brdfkit.errors import UserError
+
+        if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
+            raise UserError(f"spp: expected an integer >= 1, got {spp!r}")
+        t0 = time.perf_counter()
+        img = self.mi.render(self.mi_scene, integrator=self._integrator, spp=spp, seed=int(seed))
+        arr = np.array(img, dtype=np.float32)
+        seconds = time.perf_counter() - t0
+        return LocalRender(image=np.ascontiguousarray(arr[..., :3]), mask=np.ascontiguousarray(arr[..., 3]),
+                           normal=np.ascontiguousarray(arr[..., 4:7]), depth=np.ascontiguousarray(arr[..., 7]),
+                           seconds=seconds)
+
+    @property
+    def integrator(self):
+        """The Mitsuba integrator object (for ``mi.render`` with this renderer's scene)."""
+        return self._integrator
+
+
+def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, seed: int = 0) -> LocalRender:
+    """Render ``scene`` with local illumination (see :class:`LocalRenderer`)."""
+    return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed)
+
+
+def _diffuse(model):
+    from .effects import diffuse_part
+
+    return diffuse_part(model)
+
+
+def _lookup(table, cos_v, mi, dr):
+    """Linear interpolation in an RGB table over cosθv ∈ [0, 1] (see :func:`albedo_table`)."""
+    k = dr.width(table) // 3
+    x = dr.clip(cos_v, 0.0, 1.0) * (k - 1)
+    i0 = mi.UInt32(dr.minimum(dr.floor(x), k - 2))
+    t = x - mi.Float(i0)
+    c0 = dr.gather(mi.Color3f, table, i0)
+    c1 = dr.gather(mi.Color3f, table, i0 + 1)
+    return c0 * (1.0 - t) + c1 * t
+
+
+def _make_integrator(renderer: LocalRenderer):
+    mi = renderer.mi
+
+    class BrdfkitLocalIntegrator(mi.SamplingIntegrator):
+        def __init__(self):
+            mi.SamplingIntegrator.__init__(self, mi.Properties())
+
+        def aov_names(self):
+            return list(AOV_NAMES)
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            return renderer.sample(scene, sampler, ray, active)
+
+        def to_string(self):
+            return f"BrdfkitLocalIntegrator[{renderer.effects}]"
+
+    return BrdfkitLocalIntegrator()

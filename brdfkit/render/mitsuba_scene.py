@@ -1,0 +1,263 @@
+"""A brdfkit :class:`~brdfkit.scene.model.Scene` as a Mitsuba 3 scene.
+
+Both renderers render the scene built here — the reference with Mitsuba's
+``path`` (or ``direct``) integrator, the local renderer with its own
+integrator (:mod:`brdfkit.render.local`) — so camera, film, sampler, pixel
+sample positions and the box reconstruction filter are shared by construction
+(DESIGN.md principle 2).
+
+Conversions, each done once here:
+
+- camera: ``perspective`` with ``fov`` along x (``fov_axis = "x"``) and
+  ``to_world = look_at(origin, target, up)``; ``orthographic`` with
+  ``to_world = look_at(…) · scale(s, s, 1)``, since Mitsuba's orthographic
+  camera sees x ∈ [-1, 1] in camera space and ``Camera.scale`` is half the
+  view's width;
+- film: ``hdrfilm``, RGB float32, **box** filter; sampler: ``independent``;
+- materials: :func:`brdfkit.brdf.mitsuba_plugin.to_mitsuba`;
+- shapes: sphere → Mitsuba ``sphere``; every other kind → an ``mi.Mesh`` built
+  from :func:`brdfkit.scene.meshes.triangulate` (world-space vertices, faces and
+  vertex normals; Mitsuba's angle-weighted normals where the mesh has none);
+- lights under Mitsuba's names and units: ``point`` (intensity, W/sr),
+  ``directional`` (irradiance, W/m²), ``spot`` (intensity, cutoff_angle,
+  beam_width in degrees), ``area`` on a ``rectangle`` or ``sphere`` (radiance,
+  W/(m²·sr)), ambient → ``constant`` (radiance).
+
+Shapes are named ``shape_<i>``, lights ``light_<i>`` (their index in the
+brdfkit scene), so the local renderer can find each one again.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from brdfkit.brdf import Lambert
+from brdfkit.brdf.mitsuba_plugin import to_mitsuba
+from brdfkit.errors import UserError
+from brdfkit.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, PointLight, Scene,
+                                 Shape, SpotLight)
+
+from .effects import Effects, diffuse_part
+
+INTEGRATORS = ("path", "direct", "brdfkit_local")
+#: Default samples per pixel of a Mitsuba render built here.
+DEFAULT_SPP = 16
+#: A look-at ``up`` closer than this (|cos|) to the view axis is replaced: look_at would be singular.
+PARALLEL_UP_COS = 0.999
+
+
+def shape_id(i: int) -> str:
+    return f"shape_{i}"
+
+
+def light_id(i: int) -> str:
+    return f"light_{i}"
+
+
+def _mi():
+    from brdfkit.backend import mitsuba
+
+    return mitsuba()
+
+
+def _rgb(value) -> dict:
+    return {"type": "rgb", "value": [float(x) for x in value]}
+
+
+def _safe_up(origin, target, up) -> list[float]:
+    """``up`` unless it is (nearly) parallel to the view axis, then a perpendicular axis."""
+    axis = np.asarray(target, float) - np.asarray(origin, float)
+    axis /= np.linalg.norm(axis)
+    up = np.asarray(up, float)
+    if abs(np.dot(axis, up / np.linalg.norm(up))) < PARALLEL_UP_COS:
+        return up.tolist()
+    other = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    return np.cross(axis, other).tolist()
+
+
+def camera_to_world(camera: Camera):
+    """The sensor's ``to_world`` (``mi.ScalarTransform4f``) for a brdfkit camera."""
+    mi = _mi()
+    T = mi.ScalarTransform4f
+    look = T().look_at(origin=list(map(float, camera.origin)), target=list(map(float, camera.target)),
+                       up=_safe_up(camera.origin, camera.target, camera.up))
+    if camera.kind == "perspective":
+        return look
+    if camera.kind == "orthographic":
+        s = float(camera.scale)
+        return look @ T().scale([s, s, 1.0])
+    raise UserError(f"camera.kind: expected 'perspective' or 'orthographic', got {camera.kind!r}")
+
+
+def sensor_dict(camera: Camera, *, spp: int, seed: int) -> dict:
+    """The Mitsuba sensor (camera, film with a box filter, sampler) for ``camera``."""
+    sensor: dict[str, Any] = {
+        "type": camera.kind,
+        "to_world": camera_to_world(camera),
+        "film": {
+            "type": "hdrfilm",
+            "width": int(camera.width),
+            "height": int(camera.height),
+            "pixel_format": "rgb",
+            "component_format": "float32",
+            # Same pixels (DESIGN.md 2): each sample lands in exactly one pixel, with weight 1.
+            "rfilter": {"type": "box"},
+        },
+        "sampler": {"type": "independent", "sample_count": int(spp), "seed": int(seed)},
+    }
+    if camera.kind == "perspective":
+        sensor["fov"] = float(camera.fov_deg)
+        sensor["fov_axis"] = "x"
+    return sensor
+
+
+def _material(shape: Shape, effects: Effects) -> dict:
+    model = shape.material if effects.specular else diffuse_part(shape.material)
+    return to_mitsuba(model)
+
+
+def _is_identity(m) -> bool:
+    return np.allclose(np.asarray(m, dtype=float), np.eye(4))
+
+
+def _sphere_dict(params: dict, to_world) -> dict:
+    center = [float(x) for x in params.get("center", (0.0, 0.0, 0.0))]
+    radius = float(params.get("radius", 1.0))
+    d: dict[str, Any] = {"type": "sphere"}
+    if _is_identity(to_world):
+        d["center"], d["radius"] = center, radius
+    else:
+        mi = _mi()
+        T = mi.ScalarTransform4f
+        d["to_world"] = T(np.asarray(to_world, dtype=float).tolist()) @ T().translate(center) @ T().scale(radius)
+    return d
+
+
+def mesh_arrays(shape: Shape) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """World-space ``(vertices (V, 3), faces (F, 3), unit vertex normals (V, 3))`` of a non-sphere shape."""
+    from brdfkit.scene.meshes import triangulate
+
+    mesh = triangulate(shape)
+    return mesh.vertices, mesh.faces, mesh.normals
+
+
+def mitsuba_mesh(name: str, verts: np.ndarray, faces: np.ndarray, normals: np.ndarray | None, bsdf=None):
+    """An ``mi.Mesh`` with vertex normals: the given ones, else Mitsuba's angle-weighted average."""
+    mi = _mi()
+    import drjit as dr
+
+    verts = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(faces).reshape(-1, 3)
+    if faces.size and (faces.min() < 0 or faces.max() >= len(verts)):
+        raise UserError(f"{name}: face indices must lie in [0, {len(verts) - 1}], "
+                        f"got [{faces.min()}, {faces.max()}]")
+    mesh = mi.Mesh(name, len(verts), len(faces), has_vertex_normals=True)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = dr.ravel(mi.Point3f(np.ascontiguousarray(verts.T, dtype=np.float32)))
+    params["faces"] = dr.ravel(mi.Vector3u(np.ascontiguousarray(faces.T, dtype=np.uint32)))
+    if normals is not None:
+        n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        if n.shape != verts.shape:
+            raise UserError(f"{name}: expected one normal per vertex ({len(verts)}), got {len(n)}")
+        params["vertex_normals"] = dr.ravel(mi.Vector3f(np.ascontiguousarray(n.T, dtype=np.float32)))
+    params.update()
+    if normals is None:
+        mesh.recompute_vertex_normals()
+    if bsdf is not None:
+        mesh.set_bsdf(bsdf)
+    return mesh
+
+
+def _shape_entry(i: int, shape: Shape, effects: Effects):
+    mi = _mi()
+    bsdf = _material(shape, effects)
+    if shape.kind == "sphere":
+        return {**_sphere_dict(shape.params, shape.to_world), "bsdf": bsdf}
+    verts, faces, normals = mesh_arrays(shape)
+    return mitsuba_mesh(shape_id(i), verts, faces, normals, bsdf=mi.load_dict(bsdf))
+
+
+def _light_entry(light, effects: Effects) -> dict | None:
+    """The Mitsuba entry of one light, or None when ``effects`` leaves it out."""
+    mi = _mi()
+    T = mi.ScalarTransform4f
+    if isinstance(light, PointLight):
+        return {"type": "point", "position": [float(x) for x in light.position], "intensity": _rgb(light.intensity)}
+    if isinstance(light, DirectionalLight):
+        return {"type": "directional", "direction": [float(x) for x in light.direction],
+                "irradiance": _rgb(light.irradiance)}
+    if isinstance(light, SpotLight):
+        pos, tgt = [float(x) for x in light.position], [float(x) for x in light.target]
+        return {"type": "spot", "to_world": T().look_at(origin=pos, target=tgt, up=_safe_up(pos, tgt, (0, 1, 0))),
+                "intensity": _rgb(light.intensity), "cutoff_angle": float(light.cutoff_angle_deg),
+                "beam_width": float(light.beam_width_deg)}
+    if isinstance(light, AreaLight):
+        if not effects.area_lights:
+            return None
+        # The emitter's own surface reflects nothing, locally and in Mitsuba.
+        black = to_mitsuba(Lambert(0.0))
+        emitter = {"type": "area", "radiance": _rgb(light.radiance)}
+        if light.shape == "rectangle":
+            return {"type": "rectangle", "to_world": T(np.asarray(light.to_world, dtype=float).tolist()),
+                    "emitter": emitter, "bsdf": black}
+        if light.shape == "sphere":
+            return {**_sphere_dict(light.params, light.to_world), "emitter": emitter, "bsdf": black}
+        raise UserError(f"area light shape: expected 'rectangle' or 'sphere', got {light.shape!r}")
+    if isinstance(light, AmbientLight):
+        return {"type": "constant", "radiance": _rgb(light.radiance)} if effects.ambient else None
+    raise TypeError(f"not a brdfkit light: {light!r}")
+
+
+def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "path",
+                       spp: int = DEFAULT_SPP, seed: int = 0, effects: Effects | None = None) -> dict:
+    """The ``mi.load_dict`` dictionary behind :func:`build_mitsuba_scene` (meshes as ``mi.Mesh`` objects)."""
+    effects = effects or Effects()
+    if not effects.shadows and integrator != "brdfkit_local":
+        raise UserError("effects.shadows=false: Mitsuba's path tracer always traces shadows; "
+                        "switch shadows off only for the local renderer")
+    if integrator not in INTEGRATORS:
+        raise UserError(f"integrator: expected one of {', '.join(map(repr, INTEGRATORS))}, got {integrator!r}")
+    if isinstance(max_depth, bool) or not isinstance(max_depth, int) or (max_depth < 1 and max_depth != -1):
+        raise UserError(f"max_depth: expected -1 (unbounded) or an integer >= 1, got {max_depth!r}")
+    if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
+        raise UserError(f"spp: expected an integer >= 1, got {spp!r}")
+    d: dict[str, Any] = {"type": "scene", "sensor": sensor_dict(scene.camera, spp=spp, seed=seed)}
+    if integrator == "path":
+        d["integrator"] = {"type": "path", "max_depth": int(max_depth)}
+    elif integrator == "direct":
+        d["integrator"] = {"type": "direct"}
+    for i, shape in enumerate(scene.shapes):
+        d[shape_id(i)] = _shape_entry(i, shape, effects)
+    for i, light in enumerate(scene.lights):
+        entry = _light_entry(light, effects)
+        if entry is not None:
+            d[light_id(i)] = entry
+    return d
+
+
+def build_mitsuba_scene(scene: Scene, *, max_depth: int = -1, integrator: str = "path",
+                        spp: int = DEFAULT_SPP, seed: int = 0, effects: Effects | None = None):
+    """Load ``scene`` into Mitsuba (``mi.Scene``), ready for ``mi.render(s, seed=seed, spp=spp)``.
+
+    ``max_depth`` is Mitsuba's path length (2 = direct light only, -1 = unbounded);
+    ``integrator`` is ``"path"``, ``"direct"`` (Mitsuba's own direct-lighting integrator,
+    ``max_depth`` ignored) or ``"brdfkit_local"`` (no integrator entry: the local renderer
+    passes its own). ``seed`` is stored in the sampler; pass it to ``mi.render`` as well,
+    which reseeds the sampler with its own ``seed`` argument.
+    """
+    mi = _mi()
+    return mi.load_dict(mitsuba_scene_dict(scene, max_depth=max_depth, integrator=integrator, spp=spp,
+                                           seed=seed, effects=effects))
+
+
+def render_mitsuba(mi_scene, *, spp: int, seed: int = 0, integrator=None) -> np.ndarray:
+    """Render a scene built here; float32 ``(H, W, C)`` (C = 3 for Mitsuba's own integrators)."""
+    mi = _mi()
+    img = mi.render(mi_scene, integrator=integrator, spp=int(spp), seed=int(seed))
+    return np.array(img, dtype=np.float32)
+
+
+__all__ = ["build_mitsuba_scene", "mitsuba_scene_dict", "sensor_dict", "camera_to_world", "mitsuba_mesh",
+           "mesh_arrays", "render_mitsuba", "shape_id", "light_id", "INTEGRATORS", "DEFAULT_SPP"]
