@@ -166,8 +166,8 @@ class Dielectric(Fresnel):
 class Schlick(Fresnel):
     """Schlick's approximation F = F0 + (1 − F0)(1 − cosθ)^5, ``f0`` RGB in [0, 1].
 
-    An approximation (labelled as such): exact at cosθ = 1 and 0, within a few
-    percent of :class:`Dielectric` for η ≈ 1.5 in between.  Stays in [F0, 1] for
+    An approximation (labelled as such): exact at cosθ = 1 and 0, within 0.036
+    (absolute, near grazing) of :class:`Dielectric` with η = 1.5 in between.  Stays in [F0, 1] for
     any input, as cosθ is clamped to [0, 1].
     """
 
