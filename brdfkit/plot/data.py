@@ -1,0 +1,309 @@
+"""The numbers behind every BRDF plot, computed with the models' own numpy ``eval``.
+
+Nothing here draws: each function samples a model on the directions one plot
+needs and returns plain float64 arrays, so the tests can check the data
+against ``model.eval`` directly and :mod:`brdfkit.plot.figures` only lays
+them out.
+
+Geometry (DESIGN.md conventions): local frame, normal +z; ``l`` toward the
+light, ``v`` toward the viewer.  Every plot that fixes one direction fixes
+the viewer ``v`` and varies ``l``, so the plotted lobe r(ω) = f(l=ω, v) is
+the integrand of the directional albedo (with ``cos=True``).  ``v`` lies in
+the x–z plane at the *signed* angle −θ_in from the normal, so the mirror
+direction of ``v`` sits at +θ_in.  For the physically based (reciprocal)
+models the roles of ``l`` and ``v`` can be swapped; the classic forms are
+what they are.
+
+Angles are degrees in the public arguments (``*_deg``) and radians inside.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..brdf import BRDF
+from ..brdf.base import check_scalar, to_world
+from ..brdf.ops import NP
+from ..errors import UserError
+
+#: The channels a curve or a lobe can show.
+CHANNELS: tuple[str, ...] = ("luminance", "R", "G", "B")
+
+#: Rec.709 luminance weights: the one definition, :meth:`NumpyOps.luminance`, applied to the basis colours.
+REC709_WEIGHTS: np.ndarray = np.array([NP.luminance(e) for e in np.eye(3)])
+
+#: Largest angle of ``v`` from the normal: at 90° the viewer lies in the surface and most models give 0/0.
+MAX_THETA_DEG: float = 89.5
+
+#: Default view angles of the albedo curve: every 5°, then 89° (just short of grazing, see MAX_THETA_DEG).
+ALBEDO_THETAS_DEG: np.ndarray = np.append(np.arange(0.0, 90.0, 5.0), 89.0)
+
+#: Gauss–Legendre nodes in cosθ for the quadrature albedo: exact for polynomial lobes up to degree 2·64−1.
+QUAD_N_MU: int = 64
+#: Uniform nodes in φ (periodic trapezoid rule, exact for trigonometric polynomials of degree < 128).
+QUAD_N_PHI: int = 128
+
+#: Irradiance of the lit sphere's directional light, W/m²: π makes a white Lambertian surface facing it radiance 1.
+SPHERE_IRRADIANCE: float = math.pi
+
+
+def check_range(name: str, value, lo: float, hi: float) -> float:
+    """A numeric plot option, as a :class:`UserError` naming it when out of range."""
+    try:
+        return check_scalar(name, value, lo, hi)
+    except ValueError as err:
+        raise UserError(str(err)) from None
+
+
+def as_models(models) -> list[BRDF]:
+    """One model or a non-empty sequence of models, checked."""
+    if isinstance(models, BRDF):
+        return [models]
+    if not isinstance(models, Sequence) or not models:
+        raise UserError(f"models: expected a BRDF or a non-empty list of BRDFs, got {models!r}")
+    for i, m in enumerate(models):
+        if not isinstance(m, BRDF):
+            raise UserError(f"models[{i}]: expected a brdfkit BRDF, got {type(m).__name__}")
+    return list(models)
+
+
+def check_channel(channel: str, *, name: str = "channel") -> str:
+    """The canonical spelling of a channel name (case-insensitive; 'Y'/'lum' mean luminance)."""
+    key = str(channel).strip().lower()
+    canon = {"luminance": "luminance", "lum": "luminance", "y": "luminance", "r": "R", "g": "G", "b": "B"}
+    if key not in canon:
+        raise UserError(f"{name}: expected one of {', '.join(CHANNELS)}, got {channel!r}")
+    return canon[key]
+
+
+def channel_values(rgb: np.ndarray, channel: str) -> np.ndarray:
+    """One channel of RGB values ``(..., 3)``: R, G, B, or Rec.709 luminance."""
+    channel = check_channel(channel)
+    rgb = np.asarray(rgb, dtype=np.float64)
+    if channel == "luminance":
+        return rgb @ REC709_WEIGHTS
+    return rgb[..., "RGB".index(channel)]
+
+
+def view_direction(theta_in_deg: float) -> np.ndarray:
+    """The fixed viewer ``v`` of the slice and lobe plots: signed angle −θ_in in the x–z plane."""
+    theta = math.radians(check_range("theta_in_deg", theta_in_deg, 0.0, MAX_THETA_DEG))
+    return np.array([-math.sin(theta), 0.0, math.cos(theta)])
+
+
+# --- polar in-plane slice -------------------------------------------------------------------------
+
+@dataclass
+class PolarSlice:
+    """f (or f·cosθ_l) along the plane of incidence.
+
+    ``theta`` are signed angles of ``l`` from the normal in radians, l = (sin θ, 0, cos θ);
+    ``values`` the chosen channel in 1/sr; ``v`` the fixed viewer.
+    """
+
+    theta: np.ndarray
+    values: np.ndarray
+    v: np.ndarray
+
+
+def polar_slice_data(model: BRDF, *, theta_in_deg: float = 45.0, cos: bool = False,
+                     channel: str = "luminance", n: int = 361) -> PolarSlice:
+    """Sample ``model`` on ``n`` directions l from −90° to +90° in the plane of ``v``."""
+    v = view_direction(theta_in_deg)
+    theta = np.linspace(-0.5 * math.pi, 0.5 * math.pi, int(n))
+    l = np.stack([np.sin(theta), np.zeros_like(theta), np.cos(theta)], axis=-1)
+    values = channel_values(model.eval(l=l, v=v), channel)
+    if cos:
+        values = values * np.maximum(np.cos(theta), 0.0)
+    return PolarSlice(theta=theta, values=values, v=v)
+
+
+# --- 3-D lobe -------------------------------------------------------------------------------------
+
+@dataclass
+class Lobe3D:
+    """The surface r(ω)·ω over the upper hemisphere of ``l`` directions.
+
+    ``theta``/``phi`` are the grid (radians, shape ``(n_theta, n_phi)``), ``omega`` the unit
+    directions ``(n_theta, n_phi, 3)``, ``radius`` the channel value (1/sr) there.
+    """
+
+    theta: np.ndarray
+    phi: np.ndarray
+    omega: np.ndarray
+    radius: np.ndarray
+    v: np.ndarray
+
+    def points(self, radius: np.ndarray | None = None) -> np.ndarray:
+        """The surface points r·ω, ``(n_theta, n_phi, 3)`` (with another radius, e.g. a log one)."""
+        r = self.radius if radius is None else radius
+        return self.omega * r[..., None]
+
+
+def lobe_3d_data(model: BRDF, *, theta_in_deg: float = 45.0, cos: bool = False,
+                 channel: str = "luminance", n_theta: int = 31, n_phi: int = 61) -> Lobe3D:
+    """Sample r(ω) = f(l=ω, v) (× cosθ_l with ``cos``) on a θ–φ grid of the upper hemisphere."""
+    v = view_direction(theta_in_deg)
+    theta, phi = np.meshgrid(np.linspace(0.0, 0.5 * math.pi, int(n_theta)),
+                             np.linspace(0.0, 2.0 * math.pi, int(n_phi)), indexing="ij")
+    omega = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
+    radius = channel_values(model.eval(l=omega, v=v), channel)
+    if cos:
+        radius = radius * np.maximum(omega[..., 2], 0.0)
+    return Lobe3D(theta=theta, phi=phi, omega=omega, radius=radius, v=v)
+
+
+# --- θh/θd slice ----------------------------------------------------------------------------------
+
+@dataclass
+class HalfDiffSlice:
+    """Burley's (2012) θh/θd image at a fixed φd.
+
+    ``values[i, j]`` is the channel of f at θd = ``theta_d_deg[i]``, θh = ``theta_h_deg[j]``
+    (pixel centres, degrees); ``l`` and ``v`` are the directions used, ``(n, n, 3)``.
+    """
+
+    theta_h_deg: np.ndarray
+    theta_d_deg: np.ndarray
+    phi_d_deg: float
+    values: np.ndarray
+    l: np.ndarray
+    v: np.ndarray
+
+
+def half_diff_directions(theta_h: np.ndarray, theta_d: np.ndarray, phi_d: float) -> tuple[np.ndarray, np.ndarray]:
+    """``l`` and ``v`` from half/difference angles (radians), with φh = 0.
+
+    The difference vector d = (sinθd cosφd, sinθd sinφd, cosθd) is given in the frame where the
+    half vector is the pole; rotating that frame by θh about y puts h at (sin θh, 0, cos θh).
+    ``l`` is d rotated, ``v`` its mirror image about h.
+    """
+    st_d, ct_d = np.sin(theta_d), np.cos(theta_d)
+    dx, dy, dz = st_d * math.cos(phi_d), st_d * math.sin(phi_d), ct_d
+    sh, ch = np.sin(theta_h), np.cos(theta_h)
+
+    def rot_y(x, y, z):
+        return np.stack(np.broadcast_arrays(x * ch + z * sh, y, -x * sh + z * ch), axis=-1)
+
+    return rot_y(dx, dy, dz), rot_y(-dx, -dy, dz)
+
+
+def half_diff_slice_data(model: BRDF, *, phi_d_deg: float = 90.0, channel: str = "luminance",
+                         n: int = 90) -> HalfDiffSlice:
+    """Sample ``model`` on an ``n`` × ``n`` grid of θh, θd in [0°, 90°] (pixel centres) at φd.
+
+    φd = 90° (the default, Burley's choice) keeps both directions above the horizon everywhere;
+    elsewhere f is 0 where ``l`` or ``v`` dips below it.
+    """
+    phi_d_deg = check_range("phi_d_deg", phi_d_deg, 0.0, 360.0)
+    centres = (np.arange(int(n)) + 0.5) * (90.0 / int(n))
+    th, td = np.meshgrid(np.radians(centres), np.radians(centres), indexing="xy")  # rows: θd, columns: θh
+    l, v = half_diff_directions(th, td, math.radians(phi_d_deg))
+    values = channel_values(model.eval(l=l, v=v), channel)
+    return HalfDiffSlice(theta_h_deg=centres, theta_d_deg=centres.copy(), phi_d_deg=phi_d_deg,
+                         values=values, l=l, v=v)
+
+
+# --- directional albedo ---------------------------------------------------------------------------
+
+ALBEDO_METHODS: tuple[str, ...] = ("model", "quadrature")
+
+
+def quadrature_albedo(model: BRDF, theta_v: float) -> np.ndarray:
+    """∫ f(l, v) cosθ_l dω_l (RGB) by Gauss–Legendre in cosθ_l × uniform φ; deterministic.
+
+    Accurate for smooth lobes; a lobe narrower than the node spacing (Phong exponent ≳ 10³,
+    α ≲ 0.05) needs the model's importance-sampled estimate instead.
+    """
+    mu, w_mu = np.polynomial.legendre.leggauss(QUAD_N_MU)
+    mu, w_mu = 0.5 * (mu + 1.0), 0.5 * w_mu  # map [-1, 1] → [0, 1]
+    phi = (np.arange(QUAD_N_PHI) + 0.5) * (2.0 * math.pi / QUAD_N_PHI)
+    m, p = np.meshgrid(mu, phi, indexing="ij")
+    s = np.sqrt(1.0 - m * m)
+    l = np.stack([s * np.cos(p), s * np.sin(p), m], axis=-1)
+    v = np.array([math.sin(theta_v), 0.0, math.cos(theta_v)])
+    f = model.eval(l=l, v=v)
+    weights = (w_mu[:, None] * (2.0 * math.pi / QUAD_N_PHI)) * m  # dω = dμ dφ, times cosθ_l = μ
+    return np.einsum("ij,ijc->c", weights, f)
+
+
+@dataclass
+class AlbedoCurve:
+    """Directional albedo (unitless, the chosen channel) against the view angle in degrees."""
+
+    theta_deg: np.ndarray
+    albedo: np.ndarray
+    method: str
+
+
+def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance",
+                      method: str = "model") -> AlbedoCurve:
+    """The directional albedo at each view angle.
+
+    ``method="model"`` uses ``model.directional_albedo`` (importance-sampled Monte Carlo, or the
+    model's closed form where it has one); ``"quadrature"`` uses :func:`quadrature_albedo`.
+    """
+    if method not in ALBEDO_METHODS:
+        raise UserError(f"method: expected one of {', '.join(ALBEDO_METHODS)}, got {method!r}")
+    thetas = ALBEDO_THETAS_DEG if theta_deg is None else np.asarray(theta_deg, dtype=np.float64).reshape(-1)
+    for t in thetas:
+        check_range("theta_deg", t, 0.0, MAX_THETA_DEG)
+    estimate = model.directional_albedo if method == "model" else (lambda t: quadrature_albedo(model, t))
+    rgb = np.array([np.asarray(estimate(math.radians(t)), dtype=np.float64) for t in thetas])
+    return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel), method=method)
+
+
+# --- lit sphere -----------------------------------------------------------------------------------
+
+@dataclass
+class LitSphere:
+    """A sphere seen from +z (orthographic), lit by one directional light.
+
+    ``radiance`` is linear RGB in W/(m²·sr), float32 ``(size, size, 3)``, 0 off the sphere;
+    ``mask`` marks the pixels on it; ``light`` is the world direction toward the light.
+    """
+
+    radiance: np.ndarray
+    mask: np.ndarray
+    light: np.ndarray
+
+
+def light_direction(theta_deg: float, phi_deg: float) -> np.ndarray:
+    """World direction toward the light: ``theta_deg`` from the view axis +z, ``phi_deg`` in the
+    image plane counter-clockwise from +x (image right; 90° is up)."""
+    t = math.radians(check_range("light_theta_deg", theta_deg, 0.0, 180.0))
+    p = math.radians(check_range("light_phi_deg", phi_deg, -360.0, 360.0))
+    return np.array([math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t)])
+
+
+def lit_sphere_data(model: BRDF, *, light_theta_deg: float = 45.0, light_phi_deg: float = 135.0,
+                    size: int = 128) -> LitSphere:
+    """Radiance L = f(l, v)·E·max(n·l, 0) of each visible point of a unit sphere.
+
+    Camera: orthographic along −z (so v = +z in the world); light: directional with irradiance
+    :data:`SPHERE_IRRADIANCE` from :func:`light_direction`.  Each pixel centre's normal n gives a
+    shading frame (pbrt's/Duff's basis via :func:`brdfkit.brdf.base.to_world`); the models are
+    isotropic, so the tangent's orientation does not matter.
+    """
+    size = int(check_range("size", size, 2, 4096))
+    c = (np.arange(size) + 0.5) * (2.0 / size) - 1.0
+    x, y = np.meshgrid(c, -c, indexing="xy")  # image rows run top (+y) to bottom
+    r2 = x * x + y * y
+    mask = r2 < 1.0
+    n = np.stack([x, y, np.sqrt(np.maximum(1.0 - r2, 0.0))], axis=-1)[mask]
+    light = light_direction(light_theta_deg, light_phi_deg)
+    view = np.array([0.0, 0.0, 1.0])
+    s = to_world(NP, n, np.array([1.0, 0.0, 0.0]))
+    t = to_world(NP, n, np.array([0.0, 1.0, 0.0]))
+
+    def local(d):
+        return np.stack([s @ d, t @ d, n @ d], axis=-1)
+
+    cos_l = np.maximum(n @ light, 0.0)
+    radiance = np.zeros((size, size, 3))
+    radiance[mask] = model.eval(l=local(light), v=local(view)) * (SPHERE_IRRADIANCE * cos_l)[:, None]
+    return LitSphere(radiance=radiance.astype(np.float32), mask=mask, light=light)
