@@ -43,6 +43,7 @@ class DeltaLight:
     cutoff: float = math.pi
     beam: float = math.pi
     attenuation: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    target: tuple[float, float, float] = (0.0, 0.0, 0.0)  # spot: the point it aims at
 
 
 def _unit(v) -> tuple[float, float, float]:
@@ -72,10 +73,17 @@ def delta_light(light) -> DeltaLight:
         axis = _unit(np.asarray(light.target, float) - np.asarray(light.position, float))
         return DeltaLight("spot", tuple(map(float, light.intensity)), tuple(map(float, light.position)), axis,
                           cos_cutoff=math.cos(cutoff), cos_beam=math.cos(beam), cutoff=cutoff, beam=beam,
-                          attenuation=_attenuation(light))
+                          attenuation=_attenuation(light), target=tuple(map(float, light.target)))
     if isinstance(light, DirectionalLight):
         return DeltaLight("directional", tuple(map(float, light.irradiance)), axis=_unit(light.direction))
     raise TypeError(f"not a point, spot or directional light: {light!r}")
+
+
+def _look_at(dl: DeltaLight):
+    """The spot's ``to_world`` as :mod:`brdfkit.render.mitsuba_scene` gives it to Mitsuba."""
+    from .mitsuba_scene import spot_to_world
+
+    return spot_to_world(dl.position, dl.target)
 
 
 def spot_falloff(dl: DeltaLight, cos_theta, dr):
@@ -107,5 +115,8 @@ def incident(dl: DeltaLight, p, n, *, classic: bool, mi, dr):
     else:
         E = color / (dist_c * dist_c)
     if dl.kind == "spot":
-        E = E * spot_falloff(dl, dr.dot(-l, mi.Vector3f(*dl.axis)), dr)
+        # The cosine to the axis the way Mitsuba's emitter computes it (-l in the light's frame, z),
+        # so both renderers round alike where acos is ill-conditioned (near the axis).
+        to_light = mi.Transform4f(_look_at(dl).inverse().matrix)
+        E = E * spot_falloff(dl, dr.normalize(to_light @ -l).z, dr)
     return l, E, pos

@@ -91,6 +91,13 @@ def camera_to_world(camera: Camera):
     raise UserError(f"camera.kind: expected 'perspective' or 'orthographic', got {camera.kind!r}")
 
 
+def spot_to_world(position, target):
+    """A spot light's ``to_world``: +z along ``target − position`` (its roll is irrelevant)."""
+    mi = _mi()
+    pos, tgt = [float(x) for x in position], [float(x) for x in target]
+    return mi.ScalarTransform4f().look_at(origin=pos, target=tgt, up=_safe_up(pos, tgt, (0.0, 1.0, 0.0)))
+
+
 def sensor_dict(camera: Camera, *, spp: int, seed: int) -> dict:
     """The Mitsuba sensor (camera, film with a box filter, sampler) for ``camera``."""
     sensor: dict[str, Any] = {
@@ -189,8 +196,7 @@ def _light_entry(light, effects: Effects) -> dict | None:
         return {"type": "directional", "direction": [float(x) for x in light.direction],
                 "irradiance": _rgb(light.irradiance)}
     if isinstance(light, SpotLight):
-        pos, tgt = [float(x) for x in light.position], [float(x) for x in light.target]
-        return {"type": "spot", "to_world": T().look_at(origin=pos, target=tgt, up=_safe_up(pos, tgt, (0, 1, 0))),
+        return {"type": "spot", "to_world": spot_to_world(light.position, light.target),
                 "intensity": _rgb(light.intensity), "cutoff_angle": float(light.cutoff_angle_deg),
                 "beam_width": float(light.beam_width_deg)}
     if isinstance(light, AreaLight):
