@@ -143,7 +143,9 @@ def noise_floor(reference_a: np.ndarray, reference_b: np.ndarray, *, metrics: It
     metrics see 2σ²; between a reference and a *noise-free* test (the local renderer) they see
     bias² + σ². The floor is therefore conservative (up to 2× in MSE, √2× in RMSE) for a
     deterministic test, and exact for a test with the reference's own noise (a Mitsuba render at
-    the same spp).
+    the same spp). SSIM is the extreme case: on smooth images two noisy references share
+    little structure, so a noise-free test with a pure gain error can sit above the SSIM floor
+    while every error metric flags it; read SSIM's verdict together with the others.
     """
     a, b = check_pair(reference_a, reference_b)
     if np.array_equal(a, b):
