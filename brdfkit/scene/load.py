@@ -116,7 +116,12 @@ class _Loader:
         lb, rb = "(" if lo_open else "[", ")" if hi_open else "]"
         ok = _is_num(x) and math.isfinite(x) and (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
         if not ok:
-            rng = "a finite number" if (lo, hi) == (-math.inf, math.inf) else f"a number in {lb}{lo:g}, {hi:g}{rb}"
+            if (lo, hi) == (-math.inf, math.inf):
+                rng = "a finite number"
+            elif hi == math.inf:
+                rng = f"a number {'>' if lo_open else '≥'} {lo:g}"
+            else:
+                rng = f"a number in {lb}{lo:g}, {hi:g}{rb}"
             raise self.err(where, f"expected {rng}, got {_show(x)}")
         return float(x)
 
