@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from brdfkit.brdf import BRDF
+from brdfkit.brdf import BRDF, from_spec
 from brdfkit.errors import UserError
 
 SHADING_MODES = ("flat", "gouraud", "phong")
@@ -69,17 +69,21 @@ class Effects:
 def diffuse_part(model: BRDF) -> BRDF:
     """The model without its glossy lobe, for ``specular=False``.
 
-    A model with only a diffuse lobe is returned as is.  A model with a glossy lobe must offer
-    ``diffuse_part()`` (returning a BRDF); otherwise the switch cannot be honoured and a
-    :class:`UserError` names the model.
+    A model with only a diffuse lobe is returned as is; a model that defines
+    ``diffuse_part()`` gives its own answer; a model whose glossy lobe is weighted by a ``ks``
+    parameter (Phong, Blinn-Phong) is rebuilt with ``ks = 0``.  Otherwise the switch cannot be
+    honoured and a :class:`UserError` names the model.
     """
     if "glossy" not in model.lobes:
         return model
     method = getattr(model, "diffuse_part", None)
-    if method is None:
-        raise UserError(f"effects.specular=false: model {model.model!r} has no diffuse-only form "
-                        "(it defines no diffuse_part())")
-    part = method()
-    if not isinstance(part, BRDF):
-        raise TypeError(f"{type(model).__name__}.diffuse_part() returned {part!r}, not a BRDF")
-    return part
+    if method is not None:
+        part = method()
+        if not isinstance(part, BRDF):
+            raise TypeError(f"{type(model).__name__}.diffuse_part() returned {part!r}, not a BRDF")
+        return part
+    spec = model.to_spec()
+    if "ks" in spec:
+        return from_spec({**spec, "ks": 0.0}, where="effects.specular=false")
+    raise UserError(f"effects.specular=false: model {model.model!r} has no diffuse-only form "
+                    "(it has no ks parameter and defines no diffuse_part())")

@@ -31,7 +31,7 @@ Ambient light (physical form): ambient radiance × the material's directional al
 ρ(θv) = ∫ f cosθ dω over the hemisphere — what a constant environment would give a surface
 that nothing occludes (no ambient occlusion).  ρ is tabulated per material over cosθv
 (:mod:`brdfkit.render.ambient`).  Classic form: ``ka·Ia`` with the model's ``ka`` where it
-defines one, else the same ρ.
+defines one, else its ``kd`` (the classroom convention ka = kd), else the same ρ.
 
 Output: float32 ``(H, W, 3)`` linear radiance, and AOVs: ``mask`` (pixel coverage in [0, 1]),
 ``normal`` (world-space shading normal used, averaged over the pixel's samples) and
@@ -134,7 +134,8 @@ class LocalRenderer:
         self.ambient = tuple(float(sum(l.radiance[c] for l in amb)) for c in range(3)) if amb else None
         if self.ambient is not None:
             for m in self.materials:
-                ka = getattr(m.model, "ka", None)
+                # The lecture's ka; where a model has none, the usual classroom choice ka = kd.
+                ka = getattr(m.model, "ka", getattr(m.model, "kd", None))
                 if self.effects.form == "classic" and ka is not None:
                     m.ka = tuple(float(x) for x in np.broadcast_to(np.asarray(ka, float), 3))
                 else:
