@@ -1,0 +1,143 @@
+"""``brdfkit compare`` end to end on small EXRs written in a temporary directory."""
+
+import json
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from brdfkit.cli import main
+from brdfkit.compare import METRICS, DISPLAY_TRANSFORM_TEXT
+
+H, W = 24, 32
+SIGMA = 0.01
+
+
+def _strict_json(text):
+    """Parse JSON refusing NaN/Infinity, which are not JSON."""
+    def no_constants(name):
+        raise ValueError(f"non-standard JSON constant {name}")
+    return json.loads(text, parse_constant=no_constants)
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    from brdfkit.io import write_exr
+
+    d = tmp_path_factory.mktemp("cmp")
+    rng = np.random.default_rng(5)
+    y, x = np.mgrid[0:H, 0:W] / W
+    truth = 0.3 + 0.5 * x[..., None] * np.array([1.0, 0.8, 0.6]) + 0.05 * np.cos(8 * y)[..., None]
+    paths = {name: d / f"{name}.exr" for name in ("ref", "ref_b", "var", "test", "small", "nan", "gray", "rgba")}
+    write_exr(paths["ref"], truth + rng.normal(size=truth.shape) * SIGMA)
+    write_exr(paths["ref_b"], truth + rng.normal(size=truth.shape) * SIGMA)
+    write_exr(paths["var"], np.full(truth.shape, SIGMA ** 2))
+    test = truth.copy()
+    test[:, W // 2:] *= 1.25
+    write_exr(paths["test"], test)
+    write_exr(paths["small"], truth[: H // 2])
+    with_nan = truth.copy()
+    with_nan[2, 3, 0] = np.nan
+    write_exr(paths["nan"], with_nan)
+    write_exr(paths["gray"], truth[..., :1])
+    write_exr(paths["rgba"], np.concatenate([test, np.ones((H, W, 1))], axis=2))
+    paths["not_exr"] = d / "not.exr"
+    paths["not_exr"].write_text("this is not an image\n")
+    paths["dir"] = d
+    return {k: str(v) for k, v in paths.items()}
+
+
+def test_table_output(files, capsys):
+    assert main(["compare", files["ref"], files["test"]]) == 0
+    out = capsys.readouterr().out
+    for spec in METRICS.values():
+        assert spec.label in out
+    assert DISPLAY_TRANSFORM_TEXT in out
+
+
+def test_json_with_floor_and_variance(files, capsys):
+    rc = main(["compare", files["ref"], files["test"], "--json", "--floor-reference", files["ref_b"],
+               "--variance", files["var"]])
+    assert rc == 0
+    data = _strict_json(capsys.readouterr().out)
+    assert set(data["metrics"]) == set(METRICS)
+    assert data["width"] == W and data["height"] == H and data["display_transform"] == DISPLAY_TRANSFORM_TEXT
+    for row in data["metrics"].values():
+        assert {"value", "floor", "below_noise", "label", "unit", "higher_is_better"} <= set(row)
+    # the right half is 25 % too bright: far above the noise for the error metrics
+    for name in ("flip_ldr", "rmse", "delta_e2000"):
+        assert data["metrics"][name]["below_noise"] is False
+    z = data["z_test"]
+    assert z["correction"] == "bonferroni" and z["alpha"] == 0.01
+    # the brightened half differs by 10–20σ: marked; the other half is noise: (almost) never marked
+    assert z["significant_fraction"] == pytest.approx(0.5, abs=0.01)
+
+
+def test_out_dir_maps(files, tmp_path, capsys):
+    import matplotlib.image
+
+    from brdfkit.io import read_exr
+
+    out = tmp_path / "maps"
+    assert main(["compare", files["ref"], files["test"], "--out-dir", str(out), "--variance", files["var"],
+                 "--json"]) == 0
+    printed = _strict_json(capsys.readouterr().out)
+    expected = {"reference.png", "test.png", "flip_ldr.png", "flip_ldr.exr", "flip_hdr.png", "flip_hdr.exr",
+                "delta_e2000.png", "delta_e2000.exr", "difference.png", "difference.exr", "significant.png"}
+    assert set(printed["maps"]) == expected
+    assert {p.name for p in out.iterdir()} == expected | {"metrics.json"}  # no temporary files left
+    assert _strict_json((out / "metrics.json").read_text()) == printed
+    for name in expected:
+        if name.endswith(".png"):
+            assert matplotlib.image.imread(out / name).shape[:2] == (H, W), name
+    diff = read_exr(out / "difference.exr")
+    np.testing.assert_allclose(diff, read_exr(files["test"]) - read_exr(files["ref"]), atol=1e-6)
+    flip_map = read_exr(out / "flip_ldr.exr")[..., 0]
+    assert flip_map.mean() == pytest.approx(printed["metrics"]["flip_ldr"]["value"], rel=1e-5)
+
+
+def test_identical_images_json_is_strict(files, capsys):
+    assert main(["compare", files["ref"], files["ref"], "--json", "--metrics", "psnr,ssim"]) == 0
+    data = _strict_json(capsys.readouterr().out)
+    assert list(data["metrics"]) == ["psnr", "ssim"]
+    assert data["metrics"]["psnr"]["value"] == "inf"
+    assert data["metrics"]["ssim"]["value"] == pytest.approx(1.0)
+
+
+def test_rgba_drops_alpha(files, capsys):
+    assert main(["compare", files["ref"], files["rgba"], "--json", "--metrics", "rmse"]) == 0
+    rgba = _strict_json(capsys.readouterr().out)["metrics"]["rmse"]["value"]
+    assert main(["compare", files["ref"], files["test"], "--json", "--metrics", "rmse"]) == 0
+    assert rgba == pytest.approx(_strict_json(capsys.readouterr().out)["metrics"]["rmse"]["value"])
+
+
+@pytest.mark.parametrize("args,message", [
+    (["{ref}", "{dir}/missing.exr"], "missing.exr: no such file"),
+    (["{ref}", "{not_exr}"], "not.exr: not a readable OpenEXR image"),
+    (["{ref}", "{small}"], "does not match the reference"),
+    (["{ref}", "{nan}"], r"nan.exr: contains NaN or Inf"),
+    (["{ref}", "{gray}"], "gray.exr: the test has 1 channel"),
+    (["{ref}", "{test}", "--metrics", "ssim,lpips"], "unknown metric 'lpips'"),
+    (["{ref}", "{test}", "--exposure", "inf"], "--exposure"),
+    (["{ref}", "{test}", "--variance", "{small}"], "small.exr: shape"),
+    (["{ref}", "{test}", "--floor-reference", "{ref}"], "identical"),
+    (["{ref}", "{test}", "--variance", "{var}", "--alpha", "2"], "alpha=2"),
+    (["{ref}", "{test}", "--out-dir", "{ref}"], "exists and is not a directory"),
+])
+def test_user_errors_exit_2_with_one_line(files, capsys, tmp_path, args, message):
+    argv = ["compare"] + [a.format(**files) for a in args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("brdfkit compare: error: ") and err.count("\n") == 1, err
+    assert re.search(message, err), err
+
+
+def test_no_traceback_from_the_real_command(files, tmp_path):
+    out = tmp_path / "never"
+    proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "compare", files["ref"], files["not_exr"],
+                           "--out-dir", str(out)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+    assert not out.exists()  # nothing written when the input is bad
