@@ -213,10 +213,13 @@ class BlinnPhong(_LobeModel):
       it is lower (checked from θ_v = 0 to 89.9°), so kd + ks ≤ 1 conserves energy.
     - "approx": the popular (n+8)/(8π).  Measured against the exact factor
       (ratio (n+8)(2^(−n/2)+n)/((n+2)(n+4)), which is also the albedo overshoot at
-      normal incidence for ks = 1): 1 at n = 0, +2.4 % at n = 1, +6.3 % at n = 4,
-      **+7.52 % at most, at n ≈ 8.76**, +7.4 % at n = 10, +5.6 % at n = 30,
-      +1.9 % at n = 100, +0.2 % at n = 1000 (→ 2/n).  So ks = 1 reflects up to
-      1.075 of the incident power: not energy conserving, ``physically_based`` is False.
+      normal incidence for ks = 1): exact at n = 0, +2.43 % at n = 1, +4.17 % at n = 2,
+      +6.25 % at n = 4, **+7.52 % at most, at n ≈ 8.76**, +7.48 % at n = 10,
+      +6.07 % at n = 20, +4.78 % at n = 30, +3.28 % at n = 50, +1.81 % at n = 100,
+      +0.20 % at n = 1000 (→ 2/n).  So ks = 1 reflects up to 1.0752 of the incident
+      power (albedo at normal incidence, the largest over θ_v): not energy conserving,
+      ``physically_based`` is False.  ``tests/brdf/test_blinn_phong.py`` measures these
+      figures by quadrature of ``eval``.
     - "classic": kd·(n·l) + ks·(n·h)^n per unit incident light, f = kd + ks·(n·h)^n/(n·l).
     """
 

@@ -243,7 +243,8 @@ def test_normalized_is_reciprocal_nonnegative_and_finite(a, kd, ks, n):
     assert np.all(np.isfinite(f)) and np.all(f >= 0)
     np.testing.assert_allclose(f, g, rtol=1e-12, atol=1e-300)
     p = m.pdf(l=l, v=v)
-    assert np.isfinite(p) and p >= 0 and (p > 0 or kd == 0 or min(l[2], v[2]) <= 0)
+    # The sampler covers f's support: wherever f > 0 the pdf is > 0 (both may underflow together).
+    assert np.isfinite(p) and p >= 0 and (p > 0 or not np.any(f > 0))
 
 
 @settings(max_examples=100, deadline=None)
