@@ -51,7 +51,8 @@ def display(radiance: np.ndarray, *, exposure: float = 0.0) -> np.ndarray:
     ----------
     radiance
         Linear RGB radiance, W/(m²·sr) (or any consistent linear scale), shape ``(..., 3)``,
-        non-negative and finite (callers validate; see :mod:`brdfkit.compare.checks`).
+        finite (NaN/Inf raise :class:`UserError`); negative values display as 0 — the metrics
+        reject them earlier (:mod:`brdfkit.compare.checks`).
     exposure
         Exposure in stops; the radiance is multiplied by ``2**exposure`` before clipping.
 
@@ -63,7 +64,12 @@ def display(radiance: np.ndarray, *, exposure: float = 0.0) -> np.ndarray:
     import colour
 
     e = check_exposure(exposure)
-    scaled = np.clip(np.asarray(radiance, dtype=np.float64) * (2.0 ** e), 0.0, 1.0)
+    lin = np.asarray(radiance, dtype=np.float64)
+    if lin.ndim < 1 or lin.shape[-1] != 3:
+        raise UserError(f"radiance: expected shape (..., 3) linear RGB, got shape {lin.shape}")
+    if not np.isfinite(lin).all():
+        raise UserError("radiance: contains NaN or Inf; the display transform needs finite radiance")
+    scaled = np.clip(lin * (2.0 ** e), 0.0, 1.0)
     encoded = colour.cctf_encoding(scaled, function="sRGB")
     # The OETF maps [0, 1] onto [0, 1]; clip again only to absorb float rounding at the ends.
     return np.clip(encoded, 0.0, 1.0).astype(np.float32)

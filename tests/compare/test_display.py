@@ -60,3 +60,11 @@ def test_colormap_range_nan_and_errors():
 def test_text_states_the_transform():
     for word in ("2^exposure", "[0, 1]", "sRGB OETF", "colour-science"):
         assert word in DISPLAY_TRANSFORM_TEXT
+
+
+def test_display_refuses_non_finite_and_non_rgb():
+    with pytest.raises(UserError, match="radiance: contains NaN or Inf"):
+        display(np.array([[[0.1, np.nan, 0.2]]]))
+    with pytest.raises(UserError, match=r"radiance: expected shape \(\.\.\., 3\)"):
+        display(np.zeros((2, 2, 4)))
+    assert display(np.array([[[-1.0, 0.0, 1.0]]])).tolist() == [[[0.0, 0.0, 1.0]]]
