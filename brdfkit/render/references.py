@@ -66,13 +66,20 @@ IMAGE_HALF = True
 VARIANCE_HALF = False
 #: Significant digits of the BRDF values hashed into the fingerprint: well above float64 libm noise.
 FINGERPRINT_DIGITS = 9
+#: Significant digits of the numbers in the converted Mitsuba scene that are hashed (float32 holds ~7).
+CONVERSION_DIGITS = 6
+#: Decimals to which mesh vertex data (world units, scenes are of unit scale) is rounded before hashing.
+MESH_DECIMALS = 5
+#: The effect switches that change a Mitsuba render (shadows are always on in a path tracer;
+#: shading, area_samples and form concern the local renderer only).
+MITSUBA_EFFECTS = ("ambient", "specular", "area_lights")
 #: The estimator, as the sidecar states it.
 ESTIMATOR = ("per-pixel RGB moments over all spp samples (box filter); variance of the mean = "
              "(E[x^2] - E[x]^2) / (spp - 1), clamped at 0 against float32 round-off; "
              "passes combined weighted by samples; pass k uses Mitsuba seed seed*passes + k")
 
-_FIELDS_THAT_MUST_MATCH = ("format", "scene_hash", "brdf_fingerprint", "spp", "max_depth", "seed",
-                           "passes", "mitsuba")
+_FIELDS_THAT_MUST_MATCH = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects",
+                           "spp", "max_depth", "seed", "passes", "mitsuba")
 
 
 @dataclass
@@ -152,14 +159,30 @@ def _validate(spp, max_depth, seed, passes, pixels: int) -> tuple[int, int, int,
     return spp, max_depth, seed, passes
 
 
-def reference_name(scene_name: str, *, spp: int, max_depth: int, seed: int) -> str:
-    """The store's file stem for these settings (variant-independent)."""
+def mitsuba_effects(effects=None) -> dict[str, bool]:
+    """The switches of ``effects`` (an :class:`~brdfkit.render.effects.Effects`, None = defaults)
+    that change a Mitsuba render."""
+    from brdfkit.render.effects import Effects
+
+    effects = Effects() if effects is None else effects
+    if not effects.shadows:
+        raise UserError("effects.shadows=false: Mitsuba's path tracer always traces shadows; "
+                        "a reference cannot leave them out")
+    return {k: bool(getattr(effects, k)) for k in MITSUBA_EFFECTS}
+
+
+def reference_name(scene_name: str, *, spp: int, max_depth: int, seed: int,
+                   effects: dict[str, bool] | None = None) -> str:
+    """The store's file stem for these settings (variant-independent); switched-off effects are
+    named (``-noambient``, ``-nospecular``, ``-noarea_lights``)."""
     safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in scene_name) or "scene"
-    return f"{safe}-d{max_depth}-spp{spp}-seed{seed}"
+    off = "".join(f"-no{k}" for k, on in (effects or {}).items() if not on)
+    return f"{safe}-d{max_depth}-spp{spp}-seed{seed}{off}"
 
 
-def reference_paths(store: Path, scene_name: str, *, spp: int, max_depth: int, seed: int) -> ReferencePaths:
-    stem = reference_name(scene_name, spp=spp, max_depth=max_depth, seed=seed)
+def reference_paths(store: Path, scene_name: str, *, spp: int, max_depth: int, seed: int,
+                    effects: dict[str, bool] | None = None) -> ReferencePaths:
+    stem = reference_name(scene_name, spp=spp, max_depth=max_depth, seed=seed, effects=effects)
     store = Path(store)
     return ReferencePaths(image=store / f"{stem}.exr", variance=store / f"{stem}-var.exr",
                           sidecar=store / f"{stem}.json", lock=store / f".{stem}.lock")
@@ -201,17 +224,73 @@ def brdf_fingerprint(scene) -> str:
     return digest.hexdigest()[:16]
 
 
+def _canonical_numbers(x, out: list[str]) -> None:
+    """Append a platform-stable text form of a Mitsuba scene dictionary's contents to ``out``."""
+    mi = _mitsuba()
+    if isinstance(x, dict):
+        for k in sorted(x):
+            out.append(f"{k}:")
+            _canonical_numbers(x[k], out)
+    elif isinstance(x, (list, tuple)):
+        out.append("[")
+        for a in x:
+            _canonical_numbers(a, out)
+        out.append("]")
+    elif isinstance(x, bool) or isinstance(x, (str, int)) or x is None:
+        out.append(repr(x))
+    elif isinstance(x, (float, np.floating)):
+        out.append(f"{float(x):.{CONVERSION_DIGITS - 1}e}")
+    elif isinstance(x, mi.ScalarTransform4f):
+        _canonical_numbers(np.array(x.matrix, dtype=np.float64).ravel().tolist(), out)
+    elif isinstance(x, mi.Mesh):
+        # A mesh's pixels depend on its buffers; hash them rounded, not as text (they can be large).
+        params = mi.traverse(x)
+        h = hashlib.sha256()
+        for key in ("vertex_positions", "faces", "vertex_normals"):
+            if key in params:
+                a = np.array(params[key])
+                a = np.round(a.astype(np.float64), MESH_DECIMALS) if a.dtype.kind == "f" else a
+                h.update(key.encode() + np.ascontiguousarray(a).tobytes())
+        out.append(f"mesh:{h.hexdigest()}")
+    else:
+        out.append(type(x).__name__)
+
+
+def conversion_fingerprint(scene, *, max_depth: int, effects=None) -> str:
+    """A digest of the Mitsuba scene that :func:`brdfkit.render.mitsuba_scene.mitsuba_scene_dict`
+    makes of ``scene``: camera, film, lights, shapes and mesh buffers as Mitsuba will see them.
+
+    The scene hash covers the brdfkit scene; this covers the conversion code, so
+    a changed convention (a field of view axis, a light's units) invalidates the
+    references it changes.
+    """
+    from brdfkit.render.mitsuba_scene import mitsuba_scene_dict
+
+    d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator="path", spp=1, seed=0, effects=effects)
+    d.get("sensor", {}).get("sampler", {}).pop("seed", None)  # the seed is a setting of its own
+    d.get("sensor", {}).get("sampler", {}).pop("sample_count", None)  # so is spp
+    out: list[str] = []
+    _canonical_numbers(d, out)
+    return hashlib.sha256(" ".join(out).encode()).hexdigest()[:16]
+
+
 def _scene_hash(scene) -> str:
     from brdfkit.scene import scene_hash
 
     return scene_hash(scene)
 
 
-def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int) -> dict:
+def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int, effects=None) -> dict:
     """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings."""
+    from brdfkit.render.effects import Effects
+
     mi = _mitsuba()
+    fx = mitsuba_effects(effects)
+    effects = (Effects() if effects is None else effects).with_(**fx)
     return {"format": FORMAT_VERSION, "scene_hash": _scene_hash(scene), "brdf_fingerprint": brdf_fingerprint(scene),
-            "spp": spp, "max_depth": max_depth, "seed": seed, "passes": passes, "mitsuba": mi.__version__}
+            "conversion_fingerprint": conversion_fingerprint(scene, max_depth=max_depth, effects=effects),
+            "effects": fx, "spp": spp, "max_depth": max_depth, "seed": seed, "passes": passes,
+            "mitsuba": mi.__version__}
 
 
 def mismatches(meta: dict, expected: dict) -> list[str]:
@@ -314,24 +393,25 @@ def render_moments(mi_scene, *, spp: int, seed: int = 0, passes: int | None = No
     return MomentRender(mean.astype(np.float32), var.astype(np.float32), seconds, first, passes)
 
 
-def _build(scene, *, max_depth: int, spp: int, seed: int):
+def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: int | None = None,
+                     effects=None, progress: bool | None = None,
+                     on_pass: Callable[[int], None] | None = None) -> Reference:
+    """Render ``scene`` with Mitsuba's ``path`` integrator (``max_depth`` 2 = direct light only) and
+    return the image, its variance and the sidecar metadata, without touching any store.
+
+    ``effects``: an :class:`~brdfkit.render.effects.Effects` (ambient, specular and area_lights
+    apply; None = all on).
+    """
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
 
-    return build_mitsuba_scene(scene, max_depth=max_depth, spp=spp, seed=seed)
-
-
-def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: int | None = None,
-                     progress: bool | None = None, on_pass: Callable[[int], None] | None = None) -> Reference:
-    """Render ``scene`` with Mitsuba's ``path`` integrator (``max_depth`` 2 = direct light only) and
-    return the image, its variance and the sidecar metadata, without touching any store."""
+    mi = _mitsuba()  # first: it picks the libLLVM that Dr.Jit must load on import
     import drjit as dr
-
-    mi = _mitsuba()
     pixels = int(scene.camera.width) * int(scene.camera.height)
     spp, max_depth, seed, passes = _validate(spp, max_depth, seed, passes, pixels)
-    meta = expected_meta(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes)
+    meta = expected_meta(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects)
     t0 = time.perf_counter()
-    mi_scene = _build(scene, max_depth=max_depth, spp=spp, seed=seed)
+    mi_scene = build_mitsuba_scene(scene, max_depth=max_depth, integrator="path", spp=spp, seed=seed,
+                                   effects=effects)
     build_s = time.perf_counter() - t0
     out = render_moments(mi_scene, spp=spp, seed=seed, passes=passes, desc=f"mitsuba {scene.name}",
                          progress=progress, on_pass=on_pass)
@@ -457,7 +537,7 @@ def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
 
 def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path = Path("references"),
                   render_if_missing: bool = True, refresh: bool = False, passes: int | None = None,
-                  progress: bool | None = None,
+                  effects=None, progress: bool | None = None,
                   on_pass: Callable[[int], None] | None = None) -> Reference:
     """The stored reference of ``scene`` for these settings, rendered (and stored) if missing or stale.
 
@@ -468,8 +548,9 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
     """
     pixels = int(scene.camera.width) * int(scene.camera.height)
     spp, max_depth, seed, passes = _validate(spp, max_depth, seed, passes, pixels)
-    paths = reference_paths(Path(store), scene.name, spp=spp, max_depth=max_depth, seed=seed)
-    expected = expected_meta(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes)
+    paths = reference_paths(Path(store), scene.name, spp=spp, max_depth=max_depth, seed=seed,
+                            effects=mitsuba_effects(effects))
+    expected = expected_meta(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects)
     if not refresh:
         with _locked(paths.lock, exclusive=False):
             ref, reasons = _try_load(paths, expected)
@@ -485,7 +566,7 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
             if ref is not None:
                 return ref
         ref = render_reference(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes,
-                               progress=progress, on_pass=on_pass)
+                               effects=effects, progress=progress, on_pass=on_pass)
         return store_reference(ref, paths)
 
 
@@ -497,6 +578,9 @@ def stored_references(store: Path = Path("references")) -> list[Path]:
 def stale_reasons(sidecar: Path, scene) -> list[str]:
     """Why the stored reference at ``sidecar`` no longer matches ``scene`` (empty when current)."""
     meta = read_sidecar(sidecar)
+    from brdfkit.render.effects import Effects
+
     expected = expected_meta(scene, spp=meta.get("spp"), max_depth=meta.get("max_depth"),
-                             seed=meta.get("seed"), passes=meta.get("passes"))
+                             seed=meta.get("seed"), passes=meta.get("passes"),
+                             effects=Effects().with_(**(meta.get("effects") or {})))
     return mismatches(meta, expected)

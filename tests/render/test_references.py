@@ -1,0 +1,292 @@
+"""The Mitsuba reference store: reuse, re-render on change, atomicity, locking, and the variance estimate."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfkit.errors import UserError
+from brdfkit.render import references as R
+from brdfkit.scene import load_scene
+
+REPO = Path(__file__).resolve().parents[2]
+
+# A small scene with an area light (so pixels carry real Monte Carlo noise) and a ground plane.
+TINY = """
+name = "tiny"
+[camera]
+origin = [0, 0.5, 4]
+target = [0, 0, 0]
+fov = 40
+width = {width}
+height = {height}
+
+[[shapes]]
+type = "sphere"
+radius = 0.8
+material = {{ model = "lambert", albedo = {albedo} }}
+
+[[shapes]]
+type = "rectangle"
+to_world = {{ scale = 3, rotate = {{ axis = [1, 0, 0], angle = -90 }}, translate = [0, -0.8, 0] }}
+material = {{ model = "lambert", albedo = 0.5 }}
+
+[[lights]]
+type = "area"
+shape = "rectangle"
+radiance = [8, 8, 8]
+to_world = {{ scale = 0.5, rotate = {{ axis = [1, 0, 0], angle = 90 }}, translate = [0.5, 2, 0.5] }}
+"""
+
+
+def tiny_scene(folder: Path, albedo: str = "[0.8, 0.3, 0.2]", width: int = 24, height: int = 16):
+    path = folder / "tiny.toml"
+    path.write_text(TINY.format(albedo=albedo, width=width, height=height))
+    return load_scene(path)
+
+
+class PassCounter:
+    def __init__(self):
+        self.n = 0
+
+    def __call__(self, k: int) -> None:
+        self.n += 1
+
+
+def test_reuse_then_rerender_when_the_scene_changes(tmp_path):
+    store = tmp_path / "store"
+    scene = tiny_scene(tmp_path)
+    count = PassCounter()
+    first = R.get_reference(scene, spp=16, max_depth=3, store=store, on_pass=count)
+    assert count.n == first.meta["passes"] > 1
+    assert first.path == store / "tiny-d3-spp16-seed0.json"
+    assert first.image.shape == first.variance.shape == (16, 24, 3)
+    assert np.all(np.isfinite(first.image)) and first.image.max() > 0
+    assert np.all(first.variance >= 0) and first.variance.max() > 0
+    for key in ("scene_hash", "mitsuba", "brdfkit", "variant", "spp", "max_depth", "seed", "passes",
+                "render_time_s", "estimator"):
+        assert key in first.meta, key
+
+    again = R.get_reference(scene, spp=16, max_depth=3, store=store, on_pass=count)
+    assert count.n == first.meta["passes"], "a current reference must be reused, not rendered"
+    assert np.array_equal(again.image, first.image) and np.array_equal(again.variance, first.variance)
+
+    # The stored image is half float: equal to the render up to half's rounding.
+    fresh = R.render_reference(scene, spp=16, max_depth=3)
+    np.testing.assert_allclose(first.image, fresh.image, rtol=2**-11, atol=1e-7)
+
+    changed = tiny_scene(tmp_path, albedo="[0.2, 0.8, 0.3]")
+    assert R.stale_reasons(first.path, changed), "a changed material must make the reference stale"
+    with pytest.raises(UserError, match="scene_hash"):
+        R.get_reference(changed, spp=16, max_depth=3, store=store, render_if_missing=False)
+    redone = R.get_reference(changed, spp=16, max_depth=3, store=store, on_pass=count)
+    assert count.n == 2 * first.meta["passes"]
+    assert redone.path == first.path and redone.meta["scene_hash"] != first.meta["scene_hash"]
+    # Green sphere now: its centre pixel's G/R ratio flips.
+    c = redone.image[8, 12]
+    assert c[1] > c[0] and first.image[8, 12][0] > first.image[8, 12][1]
+    assert not R.stale_reasons(redone.path, changed)
+
+    # Other settings are other references, side by side.
+    other = R.get_reference(changed, spp=16, max_depth=2, store=store)
+    assert other.path.name == "tiny-d2-spp16-seed0.json"
+    assert sorted(p.name for p in R.stored_references(store)) == ["tiny-d2-spp16-seed0.json",
+                                                                   "tiny-d3-spp16-seed0.json"]
+
+
+def test_edited_image_is_not_trusted(tmp_path):
+    store = tmp_path / "store"
+    scene = tiny_scene(tmp_path)
+    ref = R.get_reference(scene, spp=8, max_depth=2, store=store)
+    image = store / ref.meta["files"]["image"]["name"]
+    image.write_bytes(image.read_bytes()[:-7] + b"garbage")
+    with pytest.raises(UserError, match="sha256"):
+        R.load_reference(ref.path)
+    count = PassCounter()
+    R.get_reference(scene, spp=8, max_depth=2, store=store, on_pass=count)
+    assert count.n > 0, "a reference whose image does not match its sidecar must be rendered again"
+    R.load_reference(ref.path)
+
+
+def test_bad_settings_are_named():
+    with pytest.raises(UserError, match="spp: expected an integer >= 2, got 1"):
+        R.default_passes(1, 1) and R._validate(1, 2, 0, None, 10)
+    with pytest.raises(UserError, match="max_depth"):
+        R._validate(4, 0, 0, None, 10)
+    with pytest.raises(UserError, match="seed"):
+        R._validate(4, 2, 2**32, None, 10)
+
+
+def test_one_pass_is_exactly_mitsubas_own_render(tmp_path):
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+
+    scene = tiny_scene(tmp_path)
+    ref = R.render_reference(scene, spp=8, max_depth=2, seed=3, passes=1)
+    plain = render_mitsuba(build_mitsuba_scene(scene, max_depth=2, spp=8, seed=3), spp=8, seed=3)
+    np.testing.assert_allclose(ref.image, plain, rtol=1e-5, atol=1e-6)
+
+
+# --- atomicity and concurrency, with real processes -----------------------------------------------
+
+CHILD = textwrap.dedent("""
+    import os, sys, time, json
+    from pathlib import Path
+    from brdfkit.scene import load_scene
+    from brdfkit.render import references as R
+    scene_file, store, mode = sys.argv[1], Path(sys.argv[2]), sys.argv[3]
+    scene = load_scene(scene_file)
+    rendered = []
+    def on_pass(k):
+        rendered.append(k)
+        print(f"pass {k}", flush=True)
+        if mode == "hang":
+            time.sleep(60)
+        elif mode == "slow":
+            time.sleep(0.25)
+    if mode == "kill-in-write":
+        import brdfkit.io, signal
+        real = brdfkit.io.write_exr
+        def write_then_die(path, *a, **k):
+            real(path, *a, **k)
+            if str(path).endswith(".exr") and not str(path).endswith("-var.exr"):
+                os.kill(os.getpid(), signal.SIGKILL)   # after the image, before variance and sidecar
+        brdfkit.io.write_exr = write_then_die
+    if mode == "slow":
+        print("ready", flush=True)
+        while not (store / "go").exists():
+            time.sleep(0.01)
+    ref = R.get_reference(scene, spp=16, max_depth=2, store=store, on_pass=on_pass,
+                          refresh=(mode == "kill-in-write"))
+    print(json.dumps({"rendered": bool(rendered), "sha": ref.meta["files"]["image"]["sha256"]}), flush=True)
+""")
+
+
+def _child(tmp_path: Path, scene_file: Path, store: Path, mode: str) -> subprocess.Popen:
+    script = tmp_path / "child.py"
+    script.write_text(CHILD)
+    env = dict(os.environ, BRDFKIT_PROGRESS="0")
+    return subprocess.Popen([sys.executable, str(script), str(scene_file), str(store), mode],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=REPO)
+
+
+def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float = 120) -> None:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        line = proc.stdout.readline()
+        if not line:
+            raise AssertionError(f"child ended before printing {text!r}: {proc.stderr.read()[-2000:]}")
+        if text in line:
+            return
+    raise AssertionError(f"child did not print {text!r} within {timeout_s} s")
+
+
+def _reference_files(store: Path) -> list[str]:
+    return sorted(p.name for p in store.iterdir() if not p.name.endswith(".lock")) if store.exists() else []
+
+
+def test_killed_render_leaves_no_reference(tmp_path):
+    scene = tiny_scene(tmp_path)
+    store = tmp_path / "store"
+    proc = _child(tmp_path, tmp_path / "tiny.toml", store, "hang")
+    try:
+        _wait_for_line(proc, "pass 0")
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    assert _reference_files(store) == [], "a render killed mid-way must leave nothing but its lock file"
+    # The next caller renders it cleanly.
+    ref = R.get_reference(scene, spp=16, max_depth=2, store=store)
+    assert _reference_files(store) == sorted([ref.path.name, ref.meta["files"]["image"]["name"],
+                                              ref.meta["files"]["variance"]["name"]])
+
+
+def test_kill_while_replacing_never_pairs_old_sidecar_with_new_image(tmp_path):
+    scene = tiny_scene(tmp_path)
+    store = tmp_path / "store"
+    old = R.get_reference(scene, spp=16, max_depth=2, store=store)
+    proc = _child(tmp_path, tmp_path / "tiny.toml", store, "kill-in-write")
+    proc.wait(timeout=120)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr.read()[-2000:]
+    # The new image landed, the sidecar did not: there is no reference (not the old sidecar over a new image).
+    assert not old.path.exists()
+    with pytest.raises(UserError, match="no usable reference"):
+        R.get_reference(scene, spp=16, max_depth=2, store=store, render_if_missing=False)
+    count = PassCounter()
+    ref = R.get_reference(scene, spp=16, max_depth=2, store=store, on_pass=count)
+    assert count.n > 0
+    assert not [p for p in store.iterdir() if p.name.startswith(".") and not p.name.endswith(".lock")], \
+        "temporary files of the killed writer must be swept"
+    assert R.load_reference(ref.path).meta["files"] == ref.meta["files"]
+
+
+def test_two_processes_render_once(tmp_path):
+    tiny_scene(tmp_path)
+    store = tmp_path / "store"
+    store.mkdir()
+    procs = [_child(tmp_path, tmp_path / "tiny.toml", store, "slow") for _ in range(2)]
+    try:
+        for p in procs:
+            _wait_for_line(p, "ready")
+        (store / "go").touch()
+        results = []
+        for p in procs:
+            out, err = p.communicate(timeout=180)
+            assert p.returncode == 0, err[-2000:]
+            results.append(json.loads(out.strip().splitlines()[-1]))
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+    assert sorted(r["rendered"] for r in results) == [False, True], \
+        "exactly one process renders; the other waits for the lock and reuses its result"
+    assert results[0]["sha"] == results[1]["sha"]
+    (store / "go").unlink()
+    ref = R.load_reference(store / "tiny-d2-spp16-seed0.json")
+    assert ref.meta["files"]["image"]["sha256"] == results[0]["sha"]
+
+
+# --- the variance estimate -------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_variance_estimate_matches_the_spread_of_independent_references(tmp_path):
+    """Var[pixel mean] estimated inside one reference ≈ the variance across independent references."""
+    scene = tiny_scene(tmp_path, width=48, height=32)
+    m, spp = 100, 4
+    refs = [R.render_reference(scene, spp=spp, max_depth=3, seed=s) for s in range(m)]
+    # One channel: R, G and B of a pixel come from the same samples, so they are not independent.
+    images = np.stack([r.image[..., 1] for r in refs]).astype(np.float64)
+    estimated = np.stack([r.variance[..., 1] for r in refs]).astype(np.float64).mean(axis=0)
+    empirical = images.var(axis=0, ddof=1)
+    noisy = estimated > 0
+    assert noisy.mean() > 0.3, "the test scene must have noisy pixels"
+    ratio = empirical[noisy].sum() / estimated[noisy].sum()
+    # Each pixel's sample variance over m seeds has relative sd sqrt(2/(m-1)); pixels are independent.
+    v = estimated[noisy]
+    sigma = np.sqrt(2.0 / (m - 1)) * np.sqrt((v**2).sum()) / v.sum()
+    # 4 sigma is a 1-in-15 000 false alarm, and tight enough to catch dividing by spp instead of spp - 1.
+    assert 4 * sigma < 1 - (spp - 1) / spp
+    assert abs(ratio - 1.0) < 4 * sigma, f"ratio {ratio:.3f}, 5 sigma = {5 * sigma:.3f}"
+
+
+def test_moments_do_not_depend_on_the_pass_split(tmp_path):
+    scene = tiny_scene(tmp_path)
+    one = R.render_reference(scene, spp=32, max_depth=3, seed=0, passes=1)
+    many = R.render_reference(scene, spp=32, max_depth=3, seed=0, passes=7)  # uneven split: 5,5,5,5,4,4,4
+    assert many.meta["passes"] == 7
+    noisy = (one.variance > 0) & (many.variance > 0)
+    # Different random numbers, same estimator: mean variances agree within sampling noise.
+    ratio = many.variance[noisy].sum() / one.variance[noisy].sum()
+    assert 0.8 < ratio < 1.25
+    z = (one.image - many.image)[noisy] / np.sqrt(one.variance[noisy] + many.variance[noisy])
+    assert abs(z.mean()) < 0.2 and 0.6 < z.std() < 1.5
