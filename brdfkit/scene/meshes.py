@@ -120,7 +120,7 @@ def build_mesh(vertices, faces, normals, to_world=None, *, vertex_normals: bool 
     m = np.eye(4) if to_world is None else np.asarray(to_world, dtype=np.float64)
     lin, t = m[:3, :3], m[:3, 3]
     verts = np.asarray(vertices, dtype=np.float64) @ lin.T + t
-    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    faces = np.array(faces, dtype=np.int64).reshape(-1, 3)  # a copy: the file cache's arrays stay untouched
     if np.linalg.det(lin) < 0:
         faces = faces[:, ::-1].copy()
     fn_raw, areas, ok = _face_geometry(verts, faces)
@@ -476,6 +476,7 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
                 while cursor < len(lines) and not lines[cursor].strip():
                     cursor += 1
                 if cursor >= len(lines):
+                    _ply_ascii_element(path, e, rows)  # a bad line before the end is the better message
                     raise UserError(f"{path}: file ends inside element {e['name']!r} "
                                     f"(expected {e['count']} lines)")
                 rows.append((header_lines + cursor + 1, lines[cursor].split()))
