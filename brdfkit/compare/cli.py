@@ -38,7 +38,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exposure", type=float, default=0.0, metavar="E",
                         help="display exposure in stops for the LDR metrics and PNGs (default 0)")
     parser.add_argument("--variance", metavar="VAR.exr",
-                        help="the reference's per-pixel variance of the mean: run the z-test")
+                        help="the reference's per-pixel variance of the mean (the reference store "
+                             "writes it beside the image as <name>-var.exr): run the z-test")
     parser.add_argument("--alpha", type=float, default=0.01,
                         help="z-test significance level (default 0.01)")
     parser.add_argument("--correction", choices=CORRECTIONS, default="bonferroni",

@@ -1,6 +1,6 @@
 """CIEDE2000 colour difference of the displayed images (colour-science).
 
-Path: display image (sRGB-encoded, [0, 1]) → decode the sRGB OETF → linear sRGB →
+Path: display image (sRGB-encoded, [0, 1]) → undo the sRGB encoding → linear sRGB →
 CIE XYZ (sRGB matrix, D65, Y of white = 1) → CIE L*a*b* (D65 white, L* in [0, 100])
 → ``colour.delta_E(..., method="CIE 2000")``. ΔE00 ≈ 1 is about a just-noticeable
 difference; 0 = identical.

@@ -7,8 +7,8 @@ screen.  The transform, in the words the report quotes
 
 1. exposure: multiply linear radiance by ``2**exposure`` (``exposure`` in stops, 0 = unchanged);
 2. clip each channel to [0, 1] (no tone curve: values above 1 saturate);
-3. encode with the sRGB OETF (IEC 61966-2-1) through colour-science,
-   ``colour.cctf_encoding(x, function="sRGB")``.
+3. encode with the sRGB transfer function (IEC 61966-2-1's inverse EOTF, loosely "the sRGB
+   OETF") through colour-science, ``colour.cctf_encoding(x, function="sRGB")``.
 
 Its inverse on [0, 1], :func:`decode_display`, is only used where a metric is
 defined on the displayed colour (ΔE2000: display → linear sRGB → XYZ → Lab).
@@ -23,8 +23,8 @@ from ..errors import UserError
 #: One sentence the report and ``brdfkit compare`` print to state how images were displayed.
 DISPLAY_TRANSFORM_TEXT = (
     "Display transform: linear RGB radiance (sRGB/Rec.709 primaries) × 2^exposure "
-    "(exposure in stops), clipped to [0, 1] per channel, then encoded with the sRGB OETF "
-    "(IEC 61966-2-1, colour-science cctf_encoding 'sRGB'); no tone curve."
+    "(exposure in stops), clipped to [0, 1] per channel, then encoded with the sRGB transfer "
+    "function (IEC 61966-2-1 inverse EOTF, colour-science cctf_encoding 'sRGB'); no tone curve."
 )
 
 #: Largest exposure magnitude accepted, in stops: ±64 stops already spans 2^±64 ≈ 1.8e19,
@@ -71,12 +71,12 @@ def display(radiance: np.ndarray, *, exposure: float = 0.0) -> np.ndarray:
         raise UserError("radiance: contains NaN or Inf; the display transform needs finite radiance")
     scaled = np.clip(lin * (2.0 ** e), 0.0, 1.0)
     encoded = colour.cctf_encoding(scaled, function="sRGB")
-    # The OETF maps [0, 1] onto [0, 1]; clip again only to absorb float rounding at the ends.
+    # The encoding maps [0, 1] onto [0, 1]; clip again only to absorb float rounding at the ends.
     return np.clip(encoded, 0.0, 1.0).astype(np.float32)
 
 
 def decode_display(display_image: np.ndarray) -> np.ndarray:
-    """Invert the sRGB OETF of a display image in [0, 1]: linear sRGB in [0, 1], float64.
+    """Invert the sRGB encoding of a display image in [0, 1]: linear sRGB in [0, 1], float64.
 
     This undoes step 3 only; clipping and exposure are not invertible and are not undone.
     """

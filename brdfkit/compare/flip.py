@@ -11,6 +11,11 @@ could reject is checked here first: both images finite, non-negative, same
 ``(H, W, 3)`` shape, LDR inputs in [0, 1], a positive ``ppd``, and — for HDR — a
 reference bright enough for its exposure range to exist (see
 :data:`HDR_FLIP_MIN_PEAK_LUMINANCE`). Only numpy arrays are passed, never paths.
+
+A property of HDR-FLIP to know when reading its numbers: where more than half of the reference
+is black (an empty background), its median luminance is 0, FLIP clamps it to float32 ε and the
+exposure range reaches ~+24 stops (~25 exposures, several times slower than LDR-FLIP), so the
+darkest lit pixels weigh heavily. The mask changes only the pooling, not that range.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The display transform: exposure, clip, sRGB OETF — checked against hand-computed values."""
+"""The display transform: exposure, clip, sRGB encoding — checked against hand-computed values."""
 
 import numpy as np
 import pytest
@@ -58,7 +58,7 @@ def test_colormap_range_nan_and_errors():
 
 
 def test_text_states_the_transform():
-    for word in ("2^exposure", "[0, 1]", "sRGB OETF", "colour-science"):
+    for word in ("2^exposure", "[0, 1]", "sRGB transfer function", "colour-science"):
         assert word in DISPLAY_TRANSFORM_TEXT
 
 
