@@ -19,6 +19,7 @@ Angles are degrees in the public arguments (``*_deg``) and radians inside.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -36,11 +37,16 @@ CHANNELS: tuple[str, ...] = ("luminance", "R", "G", "B")
 #: Rec.709 luminance weights: the one definition, :meth:`NumpyOps.luminance`, applied to the basis colours.
 REC709_WEIGHTS: np.ndarray = np.array([NP.luminance(e) for e in np.eye(3)])
 
-#: Largest angle of ``v`` from the normal: at 90° the viewer lies in the surface and most models give 0/0.
+#: Largest angle from the normal of a plotted direction (``v``, and ``l`` in the slice and lobe):
+#: at 90° it lies in the surface, where most models give 0/0 and the classic forms' 1/(n·l) is infinite.
 MAX_THETA_DEG: float = 89.5
 
 #: Default view angles of the albedo curve: every 5°, then 89° (just short of grazing, see MAX_THETA_DEG).
 ALBEDO_THETAS_DEG: np.ndarray = np.append(np.arange(0.0, 90.0, 5.0), 89.0)
+
+#: Samples per angle of the models' Monte Carlo albedo: with importance sampling the standard error
+#: is a fraction of a percent, below what a plot shows, at a tenth of the default's time.
+ALBEDO_SAMPLES: int = 20_000
 
 #: Gauss–Legendre nodes in cosθ for the quadrature albedo: exact for polynomial lobes up to degree 2·64−1.
 QUAD_N_MU: int = 64
@@ -112,9 +118,11 @@ class PolarSlice:
 
 def polar_slice_data(model: BRDF, *, theta_in_deg: float = 45.0, cos: bool = False,
                      channel: str = "luminance", n: int = 361) -> PolarSlice:
-    """Sample ``model`` on ``n`` directions l from −90° to +90° in the plane of ``v``."""
+    """Sample ``model`` on ``n`` directions l from −:data:`MAX_THETA_DEG` to +:data:`MAX_THETA_DEG`
+    in the plane of ``v``."""
     v = view_direction(theta_in_deg)
-    theta = np.linspace(-0.5 * math.pi, 0.5 * math.pi, int(n))
+    theta_max = math.radians(MAX_THETA_DEG)
+    theta = np.linspace(-theta_max, theta_max, int(n))
     l = np.stack([np.sin(theta), np.zeros_like(theta), np.cos(theta)], axis=-1)
     values = channel_values(model.eval(l=l, v=v), channel)
     if cos:
@@ -146,9 +154,10 @@ class Lobe3D:
 
 def lobe_3d_data(model: BRDF, *, theta_in_deg: float = 45.0, cos: bool = False,
                  channel: str = "luminance", n_theta: int = 31, n_phi: int = 61) -> Lobe3D:
-    """Sample r(ω) = f(l=ω, v) (× cosθ_l with ``cos``) on a θ–φ grid of the upper hemisphere."""
+    """Sample r(ω) = f(l=ω, v) (× cosθ_l with ``cos``) on a θ–φ grid of the upper hemisphere
+    (θ up to :data:`MAX_THETA_DEG`)."""
     v = view_direction(theta_in_deg)
-    theta, phi = np.meshgrid(np.linspace(0.0, 0.5 * math.pi, int(n_theta)),
+    theta, phi = np.meshgrid(np.linspace(0.0, math.radians(MAX_THETA_DEG), int(n_theta)),
                              np.linspace(0.0, 2.0 * math.pi, int(n_phi)), indexing="ij")
     omega = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
     radius = channel_values(model.eval(l=omega, v=v), channel)
@@ -244,15 +253,25 @@ def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance"
                       method: str = "model") -> AlbedoCurve:
     """The directional albedo at each view angle.
 
-    ``method="model"`` uses ``model.directional_albedo`` (importance-sampled Monte Carlo, or the
-    model's closed form where it has one); ``"quadrature"`` uses :func:`quadrature_albedo`.
+    ``method="model"`` uses ``model.directional_albedo`` (importance-sampled Monte Carlo with
+    :data:`ALBEDO_SAMPLES` samples, or the model's closed form where it has one); ``"quadrature"``
+    uses :func:`quadrature_albedo`.
     """
     if method not in ALBEDO_METHODS:
         raise UserError(f"method: expected one of {', '.join(ALBEDO_METHODS)}, got {method!r}")
-    thetas = ALBEDO_THETAS_DEG if theta_deg is None else np.asarray(theta_deg, dtype=np.float64).reshape(-1)
-    for t in thetas:
-        check_range("theta_deg", t, 0.0, MAX_THETA_DEG)
-    estimate = model.directional_albedo if method == "model" else (lambda t: quadrature_albedo(model, t))
+    raw = ALBEDO_THETAS_DEG if theta_deg is None else theta_deg
+    raw = raw.tolist() if isinstance(raw, np.ndarray) else raw  # Python numbers, for the messages
+    if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
+        raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {theta_deg!r}")
+    thetas = np.array([check_range("theta_deg", t, 0.0, MAX_THETA_DEG) for t in raw])
+    if method == "quadrature":
+        def estimate(t):
+            return quadrature_albedo(model, t)
+    elif "n" in inspect.signature(model.directional_albedo).parameters:  # the Monte Carlo estimate
+        def estimate(t):
+            return model.directional_albedo(t, n=ALBEDO_SAMPLES)
+    else:  # a model's closed form
+        estimate = model.directional_albedo
     rgb = np.array([np.asarray(estimate(math.radians(t)), dtype=np.float64) for t in thetas])
     return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel), method=method)
 
