@@ -195,8 +195,10 @@ class Phong(_LobeModel):
         return ops.dot(_mirror(ops, l), v)
 
     def _spec_pdf(self, ops, l, v):
-        # r·v = l·(mirror of v): the lobe is cos^n about the mirrored view direction.
-        return cosine_power_pdf(ops, ops.dot(l, _mirror(ops, v)), self.exponent)
+        # r·v = l·(mirror of v): the lobe is cos^n about the mirrored view direction.  The cosine is
+        # computed exactly as eval computes it, so that c^n cancels bit for bit in the sample weight
+        # (at n = 1e6 one float32 ulp of c changes c^n by 6 %).
+        return cosine_power_pdf(ops, self._lobe_cos(ops, l, v), self.exponent)
 
     def _spec_sample(self, ops, v, u1, u2):
         return to_world(ops, _mirror(ops, v), square_to_cosine_power(ops, u1, u2, self.exponent))
