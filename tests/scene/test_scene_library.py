@@ -127,3 +127,12 @@ def test_load_scene_unknown_name_or_missing_file(tmp_path):
         load_scene("no-such-scene")
     with pytest.raises(UserError, match="no such scene file"):
         load_scene(tmp_path / "missing.toml")
+
+
+def test_the_documented_example_loads():
+    from pathlib import Path
+
+    doc = (Path(__file__).parents[2] / "docs" / "scene-format.md").read_text()
+    example = doc.split("## A complete example", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
+    s = loads(example, label="docs example")
+    assert s.name == "example" and len(s.shapes) == 2 and len(s.lights) == 2
