@@ -40,6 +40,7 @@ there.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 from .base import (
@@ -92,7 +93,8 @@ class _LobeModel(BRDF):
     #: The forms a subclass accepts; the first is the default.
     forms: ClassVar[tuple[str, ...]] = ()
 
-    def __init__(self, kd=0.5, ks=0.3, exponent: float = 30.0, form: str = "normalized"):
+    def __init__(self, kd: float | Sequence[float] = 0.5, ks: float | Sequence[float] = 0.3,
+                 exponent: float = 30.0, form: str = "normalized"):
         self.kd = check_rgb("kd", kd, 0.0, 1.0)
         self.ks = check_rgb("ks", ks, 0.0, 1.0)
         self.exponent = check_scalar("exponent", exponent, 0.0)

@@ -227,6 +227,22 @@ def test_plugin_eval_pdf_and_sample_equal_the_formula():
     np.testing.assert_allclose(w[ok], s.weight[ok], rtol=2e-3)
 
 
+@pytest.mark.parametrize("kd,ks", [(0.0, 0.5), (0.5, 0.0), (0.0, 0.0)], ids=["specular-only", "diffuse-only", "black"])
+def test_single_lobe_and_black_materials_sample_finitely_in_float32(kd, ks):
+    # One lobe with probability 1 sends pick_lobe's other uniform to ±inf; that lane must be discarded cleanly.
+    m = Phong(kd, ks, 50.0)
+    rng = np.random.default_rng(9)
+    l, v = random_upper(rng, 2000), random_upper(rng, 2000)
+    u = rng.random((2000, 2)).astype(np.float32)
+    u[:2] = [[0.0, 0.0], [U_EDGE, U_EDGE]]
+    results = plugin_eval_pdf_sample(m, l, v, u)
+    assert all(np.all(np.isfinite(x)) for x in results)
+    val, _, _, w, bpdf = results
+    assert np.all(val >= 0) and np.all(w >= 0) and (bpdf > 0).mean() > 0.8
+    if kd == ks == 0:
+        assert np.all(val == 0) and np.all(w == 0)
+
+
 # --- properties (hypothesis) --------------------------------------------------------------------
 
 _angles = st.tuples(st.floats(0.0, 1.5707), st.floats(0.0, 2 * math.pi), st.floats(0.0, 1.5707),
