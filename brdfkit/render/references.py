@@ -18,13 +18,19 @@ Estimator
     each — pass k uses Mitsuba seed ``seed·passes + k`` — to bound memory and to
     tick a progress bar; the moments are combined weighted by each pass's
     sample count, so the estimate does not depend on the split.  With
-    ``passes = 1`` the image is exactly ``mi.render(scene, spp=spp, seed=seed)``.
+    ``passes = 1`` (the default for small renders, :data:`SINGLE_PASS_SAMPLES`)
+    the image is exactly ``mi.render(scene, spp=spp, seed=seed)``: the same
+    pixel sample positions as the local renderer at the same spp and seed.
 
 Store
     ``<store>/<scene>-d<max_depth>-spp<spp>-seed<seed>.exr`` (radiance,
     half float), ``…-var.exr`` (variance of the mean, float32) and ``….json``
-    (the sidecar: scene hash, BRDF fingerprint, versions, variant, settings,
-    estimator, render time, and the SHA-256 of both images).  The name holds no
+    (the sidecar: scene hash, BRDF and conversion fingerprints, versions,
+    variant, settings, estimator, render time, and the SHA-256 of both images).
+    The scene hash covers the scene file's content; the BRDF fingerprint (the
+    models' values on fixed directions) and the conversion fingerprint (the
+    Mitsuba scene the converter makes) cover the code between the scene and the
+    pixels, so a reference goes stale when any of them changes.  The name holds no
     variant: an ``llvm`` and a ``cuda`` render estimate the same image.  The
     sidecar is written last and is the commit marker: a reference exists only
     when its sidecar parses, its settings and hashes match the current scene,
@@ -54,8 +60,11 @@ from brdfkit.errors import UserError
 FORMAT_VERSION = 1
 #: Samples per pixel × pixels rendered in one pass: bounds the LLVM/CUDA wavefront's memory (~100 B/sample).
 MAX_SAMPLES_PER_PASS = 1 << 21
-#: Passes a render is split into at least (when spp allows): the progress bar ticks once per pass.
+#: Passes a longer render is split into at least (when spp allows): the progress bar ticks once per pass.
 MIN_PASSES = 8
+#: Renders of at most this many samples (e.g. 128×128 pixels × 16 spp, well under 2 s) run as one pass,
+#: so they are exactly ``mi.render(scene, spp, seed)`` and share the local renderer's pixel samples.
+SINGLE_PASS_SAMPLES = 1 << 18
 #: Fewest samples per pixel with which a variance can be estimated (N − 1 ≥ 1 degree of freedom).
 MIN_SPP = 2
 #: Mitsuba seeds are 32-bit unsigned integers; pass seeds ``seed·passes + k`` must stay below this.
@@ -137,8 +146,11 @@ def _check_int(name: str, value, lo: int, hi: int | None = None, extra: tuple[in
 
 
 def default_passes(spp: int, pixels: int) -> int:
-    """Passes for ``spp`` samples on ``pixels`` pixels: at least :data:`MIN_PASSES` (≤ spp), and
-    enough that no pass exceeds :data:`MAX_SAMPLES_PER_PASS` samples."""
+    """Passes for ``spp`` samples on ``pixels`` pixels: one for a small render (at most
+    :data:`SINGLE_PASS_SAMPLES`), else at least :data:`MIN_PASSES` (≤ spp) and enough that no
+    pass exceeds :data:`MAX_SAMPLES_PER_PASS` samples."""
+    if spp * pixels <= SINGLE_PASS_SAMPLES:
+        return 1
     by_memory = -(-spp * pixels // MAX_SAMPLES_PER_PASS)
     return max(1, min(spp, max(MIN_PASSES, by_memory)))
 

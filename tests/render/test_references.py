@@ -67,7 +67,7 @@ def test_reuse_then_rerender_when_the_scene_changes(tmp_path):
     scene = tiny_scene(tmp_path)
     count = PassCounter()
     first = R.get_reference(scene, spp=16, max_depth=3, store=store, on_pass=count)
-    assert count.n == first.meta["passes"] > 1
+    assert count.n == first.meta["passes"] >= 1
     assert first.path == store / "tiny-d3-spp16-seed0.json"
     assert first.image.shape == first.variance.shape == (16, 24, 3)
     assert np.all(np.isfinite(first.image)) and first.image.max() > 0
@@ -124,6 +124,13 @@ def test_bad_settings_are_named():
         R._validate(4, 0, 0, None, 10)
     with pytest.raises(UserError, match="seed"):
         R._validate(4, 2, 2**32, None, 10)
+
+
+def test_default_passes():
+    assert R.default_passes(16, 128 * 128) == 1  # small: one pass, the same samples as mi.render
+    assert R.default_passes(64, 128 * 128) == R.MIN_PASSES  # long enough for a progress bar to tick
+    assert R.default_passes(4096, 256 * 256) == 128  # 2^28 samples in passes of at most 2^21
+    assert R.default_passes(3, 512 * 512) == 3  # never more passes than samples
 
 
 def test_one_pass_is_exactly_mitsubas_own_render(tmp_path):

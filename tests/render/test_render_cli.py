@@ -1,0 +1,124 @@
+"""``brdfkit render`` end to end on a tiny scene: exit codes, files written, one-line errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfkit.cli import main
+from brdfkit.io import read_exr
+
+TINY = """
+name = "tiny"
+[camera]
+origin = [0, 0, 4]
+target = [0, 0, 0]
+fov = 40
+width = 20
+height = 12
+
+[[shapes]]
+type = "sphere"
+radius = 1
+material = { model = "lambert", albedo = [0.8, 0.4, 0.2] }
+
+[[lights]]
+type = "point"
+position = [2, 2, 4]
+intensity = [20, 20, 20]
+"""
+
+
+@pytest.fixture
+def scene_file(tmp_path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+def test_mitsuba_to_exr_writes_image_and_variance(scene_file, tmp_path, capsys):
+    out = tmp_path / "out" / "m.exr"  # the folder does not exist yet
+    rc = main(["render", str(scene_file), "--renderer", "mitsuba", "--spp", "8", "--out", str(out)])
+    assert rc == 0
+    printed = capsys.readouterr().out
+    assert f"wrote {out} and {out.with_name('m-var.exr')}" in printed and " s)" in printed
+    image, var = read_exr(out), read_exr(out.with_name("m-var.exr"))
+    assert image.shape == var.shape == (12, 20, 3)
+    # The sphere's centre is lit by a warm light reflection: R > G > B there, black background.
+    assert image[6, 10, 0] > image[6, 10, 1] > image[6, 10, 2] > 0
+    assert np.all(image[0, 0] == 0)
+    assert np.all(var >= 0)
+
+
+def test_local_to_png_and_local_matches_direct_mitsuba(scene_file, tmp_path):
+    png = tmp_path / "l.png"
+    assert main(["render", str(scene_file), "--renderer", "local", "--shading", "gouraud", "--out", str(png)]) == 0
+    import matplotlib.image
+
+    img = matplotlib.image.imread(png)
+    assert img.shape[:2] == (12, 20) and img[6, 10, 0] > 0.1
+    # Same pixels, same light: a local EXR equals Mitsuba's direct-only render up to sampling noise.
+    a, b = tmp_path / "l.exr", tmp_path / "m.exr"
+    assert main(["render", str(scene_file), "--renderer", "local", "--spp", "16", "--out", str(a)]) == 0
+    assert main(["render", str(scene_file), "--renderer", "mitsuba", "--spp", "16", "--max-depth", "2",
+                 "--out", str(b)]) == 0
+    la, mb = read_exr(a), read_exr(b)
+    lit = mb[..., 0] > 0.05
+    assert lit.sum() > 20
+    # A small render is one Mitsuba pass, so both renderers used the same pixel samples: a point
+    # light's direct light then agrees to float rounding (issue 3 §4 asks mean relative error ≤ 1e-3).
+    assert np.mean(np.abs(la - mb)[lit] / mb[lit]) < 1e-3
+
+
+def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
+    store = tmp_path / "refs"
+    args = ["render", str(scene_file), "--renderer", "mitsuba", "--spp", "8", "--reference", "--store",
+            str(store), "--out", str(tmp_path / "r.exr")]
+    assert main(args) == 0
+    first = capsys.readouterr().out
+    sidecar = store / "tiny-d2-spp8-seed0.json"
+    assert f"reference {sidecar}" in first and sidecar.exists()
+    stamp = sidecar.stat().st_mtime_ns
+    assert main(args) == 0
+    assert sidecar.stat().st_mtime_ns == stamp, "a current reference is reused, not rewritten"
+    assert main(args + ["--refresh"]) == 0
+    assert sidecar.stat().st_mtime_ns != stamp
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["no-such-scene"], "no such scene file or built-in scene"),
+    (["{scene}", "--renderer", "raytracer"], "--renderer: expected one of local, mitsuba, got 'raytracer'"),
+    (["{scene}", "--spp", "many"], "--spp: expected an integer >= 1, got 'many'"),
+    (["{scene}", "--renderer", "mitsuba", "--spp", "1"], "--spp: expected an integer >= 2 for --renderer mitsuba"),
+    (["{scene}", "--renderer", "mitsuba", "--max-depth", "0"], "--max-depth: expected an integer >= 1 or -1"),
+    (["{scene}", "--renderer", "mitsuba", "--shading", "flat"], "--shading: applies to --renderer local only"),
+    (["{scene}", "--max-depth", "3"], "--max-depth: applies to --renderer mitsuba only"),
+    (["{scene}", "--shading", "smooth"], "--shading: expected one of flat, gouraud, phong, got 'smooth'"),
+    (["{scene}", "--reference"], "--reference: applies to --renderer mitsuba only"),
+    (["{scene}", "--renderer", "mitsuba", "--refresh"], "--refresh: only meaningful with --reference"),
+    (["{scene}", "--out", "{tmp}/x.jpg"], "expected a file ending in .exr or .png, got '.jpg'"),
+    (["{scene}", "--out", "{scene}/x.exr"], "cannot write in"),
+    (["{scene}", "--out", "{tmp}/x.png", "--exposure", "bright"], "--exposure: expected a number of stops"),
+    (["{tmp}/broken.toml"], "broken.toml: invalid TOML"),
+])
+def test_errors_are_one_line_with_exit_2(argv, message, scene_file, tmp_path, capsys):
+    (tmp_path / "broken.toml").write_text("[camera\nwidth = ")
+    argv = [a.format(scene=scene_file, tmp=tmp_path) for a in argv]
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    assert main(["render", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("brdfkit render: error: ") and message in err, err
+    assert err.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before, "an error must write nothing"
+
+
+def test_command_line_error_has_no_traceback(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "render", str(tmp_path / "missing.toml")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip() == f"brdfkit render: error: {tmp_path / 'missing.toml'}: no such scene file"
