@@ -13,12 +13,12 @@ from .delta_e import delta_e2000
 from .display import DISPLAY_TRANSFORM_TEXT, display, display_u8
 from .flip import flip_hdr, flip_ldr
 from .metrics import METRICS, compare
-from .noise import ZTest, is_below_noise, noise_floor, z_test
+from .noise import ZTest, is_below_noise, noise_floor, summary, z_test
 from .pixel import psnr, relmse, rmse, ssim
 from .result import MetricResult
 
 __all__ = [
     "DISPLAY_TRANSFORM_TEXT", "METRICS", "MetricResult", "ZTest", "compare", "delta_e2000", "display",
     "display_u8", "flip_hdr", "flip_ldr", "is_below_noise", "noise_floor", "psnr", "relmse", "rmse",
-    "ssim", "z_test",
+    "ssim", "summary", "z_test",
 ]

@@ -19,7 +19,7 @@ from ..errors import UserError
 from .checks import check_image, check_variance
 from .display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
 from .metrics import METRICS, check_metric_names, compare
-from .noise import CORRECTIONS, is_below_noise, noise_floor, z_test
+from .noise import CORRECTIONS, noise_floor, summary, z_test
 
 #: ΔE00 at which the ΔE PNG saturates: ~10 just-noticeable differences, a fixed scale so maps
 #: from different runs can be compared by eye.
@@ -138,13 +138,10 @@ def run(args: argparse.Namespace) -> int:
     data: dict = {"reference": str(args.reference), "test": str(args.test),
                   "height": int(ref.shape[0]), "width": int(ref.shape[1]), "exposure": exposure,
                   "display_transform": DISPLAY_TRANSFORM_TEXT, "metrics": {}}
-    for name, res in results.items():
-        spec = METRICS[name]
-        row = {"label": spec.label, "value": _number(res.value), "unit": spec.unit,
-               "higher_is_better": spec.higher_is_better, "space": spec.space}
-        if floors is not None:
-            row["floor"] = _number(floors[name].value)
-            row["below_noise"] = is_below_noise(name, res.value, floors[name].value)
+    for name, row in summary(results, floors).items():
+        row["value"] = _number(row["value"])
+        if "floor" in row:
+            row["floor"] = _number(row["floor"])
         data["metrics"][name] = row
     if floors is not None:
         data["floor_reference"] = str(args.floor_reference)

@@ -166,3 +166,22 @@ def is_below_noise(metric: str, value: float, floor: float) -> bool:
     if math.isnan(v) or math.isnan(f):
         raise UserError(f"{metric}: value={value!r}, floor={floor!r}: expected numbers, not NaN")
     return v >= f if METRICS[metric].higher_is_better else v <= f
+
+
+def summary(results: dict[str, MetricResult], floors: dict[str, MetricResult] | None = None) -> dict[str, dict]:
+    """One row per metric for tables, JSON and CSV: label, value, unit, direction, and — given the
+    noise floors of the same metrics — ``floor`` and ``below_noise``. Values stay Python floats
+    (PSNR may be ``inf``); JSON writers must encode that themselves.
+    """
+    rows: dict[str, dict] = {}
+    for name, res in results.items():
+        spec = METRICS[name]
+        row = {"label": spec.label, "value": float(res.value), "unit": spec.unit,
+               "higher_is_better": spec.higher_is_better, "space": spec.space}
+        if floors is not None:
+            if name not in floors:
+                raise UserError(f"floors: no noise floor for metric {name!r}; compute the floors with the same metrics")
+            row["floor"] = float(floors[name].value)
+            row["below_noise"] = is_below_noise(name, res.value, floors[name].value)
+        rows[name] = row
+    return rows

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from brdfkit.compare import METRICS, compare, is_below_noise, noise_floor, z_test
+from brdfkit.compare import METRICS, compare, is_below_noise, noise_floor, summary, z_test
 from brdfkit.errors import UserError
 
 
@@ -164,3 +164,17 @@ def test_noise_floor_needs_two_different_references():
         noise_floor(r, r.copy())
     with pytest.raises(UserError, match="does not match reference"):
         noise_floor(r, r[:8])
+
+
+def test_summary_rows():
+    rng = np.random.default_rng(23)
+    truth = truth_image(16, 16)
+    a, b = noisy(truth, 0.02, rng), noisy(truth, 0.02, rng)
+    res = compare(a, truth + 0.5, metrics=["rmse", "psnr"])
+    rows = summary(res, noise_floor(a, b, metrics=["rmse", "psnr"]))
+    assert list(rows) == ["rmse", "psnr"]
+    assert rows["rmse"]["value"] == res["rmse"].value and rows["rmse"]["below_noise"] is False
+    assert rows["psnr"]["higher_is_better"] is True and rows["psnr"]["unit"] == "dB"
+    assert "floor" not in summary(res)["rmse"]
+    with pytest.raises(UserError, match="no noise floor for metric 'psnr'"):
+        summary(res, noise_floor(a, b, metrics=["rmse"]))
