@@ -1,0 +1,430 @@
+"""Microfacet distributions and the Microfacet BRDF: identities, hard cases, sampler ⇔ pdf, float32, specs.
+
+Agreement with Mitsuba's roughconductor lives in test_microfacet_vs_mitsuba.py.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from brdfkit.brdf import from_spec
+from brdfkit.brdf.fresnel import Conductor, Dielectric, One, Schlick
+from brdfkit.brdf.microfacet import ALPHA_MIN, GGX, Beckmann, Microfacet
+from brdfkit.brdf.ops import NP
+
+ALUMINIUM = Conductor([1.657, 0.880, 0.521], [9.224, 6.270, 4.837])
+DISTS = {"ggx": lambda a: GGX(a), "beckmann": lambda a: Beckmann(a),
+         "beckmann-rational": lambda a: Beckmann(a, smith="walter-rational")}
+
+
+#: Kernels called directly on numpy values may pass through inf on the way to a right answer
+#: (e.g. a² overflowing in Beckmann's Λ at tanθ ~ 1e-156); the public wrappers silence that, and so do we.
+def kernel_errstate():
+    return np.errstate(over="ignore", divide="ignore", invalid="ignore")
+
+
+def _dir(theta, phi=0.0):
+    return np.array([math.sin(theta) * math.cos(phi), math.sin(theta) * math.sin(phi), math.cos(theta)])
+
+
+def _dir_cos(cos_t, phi=0.0):
+    s = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
+    return np.array([s * math.cos(phi), s * math.sin(phi), cos_t])
+
+
+# --- deterministic quadrature over microfacet normals --------------------------------------------
+
+def _gauss(a, b, n):
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (b - a) * x + 0.5 * (b + a), 0.5 * (b - a) * w
+
+
+def visible_normal_integral(dist, theta_v: float, integrand=None, n_theta: int = 64, n_phi: int = 16) -> float:
+    """∫ G1(v, m) max(0, v·m) D(m) dm / cosθv over the hemisphere of m, by Gauss–Legendre quadrature.
+
+    θm = atan(α tan(πt/2)) puts the nodes where D lives (t ∈ [0, 1]); the t range is split where
+    v·m = 0 first cuts the φ circle (θm = 90° − θv), and past it t = t* + (1 − t*)s² removes the
+    square-root onset of the cut; in φ the integrand is smooth on [0, φ0] (v·m > 0) and even in φ.
+    ``integrand(v, m)`` replaces the default.
+    """
+    a = dist.alpha_eff
+    v = _dir(theta_v)
+    if integrand is None:
+        def integrand(v, m):
+            return dist.G1(NP, v, m) * np.maximum(m @ v, 0.0) * dist.D(NP, m) / v[2]
+    t_star = 1.0 if theta_v == 0 else (2 / math.pi) * math.atan(math.tan(math.pi / 2 - theta_v) / a)
+    pieces = []
+    if t_star > 0:
+        pieces.append(_gauss(0.0, t_star, n_theta))
+    if t_star < 1:
+        s, ws = _gauss(0.0, 1.0, n_theta)
+        pieces.append((t_star + (1 - t_star) * s * s, ws * 2 * (1 - t_star) * s))
+    xp, wp = np.polynomial.legendre.leggauss(n_phi)
+    total = 0.0
+    for t, wt in pieces:
+        sn, cs = np.sin(0.5 * np.pi * t), np.cos(0.5 * np.pi * t)
+        th = np.arctan2(a * sn, cs)
+        dth = 0.5 * np.pi * a / (cs * cs + a * a * sn * sn)
+        A, B = math.sin(theta_v) * np.sin(th), math.cos(theta_v) * np.cos(th)
+        phi0 = np.where(A > B, np.arccos(np.clip(-B / np.where(A > 0, A, 1.0), -1, 1)), np.pi)
+        phi = phi0[:, None] * (xp[None, :] + 1) / 2
+        wphi = phi0[:, None] / 2 * wp[None, :]
+        st_, ct = np.sin(th)[:, None], np.cos(th)[:, None]
+        m = np.stack([st_ * np.cos(phi), st_ * np.sin(phi), ct * np.ones_like(phi)], axis=-1)
+        with np.errstate(all="ignore"):
+            g = integrand(v, m)
+        total += float(np.sum(2.0 * g * st_ * wphi * (dth * wt)[:, None]))
+    return total
+
+
+ALPHAS_FURNACE = [0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0]
+THETAS_FURNACE = [0, 15, 30, 45, 60, 70, 80, 85, 88, 89]
+
+
+@pytest.mark.parametrize("name", ["ggx", "beckmann"])
+def test_weak_white_furnace_holds_within_1e3_for_exact_smith(name):
+    # Heitz 2014: ∫ G1(v, m) max(0, v·m) D(m) dm / cosθv = 1 for every v; the issue allows 1e-3.
+    worst = max(abs(visible_normal_integral(DISTS[name](a), math.radians(t)) - 1.0)
+                for a in ALPHAS_FURNACE for t in THETAS_FURNACE)
+    assert worst <= 1e-3
+    # With the exact Λ the identity is exact: what is left is quadrature round-off.
+    assert worst <= 1e-8, worst
+
+
+@pytest.mark.parametrize("name", ["ggx", "beckmann"])
+@pytest.mark.parametrize("alpha", [ALPHA_MIN * 10, 1.0, 1.5])
+def test_distribution_is_normalised_including_hard_alphas(name, alpha):
+    dist = DISTS[name](alpha)
+    total = visible_normal_integral(dist, 0.0, integrand=lambda v, m: dist.D(NP, m) * m[..., 2])
+    assert abs(total - 1.0) < 1e-8
+    # α = 1.5 is past the usual range: the visible-normal identity still holds.
+    assert abs(visible_normal_integral(dist, math.radians(75)) - 1.0) < 1e-8
+
+
+def test_walter_rational_smith_is_mitsubas_approximation_and_measured_against_exact():
+    # The rational G1 (Mitsuba's smith_g1 for Beckmann) is documented as < 0.35 % from the exact one.
+    theta = np.radians(np.linspace(0.5, 89.9, 2000))
+    w = np.stack([np.sin(theta), 0 * theta, np.cos(theta)], -1)
+    m = np.array([0.0, 0.0, 1.0])
+    worst_g1 = 0.0
+    for a in (0.01, 0.1, 0.5, 1.0):
+        g_exact = Beckmann(a).G1(NP, w, m)
+        g_rat = Beckmann(a, smith="walter-rational").G1(NP, w, m)
+        worst_g1 = max(worst_g1, float(np.max(np.abs(g_rat / g_exact - 1))))
+    assert 1e-4 < worst_g1 < 0.0035, worst_g1
+    # ... and so it breaks the weak white furnace identity by more than the 1e-3 the issue allows.
+    worst_wf = max(abs(visible_normal_integral(DISTS["beckmann-rational"](a), math.radians(t)) - 1.0)
+                   for a in (0.05, 0.2, 1.0) for t in (0, 60, 85, 89))
+    assert 1e-3 < worst_wf < 0.0035 + 1e-4, worst_wf
+
+
+@pytest.mark.parametrize("name", ["ggx", "beckmann", "beckmann-rational"])
+def test_pdf_visible_is_the_furnace_integrand(name):
+    rng = np.random.default_rng(1)
+    dist = DISTS[name](0.3)
+    w = _unit(rng.normal(size=(500, 3)))
+    m = _unit(rng.normal(size=(500, 3)))
+    w[:, 2], m[:, 2] = np.abs(w[:, 2]), np.abs(m[:, 2])
+    ref = dist.G1(NP, w, m) * np.maximum(np.sum(w * m, -1), 0) * dist.D(NP, m) / w[:, 2]
+    np.testing.assert_allclose(dist.pdf_visible(NP, w, m), ref, rtol=1e-15)
+
+
+def _unit(x):
+    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+
+
+def test_closed_forms_of_each_term():
+    a = 0.3
+    for theta in np.radians([0.0, 10, 40, 70, 89]):
+        m, w = _dir(theta / 2, 0.7), _dir(theta, 2.0)
+        cm, tm2 = math.cos(theta / 2), math.tan(theta / 2) ** 2
+        tw = math.tan(theta)
+        ggx, beck = GGX(a), Beckmann(a)
+        assert ggx.D(NP, m) == pytest.approx(1 / (math.pi * a * a * cm**4 * (1 + tm2 / a**2) ** 2), rel=1e-12)
+        assert beck.D(NP, m) == pytest.approx(math.exp(-tm2 / a**2) / (math.pi * a * a * cm**4), rel=1e-12)
+        assert ggx.Lambda(NP, w) == pytest.approx((math.sqrt(1 + a * a * tw * tw) - 1) / 2, rel=1e-10, abs=1e-300)
+        if theta > 0:
+            x = 1 / (a * tw)
+            lam = (math.erf(x) - 1) / 2 + math.exp(-x * x) / (2 * x * math.sqrt(math.pi))
+            assert beck.Lambda(NP, w) == pytest.approx(lam, rel=1e-9, abs=1e-15)
+    # On the horizon Λ is infinite and G1 is 0; at the normal Λ = 0 and G1 = 1.
+    for d in (GGX(a), Beckmann(a)):
+        assert d.Lambda(NP, np.array([1.0, 0, 0])) == math.inf
+        assert d.G1(NP, np.array([1.0, 0, 0]), np.array([0, 0, 1.0])) == 0.0
+        assert d.G1(NP, np.array([0, 0, 1.0]), np.array([0, 0, 1.0])) == 1.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(t1=st.floats(0, 89.99), p1=st.floats(0, 360), t2=st.floats(0, 89.99), p2=st.floats(0, 360),
+       alpha=st.floats(1e-4, 1.5), name=st.sampled_from(list(DISTS)))
+def test_height_correlated_masking_is_at_least_separable_and_both_in_unit_interval(t1, p1, t2, p2, alpha, name):
+    dist = DISTS[name](alpha)
+    wi, wo = _dir(math.radians(t1), math.radians(p1)), _dir(math.radians(t2), math.radians(p2))
+    m = _unit(wi + wo)
+    with kernel_errstate():
+        sep = dist.G(NP, wi, wo, m, "separable")
+        hc = dist.G(NP, wi, wo, m, "height-correlated")
+    assert 0.0 <= sep <= hc * (1 + 1e-12)
+    # The rational Beckmann fit overshoots 1 by < 6e-5 just below a = 1.6 (as in Mitsuba).
+    assert hc <= 1.0 + (6e-5 if name == "beckmann-rational" else 0.0)
+
+
+# --- the BRDF ----------------------------------------------------------------------------------------
+
+MODEL_GRID = [dict(distribution=d, alpha=a, masking=mk, smith=sm)
+              for d, sm in (("ggx", "exact"), ("beckmann", "exact"), ("beckmann", "walter-rational"))
+              for a in (1e-4, 1e-3, 0.02, 0.5, 1.0, 1.5) for mk in ("separable", "height-correlated")]
+
+
+def _ids(p):
+    return f"{p['distribution']}-{p['smith']}-a{p['alpha']:g}-{p['masking']}"
+
+
+@pytest.mark.parametrize("params", MODEL_GRID, ids=_ids)
+def test_hard_directions_are_finite_nonnegative_and_zero_below_the_horizon(params):
+    m = Microfacet(fresnel=ALUMINIUM, kd=[0.1, 0.2, 0.3], **params)
+    cosines = [0.0, 1e-7, 1e-4, 0.5, 1.0]
+    pairs = [(_dir_cos(cl, 0.3), _dir_cos(cv, 2.5)) for cl in cosines for cv in cosines]
+    pairs += [(_dir_cos(cl, math.pi), _dir_cos(cl, 0.0)) for cl in cosines]      # l mirrors v: h = n
+    pairs += [(_dir_cos(c, 1.0), _dir_cos(c, 1.0)) for c in cosines]             # l = v (retro-reflection)
+    l, v = np.array([p[0] for p in pairs]), np.array([p[1] for p in pairs])
+    f, pdf = m.eval(l=l, v=v), m.pdf(l=l, v=v)
+    assert np.all(np.isfinite(f)) and np.all(f >= 0) and np.all(np.isfinite(pdf)) and np.all(pdf >= 0)
+    on_horizon = (l[:, 2] == 0) | (v[:, 2] == 0)
+    assert np.all(f[on_horizon] == 0) and np.all(pdf[on_horizon] == 0)
+    assert np.all(f[~on_horizon] > 0) and np.all(pdf[~on_horizon] > 0)
+    # Below the horizon, and l = −v.
+    v0 = _dir(0.4, 0.2)
+    below = np.array([[0.3, 0.1, -0.9], -v0, [0, 0, -1.0]])
+    for a, b in ((below, v0), (v0, below)):
+        assert np.all(m.eval(l=a, v=b) == 0) and np.all(m.pdf(l=a, v=b) == 0)
+
+
+@pytest.mark.parametrize("name", ["ggx", "beckmann"])
+@pytest.mark.parametrize("alpha", [1e-4, 1e-3])
+@pytest.mark.parametrize("theta_deg", [0, 30, 60])
+def test_tiny_alpha_at_the_mirror_direction_has_the_delta_limit(name, alpha, theta_deg):
+    # At h = n: D = 1/(πα²) exactly and G → 1, so f = F(cosθ)/(4πα² cos²θ) up to Λ ~ α²tan²θ.
+    m = Microfacet(name, alpha, ALUMINIUM)
+    v = _dir(math.radians(theta_deg), 0.4)
+    l = np.array([-v[0], -v[1], v[2]])
+    c = v[2]
+    expected = ALUMINIUM.eval(c) / (4 * math.pi * alpha**2 * c * c)
+    np.testing.assert_allclose(m.eval(l=l, v=v), expected, rtol=1e-5)
+    np.testing.assert_allclose(m.pdf(l=l, v=v), 1 / (4 * math.pi * alpha**2 * c), rtol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["ggx", "beckmann"])
+@pytest.mark.parametrize("masking", ["separable", "height-correlated"])
+def test_grazing_light_vanishes_linearly_with_the_cosine(name, masking):
+    # Smith: G1(l) ∝ cosθl as θl → 90°, so f·cosθl → 0 linearly and f itself stays bounded.
+    m = Microfacet(name, 0.3, One(), masking=masking)
+    v = _dir(math.radians(40), 0.0)
+    fc = {c: float(m.eval(l=_dir_cos(c, 1.0), v=v)[0]) * c for c in (1e-4, 1e-6, 1e-7)}
+    # Between 1e-6 and 1e-7, h barely moves, so D(h) is constant to ~1e-4 and the ratio is G1's.
+    assert fc[1e-7] / fc[1e-6] == pytest.approx(0.1, rel=1e-3)
+    # From 1e-4 on, h moves enough (≈5e-5 rad) to change D(h) by ~1 %.
+    assert fc[1e-7] / fc[1e-4] == pytest.approx(1e-3, rel=3e-2)
+
+
+def test_retro_reflection_and_mirror_pairs_equal_the_formula():
+    for name in ("ggx", "beckmann"):
+        mdl = Microfacet(name, 0.4, ALUMINIUM, masking="height-correlated")
+        d = mdl.dist
+        v = _dir(math.radians(50), 0.3)
+        # l = v: h = v, v·h = 1.
+        lam = d.Lambda(NP, v)
+        expected = ALUMINIUM.eval(1.0) * d.D(NP, v) / (1 + 2 * lam) / (4 * v[2] ** 2)
+        np.testing.assert_allclose(mdl.eval(l=v, v=v), expected, rtol=1e-13)
+
+
+@settings(max_examples=150, deadline=None)
+@given(t1=st.floats(0, 90), p1=st.floats(0, 360), t2=st.floats(0, 90), p2=st.floats(0, 360),
+       alpha=st.floats(1e-4, 1.5), params=st.sampled_from(MODEL_GRID[::6]), kd=st.floats(0, 1))
+def test_random_pairs_are_reciprocal_finite_and_nonnegative(t1, p1, t2, p2, alpha, params, kd):
+    p = dict(params, alpha=alpha)
+    m = Microfacet(fresnel=Schlick([0.9, 0.5, 0.1]), kd=kd, **p)
+    l, v = _dir(math.radians(t1), math.radians(p1)), _dir(math.radians(t2), math.radians(p2))
+    f_lv, f_vl = m.eval(l=l, v=v), m.eval(l=v, v=l)
+    assert np.all(np.isfinite(f_lv)) and np.all(f_lv >= 0)
+    np.testing.assert_allclose(f_lv, f_vl, rtol=1e-12, atol=1e-300)
+    pdf = m.pdf(l=l, v=v)
+    assert np.isfinite(pdf) and pdf >= 0
+    # The sampler covers the support: f > 0 implies pdf > 0 (both may underflow to 0 together,
+    # e.g. Beckmann with alpha = 1e-4 half a degree off the mirror direction).
+    if np.any(f_lv > 0):
+        assert pdf > 0
+    if l[2] <= 0 or v[2] <= 0:
+        assert pdf == 0 and np.all(f_lv == 0)
+
+
+# --- sampling ------------------------------------------------------------------------------------------
+
+U_HARD = np.array([[0.0, 0.0], [0.0, 1 - 2**-24], [1 - 2**-24, 0.0], [1 - 2**-24, 1 - 2**-24],
+                   [0.5, 0.0], [0.0, 0.5], [0.5, 1 - 2**-24], [1 - 2**-24, 0.5]])
+
+
+@pytest.mark.parametrize("params", MODEL_GRID[::2], ids=_ids)
+@pytest.mark.parametrize("kd", [0.0, 0.5])
+def test_sampler_extreme_inputs_give_finite_consistent_samples(params, kd):
+    m = Microfacet(fresnel=One(), kd=kd, **params)
+    views = np.array([_dir_cos(c, 0.7) for c in (1.0, 0.7, 0.0872, 1e-4, 1e-7)])
+    v = np.repeat(views, len(U_HARD), axis=0)
+    u = np.tile(U_HARD, (len(views), 1))
+    s = m.sample(v=v, u=u)
+    assert np.all(np.isfinite(s.l)) and np.all(np.isfinite(s.weight)) and np.all(np.isfinite(s.pdf))
+    assert np.all(s.weight >= 0) and np.all(s.pdf >= 0)
+    np.testing.assert_allclose(np.linalg.norm(s.l, axis=-1), 1.0, rtol=1e-12)
+    # The returned pdf is exactly what pdf() says, and a rejected sample carries nothing.
+    np.testing.assert_array_equal(s.pdf, m.pdf(l=s.l, v=v))
+    assert np.all(s.weight[s.pdf == 0] == 0)
+    if kd == 0:
+        # F = 1, separable: weight = G1(l) (≤ 1); height-correlated: G2/G1(v) ≤ 1 as well.
+        assert np.all(s.weight <= 1 + 1e-12)
+
+
+def _sample_l(m, v, u):
+    return m.sample(v=np.broadcast_to(v, u.shape[:-1] + (3,)), u=u).l
+
+
+@pytest.mark.parametrize("name", ["ggx", "beckmann"])
+@pytest.mark.parametrize("alpha", [0.02, 0.3, 1.0])
+@pytest.mark.parametrize("theta_deg", [0, 45, 85])
+def test_sampler_jacobian_times_pdf_is_one(name, alpha, theta_deg):
+    # The map u → l has Jacobian determinant 1/pdf(l) when the sampler draws from pdf():
+    # a deterministic, local check of the visible-normal samplers and of the 1/(4 v·h) reflection factor.
+    m = Microfacet(name, alpha, One())
+    v = _dir(math.radians(theta_deg), 0.6)
+    g = (np.arange(12) + 0.5) / 12
+    u = np.stack(np.meshgrid(0.02 + 0.96 * g, 0.02 + 0.96 * g), -1).reshape(-1, 2)
+    step = 1e-6
+    l0 = _sample_l(m, v, u)
+    d1 = (_sample_l(m, v, u + [step, 0]) - _sample_l(m, v, u - [step, 0])) / (2 * step)
+    d2 = (_sample_l(m, v, u + [0, step]) - _sample_l(m, v, u - [0, step])) / (2 * step)
+    area = np.abs(np.sum(np.cross(d1, d2) * l0, -1))
+    pdf = m.pdf(l=l0, v=v)
+    ok = l0[:, 2] > 1e-3  # samples reflected below the horizon are rejected, not densities
+    assert ok.mean() > 0.3  # (GGX, alpha = 1, normal view: exactly half reflect below)
+    np.testing.assert_allclose((area * pdf)[ok], 1.0, rtol=2e-5)
+
+
+def test_mixture_pdf_is_the_lobe_weighted_sum():
+    glossy = Microfacet("ggx", 0.2, Schlick(0.5))
+    mixed = Microfacet("ggx", 0.2, Schlick(0.5), kd=[0.5, 0.4, 0.3])
+    assert 0.1 <= mixed.p_diffuse <= 0.9 and mixed.lobes == ("diffuse", "glossy") and glossy.lobes == ("glossy",)
+    rng = np.random.default_rng(7)
+    l, v = _unit(rng.normal(size=(400, 3))), _unit(rng.normal(size=(400, 3)))
+    l[:, 2], v[:, 2] = np.abs(l[:, 2]), np.abs(v[:, 2])
+    p = mixed.p_diffuse
+    np.testing.assert_allclose(mixed.pdf(l=l, v=v), p * l[:, 2] / math.pi + (1 - p) * glossy.pdf(l=l, v=v), rtol=1e-13)
+    np.testing.assert_allclose(mixed.eval(l=l, v=v), glossy.eval(l=l, v=v) + np.array([0.5, 0.4, 0.3]) / math.pi,
+                               rtol=1e-13)
+    # The lobe is chosen with probability p_diffuse.
+    s = mixed.sample(v=v[:1], u=rng.random((20000, 2)))
+    cos_pdf = s.l[:, 2] / math.pi
+    assert np.all(s.pdf >= p * cos_pdf * (1 - 1e-12))
+
+
+# --- float32 (Dr.Jit) vs float64 (numpy) --------------------------------------------------------
+
+def _hard_and_random_pairs(n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    l, v = _unit(rng.normal(size=(n, 3))), _unit(rng.normal(size=(n, 3)))
+    l[:, 2], v[:, 2] = np.abs(l[:, 2]), np.abs(v[:, 2])
+    hard = []
+    for cl in (1e-4, 1e-2, 0.5, 1.0):
+        for cv in (1e-4, 1e-2, 0.5, 1.0):
+            hard.append((_dir_cos(cl, 0.3), _dir_cos(cv, 2.5)))
+        hard.append((_dir_cos(cl, math.pi + 0.2), _dir_cos(cl, 0.2)))
+        hard.append((_dir_cos(cl, 1.0), _dir_cos(cl, 1.0)))
+    hl, hv = np.array([h[0] for h in hard]), np.array([h[1] for h in hard])
+    l, v = np.concatenate([l, hl]), np.concatenate([v, hv])
+    return l.astype(np.float32).astype(np.float64), v.astype(np.float32).astype(np.float64)
+
+
+@pytest.mark.parametrize("params", [dict(distribution="ggx", alpha=0.5), dict(distribution="ggx", alpha=0.02),
+                                    dict(distribution="beckmann", alpha=0.3, masking="height-correlated"),
+                                    dict(distribution="beckmann", alpha=1.5, smith="walter-rational"),
+                                    dict(distribution="ggx", alpha=1e-3, kd=0.3)], ids=str)
+def test_float32_drjit_agrees_with_float64_where_well_conditioned(params):
+    from brdfkit.brdf.ops import drjit_ops
+
+    ops = drjit_ops()
+    mi = ops.mi
+    m = Microfacet(fresnel=ALUMINIUM, **params)
+    l, v = _hard_and_random_pairs(4000, seed=11)
+    f64 = m.eval(l=l, v=v)
+    f32 = np.array(m._eval(ops, mi.Vector3f(l.T), mi.Vector3f(v.T))).T
+    p64 = m.pdf(l=l, v=v)
+    p32 = np.array(m._pdf(ops, mi.Vector3f(l.T), mi.Vector3f(v.T)))
+    # Conditioning: how much f moves when its inputs move by float32 round-off (a few random tries).
+    rng = np.random.default_rng(0)
+    sens = np.zeros_like(f64)
+    for _ in range(4):
+        jl, jv = (_unit(x * (1 + 2**-23 * rng.choice([-1, 1], size=x.shape))) for x in (l, v))
+        sens = np.maximum(sens, np.abs(m.eval(l=jl, v=jv) - f64))
+    good = (f64 > 1e-10) & (sens <= 1e-5 * f64)
+    assert good.mean() > 0.6, good.mean()
+    rel = np.abs(f32 - f64)[good] / f64[good]
+    print(f"float32 vs float64 {params}: {good.mean():.3f} of values well conditioned, max rel {rel.max():.2e}")
+    assert rel.max() <= 1e-4, rel.max()
+    gp = good.all(axis=-1)
+    np.testing.assert_allclose(p32[gp], p64[gp], rtol=1e-4)
+
+
+# --- parameters ------------------------------------------------------------------------------------
+
+def test_spec_round_trip_with_fresnel_given_as_object_or_dict():
+    m = Microfacet("beckmann", 0.25, ALUMINIUM, masking="height-correlated", kd=[0.1, 0.2, 0.3],
+                   smith="walter-rational")
+    spec = m.to_spec()
+    assert spec["model"] == "microfacet" and spec["fresnel"] == ALUMINIUM.to_spec()
+    assert from_spec(spec) == m
+    import json
+
+    assert from_spec(json.loads(json.dumps(spec))) == m
+    assert Microfacet(fresnel={"type": "schlick", "f0": 0.5}).fresnel == Schlick(0.5)
+    assert Microfacet().fresnel == Dielectric(1.5)
+
+
+def test_from_roughness_squares_it():
+    assert Microfacet.from_roughness(0.5, distribution="beckmann").alpha == 0.25
+    assert GGX.from_roughness(0.1).alpha == pytest.approx(0.01)
+
+
+def test_alpha_is_clamped_like_mitsuba_but_reported_as_given():
+    m = Microfacet("ggx", 1e-7, One())
+    assert m.alpha == 1e-7 and m.dist.alpha_eff == ALPHA_MIN
+    v = _dir(0.3)
+    l = np.array([-v[0], -v[1], v[2]])
+    np.testing.assert_allclose(m.eval(l=l, v=v), Microfacet("ggx", ALPHA_MIN, One()).eval(l=l, v=v), rtol=1e-15)
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(alpha=0.0), r"alpha: expected a number in \(0, inf\], got 0.0"),
+    (dict(alpha=-0.1), r"alpha: expected a number in \(0, inf\], got -0.1"),
+    (dict(alpha=float("nan")), r"alpha: expected .* got nan"),
+    (dict(alpha=float("inf")), r"alpha: expected .* got inf"),
+    (dict(alpha="rough"), r"alpha: expected .* got 'rough'"),
+    (dict(distribution="phong"), r"distribution: expected one of 'ggx', 'beckmann', got 'phong'"),
+    (dict(masking="uncorrelated"), r"masking: expected one of 'separable', 'height-correlated', got 'uncorrelated'"),
+    (dict(kd=-0.1), r"kd: expected one number or 3 numbers in \[0, 1\], got -0.1"),
+    (dict(smith="walter-rational"), r"smith: 'walter-rational' applies to distribution='beckmann' only"),
+    (dict(distribution="beckmann", smith="fast"), r"smith: expected one of 'exact', 'walter-rational', got 'fast'"),
+    (dict(fresnel={"type": "conductor", "eta": -1, "k": 1}), r"fresnel.eta: expected .* got -1"),
+    (dict(fresnel="gold"), r"fresnel: expected a Fresnel object or a table"),
+])
+def test_bad_parameters_name_parameter_value_and_range(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        Microfacet(**kwargs)
+
+
+def test_spec_errors_carry_the_key_path():
+    with pytest.raises(ValueError, match=r"scene.toml: materials.gold.fresnel.k: expected .* got nan"):
+        from_spec({"model": "microfacet", "fresnel": {"type": "conductor", "eta": 0.2, "k": float("nan")}},
+                  where="scene.toml: materials.gold")
+    with pytest.raises(ValueError, match=r"material.roughness: unknown parameter for model 'microfacet'"):
+        from_spec({"model": "microfacet", "roughness": 0.3})
