@@ -238,8 +238,9 @@ def lit_sphere(models, *, light_theta_deg: float = 45.0, light_phi_deg: float = 
         ax.add_patch(Circle((0.0, 0.0), 1.0, fill=False, color="0.5", lw=0.8))
         ax.set_axis_off()
         ax.set_title(model_label(m, width=LABEL_WIDTH // 2) if len(models) > 1 else "", fontsize="small")
-    _title(fig, f"Lit sphere: directional light {D.SPHERE_IRRADIANCE:.4g} W/m² at θ = {light_theta_deg:g}° "
-                f"from the view axis, φ = {light_phi_deg:g}°; exposure {exposure:g} stops", models)
+    _title(fig, f"Lit sphere, seen along −z; directional light {D.SPHERE_IRRADIANCE:.4g} W/m²\n"
+                f"at θ = {light_theta_deg:g}° from the view axis, φ = {light_phi_deg:g}°; "
+                f"exposure {exposure:g} stops", models)
     return fig
 
 

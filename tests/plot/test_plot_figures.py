@@ -152,3 +152,10 @@ def test_save_rejects_unknown_formats(tmp_path):
     with pytest.raises(UserError, match=r"out: expected a file name ending in \.png, \.svg, \.pdf, got '.*x\.jpg'"):
         F.save_figure(F.polar_slice(LAMBERT), tmp_path / "x.jpg")
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("kind", ["polar", "lobe3d", "slice"])
+def test_a_black_model_plots_on_a_log_scale_without_warnings(kind, tmp_path):
+    # f = 0 everywhere: no log(0), no empty colour range; the pytest config turns warnings into errors.
+    F.save_figure(F.plot(Lambert(0.0), kind, log=True), tmp_path / "black.png")
+    assert (tmp_path / "black.png").read_bytes().startswith(PNG_SIGNATURE)
