@@ -124,15 +124,16 @@ def build_mesh(vertices, faces, normals, to_world=None, *, vertex_normals: bool 
     if np.linalg.det(lin) < 0:
         faces = faces[:, ::-1].copy()
     fn_raw, areas, ok = _face_geometry(verts, faces)
-    computed = _angle_weighted_normals(verts, faces, fn_raw, ok)
     if normals is not None:
         # Normals are covectors: they transform by the inverse transpose of the linear part.
         nrm = np.asarray(normals, dtype=np.float64) @ np.linalg.inv(lin)
         length = np.linalg.norm(nrm, axis=1)
         good = length > NORMAL_CANCEL_EPS
-        nrm = np.where(good[:, None], nrm / np.where(good, length, 1.0)[:, None], computed)
+        nrm = nrm / np.where(good, length, 1.0)[:, None]
+        if not np.all(good):
+            nrm[~good] = _angle_weighted_normals(verts, faces, fn_raw, ok)[~good]
     else:
-        nrm = computed
+        nrm = _angle_weighted_normals(verts, faces, fn_raw, ok)
     face_normals = _finish_face_normals(fn_raw, ok, nrm, faces)
     return Mesh(vertices=verts, faces=faces, normals=nrm if vertex_normals else None,
                 face_normals=face_normals, face_areas=areas)
@@ -166,7 +167,8 @@ def _angle_weighted_normals(verts, faces, fn_raw, ok) -> np.ndarray:
         e1, e2 = b - a, c - a
         # atan2(|e1×e2|, e1·e2) is accurate at every angle, unlike acos of a normalised dot.
         angle = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.sum(e1 * e2, axis=1))
-        np.add.at(n, f[:, k], unit * angle[:, None])
+        for c in range(3):  # bincount scatters-and-adds far faster than np.add.at
+            n[:, c] += np.bincount(f[:, k], weights=unit[:, c] * angle, minlength=len(verts))
     length = np.linalg.norm(n, axis=1)
     good = length > NORMAL_CANCEL_EPS
     out = np.where(good[:, None], n / np.where(good, length, 1.0)[:, None], fallback)
@@ -239,9 +241,10 @@ def icosphere(subdivisions: int):
     for _ in range(subdivisions):
         # One midpoint per undirected edge, shared by the two faces that meet there.
         edges = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
-        key = np.sort(edges, axis=1)
-        uniq, inv = np.unique(key, axis=0, return_inverse=True)
-        mid = v[uniq[:, 0]] + v[uniq[:, 1]]
+        lo, hi = np.minimum(edges[:, 0], edges[:, 1]), np.maximum(edges[:, 0], edges[:, 1])
+        # One int64 key per undirected edge: a 1-D unique is far faster than a row-wise one.
+        uniq, inv = np.unique(lo * len(v) + hi, return_inverse=True)
+        mid = v[uniq // len(v)] + v[uniq % len(v)]
         mid /= np.linalg.norm(mid, axis=1, keepdims=True)
         m = inv.reshape(-1) + len(v)
         nf = len(f)
