@@ -150,8 +150,9 @@ class LocalRenderer:
     def _light_samples(self, it, offsets, active):
         """``[(l, E)]``: unit world directions to the light samples and what multiplies f·cosθ there.
 
-        ``it`` is an interaction (``p``, ``n`` set) used to spawn shadow rays; ``offsets`` holds one
-        ``mi.Point2f`` per area light (the random shift of its stratified pattern).
+        ``it`` is an interaction (``p``, ``n`` set) used to spawn shadow rays; ``offsets`` holds, per
+        area light, one ``mi.Point2f`` per stratum: the sample's position inside its cell (an
+        independent jitter per cell, which is what makes stratification pay for smooth light).
         """
         mi, dr = self.mi, self.dr
         scene, fx = self.mi_scene, self.effects
@@ -163,9 +164,10 @@ class LocalRenderer:
                 E = dr.select(scene.ray_test(ray, active), 0.0, E)
             out.append((l, E))
         n = len(self.corners)
-        for emitter, off in zip(self.area, offsets):
-            for (cx, cy) in self.corners:
-                u = mi.Point2f(cx + off.x * self.cell[0], cy + off.y * self.cell[1])
+        cw, ch = (float(c) for c in self.cell)
+        for emitter, jitters in zip(self.area, offsets):
+            for (cx, cy), off in zip(self.corners.tolist(), jitters):  # Python floats: numpy scalars do not trace
+                u = mi.Point2f(cx + off.x * cw, cy + off.y * ch)
                 ds, w = emitter.sample_direction(it, u, active)  # w = radiance / pdf (solid angle)
                 E = w * (1.0 / n)
                 if fx.shadows:
@@ -207,11 +209,12 @@ class LocalRenderer:
         it.wi = it.sh_frame.to_local(self._view_dirs(p))
         ok = dr.squared_norm(n) > MIN_NORMAL_SQ
         rng = mi.PCG32(count, mi.UInt64(PREPASS_SEED + mat.index))
-        offsets = [mi.Point2f(rng.next_float32(), rng.next_float32()) for _ in self.area]
+        offsets = [[mi.Point2f(rng.next_float32(), rng.next_float32()) for _ in self.corners] for _ in self.area]
         L = self._shade(mat, it.sh_frame, it.wi, self._light_samples(it, offsets, ok))
         L = dr.select(ok, L, 0.0)
         dr.eval(L)
-        return np.array(L, dtype=np.float32).reshape(-1, 3) if count else np.zeros((0, 3), np.float32)
+        # Color3f arrays convert to (3, N); attributes are stored vertex by vertex, (N, 3).
+        return np.array(L, dtype=np.float32).T.copy() if count else np.zeros((0, 3), np.float32)
 
     def _prepass(self) -> None:
         mi, dr = self.mi, self.dr
@@ -260,7 +263,7 @@ class LocalRenderer:
         per_pixel = [m for m in self.materials if not (m.is_mesh and fx.shading != "phong")]
         samples = None
         if per_pixel:
-            offsets = [sampler.next_2d(valid) for _ in self.area]
+            offsets = [[sampler.next_2d(valid) for _ in self.corners] for _ in self.area]
             samples = self._light_samples(si, offsets, valid)
         for mat in self.materials:
             hit = valid & (si.shape == mi.ShapePtr(mat.shape))
