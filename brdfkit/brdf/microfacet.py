@@ -30,6 +30,11 @@ Walter et al.'s rational approximation (< 0.35 % error) instead.  brdfkit uses
 the exact Λ by default (so the weak white furnace test holds to 1e-3) and
 offers ``smith="walter-rational"`` to reproduce Mitsuba's ``roughconductor``
 exactly; ``tests/brdf/test_microfacet.py`` measures how far the two are apart.
+
+Kernels called directly on numpy arrays may pass through inf on the way to a right
+answer at extreme inputs (a² overflowing in Beckmann's Λ when tanθ ~ 1e-156, say);
+the numpy wrappers (:meth:`BRDF.eval`, :meth:`MicrofacetDistribution.eval_terms`)
+silence those floating-point warnings.
 """
 
 from __future__ import annotations
@@ -327,6 +332,10 @@ class Microfacet(BRDF):
 
     model = "microfacet"
 
+    #: Each present lobe is sampled at least this often, so the mixture's pdf is positive
+    #: wherever its f is (the lobe weights are heuristics, not bounds).
+    P_LOBE_MIN: ClassVar[float] = 0.1
+
     def __init__(self, distribution: str = "ggx", alpha: float = 0.1, fresnel: Any = None,
                  masking: str = "separable", kd=0.0, smith: str = "exact"):
         self.distribution = check_choice("distribution", distribution, tuple(DISTRIBUTIONS))
@@ -343,10 +352,6 @@ class Microfacet(BRDF):
         has_base = any(c > 0 for c in self.kd)
         self.lobes = ("diffuse", "glossy") if has_base else ("glossy",)
         self.p_diffuse = self._diffuse_probability() if has_base else 0.0
-
-    #: Each present lobe is sampled at least this often, so the mixture's pdf is positive
-    #: wherever its f is (the weights below are heuristics, not bounds).
-    P_LOBE_MIN: ClassVar[float] = 0.1
 
     def _diffuse_probability(self) -> float:
         # Luminance of kd against that of F at normal incidence (the glossy lobe's weight

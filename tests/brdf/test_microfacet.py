@@ -286,6 +286,27 @@ def test_sampler_extreme_inputs_give_finite_consistent_samples(params, kd):
         assert np.all(s.weight <= 1 + 1e-12)
 
 
+@pytest.mark.parametrize("params", [dict(distribution="ggx", alpha=1e-4), dict(distribution="ggx", alpha=1.5, kd=0.4),
+                                    dict(distribution="beckmann", alpha=1e-4), dict(distribution="beckmann", alpha=1.5),
+                                    dict(distribution="beckmann", alpha=0.3, kd=0.4, masking="height-correlated")], ids=str)
+def test_float32_sampler_extreme_inputs_are_finite_and_consistent(params):
+    from brdfkit.brdf.ops import drjit_ops
+
+    ops = drjit_ops()
+    mi = ops.mi
+    m = Microfacet(fresnel=One(), **params)
+    views = np.array([_dir_cos(c, 0.7) for c in (1.0, 0.7, 0.0872, 1e-4)])
+    v = np.repeat(views, len(U_HARD), axis=0).astype(np.float32)
+    u = np.tile(U_HARD, (len(views), 1)).astype(np.float32)
+    vv = mi.Vector3f(v.T)
+    l, w, pdf = m._sample(ops, vv, mi.Float(u[:, 0]), mi.Float(u[:, 1]))
+    l_np, w_np, pdf_np = np.array(l).T, np.array(w).T, np.array(pdf)
+    assert np.all(np.isfinite(l_np)) and np.all(np.isfinite(w_np)) and np.all(np.isfinite(pdf_np))
+    assert np.all(w_np >= 0) and np.all(pdf_np >= 0)
+    np.testing.assert_allclose(np.linalg.norm(l_np, axis=-1), 1.0, rtol=1e-5)
+    np.testing.assert_array_equal(pdf_np, np.array(m._pdf(ops, l, vv)))
+
+
 def _sample_l(m, v, u):
     return m.sample(v=np.broadcast_to(v, u.shape[:-1] + (3,)), u=u).l
 
