@@ -279,7 +279,8 @@ KINDS: tuple[str, ...] = ("polar", "lobe3d", "slice", "sphere", "albedo", "all")
 
 
 def plot(models, kind: str = "polar", *, theta_in_deg: float = 45.0, log: bool = False, cos: bool = False,
-         channel: str = "luminance", exposure: float = 0.0, fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
+         channel: str = "luminance", exposure: float = 0.0, albedo_method: str = "model",
+         fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
     """One plot by its ``kind`` name (see :data:`KINDS`), with the options that apply to it."""
     if kind not in KINDS:
         raise UserError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
@@ -292,13 +293,13 @@ def plot(models, kind: str = "polar", *, theta_in_deg: float = 45.0, log: bool =
     if kind == "sphere":
         return lit_sphere(models, exposure=exposure, fig=fig)
     if kind == "albedo":
-        return albedo_curve(models, channel=channel, fig=fig)
+        return albedo_curve(models, channel=channel, method=albedo_method, fig=fig)
     return all_plots(models, theta_in_deg=theta_in_deg, log=log, cos=cos, channel=channel, exposure=exposure,
-                     fig=fig)
+                     albedo_method=albedo_method, fig=fig)
 
 
 def all_plots(models, *, theta_in_deg: float = 45.0, log: bool = False, cos: bool = False,
-              channel: str = "luminance", exposure: float = 0.0,
+              channel: str = "luminance", exposure: float = 0.0, albedo_method: str = "model",
               fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
     """Every plot of the models on one page: polar slice, 3-D lobe and albedo above; the θh/θd
     slices and the lit spheres below."""
@@ -308,7 +309,7 @@ def all_plots(models, *, theta_in_deg: float = 45.0, log: bool = False, cos: boo
     left, middle, right = top.subfigures(1, 3)
     polar_slice(models, theta_in_deg=theta_in_deg, log=log, cos=cos, channel=channel, fig=left)
     lobe_3d(models, theta_in_deg=theta_in_deg, log=log, cos=cos, channel=channel, fig=middle)
-    albedo_curve(models, channel=channel, fig=right)
+    albedo_curve(models, channel=channel, method=albedo_method, fig=right)
     slices, spheres = bottom.subfigures(1, 2, width_ratios=(1.25, 1.0))
     half_diff_slice(models, channel=channel, fig=slices)
     lit_sphere(models, exposure=exposure, fig=spheres)

@@ -70,7 +70,8 @@ def test_the_call_a_user_expects(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, name, check", [
-    (["lambert", "albedo=0.8,0.5,0.2", "--kind", "albedo", "--channel", "r"], "a.svg",
+    (["lambert", "albedo=0.8,0.5,0.2", "--kind", "albedo", "--channel", "r", "--albedo-method", "quadrature"],
+     "a.svg",
      lambda b: ET.fromstring(b).tag.endswith("svg")),
     (["phong:exponent=20,form=classic", "--kind", "lobe3d", "--log", "--cos", "--theta-in", "60"], "l.pdf",
      lambda b: b.startswith(b"%PDF-")),

@@ -96,6 +96,8 @@ def test_albedo_figure_marks_one_and_plots_the_curves():
     expected = D.albedo_curve_data(PHONG, channel="R", method="quadrature").albedo
     assert np.asarray(phong.get_ydata()) == pytest.approx(expected)
     assert "unitless" in ax.get_ylabel() and "deg" in ax.get_xlabel()
+    assert "quadrature" in ax.get_title()
+    assert "importance-sampled" in F.plot(LAMBERT, "albedo", albedo_method="model").axes[0].get_title()
 
 
 def test_lit_sphere_figure_shows_the_display_transform_of_the_radiance():
@@ -116,10 +118,15 @@ def test_plot_dispatches_every_kind_and_rejects_others():
         F.plot([LAMBERT, "ggx"], "polar")
 
 
+@pytest.fixture(scope="module")
+def all_figure() -> Figure:
+    """Every kind on one page (built once: the formats below only differ in how it is written)."""
+    return F.all_plots([LAMBERT, GGX], log=True)
+
+
 @pytest.mark.parametrize("suffix", [".png", ".svg", ".pdf"])
-def test_all_plots_saved_in_each_format_is_valid(tmp_path, suffix):
-    fig = F.all_plots([LAMBERT, GGX], log=True)
-    path = F.save_figure(fig, tmp_path / f"all{suffix}")
+def test_all_plots_saved_in_each_format_is_valid(tmp_path, suffix, all_figure):
+    path = F.save_figure(all_figure, tmp_path / f"all{suffix}")
     data = path.read_bytes()
     if suffix == ".png":
         assert data.startswith(PNG_SIGNATURE)
