@@ -552,7 +552,7 @@ def _ply_binary_element(path, e, body: bytes, offset: int):
     if len(props) == 1 and count:
         # A single list property (the usual face element): fast path when every list has one length.
         name, ct, it = props[0]
-        csize, isize = np.dtype(ct).itemsize, np.dtype(it).itemsize
+        csize = np.dtype(ct).itemsize
         if offset + csize > len(body):
             raise short
         n0 = int(np.frombuffer(body, dtype="<" + ct, count=1, offset=offset)[0])

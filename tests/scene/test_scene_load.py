@@ -272,6 +272,9 @@ ERRORS = [
     ("area rectangle with a radius", "[[lights]]\ntype = \"point\"\nposition = [0, 3, 3]\nintensity = 10",
      '[[lights]]\ntype = "area"\nshape = "rectangle"\nradius = 2\nradiance = 1',
      "lights[0].radius: only for shape = 'sphere'; place a rectangle with to_world"),
+    ("area sphere with a to_world", "[[lights]]\ntype = \"point\"\nposition = [0, 3, 3]\nintensity = 10",
+     '[[lights]]\ntype = "area"\nshape = "sphere"\nto_world = { scale = 2 }\nradiance = 1',
+     "lights[0].to_world: only for shape = 'rectangle'; place a sphere with center and radius"),
     ("unknown light type", 'type = "point"', 'type = "laser"',
      "lights[0].type: expected one of 'point', 'directional', 'spot', 'area', 'ambient', got 'laser'"),
     ("two ambient lights", "intensity = 10",
@@ -300,6 +303,12 @@ ERRORS = [
 def test_validation_error_names_file_key_value_and_allowed(tmp_path, what, old, new, expected):
     assert old in BASE, what
     assert error_of(tmp_path, BASE.replace(old, new, 1)) == f"{tmp_path / 'scene.toml'}: {expected}"
+
+
+def test_empty_shapes(tmp_path):
+    text = BASE.replace('[[shapes]]\ntype = "sphere"\nmaterial = { model = "lambert", albedo = 0.5 }', "")
+    assert error_of(tmp_path, "shapes = []\n" + text) == (
+        f"{tmp_path / 'scene.toml'}: shapes: expected one or more [[shapes]] blocks (an array of tables), got []")
 
 
 def test_missing_mesh_file(tmp_path):
