@@ -61,8 +61,9 @@ ERFINV_MARGIN = 2.0**-23
 #: erf(1e10) = 1 and exp(−1e20) = 0 in both float32 and float64, the exact limits.
 COT_AT_NORMAL = 1e10
 
-#: Bracketed Newton steps that invert the Beckmann visible-slope CDF; from the grazing-limit
-#: initial guess 8 steps reach float64 round-off (residual < 1e-12, see the tests).
+#: Bracketed Newton steps that invert the Beckmann visible-slope CDF.  From the grazing-limit
+#: initial guess the CDF residual is 2e-8 after 4 steps and float64 round-off (< 1e-15) after 6
+#: (measured over alpha ∈ [0.01, 1.5], θ ∈ [0°, 89.99°]); 8 leave a margin.  See the tests.
 BECKMANN_NEWTON_STEPS = 8
 
 MASKINGS = ("separable", "height-correlated")

@@ -307,6 +307,30 @@ def test_float32_sampler_extreme_inputs_are_finite_and_consistent(params):
     np.testing.assert_array_equal(pdf_np, np.array(m._pdf(ops, l, vv)))
 
 
+@pytest.mark.parametrize("alpha", [0.01, 0.3, 1.0, 1.5])
+def test_beckmann_slope_cdf_is_inverted_to_round_off(alpha):
+    # Recover the unit-width x slope from each sampled normal and evaluate its CDF: it must return u1.
+    from scipy import special
+
+    d = Beckmann(alpha)
+    u1 = np.linspace(1e-6, 1 - 1e-6, 2001)
+    worst = 0.0
+    for theta_deg in (0, 1e-3, 10, 45, 80, 89, 89.99):
+        w = _dir(math.radians(theta_deg), 0.7)
+        with kernel_errstate():
+            m = d.sample_visible(NP, w, u1, np.full_like(u1, 0.37))
+        wh = _unit(np.array([alpha * w[0], alpha * w[1], w[2]]))
+        s2 = wh[0] ** 2 + wh[1] ** 2
+        cphi, sphi = (wh[0] / math.sqrt(s2), wh[1] / math.sqrt(s2)) if s2 > 0 else (1.0, 0.0)
+        sx = (cphi * -m[:, 0] + sphi * -m[:, 1]) / (m[:, 2] * alpha)
+        tan_t = math.sqrt(s2) / wh[2]
+        cot_t = wh[2] / math.sqrt(s2) if s2 > 0 else math.inf
+        c_max = 1 + math.erf(cot_t) + (tan_t * math.exp(-cot_t**2) / math.sqrt(math.pi) if s2 > 0 else 0.0)
+        c = 1 + special.erf(sx) + tan_t * np.exp(-sx * sx) / math.sqrt(math.pi)
+        worst = max(worst, float(np.max(np.abs(c / c_max - u1))))
+    assert worst < 1e-12, worst
+
+
 def _sample_l(m, v, u):
     return m.sample(v=np.broadcast_to(v, u.shape[:-1] + (3,)), u=u).l
 
