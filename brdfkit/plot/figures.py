@@ -36,6 +36,13 @@ FORMATS: tuple[str, ...] = (".png", ".svg", ".pdf")
 #: and four decades show a Phong lobe's tail without letting round-off noise fill the plot.
 LOG_DECADES: float = 4.0
 
+#: Log floor for a model that is 0 everywhere (black): any positive number keeps the log axis valid.
+BLACK_LOG_FLOOR: float = 1e-300
+
+#: Room above the largest value, as a factor of it: linear radius, and log radius (half a tick
+#: label's worth more, so the curve's tip is not on the frame).
+HEADROOM, LOG_HEADROOM = 1.1, 1.65
+
 #: Raster resolution for PNG output, dots per inch.
 PNG_DPI: int = 150
 
@@ -103,7 +110,8 @@ def _legend(fig: Figure | SubFigure, models: list[BRDF], handles=None) -> None:
 
 
 def _log_floor(peak: float) -> float:
-    return peak * 10.0 ** (-LOG_DECADES) if peak > 0 else 1e-300
+    """The smallest value a log scale shows: :data:`LOG_DECADES` below the peak."""
+    return peak * 10.0 ** (-LOG_DECADES) if peak > 0 else BLACK_LOG_FLOOR
 
 
 # --- polar in-plane slice -------------------------------------------------------------------------
@@ -126,16 +134,16 @@ def polar_slice(models, *, theta_in_deg: float = 45.0, log: bool = False, cos: b
         if log:  # log(0) is −∞: leave zeros (below the horizon) out of the curve
             values = np.where(values > 0, values, np.nan)
         ax.plot(s.theta, values, color=c, label=model_label(m))
-    top = 1.1 * peak if peak > 0 else 1.0
+    top = HEADROOM * peak if peak > 0 else 1.0
     if log:
         ax.set_rscale("log")
         bottom = _log_floor(peak)
-        ax.set_rlim(bottom, top * 1.5)
+        ax.set_rlim(bottom, top * LOG_HEADROOM / HEADROOM)
     else:
         bottom = 0.0
         ax.set_rlim(0.0, top)
     theta_v = -math.radians(theta_in_deg)
-    ax.plot([theta_v, theta_v], [bottom if log else 0.0, top], color="0.4", ls="--", lw=1.0)
+    ax.plot([theta_v, theta_v], [bottom, top], color="0.4", ls="--", lw=1.0)
     ax.annotate("v", (theta_v, top), color="0.3", ha="center", va="bottom")
     quantity = "f·cos θ_l" if cos else "f"
     _title(fig, f"In-plane slice, v at θ = {theta_in_deg:g}°; angle: l from the normal (deg)\n"
@@ -257,7 +265,7 @@ def albedo_curve(models, *, channel: str = "luminance", method: str = "model", t
     for cv, m, c in zip(curves, models, _colors(len(models))):
         ax.plot(cv.theta_deg, cv.albedo, color=c, marker=".", label=model_label(m))
     ax.axhline(1.0, color="0.3", ls="--", lw=1.0, label="albedo 1 (energy conservation)")
-    top = max(1.1, 1.05 * max(float(np.max(cv.albedo)) for cv in curves))
+    top = HEADROOM * max(1.0, max(float(np.max(cv.albedo)) for cv in curves))
     ax.set_xlim(0.0, 90.0)
     ax.set_ylim(0.0, top)
     ax.set_xlabel("θ of v from the normal (deg)")
