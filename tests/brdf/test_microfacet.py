@@ -130,6 +130,9 @@ def test_pdf_visible_is_the_furnace_integrand(name):
     w[:, 2], m[:, 2] = np.abs(w[:, 2]), np.abs(m[:, 2])
     ref = dist.G1(NP, w, m) * np.maximum(np.sum(w * m, -1), 0) * dist.D(NP, m) / w[:, 2]
     np.testing.assert_allclose(dist.pdf_visible(NP, w, m), ref, rtol=1e-15)
+    terms = dist.eval_terms(w=w, m=m, wo=w[::-1], masking="height-correlated")
+    np.testing.assert_array_equal(terms["pdf_visible"], dist.pdf_visible(NP, w, m))
+    np.testing.assert_array_equal(terms["G"], dist.G(NP, w, w[::-1], m, "height-correlated"))
 
 
 def _unit(x):
@@ -413,8 +416,12 @@ def test_float32_drjit_agrees_with_float64_where_well_conditioned(params):
         sens = np.maximum(sens, np.abs(m.eval(l=jl, v=jv) - f64))
     good = (f64 > 1e-10) & (sens <= 1e-5 * f64)
     assert good.mean() > 0.6, good.mean()
+    n_hard = len(l) - 4000
+    hard_good = good[-n_hard:].all(axis=-1).mean()
     rel = np.abs(f32 - f64)[good] / f64[good]
-    print(f"float32 vs float64 {params}: {good.mean():.3f} of values well conditioned, max rel {rel.max():.2e}")
+    print(f"float32 vs float64 {params}: {good.mean():.3f} of values well conditioned "
+          f"({hard_good:.2f} of the hard pairs), max rel {rel.max():.2e}")
+    assert hard_good >= 0.5
     assert rel.max() <= 1e-4, rel.max()
     gp = good.all(axis=-1)
     np.testing.assert_allclose(p32[gp], p64[gp], rtol=1e-4)
