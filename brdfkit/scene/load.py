@@ -26,6 +26,9 @@ from .model import AmbientLight, AreaLight, Camera, DirectionalLight, PointLight
 
 #: A direction or axis shorter than this cannot be normalised meaningfully (user input is O(1)).
 MIN_LENGTH = 1e-9
+#: A vector whose length is within this of 1 is already unit (to rounding) and kept as written,
+#: so normalising is idempotent and a dumped scene loads back bit for bit.
+UNIT_TOL = 1e-15
 #: A to_world whose linear part has |det| below this fraction of (its largest entry)³ is singular:
 #: it flattens the shape, and normals (which need the inverse) are undefined.
 SINGULAR_REL = 1e-12
@@ -150,6 +153,8 @@ class _Loader:
         n = float(np.linalg.norm(v))
         if n < MIN_LENGTH:
             raise self.err(where, f"expected a non-zero vector, got {_show(x)}")
+        if abs(n - 1.0) <= UNIT_TOL:
+            return tuple(float(a) for a in v)
         return tuple(float(a) for a in v / n)
 
     def rgb(self, where: str, x) -> tuple[float, float, float]:

@@ -290,6 +290,8 @@ def read_mesh(filename) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
 
     Cached by path, modification time and size, so loading a scene (which validates its meshes)
     and rendering it read each file once.  Errors are :class:`UserError` naming the file and line.
+    OBJ and ASCII PLY are parsed line by line (about 1 s per 10⁵ faces); binary PLY with
+    triangles (or any fixed polygon size) is read in one vectorised pass — prefer it for big meshes.
     """
     path = Path(filename)
     try:

@@ -345,3 +345,36 @@ def test_named_material_errors_name_the_materials_table(tmp_path):
     msg = error_of(tmp_path, BASE.replace("[camera]", '[materials]\nglow = { model = "phong", exponent = -1 }\n[camera]'))
     assert msg.startswith(f"{tmp_path / 'scene.toml'}: materials.glow.exponent: ")
     assert "-1" in msg
+
+
+@pytest.mark.parametrize("name", __import__("brdfkit.scene", fromlist=["builtin_names"]).builtin_names())
+def test_builtin_round_trips_through_dumps(name):
+    from brdfkit.scene import load_scene
+
+    s1 = load_scene(name)
+    s2 = loads(dumps(s1))
+    assert scene_to_dict(s2) == scene_to_dict(s1)
+    assert scene_hash(s2) == scene_hash(s1)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402 - the property tests below
+
+_num = st.floats(-10, 10, allow_nan=False).map(lambda x: round(x, 3))
+_nonzero = st.floats(0.1, 5).map(lambda x: round(x, 3))
+
+
+@settings(max_examples=40, deadline=None)
+@given(scale=st.tuples(_nonzero, _nonzero, _nonzero), axis=st.tuples(_num, _num, _num).filter(
+    lambda a: sum(x * x for x in a) > 0.01), angle=_num, translate=st.tuples(_num, _num, _num))
+def test_transform_table_equals_steps_scale_rotate_translate(scale, axis, angle, translate):
+    def world(to_world: str) -> np.ndarray:
+        return loads(BASE.replace('type = "sphere"', f'type = "cube"\nto_world = {to_world}')).shapes[0].to_world
+
+    rot = f"{{ axis = {list(axis)}, angle = {angle} }}"
+    table = world(f"{{ translate = {list(translate)}, rotate = {rot}, scale = {list(scale)} }}")
+    steps = world(f"[ {{ scale = {list(scale)} }}, {{ rotate = {rot} }}, {{ translate = {list(translate)} }} ]")
+    assert np.array_equal(table, steps)
+    # The rotation part is orthonormal and the scale survives in the column norms.
+    lin = table[:3, :3]
+    assert np.allclose(np.linalg.norm(lin, axis=0), scale, rtol=1e-12)
+    assert np.allclose(table[:3, 3], translate, rtol=0, atol=0)
