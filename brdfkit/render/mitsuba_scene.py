@@ -98,7 +98,7 @@ def spot_to_world(position, target):
     return mi.ScalarTransform4f().look_at(origin=pos, target=tgt, up=_safe_up(pos, tgt, (0.0, 1.0, 0.0)))
 
 
-def sensor_dict(camera: Camera, *, spp: int, seed: int) -> dict:
+def sensor_dict(camera: Camera, *, spp: int) -> dict:
     """The Mitsuba sensor (camera, film with a box filter, sampler) for ``camera``."""
     sensor: dict[str, Any] = {
         "type": camera.kind,
@@ -112,7 +112,9 @@ def sensor_dict(camera: Camera, *, spp: int, seed: int) -> dict:
             # Same pixels (DESIGN.md 2): each sample lands in exactly one pixel, with weight 1.
             "rfilter": {"type": "box"},
         },
-        "sampler": {"type": "independent", "sample_count": int(spp), "seed": int(seed)},
+        # No "seed" here: Mitsuba adds the sampler's seed to the one given to mi.render, and the
+        # pixel samples must depend on the render's seed alone for both renderers to share them.
+        "sampler": {"type": "independent", "sample_count": int(spp)},
     }
     if camera.kind == "perspective":
         sensor["fov"] = float(camera.fov_deg)
@@ -229,7 +231,9 @@ def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "
         raise UserError(f"max_depth: expected -1 (unbounded) or an integer >= 1, got {max_depth!r}")
     if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
         raise UserError(f"spp: expected an integer >= 1, got {spp!r}")
-    d: dict[str, Any] = {"type": "scene", "sensor": sensor_dict(scene.camera, spp=spp, seed=seed)}
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise UserError(f"seed: expected an integer >= 0, got {seed!r}")
+    d: dict[str, Any] = {"type": "scene", "sensor": sensor_dict(scene.camera, spp=spp)}
     if integrator == "path":
         d["integrator"] = {"type": "path", "max_depth": int(max_depth)}
     elif integrator == "direct":
@@ -250,8 +254,12 @@ def build_mitsuba_scene(scene: Scene, *, max_depth: int = -1, integrator: str = 
     ``max_depth`` is Mitsuba's path length (2 = direct light only, -1 = unbounded);
     ``integrator`` is ``"path"``, ``"direct"`` (Mitsuba's own direct-lighting integrator,
     ``max_depth`` ignored) or ``"brdfkit_local"`` (no integrator entry: the local renderer
-    passes its own). ``seed`` is stored in the sampler; pass it to ``mi.render`` as well,
-    which reseeds the sampler with its own ``seed`` argument.
+    passes its own).
+
+    ``seed`` is checked but **not stored** in the scene: the pixel samples come from the seed
+    given to ``mi.render`` (:func:`render_mitsuba`, ``LocalRenderer.render``), so that the same
+    seed gives the same pixel samples in both renderers.  (A seed in the sampler would be *added*
+    to the render's seed and shift one renderer's samples only.)
     """
     mi = _mi()
     return mi.load_dict(mitsuba_scene_dict(scene, max_depth=max_depth, integrator=integrator, spp=spp,

@@ -88,7 +88,7 @@ def test_film_is_rgb_with_a_box_filter_and_the_given_sampler():
     film, sampler = d["sensor"]["film"], d["sensor"]["sampler"]
     assert film["rfilter"] == {"type": "box"}
     assert (film["width"], film["height"], film["pixel_format"]) == (20, 10, "rgb")
-    assert sampler == {"type": "independent", "sample_count": 7, "seed": 3}
+    assert sampler == {"type": "independent", "sample_count": 7}  # the seed belongs to mi.render
     assert d["sensor"]["fov_axis"] == "x"
 
 
