@@ -49,6 +49,9 @@ PNG_DPI: int = 150
 #: Characters per line of a model's label in a legend or a panel title.
 LABEL_WIDTH: int = 64
 
+#: Characters of a medium-size title per inch of figure width (DejaVu Sans at 10 pt, with margins).
+TITLE_CHARS_PER_INCH: float = 10.0
+
 #: Polygon grid of the 3-D lobe surface: fine enough for exponent-100 lobes, light enough for SVG/PDF.
 LOBE_N_THETA, LOBE_N_PHI = 31, 61
 
@@ -97,7 +100,8 @@ def _new_figure(fig: Figure | SubFigure | None, size: tuple[float, float]) -> Fi
 
 def _title(fig: Figure | SubFigure, what: str, models: list[BRDF]) -> None:
     """A figure title naming the plot and, for a single model, the model and its parameters."""
-    fig.suptitle(what if len(models) > 1 else f"{what}\n{model_label(models[0])}", fontsize="medium")
+    width = max(30, int(fig.bbox.width / fig.dpi * TITLE_CHARS_PER_INCH))  # wrap to the figure's width
+    fig.suptitle(what if len(models) > 1 else f"{what}\n{model_label(models[0], width=width)}", fontsize="medium")
 
 
 def _legend(fig: Figure | SubFigure, models: list[BRDF], handles=None) -> None:

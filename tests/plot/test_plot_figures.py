@@ -53,7 +53,8 @@ def test_polar_log_scale_and_cosine():
     lo, hi = ax.get_ylim()
     assert lo == pytest.approx(s.values.max() * 10 ** -F.LOG_DECADES) and hi > s.values.max()
     assert "f·cos θ_l (1/sr)" in fig.get_suptitle() and "log scale" in fig.get_suptitle()
-    assert F.model_label(PHONG) in fig.get_suptitle(), "one model: the title names it and its parameters"
+    # One model: the title names it and its parameters (wrapped to the figure's width).
+    assert F.model_label(PHONG) in " ".join(fig.get_suptitle().split())
 
 
 def test_model_label_names_model_and_parameters():
