@@ -41,7 +41,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--shading", default=None, help="flat, gouraud or phong (default phong); local only")
     parser.add_argument("--seed", default="0", help="random seed (default 0)")
     parser.add_argument("--out", default=None, help="output file, .exr (linear radiance) or .png (display); "
-                        "default <scene>-<renderer>.exr in the current folder")
+                        "default <scene>-<renderer>.exr in the current folder (with --reference: none, "
+                        "the store holds the render)")
     parser.add_argument("--exposure", default="0", help="exposure in stops for a .png output (default 0)")
     parser.add_argument("--reference", action="store_true",
                         help="mitsuba only: take the render from the reference store if it is current, "
@@ -132,8 +133,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--exposure: expected a number of stops, got {args.exposure!r}") from None
 
     scene = _load_scene(args.scene)
-    out = _check_out(args.out, scene.name, renderer)
-    if out.suffix.lower() == ".png":
+    out = None if (args.reference and args.out is None) else _check_out(args.out, scene.name, renderer)
+    if out is not None and out.suffix.lower() == ".png":
         from brdfkit.compare.display import check_exposure
 
         exposure = check_exposure(exposure, name="--exposure")
@@ -144,10 +145,16 @@ def run(args: argparse.Namespace) -> int:
         from brdfkit.render import references
 
         if args.reference:
+            passes_done: list[int] = []
             ref = references.get_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
-                                           store=Path(args.store), refresh=args.refresh, progress=args.progress)
-            print(f"reference {ref.path} (rendered in {ref.meta['render_time_s']:.2f} s, "
-                  f"{ref.meta['spp']} spp, max_depth {ref.meta['max_depth']})")
+                                           store=Path(args.store), refresh=args.refresh, progress=args.progress,
+                                           on_pass=passes_done.append)
+            files = ", ".join(str(ref.path.parent / ref.meta["files"][k]["name"]) for k in ("image", "variance"))
+            if passes_done:
+                print(f"wrote reference {ref.path} with {files} (rendered in {ref.meta['render_time_s']:.2f} s)")
+            else:
+                print(f"reused reference {ref.path} (current; rendered {ref.meta.get('created_utc', '?')} "
+                      f"in {ref.meta['render_time_s']:.2f} s)")
         else:
             ref = references.render_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
                                               progress=args.progress)
@@ -155,6 +162,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         image = _render_local(scene, spp=spp, seed=seed, shading=shading)
     seconds = time.perf_counter() - t0
+    if out is None:
+        return 0
 
     written = _write(out, image, variance, exposure)
     what = " and ".join(str(p) for p in written)

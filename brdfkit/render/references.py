@@ -23,7 +23,7 @@ Estimator
     pixel sample positions as the local renderer at the same spp and seed.
 
 Store
-    ``<store>/<scene>-d<max_depth>-spp<spp>-seed<seed>.exr`` (radiance,
+    ``<store>/<scene>-d<max_depth|inf>-spp<spp>-seed<seed>.exr`` (radiance,
     half float), ``…-var.exr`` (variance of the mean, float32) and ``….json``
     (the sidecar: scene hash, BRDF and conversion fingerprints, versions,
     variant, settings, estimator, render time, and the SHA-256 of both images).
@@ -189,7 +189,8 @@ def reference_name(scene_name: str, *, spp: int, max_depth: int, seed: int,
     named (``-noambient``, ``-nospecular``, ``-noarea_lights``)."""
     safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in scene_name) or "scene"
     off = "".join(f"-no{k}" for k, on in (effects or {}).items() if not on)
-    return f"{safe}-d{max_depth}-spp{spp}-seed{seed}{off}"
+    depth = "inf" if max_depth == -1 else str(max_depth)
+    return f"{safe}-d{depth}-spp{spp}-seed{seed}{off}"
 
 
 def reference_paths(store: Path, scene_name: str, *, spp: int, max_depth: int, seed: int,
@@ -596,3 +597,82 @@ def stale_reasons(sidecar: Path, scene) -> list[str]:
                              seed=meta.get("seed"), passes=meta.get("passes"),
                              effects=Effects().with_(**(meta.get("effects") or {})))
     return mismatches(meta, expected)
+
+
+# --- the committed references of the built-in suite ----------------------------------------------------
+
+#: The repository's reference folder (found from this file; absent in a wheel install).
+REPO_STORE = Path(__file__).resolve().parents[2] / "references"
+#: Settings of the committed references: full light transport (unbounded depth, Russian roulette),
+#: 4096 spp, two independent seeds so every metric can be reported next to its noise floor.
+SUITE_SPP = 4096
+SUITE_MAX_DEPTH = -1
+SUITE_SEEDS = (0, 1)
+
+
+def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path = REPO_STORE,
+                    render_if_missing: bool = True, progress: bool | None = None) -> Reference:
+    """The committed full-transport reference of a built-in scene (rendered and stored if missing
+    or stale).  ``seed`` in :data:`SUITE_SEEDS` picks one of the two independent references."""
+    return get_reference(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=seed, store=store,
+                         render_if_missing=render_if_missing, progress=progress)
+
+
+def check_store(store: Path = REPO_STORE) -> dict[str, list[str]]:
+    """Every stored reference of a built-in scene, with why it is stale (empty list: current)."""
+    from brdfkit.scene import builtin_names, load_scene
+
+    out: dict[str, list[str]] = {}
+    builtins = set(builtin_names())
+    for sidecar in stored_references(store):
+        name = str(read_sidecar(sidecar).get("scene", ""))
+        if name not in builtins:
+            out[sidecar.name] = [f"scene {name!r} is not a built-in scene"]
+            continue
+        reasons = stale_reasons(sidecar, load_scene(name))
+        if not reasons:
+            try:
+                load_reference(sidecar)
+            except UserError as err:
+                reasons = [str(err)]
+        out[sidecar.name] = reasons
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m brdfkit.render.references [--check] [NAME ...]``: (re)render the built-in suite's
+    committed references that are missing or stale, or with ``--check`` only list their state."""
+    import argparse
+    import sys
+
+    from brdfkit.scene import builtin_names, load_scene
+
+    parser = argparse.ArgumentParser(prog="python -m brdfkit.render.references", description=main.__doc__)
+    parser.add_argument("names", nargs="*", help="built-in scenes (default: all)")
+    parser.add_argument("--check", action="store_true", help="only report current / stale / missing")
+    parser.add_argument("--store", default=str(REPO_STORE))
+    args = parser.parse_args(argv)
+    names = args.names or builtin_names()
+    try:
+        unknown = [n for n in names if n not in builtin_names()]
+        if unknown:
+            raise UserError(f"{unknown[0]!r}: not a built-in scene; built-ins: {', '.join(builtin_names())}")
+        store = Path(args.store)
+        if args.check:
+            state = check_store(store)
+            for sidecar, reasons in state.items():
+                print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {'; '.join(reasons)}")
+            return 0 if not any(state.values()) else 1
+        for name in names:
+            for seed in SUITE_SEEDS:
+                ref = suite_reference(load_scene(name), seed=seed, store=store)
+                print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render, {ref.meta['passes']} passes",
+                      flush=True)
+    except UserError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -81,9 +81,11 @@ def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
     assert main(args) == 0
     first = capsys.readouterr().out
     sidecar = store / "tiny-d2-spp8-seed0.json"
-    assert f"reference {sidecar}" in first and sidecar.exists()
+    assert f"wrote reference {sidecar} with {store / 'tiny-d2-spp8-seed0.exr'}" in first and sidecar.exists()
+    assert (tmp_path / "r.exr").exists()
     stamp = sidecar.stat().st_mtime_ns
-    assert main(args) == 0
+    assert main(args[:-2]) == 0  # no --out: the store is the output
+    assert f"reused reference {sidecar}" in capsys.readouterr().out
     assert sidecar.stat().st_mtime_ns == stamp, "a current reference is reused, not rewritten"
     assert main(args + ["--refresh"]) == 0
     assert sidecar.stat().st_mtime_ns != stamp
