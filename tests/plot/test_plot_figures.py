@@ -167,3 +167,17 @@ def test_a_black_model_plots_on_a_log_scale_without_warnings(kind, tmp_path):
     # f = 0 everywhere: no log(0), no empty colour range; the pytest config turns warnings into errors.
     F.save_figure(F.plot(Lambert(0.0), kind, log=True), tmp_path / "black.png")
     assert (tmp_path / "black.png").read_bytes().startswith(PNG_SIGNATURE)
+
+
+def test_package_exports_resolve_and_defer_matplotlib():
+    import subprocess
+    import sys
+
+    import brdfkit.plot as P
+
+    for name in P.__all__:
+        assert getattr(P, name) is not None
+    # `brdfkit --help` imports every subcommand: the plot command must not pull matplotlib in.
+    code = "import sys, brdfkit.plot, brdfkit.plot.cli; print('matplotlib' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "False", out.stderr
