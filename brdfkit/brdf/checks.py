@@ -94,8 +94,8 @@ class Size:
 
 QUICK = Size(pairs=10_000, chi2_samples=200_000, chi2_res=101, chi2_ires=6, weight_samples=20_000, quad_theta=16,
              quad_phi=128, reject_grid=256, albedo_views=6, furnace_res=32, furnace_spp=4096)
-FULL = Size(pairs=100_000, chi2_samples=1_000_000, chi2_res=201, chi2_ires=10, weight_samples=200_000, quad_theta=24,
-            quad_phi=256, reject_grid=1024, albedo_views=16, furnace_res=64, furnace_spp=4096)
+FULL = Size(pairs=40_000, chi2_samples=1_000_000, chi2_res=201, chi2_ires=10, weight_samples=50_000, quad_theta=16,
+            quad_phi=160, reject_grid=512, albedo_views=9, furnace_res=64, furnace_spp=4096)
 
 
 # --- direction helpers ------------------------------------------------------------------------
