@@ -1,0 +1,192 @@
+"""Run the suite: per scene, the reference, the local variants, the Mitsuba spp ladders, the metrics.
+
+For each scene the planner (:mod:`brdfkit.plan`) decides which variants can differ:
+
+- the local renderer: Phong shading with every effect the scene has (the *base* variant) at a
+  small supersampling ladder; flat and Gouraud shading where the scene has meshes; shadows off
+  where something can cast a shadow; ambient off where there is ambient light; fewer and more
+  area-light samples where there are area lights;
+- Mitsuba's ``path`` integrator at ``max_depth = 2`` (direct light only) over the spp ladder,
+  and at depths 3, 5 and ∞ where light can interreflect.
+
+Every candidate is compared with the converged global-illumination reference (``max_depth = -1``),
+and every metric is stated next to its noise floor — the same metric between the reference and
+an independent one (another seed) at the same spp.  Run times exclude kernel compilation, which
+is reported beside them (:mod:`brdfkit.report.timing`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from brdfkit.plan import Plan, plan
+from brdfkit.progress import progress
+from brdfkit.scene.model import Scene
+
+from .timing import timed
+
+#: Mitsuba spp ladder of the full study (powers of 4 from 1 to 1024).
+FULL_LADDER = (1, 4, 16, 64, 256, 1024)
+#: The ladder of ``--quick`` (CI and first looks): stops where a 2-core laptop takes seconds.
+QUICK_LADDER = (1, 4, 16, 64)
+#: Path depths studied (2 = direct light only, -1 = unbounded).
+DEPTHS = (2, 3, 5, -1)
+#: Reference: unbounded path tracing at this spp, two seeds (the second gives the noise floor).
+REFERENCE_SPP = 4096
+REFERENCE_SEEDS = (0, 1)
+#: Local renderer supersampling ladder of the base variant: local renders cost milliseconds, so the
+#: ladder goes far enough that pixel integration (antialiasing) stops hiding the shading error.
+LOCAL_SPP = (1, 4, 16, 64, 256)
+#: spp of the other local variants and of the base variant in the image grid and the summary.
+LOCAL_VARIANT_SPP = 64
+#: Area-light samples per pixel sample for the local variants that vary them (16 is the default).
+AREA_SAMPLE_LADDER = (4, 64)
+#: The metrics computed for every comparison (all of brdfkit.compare's but HDR-FLIP).
+METRICS = ("flip_ldr", "ssim", "psnr", "delta_e2000", "rmse", "relmse")
+#: HDR-FLIP costs about a second per image (it sweeps up to 25 exposures on dark backgrounds), so by
+#: default it is computed for the local renders only; ``all_metrics`` computes it everywhere.
+SLOW_METRICS = ("flip_hdr",)
+#: Pixels that count: those a camera ray hits geometry in, by the local render's coverage.
+COVERAGE_MIN = 0.5
+
+
+@dataclass
+class Candidate:
+    """One render compared with the reference."""
+
+    method: str  # the series in the plot: "local phong", "mitsuba depth 2", ...
+    label: str  # what the image grid and tables call it
+    renderer: str  # "local" | "mitsuba"
+    spp: int
+    max_depth: int | None
+    settings: dict
+    image: np.ndarray
+    seconds: float
+    compile_seconds: float
+    metrics: dict[str, float] = field(default_factory=dict)
+    maps: dict[str, np.ndarray] = field(default_factory=dict)
+    significant_fraction: float = float("nan")
+
+
+@dataclass
+class SceneResult:
+    scene: Scene
+    plan: Plan
+    reference: object  # brdfkit.render.references.Reference
+    reference_seconds: float
+    floors: dict[str, float]
+    mask: np.ndarray
+    candidates: list[Candidate]
+    skipped: dict[str, str]
+
+
+@dataclass(frozen=True)
+class SuiteOptions:
+    ladder: tuple[int, ...] = FULL_LADDER
+    reference_spp: int = REFERENCE_SPP
+    store: Path = Path("references")
+    exposure: float = 0.0
+    progress: bool | None = None
+    all_metrics: bool = False
+
+
+def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[Candidate]:
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+
+    out = []
+    for depth in p.mitsuba_depths(DEPTHS):
+        mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1)
+        name = "∞" if depth == -1 else str(depth)
+        for spp in opts.ladder:
+            t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
+            out.append(Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
+                                 renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
+                                 image=t.value, seconds=t.seconds, compile_seconds=t.compile_seconds))
+            bar.update(1)
+    return out
+
+
+def local_variants(p: Plan) -> list[tuple[str, str, dict, tuple[int, ...]]]:
+    """(method, label, Effects changes, spp ladder) for every local variant the plan calls for."""
+    variants = [("local phong", "local, Phong shading", {}, LOCAL_SPP)]
+    if p.meshes:
+        variants += [("local gouraud", "local, Gouraud shading", {"shading": "gouraud"}, (LOCAL_VARIANT_SPP,)),
+                     ("local flat", "local, flat shading", {"shading": "flat"}, (LOCAL_VARIANT_SPP,))]
+    if p.shadows:
+        variants.append(("local no shadows", "local, no shadows", {"shadows": False}, (LOCAL_VARIANT_SPP,)))
+    if p.ambient:
+        variants.append(("local no ambient", "local, no ambient", {"ambient": False}, (LOCAL_VARIANT_SPP,)))
+    if p.area_lights:
+        for n in AREA_SAMPLE_LADDER:
+            variants.append((f"local area×{n}", f"local, {n} area-light samples", {"area_samples": n},
+                             (LOCAL_VARIANT_SPP,)))
+    return variants
+
+
+def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
+    from brdfkit.render.effects import Effects
+    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+
+    out = []
+    for method, label, changes, ladder in local_variants(p):
+        effects = Effects(**changes)
+        mi_scene = build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1, effects=effects)
+        for spp in ladder:
+            # The Gouraud/flat pre-pass is shading work, so construction is timed with the render.
+            t = timed(lambda: LocalRenderer(scene, effects=effects, mi_scene=mi_scene).render(spp=spp, seed=7))
+            out.append(Candidate(method=method, label=f"{label}, {spp} spp", renderer="local", spp=spp,
+                                 max_depth=None, settings=dict(changes), image=t.value.image,
+                                 seconds=t.seconds, compile_seconds=t.compile_seconds))
+            if method == "local phong" and spp == LOCAL_VARIANT_SPP:
+                out[-1].settings["coverage"] = t.value.mask
+            bar.update(1)
+    return out
+
+
+def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
+    from brdfkit.compare import compare
+    from brdfkit.compare.noise import noise_floor, z_test
+    from brdfkit.render.references import get_reference
+
+    p = plan(scene)
+    n_local = sum(len(v[3]) for v in local_variants(p))
+    n_mitsuba = len(p.mitsuba_depths(DEPTHS)) * len(opts.ladder)
+    with progress(total=n_local + n_mitsuba + len(REFERENCE_SEEDS), desc=f"report {scene.name}",
+                  unit="render", enabled=opts.progress) as bar:
+        refs = []
+        for seed in REFERENCE_SEEDS:
+            t = timed(lambda: get_reference(scene, spp=opts.reference_spp, max_depth=-1, seed=seed,
+                                            store=opts.store, progress=False))
+            # A stored reference loads in milliseconds: report the time its render took.
+            refs.append((t.value, float(t.value.meta.get("render_time_s", t.seconds + t.compile_seconds))))
+            bar.update(1)
+        ref = refs[0][0]
+        candidates = _local_candidates(scene, p, bar) + _mitsuba_candidates(scene, p, opts, bar)
+
+    base = next(c for c in candidates if c.method == "local phong" and c.spp == LOCAL_VARIANT_SPP)
+    mask = np.asarray(base.settings.pop("coverage")) >= COVERAGE_MIN
+    if not mask.any():
+        mask = np.ones(mask.shape, dtype=bool)
+    every = METRICS + SLOW_METRICS
+    floors = {k: r.value for k, r in noise_floor(ref.image, refs[1][0].image, metrics=every,
+                                                 exposure=opts.exposure, mask=mask).items()}
+    for c in candidates:
+        names = every if (opts.all_metrics or c.renderer == "local") else METRICS
+        results = compare(ref.image, c.image, metrics=names, exposure=opts.exposure, mask=mask)
+        c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
+        if c is base:
+            c.maps = {k: r.map for k, r in results.items() if r.map is not None}
+        # A Mitsuba candidate is noisy too: its variance of the mean is estimated as the reference's
+        # scaled by the spp ratio (same estimator, same scene; exact for the same depth).
+        test_var = None if c.renderer == "local" else ref.variance * (opts.reference_spp / c.spp)
+        zt = z_test(ref.image, c.image, reference_variance=ref.variance, test_variance=test_var, mask=mask)
+        c.significant_fraction = zt.fraction
+        if c is base:
+            c.maps["significant"] = zt.significant
+    skipped = {k: v for k, v in p.reasons.items()}
+    return SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
+                       mask=mask, candidates=candidates, skipped=skipped)

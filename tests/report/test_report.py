@@ -1,0 +1,101 @@
+"""``brdfkit report`` end to end on a tiny scene: files, tables, escaping, and the page in Chromium."""
+
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from brdfkit.report.browser import check_page, find_chromium
+
+# A name and description with HTML in them: the report must show them as text.
+SCENE = """
+name = "tiny<script>alert(1)</script>"
+description = "a <b>bold</b> & risky description"
+
+[camera]
+type = "perspective"
+origin = [0, 0, 4]
+target = [0, 0, 0]
+fov = 40
+width = 32
+height = 32
+
+[[shapes]]
+type = "sphere"
+center = [0, 0, 0]
+radius = 1
+material = { model = "lambert", albedo = 0.6 }
+
+[[shapes]]
+type = "rectangle"
+to_world = { scale = [3, 3, 1], translate = [0, 0, -1] }
+material = { model = "phong", kd = 0.4, ks = 0.2, exponent = 20 }
+
+[[lights]]
+type = "point"
+position = [2, 2, 3]
+intensity = 20
+"""
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    root = tmp_path_factory.mktemp("report")
+    scene = root / "tiny.toml"
+    scene.write_text(SCENE)
+    proc = subprocess.run(
+        [sys.executable, "-m", "brdfkit.cli", "report", "--scenes", str(scene), "--quick",
+         "--reference-spp", "64", "--references", str(root / "refs"), "--out-root", str(root / "out"),
+         "--name", "t", "--no-progress"],
+        capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr
+    return root / "out" / "t", proc
+
+
+@pytest.mark.slow
+def test_report_writes_html_markdown_and_csv(report):
+    out, proc = report
+    index = out / "index.html"
+    assert proc.stdout.strip().splitlines()[-1] == str(index.resolve())
+    df = pd.read_csv(out / "metrics.csv")
+    # One row per comparison, with every metric, its floor and the times.
+    for col in ("flip_ldr", "flip_ldr_floor", "ssim", "ssim_floor", "delta_e2000", "psnr", "relmse",
+                "rmse", "flip_hdr", "seconds", "compile_seconds", "significant_fraction"):
+        assert col in df.columns
+    methods = set(df.method)
+    assert {"local phong", "local no shadows", "mitsuba depth 2", "mitsuba depth ∞"} <= methods
+    assert (df.seconds > 0).all()
+    assert df[df.renderer == "local"].flip_hdr.notna().all()
+    md = (out / "report.md").read_text()
+    assert "## Summary" in md and "Time to reach" in md
+
+
+@pytest.mark.slow
+def test_names_from_scene_files_are_escaped(report):
+    out, _ = report
+    text = (out / "index.html").read_text()
+    assert "<script>alert(1)</script>" not in text
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text
+    assert "<b>bold</b>" not in text and "&lt;b&gt;bold&lt;/b&gt; &amp; risky" in text
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(find_chromium() is None, reason="headless Chromium (Debian's chromium and chromium-driver) "
+                                                    "is not installed; .ci/run installs it")
+def test_page_loads_every_image_without_console_errors(report):
+    out, _ = report
+    check = check_page(out / "index.html")
+    assert check.images >= 8
+    assert check.loaded == check.images
+    assert check.console_errors == []
+
+
+def test_bad_options_are_one_line_errors(tmp_path):
+    for args, needle in ((["--name", "a/b"], "--name"), (["--reference-spp", "1"], "--reference-spp"),
+                         (["--scenes", "no-such-scene"], "no-such-scene")):
+        proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "report", *args, "--out-root", str(tmp_path)],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2, proc.stderr
+        assert needle in proc.stderr and "Traceback" not in proc.stderr
+    assert not any(tmp_path.iterdir())
