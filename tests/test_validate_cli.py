@@ -1,0 +1,69 @@
+"""``brdfkit validate``: exit codes, the CSV's columns and statuses, bad arguments."""
+
+import math
+
+import pandas as pd
+import pytest
+
+from brdfkit import cli, validate
+from brdfkit.brdf import MODELS, Lambert
+from brdfkit.brdf import cases as cases_mod
+
+
+def test_a_passing_case_exits_0_and_writes_the_csv(tmp_path, capsys):
+    out = tmp_path / "sub" / "v.csv"
+    rc = cli.main(["validate", "--case", "lambert-white", "--csv", str(out)])
+    assert rc == 0
+    df = pd.read_csv(out)
+    assert tuple(df.columns) == validate.COLUMNS
+    assert set(df["check"]) == {"plugin_vs_formula", "chi2_pvalue", "weight_error", "pdf_integral",
+                                "reciprocity", "albedo", "furnace_render"}
+    assert (df["status"] == "pass").all()
+    assert sorted(df.loc[df["check"] == "chi2_pvalue", "view_deg"]) == [0.0, 45.0, 85.0]
+    printed = capsys.readouterr().out
+    assert "lambert-white" in printed and "furnace_render" in printed and str(out) in printed
+    assert not list(out.parent.glob(".v.csv.*"))  # no temporary file left behind
+
+
+def test_classic_violations_are_reported_not_failed(tmp_path):
+    if "phong" not in MODELS:
+        pytest.skip("Phong is not registered in this checkout")
+    out = tmp_path / "v.csv"
+    assert cli.main(["validate", "--case", "phong-classic-n20", "--no-render", "--csv", str(out)]) == 0
+    df = pd.read_csv(out).set_index("check")
+    assert df.loc["reciprocity", "status"] == "not claimed" and df.loc["reciprocity", "value"] > 1e-3
+    assert df.loc["albedo", "status"] == "not claimed" and df.loc["albedo", "value"] > 1.0
+
+
+class _Leaky(Lambert):
+    """A deliberately broken model: its pdf is 10 % too small, so samples and pdf disagree."""
+
+    model = "leaky-lambert-test"
+
+    def _pdf(self, ops, l, v):
+        return super()._pdf(ops, l, v) * 0.9
+
+
+def test_a_failing_physically_based_case_exits_1(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(MODELS, _Leaky.model, _Leaky)
+    broken = cases_mod.Case("leaky", {"model": _Leaky.model, "albedo": 0.5}, views_deg=(30.0,))
+    monkeypatch.setattr(cases_mod, "CASES", cases_mod.CASES + (broken,))
+    out = tmp_path / "v.csv"
+    assert cli.main(["validate", "--case", "leaky", "--no-render", "--csv", str(out)]) == 1
+    df = pd.read_csv(out).set_index("check")
+    assert df.loc["pdf_integral", "status"] == "FAIL"
+    assert math.isclose(df.loc["pdf_integral", "value"], 0.1, abs_tol=1e-3)
+    assert df.loc["chi2_pvalue", "status"] == "FAIL"
+    assert "FAIL leaky pdf_integral" in capsys.readouterr().err
+
+
+def test_unknown_case_is_a_user_error(tmp_path, capsys):
+    assert cli.main(["validate", "--case", "nope", "--csv", str(tmp_path / "v.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "--case: case 'nope': unknown; allowed:" in err and "lambert-grey" in err
+    assert not (tmp_path / "v.csv").exists()
+
+
+def test_list(capsys):
+    assert cli.main(["validate", "--list"]) == 0
+    assert "lambert-grey" in capsys.readouterr().out
