@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
@@ -69,9 +70,9 @@ class LocalRender:
     """A local render: radiance and the AOVs a comparison needs."""
 
     image: np.ndarray  # (H, W, 3) float32 linear radiance
-    mask: np.ndarray  # (H, W) float32 coverage
-    normal: np.ndarray  # (H, W, 3) float32 world-space normal
-    depth: np.ndarray  # (H, W) float32 ray distance
+    mask: np.ndarray | None  # (H, W) float32 coverage (None when rendered without AOVs)
+    normal: np.ndarray | None  # (H, W, 3) float32 world-space normal
+    depth: np.ndarray | None  # (H, W) float32 ray distance
     seconds: float  # wall time of the render call (kernel compilation included on a first call)
 
 
@@ -109,7 +110,7 @@ class LocalRenderer:
         self.mi_scene = mi_scene if mi_scene is not None else build_mitsuba_scene(
             scene, integrator="brdfkit_local", spp=1, effects=effects)
         self._collect()
-        self._integrator = _make_integrator(self)
+        self._integrators = {True: _make_integrator(self, aovs=True), False: _make_integrator(self, aovs=False)}
         if effects.shading in ("gouraud", "flat"):
             self._prepass()
 
@@ -147,32 +148,35 @@ class LocalRenderer:
         self.cam_forward = fwd / np.linalg.norm(fwd)
 
     # --- lighting at a set of points (shared by the per-pixel pass and the pre-passes) ----------
-    def _light_samples(self, it, offsets, active):
+    def _light_samples(self, it, n_shade, offsets, active):
         """``[(l, E)]``: unit world directions to the light samples and what multiplies f·cosθ there.
 
         ``it`` is an interaction (``p``, ``n`` set) used to spawn shadow rays; ``offsets`` holds, per
         area light, one ``mi.Point2f`` per stratum: the sample's position inside its cell (an
         independent jitter per cell, which is what makes stratification pay for smooth light).
+        A sample below the horizon of the shading normal ``n_shade`` or carrying no light gets
+        E = 0 without a shadow ray: every model's f·cosθ is 0 there, and the rays are the cost.
         """
         mi, dr = self.mi, self.dr
         scene, fx = self.mi_scene, self.effects
         out = []
         for dl in self.delta:
             l, E, target = incident(dl, it.p, it.n, classic=fx.form == "classic", mi=mi, dr=dr)
+            lit = active & (dr.dot(l, n_shade) > 0) & (dr.max(E) > 0)
             if fx.shadows:
                 ray = it.spawn_ray(l) if target is None else it.spawn_ray_to(target)
-                E = dr.select(scene.ray_test(ray, active), 0.0, E)
-            out.append((l, E))
+                lit &= ~scene.ray_test(ray, lit)
+            out.append((l, dr.select(lit, E, 0.0)))
         n = len(self.corners)
         cw, ch = (float(c) for c in self.cell)
         for emitter, jitters in zip(self.area, offsets):
             for (cx, cy), off in zip(self.corners.tolist(), jitters):  # Python floats: numpy scalars do not trace
                 u = mi.Point2f(cx + off.x * cw, cy + off.y * ch)
                 ds, w = emitter.sample_direction(it, u, active)  # w = radiance / pdf (solid angle)
-                E = w * (1.0 / n)
+                lit = active & (ds.pdf > 0) & (dr.dot(ds.d, n_shade) > 0) & (dr.max(w) > 0)
                 if fx.shadows:
-                    E = dr.select(scene.ray_test(it.spawn_ray_to(ds.p), active & (ds.pdf > 0)), 0.0, E)
-                out.append((ds.d, dr.select(ds.pdf > 0, E, 0.0)))
+                    lit &= ~scene.ray_test(it.spawn_ray_to(ds.p), lit)
+                out.append((ds.d, dr.select(lit, w * (1.0 / n), 0.0)))
         return out
 
     def _shade(self, mat: _Material, frame, wi, samples):
@@ -192,6 +196,17 @@ class LocalRenderer:
                 L += _lookup(mat.albedo, wi.z, mi, dr) * dr.select(wi.z > 0, amb, 0.0)
         return L
 
+    def _hits_any(self, si, materials, active):
+        mi = self.mi
+        hit = mi.Bool(False)
+        for m in materials:
+            hit |= si.shape == mi.ShapePtr(m.shape)
+        return active & hit
+
+    def _shade_frame(self, mat: _Material, s, t, n, wi, samples, active=True):
+        """:meth:`_shade` with the frame passed as its three axes (the form ``dr.switch`` routes)."""
+        return self._shade(mat, self.mi.Frame3f(s, t, n), wi, samples)
+
     # --- Gouraud and flat pre-passes --------------------------------------------------------------
     def _view_dirs(self, p):
         mi = self.mi
@@ -210,7 +225,7 @@ class LocalRenderer:
         ok = dr.squared_norm(n) > MIN_NORMAL_SQ
         rng = mi.PCG32(count, mi.UInt64(PREPASS_SEED + mat.index))
         offsets = [[mi.Point2f(rng.next_float32(), rng.next_float32()) for _ in self.corners] for _ in self.area]
-        L = self._shade(mat, it.sh_frame, it.wi, self._light_samples(it, offsets, ok))
+        L = self._shade(mat, it.sh_frame, it.wi, self._light_samples(it, n, offsets, ok))
         L = dr.select(ok, L, 0.0)
         dr.eval(L)
         # Color3f arrays convert to (3, N); attributes are stored vertex by vertex, (N, 3).
@@ -239,10 +254,12 @@ class LocalRenderer:
             mesh.add_attribute(name, 3, L.reshape(-1).tolist())
 
     # --- the per-sample kernel ----------------------------------------------------------------------
-    def sample(self, scene, sampler, ray, active):
+    def sample(self, scene, sampler, ray, active, *, aovs: bool = True):
+        """Radiance of one camera ray, its validity and the AOV channels (empty with ``aovs=False``)."""
         mi, dr = self.mi, self.dr
         fx = self.effects
-        si = scene.ray_intersect(ray, active)
+        # Camera rays are coherent: say so, as Mitsuba's own integrators do for their first bounce.
+        si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
         valid = active & si.is_valid()
         L = mi.Color3f(0.0)
         # What the path tracer adds at depth 0: a directly seen emitter, or the environment.
@@ -263,8 +280,11 @@ class LocalRenderer:
         per_pixel = [m for m in self.materials if not (m.is_mesh and fx.shading != "phong")]
         samples = None
         if per_pixel:
+            lanes = valid
+            if len(per_pixel) < len(self.materials):  # lanes on Gouraud/flat meshes need no light samples
+                lanes = self._hits_any(si, per_pixel, valid)
             offsets = [[sampler.next_2d(valid) for _ in self.corners] for _ in self.area]
-            samples = self._light_samples(si, offsets, valid)
+            samples = self._light_samples(si, frame.n, offsets, lanes)
         for mat in self.materials:
             hit = valid & (si.shape == mi.ShapePtr(mat.shape))
             if mat.is_mesh and fx.shading == "gouraud":
@@ -272,31 +292,49 @@ class LocalRenderer:
             elif mat.is_mesh and fx.shading == "flat":
                 L += dr.select(hit, mat.shape.eval_attribute_3(FLAT_ATTR, si, hit), 0.0)
                 normal = dr.select(hit, si.n, normal)
-            else:
-                L += dr.select(hit, self._shade(mat, frame, wi, samples), 0.0)
-        aovs = [dr.select(valid, 1.0, 0.0), dr.select(valid, normal.x, 0.0), dr.select(valid, normal.y, 0.0),
-                dr.select(valid, normal.z, 0.0), dr.select(valid, si.t, 0.0)]
-        return L, active, aovs
+        if len(per_pixel) == 1:
+            hit = valid & (si.shape == mi.ShapePtr(per_pixel[0].shape))
+            L += dr.select(hit, self._shade(per_pixel[0], frame, wi, samples), 0.0)
+        elif per_pixel:
+            # One material per lane: an indirect call runs each lane's own kernel only, instead of
+            # every material's on every lane.
+            index, hit = mi.UInt32(0), mi.Bool(False)
+            for k, mat in enumerate(per_pixel):
+                here = si.shape == mi.ShapePtr(mat.shape)
+                index, hit = dr.select(here, k, index), hit | here
+            targets = [partial(self._shade_frame, mat) for mat in per_pixel]
+            L += dr.switch(index, targets, frame.s, frame.t, frame.n, wi, samples, valid & hit)
+        if not aovs:
+            return L, active, []
+        channels = [dr.select(valid, 1.0, 0.0), dr.select(valid, normal.x, 0.0), dr.select(valid, normal.y, 0.0),
+                    dr.select(valid, normal.z, 0.0), dr.select(valid, si.t, 0.0)]
+        return L, active, channels
 
     # --- public ---------------------------------------------------------------------------------------
-    def render(self, *, spp: int = 4, seed: int = 0) -> LocalRender:
-        """Render with ``spp`` samples per pixel (supersampling) and sampler ``seed``."""
+    def render(self, *, spp: int = 4, seed: int = 0, aovs: bool = True) -> LocalRender:
+        """Render with ``spp`` samples per pixel (supersampling) and sampler ``seed``.
+
+        ``aovs=False`` skips the mask/normal/depth channels (``None`` in the result): the film
+        then holds RGB only, like Mitsuba's own integrators, which is what the benchmark times.
+        """
         from brdfkit.errors import UserError
 
         if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
             raise UserError(f"spp: expected an integer >= 1, got {spp!r}")
         t0 = time.perf_counter()
-        img = self.mi.render(self.mi_scene, integrator=self._integrator, spp=spp, seed=int(seed))
+        img = self.mi.render(self.mi_scene, integrator=self._integrators[bool(aovs)], spp=spp, seed=int(seed))
         arr = np.array(img, dtype=np.float32)
         seconds = time.perf_counter() - t0
+        if not aovs:
+            return LocalRender(image=np.ascontiguousarray(arr[..., :3]), mask=None, normal=None, depth=None,
+                               seconds=seconds)
         return LocalRender(image=np.ascontiguousarray(arr[..., :3]), mask=np.ascontiguousarray(arr[..., 3]),
                            normal=np.ascontiguousarray(arr[..., 4:7]), depth=np.ascontiguousarray(arr[..., 7]),
                            seconds=seconds)
 
-    @property
-    def integrator(self):
-        """The Mitsuba integrator object (for ``mi.render`` with this renderer's scene)."""
-        return self._integrator
+    def integrator(self, *, aovs: bool = True):
+        """The Mitsuba integrator object (for ``mi.render`` with this renderer's ``mi_scene``)."""
+        return self._integrators[bool(aovs)]
 
 
 def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, seed: int = 0) -> LocalRender:
@@ -321,7 +359,7 @@ def _lookup(table, cos_v, mi, dr):
     return c0 * (1.0 - t) + c1 * t
 
 
-def _make_integrator(renderer: LocalRenderer):
+def _make_integrator(renderer: LocalRenderer, *, aovs: bool):
     mi = renderer.mi
 
     class BrdfkitLocalIntegrator(mi.SamplingIntegrator):
@@ -329,10 +367,11 @@ def _make_integrator(renderer: LocalRenderer):
             mi.SamplingIntegrator.__init__(self, mi.Properties())
 
         def aov_names(self):
-            return list(AOV_NAMES)
+            return list(AOV_NAMES) if aovs else []
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
-            return renderer.sample(scene, sampler, ray, active)
+            L, valid, channels = renderer.sample(scene, sampler, ray, active, aovs=aovs)
+            return L, valid, channels
 
         def to_string(self):
             return f"BrdfkitLocalIntegrator[{renderer.effects}]"

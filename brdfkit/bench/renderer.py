@@ -1,0 +1,197 @@
+"""Benchmark: the local renderer against Mitsuba's own ``direct`` integrator, timed side by side.
+
+The candidate is :class:`brdfkit.render.local.LocalRenderer` (Phong shading, shadows on, RGB
+only — also timed with its mask/normal/depth AOVs) on
+built-in scene 3 (``ground-shadows``: a sphere on a ground plane under a point and a spot
+light) at 512×512 and 4 spp; the peer is Mitsuba's ``direct`` integrator on the same
+``mi.Scene`` at the same spp (its defaults: one emitter and one BSDF sample per pixel sample).
+The goal is a ratio local/direct ≤ 1.0.
+
+Both are rendered once to trace and compile their kernels (reported separately, as "first
+call"), then ``repeat`` times alternately (local, direct, local, …) so that load on a shared
+machine hits both alike; the figure is each one's median warm time.  A warm time includes
+Python tracing of the integrator (Dr.Jit re-traces on every ``mi.render``) and the kernel run,
+not compilation (Dr.Jit's kernel cache is hit).
+
+``--scaling`` adds how the local renderer's warm time grows with resolution, with the number
+of point lights and with the triangle count (the sphere replaced by an icosphere of 10³…10⁶
+faces), each from the same base configuration.
+
+Usage::
+
+    brdfkit bench renderer [--size 512] [--spp 4] [--repeat 5] [--scaling] [--json FILE]
+    python -m brdfkit.bench.renderer ...
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from dataclasses import replace
+
+import numpy as np
+
+NAME = "renderer"
+HELP = "local renderer vs Mitsuba's direct integrator on built-in scene 3 (and scaling)"
+SCENE = "ground-shadows"
+#: Icosphere subdivision levels of the triangle-count study: 20·4^s faces = 1 280 … 1 310 720.
+ICOSPHERE_LEVELS = (3, 5, 6, 7, 8)
+RESOLUTIONS = (128, 256, 512, 1024)
+LIGHT_COUNTS = (1, 2, 4, 8)
+
+
+def _scene(size: int):
+    from brdfkit.scene import load_scene
+
+    scene = load_scene(SCENE)
+    scene.camera.width = scene.camera.height = int(size)
+    return scene
+
+
+def _time(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def _local(scene, spp: int, aovs: bool = False):
+    """(render callable, construction seconds) for the local renderer with Phong shading and shadows.
+
+    Without AOVs by default: the film then holds RGB only, the same output as the peer's.
+    """
+    from brdfkit.render.effects import Effects
+    from brdfkit.render.local import LocalRenderer
+
+    t0 = time.perf_counter()
+    lr = LocalRenderer(scene, effects=Effects(shading="phong", shadows=True))
+    build = time.perf_counter() - t0
+    return (lambda: lr.render(spp=spp, seed=0, aovs=aovs)), build
+
+
+def _direct(scene, spp: int):
+    from brdfkit.backend import mitsuba
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+
+    mi = mitsuba()
+    t0 = time.perf_counter()
+    s = build_mitsuba_scene(scene, integrator="direct", spp=spp)
+    build = time.perf_counter() - t0
+
+    def run():
+        np.array(mi.render(s, spp=spp, seed=0))  # to numpy: wait for the kernel, as the local render does
+
+    return run, build
+
+
+def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
+    """Local vs direct on scene 3: first-call and median warm seconds, and their ratio."""
+    scene = _scene(size)
+    runs = {}
+    runs["local"], local_build = _local(scene, spp)
+    runs["local+aovs"], aov_build = _local(scene, spp, aovs=True)
+    runs["direct"], direct_build = _direct(scene, spp)
+    first = {k: _time(f) for k, f in runs.items()}
+    warm: dict[str, list[float]] = {k: [] for k in runs}
+    for _ in range(repeat):
+        for k, f in runs.items():
+            warm[k].append(_time(f))
+    med = {k: statistics.median(v) for k, v in warm.items()}
+    best = {k: min(v) for k, v in warm.items()}
+    return {
+        "scene": SCENE, "size": size, "spp": spp, "repeat": repeat,
+        "build_s": {"local": local_build, "local+aovs": aov_build, "direct": direct_build},
+        "first_call_s": first,
+        "warm_median_s": med,
+        "warm_min_s": best,
+        "warm_all_s": warm,
+        "ratio_local_over_direct": med["local"] / med["direct"],
+        "ratio_local_aovs_over_direct": med["local+aovs"] / med["direct"],
+    }
+
+
+def _warm_local(scene, spp: int, repeat: int) -> dict:
+    local, build = _local(scene, spp)
+    first = _time(local)
+    warm = [_time(local) for _ in range(repeat)]
+    return {"build_s": build, "first_call_s": first, "warm_median_s": statistics.median(warm)}
+
+
+def scaling(size: int = 512, spp: int = 4, repeat: int = 3) -> dict:
+    """The local renderer's warm time against resolution, light count and triangle count."""
+    from brdfkit.scene.model import PointLight, Shape
+
+    out: dict[str, list] = {"resolution": [], "lights": [], "triangles": []}
+    for res in RESOLUTIONS:
+        out["resolution"].append({"size": res, **_warm_local(_scene(res), spp, repeat)})
+    base = _scene(size)
+    for n in LIGHT_COUNTS:
+        # n point lights on a circle above the scene, total intensity fixed.
+        lights = [PointLight((4 * np.cos(2 * np.pi * k / n), 6.0, 4 * np.sin(2 * np.pi * k / n)),
+                             (60.0 / n,) * 3) for k in range(n)]
+        out["lights"].append({"lights": n, **_warm_local(replace(base, lights=lights), spp, repeat)})
+    for level in ICOSPHERE_LEVELS:
+        ball = base.shapes[0]
+        ico = Shape("icosphere", ball.material, params={"subdivisions": level},
+                    to_world=np.array([[1.0, 0, 0, 0], [0, 1, 0, 1], [0, 0, 1, 0], [0, 0, 0, 1]]), name="ball")
+        sc = replace(base, shapes=[ico, *base.shapes[1:]])
+        out["triangles"].append({"triangles": 20 * 4 ** level + 2, **_warm_local(sc, spp, repeat)})
+    return out
+
+
+def _print(result: dict) -> None:
+    s = result["side_by_side"]
+    print(f"scene {s['scene']} {s['size']}x{s['size']}, {s['spp']} spp, Phong shading, shadows on; "
+          f"median of {s['repeat']} alternating warm runs")
+    print(f"{'':11} {'build s':>9} {'first call s':>13} {'warm median s':>14} {'warm min s':>11}")
+    for k in ("local", "local+aovs", "direct"):
+        print(f"{k:11} {s['build_s'][k]:9.3f} {s['first_call_s'][k]:13.3f} {s['warm_median_s'][k]:14.3f} "
+              f"{s['warm_min_s'][k]:11.3f}")
+    print(f"ratio local / direct (warm medians): {s['ratio_local_over_direct']:.2f}  (goal <= 1.0); "
+          f"with AOVs: {s['ratio_local_aovs_over_direct']:.2f}")
+    sc = result.get("scaling")
+    if sc:
+        print("\nlocal renderer scaling (warm median s):")
+        print("  resolution: " + ", ".join(f"{r['size']}²: {r['warm_median_s']:.3f}" for r in sc["resolution"]))
+        print("  lights:     " + ", ".join(f"{r['lights']}: {r['warm_median_s']:.3f}" for r in sc["lights"]))
+        print("  triangles:  " + ", ".join(f"{r['triangles']:,}: {r['warm_median_s']:.3f} "
+                                           f"(build {r['build_s']:.2f})" for r in sc["triangles"]))
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--size", type=int, default=512, help="image width and height (default 512)")
+    parser.add_argument("--spp", type=int, default=4, help="samples per pixel (default 4)")
+    parser.add_argument("--repeat", type=int, default=5, help="warm runs of each renderer (default 5)")
+    parser.add_argument("--scaling", action="store_true", help="also time resolution, light and triangle scaling")
+    parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
+
+
+def run(args) -> int:
+    from brdfkit.errors import UserError
+
+    for name in ("size", "spp", "repeat"):
+        if getattr(args, name) < 1:
+            raise UserError(f"--{name}: expected an integer >= 1, got {getattr(args, name)}")
+    result = {"side_by_side": side_by_side(args.size, args.spp, args.repeat)}
+    if args.scaling:
+        result["scaling"] = scaling(args.size, args.spp, max(1, min(args.repeat, 3)))
+    from brdfkit.backend import info
+
+    result["backend"] = {k: v for k, v in info().items() if k != "why"}
+    _print(result)
+    if args.json:
+        from brdfkit.io import write_text
+
+        write_text(args.json, json.dumps(result, indent=1))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m brdfkit.bench.renderer", description=HELP)
+    configure(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
