@@ -58,7 +58,8 @@ from brdfkit.errors import UserError
 
 #: Bumped when the file layout, the estimator or the pass seeding changes (old references then re-render).
 FORMAT_VERSION = 1
-#: Samples per pixel × pixels rendered in one pass: bounds the LLVM/CUDA wavefront's memory (~100 B/sample).
+#: Samples (spp × pixels) rendered in one pass: bounds the memory of the LLVM/CUDA wavefront, which
+#: holds every sample of a pass at once.
 MAX_SAMPLES_PER_PASS = 1 << 21
 #: Passes a longer render is split into at least (when spp allows): the progress bar ticks once per pass.
 MIN_PASSES = 8

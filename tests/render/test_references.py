@@ -103,6 +103,42 @@ def test_reuse_then_rerender_when_the_scene_changes(tmp_path):
                                                                    "tiny-d3-spp16-seed0.json"]
 
 
+def test_code_changes_between_scene_and_pixels_make_a_reference_stale(tmp_path, monkeypatch):
+    """Not only the scene file: a changed BRDF formula or Mitsuba conversion must invalidate too."""
+    from brdfkit.brdf.lambert import Lambert
+    from brdfkit.render import mitsuba_scene
+
+    scene = tiny_scene(tmp_path)
+    ref = R.get_reference(scene, spp=4, max_depth=2, store=tmp_path / "store")
+    assert R.stale_reasons(ref.path, scene) == []
+
+    with monkeypatch.context() as m:
+        real_eval = Lambert._eval
+        m.setattr(Lambert, "_eval", lambda self, ops, l, v: real_eval(self, ops, l, v) * 1.001)
+        reasons = R.stale_reasons(ref.path, scene)
+    assert [r.split(":")[0] for r in reasons] == ["brdf_fingerprint"]
+
+    with monkeypatch.context() as m:
+        real_sensor = mitsuba_scene.sensor_dict
+
+        def sensor_with_other_fov_axis(camera, **kw):
+            d = real_sensor(camera, **kw)
+            d["fov_axis"] = "y"
+            return d
+
+        m.setattr(mitsuba_scene, "sensor_dict", sensor_with_other_fov_axis)
+        reasons = R.stale_reasons(ref.path, scene)
+    assert [r.split(":")[0] for r in reasons] == ["conversion_fingerprint"]
+
+    from brdfkit.render.effects import Effects
+
+    # Switched-off effects are other references, named for what they leave out.
+    other = R.get_reference(scene, spp=4, max_depth=2, store=tmp_path / "store", effects=Effects(specular=False))
+    assert other.path.name == "tiny-d2-spp4-seed0-nospecular.json"
+    with pytest.raises(UserError, match="shadows"):
+        R.get_reference(scene, spp=4, max_depth=2, store=tmp_path / "store", effects=Effects(shadows=False))
+
+
 def test_edited_image_is_not_trusted(tmp_path):
     store = tmp_path / "store"
     scene = tiny_scene(tmp_path)
@@ -131,6 +167,27 @@ def test_default_passes():
     assert R.default_passes(64, 128 * 128) == R.MIN_PASSES  # long enough for a progress bar to tick
     assert R.default_passes(4096, 256 * 256) == 128  # 2^28 samples in passes of at most 2^21
     assert R.default_passes(3, 512 * 512) == 3  # never more passes than samples
+
+
+def test_progress_ticks_once_per_pass(tmp_path, monkeypatch):
+    import contextlib
+
+    import brdfkit.progress
+
+    seen = []
+
+    class Recorder:
+        def update(self, n=1):
+            seen.append(n)
+
+    @contextlib.contextmanager
+    def fake_progress(total, desc, **kw):
+        seen.append(("total", total, desc, kw.get("enabled")))
+        yield Recorder()
+
+    monkeypatch.setattr(brdfkit.progress, "progress", fake_progress)
+    R.render_reference(tiny_scene(tmp_path), spp=12, max_depth=2, passes=5, progress=True)
+    assert seen == [("total", 5, "mitsuba tiny", True), 1, 1, 1, 1, 1]
 
 
 def test_one_pass_is_exactly_mitsubas_own_render(tmp_path):
@@ -297,3 +354,35 @@ def test_moments_do_not_depend_on_the_pass_split(tmp_path):
     assert 0.8 < ratio < 1.25
     z = (one.image - many.image)[noisy] / np.sqrt(one.variance[noisy] + many.variance[noisy])
     assert abs(z.mean()) < 0.2 and 0.6 < z.std() < 1.5
+
+
+# --- the committed references ------------------------------------------------------------------------
+
+
+def test_committed_references_are_current():
+    """Every built-in scene has its committed references, and each still matches the scene, the
+    BRDF code and the Mitsuba conversion (re-render stale ones: ``python -m brdfkit.render.references``)."""
+    from brdfkit.scene import builtin_names
+
+    state = R.check_store(R.REPO_STORE)
+    stale = {name: reasons for name, reasons in state.items() if reasons}
+    assert not stale, f"stale committed references: {stale}"
+    for scene in builtin_names():
+        for seed in R.SUITE_SEEDS:
+            stem = R.reference_name(scene, spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH, seed=seed)
+            assert f"{stem}.json" in state, f"built-in scene {scene!r} has no committed reference {stem}"
+
+
+def test_committed_references_are_small_and_independent():
+    for sidecar in R.stored_references(R.REPO_STORE):
+        meta = R.read_sidecar(sidecar)
+        assert meta["files"]["image"]["dtype"] == "float16"
+        size = sum((R.REPO_STORE / meta["files"][k]["name"]).stat().st_size for k in ("image", "variance"))
+        assert size < 400_000, f"{sidecar.name}: {size} bytes; keep committed references small"
+    # The two seeds of a scene are independent estimates: their difference is noise of the stated size.
+    a, b = (R.load_reference(R.REPO_STORE / f"{R.reference_name('cornell-box', spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH, seed=s)}.json")
+            for s in R.SUITE_SEEDS)
+    var = a.variance + b.variance
+    ok = var > 0
+    z = (a.image - b.image)[ok] / np.sqrt(var[ok])
+    assert ok.mean() > 0.5 and abs(z.mean()) < 0.05 and 0.8 < z.std() < 1.25
