@@ -43,7 +43,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", default=None, help="output file, .exr (linear radiance) or .png (display); "
                         "default <scene>-<renderer>.exr in the current folder (with --reference: none, "
                         "the store holds the render)")
-    parser.add_argument("--exposure", default="0", help="exposure in stops for a .png output (default 0)")
+    parser.add_argument("--exposure", default=None, help="exposure in stops for a .png output (default 0)")
     parser.add_argument("--reference", action="store_true",
                         help="mitsuba only: take the render from the reference store if it is current, "
                              "else render it and store it there")
@@ -127,10 +127,12 @@ def run(args: argparse.Namespace) -> int:
         shading = _choice("--shading", args.shading, SHADING_MODES) if args.shading is not None else "phong"
     if args.refresh and not args.reference:
         raise UserError("--refresh: only meaningful with --reference")
-    try:
-        exposure = float(args.exposure)
-    except ValueError:
-        raise UserError(f"--exposure: expected a number of stops, got {args.exposure!r}") from None
+    exposure = 0.0
+    if args.exposure is not None:
+        try:
+            exposure = float(args.exposure)
+        except ValueError:
+            raise UserError(f"--exposure: expected a number of stops, got {args.exposure!r}") from None
 
     scene = _load_scene(args.scene)
     out = None if (args.reference and args.out is None) else _check_out(args.out, scene.name, renderer)
@@ -138,6 +140,8 @@ def run(args: argparse.Namespace) -> int:
         from brdfkit.compare.display import check_exposure
 
         exposure = check_exposure(exposure, name="--exposure")
+    elif args.exposure is not None:
+        raise UserError("--exposure: applies to a .png output only (an .exr holds linear radiance)")
 
     t0 = time.perf_counter()
     variance = None

@@ -495,7 +495,10 @@ def load_reference(sidecar: Path) -> Reference:
     arrays = []
     for part in ("image", "variance"):
         entry = meta["files"].get(part) or {}
-        path = sidecar.parent / str(entry.get("name", ""))
+        name = str(entry.get("name", ""))
+        if not name or Path(name).name != name:  # a sidecar names files beside itself, nothing else
+            raise UserError(f"{sidecar}: files.{part}.name: expected a file name in the same folder, got {name!r}")
+        path = sidecar.parent / name
         if not path.is_file():
             raise UserError(f"{sidecar}: files.{part}: {path.name!r} is missing")
         if _sha256(path) != entry.get("sha256"):

@@ -105,6 +105,7 @@ def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
     (["{scene}", "--out", "{tmp}/x.jpg"], "expected a file ending in .exr or .png, got '.jpg'"),
     (["{scene}", "--out", "{scene}/x.exr"], "cannot write in"),
     (["{scene}", "--out", "{tmp}/x.png", "--exposure", "bright"], "--exposure: expected a number of stops"),
+    (["{scene}", "--out", "{tmp}/x.exr", "--exposure", "1"], "--exposure: applies to a .png output only"),
     (["{tmp}/broken.toml"], "broken.toml: invalid TOML"),
 ])
 def test_errors_are_one_line_with_exit_2(argv, message, scene_file, tmp_path, capsys):
