@@ -136,7 +136,7 @@ def scaling(size: int = 512, spp: int = 4, repeat: int = 3) -> dict:
         ico = Shape("icosphere", ball.material, params={"subdivisions": level},
                     to_world=np.array([[1.0, 0, 0, 0], [0, 1, 0, 1], [0, 0, 1, 0], [0, 0, 0, 1]]), name="ball")
         sc = replace(base, shapes=[ico, *base.shapes[1:]])
-        out["triangles"].append({"triangles": 20 * 4 ** level + 2, **_warm_local(sc, spp, repeat)})
+        out["triangles"].append({"triangles": 20 * 4 ** level, **_warm_local(sc, spp, repeat)})
     return out
 
 

@@ -259,7 +259,7 @@ class LocalRenderer:
         mi, dr = self.mi, self.dr
         fx = self.effects
         # Camera rays are coherent: say so, as Mitsuba's own integrators do for their first bounce.
-        si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
+        si = scene.ray_intersect(ray, mi.RayFlags.Minimal | mi.RayFlags.ShadingFrame, True, active)
         valid = active & si.is_valid()
         L = mi.Color3f(0.0)
         # What the path tracer adds at depth 0: a directly seen emitter, or the environment.
