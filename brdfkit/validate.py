@@ -124,9 +124,11 @@ def plan(cases, size, *, render: bool = True) -> list[tuple[str, Callable[[], li
             def rows_furnace(case=case):
                 _, model, _ = _unit(case)
                 r = C.furnace_render(model, size=size)
+                pred = C.furnace_predicted_bias(model, size=size)
                 return [Row(case.name, case.model_name, "furnace_render", math.nan, r.mean_abs, "<=",
                             C.TOLERANCES["furnace_render"], case.furnace_claimed,
-                            detail=f"mean signed {r.mean_signed:+.2e} over {r.pixels} px, "
+                            detail=f"mean signed {r.mean_signed:+.2e} (the formula's own albedo predicts "
+                                   f"{pred:+.2e}) over {r.pixels} px, "
                                    f"{size.furnace_spp} spp" + ("" if case.furnace_claimed else f"; {case.note}"))]
             work.append((f"{case.name}: furnace render", rows_furnace))
     return work

@@ -630,6 +630,33 @@ class FurnaceResult:
         return self.mean_abs
 
 
+#: View cosines at which the directional albedo is tabulated for the furnace prediction.
+FURNACE_PREDICTION_MUS = 40
+
+
+def furnace_predicted_bias(model: BRDF, *, size: Size = QUICK) -> float:
+    """The furnace's mean (pixel − 1) predicted from the model's own directional albedo (no rendering).
+
+    Each fully covered pixel sees the sphere at a view cosine μ (from its centre ray), and its
+    expected value is the albedo E(μ) (quadrature, interpolated in μ).  A render that matches
+    this shows that the path tracer and the plugin's sampling lose exactly what the formula loses.
+    """
+    res = size.furnace_res
+    half = math.tan(math.radians(FURNACE_FOV_DEG) / 2)
+    c = ((np.arange(res) + 0.5) / res * 2 - 1) * half
+    x, y = np.meshgrid(c, -c)
+    d = np.stack([x, y, -np.ones_like(x)], axis=-1)
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    o = np.array([0.0, 0.0, FURNACE_DISTANCE])
+    b = d @ o
+    t = -b - np.sqrt(np.maximum(b * b - (FURNACE_DISTANCE ** 2 - 1.0), 0.0))
+    hit = o + t[..., None] * d
+    mu = np.clip(-np.sum(d * hit, axis=-1), 0.0, 1.0)[furnace_mask(res)]
+    mus = np.linspace(max(mu.min(), 1e-3), 1.0, FURNACE_PREDICTION_MUS)
+    alb = np.array([directional_albedo(model, theta_v=math.acos(m), size=size) for m in mus])
+    return float(np.mean([np.interp(mu, mus, alb[:, ch]).mean() for ch in range(3)]) - 1.0)
+
+
 def furnace_render(model: BRDF, *, size: Size = QUICK, seed: int = 0) -> FurnaceResult:
     """Path trace the furnace scene with the plugin; compare the sphere's fully covered pixels with 1."""
     from brdfkit.backend import mitsuba

@@ -25,6 +25,17 @@ def test_furnace(case):
         assert r.mean_signed < -C.TOLERANCES["furnace_render"], r
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("case", LOSSLESS, ids=[c.name for c in LOSSLESS])
+def test_furnace_loses_exactly_what_the_formula_loses(case):
+    """The render's bias equals the model's own albedo deficit (quadrature), so any loss is the model's."""
+    model = case.build()
+    r = C.furnace_render(model, size=C.QUICK)
+    predicted = C.furnace_predicted_bias(model, size=C.QUICK)
+    # 4096 spp over ~500 px: the signed mean's noise is ~3e-4; 2e-3 allows the μ interpolation.
+    assert abs(r.mean_signed - predicted) < 2e-3, (r, predicted)
+
+
 def test_furnace_mask_is_inside_the_silhouette():
     m = C.furnace_mask(64)
     assert m[32, 32] and not m[0, 0] and not m[32, 0]
