@@ -390,9 +390,11 @@ def render_moments(mi_scene, *, spp: int, seed: int = 0, passes: int | None = No
     with progress_bar(total=passes, desc=desc, unit="pass", enabled=progress) as bar:
         for k, (n, pass_seed) in enumerate(zip(counts, pass_seeds(seed, passes))):
             out = np.array(mi.render(mi_scene, integrator=integrator, spp=n, seed=pass_seed), dtype=np.float64)
-            names = [f.name for f in film.bitmap().struct_()]
-            m1 = out[..., [names.index(f"m1.{c}") for c in "RGB"]]
-            m2 = out[..., [names.index(f"m2.{c}") for c in "RGB"]]
+            if k == 0:  # the film's channel order, by name (the film may add channels of its own)
+                names = [f.name for f in film.bitmap().struct_()]
+                i1 = [names.index(f"m1.{c}") for c in "RGB"]
+                i2 = [names.index(f"m2.{c}") for c in "RGB"]
+            m1, m2 = out[..., i1], out[..., i2]
             s1 += n * m1
             s2 += n * m2
             if k == 0:
