@@ -104,7 +104,7 @@ def _load_scene(name_or_path: str):
 
 
 def run(args: argparse.Namespace) -> int:
-    # Every option is checked before the scene is loaded or anything is rendered.
+    # Every option is checked before anything is rendered, so a long render never ends in a usage error.
     renderer = _choice("--renderer", args.renderer, RENDERERS)
     spp = _int_option("--spp", args.spp, 1) if args.spp is not None else DEFAULT_SPP[renderer]
     seed = _int_option("--seed", args.seed, 0)
