@@ -1,0 +1,34 @@
+"""The renderer benchmark runs end to end at a tiny size and reports what it promises."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import pytest
+
+from brdfkit.bench import renderer as bench
+from brdfkit.errors import UserError
+
+
+def test_side_by_side_reports_both_renderers():
+    r = bench.side_by_side(size=24, spp=1, repeat=2)
+    assert (r["scene"], r["size"], r["spp"]) == ("ground-shadows", 24, 1)
+    for key in ("build_s", "first_call_s", "warm_median_s", "warm_min_s"):
+        assert set(r[key]) == {"local", "local+aovs", "direct"}
+        assert all(v > 0 and math.isfinite(v) for v in r[key].values())
+    assert all(len(v) == 2 for v in r["warm_all_s"].values())
+    assert r["ratio_local_over_direct"] == pytest.approx(r["warm_median_s"]["local"] / r["warm_median_s"]["direct"])
+
+
+def test_cli_writes_json_and_rejects_bad_counts(tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    bench.configure(parser)
+    out = tmp_path / "bench.json"
+    assert bench.run(parser.parse_args(["--size", "16", "--spp", "1", "--repeat", "1", "--json", str(out)])) == 0
+    data = json.loads(out.read_text())
+    assert data["side_by_side"]["size"] == 16 and "variant" in data["backend"]
+    assert "ratio local / direct" in capsys.readouterr().out
+    with pytest.raises(UserError, match="--spp: expected an integer >= 1, got 0"):
+        bench.run(parser.parse_args(["--spp", "0"]))
