@@ -77,12 +77,17 @@ class Conductor(Fresnel):
     ``eta`` (real part, > 0) and ``k`` (extinction, ≥ 0) are RGB.  The formula
     is the real-arithmetic form of the complex Fresnel equations (as in
     Moeller's *Optics*, which Mitsuba's ``fresnel_conductor`` also follows):
-    with c = cosθ, s² = 1 − c², t = η² − k² − s², A = √(t² + 4η²k²) (= a² + b²)
-    and a = √((A + t)/2),
+    with c = cosθ, s² = 1 − c² and a + ib = √((η + ik)² − s²), i.e.
+    a² − b² = η² − k² − s² and a² + b² = A = √((η² − k² − s²)² + 4η²k²),
 
-        Rs = (A + c² − 2ac) / (A + c² + 2ac)
-        Rp = Rs · (A c² + s⁴ − 2ac s²) / (A c² + s⁴ + 2ac s²)
-        F  = (Rs + Rp) / 2.
+        Rs = ((a − c)² + b²) / ((a + c)² + b²)
+        Rp = Rs · ((ac − s²)² + b²c²) / ((ac + s²)² + b²c²)
+        F  = (Rs + Rp) / 2
+
+    (Mitsuba writes the numerators as A + c² − 2ac and A c² + s⁴ − 2ac s², equal
+    in exact arithmetic).  As sums of squares both ratios stay in [0, 1] under
+    rounding, and a², b² are formed without the cancellation that (A ± t)/2
+    suffers past the critical angle of a weakly absorbing medium.
 
     Limits: F(0) = 1; F(1) = ((η−1)² + k²)/((η+1)² + k²).  With k = 0 it is the
     exact dielectric (including total internal reflection for η < 1).  An
@@ -107,16 +112,24 @@ class Conductor(Fresnel):
         eta, k = ops.color(self.eta), ops.color(self.k)
         c2 = c * c
         s2 = 1.0 - c2
+        # a + ib = √((η + ik)² − sin²θ): a² − b² = t, a² + b² = A, ab = ηk.
         t = eta * eta - k * k - s2
-        a2b2 = ops.sqrt(t * t + 4.0 * eta * eta * k * k)
-        a = ops.safe_sqrt(0.5 * (a2b2 + t))
-        two_ac = 2.0 * a * c
-        # The denominators vanish together only for η = 1, k = 0 at c = 0 (handled below).
-        den_s = a2b2 + c2 + two_ac
-        rs = (a2b2 + c2 - two_ac) / ops.where(den_s > 0, den_s, 1.0)
-        q1, q2 = a2b2 * c2 + s2 * s2, two_ac * s2
-        den_p = q1 + q2
-        rp = rs * (q1 - q2) / ops.where(den_p > 0, den_p, 1.0)
+        nk2 = eta * eta * k * k
+        big = ops.sqrt(t * t + 4.0 * nk2)
+        # Of (A ± t)/2 take the sum without cancellation and get the other from a²b² = η²k².
+        hi = 0.5 * (big + ops.abs(t))
+        lo = nk2 / ops.where(hi > 0, hi, 1.0)
+        a2 = ops.where(t >= 0, hi, lo)
+        b2 = ops.where(t >= 0, lo, hi)
+        a = ops.sqrt(a2)
+        # Rs and Rp as sums of squares: each in [0, 1] by construction.
+        num_s, den_s = (a - c) * (a - c) + b2, (a + c) * (a + c) + b2
+        ac = a * c
+        num_p, den_p = (ac - s2) * (ac - s2) + b2 * c2, (ac + s2) * (ac + s2) + b2 * c2
+        # den_s = 0 only at c = 0 with a = b = 0 (η = 1, k² = 0 in floating point): the grazing
+        # limit there is 1, as for any interface; an exactly index-matched channel is zeroed below.
+        rs = ops.where(den_s > 0, num_s / ops.where(den_s > 0, den_s, 1.0), 1.0)
+        rp = rs * ops.where(den_p > 0, num_p / ops.where(den_p > 0, den_p, 1.0), 1.0)
         f = 0.5 * (rs + rp)
         if any(self._matched):
             # An index-matched channel has no interface at all: F = 0 everywhere.

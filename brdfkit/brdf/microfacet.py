@@ -213,8 +213,9 @@ class Beckmann(MicrofacetDistribution):
     - ``smith="walter-rational"``: the rational fit of Walter et al. 2007 (eq. 27),
       G1 ≈ (3.535a + 2.181a²)/(1 + 2.276a + 2.577a²) for a < 1.6, else 1, i.e.
       Λ = (1 − 1.259a + 0.396a²)/(3.535a + 2.181a²).  This is what Mitsuba's
-      ``smith_g1`` computes; it is off by < 0.35 % and slightly exceeds 1 just
-      below a = 1.6 (reproduced, not corrected).
+      ``smith_g1`` computes; it is off by < 0.35 %, and for 1.548 < a < 1.6 its Λ
+      dips below 0 (to −6.1e-5), so G1 exceeds 1 by up to 6.2e-5 there
+      (reproduced, not corrected).
 
     Visible normals: the slope-space method of Jakob 2014 / Heitz & d'Eon 2014 —
     sample the slopes of the unit-width distribution seen from the stretched

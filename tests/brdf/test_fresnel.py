@@ -57,7 +57,10 @@ def test_dielectric_normal_incidence_and_total_internal_reflection():
 @given(n=st.floats(0.05, 5.0), k=st.floats(0.0, 10.0))
 def test_conductor_equals_complex_fresnel_equations(n, k):
     f = Conductor(n, k).eval(COS_SWEEP)[:, 0]
-    ref = _complex_fresnel(complex(n, k), COS_SWEEP)
+    with np.errstate(invalid="ignore"):
+        ref = _complex_fresnel(complex(n, k), COS_SWEEP)
+    if n == 1.0 and k == 0.0:
+        ref[:] = 0.0  # index matched: no interface (the textbook form is 0/0 at grazing)
     np.testing.assert_allclose(f, ref, rtol=1e-9, atol=1e-12)
     assert np.all((f >= 0) & (f <= 1))
 
@@ -66,7 +69,8 @@ def test_conductor_equals_complex_fresnel_equations(n, k):
 @given(eta=st.floats(0.2, 5.0))
 def test_dielectric_equals_complex_fresnel_equations(eta):
     f = Dielectric(eta).eval(COS_SWEEP)[:, 0]
-    ref = _complex_fresnel(complex(eta, 0.0), COS_SWEEP)
+    with np.errstate(invalid="ignore"):
+        ref = _complex_fresnel(complex(eta, 0.0), COS_SWEEP)
     if eta == 1.0:
         ref[:] = 0.0
     np.testing.assert_allclose(f, ref, rtol=1e-9, atol=1e-12)

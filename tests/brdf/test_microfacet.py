@@ -170,9 +170,21 @@ def test_height_correlated_masking_is_at_least_separable_and_both_in_unit_interv
     with kernel_errstate():
         sep = dist.G(NP, wi, wo, m, "separable")
         hc = dist.G(NP, wi, wo, m, "height-correlated")
-    assert 0.0 <= sep <= hc * (1 + 1e-12)
-    # The rational Beckmann fit overshoots 1 by < 6e-5 just below a = 1.6 (as in Mitsuba).
-    assert hc <= 1.0 + (6e-5 if name == "beckmann-rational" else 0.0)
+        lam_i, lam_o = dist.Lambda(NP, wi), dist.Lambda(NP, wo)
+    assert 0.0 <= sep and 0.0 <= hc
+    # 1/(1 + Λi + Λo) ≥ 1/((1 + Λi)(1 + Λo)) needs Λ ≥ 0, which the rational Beckmann fit
+    # (as in Mitsuba) breaks slightly for 1.548 < a < 1.6; there G may exceed 1 by its dip.
+    if lam_i >= 0 and lam_o >= 0:
+        assert sep <= hc * (1 + 1e-12)
+    slack = _rational_overshoot() if name == "beckmann-rational" else 0.0
+    assert hc <= 1.0 + slack
+
+
+def _rational_overshoot() -> float:
+    """How far above 1 the rational Beckmann fit can push G: 1/(1 + 2 min Λ) − 1, over a fine grid of a."""
+    a = np.linspace(1.5, 1.6, 100_001)[:-1]
+    lam = (1.0 - 1.259 * a + 0.396 * a * a) / (3.535 * a + 2.181 * a * a)
+    return float(1.0 / (1.0 + 2.0 * lam.min()) - 1.0) * (1 + 1e-6)
 
 
 # --- the BRDF ----------------------------------------------------------------------------------------
@@ -286,7 +298,8 @@ def test_sampler_extreme_inputs_give_finite_consistent_samples(params, kd):
     assert np.all(s.weight[s.pdf == 0] == 0)
     if kd == 0:
         # F = 1, separable: weight = G1(l) (≤ 1); height-correlated: G2/G1(v) ≤ 1 as well.
-        assert np.all(s.weight <= 1 + 1e-12)
+        slack = _rational_overshoot() if params["smith"] == "walter-rational" else 1e-12
+        assert np.all(s.weight <= 1 + slack)
 
 
 @pytest.mark.parametrize("params", [dict(distribution="ggx", alpha=1e-4), dict(distribution="ggx", alpha=1.5, kd=0.4),
