@@ -50,7 +50,7 @@ from brdfkit.brdf.ops import drjit_ops
 from brdfkit.scene.model import AmbientLight, AreaLight, Scene
 
 from .ambient import albedo_table
-from .effects import Effects
+from .effects import Effects, diffuse_part
 from .lights import delta_light, incident
 from .mitsuba_scene import build_mitsuba_scene, light_id, shape_id
 
@@ -124,12 +124,17 @@ class LocalRenderer:
             model = getattr(s.bsdf(), "model", None) if s is not None else None
             if model is None:
                 raise RuntimeError(f"shape {shape_id(i)}: not a brdfkit material in the Mitsuba scene")
+            if not self.effects.specular:  # (already so if the Mitsuba scene was built with the switch)
+                model = diffuse_part(model)
             self.materials.append(_Material(len(self.materials), s, model, s.is_mesh()))
         self.delta = [delta_light(l) for l in self.scene.lights if not isinstance(l, (AreaLight, AmbientLight))]
         self.area = []
         if self.effects.area_lights:
             for i, l in enumerate(self.scene.lights):
                 if isinstance(l, AreaLight):
+                    if light_id(i) not in by_id:
+                        raise RuntimeError(f"{light_id(i)}: the Mitsuba scene has no such area light "
+                                           "(built with area_lights=False?)")
                     self.area.append(by_id[light_id(i)].emitter())
         amb = [l for l in self.scene.lights if isinstance(l, AmbientLight)] if self.effects.ambient else []
         self.ambient = tuple(float(sum(l.radiance[c] for l in amb)) for c in range(3)) if amb else None
@@ -182,7 +187,7 @@ class LocalRenderer:
     def _shade(self, mat: _Material, frame, wi, samples):
         """Σ f(l, v)·cosθ·E over the light samples, plus the ambient term, for one material."""
         mi, dr, ops = self.mi, self.dr, self.ops
-        model = mat.model if self.effects.specular else _diffuse(mat.model)
+        model = mat.model
         L = mi.Color3f(0.0)
         for l, E in samples:
             ll = frame.to_local(l)
@@ -215,7 +220,7 @@ class LocalRenderer:
         return self.dr.normalize(mi.Point3f(*map(float, self.cam_origin)) - p)
 
     def _light_points(self, mat: _Material, p, n):
-        """Lighting of material ``mat`` at points ``p`` with unit normals ``n`` (numpy → numpy (N, 3))."""
+        """Lighting of material ``mat`` at points ``p`` with unit normals ``n`` (Dr.Jit arrays) as numpy (N, 3)."""
         mi, dr = self.mi, self.dr
         count = dr.width(p)
         it = dr.zeros(mi.SurfaceInteraction3f, count)
@@ -340,12 +345,6 @@ class LocalRenderer:
 def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, seed: int = 0) -> LocalRender:
     """Render ``scene`` with local illumination (see :class:`LocalRenderer`)."""
     return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed)
-
-
-def _diffuse(model):
-    from .effects import diffuse_part
-
-    return diffuse_part(model)
 
 
 def _lookup(table, cos_v, mi, dr):
