@@ -56,6 +56,27 @@ def _time(fn) -> float:
     return time.perf_counter() - t0
 
 
+def _first_call(fn) -> dict:
+    """Wall time of a first call and the share Dr.Jit spent generating and compiling kernels.
+
+    Kernels found in Dr.Jit's on-disk cache (``~/.drjit``) are loaded, not compiled: their count
+    is reported as ``cached_kernels``.
+    """
+    import drjit as dr
+
+    dr.set_flag(dr.JitFlag.KernelHistory, True)
+    try:
+        dr.kernel_history()  # clear
+        wall = _time(fn)
+        hist = dr.kernel_history()
+    finally:
+        dr.set_flag(dr.JitFlag.KernelHistory, False)
+    jit = [k for k in hist if "codegen_time" in k]
+    compile_ms = sum(k.get("codegen_time", 0.0) + k.get("backend_time", 0.0) for k in jit)
+    return {"wall_s": wall, "compile_s": compile_ms / 1000.0, "kernels": len(jit),
+            "cached_kernels": sum(1 for k in jit if k.get("cache_hit") or k.get("cache_disk"))}
+
+
 def _local(scene, spp: int, aovs: bool = False):
     """(render callable, construction seconds) for the local renderer with Phong shading and shadows.
 
@@ -92,7 +113,8 @@ def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
     runs["local"], local_build = _local(scene, spp)
     runs["local+aovs"], aov_build = _local(scene, spp, aovs=True)
     runs["direct"], direct_build = _direct(scene, spp)
-    first = {k: _time(f) for k, f in runs.items()}
+    firsts = {k: _first_call(f) for k, f in runs.items()}
+    first = {k: v["wall_s"] for k, v in firsts.items()}
     warm: dict[str, list[float]] = {k: [] for k in runs}
     for _ in range(repeat):
         for k, f in runs.items():
@@ -103,6 +125,8 @@ def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
         "scene": SCENE, "size": size, "spp": spp, "repeat": repeat,
         "build_s": {"local": local_build, "local+aovs": aov_build, "direct": direct_build},
         "first_call_s": first,
+        "first_call_compile_s": {k: v["compile_s"] for k, v in firsts.items()},
+        "first_call_kernels": {k: [v["kernels"], v["cached_kernels"]] for k, v in firsts.items()},
         "warm_median_s": med,
         "warm_min_s": best,
         "warm_all_s": warm,
@@ -144,10 +168,10 @@ def _print(result: dict) -> None:
     s = result["side_by_side"]
     print(f"scene {s['scene']} {s['size']}x{s['size']}, {s['spp']} spp, Phong shading, shadows on; "
           f"median of {s['repeat']} alternating warm runs")
-    print(f"{'':11} {'build s':>9} {'first call s':>13} {'warm median s':>14} {'warm min s':>11}")
+    print(f"{'':11} {'build s':>9} {'first call s':>13} {'(compile s)':>12} {'warm median s':>14} {'warm min s':>11}")
     for k in ("local", "local+aovs", "direct"):
-        print(f"{k:11} {s['build_s'][k]:9.3f} {s['first_call_s'][k]:13.3f} {s['warm_median_s'][k]:14.3f} "
-              f"{s['warm_min_s'][k]:11.3f}")
+        print(f"{k:11} {s['build_s'][k]:9.3f} {s['first_call_s'][k]:13.3f} {s['first_call_compile_s'][k]:12.3f} "
+              f"{s['warm_median_s'][k]:14.3f} {s['warm_min_s'][k]:11.3f}")
     print(f"ratio local / direct (warm medians): {s['ratio_local_over_direct']:.2f}  (goal <= 1.0); "
           f"with AOVs: {s['ratio_local_aovs_over_direct']:.2f}")
     sc = result.get("scaling")
