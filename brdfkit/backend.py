@@ -32,6 +32,8 @@ LLVM_ENV = "DRJIT_LIBLLVM_PATH"
 ALLOWED_VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 # A child process that has not finished a tiny kernel in this time is treated as broken.
 PROBE_TIMEOUT_S = 60
+#: Bumped when the meaning or wording of a cached verdict changes, so old verdicts are not reused.
+PROBE_CACHE_VERSION = "2"
 
 # The probe runs the operations that LLVM 15 cannot lower (float min/max).
 _LLVM_PROBE = """
@@ -98,7 +100,7 @@ def _drjit_version() -> str:
 
 def _probe(kind: str, script: str, env_extra: dict[str, str], key_parts: list[str]) -> tuple[bool, str]:
     """Run ``script`` in a child process; cache (ok, detail) under a key of its inputs."""
-    key = hashlib.sha1("|".join([kind, _drjit_version(), sys.executable, *key_parts]).encode()).hexdigest()
+    key = hashlib.sha1("|".join([PROBE_CACHE_VERSION, kind, _drjit_version(), sys.executable, *key_parts]).encode()).hexdigest()
     cache = _load_cache()
     if key in cache:
         return cache[key]["ok"], cache[key]["detail"]
@@ -109,8 +111,10 @@ def _probe(kind: str, script: str, env_extra: dict[str, str], key_parts: list[st
         proc = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                               text=True, timeout=PROBE_TIMEOUT_S)
         ok = proc.returncode == 0 and "ok" in proc.stdout
-        tail = (proc.stderr.strip().splitlines() or [""])[0][:160]
-        detail = "works" if ok else f"exit {proc.returncode}: {tail}"
+        # The child's own stderr (e.g. LLVM's abort message) is never shown: the user needs the verdict.
+        crashed = proc.returncode < 0 or proc.returncode == 134
+        detail = "works" if ok else ("crashes Dr.Jit's test kernel (rejected)" if crashed
+                                     else f"fails Dr.Jit's test kernel (exit status {proc.returncode}; rejected)")
     except subprocess.TimeoutExpired:
         ok, detail = False, f"no answer within {PROBE_TIMEOUT_S} s"
     cache[key] = {"ok": ok, "detail": detail}

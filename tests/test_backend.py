@@ -55,8 +55,6 @@ def test_crashing_libllvm_is_rejected(tmp_path):
 
 
 @pytest.mark.skipif(not os.path.exists(BAD_LLVM), reason=f"{BAD_LLVM} (Debian's LLVM 15) is not installed here")
-@pytest.mark.xfail(strict=True, reason="known bug in brdfkit.backend._probe: the rejection reason quotes the "
-                   "child's first stderr line ('LLVM ERROR: Cannot select ...'), which `brdfkit info` prints")
 def test_the_user_never_sees_llvm_error(tmp_path):
     proc = _info(tmp_path, DRJIT_LIBLLVM_PATH=BAD_LLVM)
     assert "LLVM ERROR" not in proc.stdout + proc.stderr
