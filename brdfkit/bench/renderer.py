@@ -199,7 +199,7 @@ def run(args) -> int:
             raise UserError(f"--{name}: expected an integer >= 1, got {getattr(args, name)}")
     result = {"side_by_side": side_by_side(args.size, args.spp, args.repeat)}
     if args.scaling:
-        result["scaling"] = scaling(args.size, args.spp, max(1, min(args.repeat, 3)))
+        result["scaling"] = scaling(args.size, args.spp, args.repeat)
     from brdfkit.backend import info
 
     result["backend"] = {k: v for k, v in info().items() if k != "why"}
