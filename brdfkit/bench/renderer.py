@@ -5,7 +5,10 @@ only — also timed with its mask/normal/depth AOVs) on
 built-in scene 3 (``ground-shadows``: a sphere on a ground plane under a point and a spot
 light) at 512×512 and 4 spp; the peer is Mitsuba's ``direct`` integrator on the same
 ``mi.Scene`` at the same spp (its defaults: one emitter and one BSDF sample per pixel sample).
-The goal is a ratio local/direct ≤ 1.0.
+The goal is a ratio local/direct ≤ 1.0.  The local renderer traces one shadow ray per light
+(noise-free lighting); ``direct`` picks one light at random per sample (one shadow ray, noisier
+with several lights), so it is also timed with ``emitter_samples`` = the number of lights
+("direct e=L"), the same shadow-ray count, as a second point of reference.
 
 Both are rendered once to trace and compile their kernels (reported separately, as "first
 call"), then ``repeat`` times alternately (local, direct, local, …) so that load on a shared
@@ -91,17 +94,22 @@ def _local(scene, spp: int, aovs: bool = False):
     return (lambda: lr.render(spp=spp, seed=0, aovs=aovs)), build
 
 
-def _direct(scene, spp: int):
+def _direct(scene, spp: int, emitter_samples: int | None = None):
+    """Mitsuba's ``direct`` integrator; ``emitter_samples`` overrides its default of 1."""
     from brdfkit.backend import mitsuba
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
 
     mi = mitsuba()
     t0 = time.perf_counter()
     s = build_mitsuba_scene(scene, integrator="direct", spp=spp)
+    integrator = None
+    if emitter_samples is not None:
+        integrator = mi.load_dict({"type": "direct", "emitter_samples": int(emitter_samples)})
     build = time.perf_counter() - t0
 
     def run():
-        np.array(mi.render(s, spp=spp, seed=0))  # to numpy: wait for the kernel, as the local render does
+        # To numpy: wait for the kernel, as the local render does.
+        np.array(mi.render(s, integrator=integrator, spp=spp, seed=0))
 
     return run, build
 
@@ -113,6 +121,8 @@ def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
     runs["local"], local_build = _local(scene, spp)
     runs["local+aovs"], aov_build = _local(scene, spp, aovs=True)
     runs["direct"], direct_build = _direct(scene, spp)
+    # Not the goal's peer, but the same number of shadow rays as the local renderer: one per light.
+    runs["direct e=L"], direct_l_build = _direct(scene, spp, emitter_samples=len(scene.lights))
     firsts = {k: _first_call(f) for k, f in runs.items()}
     first = {k: v["wall_s"] for k, v in firsts.items()}
     warm: dict[str, list[float]] = {k: [] for k in runs}
@@ -123,7 +133,8 @@ def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
     best = {k: min(v) for k, v in warm.items()}
     return {
         "scene": SCENE, "size": size, "spp": spp, "repeat": repeat,
-        "build_s": {"local": local_build, "local+aovs": aov_build, "direct": direct_build},
+        "build_s": {"local": local_build, "local+aovs": aov_build, "direct": direct_build,
+                    "direct e=L": direct_l_build},
         "first_call_s": first,
         "first_call_compile_s": {k: v["compile_s"] for k, v in firsts.items()},
         "first_call_kernels": {k: [v["kernels"], v["cached_kernels"]] for k, v in firsts.items()},
@@ -132,6 +143,7 @@ def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
         "warm_all_s": warm,
         "ratio_local_over_direct": med["local"] / med["direct"],
         "ratio_local_aovs_over_direct": med["local+aovs"] / med["direct"],
+        "ratio_local_over_direct_one_sample_per_light": med["local"] / med["direct e=L"],
     }
 
 
@@ -169,11 +181,12 @@ def _print(result: dict) -> None:
     print(f"scene {s['scene']} {s['size']}x{s['size']}, {s['spp']} spp, Phong shading, shadows on; "
           f"median of {s['repeat']} alternating warm runs")
     print(f"{'':11} {'build s':>9} {'first call s':>13} {'(compile s)':>12} {'warm median s':>14} {'warm min s':>11}")
-    for k in ("local", "local+aovs", "direct"):
+    for k in ("local", "local+aovs", "direct", "direct e=L"):
         print(f"{k:11} {s['build_s'][k]:9.3f} {s['first_call_s'][k]:13.3f} {s['first_call_compile_s'][k]:12.3f} "
               f"{s['warm_median_s'][k]:14.3f} {s['warm_min_s'][k]:11.3f}")
     print(f"ratio local / direct (warm medians): {s['ratio_local_over_direct']:.2f}  (goal <= 1.0); "
-          f"with AOVs: {s['ratio_local_aovs_over_direct']:.2f}")
+          f"with AOVs: {s['ratio_local_aovs_over_direct']:.2f}; against direct with one emitter "
+          f"sample per light (e=L, as many shadow rays as local): {s['ratio_local_over_direct_one_sample_per_light']:.2f}")
     sc = result.get("scaling")
     if sc:
         print("\nlocal renderer scaling (warm median s):")

@@ -16,7 +16,7 @@ def test_side_by_side_reports_both_renderers():
     r = bench.side_by_side(size=24, spp=1, repeat=2)
     assert (r["scene"], r["size"], r["spp"]) == ("ground-shadows", 24, 1)
     for key in ("build_s", "first_call_s", "warm_median_s", "warm_min_s"):
-        assert set(r[key]) == {"local", "local+aovs", "direct"}
+        assert set(r[key]) == {"local", "local+aovs", "direct", "direct e=L"}
         assert all(v > 0 and math.isfinite(v) for v in r[key].values())
     assert all(len(v) == 2 for v in r["warm_all_s"].values())
     assert r["ratio_local_over_direct"] == pytest.approx(r["warm_median_s"]["local"] / r["warm_median_s"]["direct"])
