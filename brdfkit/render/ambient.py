@@ -23,6 +23,8 @@ TABLE_SIZE = 65
 STRATA = 128
 #: The grazing node cosθv = 0 is estimated at this cosine instead: at exactly 0 every model returns 0.
 MIN_COS_V = 1e-3
+#: Sample inputs live in [0, 1): a jittered stratum's last point is kept just below 1.
+U_MAX = float(np.nextafter(1.0, 0.0))
 
 
 def albedo_table(model: BRDF) -> np.ndarray:
@@ -39,12 +41,12 @@ def _table(spec: str) -> np.ndarray:
     model = from_spec(json.loads(spec))
     cos_v = np.maximum(np.linspace(0.0, 1.0, TABLE_SIZE), MIN_COS_V)
     rng = np.random.default_rng(0)
-    g = (np.arange(STRATA) + 0.0) / STRATA
+    g = np.arange(STRATA) / STRATA
     gx, gy = np.meshgrid(g, g, indexing="ij")
     out = np.empty((TABLE_SIZE, 3))
     for k, c in enumerate(cos_v):
         u = np.stack([gx.ravel(), gy.ravel()], axis=1) + rng.random((STRATA * STRATA, 2)) / STRATA
         v = np.array([np.sqrt(max(0.0, 1.0 - c * c)), 0.0, c])
-        w = model.sample(v, np.minimum(u, np.nextafter(1.0, 0.0))).weight
+        w = model.sample(v, np.minimum(u, U_MAX)).weight
         out[k] = w.mean(axis=0)
     return out
