@@ -142,13 +142,12 @@ def _last_message(messages: str) -> str:
 
 
 def measure(cases, size, *, render: bool = True, progress: bool | None = None) -> list[Row]:
-    """Run every unit of :func:`plan` under a tqdm bar; return the judged rows."""
-    from tqdm import tqdm
+    """Run every unit of :func:`plan` under brdfkit's progress bar; return the judged rows."""
+    from brdfkit.progress import progress as progress_bar
 
     rows: list[Row] = []
     work = plan(cases, size, render=render)
-    with tqdm(total=len(work), desc="validate", unit="check", file=sys.stderr,
-              disable=(not progress) if progress is not None else None) as bar:
+    with progress_bar(total=len(work), desc="validate", unit="check", enabled=progress) as bar:
         for label, thunk in work:
             bar.set_postfix_str(label, refresh=False)
             rows += [r.judge() for r in thunk()]
