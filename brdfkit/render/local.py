@@ -169,8 +169,8 @@ class LocalRenderer:
             l, E, target = incident(dl, it.p, it.n, classic=fx.form == "classic", mi=mi, dr=dr)
             lit = active & (dr.dot(l, n_shade) > 0) & (dr.max(E) > 0)
             if fx.shadows:
-                ray = it.spawn_ray(l) if target is None else it.spawn_ray_to(target)
-                lit &= ~scene.ray_test(ray, lit)
+                spawn = (lambda l=l: it.spawn_ray(l)) if target is None else (lambda t=target: it.spawn_ray_to(t))
+                lit = _unoccluded(scene, spawn, lit, dr)
             out.append((l, dr.select(lit, E, 0.0)))
         n = len(self.corners)
         cw, ch = (float(c) for c in self.cell)
@@ -180,7 +180,7 @@ class LocalRenderer:
                 ds, w = emitter.sample_direction(it, u, active)  # w = radiance / pdf (solid angle)
                 lit = active & (ds.pdf > 0) & (dr.dot(ds.d, n_shade) > 0) & (dr.max(w) > 0)
                 if fx.shadows:
-                    lit &= ~scene.ray_test(it.spawn_ray_to(ds.p), lit)
+                    lit = _unoccluded(scene, lambda p=ds.p: it.spawn_ray_to(p), lit, dr)
                 out.append((ds.d, dr.select(lit, w * (1.0 / n), 0.0)))
         return out
 
@@ -345,6 +345,19 @@ class LocalRenderer:
 def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, seed: int = 0) -> LocalRender:
     """Render ``scene`` with local illumination (see :class:`LocalRenderer`)."""
     return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed)
+
+
+def _unoccluded(scene, spawn, lit, dr):
+    """``lit`` with the lanes whose shadow ray (``spawn()``, built on demand) is blocked cleared.
+
+    The shadow ray is traced inside a symbolic conditional: Dr.Jit's LLVM backend then skips the
+    whole SIMD packet where no lane is lit (sky, back faces, outside a spot cone, zero f·cosθ
+    lanes upstream), where a masked ``ray_test`` alone still pays for Embree's packet call and the
+    ray set-up on every packet — most of a shadow ray's cost in a simple scene.
+    """
+    return dr.if_stmt(args=(lit,), cond=lit,
+                      true_fn=lambda m: m & ~scene.ray_test(spawn(), m),
+                      false_fn=lambda m: m, mode="symbolic")
 
 
 def _lookup(table, cos_v, mi, dr):
