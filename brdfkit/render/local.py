@@ -161,7 +161,22 @@ class LocalRenderer:
         independent jitter per cell, which is what makes stratification pay for smooth light).
         A sample below the horizon of the shading normal ``n_shade`` or carrying no light gets
         E = 0 without a shadow ray: every model's f·cosθ is 0 there, and the rays are the cost.
+        Inactive lanes get ``(n_shade, 0)``.
+
+        The light geometry runs inside a symbolic conditional on ``active``, so SIMD packets with
+        no active lane (camera rays that missed everything) skip it; see :func:`_unoccluded`.
         """
+        mi, dr = self.mi, self.dr
+        count = len(self.delta) + len(self.area) * len(self.corners)
+        if count == 0:
+            return []
+        return dr.if_stmt(args=(active,), cond=active,
+                          true_fn=lambda a: self._light_samples_active(it, n_shade, offsets, a),
+                          false_fn=lambda a: [(mi.Vector3f(n_shade), mi.Color3f(0.0)) for _ in range(count)],
+                          mode="symbolic")
+
+    def _light_samples_active(self, it, n_shade, offsets, active):
+        """The body of :meth:`_light_samples`, traced for packets with at least one active lane."""
         mi, dr = self.mi, self.dr
         scene, fx = self.mi_scene, self.effects
         out = []
