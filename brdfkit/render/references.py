@@ -366,10 +366,11 @@ class MomentRender:
     passes: int
 
 
-def render_moments(mi_scene, *, spp: int, seed: int = 0, passes: int | None = None, desc: str = "mitsuba",
-                   progress: bool | None = None,
+def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes: int | None = None,
+                   desc: str = "mitsuba", progress: bool | None = None,
                    on_pass: Callable[[int], None] | None = None) -> MomentRender:
-    """Render a loaded Mitsuba scene (its own integrator, e.g. ``path``) with the moment estimator.
+    """Render a loaded Mitsuba scene with the moment estimator: with its own integrator (e.g.
+    ``path``), or with ``integrator`` (an integrator object, e.g. the local renderer's).
 
     ``progress``: True/False forces the bar on/off, None shows it on a terminal
     after :data:`brdfkit.progress.PROGRESS_DELAY_S` seconds.  ``on_pass(k)`` is
@@ -381,7 +382,7 @@ def render_moments(mi_scene, *, spp: int, seed: int = 0, passes: int | None = No
     film = mi_scene.sensors()[0].film()
     width, height = (int(x) for x in film.crop_size())
     spp, _, seed, passes = _validate(spp, 1, seed, passes, width * height)
-    integrator = _moment_integrator(mi_scene.integrator())
+    integrator = _moment_integrator(integrator if integrator is not None else mi_scene.integrator())
     counts = [spp // passes + (1 if k < spp % passes else 0) for k in range(passes)]
     s1 = np.zeros((height, width, 3))
     s2 = np.zeros((height, width, 3))

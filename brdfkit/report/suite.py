@@ -40,8 +40,11 @@ REFERENCE_SEEDS = (0, 1)
 #: Local renderer supersampling ladder of the base variant: local renders cost milliseconds, so the
 #: ladder goes far enough that pixel integration (antialiasing) stops hiding the shading error.
 LOCAL_SPP = (1, 4, 16, 64, 256)
-#: spp of the other local variants and of the base variant in the image grid and the summary.
+#: spp of the other local variants.
 LOCAL_VARIANT_SPP = 64
+#: The base variant's rung shown in the image grid and the summary: the top of the ladder, where the
+#: local render's own pixel-integration noise is smallest.
+BASE_SPP = LOCAL_SPP[-1]
 #: Area-light samples per pixel sample for the local variants that vary them (16 is the default).
 AREA_SAMPLE_LADDER = (4, 64)
 #: The metrics computed for every comparison (all of brdfkit.compare's but HDR-FLIP).
@@ -141,10 +144,21 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
             out.append(Candidate(method=method, label=f"{label}, {spp} spp", renderer="local", spp=spp,
                                  max_depth=None, settings=dict(changes), image=t.value.image,
                                  seconds=t.seconds, compile_seconds=t.compile_seconds))
-            if method == "local phong" and spp == LOCAL_VARIANT_SPP:
+            if method == "local phong" and spp == BASE_SPP:
                 out[-1].settings["coverage"] = t.value.mask
+                out[-1].settings["renderer"] = (mi_scene, effects)
             bar.update(1)
     return out
+
+
+def _local_variance(scene: Scene, mi_scene, effects) -> tuple[np.ndarray, np.ndarray]:
+    """(image, variance of the mean) of the base local render, from per-sample moments (untimed)."""
+    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.references import render_moments
+
+    renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
+    m = render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=BASE_SPP, seed=7, progress=False)
+    return m.image, m.variance
 
 
 def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
@@ -167,8 +181,9 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
         ref = refs[0][0]
         candidates = _local_candidates(scene, p, bar) + _mitsuba_candidates(scene, p, opts, bar)
 
-    base = next(c for c in candidates if c.method == "local phong" and c.spp == LOCAL_VARIANT_SPP)
+    base = next(c for c in candidates if c.method == "local phong" and c.spp == BASE_SPP)
     mask = np.asarray(base.settings.pop("coverage")) >= COVERAGE_MIN
+    base_variance = _local_variance(scene, *base.settings.pop("renderer"))
     if not mask.any():
         mask = np.ones(mask.shape, dtype=bool)
     every = METRICS + SLOW_METRICS
@@ -180,13 +195,18 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
         c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
         if c is base:
             c.maps = {k: r.map for k, r in results.items() if r.map is not None}
-        # A Mitsuba candidate is noisy too: its variance of the mean is estimated as the reference's
-        # scaled by the spp ratio (same estimator, same scene; exact for the same depth).
-        test_var = None if c.renderer == "local" else ref.variance * (opts.reference_spp / c.spp)
-        zt = z_test(ref.image, c.image, reference_variance=ref.variance, test_variance=test_var, mask=mask)
-        c.significant_fraction = zt.fraction
         if c is base:
+            # The local render integrates each pixel with BASE_SPP samples: its own variance counts.
+            zt = z_test(ref.image, base_variance[0], reference_variance=ref.variance,
+                        test_variance=base_variance[1], mask=mask)
             c.maps["significant"] = zt.significant
+            c.significant_fraction = zt.fraction
+        elif c.renderer == "mitsuba":
+            # A Mitsuba render's variance of the mean is estimated as the reference's scaled by the
+            # spp ratio (same estimator and scene; exact at the reference's depth).
+            zt = z_test(ref.image, c.image, reference_variance=ref.variance,
+                        test_variance=ref.variance * (opts.reference_spp / c.spp), mask=mask)
+            c.significant_fraction = zt.fraction
     skipped = {k: v for k, v in p.reasons.items()}
     return SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
                        mask=mask, candidates=candidates, skipped=skipped)

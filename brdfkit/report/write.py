@@ -12,7 +12,7 @@ from brdfkit.io import atomic_write, write_text
 from . import html as H
 from .figures import accuracy_vs_time
 from .pareto import time_to_reach
-from .suite import LOCAL_VARIANT_SPP, METRICS, SLOW_METRICS, SceneResult
+from .suite import BASE_SPP, LOCAL_VARIANT_SPP, METRICS, SLOW_METRICS, SceneResult
 
 #: Quality targets of the "time to reach" table.
 FLIP_TARGET = 0.05
@@ -20,6 +20,10 @@ SSIM_TARGET = 0.95
 #: The columns the tables show, with their headings.
 SHOWN = (("flip_ldr", "FLIP"), ("ssim", "SSIM"), ("delta_e2000", "ΔE00"), ("psnr", "PSNR dB"),
          ("relmse", "relMSE"))
+#: The summary's verdict: the base local render "agrees within noise" when at most this fraction of
+#: covered pixels differ significantly from the reference (per-pixel z-test with both renders'
+#: variances, Bonferroni-corrected; a few silhouette pixels may differ by how a sphere is hit).
+VERDICT_MAX_SIGNIFICANT = 0.01
 #: Signed-difference images are scaled to this percentile of |difference| (so one hot pixel does not wash them out).
 DIFF_PERCENTILE = 99.0
 
@@ -66,7 +70,7 @@ def summary_table(results: list[SceneResult], df: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for r in results:
         g = df[df.scene == r.scene.name]
-        base = g[(g.method == "local phong") & (g.spp == LOCAL_VARIANT_SPP)].iloc[0]
+        base = g[(g.method == "local phong") & (g.spp == BASE_SPP)].iloc[0]
         pt = g[g.renderer == "mitsuba"]
         deepest = pt[pt.max_depth == -1] if (pt.max_depth == -1).any() else pt[pt.max_depth == pt.max_depth.max()]
         reach = time_to_reach(deepest["seconds"].tolist(), deepest["flip_ldr"].tolist(), float(base.flip_ldr))
@@ -74,8 +78,10 @@ def summary_table(results: list[SceneResult], df: pd.DataFrame) -> pd.DataFrame:
                      "local SSIM": base.ssim, "local ΔE00": base.delta_e2000,
                      "local time [s]": base.seconds,
                      "path tracing time to match local FLIP [s]": reach,
+                     "significant pixels": base.significant_fraction,
                      "reference spp": r.reference.meta.get("spp"),
-                     "verdict": "below noise" if base.flip_ldr_below_noise else "model differs from GI"})
+                     "verdict": ("agrees within noise" if base.significant_fraction <= VERDICT_MAX_SIGNIFICANT
+                                 else "differs from GI")})
     return pd.DataFrame(rows)
 
 
@@ -125,7 +131,8 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, exposure: float) -> str:
     figs = [H.figure(H.data_uri_png(_u8(r.reference.image, exposure)),
                      [f"reference: Mitsuba path, depth ∞, {ref_meta.get('spp')} spp",
                       f"rendered in {r.reference_seconds:.1f} s (kept in the reference store)"], alt=f"{name} reference")]
-    shown_local = [c for c in r.candidates if c.renderer == "local" and c.spp == LOCAL_VARIANT_SPP]
+    shown_local = [c for c in r.candidates if c.renderer == "local"
+                   and c.spp == (BASE_SPP if c.method == "local phong" else LOCAL_VARIANT_SPP)]
     for c in shown_local:
         figs.append(H.figure(H.data_uri_png(_u8(c.image, exposure)), _caption(c, r.floors), alt=c.label))
     same_spp = [c for c in r.candidates if c.renderer == "mitsuba" and c.max_depth == 2 and c.spp == LOCAL_VARIANT_SPP]
@@ -221,7 +228,10 @@ def write_report(results: list[SceneResult], out_dir: Path, *, exposure: float, 
     body = ["<h1>brdfkit accuracy report</h1>",
             f"<p>How far local shading is from Mitsuba 3 global illumination, and what accuracy costs in "
             f"time: {len(results)} scenes, {len(df)} comparisons, {total_seconds:.0f} s in all. "
-            "Metrics are computed over the pixels that see geometry; each is shown with its noise floor.</p>",
+            "Metrics are computed over the pixels that see geometry; each is shown with its noise floor. "
+            f"The summary's verdict comes from a per-pixel z-test of the local render (Phong shading, "
+            f"{BASE_SPP} spp) against the reference, with both renders' own variances: it agrees within "
+            f"noise when at most {VERDICT_MAX_SIGNIFICANT:.0%} of the pixels differ significantly.</p>",
             f'<p class="note">{H.escape(DISPLAY_TRANSFORM_TEXT)} FLIP, SSIM, ΔE2000 and PSNR use it; '
             "RMSE, relMSE and HDR-FLIP use linear radiance. Times exclude kernel compilation "
             "(reported apart).</p>",
