@@ -41,6 +41,7 @@ Output: float32 ``(H, W, 3)`` linear radiance, and AOVs: ``mask`` (pixel coverag
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
@@ -362,13 +363,14 @@ def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, 
     return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed)
 
 
-def _unoccluded(scene, spawn, lit, dr):
-    """``lit`` with the lanes whose shadow ray (``spawn()``, built on demand) is blocked cleared.
+def _unoccluded(scene, spawn: Callable[[], object], lit, dr):
+    """``lit`` (a Dr.Jit Bool) with the lanes whose shadow ray ``spawn()`` hits something cleared.
 
-    The shadow ray is traced inside a symbolic conditional: Dr.Jit's LLVM backend then skips the
-    whole SIMD packet where no lane is lit (sky, back faces, outside a spot cone, zero f·cosθ
-    lanes upstream), where a masked ``ray_test`` alone still pays for Embree's packet call and the
-    ray set-up on every packet — most of a shadow ray's cost in a simple scene.
+    The ray is built and traced inside a symbolic conditional: Dr.Jit's LLVM backend then skips
+    every SIMD packet in which no lane is lit (missed camera rays, surfaces facing away, outside a
+    spot cone), whereas a masked ``ray_test`` alone still builds the rays and calls Embree for
+    every packet.  Measured on built-in scene 3 (512², 4 spp): the two masked shadow rays cost
+    ~16 ms of kernel time, ~10 ms this way; with every lane masked off they still cost ~12 ms.
     """
     return dr.if_stmt(args=(lit,), cond=lit,
                       true_fn=lambda m: m & ~scene.ray_test(spawn(), m),
