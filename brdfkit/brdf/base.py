@@ -22,6 +22,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .ops import NP
+from .spec import Specced
 
 
 @dataclass
@@ -33,8 +34,10 @@ class Sample:
     pdf: np.ndarray
 
 
-class BRDF:
+class BRDF(Specced):
     """Base class: parameter storage, numpy wrappers, sample weights, specs."""
+
+    spec_key = "model"
 
     #: The name under which :func:`brdfkit.brdf.from_spec` knows the model.
     model: ClassVar[str] = ""
@@ -98,19 +101,6 @@ class BRDF:
     def params(self) -> dict[str, Any]:
         """The constructor arguments (plain Python values) that rebuild this model."""
         raise NotImplementedError
-
-    def to_spec(self) -> dict[str, Any]:
-        return {"model": self.model, **self.params()}
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
-        return f"{type(self).__name__}({args})"
-
-    def __eq__(self, other) -> bool:
-        return type(self) is type(other) and self.to_spec() == other.to_spec()
-
-    def __hash__(self):
-        return hash(repr(self))
 
 
 # --- checks shared by all constructors -------------------------------------------------------

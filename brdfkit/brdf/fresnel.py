@@ -31,10 +31,13 @@ import numpy as np
 
 from .base import check_rgb
 from .ops import NP
+from .spec import Specced, build
 
 
-class Fresnel:
+class Fresnel(Specced):
     """Base class: a kernel ``F(ops, cos_theta)``, a numpy wrapper, a spec round trip."""
+
+    spec_key = "type"
 
     #: The ``"type"`` under which :func:`fresnel_from_spec` knows this Fresnel.
     type: ClassVar[str] = ""
@@ -51,19 +54,6 @@ class Fresnel:
 
     def params(self) -> dict[str, Any]:
         return {}
-
-    def to_spec(self) -> dict[str, Any]:
-        return {"type": self.type, **self.params()}
-
-    def __repr__(self) -> str:
-        args = ", ".join(f"{k}={v!r}" for k, v in self.params().items())
-        return f"{type(self).__name__}({args})"
-
-    def __eq__(self, other) -> bool:
-        return type(self) is type(other) and self.to_spec() == other.to_spec()
-
-    def __hash__(self):
-        return hash(repr(self))
 
 
 def _unit_cos(ops, cos_theta):
@@ -222,25 +212,7 @@ def fresnel_from_spec(spec: Any, *, where: str = "fresnel") -> Fresnel:
     if not isinstance(spec, dict):
         raise ValueError(f"{where}: expected a Fresnel object or a table with a 'type' key "
                          f"(one of {', '.join(map(repr, FRESNELS))}), got {spec!r}")
-    name = spec.get("type")
-    if name not in FRESNELS:
-        raise ValueError(f"{where}.type: expected one of {', '.join(map(repr, FRESNELS))}, got {name!r}")
-    cls = FRESNELS[name]
-    params = {key: val for key, val in spec.items() if key != "type"}
-    import inspect
-
-    accepted = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
-    unknown = sorted(set(params) - set(accepted))
-    if unknown:
-        raise ValueError(f"{where}.{unknown[0]}: unknown parameter for Fresnel {name!r}; "
-                         f"allowed: {', '.join(accepted) or 'none'}")
-    try:
-        return cls(**params)
-    except ValueError as err:
-        raise ValueError(f"{where}.{err}") from None
-    except TypeError:
-        missing = [p for p in accepted if p not in params]
-        raise ValueError(f"{where}: Fresnel {name!r} requires {', '.join(missing)}") from None
+    return build(FRESNELS, spec, key="type", what="Fresnel", where=where)
 
 
 __all__ = ["Fresnel", "Conductor", "Dielectric", "Schlick", "One", "FRESNELS", "fresnel_from_spec"]
