@@ -71,3 +71,36 @@ def test_shapes_broadcast_and_keywords():
     assert m.pdf(l=l, v=[0, 0, 1]).shape == (4, 5)
     with pytest.raises(ValueError, match=r"l: expected shape \(\.\.\., 3\)"):
         m.eval(l=[0, 1], v=[0, 0, 1])
+
+
+def test_lambert_equals_mitsubas_diffuse_at_many_random_pairs_grazing_included():
+    # Issue 2 §3: ≥ 10⁴ random pairs per case, grazing ones included, max rel error ≤ 1e-4 where f > 1e-6.
+    # Mitsuba's eval takes (si.wi = our v, wo = our l) and returns f·cosθ_l.
+    from brdfkit.backend import mitsuba
+
+    mi = mitsuba()
+    import drjit as dr
+
+    albedo = [0.2, 0.5, 0.8]
+    rng = np.random.default_rng(11)
+    n = 12_000
+
+    def upper(m, grazing):
+        cos = 10 ** rng.uniform(-4, -1, m) if grazing else rng.random(m)
+        phi, s = rng.random(m) * 2 * math.pi, np.sqrt(1 - cos * cos)
+        return np.stack([s * np.cos(phi), s * np.sin(phi), cos], -1)
+
+    half = n // 2
+    l = np.concatenate([upper(half, False), upper(n - half, True)]).astype(np.float32).astype(np.float64)
+    v = np.concatenate([upper(half, True), upper(n - half, False)]).astype(np.float32).astype(np.float64)
+    si = dr.zeros(mi.SurfaceInteraction3f)
+    si.wi = mi.Vector3f(v.T)
+    ref = mi.load_dict({"type": "diffuse", "reflectance": {"type": "rgb", "value": albedo}})
+    got = np.array(ref.eval(mi.BSDFContext(), si, mi.Vector3f(l.T))).T.astype(np.float64)
+    ours = Lambert(albedo).eval(l=l, v=v) * l[:, 2:3]
+    cmp = Lambert(albedo).eval(l=l, v=v) > 1e-6
+    assert cmp.all(axis=-1).sum() == n  # every pair is above the horizon, so every pair is compared
+    assert np.max(np.abs(got[cmp] / ours[cmp] - 1.0)) <= 1e-4
+    # And the pdf: cosine-weighted sampling in both.
+    pdf = np.array(ref.pdf(mi.BSDFContext(), si, mi.Vector3f(l.T))).astype(np.float64)
+    assert np.max(np.abs(pdf / Lambert(albedo).pdf(l=l, v=v) - 1.0)) <= 1e-4
