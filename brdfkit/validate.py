@@ -118,8 +118,18 @@ def plan(cases, size, *, render: bool = True) -> list[tuple[str, Callable[[], li
                            + ("" if pb and case.energy_conserving else f"; {case.note or 'not claimed'}")),
             ]
 
+        def rows_builtin(case=case):
+            _, model, _ = _unit(case)
+            r = C.builtin_agreement(model, size=size)
+            return [Row(case.name, case.model_name, "mitsuba_builtin", math.nan, r.value, "<=",
+                        C.builtin_tolerance(model), True,
+                        detail=f"vs Mitsuba's {C.mitsuba_builtin(model)['type']}: f·cos {r.eval_rel:.1e}, "
+                               f"pdf {r.pdf_rel:.1e} over {r.compared} pairs ({r.grazing} grazing)")]
+
         work += [(f"{case.name}: plugin", rows_plugin), (f"{case.name}: sampling", rows_sampling),
                  (f"{case.name}: reciprocity/albedo", rows_physics)]
+        if C.mitsuba_builtin(case.build()) is not None:
+            work.append((f"{case.name}: Mitsuba built-in", rows_builtin))
         if case.lossless and render:
             def rows_furnace(case=case):
                 _, model, _ = _unit(case)
@@ -131,6 +141,17 @@ def plan(cases, size, *, render: bool = True) -> list[tuple[str, Callable[[], li
                                    f"{pred:+.2e}) over {r.pixels} px, "
                                    f"{size.furnace_spp} spp" + ("" if case.furnace_claimed else f"; {case.note}"))]
             work.append((f"{case.name}: furnace render", rows_furnace))
+    if any(c.model_name == "microfacet" for c in cases):
+        from .brdf.microfacet import GGX, Beckmann
+
+        for label, cls in (("ggx", GGX), ("beckmann", Beckmann)):
+            def rows_weak_furnace(label=label, cls=cls):
+                err = C.weak_furnace_error(cls)
+                return [Row(f"{label}-distribution", "microfacet", "weak_furnace", math.nan, err, "<=",
+                            C.TOLERANCES["weak_furnace"], True,
+                            detail=f"max |∫G1·D·(v·m)/cosθv − 1| over alpha {C.FURNACE_ALPHAS[0]}…"
+                                   f"{C.FURNACE_ALPHAS[-1]}, θv ≤ {C.FURNACE_THETAS_DEG[-1]:g}° (quadrature)")]
+            work.append((f"{label}: weak white furnace", rows_weak_furnace))
     return work
 
 

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .base import BRDF
-from .ops import NumpyOps
+from .ops import NP, NumpyOps
 
 # --- tolerances (issue 2, section 3) -------------------------------------------------------
 
@@ -51,6 +51,7 @@ TOLERANCES: dict[str, float] = {
     "reciprocity": 1e-6,
     "albedo": 1.0 + 1e-3,
     "furnace_render": 0.01,
+    "weak_furnace": 1e-3,  # Heitz 2014: ∫ G1·D·(v·m)/cosθv = 1
 }
 
 # --- constants ------------------------------------------------------------------------------
@@ -672,3 +673,174 @@ def furnace_render(model: BRDF, *, size: Size = QUICK, seed: int = 0) -> Furnace
 def spec_label(model: BRDF) -> str:
     """A compact one-line description of a model's parameters."""
     return json.dumps(model.to_spec(), sort_keys=True)
+
+
+# --- agreement with Mitsuba's built-ins, and the weak white furnace --------------------------------
+
+#: Where f (1/sr) exceeds this, the relative error counts (as the issue states the bound).
+BUILTIN_F_MIN = 1e-6
+#: At alpha ≤ this, Mitsuba's float32 loses digits in D's steep peak: the bound is 1e-3, not 1e-4.
+BUILTIN_STEEP_ALPHA = 0.01
+
+
+def mitsuba_builtin(model: BRDF) -> dict | None:
+    """The ``mi.load_dict`` entry of Mitsuba's C++ BSDF that computes the same f, or None.
+
+    Lambert ↔ ``diffuse``; a conductor microfacet with separable masking and no ``kd`` ↔
+    ``roughconductor`` (Beckmann only with ``smith="walter-rational"``, the G1 Mitsuba uses).
+    """
+    from .fresnel import Conductor
+    from .lambert import Lambert
+    from .microfacet import Microfacet
+
+    if isinstance(model, Lambert):
+        return {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(model.albedo)}}
+    if isinstance(model, Microfacet):
+        p = model.params()
+        beckmann_ok = p["distribution"] != "beckmann" or p.get("smith") == "walter-rational"
+        if (isinstance(model.fresnel, Conductor) and p["masking"] == "separable" and not any(p["kd"])
+                and beckmann_ok):
+            f = model.fresnel.params()
+            return {"type": "roughconductor", "distribution": p["distribution"], "alpha": p["alpha"],
+                    "eta": {"type": "rgb", "value": list(f["eta"])}, "k": {"type": "rgb", "value": list(f["k"])}}
+    return None
+
+
+def builtin_tolerance(model: BRDF) -> float:
+    alpha = getattr(model, "params", lambda: {})().get("alpha")
+    return 1e-3 if alpha is not None and alpha <= BUILTIN_STEEP_ALPHA else 1e-4
+
+
+def agreement_pairs(model: BRDF, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(l, v), float32-rounded so both sides see the same inputs: a third uniform, a third grazing
+    (cosθ of l, v or both log-uniform in [1e-4, 0.1]), a third from the model's own sampler (so a
+    narrow lobe is well covered)."""
+    rng = np.random.default_rng(seed)
+
+    def upper(m):
+        d = rng.normal(size=(m, 3))
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        d[:, 2] = np.abs(d[:, 2])
+        return d
+
+    def with_cos(cos):
+        phi, s = rng.random(cos.shape) * 2 * math.pi, np.sqrt(1 - cos * cos)
+        return np.stack([s * np.cos(phi), s * np.sin(phi), cos], -1)
+
+    k = n // 3
+    graze = lambda m: 10 ** rng.uniform(-4, -1, m)  # noqa: E731
+    which = rng.integers(0, 3, k)  # 0: l grazing, 1: v grazing, 2: both
+    l_g = np.where((which != 1)[:, None], with_cos(graze(k)), upper(k))
+    v_g = np.where((which != 0)[:, None], with_cos(graze(k)), upper(k))
+    m = n - 2 * k
+    v_s = np.concatenate([upper(m // 2), with_cos(graze(m - m // 2))])
+    l_s = model.sample(v=v_s, u=rng.random((m, 2))).l
+    l, v = np.concatenate([upper(k), l_g, l_s]), np.concatenate([upper(k), v_g, v_s])
+    return l.astype(np.float32).astype(np.float64), v.astype(np.float32).astype(np.float64)
+
+
+def mitsuba_eval_pdf(bsdf, l: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A loaded Mitsuba BSDF's ``eval`` (f·cosθ_l, RGB) and ``pdf`` at our (l, v) pairs."""
+    from brdfkit.backend import mitsuba
+
+    mi = mitsuba()
+    import drjit as dr
+
+    si = dr.zeros(mi.SurfaceInteraction3f)
+    si.wi = mi.Vector3f(np.ascontiguousarray(v.T))  # Mitsuba's wi is our v (toward the viewer)
+    wo = mi.Vector3f(np.ascontiguousarray(l.T))
+    ctx = mi.BSDFContext()
+    return (np.array(bsdf.eval(ctx, si, wo)).T.astype(np.float64),
+            np.array(bsdf.pdf(ctx, si, wo)).astype(np.float64))
+
+
+@dataclass
+class BuiltinAgreement:
+    eval_rel: float  # max |mitsuba / numpy − 1| of f·cosθ where f > BUILTIN_F_MIN
+    pdf_rel: float
+    compared: int  # pairs with some channel compared
+    grazing: int  # of those, pairs with min(cosθ_l, cosθ_v) < 1e-2
+
+    @property
+    def value(self) -> float:
+        return max(self.eval_rel, self.pdf_rel)
+
+
+def builtin_agreement(model: BRDF, *, size: Size = QUICK, seed: int = 0) -> BuiltinAgreement:
+    """Our numpy f (× cosθ) and pdf against Mitsuba's own C++ BSDF (:func:`mitsuba_builtin`)."""
+    entry = mitsuba_builtin(model)
+    if entry is None:
+        raise ValueError(f"{model!r}: no Mitsuba built-in computes this model")
+    from brdfkit.backend import mitsuba
+
+    l, v = agreement_pairs(model, size.pairs, seed)  # ≥ 10⁴ at every size, as the issue asks
+    ref, ref_pdf = mitsuba_eval_pdf(mitsuba().load_dict(entry), l, v)
+    f = model.eval(l=l, v=v)
+    cmp = f > BUILTIN_F_MIN
+    pdf = model.pdf(l=l, v=v)
+    cmp_pdf = pdf > BUILTIN_F_MIN
+    rel = _max_rel(ref[cmp], (f * l[:, 2:3])[cmp]) if cmp.any() else 0.0
+    rel_pdf = _max_rel(ref_pdf[cmp_pdf], pdf[cmp_pdf]) if cmp_pdf.any() else 0.0
+    any_cmp = cmp.any(axis=-1)
+    grazing = int((any_cmp & (np.minimum(l[:, 2], v[:, 2]) < 1e-2)).sum())
+    return BuiltinAgreement(rel, rel_pdf, int(any_cmp.sum()), grazing)
+
+
+#: θv (degrees) and alphas of the weak white furnace check (the issue: alpha ∈ [0.01, 1], θv ≤ 89°).
+FURNACE_THETAS_DEG = (0.0, 30.0, 60.0, 80.0, 85.0, 89.0)
+FURNACE_ALPHAS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
+
+
+def _gauss(a: float, b: float, n: int):
+    """Gauss–Legendre nodes and weights on [a, b]."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (b - a) * x + 0.5 * (b + a), 0.5 * (b - a) * w
+
+
+def visible_normal_integral(dist, theta_v: float, integrand=None, n_theta: int = 64, n_phi: int = 16) -> float:
+    """∫ G1(v, m) max(0, v·m) D(m) dm / cosθv over the hemisphere of m, by Gauss–Legendre quadrature.
+
+    θm = atan(α tan(πt/2)) puts the nodes where D lives (t ∈ [0, 1]); the t range is split where
+    v·m = 0 first cuts the φ circle (θm = 90° − θv), and past it t = t* + (1 − t*)s² removes the
+    square-root onset of the cut; in φ the integrand is smooth on [0, φ0] (v·m > 0) and even in φ.
+    ``integrand(v, m)`` replaces the default.
+    """
+    a = dist.alpha_eff
+    v = direction(theta_v)
+    if integrand is None:
+        def integrand(v, m):
+            return dist.G1(NP, v, m) * np.maximum(m @ v, 0.0) * dist.D(NP, m) / v[2]
+    t_star = 1.0 if theta_v == 0 else (2 / math.pi) * math.atan(math.tan(math.pi / 2 - theta_v) / a)
+    pieces = []
+    if t_star > 0:
+        pieces.append(_gauss(0.0, t_star, n_theta))
+    if t_star < 1:
+        s, ws = _gauss(0.0, 1.0, n_theta)
+        pieces.append((t_star + (1 - t_star) * s * s, ws * 2 * (1 - t_star) * s))
+    xp, wp = np.polynomial.legendre.leggauss(n_phi)
+    total = 0.0
+    for t, wt in pieces:
+        sn, cs = np.sin(0.5 * np.pi * t), np.cos(0.5 * np.pi * t)
+        th = np.arctan2(a * sn, cs)
+        dth = 0.5 * np.pi * a / (cs * cs + a * a * sn * sn)
+        A, B = math.sin(theta_v) * np.sin(th), math.cos(theta_v) * np.cos(th)
+        phi0 = np.where(A > B, np.arccos(np.clip(-B / np.where(A > 0, A, 1.0), -1, 1)), np.pi)
+        phi = phi0[:, None] * (xp[None, :] + 1) / 2
+        wphi = phi0[:, None] / 2 * wp[None, :]
+        st_, ct = np.sin(th)[:, None], np.cos(th)[:, None]
+        m = np.stack([st_ * np.cos(phi), st_ * np.sin(phi), ct * np.ones_like(phi)], axis=-1)
+        with np.errstate(all="ignore"):
+            g = integrand(v, m)
+        total += float(np.sum(2.0 * g * st_ * wphi * (dth * wt)[:, None]))
+    return total
+
+
+def weak_furnace_error(distribution_cls, *, smith: str | None = None) -> float:
+    """max |∫ G1(v, m) max(0, v·m) D(m) dm / cosθv − 1| over :data:`FURNACE_ALPHAS` × :data:`FURNACE_THETAS_DEG`
+    (Heitz 2014's weak white furnace, by deterministic quadrature)."""
+    worst = 0.0
+    for a in FURNACE_ALPHAS:
+        dist = distribution_cls(a) if smith is None else distribution_cls(a, smith=smith)
+        for t in FURNACE_THETAS_DEG:
+            worst = max(worst, abs(visible_normal_integral(dist, math.radians(t)) - 1.0))
+    return worst

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from brdfkit.brdf import from_spec
 from brdfkit.brdf.fresnel import Conductor, Dielectric, One, Schlick
 from brdfkit.brdf.microfacet import ALPHA_MIN, GGX, Beckmann, Microfacet
+from brdfkit.brdf.checks import visible_normal_integral
 from brdfkit.brdf.ops import NP
 
 ALUMINIUM = Conductor([1.657, 0.880, 0.521], [9.224, 6.270, 4.837])
@@ -33,51 +34,6 @@ def _dir(theta, phi=0.0):
 def _dir_cos(cos_t, phi=0.0):
     s = math.sqrt(max(0.0, 1.0 - cos_t * cos_t))
     return np.array([s * math.cos(phi), s * math.sin(phi), cos_t])
-
-
-# --- deterministic quadrature over microfacet normals --------------------------------------------
-
-def _gauss(a, b, n):
-    x, w = np.polynomial.legendre.leggauss(n)
-    return 0.5 * (b - a) * x + 0.5 * (b + a), 0.5 * (b - a) * w
-
-
-def visible_normal_integral(dist, theta_v: float, integrand=None, n_theta: int = 64, n_phi: int = 16) -> float:
-    """∫ G1(v, m) max(0, v·m) D(m) dm / cosθv over the hemisphere of m, by Gauss–Legendre quadrature.
-
-    θm = atan(α tan(πt/2)) puts the nodes where D lives (t ∈ [0, 1]); the t range is split where
-    v·m = 0 first cuts the φ circle (θm = 90° − θv), and past it t = t* + (1 − t*)s² removes the
-    square-root onset of the cut; in φ the integrand is smooth on [0, φ0] (v·m > 0) and even in φ.
-    ``integrand(v, m)`` replaces the default.
-    """
-    a = dist.alpha_eff
-    v = _dir(theta_v)
-    if integrand is None:
-        def integrand(v, m):
-            return dist.G1(NP, v, m) * np.maximum(m @ v, 0.0) * dist.D(NP, m) / v[2]
-    t_star = 1.0 if theta_v == 0 else (2 / math.pi) * math.atan(math.tan(math.pi / 2 - theta_v) / a)
-    pieces = []
-    if t_star > 0:
-        pieces.append(_gauss(0.0, t_star, n_theta))
-    if t_star < 1:
-        s, ws = _gauss(0.0, 1.0, n_theta)
-        pieces.append((t_star + (1 - t_star) * s * s, ws * 2 * (1 - t_star) * s))
-    xp, wp = np.polynomial.legendre.leggauss(n_phi)
-    total = 0.0
-    for t, wt in pieces:
-        sn, cs = np.sin(0.5 * np.pi * t), np.cos(0.5 * np.pi * t)
-        th = np.arctan2(a * sn, cs)
-        dth = 0.5 * np.pi * a / (cs * cs + a * a * sn * sn)
-        A, B = math.sin(theta_v) * np.sin(th), math.cos(theta_v) * np.cos(th)
-        phi0 = np.where(A > B, np.arccos(np.clip(-B / np.where(A > 0, A, 1.0), -1, 1)), np.pi)
-        phi = phi0[:, None] * (xp[None, :] + 1) / 2
-        wphi = phi0[:, None] / 2 * wp[None, :]
-        st_, ct = np.sin(th)[:, None], np.cos(th)[:, None]
-        m = np.stack([st_ * np.cos(phi), st_ * np.sin(phi), ct * np.ones_like(phi)], axis=-1)
-        with np.errstate(all="ignore"):
-            g = integrand(v, m)
-        total += float(np.sum(2.0 * g * st_ * wphi * (dth * wt)[:, None]))
-    return total
 
 
 ALPHAS_FURNACE = [0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0]

@@ -8,12 +8,12 @@ the narrow lobes at alpha = 0.01 are well covered.  Beckmann uses ``smith="walte
 G1 approximation Mitsuba's ``smith_g1`` uses; the exact-Λ default is measured against it below.
 """
 
-import math
-
 import numpy as np
 import pytest
 
 from brdfkit.backend import mitsuba
+from brdfkit.brdf.checks import agreement_pairs, mitsuba_builtin
+from brdfkit.brdf.checks import mitsuba_eval_pdf as _mitsuba_eval_pdf
 from brdfkit.brdf.fresnel import Conductor
 from brdfkit.brdf.microfacet import Microfacet
 from brdfkit.brdf.mitsuba_plugin import to_mitsuba
@@ -29,53 +29,10 @@ def _tolerance(alpha: float) -> float:
     return 1e-3 if alpha <= 0.01 else 1e-4
 
 
-def _unit(x):
-    return x / np.linalg.norm(x, axis=-1, keepdims=True)
-
-
-def _upper(rng, n):
-    d = _unit(rng.normal(size=(n, 3)))
-    d[:, 2] = np.abs(d[:, 2])
-    return d
-
-
-def _with_cos(rng, cos):
-    phi = rng.random(cos.shape) * 2 * math.pi
-    s = np.sqrt(1 - cos * cos)
-    return np.stack([s * np.cos(phi), s * np.sin(phi), cos], -1)
-
-
-def direction_pairs(model: Microfacet, n: int = N_PAIRS, seed: int = 0):
-    """(l, v) float32-rounded pairs, shape (n, 3) each: uniform, grazing, and importance-sampled."""
-    rng = np.random.default_rng(seed)
-    k = n // 3
-    l_u, v_u = _upper(rng, k), _upper(rng, k)
-    graze = lambda m: 10 ** rng.uniform(-4, -1, m)  # noqa: E731
-    which = rng.integers(0, 3, k)  # 0: l grazing, 1: v grazing, 2: both
-    l_g = np.where((which != 1)[:, None], _with_cos(rng, graze(k)), _upper(rng, k))
-    v_g = np.where((which != 0)[:, None], _with_cos(rng, graze(k)), _upper(rng, k))
-    m = n - 2 * k
-    v_s = np.concatenate([_upper(rng, m // 2), _with_cos(rng, graze(m - m // 2))])
-    l_s = model.sample(v=v_s, u=rng.random((m, 2))).l
-    l, v = np.concatenate([l_u, l_g, l_s]), np.concatenate([v_u, v_g, v_s])
-    return l.astype(np.float32).astype(np.float64), v.astype(np.float32).astype(np.float64)
-
-
-def _mitsuba_eval_pdf(bsdf, l, v):
-    mi = mitsuba()
-    import drjit as dr
-
-    si = dr.zeros(mi.SurfaceInteraction3f)
-    si.wi = mi.Vector3f(v.T)
-    ctx = mi.BSDFContext()
-    wo = mi.Vector3f(l.T)
-    return np.array(bsdf.eval(ctx, si, wo)).T.astype(np.float64), np.array(bsdf.pdf(ctx, si, wo)).astype(np.float64)
-
-
 def _roughconductor(distribution: str, alpha: float):
-    mi = mitsuba()
-    return mi.load_dict({"type": "roughconductor", "distribution": distribution, "alpha": alpha,
-                         "eta": {"type": "rgb", "value": ETA}, "k": {"type": "rgb", "value": K}})
+    model = Microfacet(distribution, alpha, Conductor(ETA, K), masking="separable", smith="walter-rational"
+                       if distribution == "beckmann" else "exact")
+    return mitsuba().load_dict(mitsuba_builtin(model))
 
 
 def _max_rel(a, b, where):
@@ -89,7 +46,7 @@ CASES = [(d, a) for d in ("ggx", "beckmann") for a in (0.01, 0.1, 0.5, 1.0)]
 def test_numpy_formula_and_plugin_equal_roughconductor(distribution, alpha):
     model = Microfacet(distribution, alpha, Conductor(ETA, K), masking="separable",
                        smith="walter-rational" if distribution == "beckmann" else "exact")
-    l, v = direction_pairs(model)
+    l, v = agreement_pairs(model, N_PAIRS)
     assert len(l) >= 10_000
     ref, ref_pdf = _mitsuba_eval_pdf(_roughconductor(distribution, alpha), l, v)
     plug, plug_pdf = _mitsuba_eval_pdf(mitsuba().load_dict(to_mitsuba(model)), l, v)
@@ -122,7 +79,7 @@ def test_exact_beckmann_smith_differs_from_roughconductor_by_walters_approximati
     # Measured, not hidden: our default exact Λ vs Mitsuba's rational G1 (documented as < 0.35 %,
     # twice that for G1·G1).  The difference is real (> 1e-4), and bounded as documented.
     model = Microfacet("beckmann", alpha, Conductor(ETA, K))
-    l, v = direction_pairs(model, n=10_000, seed=3)
+    l, v = agreement_pairs(model, 10_000, seed=3)
     ref, _ = _mitsuba_eval_pdf(_roughconductor("beckmann", alpha), l, v)
     f = model.eval(l=l, v=v)
     cmp = f > F_MIN
