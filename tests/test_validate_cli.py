@@ -17,7 +17,7 @@ def test_a_passing_case_exits_0_and_writes_the_csv(tmp_path, capsys):
     df = pd.read_csv(out)
     assert tuple(df.columns) == validate.COLUMNS
     assert set(df["check"]) == {"plugin_vs_formula", "chi2_pvalue", "weight_error", "pdf_integral",
-                                "reciprocity", "albedo", "furnace_render"}
+                                "reciprocity", "albedo", "furnace_render", "mitsuba_builtin"}
     assert (df["status"] == "pass").all()
     assert sorted(df.loc[df["check"] == "chi2_pvalue", "view_deg"]) == [0.0, 45.0, 85.0]
     printed = capsys.readouterr().out
