@@ -188,15 +188,25 @@ def _comparison_table(g: pd.DataFrame) -> str:
     return H.table(headers, rows, classes=classes) + note
 
 
+#: More models than this in one plot crowd out its axes with legend entries: split by model family.
+MAX_MODELS_PER_PLOT = 6
+
+
 def _brdf_plots(name: str, models) -> str:
     from brdfkit.plot import albedo_curve, polar_slice
 
     if not models:
         return ""
-    figs = [H.figure(H.data_uri_figure(polar_slice(models, theta_in_deg=45.0)),
-                     ["in-plane slice, view at 45°"], alt=f"{name} BRDF slice", wide=True),
-            H.figure(H.data_uri_figure(albedo_curve(models)), ["directional albedo"],
-                     alt=f"{name} albedo", wide=True)]
+    groups = [models] if len(models) <= MAX_MODELS_PER_PLOT else \
+        [[m for m in models if m.model == family] for family in dict.fromkeys(m.model for m in models)]
+    figs = []
+    for group in groups:
+        for k in range(0, len(group), MAX_MODELS_PER_PLOT):
+            chunk = group[k:k + MAX_MODELS_PER_PLOT]
+            figs += [H.figure(H.data_uri_figure(polar_slice(chunk, theta_in_deg=45.0)),
+                              ["in-plane slice, view at 45°"], alt=f"{name} BRDF slice", wide=True),
+                     H.figure(H.data_uri_figure(albedo_curve(chunk)), ["directional albedo"],
+                              alt=f"{name} albedo", wide=True)]
     return "<h3>The scene's BRDFs</h3><div class=\"grid\">" + "".join(figs) + "</div>"
 
 
