@@ -78,7 +78,7 @@ def summary_table(results: list[SceneResult], df: pd.DataFrame) -> pd.DataFrame:
                      "local SSIM": base.ssim, "local ΔE00": base.delta_e2000,
                      "local time [s]": base.seconds,
                      "path tracing time to match local FLIP [s]": reach,
-                     "significant pixels": base.significant_fraction,
+                     "significant pixels (fraction)": base.significant_fraction,
                      "reference spp": r.reference.meta.get("spp"),
                      "verdict": ("agrees within noise" if base.significant_fraction <= VERDICT_MAX_SIGNIFICANT
                                  else "differs from GI")})
