@@ -36,3 +36,20 @@ def test_two_shapes_call_for_shadows_and_interreflection():
 def test_a_torus_alone_shadows_itself():
     torus = Shape("torus", M, {"major_radius": 1.0, "minor_radius": 0.3, "segments": (24, 12)})
     assert plan(_scene([torus], [PointLight((0, 0, 3), (1, 1, 1))])).shadows
+
+
+def test_skipping_shadow_rays_the_plan_rules_out_changes_no_pixel():
+    # The planner's promise: an effect it switches off could not have changed the image.
+    import numpy as np
+
+    from brdfkit.render.effects import Effects
+    from brdfkit.render.local import render_local
+    from brdfkit.scene import load_scene
+
+    scene = load_scene("sphere-point")
+    scene.camera.width = scene.camera.height = 48
+    assert not plan(scene).shadows
+    with_rays = render_local(scene, effects=Effects(shadows=True), spp=2).image
+    without = render_local(scene, effects=Effects(shadows=False), spp=2).image
+    assert with_rays.max() > 0.1
+    np.testing.assert_array_equal(with_rays, without)

@@ -177,10 +177,13 @@ def run(args: argparse.Namespace) -> int:
 
 def _render_local(scene, *, spp: int, seed: int, shading: str):
     """The local renderer's image for ``scene`` (float32 (H, W, 3) linear radiance)."""
+    from brdfkit.plan import plan
     from brdfkit.render.effects import Effects
     from brdfkit.render.local import render_local
 
-    return render_local(scene, effects=Effects(shading=shading), spp=spp, seed=seed).image
+    # Simulate only what the scene calls for (brdfkit.plan): e.g. no shadow rays for one convex object.
+    effects = Effects(shading=shading, shadows=plan(scene).shadows)
+    return render_local(scene, effects=effects, spp=spp, seed=seed).image
 
 
 def _write(out: Path, image, variance, exposure: float) -> list[Path]:
