@@ -32,7 +32,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="spp of the global-illumination references (default: the suite's, 4096)")
     parser.add_argument("--all-metrics", action="store_true",
                         help="compute HDR-FLIP for the Mitsuba renders too (about 1 s per image)")
-    parser.add_argument("--exposure", type=float, default=0.0, help="display exposure in stops (default 0)")
+    parser.add_argument("--exposure", type=float, default=None,
+                        help="display exposure in stops for every scene (default: per scene, 0 unless the "
+                             "typical pixel would be clipped)")
     parser.add_argument("--progress", dest="progress", action="store_true", default=None,
                         help="force progress bars on (default: on a terminal)")
     parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
@@ -53,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from .write import write_report
 
     name = _safe_name(args.name)
-    exposure = check_exposure(args.exposure, name="--exposure")
+    exposure = None if args.exposure is None else check_exposure(args.exposure, name="--exposure")
     wanted = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else builtin_names()
     if not wanted:
         raise UserError("--scenes: the list is empty; give built-in names (brdfkit scenes) or scene files")
@@ -69,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     for i, scene in enumerate(scenes):
         print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
         results.append(run_scene(scene, opts))
-    index = write_report(results, args.out_root / name, exposure=exposure, env=environment(),
+    index = write_report(results, args.out_root / name, env=environment(),
                          total_seconds=time.perf_counter() - t0)
     print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")
     print(index.resolve())

@@ -54,6 +54,12 @@ METRICS = ("flip_ldr", "ssim", "psnr", "delta_e2000", "rmse", "relmse")
 SLOW_METRICS = ("flip_hdr",)
 #: Pixels that count: those a camera ray hits geometry in, by the local render's coverage.
 COVERAGE_MIN = 0.5
+#: Automatic display exposure: the median covered pixel of the reference is shown at most this bright,
+#: so a scene whose typical radiance sits at the clip point (the white furnace's 1.0) is not half
+#: clipped, which would make every LDR metric compare clipped noise.  Darker scenes keep exposure 0.
+AUTO_EXPOSURE_MEDIAN = 0.5
+#: Rec.709 luminance weights (of linear RGB), for the exposure rule.
+LUMINANCE = np.array([0.212671, 0.715160, 0.072169])
 
 
 @dataclass
@@ -82,6 +88,7 @@ class SceneResult:
     reference_seconds: float
     floors: dict[str, float]
     mask: np.ndarray
+    exposure: float
     candidates: list[Candidate]
     skipped: dict[str, str]
 
@@ -91,7 +98,8 @@ class SuiteOptions:
     ladder: tuple[int, ...] = FULL_LADDER
     reference_spp: int = REFERENCE_SPP
     store: Path = Path("references")
-    exposure: float = 0.0
+    #: display exposure in stops for every scene; None chooses one per scene (:func:`auto_exposure`)
+    exposure: float | None = None
     progress: bool | None = None
     all_metrics: bool = False
 
@@ -153,6 +161,12 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
     return out
 
 
+def auto_exposure(reference: np.ndarray, mask: np.ndarray) -> float:
+    """min(0, log2(AUTO_EXPOSURE_MEDIAN / median luminance of the covered reference pixels)), in stops."""
+    median = float(np.median(reference[mask] @ LUMINANCE)) if mask.any() else 0.0
+    return min(0.0, float(np.log2(AUTO_EXPOSURE_MEDIAN / median))) if median > 0 else 0.0
+
+
 def _local_variance(scene: Scene, mi_scene, effects) -> tuple[np.ndarray, np.ndarray]:
     """(image, variance of the mean) of the base local render, from per-sample moments (untimed)."""
     from brdfkit.render.local import LocalRenderer
@@ -188,12 +202,13 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     base_variance = _local_variance(scene, *base.settings.pop("renderer"))
     if not mask.any():
         mask = np.ones(mask.shape, dtype=bool)
+    exposure = auto_exposure(ref.image, mask) if opts.exposure is None else opts.exposure
     every = METRICS + SLOW_METRICS
     floors = {k: r.value for k, r in noise_floor(ref.image, refs[1][0].image, metrics=every,
-                                                 exposure=opts.exposure, mask=mask).items()}
+                                                 exposure=exposure, mask=mask).items()}
     for c in candidates:
         names = every if (opts.all_metrics or c.renderer == "local") else METRICS
-        results = compare(ref.image, c.image, metrics=names, exposure=opts.exposure, mask=mask)
+        results = compare(ref.image, c.image, metrics=names, exposure=exposure, mask=mask)
         c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
         if c is base:
             c.maps = {k: r.map for k, r in results.items() if r.map is not None}
@@ -211,4 +226,4 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
             c.significant_fraction = zt.fraction
     skipped = {k: v for k, v in p.reasons.items()}
     return SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
-                       mask=mask, candidates=candidates, skipped=skipped)
+                       mask=mask, exposure=exposure, candidates=candidates, skipped=skipped)

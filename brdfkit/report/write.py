@@ -12,7 +12,7 @@ from brdfkit.io import atomic_write, write_text
 from . import html as H
 from .figures import accuracy_vs_time
 from .pareto import time_to_reach
-from .suite import BASE_SPP, LOCAL_VARIANT_SPP, METRICS, SLOW_METRICS, SceneResult
+from .suite import AUTO_EXPOSURE_MEDIAN, BASE_SPP, LOCAL_VARIANT_SPP, METRICS, SLOW_METRICS, SceneResult
 
 #: Quality targets of the "time to reach" table.
 FLIP_TARGET = 0.05
@@ -116,9 +116,10 @@ def _caption(c, floors) -> list[str]:
             f"(+{c.compile_seconds * 1e3:.0f} ms compile)"]
 
 
-def _scene_section(r: SceneResult, df: pd.DataFrame, exposure: float) -> str:
+def _scene_section(r: SceneResult, df: pd.DataFrame) -> str:
     from brdfkit.compare.display import colormap_u8
 
+    exposure = r.exposure
     name = r.scene.name
     parts = [f'<h2 id="{H.escape(name)}">{H.escape(name)}</h2>',
              f"<p>{H.escape(r.scene.description)}</p>"]
@@ -126,7 +127,7 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, exposure: float) -> str:
                  if getattr(r.plan, k)]
     parts.append('<p class="note">Effects this scene calls for: ' + H.escape(", ".join(simulated) or "none")
                  + ". Skipped: " + H.escape("; ".join(f"{k} ({v})" for k, v in r.skipped.items()) or "nothing")
-                 + ".</p>")
+                 + f". Display exposure {exposure:+.2f} stops.</p>")
     ref_meta = r.reference.meta
     figs = [H.figure(H.data_uri_png(_u8(r.reference.image, exposure)),
                      [f"reference: Mitsuba path, depth ∞, {ref_meta.get('spp')} spp",
@@ -210,8 +211,7 @@ def _brdf_plots(name: str, models) -> str:
     return "<h3>The scene's BRDFs</h3><div class=\"grid\">" + "".join(figs) + "</div>"
 
 
-def write_report(results: list[SceneResult], out_dir: Path, *, exposure: float, env: dict,
-                 total_seconds: float) -> Path:
+def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_seconds: float) -> Path:
     from brdfkit.compare.display import DISPLAY_TRANSFORM_TEXT
 
     out_dir = Path(out_dir)
@@ -243,13 +243,15 @@ def write_report(results: list[SceneResult], out_dir: Path, *, exposure: float, 
             f"{BASE_SPP} spp) against the reference, with both renders' own variances: it agrees within "
             f"noise when at most {VERDICT_MAX_SIGNIFICANT:.0%} of the pixels differ significantly.</p>",
             f'<p class="note">{H.escape(DISPLAY_TRANSFORM_TEXT)} FLIP, SSIM, ΔE2000 and PSNR use it; '
-            "RMSE, relMSE and HDR-FLIP use linear radiance. Times exclude kernel compilation "
-            "(reported apart).</p>",
+            "RMSE, relMSE and HDR-FLIP use linear radiance. The exposure is chosen per scene unless "
+            "--exposure is given: 0 stops, or darker where the median covered reference pixel is brighter "
+            f"than {AUTO_EXPOSURE_MEDIAN} (so the typical pixel is not clipped). Times exclude kernel "
+            "compilation (reported apart).</p>",
             "<h2>Summary</h2>",
             H.table(list(summary.columns), summary.itertuples(index=False, name=None)),
             "<p>Scenes: " + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
                                        for r in results) + ".</p>"]
-    body += [_scene_section(r, df, exposure) for r in results]
+    body += [_scene_section(r, df) for r in results]
     body += ['<h2 id="environment">Environment</h2>',
              H.table(["what", "value"], list(env.items()), left=2)]
     index = out_dir / "index.html"

@@ -23,3 +23,4 @@ def test_time_to_reach():
 def test_length_mismatch_is_an_error():
     with pytest.raises(ValueError, match="equal lengths"):
         pareto_front([1.0], [1.0, 2.0])
+
