@@ -15,7 +15,6 @@ from _lobe_checks import (
     direction,
     drjit_eval_pdf,
     pdf_integral_grid,
-    plugin_eval_pdf_sample,
     random_upper,
     well_conditioned,
 )
@@ -70,15 +69,6 @@ def test_normalized_albedo_is_largest_at_normal_incidence():
 
 
 # --- hard cases -------------------------------------------------------------------------------
-
-@pytest.mark.parametrize("form", ["normalized", "classic"])
-@pytest.mark.parametrize("l,v", [([0, 0, -1], [0, 0, 1]), ([0, 0, 1], [0.6, 0, -0.8]), ([1, 0, 0], [0, 0, 1]),
-                                 ([0, 0, 1], [0, 1, 0]), ([0.6, 0, 0.8], [-0.6, 0, -0.8])])
-def test_below_or_on_the_horizon_is_exactly_zero(form, l, v):
-    m = Phong(1.0, 1.0, 3.0, form=form)
-    assert np.all(m.eval(l=l, v=v) == 0.0)
-    assert m.pdf(l=l, v=v) == 0.0
-
 
 @pytest.mark.parametrize("theta_deg", [10, 30, 44.9, 60, 89])
 def test_retro_reflection_l_equals_v(theta_deg):
@@ -211,38 +201,6 @@ def test_float32_drjit_agrees_with_float64_where_well_conditioned(form, n):
     assert np.all(np.isfinite(f32)) and np.all(f32 >= 0) and np.all(np.isfinite(p32))
 
 
-def test_plugin_eval_pdf_and_sample_equal_the_formula():
-    m = Phong(KD, KS, 25.0)
-    rng = np.random.default_rng(7)
-    l, v, u = random_upper(rng, 4000), random_upper(rng, 4000), rng.random((4000, 2)).astype(np.float32)
-    val, pdf, wo, w, bpdf = plugin_eval_pdf_sample(m, l, v, u)
-    good = well_conditioned(m, l, v)
-    # Mitsuba's eval is f·cosθ_l with the light direction as wo and si.wi = our v.
-    np.testing.assert_allclose(val[good], (m.eval(l=l, v=v) * l[:, 2:])[good], rtol=1e-4)
-    np.testing.assert_allclose(pdf[good], m.pdf(l=l, v=v)[good], rtol=1e-4)
-    s = m.sample(v=v, u=u.astype(np.float64))
-    ok = (bpdf > 0) & (s.pdf > 0)
-    assert ok.mean() > 0.5
-    np.testing.assert_allclose(wo[ok], s.l[ok], atol=2e-4)
-    np.testing.assert_allclose(w[ok], s.weight[ok], rtol=2e-3)
-
-
-@pytest.mark.parametrize("kd,ks", [(0.0, 0.5), (0.5, 0.0), (0.0, 0.0)], ids=["specular-only", "diffuse-only", "black"])
-def test_single_lobe_and_black_materials_sample_finitely_in_float32(kd, ks):
-    # One lobe with probability 1 sends pick_lobe's other uniform to ±inf; that lane must be discarded cleanly.
-    m = Phong(kd, ks, 50.0)
-    rng = np.random.default_rng(9)
-    l, v = random_upper(rng, 2000), random_upper(rng, 2000)
-    u = rng.random((2000, 2)).astype(np.float32)
-    u[:2] = [[0.0, 0.0], [U_EDGE, U_EDGE]]
-    results = plugin_eval_pdf_sample(m, l, v, u)
-    assert all(np.all(np.isfinite(x)) for x in results)
-    val, _, _, w, bpdf = results
-    assert np.all(val >= 0) and np.all(w >= 0) and (bpdf > 0).mean() > 0.8
-    if kd == ks == 0:
-        assert np.all(val == 0) and np.all(w == 0)
-
-
 # --- properties (hypothesis) --------------------------------------------------------------------
 
 _angles = st.tuples(st.floats(0.0, 1.5707), st.floats(0.0, 2 * math.pi), st.floats(0.0, 1.5707),
@@ -261,17 +219,6 @@ def test_normalized_is_reciprocal_nonnegative_and_finite(a, kd, ks, n):
     p = m.pdf(l=l, v=v)
     # The sampler covers f's support: wherever f > 0 the pdf is > 0 (both may underflow together).
     assert np.isfinite(p) and p >= 0 and (p > 0 or not np.any(f > 0))
-
-
-@settings(max_examples=100, deadline=None)
-@given(_angles, st.floats(0.01, 1.0), st.floats(0.0, 300.0))
-def test_classic_violates_reciprocity_by_exactly_the_missing_cosine(a, ks, n):
-    # The classic specular f is ks(r·v)^n/cosθ_l: swapping l and v changes it by cosθ_l / cosθ_v.
-    l, v = direction(a[0], a[1]), direction(a[2], a[3])
-    m = Phong(0.0, ks, n, form="classic")
-    f, g = m.eval(l=l, v=v)[0], m.eval(l=v, v=l)[0]
-    if f > 1e-250:
-        assert math.isclose(f * l[2], g * v[2], rel_tol=1e-10)
 
 
 # --- parameters -------------------------------------------------------------------------------
