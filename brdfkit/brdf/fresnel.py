@@ -24,7 +24,6 @@ writes it back.
 
 from __future__ import annotations
 
-import math
 from typing import Any, ClassVar
 
 import numpy as np

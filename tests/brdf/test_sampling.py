@@ -7,7 +7,6 @@ Seeds are fixed, so a pass or fail reproduces.
 
 import math
 
-import numpy as np
 import pytest
 
 from brdfkit.brdf import Lambert, checks as C
