@@ -3,7 +3,6 @@
 import math
 
 import pandas as pd
-import pytest
 
 from brdfkit import cli, validate
 from brdfkit.brdf import MODELS, Lambert
@@ -26,8 +25,6 @@ def test_a_passing_case_exits_0_and_writes_the_csv(tmp_path, capsys):
 
 
 def test_classic_violations_are_reported_not_failed(tmp_path):
-    if "phong" not in MODELS:
-        pytest.skip("Phong is not registered in this checkout")
     out = tmp_path / "v.csv"
     assert cli.main(["validate", "--case", "phong-classic-n20", "--no-render", "--csv", str(out)]) == 0
     df = pd.read_csv(out).set_index("check")

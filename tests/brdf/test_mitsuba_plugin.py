@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from brdfkit.backend import mitsuba
-from brdfkit.brdf import Lambert, checks as C
+from brdfkit.brdf import Lambert, Phong, checks as C
 from brdfkit.brdf.cases import available_cases
 
 CASES = available_cases()
@@ -47,11 +47,7 @@ def test_lambert_plugin_eval_is_albedo_cos_over_pi(theta_deg):
 
 def test_conversion_error_would_be_seen():
     """A plugin that swapped wi and wo would be caught: for a non-reciprocal form the check reads O(1)."""
-    from brdfkit.brdf import MODELS
-
-    if "phong" not in MODELS:
-        pytest.skip("Phong is not registered in this checkout")
-    m = MODELS["phong"](kd=0.2, ks=0.7, exponent=20.0, form="classic")
+    m = Phong(kd=0.2, ks=0.7, exponent=20.0, form="classic")
     l, v = C._pairs_for(m, 4000, 0)
     right, swapped = m.eval(l=l, v=v), m.eval(l=v, v=l)
     big = right > 1e-3

@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from brdfkit.brdf import Lambert, checks as C
+from brdfkit.brdf import Lambert, Phong, checks as C
 from brdfkit.brdf.cases import available_cases
 
 CASES = available_cases()
@@ -87,11 +87,7 @@ def test_pdf_integrates_to_one_minus_rejected(case, deg):
 
 def test_rejected_fraction_is_measured_not_assumed():
     """Phong's lobe at an 85° view spills below the horizon: the rejected share is real and counted."""
-    from brdfkit.brdf import MODELS
-
-    if "phong" not in MODELS:
-        pytest.skip("Phong is not registered in this checkout")
-    m = MODELS["phong"](kd=0.0, ks=1.0, exponent=10.0)
+    m = Phong(kd=0.0, ks=1.0, exponent=10.0)
     r = C.pdf_integral(m, theta_v=math.radians(85.0), size=C.FULL)
     assert r.rejected > 0.1
     assert abs(r.integral + r.rejected - 1.0) <= C.TOLERANCES["pdf_integral"]
