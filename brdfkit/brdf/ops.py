@@ -21,6 +21,10 @@ import numpy as np
 from scipy import special
 
 
+#: Rec.709 / sRGB luminance weights of linear RGB (the Y row of the RGB → XYZ matrix), stated once.
+REC709_LUMINANCE = (0.212671, 0.715160, 0.072169)
+
+
 class NumpyOps:
     """float64 numpy arrays: directions and colours are ``(..., 3)``."""
 
@@ -77,7 +81,7 @@ class NumpyOps:
     def luminance(c) -> float:
         """Rec.709 luminance of a constant colour (used for lobe-selection weights)."""
         c = np.asarray(c, dtype=np.float64)
-        return float(0.212671 * c[0] + 0.715160 * c[1] + 0.072169 * c[2])
+        return float(np.dot(REC709_LUMINANCE, c))
 
     @staticmethod
     def full_like(x, value):

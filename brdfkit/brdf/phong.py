@@ -60,10 +60,6 @@ from .ops import NP
 _P_DIFFUSE_IF_BLACK = 0.5
 
 
-def _luminance(c: tuple[float, float, float]) -> float:
-    return NP.luminance(c)
-
-
 def _mirror(ops, d):
     """Mirror direction of ``d`` about the normal +z: 2(n·d)n − d."""
     return ops.vec(-ops.x(d), -ops.y(d), ops.z(d))
@@ -104,7 +100,7 @@ class _LobeModel(BRDF):
         self._classic = self.form == "classic"
         self._spec_norm = self._spec_normalization()
         a_d, a_s = self.lobe_albedos()
-        w_d, w_s = _luminance(a_d), _luminance(a_s)
+        w_d, w_s = NP.luminance(a_d), NP.luminance(a_s)
         self.p_diffuse = w_d / (w_d + w_s) if w_d + w_s > 0 else _P_DIFFUSE_IF_BLACK
 
     def params(self) -> dict[str, Any]:

@@ -28,14 +28,14 @@ import numpy as np
 
 from ..brdf import BRDF
 from ..brdf.base import check_scalar, to_world
-from ..brdf.ops import NP
+from ..brdf.ops import NP, REC709_LUMINANCE
 from ..errors import UserError
 
 #: The channels a curve or a lobe can show.
 CHANNELS: tuple[str, ...] = ("luminance", "R", "G", "B")
 
 #: Rec.709 luminance weights: the one definition, :meth:`NumpyOps.luminance`, applied to the basis colours.
-REC709_WEIGHTS: np.ndarray = np.array([NP.luminance(e) for e in np.eye(3)])
+REC709_WEIGHTS: np.ndarray = np.array(REC709_LUMINANCE)
 
 #: Largest angle from the normal of a plotted direction (``v``, and ``l`` in the slice and lobe):
 #: at 90° it lies in the surface, where most models give 0/0 and the classic forms' 1/(n·l) is infinite.

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brdfkit.brdf.ops import REC709_LUMINANCE
 from brdfkit.plan import Plan, plan
 from brdfkit.progress import progress
 from brdfkit.scene.model import Scene
@@ -58,8 +59,7 @@ COVERAGE_MIN = 0.5
 #: so a scene whose typical radiance sits at the clip point (the white furnace's 1.0) is not half
 #: clipped, which would make every LDR metric compare clipped noise.  Darker scenes keep exposure 0.
 AUTO_EXPOSURE_MEDIAN = 0.5
-#: Rec.709 luminance weights (of linear RGB), for the exposure rule.
-LUMINANCE = np.array([0.212671, 0.715160, 0.072169])
+
 
 
 @dataclass
@@ -163,7 +163,7 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
 
 def auto_exposure(reference: np.ndarray, mask: np.ndarray) -> float:
     """min(0, log2(AUTO_EXPOSURE_MEDIAN / median luminance of the covered reference pixels)), in stops."""
-    median = float(np.median(reference[mask] @ LUMINANCE)) if mask.any() else 0.0
+    median = float(np.median(reference[mask] @ np.array(REC709_LUMINANCE))) if mask.any() else 0.0
     return min(0.0, float(np.log2(AUTO_EXPOSURE_MEDIAN / median))) if median > 0 else 0.0
 
 

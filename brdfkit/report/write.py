@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from brdfkit.brdf.ops import REC709_LUMINANCE
 from brdfkit.io import atomic_write, write_text
 
 from . import html as H
@@ -102,8 +103,7 @@ def _u8(radiance: np.ndarray, exposure: float) -> np.ndarray:
 def _signed_difference_u8(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
     from brdfkit.compare.display import colormap_u8
 
-    lum = np.array([0.212671, 0.715160, 0.072169])
-    d = (test.astype(np.float64) - reference) @ lum
+    d = (test.astype(np.float64) - reference) @ np.array(REC709_LUMINANCE)
     scale = float(np.percentile(np.abs(d), DIFF_PERCENTILE)) or float(np.abs(d).max()) or 1.0
     return colormap_u8(d, vmin=-scale, vmax=scale, cmap="RdBu_r"), scale
 
