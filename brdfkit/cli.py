@@ -1,5 +1,6 @@
-"""The ``brdfkit`` command.
+"""brdfkit: how far local shading is from physically based light transport, and what accuracy costs.
 
+The ``brdfkit`` command.
 Each subcommand lives in the module of the stage it belongs to, which
 exposes ``configure(parser)`` and ``run(args) -> int``.  A :class:`UserError`
 (bad input) is printed as one line on stderr with exit status 2, no traceback.
@@ -9,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import sys
 
 from .errors import UserError
@@ -27,21 +27,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def _available() -> dict[str, tuple[str, str]]:
-    found = {}
-    for name, (module, help_) in COMMANDS.items():
-        try:
-            if importlib.util.find_spec(module) is not None:
-                found[name] = (module, help_)
-        except ModuleNotFoundError:  # the stage's package is not there yet
-            pass
-    return found
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="brdfkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_) in _available().items():
+    for name, (module, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
         importlib.import_module(module).configure(p)
         p.set_defaults(_module=module)
