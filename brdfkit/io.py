@@ -8,8 +8,10 @@ process leaves either the old file or the new one, never half of one.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import tempfile
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -36,6 +38,28 @@ def atomic_write(path, suffix: str | None = None):
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def file_sha256(path, *, cached: bool = True) -> str:
+    """The SHA-256 hex digest of a file's bytes.
+
+    ``cached``: reuse the digest while the path, modification time and size are unchanged (mesh
+    files hashed for every scene hash); an integrity check passes ``cached=False``.
+    """
+    p = Path(path)
+    if not cached:
+        return _sha256_cached.__wrapped__(str(p), 0, 0)
+    st = p.stat()
+    return _sha256_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=256)
+def _sha256_cached(path: str, _mtime: int, _size: int) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 def write_text(path, text: str) -> None:

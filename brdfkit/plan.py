@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from brdfkit.scene.model import AmbientLight, AreaLight, Scene, Shape
+from brdfkit.scene.model import Scene, Shape
+from brdfkit.scene.shapes import SHAPES
 
 #: Above this many faces the convexity test (O(F·V)) is skipped and the mesh treated as non-convex.
 MAX_CONVEXITY_FACES = 20_000
@@ -37,11 +38,8 @@ class Plan:
 
 
 def _is_convex(shape: Shape) -> bool:
-    if shape.kind in ("sphere", "cube", "icosphere"):
-        # Convex by construction (affine transforms keep convexity).
-        return True
-    if shape.kind == "rectangle":
-        return True  # a flat one-sided quad cannot see itself
+    if SHAPES[shape.kind].convex:
+        return True  # convex by construction (affine transforms keep convexity)
     from brdfkit.scene.meshes import triangulate
 
     return mesh_is_convex(triangulate(shape, vertex_normals=False))
@@ -60,9 +58,9 @@ def mesh_is_convex(mesh) -> bool:
 def plan(scene: Scene) -> Plan:
     reasons: dict[str, str] = {}
     shapes = scene.shapes
-    area = any(isinstance(li, AreaLight) for li in scene.lights)
-    ambient = any(isinstance(li, AmbientLight) for li in scene.lights)
-    meshes = any(s.kind != "sphere" for s in shapes)
+    area = any(li.role == "area" for li in scene.lights)
+    ambient = any(li.role == "ambient" for li in scene.lights)
+    meshes = any(not SHAPES[s.kind].analytic for s in shapes)
     specular = any("glossy" in s.material.lobes for s in shapes)
 
     # Emitters are black (they reflect nothing), so only the lit shapes matter.

@@ -17,16 +17,45 @@ from .spec import build
 #: model name → class (the names scene files and plugin specs use).
 MODELS: dict[str, type[BRDF]] = {cls.model: cls for cls in (Lambert, Phong, BlinnPhong, Microfacet)}
 
+#: Short names for a model with one parameter preset; accepted wherever a model name is
+#: (scene files, ``from_spec``, the CLI).  A model's ``to_spec`` always gives the full name.
+ALIASES: dict[str, dict[str, Any]] = {
+    "ggx": {"model": "microfacet", "distribution": "ggx"},
+    "beckmann": {"model": "microfacet", "distribution": "beckmann"},
+}
+
+
+def model_names() -> list[str]:
+    """Every name a spec's ``model`` may take: the registered models and the aliases."""
+    return sorted(set(MODELS) | set(ALIASES))
+
+
+def resolve_alias(spec: dict[str, Any], *, where: str = "material") -> dict[str, Any]:
+    """``spec`` with an alias model name replaced by the model and its preset parameters."""
+    name = spec.get("model")
+    if not isinstance(name, str) or name not in ALIASES:
+        return spec
+    preset = ALIASES[name]
+    for key, value in preset.items():
+        if key != "model" and key in spec and spec[key] != value:
+            raise ValueError(f"{where}.{key}: model {name!r} means {key} = {value!r}, got {spec[key]!r}; "
+                             f"use model = {preset['model']!r} to choose {key}")
+    return {**spec, **preset}
+
 
 def from_spec(spec: dict[str, Any], *, where: str = "material") -> BRDF:
-    """Build a model from ``{"model": name, **parameters}``.
+    """Build a model from ``{"model": name, **parameters}`` (``name`` may be an alias, e.g. ``ggx``).
 
     Errors are ``ValueError`` messages that start with ``where`` (e.g. the
     scene file and key path) and name the key, the value and what is allowed.
     """
+    from ..params import show
+
     if not isinstance(spec, dict):
-        raise ValueError(f"{where}: expected a table with a 'model' key, got {spec!r}")
-    return build(MODELS, spec, key="model", what="model", where=where)
+        raise ValueError(f"{where}: expected a table with a 'model' key, got {show(spec)}")
+    registry = {**MODELS, **{a: MODELS[p["model"]] for a, p in ALIASES.items()}}
+    return build(registry, resolve_alias(spec, where=where), key="model", what="model", where=where)
 
 
-__all__ = ["BRDF", "Sample", "Lambert", "Phong", "BlinnPhong", "Microfacet", "MODELS", "from_spec"]
+__all__ = ["BRDF", "Sample", "Lambert", "Phong", "BlinnPhong", "Microfacet", "MODELS", "ALIASES", "from_spec",
+           "model_names"]

@@ -1,16 +1,28 @@
-"""The interface every BRDF implements, and the parameter checks they share.
+"""The interface every BRDF implements.
 
 Conventions (DESIGN.md): local shading frame with the normal at +z; ``l``
 points to the light, ``v`` to the viewer, both away from the surface.
-``eval`` returns f in 1/sr *without* the cosine; directions below the horizon
-give exactly 0 and pdf 0.
+f is in 1/sr *without* the cosine; directions below the horizon give exactly
+0 and pdf 0.
 
-A model implements three kernels written against an ``ops`` namespace
-(:mod:`brdfkit.brdf.ops`): ``_eval(ops, l, v)`` → RGB, ``_pdf(ops, l, v)`` →
-scalar and ``_sample_dir(ops, v, u1, u2)`` → direction.  The sample weight
-f·cosθ/pdf is derived here once, from the same ``_eval`` and ``_pdf``, so
-the three can never disagree.  The public numpy methods wrap the kernels for
-float64 arrays; the Mitsuba plugin calls the same kernels with Dr.Jit arrays.
+**Kernels** (generic over an ``ops`` namespace, :mod:`brdfkit.brdf.ops`: numpy float64 or the
+Dr.Jit arrays of the Mitsuba variant) — the one interface every renderer shades through:
+
+- :meth:`BRDF.f_cos` ``(ops, l, v)`` → f·max(cosθl, 0), RGB: what a light sample multiplies
+  (the local renderer, the Mitsuba plugin's ``eval``, the lit-sphere plot);
+- :meth:`BRDF.density` ``(ops, l, v)`` → the solid-angle pdf of :meth:`sample_f`;
+- :meth:`BRDF.sample_f` ``(ops, v, u_lobe, u1, u2)`` → ``(l, weight, pdf)`` with weight
+  f·cosθ/pdf, derived here once from the same f and pdf so the three can never disagree.
+  ``u_lobe`` chooses the lobe (Mitsuba's 1-D ``sample1``), ``(u1, u2)`` the direction.
+
+A model supplies three hooks: ``_eval(ops, l, v)`` → RGB f, ``_pdf(ops, l, v)`` → scalar and
+``_sample_dir(ops, v, u_lobe, u1, u2)`` → direction.  Only this module calls them.
+
+**numpy API** (float64, checked inputs): :meth:`BRDF.eval`, :meth:`BRDF.pdf`,
+:meth:`BRDF.sample`, :meth:`BRDF.directional_albedo`.  Directions must be finite unit vectors
+(within :data:`UNIT_NORM_TOL`); anything else is a ``ValueError`` naming the argument.  The Dr.Jit
+kernels assume the same (unit, finite) and are not checked: the renderers pass Mitsuba's own
+normalised directions.
 """
 
 from __future__ import annotations
@@ -21,8 +33,17 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from . import hemisphere
 from .ops import NP
 from .spec import Specced
+
+#: A numpy direction whose length differs from 1 by more than this is refused (not silently used:
+#: an unnormalised l gives a cosine power of the wrong base, e.g. 2.2e12 for |l| = 2).  float32
+#: round-off of a unit vector is ~1e-7.
+UNIT_NORM_TOL = 1e-5
+#: The lobe-selection floor: where a model has two lobes, each is sampled at least this often, so
+#: the mixture's pdf is positive wherever its f is (the lobe weights are heuristics, not bounds).
+P_LOBE_MIN = 0.1
 
 
 @dataclass
@@ -34,8 +55,22 @@ class Sample:
     pdf: np.ndarray
 
 
+def lobe_probability(w_first: float, w_second: float) -> float:
+    """The one lobe-selection policy: the probability of sampling the first of two lobes.
+
+    ``w_first``/``w_second`` are the lobes' weights (their luminance albedo at normal incidence,
+    as each model estimates it).  A lobe of weight 0 is never sampled; otherwise the share is
+    kept in [:data:`P_LOBE_MIN`, 1 − :data:`P_LOBE_MIN`].
+    """
+    if not w_first > 0:
+        return 0.0
+    if not w_second > 0:
+        return 1.0
+    return float(min(max(w_first / (w_first + w_second), P_LOBE_MIN), 1.0 - P_LOBE_MIN))
+
+
 class BRDF(Specced):
-    """Base class: parameter storage, numpy wrappers, sample weights, specs."""
+    """Base class: the public kernels, the numpy wrappers, specs."""
 
     spec_key = "model"
 
@@ -45,29 +80,39 @@ class BRDF(Specced):
     physically_based: ClassVar[bool] = True
     #: Lobes in Mitsuba's terms: "diffuse", "glossy" or both.
     lobes: ClassVar[tuple[str, ...]] = ()
+    #: Probability that :meth:`sample_f` samples the diffuse lobe (see :func:`lobe_probability`).
+    p_diffuse: float = 1.0
 
-    # --- kernels (generic over ops) -------------------------------------------------
+    # --- what a model supplies ---------------------------------------------------------------
     def _eval(self, ops, l, v):
         raise NotImplementedError
 
     def _pdf(self, ops, l, v):
         raise NotImplementedError
 
-    def _sample_dir(self, ops, v, u1, u2):
+    def _sample_dir(self, ops, v, u_lobe, u1, u2):
         raise NotImplementedError
 
-    def _sample(self, ops, v, u1, u2):
+    # --- the public kernels (generic over ops) ------------------------------------------------
+    def f_cos(self, ops, l, v):
+        """f(l, v)·max(cosθl, 0), RGB: the reflected radiance per unit incident irradiance-at-normal."""
+        return self._eval(ops, l, v) * ops.rgb(ops.maximum(ops.z(l), 0.0))
+
+    def density(self, ops, l, v):
+        """The solid-angle density with which :meth:`sample_f` produces ``l`` given ``v``."""
+        return self._pdf(ops, l, v)
+
+    def sample_f(self, ops, v, u_lobe, u1, u2):
         """Direction, weight f·cosθ/pdf and pdf; weight 0 and pdf 0 for a rejected sample."""
-        l = self._sample_dir(ops, v, u1, u2)
+        l = self._sample_dir(ops, v, u_lobe, u1, u2)
         pdf = self._pdf(ops, l, v)
-        f = self._eval(ops, l, v)
         ok = pdf > 0
-        weight = ops.where_rgb(ok, f * ops.rgb(ops.maximum(ops.z(l), 0.0) / ops.where(ok, pdf, 1.0)), 0.0)
+        weight = ops.where_rgb(ok, self.f_cos(ops, l, v) / ops.rgb(ops.where(ok, pdf, 1.0)), 0.0)
         return l, weight, ops.where(ok, pdf, 0.0)
 
-    # --- public numpy API ---------------------------------------------------------------
+    # --- public numpy API ---------------------------------------------------------------------
     def eval(self, l=None, v=None) -> np.ndarray:
-        """f(l, v) in 1/sr without the cosine, RGB, for directions of shape ``(..., 3)``."""
+        """f(l, v) in 1/sr without the cosine, RGB, for unit directions of shape ``(..., 3)``."""
         l, v = _directions(l=l, v=v)
         with np.errstate(all="ignore"):
             return np.broadcast_to(self._eval(NP, l, v), l.shape).copy()
@@ -79,123 +124,82 @@ class BRDF(Specced):
             return np.broadcast_to(self._pdf(NP, l, v), l.shape[:-1]).copy()
 
     def sample(self, v=None, u=None) -> Sample:
-        """Sample ``l`` given ``v`` from uniform numbers ``u`` in [0, 1)², shape ``(..., 2)``."""
+        """Sample ``l`` given ``v`` from uniform numbers ``u`` in [0, 1).
+
+        ``u`` has shape ``(..., 3)`` — the lobe choice, then the 2-D direction sample, as a
+        path tracer passes them — or ``(..., 2)``, in which case the lobe is chosen with
+        ``u[..., 0]`` and that number is stretched back onto [0, 1) for the direction
+        (:func:`split_lobe_sample`), so a stratified 2-D pattern stays stratified in each lobe.
+        """
         v = _as_dirs("v", v)
-        u = np.asarray(u, dtype=np.float64)
-        if u.shape[-1:] != (2,):
-            raise ValueError(f"u: expected shape (..., 2) of numbers in [0, 1), got shape {u.shape}")
+        u = _as_unit_square("u", u)
         shape = np.broadcast_shapes(v.shape[:-1], u.shape[:-1])
-        v, u = np.broadcast_to(v, shape + (3,)), np.broadcast_to(u, shape + (2,))
+        v, u = np.broadcast_to(v, shape + (3,)), np.broadcast_to(u, shape + u.shape[-1:])
+        if u.shape[-1] == 3:
+            ul, u1, u2 = u[..., 0], u[..., 1], u[..., 2]
+        else:
+            ul, u1, u2 = u[..., 0], split_lobe_sample(u[..., 0], self.p_diffuse), u[..., 1]
         with np.errstate(all="ignore"):
-            l, w, p = self._sample(NP, v, u[..., 0], u[..., 1])
+            l, w, p = self.sample_f(NP, v, ul, u1, u2)
         return Sample(l=l, weight=np.broadcast_to(w, l.shape).copy(), pdf=np.broadcast_to(p, l.shape[:-1]).copy())
 
-    def directional_albedo(self, theta_v: float, n: int = 200_000, seed: int = 0) -> np.ndarray:
-        """Directional albedo ∫ f cosθ dω for a view at ``theta_v`` radians (Monte Carlo, importance sampled)."""
-        rng = np.random.default_rng(seed)
-        v = np.array([math.sin(theta_v), 0.0, math.cos(theta_v)])
-        s = self.sample(v, rng.random((n, 2)))
-        return s.weight.mean(axis=0)
+    def directional_albedo(self, theta_v: float) -> np.ndarray:
+        """ρ(v) = ∫ f cosθ dω (RGB) for a view at ``theta_v`` radians (:func:`hemisphere.directional_albedo`)."""
+        return hemisphere.directional_albedo(self, float(theta_v))
 
-    # --- parameters -----------------------------------------------------------------------
+    # --- parameters ---------------------------------------------------------------------------
     def params(self) -> dict[str, Any]:
         """The constructor arguments (plain Python values) that rebuild this model."""
         raise NotImplementedError
 
 
-# --- checks shared by all constructors -------------------------------------------------------
+def split_lobe_sample(u, p_first: float):
+    """Stretch ``u`` (which chose the first lobe where ``u < p_first``) back onto [0, 1) per lobe."""
+    first = u < p_first
+    a = u / max(p_first, 1e-300)
+    b = (u - p_first) / max(1.0 - p_first, 1e-300)
+    return np.where(first, a, b)
+
+
+def pick_lobe(ops, u_lobe, p_first: float):
+    """True where the first lobe is chosen (probability ``p_first``)."""
+    return u_lobe < p_first
+
+
+# --- checks of the numpy entry points ---------------------------------------------------------
 
 def _as_dirs(name: str, x) -> np.ndarray:
     if x is None:
         raise TypeError(f"{name}: a direction array of shape (..., 3) is required")
-    a = np.asarray(x, dtype=np.float64)
+    try:
+        a = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected an array of unit directions of shape (..., 3), got {x!r}") from None
     if a.shape[-1:] != (3,):
         raise ValueError(f"{name}: expected shape (..., 3), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: contains NaN or Inf; expected finite unit directions")
+    norm = np.sqrt(np.sum(a * a, axis=-1))
+    bad = np.abs(norm - 1.0) > UNIT_NORM_TOL
+    if np.any(bad):
+        first = a[bad][0] if a.ndim > 1 else a
+        raise ValueError(f"{name}: expected unit directions (|{name}| = 1 within {UNIT_NORM_TOL:g}), got "
+                         f"{np.round(first, 6).tolist()} of length {float(np.atleast_1d(norm)[bad][0]):.6g}; "
+                         "normalise it first")
     return a
+
+
+def _as_unit_square(name: str, x) -> np.ndarray:
+    try:
+        u = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected numbers in [0, 1) of shape (..., 2) or (..., 3), got {x!r}") from None
+    if u.shape[-1:] not in ((2,), (3,)):
+        raise ValueError(f"{name}: expected shape (..., 2) or (..., 3) of numbers in [0, 1), got shape {u.shape}")
+    if not (np.all(np.isfinite(u)) and np.all(u >= 0.0) and np.all(u <= 1.0)):
+        raise ValueError(f"{name}: expected numbers in [0, 1), got values outside it (or NaN)")
+    return u
 
 
 def _directions(l, v) -> tuple[np.ndarray, np.ndarray]:
     return tuple(np.broadcast_arrays(_as_dirs("l", l), _as_dirs("v", v)))
-
-
-def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf) -> tuple[float, float, float]:
-    """A colour parameter: one number or three, each finite and in [lo, hi]."""
-    allowed = f"one number or 3 numbers in [{lo:g}, {hi:g}]"
-    try:
-        arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected {allowed}, got {value!r}") from None
-    if arr.size == 1:
-        arr = np.repeat(arr, 3)
-    if arr.size != 3 or not np.all(np.isfinite(arr)) or np.any(arr < lo) or np.any(arr > hi):
-        raise ValueError(f"{name}: expected {allowed}, got {value!r}")
-    return tuple(float(x) for x in arr)
-
-
-def check_scalar(name: str, value, lo: float, hi: float = math.inf, *, lo_open: bool = False) -> float:
-    """A real parameter in [lo, hi] (or (lo, hi] with ``lo_open``)."""
-    bracket = "(" if lo_open else "["
-    allowed = f"a number in {bracket}{lo:g}, {hi:g}]"
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected {allowed}, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(x) or x > hi or x < lo or (lo_open and x == lo):
-        raise ValueError(f"{name}: expected {allowed}, got {value!r}")
-    return x
-
-
-def check_choice(name: str, value, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {value!r}")
-    return value
-
-
-# --- sampling warps shared by the models -----------------------------------------------------
-
-def square_to_cosine_hemisphere(ops, u1, u2):
-    """Cosine-weighted direction about +z (Shirley–Chiu concentric disk, lifted); pdf cosθ/π."""
-    a, b = 2.0 * u1 - 1.0, 2.0 * u2 - 1.0
-    steep = ops.abs(a) < ops.abs(b)
-    r = ops.where(steep, b, a)
-    rp = ops.where(steep, a, b)
-    phi = (0.25 * math.pi) * rp / ops.where(r == 0, 1.0, r)
-    phi = ops.where(steep, 0.5 * math.pi - phi, phi)
-    dx, dy = r * ops.cos(phi), r * ops.sin(phi)
-    return ops.vec(dx, dy, ops.safe_sqrt(1.0 - dx * dx - dy * dy))
-
-
-def square_to_cosine_power(ops, u1, u2, exponent: float):
-    """Direction about +z with density (n+1)/(2π)·cos^n θ (n = ``exponent``)."""
-    cos_t = ops.powr(1.0 - u1, 1.0 / (exponent + 1.0))
-    sin_t = ops.safe_sqrt(1.0 - cos_t * cos_t)
-    phi = 2.0 * math.pi * u2
-    return ops.vec(sin_t * ops.cos(phi), sin_t * ops.sin(phi), cos_t)
-
-
-def cosine_power_pdf(ops, cos_t, exponent: float):
-    """Density of :func:`square_to_cosine_power` at a direction with cosine ``cos_t``."""
-    return ops.where(cos_t > 0, (exponent + 1.0) / (2.0 * math.pi) * ops.powr(cos_t, exponent), 0.0)
-
-
-def to_world(ops, axis, d):
-    """Rotate ``d`` (given about +z) into the frame whose z axis is the unit vector ``axis``.
-
-    Duff et al. 2017's branchless orthonormal basis; exact for axis = ±z.
-    """
-    ax, ay, az = ops.x(axis), ops.y(axis), ops.z(axis)
-    sign = ops.where(az >= 0, 1.0, -1.0)
-    a = -1.0 / (sign + az)
-    b = ax * ay * a
-    s = ops.vec(1.0 + sign * ax * ax * a, sign * b, -sign * ax)
-    t = ops.vec(b, sign + ay * ay * a, -ay)
-    dx, dy, dz = ops.x(d), ops.y(d), ops.z(d)
-    return ops.scale(s, dx) + ops.scale(t, dy) + ops.scale(axis, dz)
-
-
-def pick_lobe(u1, p_first: float):
-    """Split one uniform number into a lobe choice (first with probability ``p_first``) and a fresh uniform."""
-    first = u1 < p_first
-    u_first = u1 / max(p_first, 1e-300)
-    u_second = (u1 - p_first) / max(1.0 - p_first, 1e-300)
-    return first, u_first, u_second

@@ -21,7 +21,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .base import BRDF, check_rgb, to_world
+from ..params import check_rgb
+from .base import BRDF
+from .hemisphere import to_local
 from .ops import NP
 
 #: Shortest vector accepted as a direction: anything shorter has no meaningful orientation.
@@ -43,9 +45,19 @@ def _unit(name: str, x) -> np.ndarray:
     return a / norm
 
 
-def _to_local(d: np.ndarray, s: np.ndarray, t: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """World direction → the shading frame (s, t, n) with n at +z."""
-    return np.stack([np.sum(d * s, -1), np.sum(d * t, -1), np.sum(d * n, -1)], axis=-1)
+def illumination(ops, model: BRDF, v, lights, ambient=None):
+    """The one sum of the lecture's equation: ambient + Σ f(l, v)·max(n·l, 0)·E over ``lights``.
+
+    Generic over ``ops``: ``v`` and each light's ``l`` are in the local shading frame (normal +z),
+    ``E`` is what multiplies f·cosθ (Il, or the light's irradiance at normal incidence), ``ambient``
+    the already evaluated ambient term (ka·Ia, or La·ρ(v)) or None.  The local renderer, the
+    lit-sphere plot and :func:`classic_illumination` all shade through it.
+    """
+    total = ambient
+    for l, E in lights:
+        term = model.f_cos(ops, l, v) * E
+        total = term if total is None else total + term
+    return total
 
 
 def classic_illumination(normal, view, lights: Sequence[tuple], *, ka, ia, model: BRDF) -> np.ndarray:
@@ -80,17 +92,16 @@ def classic_illumination(normal, view, lights: Sequence[tuple], *, ka, ia, model
     v = _unit("view", view)
     n, v = np.broadcast_arrays(n, v)
     # Any orthonormal frame about n will do: the models are isotropic.
-    s = to_world(NP, n, NP.vec(1.0, 0.0, 0.0))
-    t = to_world(NP, n, NP.vec(0.0, 1.0, 0.0))
-    v_loc = _to_local(v, s, t, n)
-    total = np.broadcast_to(ka_c * ia_c, v.shape).copy()
+    v_loc = to_local(NP, n, v)
+    local_lights = []
     for i, item in enumerate(lights):
         try:
             direction, intensity = item
         except (TypeError, ValueError):
             raise ValueError(f"lights[{i}]: expected a pair (direction, intensity), got {item!r}") from None
         il = np.asarray(check_rgb(f"lights[{i}].intensity", intensity, 0.0))
-        l_loc = _to_local(_unit(f"lights[{i}].direction", direction), s, t, n)
-        # eval is 0 below the horizon, so max(n·l, 0) only keeps the cosine's sign honest.
-        total = total + il * model.eval(l=l_loc, v=v_loc) * np.maximum(l_loc[..., 2:], 0.0)
-    return total
+        d = np.broadcast_to(_unit(f"lights[{i}].direction", direction), n.shape)
+        local_lights.append((to_local(NP, n, d), il))
+    ambient = np.broadcast_to(ka_c * ia_c, v.shape).copy()
+    with np.errstate(all="ignore"):
+        return illumination(NP, model, v_loc, local_lights, ambient)

@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .base import check_rgb
+from ..params import check_rgb
 from .ops import NP
 from .spec import Specced, build
 

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 
-from .base import BRDF, check_rgb, square_to_cosine_hemisphere
+from ..params import check_rgb
+from .base import BRDF
+from .hemisphere import square_to_cosine_hemisphere
 
 
 class Lambert(BRDF):
@@ -30,5 +32,5 @@ class Lambert(BRDF):
         up = (ops.z(l) > 0) & (ops.z(v) > 0)
         return ops.where(up, ops.z(l) * (1.0 / math.pi), 0.0)
 
-    def _sample_dir(self, ops, v, u1, u2):
+    def _sample_dir(self, ops, v, u_lobe, u1, u2):
         return square_to_cosine_hemisphere(ops, u1, u2)

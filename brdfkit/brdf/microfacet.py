@@ -44,8 +44,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .base import BRDF, check_choice, check_rgb, check_scalar, pick_lobe, square_to_cosine_hemisphere
+from ..params import check_choice, check_rgb, check_scalar
+from .base import BRDF, lobe_probability, pick_lobe
 from .fresnel import Dielectric, Fresnel, fresnel_from_spec
+from .hemisphere import reflect, square_to_cosine_hemisphere
 from .ops import NP
 
 #: Mitsuba clamps alpha to at least this (microfacet.h ``configure``); below it D's peak
@@ -67,6 +69,8 @@ COT_AT_NORMAL = 1e10
 BECKMANN_NEWTON_STEPS = 8
 
 MASKINGS = ("separable", "height-correlated")
+#: The width a Microfacet gets when neither alpha nor roughness is given.
+DEFAULT_ALPHA = 0.1
 SMITH_FORMS = ("exact", "walter-rational")
 
 _INV_SQRT_PI = 1.0 / math.sqrt(math.pi)
@@ -74,6 +78,11 @@ _INV_SQRT_PI = 1.0 / math.sqrt(math.pi)
 
 def _alpha(name: str, value) -> float:
     return check_scalar(name, value, 0.0, lo_open=True)
+
+
+def alpha_from_roughness(roughness) -> float:
+    """alpha = roughness², the one statement of the perceptual mapping (DESIGN.md); roughness > 0."""
+    return _alpha("roughness", roughness) ** 2
 
 
 class MicrofacetDistribution:
@@ -93,7 +102,7 @@ class MicrofacetDistribution:
     @classmethod
     def from_roughness(cls, roughness: float, **kwargs) -> "MicrofacetDistribution":
         """The distribution for perceptual ``roughness`` (> 0): alpha = roughness²."""
-        return cls(_alpha("roughness", roughness) ** 2, **kwargs)
+        return cls(alpha_from_roughness(roughness), **kwargs)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(alpha={self.alpha!r})"
@@ -299,11 +308,6 @@ class Beckmann(MicrofacetDistribution):
 DISTRIBUTIONS: dict[str, type[MicrofacetDistribution]] = {"ggx": GGX, "beckmann": Beckmann}
 
 
-def _reflect(ops, w, m):
-    """Mirror ``w`` about the unit normal ``m``: 2(w·m)m − w."""
-    return ops.scale(m, 2.0 * ops.dot(w, m)) - w
-
-
 class Microfacet(BRDF):
     """Cook–Torrance / Walter et al. 2007 microfacet reflection with an optional Lambertian base.
 
@@ -314,8 +318,10 @@ class Microfacet(BRDF):
     ----------
     distribution : "ggx" | "beckmann"
     alpha : float > 0
-        Microfacet width (alpha = roughness², see :meth:`from_roughness`); clamped to ≥ 1e-4
-        inside the kernels, as Mitsuba does.
+        Microfacet width; clamped to ≥ 1e-4 inside the kernels, as Mitsuba does.  Default 0.1.
+    roughness : float > 0
+        The perceptual parameter instead of ``alpha`` (alpha = roughness², :func:`alpha_from_roughness`);
+        give one of the two.  The model stores and reports ``alpha``.
     fresnel : Fresnel or spec dict
         e.g. ``Conductor(eta, k)`` or ``{"type": "conductor", "eta": [..], "k": [..]}``;
         default ``Dielectric(1.5)`` (F0 = 0.04).
@@ -329,19 +335,19 @@ class Microfacet(BRDF):
 
     Sampling: visible normals of the distribution seen from v (reflected about the
     sampled m); with kd > 0, a cosine-weighted base lobe chosen with probability
-    :attr:`p_diffuse`.  ``_pdf`` is the exact density of that mixture.
+    :attr:`p_diffuse` (:func:`brdfkit.brdf.base.lobe_probability` of the luminance of kd against
+    that of F at normal incidence).  ``_pdf`` is the exact density of that mixture.
     """
 
     model = "microfacet"
 
-    #: Each present lobe is sampled at least this often, so the mixture's pdf is positive
-    #: wherever its f is (the lobe weights are heuristics, not bounds).
-    P_LOBE_MIN: ClassVar[float] = 0.1
-
-    def __init__(self, distribution: str = "ggx", alpha: float = 0.1, fresnel: Any = None,
-                 masking: str = "separable", kd=0.0, smith: str = "exact"):
+    def __init__(self, distribution: str = "ggx", alpha: float | None = None, fresnel: Any = None,
+                 masking: str = "separable", kd=0.0, smith: str = "exact", roughness: float | None = None):
         self.distribution = check_choice("distribution", distribution, tuple(DISTRIBUTIONS))
-        self.alpha = _alpha("alpha", alpha)
+        if alpha is not None and roughness is not None:
+            raise ValueError("roughness: give alpha or roughness (alpha = roughness²), not both")
+        self.alpha = (alpha_from_roughness(roughness) if roughness is not None
+                      else _alpha("alpha", DEFAULT_ALPHA if alpha is None else alpha))
         self.fresnel: Fresnel = fresnel_from_spec(Dielectric(1.5) if fresnel is None else fresnel)
         self.masking = check_choice("masking", masking, MASKINGS)
         self.kd = check_rgb("kd", kd, 0.0, 1.0)
@@ -353,20 +359,15 @@ class Microfacet(BRDF):
             GGX(self.alpha) if self.distribution == "ggx" else Beckmann(self.alpha, smith=self.smith))
         has_base = any(c > 0 for c in self.kd)
         self.lobes = ("diffuse", "glossy") if has_base else ("glossy",)
-        self.p_diffuse = self._diffuse_probability() if has_base else 0.0
-
-    def _diffuse_probability(self) -> float:
-        # Luminance of kd against that of F at normal incidence (the glossy lobe's weight
-        # where it is strongest); clamped so neither lobe starves.
-        wd = NP.luminance(self.kd)
-        ws = NP.luminance(self.fresnel.eval(1.0))
-        p = wd / (wd + ws) if wd + ws > 0 else 0.5
-        return float(min(max(p, self.P_LOBE_MIN), 1.0 - self.P_LOBE_MIN))
+        # The glossy lobe is weighted by F where it is strongest (normal incidence); it is always
+        # present, so a black F still gets the floor of the policy.
+        ws = max(NP.luminance(self.fresnel.eval(1.0)), 1e-300)
+        self.p_diffuse = lobe_probability(NP.luminance(self.kd), ws)
 
     @classmethod
     def from_roughness(cls, roughness: float, **kwargs) -> "Microfacet":
         """The model for perceptual ``roughness`` (> 0): alpha = roughness²."""
-        return cls(alpha=_alpha("roughness", roughness) ** 2, **kwargs)
+        return cls(roughness=roughness, **kwargs)
 
     def params(self):
         return {"distribution": self.distribution, "alpha": self.alpha, "fresnel": self.fresnel.to_spec(),
@@ -401,13 +402,13 @@ class Microfacet(BRDF):
             pdf = pdf + self.p_diffuse * cl * (1.0 / math.pi)
         return ops.where(ok, pdf, 0.0)
 
-    def _sample_dir(self, ops, v, u1, u2):
+    def _sample_dir(self, ops, v, u_lobe, u1, u2):
+        l_glossy = reflect(ops, v, self.dist.sample_visible(ops, v, u1, u2))
         if self.p_diffuse == 0:
-            return _reflect(ops, v, self.dist.sample_visible(ops, v, u1, u2))
-        diffuse, u_d, u_g = pick_lobe(u1, self.p_diffuse)
-        l_glossy = _reflect(ops, v, self.dist.sample_visible(ops, v, u_g, u2))
-        return ops.where_rgb(diffuse, square_to_cosine_hemisphere(ops, u_d, u2), l_glossy)
+            return l_glossy
+        diffuse = pick_lobe(ops, u_lobe, self.p_diffuse)
+        return ops.where_rgb(diffuse, square_to_cosine_hemisphere(ops, u1, u2), l_glossy)
 
 
-__all__ = ["ALPHA_MIN", "MicrofacetDistribution", "GGX", "Beckmann", "DISTRIBUTIONS", "Microfacet",
+__all__ = ["ALPHA_MIN", "alpha_from_roughness", "MicrofacetDistribution", "GGX", "Beckmann", "DISTRIBUTIONS", "Microfacet",
            "MASKINGS", "SMITH_FORMS"]

@@ -56,8 +56,8 @@ def _plugin_class(ops):
             self._sampled_type = int(main)
 
         def sample(self, ctx, si, sample1, sample2, active=True):
-            # sample1 is unused: the models split sample2.x for lobe selection themselves.
-            l, weight, pdf = self.model._sample(ops, si.wi, sample2.x, sample2.y)
+            # sample1 chooses the lobe, sample2 the direction (Mitsuba's own split).
+            l, weight, pdf = self.model.sample_f(ops, si.wi, sample1, sample2.x, sample2.y)
             bs = dr.zeros(mi.BSDFSample3f)
             ok = active & (pdf > 0)
             bs.wo = l
@@ -68,11 +68,10 @@ def _plugin_class(ops):
             return bs, dr.select(ok, weight, 0.0)
 
         def eval(self, ctx, si, wo, active=True):
-            f = self.model._eval(ops, wo, si.wi)
-            return dr.select(active, f * dr.maximum(wo.z, 0.0), 0.0)
+            return dr.select(active, self.model.f_cos(ops, wo, si.wi), 0.0)
 
         def pdf(self, ctx, si, wo, active=True):
-            return dr.select(active, self.model._pdf(ops, wo, si.wi), 0.0)
+            return dr.select(active, self.model.density(ops, wo, si.wi), 0.0)
 
         def eval_pdf(self, ctx, si, wo, active=True):
             return self.eval(ctx, si, wo, active), self.pdf(ctx, si, wo, active)

@@ -29,9 +29,9 @@ physical ones is stated once, in ``docs/classic-vs-physical.md``.
 Sampling is a one-sample mixture: with probability ``p_diffuse`` a cosine-weighted
 direction, otherwise the specular lobe (Phong: cos^n about the mirrored view
 direction; Blinn-Phong: a half vector from cos^n about n, l = reflect(v, h),
-pdf_l = pdf_h / (4 v·h)).  ``p_diffuse`` is the luminance share of the diffuse
-lobe in the directional albedo at normal incidence (:meth:`lobe_albedos`); for
-the normalized forms that is kd against ks.  Samples below the horizon are
+pdf_l = pdf_h / (4 v·h)).  ``p_diffuse`` follows the one policy of
+:func:`brdfkit.brdf.base.lobe_probability`, from the luminance of each lobe's directional
+albedo at normal incidence (:meth:`lobe_albedos`); for the normalized forms that is kd against ks.  Samples below the horizon are
 rejected (pdf 0, weight 0), so the pdf integrates to the acceptance rate over
 the upper hemisphere, and ``_pdf`` is exactly the density of ``_sample_dir``
 there.
@@ -43,26 +43,11 @@ import math
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
-from .base import (
-    BRDF,
-    check_choice,
-    check_rgb,
-    check_scalar,
-    cosine_power_pdf,
-    pick_lobe,
-    square_to_cosine_hemisphere,
-    square_to_cosine_power,
-    to_world,
-)
+from ..params import check_choice, check_rgb, check_scalar
+from .base import BRDF, lobe_probability, pick_lobe
+from .hemisphere import (cosine_power_pdf, mirror, reflect, square_to_cosine_hemisphere, square_to_cosine_power,
+                         to_world)
 from .ops import NP
-
-#: Lobe-selection probability when both lobes are black (f = 0, any choice is unbiased).
-_P_DIFFUSE_IF_BLACK = 0.5
-
-
-def _mirror(ops, d):
-    """Mirror direction of ``d`` about the normal +z: 2(n·d)n − d."""
-    return ops.vec(-ops.x(d), -ops.y(d), ops.z(d))
 
 
 def blinn_phong_exact_norm(exponent: float) -> float:
@@ -100,8 +85,7 @@ class _LobeModel(BRDF):
         self._classic = self.form == "classic"
         self._spec_norm = self._spec_normalization()
         a_d, a_s = self.lobe_albedos()
-        w_d, w_s = NP.luminance(a_d), NP.luminance(a_s)
-        self.p_diffuse = w_d / (w_d + w_s) if w_d + w_s > 0 else _P_DIFFUSE_IF_BLACK
+        self.p_diffuse = lobe_probability(NP.luminance(a_d), NP.luminance(a_s))
 
     def params(self) -> dict[str, Any]:
         return {"kd": list(self.kd), "ks": list(self.ks), "exponent": self.exponent, "form": self.form}
@@ -159,10 +143,10 @@ class _LobeModel(BRDF):
         pdf = p_d * (ops.z(l) * (1.0 / math.pi)) + (1.0 - p_d) * self._spec_pdf(ops, l, v)
         return ops.where(up, pdf, 0.0)
 
-    def _sample_dir(self, ops, v, u1, u2):
-        diffuse, u_d, u_s = pick_lobe(u1, self.p_diffuse)
-        l_d = square_to_cosine_hemisphere(ops, u_d, u2)
-        l_s = self._spec_sample(ops, v, u_s, u2)
+    def _sample_dir(self, ops, v, u_lobe, u1, u2):
+        diffuse = pick_lobe(ops, u_lobe, self.p_diffuse)
+        l_d = square_to_cosine_hemisphere(ops, u1, u2)
+        l_s = self._spec_sample(ops, v, u1, u2)
         # where_rgb selects along the trailing axis: directions, like colours, are (..., 3).
         return ops.where_rgb(diffuse, l_d, l_s)
 
@@ -190,7 +174,7 @@ class Phong(_LobeModel):
         return 2.0 * math.pi / (n + 1.0) if self._classic else 1.0
 
     def _lobe_cos(self, ops, l, v):
-        return ops.dot(_mirror(ops, l), v)
+        return ops.dot(mirror(ops, l), v)
 
     def _spec_pdf(self, ops, l, v):
         # r·v = l·(mirror of v): the lobe is cos^n about the mirrored view direction.  The cosine is
@@ -199,7 +183,7 @@ class Phong(_LobeModel):
         return cosine_power_pdf(ops, self._lobe_cos(ops, l, v), self.exponent)
 
     def _spec_sample(self, ops, v, u1, u2):
-        return to_world(ops, _mirror(ops, v), square_to_cosine_power(ops, u1, u2, self.exponent))
+        return to_world(ops, mirror(ops, v), square_to_cosine_power(ops, u1, u2, self.exponent))
 
 
 class BlinnPhong(_LobeModel):
@@ -251,5 +235,5 @@ class BlinnPhong(_LobeModel):
 
     def _spec_sample(self, ops, v, u1, u2):
         h = square_to_cosine_power(ops, u1, u2, self.exponent)
-        # reflect(v, h); a half vector facing away from v gives l below the horizon: rejected.
-        return ops.scale(h, 2.0 * ops.dot(v, h)) - v
+        # A half vector facing away from v gives l below the horizon: rejected.
+        return reflect(ops, v, h)

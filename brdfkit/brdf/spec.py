@@ -43,9 +43,11 @@ def build(registry: dict[str, type], spec: dict[str, Any], *, key: str, what: st
     names = ", ".join(map(repr, sorted(registry)))
     if key not in spec:
         raise ValueError(f"{where}.{key}: missing; expected one of {names}")
+    from ..params import show
+
     name = spec[key]
-    if name not in registry:
-        raise ValueError(f"{where}.{key}: expected one of {names}, got {name!r}")
+    if not isinstance(name, str) or name not in registry:
+        raise ValueError(f"{where}.{key}: expected one of {names}, got {show(name)}")
     cls = registry[name]
     params = {k: v for k, v in spec.items() if k != key}
     signature = inspect.signature(cls.__init__).parameters

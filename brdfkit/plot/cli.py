@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import argparse
 
-from ..brdf.base import check_scalar
+from ..params import check_scalar
 from ..errors import UserError
 from . import data as D
 from . import spec as S
 
 #: The plot options; a model parameter of the same name can only be given as key=value.
-_OWN_OPTIONS = {"kind", "theta_in", "log", "cos", "channel", "exposure", "albedo_method", "out", "compare",
+_OWN_OPTIONS = {"kind", "theta_in", "log", "cos", "channel", "exposure", "out", "compare",
                 "model", "params"}
 
 _PARAM_PREFIX = "param_"
@@ -49,10 +49,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"{', '.join(D.CHANNELS)} (default luminance, Rec.709 weights)")
     parser.add_argument("--exposure", type=str, default="0", metavar="STOPS",
                         help="exposure of the lit sphere, in stops (default 0)")
-    parser.add_argument("--albedo-method", default="model", choices=D.ALBEDO_METHODS,
-                        help="directional albedo by the model's own estimate (importance-sampled Monte Carlo "
-                             "or closed form; default) or by Gauss-Legendre quadrature (deterministic, for "
-                             "smooth lobes)")
     parser.add_argument("--out", default=None, metavar="FILE",
                         help="output file; .png, .svg or .pdf (default plot-KIND.png)")
     group = parser.add_argument_group("model parameters (each applies to MODEL only)")
@@ -104,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     models = [_primary_model(args)] + [S.parse_spec(text, where="--compare") for text in args.compare]
 
     fig = F.plot(models, args.kind, theta_in_deg=theta_in, log=args.log, cos=args.cos, channel=channel,
-                 exposure=exposure, albedo_method=args.albedo_method)
+                 exposure=exposure)
     F.save_figure(fig, out)
     print(out)
     return 0

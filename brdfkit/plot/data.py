@@ -19,7 +19,6 @@ Angles are degrees in the public arguments (``*_deg``) and radians inside.
 
 from __future__ import annotations
 
-import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,8 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..brdf import BRDF
-from ..brdf.base import check_scalar, to_world
-from ..brdf.ops import NP, REC709_LUMINANCE
+from ..brdf.ops import REC709_LUMINANCE
+from ..params import check_scalar
 from ..errors import UserError
 
 #: The channels a curve or a lobe can show.
@@ -43,15 +42,6 @@ MAX_THETA_DEG: float = 89.5
 
 #: Default view angles of the albedo curve: every 5°, then 89° (just short of grazing, see MAX_THETA_DEG).
 ALBEDO_THETAS_DEG: np.ndarray = np.append(np.arange(0.0, 90.0, 5.0), 89.0)
-
-#: Samples per angle of the models' Monte Carlo albedo: with importance sampling the standard error
-#: is a fraction of a percent, below what a plot shows, at a tenth of the default's time.
-ALBEDO_SAMPLES: int = 20_000
-
-#: Gauss–Legendre nodes in cosθ for the quadrature albedo: exact for polynomial lobes up to degree 2·64−1.
-QUAD_N_MU: int = 64
-#: Uniform nodes in φ (periodic trapezoid rule, exact for trigonometric polynomials of degree < 128).
-QUAD_N_PHI: int = 128
 
 #: Irradiance of the lit sphere's directional light, W/m²: π makes a white Lambertian surface facing it radiance 1.
 SPHERE_IRRADIANCE: float = math.pi
@@ -219,61 +209,24 @@ def half_diff_slice_data(model: BRDF, *, phi_d_deg: float = 90.0, channel: str =
 
 # --- directional albedo ---------------------------------------------------------------------------
 
-ALBEDO_METHODS: tuple[str, ...] = ("model", "quadrature")
-
-
-def quadrature_albedo(model: BRDF, theta_v: float) -> np.ndarray:
-    """∫ f(l, v) cosθ_l dω_l (RGB) by Gauss–Legendre in cosθ_l × uniform φ; deterministic.
-
-    Accurate for smooth lobes; a lobe narrower than the node spacing (Phong exponent ≳ 10³,
-    α ≲ 0.05) needs the model's importance-sampled estimate instead.
-    """
-    mu, w_mu = np.polynomial.legendre.leggauss(QUAD_N_MU)
-    mu, w_mu = 0.5 * (mu + 1.0), 0.5 * w_mu  # map [-1, 1] → [0, 1]
-    phi = (np.arange(QUAD_N_PHI) + 0.5) * (2.0 * math.pi / QUAD_N_PHI)
-    m, p = np.meshgrid(mu, phi, indexing="ij")
-    s = np.sqrt(1.0 - m * m)
-    l = np.stack([s * np.cos(p), s * np.sin(p), m], axis=-1)
-    v = np.array([math.sin(theta_v), 0.0, math.cos(theta_v)])
-    f = model.eval(l=l, v=v)
-    weights = (w_mu[:, None] * (2.0 * math.pi / QUAD_N_PHI)) * m  # dω = dμ dφ, times cosθ_l = μ
-    return np.einsum("ij,ijc->c", weights, f)
-
-
 @dataclass
 class AlbedoCurve:
     """Directional albedo (unitless, the chosen channel) against the view angle in degrees."""
 
     theta_deg: np.ndarray
     albedo: np.ndarray
-    method: str
 
 
-def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance",
-                      method: str = "model") -> AlbedoCurve:
-    """The directional albedo at each view angle.
-
-    ``method="model"`` uses ``model.directional_albedo`` (importance-sampled Monte Carlo with
-    :data:`ALBEDO_SAMPLES` samples, or the model's closed form where it has one); ``"quadrature"``
-    uses :func:`quadrature_albedo`.
-    """
-    if method not in ALBEDO_METHODS:
-        raise UserError(f"method: expected one of {', '.join(ALBEDO_METHODS)}, got {method!r}")
+def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance") -> AlbedoCurve:
+    """The directional albedo at each view angle, by the hemisphere toolbox's quadrature
+    (:func:`brdfkit.brdf.hemisphere.directional_albedo`, the number the renderers and checks use)."""
     raw = ALBEDO_THETAS_DEG if theta_deg is None else theta_deg
     raw = raw.tolist() if isinstance(raw, np.ndarray) else raw  # Python numbers, for the messages
     if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
         raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {theta_deg!r}")
     thetas = np.array([check_range("theta_deg", t, 0.0, MAX_THETA_DEG) for t in raw])
-    if method == "quadrature":
-        def estimate(t):
-            return quadrature_albedo(model, t)
-    elif "n" in inspect.signature(model.directional_albedo).parameters:  # the Monte Carlo estimate
-        def estimate(t):
-            return model.directional_albedo(t, n=ALBEDO_SAMPLES)
-    else:  # a model's closed form
-        estimate = model.directional_albedo
-    rgb = np.array([np.asarray(estimate(math.radians(t)), dtype=np.float64) for t in thetas])
-    return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel), method=method)
+    rgb = np.array([model.directional_albedo(math.radians(t)) for t in thetas])
+    return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel))
 
 
 # --- lit sphere -----------------------------------------------------------------------------------
@@ -304,10 +257,11 @@ def lit_sphere_data(model: BRDF, *, light_theta_deg: float = 45.0, light_phi_deg
     """Radiance L = f(l, v)·E·max(n·l, 0) of each visible point of a unit sphere.
 
     Camera: orthographic along −z (so v = +z in the world); light: directional with irradiance
-    :data:`SPHERE_IRRADIANCE` from :func:`light_direction`.  Each pixel centre's normal n gives a
-    shading frame (pbrt's/Duff's basis via :func:`brdfkit.brdf.base.to_world`); the models are
-    isotropic, so the tangent's orientation does not matter.
+    :data:`SPHERE_IRRADIANCE` from :func:`light_direction`.  Each pixel is shaded by the one
+    illumination sum, :func:`brdfkit.brdf.classic.classic_illumination` (no ambient term).
     """
+    from ..brdf.classic import classic_illumination
+
     size = int(check_range("size", size, 2, 4096))
     c = (np.arange(size) + 0.5) * (2.0 / size) - 1.0
     x, y = np.meshgrid(c, -c, indexing="xy")  # image rows run top (+y) to bottom
@@ -315,14 +269,7 @@ def lit_sphere_data(model: BRDF, *, light_theta_deg: float = 45.0, light_phi_deg
     mask = r2 < 1.0
     n = np.stack([x, y, np.sqrt(np.maximum(1.0 - r2, 0.0))], axis=-1)[mask]
     light = light_direction(light_theta_deg, light_phi_deg)
-    view = np.array([0.0, 0.0, 1.0])
-    s = to_world(NP, n, np.array([1.0, 0.0, 0.0]))
-    t = to_world(NP, n, np.array([0.0, 1.0, 0.0]))
-
-    def local(d):
-        return np.stack([s @ d, t @ d, n @ d], axis=-1)
-
-    cos_l = np.maximum(n @ light, 0.0)
     radiance = np.zeros((size, size, 3))
-    radiance[mask] = model.eval(l=local(light), v=local(view)) * (SPHERE_IRRADIANCE * cos_l)[:, None]
+    radiance[mask] = classic_illumination(n, np.array([0.0, 0.0, 1.0]), [(light, SPHERE_IRRADIANCE)],
+                                          ka=0.0, ia=0.0, model=model)
     return LitSphere(radiance=radiance.astype(np.float32), mask=mask, light=light)

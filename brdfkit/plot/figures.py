@@ -258,14 +258,14 @@ def lit_sphere(models, *, light_theta_deg: float = 45.0, light_phi_deg: float = 
 
 # --- directional albedo ---------------------------------------------------------------------------
 
-def albedo_curve(models, *, channel: str = "luminance", method: str = "model", theta_deg=None,
+def albedo_curve(models, *, channel: str = "luminance", theta_deg=None,
                  fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
     """Directional albedo ∫ f cosθ_l dω_l (unitless) against the view angle, with the 1.0 line
     (energy conservation) marked."""
     models, channel = D.as_models(models), D.check_channel(channel)
     fig = _new_figure(fig, (6.5, 4.5))
     ax = fig.add_subplot()
-    curves = [D.albedo_curve_data(m, theta_deg=theta_deg, channel=channel, method=method) for m in models]
+    curves = [D.albedo_curve_data(m, theta_deg=theta_deg, channel=channel) for m in models]
     for cv, m, c in zip(curves, models, _colors(len(models))):
         ax.plot(cv.theta_deg, cv.albedo, color=c, marker=".", label=model_label(m))
     ax.axhline(1.0, color="0.3", ls="--", lw=1.0, label="albedo 1 (energy conservation)")
@@ -274,8 +274,7 @@ def albedo_curve(models, *, channel: str = "luminance", method: str = "model", t
     ax.set_ylim(0.0, top)
     ax.set_xlabel("θ of v from the normal (deg)")
     ax.set_ylabel(f"directional albedo (unitless), {_channel_label(channel)}")
-    how = "importance-sampled / closed form" if method == "model" else "Gauss–Legendre quadrature"
-    ax.set_title(f"method: {how}", fontsize="small")
+    ax.set_title("deterministic quadrature about the mirror direction", fontsize="small")
     ax.grid(True, alpha=0.3)
     _title(fig, "Directional albedo", models)
     handles, _ = ax.get_legend_handles_labels()
@@ -291,7 +290,7 @@ KINDS: tuple[str, ...] = ("polar", "lobe3d", "slice", "sphere", "albedo", "all")
 
 
 def plot(models, kind: str = "polar", *, theta_in_deg: float = 45.0, log: bool = False, cos: bool = False,
-         channel: str = "luminance", exposure: float = 0.0, albedo_method: str = "model",
+         channel: str = "luminance", exposure: float = 0.0,
          fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
     """One plot by its ``kind`` name (see :data:`KINDS`), with the options that apply to it."""
     if kind not in KINDS:
@@ -305,13 +304,12 @@ def plot(models, kind: str = "polar", *, theta_in_deg: float = 45.0, log: bool =
     if kind == "sphere":
         return lit_sphere(models, exposure=exposure, fig=fig)
     if kind == "albedo":
-        return albedo_curve(models, channel=channel, method=albedo_method, fig=fig)
-    return all_plots(models, theta_in_deg=theta_in_deg, log=log, cos=cos, channel=channel, exposure=exposure,
-                     albedo_method=albedo_method, fig=fig)
+        return albedo_curve(models, channel=channel, fig=fig)
+    return all_plots(models, theta_in_deg=theta_in_deg, log=log, cos=cos, channel=channel, exposure=exposure, fig=fig)
 
 
 def all_plots(models, *, theta_in_deg: float = 45.0, log: bool = False, cos: bool = False,
-              channel: str = "luminance", exposure: float = 0.0, albedo_method: str = "model",
+              channel: str = "luminance", exposure: float = 0.0,
               fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
     """Every plot of the models on one page: polar slice, 3-D lobe and albedo above; the θh/θd
     slices and the lit spheres below."""
@@ -321,7 +319,7 @@ def all_plots(models, *, theta_in_deg: float = 45.0, log: bool = False, cos: boo
     left, middle, right = top.subfigures(1, 3)
     polar_slice(models, theta_in_deg=theta_in_deg, log=log, cos=cos, channel=channel, fig=left)
     lobe_3d(models, theta_in_deg=theta_in_deg, log=log, cos=cos, channel=channel, fig=middle)
-    albedo_curve(models, channel=channel, method=albedo_method, fig=right)
+    albedo_curve(models, channel=channel, fig=right)
     slices, spheres = bottom.subfigures(1, 2, width_ratios=(1.25, 1.0))
     half_diff_slice(models, channel=channel, fig=slices)
     lit_sphere(models, exposure=exposure, fig=spheres)

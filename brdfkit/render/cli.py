@@ -20,9 +20,9 @@ import time
 from pathlib import Path
 
 from brdfkit.errors import UserError
+from brdfkit.render.effects import SHADING_MODES
 
 RENDERERS = ("local", "mitsuba")
-SHADING_MODES = ("flat", "gouraud", "phong")
 OUTPUT_SUFFIXES = (".exr", ".png")
 #: Samples per pixel when --spp is not given: enough for a first look, quick on two cores.
 DEFAULT_SPP = {"local": 4, "mitsuba": 64}
@@ -182,7 +182,7 @@ def _render_local(scene, *, spp: int, seed: int, shading: str):
     from brdfkit.render.local import render_local
 
     # Simulate only what the scene calls for (brdfkit.plan): e.g. no shadow rays for one convex object.
-    effects = Effects(shading=shading, shadows=plan(scene).shadows)
+    effects = plan(scene).local_effects(shading=shading)
     return render_local(scene, effects=effects, spp=spp, seed=seed).image
 
 

@@ -65,6 +65,11 @@ class Effects:
         """A copy with some switches changed (validated again)."""
         return replace(self, **changes)
 
+    def material(self, model: BRDF) -> BRDF:
+        """The model as a render with these switches simulates it: its diffuse part where ``specular``
+        is off.  Both renderers take a shape's material through here, once."""
+        return model if self.specular else diffuse_part(model)
+
 
 def diffuse_part(model: BRDF) -> BRDF:
     """The model without its glossy lobe, for ``specular=False``.

@@ -8,12 +8,17 @@ builds, through Mitsuba's own film, sampler, camera rays and box filter; only
 1. finds the primary hit with ``scene.ray_intersect``;
 2. adds the radiance of a directly seen area light (or, for a missed ray, of the
    ambient ``constant`` emitter) — as the path tracer does at depth 0;
-3. lights the hit with every light — point, spot and directional analytically
-   (:mod:`brdfkit.render.lights`), area lights with ``area_samples`` stratified
-   samples of Mitsuba's own emitter sampling, each with a ``ray_test`` shadow ray —
-   and multiplies by f·cosθ from the material's own ``_eval`` kernel (the brdfkit
-   model held by the shape's BSDF plugin, traced with :func:`~brdfkit.brdf.ops.drjit_ops`);
+3. lights the hit with every light through the light's own local kernel
+   (:meth:`brdfkit.lights.Light.local`: point, spot and directional analytically, area
+   lights with ``area_samples`` stratified samples of Mitsuba's own emitter sampling), each
+   sample with a ``ray_test`` shadow ray, and shades through the material's public f·cos
+   kernel (:meth:`brdfkit.brdf.BRDF.f_cos`) in the one illumination sum
+   (:func:`brdfkit.brdf.classic.illumination`);
 4. adds the ambient term (see below).
+
+Materials come from the brdfkit :class:`~brdfkit.scene.model.Scene` (each shape's model, with
+the effect switches applied once by :meth:`~brdfkit.render.effects.Effects.material`); the
+Mitsuba scene supplies geometry, emitters to sample and camera rays only.
 
 With shadows, Phong shading and only point, spot and directional lights, this is
 exactly the expectation of Mitsuba's ``path`` integrator at ``max_depth = 2``.
@@ -41,18 +46,19 @@ Output: float32 ``(H, W, 3)`` linear radiance, and AOVs: ``mask`` (pixel coverag
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 
 import numpy as np
 
+from brdfkit.brdf.classic import illumination
 from brdfkit.brdf.ops import drjit_ops
-from brdfkit.scene.model import AmbientLight, AreaLight, Scene
+from brdfkit.errors import UserError
+from brdfkit.scene.model import Scene
+from brdfkit.scene.shapes import SHAPES
 
 from .ambient import albedo_table
-from .effects import Effects, diffuse_part
-from .lights import delta_light, incident
+from .effects import Effects
 from .mitsuba_scene import build_mitsuba_scene, light_id, shape_id
 
 AOV_NAMES = ("mask", "normal.x", "normal.y", "normal.z", "depth")
@@ -77,30 +83,33 @@ class LocalRender:
     seconds: float  # wall time of the render call (kernel compilation included on a first call)
 
 
+@dataclass(frozen=True)
+class LightContext:
+    """What a light's local kernel (:meth:`brdfkit.lights.Light.local`) may use."""
+
+    mi: object
+    dr: object
+    effects: Effects
+    index: int  # the light's index in the scene
+    emitter: object | None  # its emitter in the Mitsuba scene (area lights), else None
+
+
 @dataclass
 class _Material:
     index: int
-    shape: object  # the Mitsuba shape
-    model: object  # the brdfkit BRDF held by its plugin
+    shape: object  # the Mitsuba shape (geometry, and the lanes that hit it)
+    model: object  # the brdfkit BRDF, from the Scene, effects applied
     is_mesh: bool
     albedo: object | None = None  # mi Float table of ρ(cosθv), RGB interleaved
     ka: tuple | None = None
-
-
-def _strata(n: int) -> np.ndarray:
-    """``n`` stratum corners of a near-square grid on [0, 1)², shape (n, 2)."""
-    nx = max(d for d in range(1, int(np.sqrt(n)) + 1) if n % d == 0)
-    ny = n // nx
-    i = np.arange(n)
-    return np.stack([(i % nx) / nx, (i // nx) / ny], axis=1), np.array([1.0 / nx, 1.0 / ny])
 
 
 class LocalRenderer:
     """Local illumination for one scene and one set of :class:`Effects`.
 
     ``mi_scene`` may be passed to share an already built Mitsuba scene (it must have been built
-    from ``scene`` with the same ``specular`` and ``area_lights`` switches); otherwise it is built
-    here.  The Gouraud/flat pre-pass runs once, at construction.
+    from ``scene`` with the same ``area_lights`` switch); otherwise it is built here.  The
+    Gouraud/flat pre-pass runs once, at construction.
     """
 
     def __init__(self, scene: Scene, *, effects: Effects | None = None, mi_scene=None):
@@ -117,105 +126,92 @@ class LocalRenderer:
 
     # --- what the scene holds ------------------------------------------------------------------
     def _collect(self) -> None:
-        mi = self.mi
+        mi, dr, fx = self.mi, self.dr, self.effects
         by_id = {s.id(): s for s in self.mi_scene.shapes()}
         self.materials: list[_Material] = []
         for i, shape in enumerate(self.scene.shapes):
-            s = by_id.get(shape_id(i))
-            model = getattr(s.bsdf(), "model", None) if s is not None else None
-            if model is None:
-                raise RuntimeError(f"shape {shape_id(i)}: not a brdfkit material in the Mitsuba scene")
-            if not self.effects.specular:  # (already so if the Mitsuba scene was built with the switch)
-                model = diffuse_part(model)
-            self.materials.append(_Material(len(self.materials), s, model, s.is_mesh()))
-        self.delta = [delta_light(l) for l in self.scene.lights if not isinstance(l, (AreaLight, AmbientLight))]
-        self.area = []
-        if self.effects.area_lights:
-            for i, l in enumerate(self.scene.lights):
-                if isinstance(l, AreaLight):
-                    if light_id(i) not in by_id:
-                        raise RuntimeError(f"{light_id(i)}: the Mitsuba scene has no such area light "
-                                           "(built with area_lights=False?)")
-                    self.area.append(by_id[light_id(i)].emitter())
-        amb = [l for l in self.scene.lights if isinstance(l, AmbientLight)] if self.effects.ambient else []
-        self.ambient = tuple(float(sum(l.radiance[c] for l in amb)) for c in range(3)) if amb else None
+            if shape_id(i) not in by_id:
+                raise RuntimeError(f"{shape_id(i)}: the Mitsuba scene was not built from this scene")
+            s = by_id[shape_id(i)]
+            self.materials.append(_Material(i, s, fx.material(shape.material), not SHAPES[shape.kind].analytic))
+        self.lights = []
+        #: whether a camera ray can see an emitting surface (an area light): added as at depth 0
+        self.sees_emitters = False
+        for i, light in enumerate(self.scene.lights):
+            holder = by_id.get(light_id(i))
+            ctx = LightContext(mi, dr, fx, i, holder.emitter() if holder is not None else None)
+            kernel = light.local(ctx)
+            if kernel is not None:
+                self.lights.append(kernel)
+                self.sees_emitters |= light.role == "area"
+        ambient = [k.ambient for k in self.lights if k.ambient is not None]
+        self.ambient = tuple(float(sum(a[c] for a in ambient)) for c in range(3)) if ambient else None
         if self.ambient is not None:
             for m in self.materials:
                 # The lecture's ka; where a model has none, the usual classroom choice ka = kd.
                 ka = getattr(m.model, "ka", getattr(m.model, "kd", None))
-                if self.effects.form == "classic" and ka is not None:
+                if fx.form == "classic" and ka is not None:
                     m.ka = tuple(float(x) for x in np.broadcast_to(np.asarray(ka, float), 3))
                 else:
                     m.albedo = mi.Float(albedo_table(m.model).reshape(-1).astype(np.float32))
-        self.corners, self.cell = _strata(self.effects.area_samples)
+        self.n_samples = sum(k.count for k in self.lights)
         cam = self.scene.camera
         self.cam_origin = np.asarray(cam.origin, float)
         fwd = np.asarray(cam.target, float) - self.cam_origin
         self.cam_forward = fwd / np.linalg.norm(fwd)
 
     # --- lighting at a set of points (shared by the per-pixel pass and the pre-passes) ----------
-    def _light_samples(self, it, n_shade, offsets, active):
+    def _light_samples(self, it, n_shade, u2d, active):
         """``[(l, E)]``: unit world directions to the light samples and what multiplies f·cosθ there.
 
-        ``it`` is an interaction (``p``, ``n`` set) used to spawn shadow rays; ``offsets`` holds, per
-        area light, one ``mi.Point2f`` per stratum: the sample's position inside its cell (an
-        independent jitter per cell, which is what makes stratification pay for smooth light).
-        A sample below the horizon of the shading normal ``n_shade`` or carrying no light gets
-        E = 0 without a shadow ray: every model's f·cosθ is 0 there, and the rays are the cost.
-        Inactive lanes get ``(n_shade, 0)``.
+        ``it`` is an interaction (``p``, ``n`` set) used to spawn shadow rays; ``u2d`` holds, per
+        light, the 2-D numbers its kernel asked for.  A sample below the horizon of the shading
+        normal ``n_shade`` or carrying no light gets E = 0 without a shadow ray: every model's
+        f·cosθ is 0 there, and the rays are the cost.  Inactive lanes get ``(n_shade, 0)``.
 
         The light geometry runs inside a symbolic conditional on ``active``, so SIMD packets with
         no active lane (camera rays that missed everything) skip it; see :func:`_unoccluded`.
         """
         mi, dr = self.mi, self.dr
-        count = len(self.delta) + len(self.area) * len(self.corners)
+        count = self.n_samples
         if count == 0:
             return []
         return dr.if_stmt(args=(active,), cond=active,
-                          true_fn=lambda a: self._light_samples_active(it, n_shade, offsets, a),
+                          true_fn=lambda a: self._light_samples_active(it, n_shade, u2d, a),
                           false_fn=lambda a: [(mi.Vector3f(n_shade), mi.Color3f(0.0)) for _ in range(count)],
                           mode="symbolic")
 
-    def _light_samples_active(self, it, n_shade, offsets, active):
+    def _light_samples_active(self, it, n_shade, u2d, active):
         """The body of :meth:`_light_samples`, traced for packets with at least one active lane."""
-        mi, dr = self.mi, self.dr
-        scene, fx = self.mi_scene, self.effects
+        dr, scene = self.dr, self.mi_scene
         out = []
-        for dl in self.delta:
-            l, E, target = incident(dl, it.p, it.n, classic=fx.form == "classic", mi=mi, dr=dr)
-            lit = active & (dr.dot(l, n_shade) > 0) & (dr.max(E) > 0)
-            if fx.shadows:
-                spawn = (lambda l=l: it.spawn_ray(l)) if target is None else (lambda t=target: it.spawn_ray_to(t))
-                lit = _unoccluded(scene, spawn, lit, dr)
-            out.append((l, dr.select(lit, E, 0.0)))
-        n = len(self.corners)
-        cw, ch = (float(c) for c in self.cell)
-        for emitter, jitters in zip(self.area, offsets):
-            for (cx, cy), off in zip(self.corners.tolist(), jitters):  # Python floats: numpy scalars do not trace
-                u = mi.Point2f(cx + off.x * cw, cy + off.y * ch)
-                ds, w = emitter.sample_direction(it, u, active)  # w = radiance / pdf (solid angle)
-                lit = active & (ds.pdf > 0) & (dr.dot(ds.d, n_shade) > 0) & (dr.max(w) > 0)
-                if fx.shadows:
-                    lit = _unoccluded(scene, lambda p=ds.p: it.spawn_ray_to(p), lit, dr)
-                out.append((ds.d, dr.select(lit, w * (1.0 / n), 0.0)))
+        for kernel, u in zip(self.lights, u2d):
+            for s in kernel.samples(it, u, active):
+                lit = active & (dr.dot(s.l, n_shade) > 0) & (dr.max(s.E) > 0)
+                if self.effects.shadows:
+                    spawn = ((lambda l=s.l: it.spawn_ray(l)) if s.target is None
+                             else (lambda t=s.target: it.spawn_ray_to(t)))
+                    lit = _unoccluded(scene, spawn, lit, dr)
+                out.append((s.l, dr.select(lit, s.E, 0.0)))
         return out
 
+    def _draw_2d(self, sampler, active):
+        """Per light, the 2-D numbers its kernel asked for, drawn from the pixel sampler."""
+        return [[sampler.next_2d(active) for _ in range(k.samples_2d)] for k in self.lights]
+
     def _shade(self, mat: _Material, frame, wi, samples):
-        """Σ f(l, v)·cosθ·E over the light samples, plus the ambient term, for one material."""
-        mi, dr, ops = self.mi, self.dr, self.ops
-        model = mat.model
-        L = mi.Color3f(0.0)
-        for l, E in samples:
-            ll = frame.to_local(l)
-            f = model._eval(ops, ll, wi)
-            L += f * dr.maximum(ll.z, 0.0) * E
+        """The illumination sum for one material: ambient + Σ f(l, v)·cosθ·E over the light samples."""
+        mi, dr = self.mi, self.dr
+        ambient = None
         if self.ambient is not None:
             amb = mi.Color3f(*self.ambient)
             if mat.ka is not None:
-                L += mi.Color3f(*mat.ka) * amb
+                ambient = mi.Color3f(*mat.ka) * amb
             else:
-                L += _lookup(mat.albedo, wi.z, mi, dr) * dr.select(wi.z > 0, amb, 0.0)
-        return L
+                ambient = _lookup(mat.albedo, wi.z, mi, dr) * dr.select(wi.z > 0, amb, 0.0)
+        lights = [(frame.to_local(l), E) for l, E in samples]
+        L = illumination(self.ops, mat.model, wi, lights, ambient)
+        return mi.Color3f(0.0) if L is None else L
 
     def _hits_any(self, si, materials, active):
         mi = self.mi
@@ -245,8 +241,9 @@ class LocalRenderer:
         it.wi = it.sh_frame.to_local(self._view_dirs(p))
         ok = dr.squared_norm(n) > MIN_NORMAL_SQ
         rng = mi.PCG32(count, mi.UInt64(PREPASS_SEED + mat.index))
-        offsets = [[mi.Point2f(rng.next_float32(), rng.next_float32()) for _ in self.corners] for _ in self.area]
-        L = self._shade(mat, it.sh_frame, it.wi, self._light_samples(it, n, offsets, ok))
+        u2d = [[mi.Point2f(rng.next_float32(), rng.next_float32()) for _ in range(k.samples_2d)]
+               for k in self.lights]
+        L = self._shade(mat, it.sh_frame, it.wi, self._light_samples(it, n, u2d, ok))
         L = dr.select(ok, L, 0.0)
         dr.eval(L)
         # Color3f arrays convert to (3, N); attributes are stored vertex by vertex, (N, 3).
@@ -284,7 +281,7 @@ class LocalRenderer:
         valid = active & si.is_valid()
         L = mi.Color3f(0.0)
         # What the path tracer adds at depth 0: a directly seen emitter, or the environment.
-        if self.area:
+        if self.sees_emitters:
             L += si.emitter(scene).eval(si, valid)
         env = scene.environment()
         if env is not None and fx.ambient:
@@ -304,8 +301,7 @@ class LocalRenderer:
             lanes = valid
             if len(per_pixel) < len(self.materials):  # lanes on Gouraud/flat meshes need no light samples
                 lanes = self._hits_any(si, per_pixel, valid)
-            offsets = [[sampler.next_2d(valid) for _ in self.corners] for _ in self.area]
-            samples = self._light_samples(si, frame.n, offsets, lanes)
+            samples = self._light_samples(si, frame.n, self._draw_2d(sampler, valid), lanes)
         for mat in self.materials:
             hit = valid & (si.shape == mi.ShapePtr(mat.shape))
             if mat.is_mesh and fx.shading == "gouraud":
@@ -338,8 +334,6 @@ class LocalRenderer:
         ``aovs=False`` skips the mask/normal/depth channels (``None`` in the result): the film
         then holds RGB only, like Mitsuba's own integrators, which is what the benchmark times.
         """
-        from brdfkit.errors import UserError
-
         if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
             raise UserError(f"spp: expected an integer >= 1, got {spp!r}")
         t0 = time.perf_counter()
@@ -363,7 +357,7 @@ def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, 
     return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed)
 
 
-def _unoccluded(scene, spawn: Callable[[], object], lit, dr):
+def _unoccluded(scene, spawn, lit, dr):
     """``lit`` (a Dr.Jit Bool) with the lanes whose shadow ray ``spawn()`` hits something cleared.
 
     The ray is built and traced inside a symbolic conditional: Dr.Jit's LLVM backend then skips

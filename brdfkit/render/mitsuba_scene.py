@@ -14,14 +14,14 @@ Conversions, each done once here:
   camera sees x ∈ [-1, 1] in camera space and ``Camera.scale`` is half the
   view's width;
 - film: ``hdrfilm``, RGB float32, **box** filter; sampler: ``independent``;
-- materials: :func:`brdfkit.brdf.mitsuba_plugin.to_mitsuba`;
-- shapes: sphere → Mitsuba ``sphere``; every other kind → an ``mi.Mesh`` built
-  from :func:`brdfkit.scene.meshes.triangulate` (world-space vertices, faces and
-  vertex normals; Mitsuba's angle-weighted normals where the mesh has none);
-- lights under Mitsuba's names and units: ``point`` (intensity, W/sr),
-  ``directional`` (irradiance, W/m²), ``spot`` (intensity, cutoff_angle,
-  beam_width in degrees), ``area`` on a ``rectangle`` or ``sphere`` (radiance,
-  W/(m²·sr)), ambient → ``constant`` (radiance).
+- materials: the shape's own model with the effect switches applied
+  (:meth:`brdfkit.render.effects.Effects.material`), through
+  :func:`brdfkit.brdf.mitsuba_plugin.to_mitsuba`;
+- shapes: an analytic kind (the sphere) → Mitsuba ``sphere``; every other kind → an
+  ``mi.Mesh`` built from :func:`brdfkit.scene.meshes.triangulate` (world-space vertices,
+  faces and vertex normals);
+- lights: each light's own :meth:`~brdfkit.lights.Light.mitsuba` entry (Mitsuba's names and
+  units: :mod:`brdfkit.lights`).
 
 Shapes are named ``shape_<i>``, lights ``light_<i>`` (their index in the
 brdfkit scene), so the local renderer can find each one again.
@@ -33,19 +33,17 @@ from typing import Any
 
 import numpy as np
 
-from brdfkit.brdf import Lambert
 from brdfkit.brdf.mitsuba_plugin import to_mitsuba
 from brdfkit.errors import UserError
-from brdfkit.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, PointLight, Scene,
-                                 Shape, SpotLight)
+from brdfkit.scene.model import Camera, Scene, Shape
+from brdfkit.scene.shapes import SHAPES
+from brdfkit.transform import look_at
 
-from .effects import Effects, diffuse_part
+from .effects import Effects
 
 INTEGRATORS = ("path", "direct", "brdfkit_local")
 #: Default samples per pixel of a Mitsuba render built here.
 DEFAULT_SPP = 16
-#: A look-at ``up`` closer than this (|cos|) to the view axis is replaced: look_at would be singular.
-PARALLEL_UP_COS = 0.999
 
 
 def shape_id(i: int) -> str:
@@ -62,40 +60,13 @@ def _mi():
     return mitsuba()
 
 
-def _rgb(value) -> dict:
-    return {"type": "rgb", "value": [float(x) for x in value]}
-
-
-def _safe_up(origin, target, up) -> list[float]:
-    """``up`` unless it is (nearly) parallel to the view axis, then a perpendicular axis."""
-    axis = np.asarray(target, float) - np.asarray(origin, float)
-    axis /= np.linalg.norm(axis)
-    up = np.asarray(up, float)
-    if abs(np.dot(axis, up / np.linalg.norm(up))) < PARALLEL_UP_COS:
-        return up.tolist()
-    other = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    return np.cross(axis, other).tolist()
-
-
 def camera_to_world(camera: Camera):
     """The sensor's ``to_world`` (``mi.ScalarTransform4f``) for a brdfkit camera."""
-    mi = _mi()
-    T = mi.ScalarTransform4f
-    look = T().look_at(origin=list(map(float, camera.origin)), target=list(map(float, camera.target)),
-                       up=_safe_up(camera.origin, camera.target, camera.up))
+    look = look_at(camera.origin, camera.target, camera.up)
     if camera.kind == "perspective":
         return look
-    if camera.kind == "orthographic":
-        s = float(camera.scale)
-        return look @ T().scale([s, s, 1.0])
-    raise UserError(f"camera.kind: expected 'perspective' or 'orthographic', got {camera.kind!r}")
-
-
-def spot_to_world(position, target):
-    """A spot light's ``to_world``: +z along ``target − position`` (its roll is irrelevant)."""
-    mi = _mi()
-    pos, tgt = [float(x) for x in position], [float(x) for x in target]
-    return mi.ScalarTransform4f().look_at(origin=pos, target=tgt, up=_safe_up(pos, tgt, (0.0, 1.0, 0.0)))
+    s = float(camera.scale)
+    return look @ _mi().ScalarTransform4f().scale([s, s, 1.0])
 
 
 def sensor_dict(camera: Camera, *, spp: int) -> dict:
@@ -120,28 +91,6 @@ def sensor_dict(camera: Camera, *, spp: int) -> dict:
         sensor["fov"] = float(camera.fov_deg)
         sensor["fov_axis"] = "x"
     return sensor
-
-
-def _material(shape: Shape, effects: Effects) -> dict:
-    model = shape.material if effects.specular else diffuse_part(shape.material)
-    return to_mitsuba(model)
-
-
-def _is_identity(m) -> bool:
-    return np.allclose(np.asarray(m, dtype=float), np.eye(4))
-
-
-def _sphere_dict(params: dict, to_world) -> dict:
-    center = [float(x) for x in params.get("center", (0.0, 0.0, 0.0))]
-    radius = float(params.get("radius", 1.0))
-    d: dict[str, Any] = {"type": "sphere"}
-    if _is_identity(to_world):
-        d["center"], d["radius"] = center, radius
-    else:
-        mi = _mi()
-        T = mi.ScalarTransform4f
-        d["to_world"] = T(np.asarray(to_world, dtype=float).tolist()) @ T().translate(center) @ T().scale(radius)
-    return d
 
 
 def mesh_arrays(shape: Shape) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -180,42 +129,13 @@ def mitsuba_mesh(name: str, verts: np.ndarray, faces: np.ndarray, normals: np.nd
 
 
 def _shape_entry(i: int, shape: Shape, effects: Effects):
-    mi = _mi()
-    bsdf = _material(shape, effects)
-    if shape.kind == "sphere":
-        return {**_sphere_dict(shape.params, shape.to_world), "bsdf": bsdf}
+    bsdf = to_mitsuba(effects.material(shape.material))
+    if SHAPES[shape.kind].analytic:  # the sphere: Mitsuba intersects it exactly
+        p = shape.params
+        return {"type": "sphere", "center": [float(x) for x in p["center"]], "radius": float(p["radius"]),
+                "bsdf": bsdf}
     verts, faces, normals = mesh_arrays(shape)
-    return mitsuba_mesh(shape_id(i), verts, faces, normals, bsdf=mi.load_dict(bsdf))
-
-
-def _light_entry(light, effects: Effects) -> dict | None:
-    """The Mitsuba entry of one light, or None when ``effects`` leaves it out."""
-    mi = _mi()
-    T = mi.ScalarTransform4f
-    if isinstance(light, PointLight):
-        return {"type": "point", "position": [float(x) for x in light.position], "intensity": _rgb(light.intensity)}
-    if isinstance(light, DirectionalLight):
-        return {"type": "directional", "direction": [float(x) for x in light.direction],
-                "irradiance": _rgb(light.irradiance)}
-    if isinstance(light, SpotLight):
-        return {"type": "spot", "to_world": spot_to_world(light.position, light.target),
-                "intensity": _rgb(light.intensity), "cutoff_angle": float(light.cutoff_angle_deg),
-                "beam_width": float(light.beam_width_deg)}
-    if isinstance(light, AreaLight):
-        if not effects.area_lights:
-            return None
-        # The emitter's own surface reflects nothing, locally and in Mitsuba.
-        black = to_mitsuba(Lambert(0.0))
-        emitter = {"type": "area", "radiance": _rgb(light.radiance)}
-        if light.shape == "rectangle":
-            return {"type": "rectangle", "to_world": T(np.asarray(light.to_world, dtype=float).tolist()),
-                    "emitter": emitter, "bsdf": black}
-        if light.shape == "sphere":
-            return {**_sphere_dict(light.params, light.to_world), "emitter": emitter, "bsdf": black}
-        raise UserError(f"area light shape: expected 'rectangle' or 'sphere', got {light.shape!r}")
-    if isinstance(light, AmbientLight):
-        return {"type": "constant", "radiance": _rgb(light.radiance)} if effects.ambient else None
-    raise TypeError(f"not a brdfkit light: {light!r}")
+    return mitsuba_mesh(shape_id(i), verts, faces, normals, bsdf=_mi().load_dict(bsdf))
 
 
 def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "path",
@@ -241,7 +161,7 @@ def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "
     for i, shape in enumerate(scene.shapes):
         d[shape_id(i)] = _shape_entry(i, shape, effects)
     for i, light in enumerate(scene.lights):
-        entry = _light_entry(light, effects)
+        entry = light.mitsuba(effects)
         if entry is not None:
             d[light_id(i)] = entry
     return d

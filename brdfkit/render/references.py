@@ -55,6 +55,7 @@ from typing import Callable, Iterator
 import numpy as np
 
 from brdfkit.errors import UserError
+from brdfkit.io import file_sha256
 
 #: Bumped when the file layout, the estimator or the pass seeding changes (old references then re-render).
 FORMAT_VERSION = 1
@@ -468,14 +469,6 @@ def _locked(path: Path, exclusive: bool) -> Iterator[None]:
         os.close(fd)  # closing releases the lock
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
-
-
 def read_sidecar(path: Path) -> dict:
     """Parse a sidecar; :class:`UserError` naming the file if it is missing or not JSON."""
     try:
@@ -504,7 +497,7 @@ def load_reference(sidecar: Path) -> Reference:
         path = sidecar.parent / name
         if not path.is_file():
             raise UserError(f"{sidecar}: files.{part}: {path.name!r} is missing")
-        if _sha256(path) != entry.get("sha256"):
+        if file_sha256(path, cached=False) != entry.get("sha256"):
             raise UserError(f"{sidecar}: files.{part}: {path.name} does not match the recorded sha256 "
                             "(a half-replaced or edited reference)")
         arrays.append(read_exr(path)[..., :3])
@@ -546,9 +539,9 @@ def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
     write_exr(paths.variance, ref.variance, half=VARIANCE_HALF)
     meta = dict(ref.meta)
     meta["files"] = {
-        "image": {"name": paths.image.name, "sha256": _sha256(paths.image),
+        "image": {"name": paths.image.name, "sha256": file_sha256(paths.image, cached=False),
                   "dtype": "float16" if IMAGE_HALF else "float32", "content": "radiance, linear Rec.709 RGB"},
-        "variance": {"name": paths.variance.name, "sha256": _sha256(paths.variance),
+        "variance": {"name": paths.variance.name, "sha256": file_sha256(paths.variance, cached=False),
                      "dtype": "float16" if VARIANCE_HALF else "float32", "content": "variance of the pixel mean"},
     }
     write_text(paths.sidecar, json.dumps(meta, indent=1, sort_keys=True) + "\n")

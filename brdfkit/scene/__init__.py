@@ -22,6 +22,7 @@ from .library import builtin_description, builtin_names, builtin_path, builtin_t
 from .load import load, loads
 from .meshes import Mesh, triangulate
 from .model import AmbientLight, AreaLight, Camera, DirectionalLight, PointLight, Scene, Shape, SpotLight
+from .shapes import SHAPES, ShapeType, register_shape
 
 
 def load_scene(path_or_builtin_name: str | os.PathLike) -> Scene:
@@ -44,4 +45,4 @@ def load_scene(path_or_builtin_name: str | os.PathLike) -> Scene:
 
 __all__ = ["load_scene", "load", "loads", "builtin_names", "builtin_description", "builtin_path",
            "builtin_text", "scene_hash", "scene_to_dict", "dumps", "triangulate", "Mesh", "Scene", "Camera",
-           "Shape", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "AmbientLight"]
+           "Shape", "SHAPES", "ShapeType", "register_shape", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "AmbientLight"]

@@ -12,22 +12,19 @@ transform steps, named or inline materials) do not change the hash.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
-from functools import lru_cache
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .model import AmbientLight, AreaLight, DirectionalLight, PointLight, Scene, SpotLight
+from brdfkit.io import file_sha256
+
+from .model import Scene
 
 #: Bumped when the meaning of a hashed field changes, so old references are not reused by mistake.
-HASH_VERSION = 1
-
-_LIGHT_TYPE = {PointLight: "point", DirectionalLight: "directional", SpotLight: "spot", AreaLight: "area",
-               AmbientLight: "ambient"}
+#: 2: lights as their file tables (the light registry), shapes with every key filled in.
+HASH_VERSION = 2
 
 
 def _plain(x: Any) -> Any:
@@ -47,14 +44,10 @@ def _plain(x: Any) -> Any:
 
 def scene_to_dict(scene: Scene) -> dict[str, Any]:
     """Everything in ``scene`` as plain JSON-ready data (names and description included)."""
-    cam = dataclasses.asdict(scene.camera)
+    cam = {k.name: getattr(scene.camera, k.attribute) for k in scene.camera.KEYS}
     shapes = [{"kind": s.kind, "name": s.name, "material": s.material.to_spec(), "params": s.params,
                "to_world": s.to_world} for s in scene.shapes]
-    lights = []
-    for light in scene.lights:
-        d = {"type": _LIGHT_TYPE[type(light)]}
-        d.update({f.name: getattr(light, f.name) for f in dataclasses.fields(light)})
-        lights.append(d)
+    lights = [light.table() for light in scene.lights]
     return _plain({"name": scene.name, "description": scene.description, "camera": cam,
                    "shapes": shapes, "lights": lights})
 
@@ -66,22 +59,7 @@ def scene_hash(scene: Scene) -> str:
     for s in d["shapes"]:
         del s["name"]
         if "filename" in s["params"]:
-            s["params"]["filename"] = {"sha256": _file_sha256(s["params"].pop("filename"))}
+            s["params"]["filename"] = {"sha256": file_sha256(s["params"].pop("filename"))}
     blob = json.dumps({"brdfkit_scene_hash": HASH_VERSION, "scene": d}, sort_keys=True,
                       separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(blob.encode()).hexdigest()
-
-
-def _file_sha256(path: str) -> str:
-    p = Path(path)
-    st = p.stat()
-    return _sha256_cached(str(p.resolve()), st.st_mtime_ns, st.st_size)
-
-
-@lru_cache(maxsize=64)
-def _sha256_cached(path: str, _mtime: int, _size: int) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()

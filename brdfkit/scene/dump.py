@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from .canonical import _plain
-from .model import AmbientLight, AreaLight, DirectionalLight, PointLight, Scene, SpotLight
+from .model import Camera, Scene
+from .shapes import SHAPES
 
 
 def toml_value(x: Any) -> str:
@@ -50,72 +51,35 @@ def dumps(scene: Scene, *, base_dir: str | os.PathLike | None = None) -> str:
     out: list[str] = []
 
     def put(key: str, value: Any) -> None:
+        if isinstance(value, np.ndarray) and value.shape == (4, 4):
+            if np.array_equal(value, np.eye(4)):
+                return
+            value = {"matrix": value}
         out.append(f"{key} = {toml_value(_plain(value))}")
 
     put("name", scene.name)
     if scene.description:
         put("description", scene.description)
-    c = scene.camera
     out += ["", "[camera]"]
-    put("type", c.kind)
-    put("origin", c.origin)
-    put("target", c.target)
-    put("up", c.up)
-    if c.kind == "perspective":
-        put("fov", c.fov_deg)
-    else:
-        put("scale", c.scale)
-    put("width", c.width)
-    put("height", c.height)
+    for key in Camera.KEYS:
+        value = getattr(scene.camera, key.attribute)
+        if value is not None:
+            put(key.name, value)
     for s in scene.shapes:
         out += ["", "[[shapes]]"]
         put("type", s.kind)
         put("name", s.name)
-        for k, v in s.params.items():
-            if k == "filename":
-                v = _path(v, base_dir)
-            put(k, v)
-        _put_transform(put, s.to_world)
+        for key in SHAPES[s.kind].keys:
+            value = s.params[key.name]
+            put(key.name, _path(value, base_dir) if key.form == "path" else value)
+        if SHAPES[s.kind].transformable:
+            put("to_world", s.to_world)
         put("material", s.material.to_spec())
     for light in scene.lights:
         out += ["", "[[lights]]"]
-        if isinstance(light, PointLight):
-            put("type", "point")
-            put("position", light.position)
-            put("intensity", light.intensity)
-            put("attenuation", light.attenuation)
-        elif isinstance(light, DirectionalLight):
-            put("type", "directional")
-            put("direction", light.direction)
-            put("irradiance", light.irradiance)
-        elif isinstance(light, SpotLight):
-            put("type", "spot")
-            put("position", light.position)
-            put("target", light.target)
-            put("intensity", light.intensity)
-            put("cutoff_angle", light.cutoff_angle_deg)
-            put("beam_width", light.beam_width_deg)
-            put("attenuation", light.attenuation)
-        elif isinstance(light, AreaLight):
-            put("type", "area")
-            put("shape", light.shape)
-            put("radiance", light.radiance)
-            for k, v in light.params.items():
-                put(k, v)
-            if light.shape == "rectangle":
-                _put_transform(put, light.to_world)
-        elif isinstance(light, AmbientLight):
-            put("type", "ambient")
-            put("radiance", light.radiance)
-        else:
-            raise TypeError(f"unknown light {light!r}")
+        for key, value in light.table().items():
+            put(key, value)
     return "\n".join(out) + "\n"
-
-
-def _put_transform(put, m) -> None:
-    m = np.asarray(m, dtype=np.float64)
-    if not np.array_equal(m, np.eye(4)):
-        put("to_world", {"matrix": m})
 
 
 def _path(p: str, base_dir) -> str:

@@ -1,7 +1,7 @@
 """Triangle meshes in world space: OBJ/PLY readers, generated shapes and vertex normals.
 
 :func:`triangulate` turns a :class:`~brdfkit.scene.model.Shape` (or the
-geometry of an :class:`~brdfkit.scene.model.AreaLight`) into a :class:`Mesh`
+geometry of an :class:`~brdfkit.lights.AreaLight`) into a :class:`Mesh`
 whose vertices, normals and face normals are already in world space (after
 ``to_world``).  Both renderers read shapes through it, so the local render
 and the Mitsuba reference see the same triangles.
@@ -74,39 +74,22 @@ class Mesh:
 # --- public entry point --------------------------------------------------------------------------
 
 def triangulate(shape, *, vertex_normals: bool = True) -> Mesh:
-    """The world-space mesh of ``shape``.
+    """The world-space mesh of ``shape``: a :class:`~brdfkit.scene.model.Shape`, or an
+    :class:`~brdfkit.lights.AreaLight` (its rectangle or sphere).
 
-    ``shape`` is a :class:`~brdfkit.scene.model.Shape` (``kind`` in ``sphere``, ``rectangle``,
-    ``cube``, ``mesh``, ``icosphere``, ``torus``) or an :class:`~brdfkit.scene.model.AreaLight`
-    (``shape`` in ``rectangle``, ``sphere``).  Spheres are analytic for the renderers; asked for
-    a mesh, they give an icosphere of :data:`SPHERE_SUBDIVISIONS` with exact normals.
-    Mesh files are read from ``shape.params["filename"]`` (an absolute path once loaded).
+    The local triangles come from the kind's entry in :data:`brdfkit.scene.shapes.SHAPES`;
+    ``to_world`` places them.  Spheres are analytic for the renderers; asked for a mesh, they
+    give an icosphere of :data:`SPHERE_SUBDIVISIONS` with exact normals.
     """
-    kind = getattr(shape, "kind", None) or getattr(shape, "shape", None)
-    params = dict(getattr(shape, "params", {}) or {})
-    to_world = np.asarray(getattr(shape, "to_world", np.eye(4)), dtype=np.float64)
-    if kind == "sphere":
-        v, f, n = icosphere(SPHERE_SUBDIVISIONS)
-        c = np.asarray(params.get("center", (0.0, 0.0, 0.0)), dtype=np.float64)
-        r = float(params.get("radius", 1.0))
-        local = np.eye(4)
-        local[:3, :3] *= r
-        local[:3, 3] = c
-        to_world = to_world @ local
-    elif kind == "rectangle":
-        v, f, n = rectangle()
-    elif kind == "cube":
-        v, f, n = cube()
-    elif kind == "icosphere":
-        v, f, n = icosphere(int(params.get("subdivisions", 2)))
-    elif kind == "torus":
-        seg = params.get("segments", (48, 24))
-        v, f, n = torus(float(params.get("major_radius", 1.0)), float(params.get("minor_radius", 0.25)),
-                        int(seg[0]), int(seg[1]))
-    elif kind == "mesh":
-        v, f, n = read_mesh(params["filename"])
-    else:
-        raise ValueError(f"triangulate: unknown shape kind {kind!r}")
+    from .shapes import SHAPES, check_params
+
+    if hasattr(shape, "material"):
+        kind, params = shape.kind, shape.params
+    else:  # an area light's geometry
+        kind = shape.shape
+        params = check_params(kind, {"center": shape.center, "radius": shape.radius} if kind == "sphere" else {})
+    to_world = np.eye(4) if shape.to_world is None else np.asarray(shape.to_world, dtype=np.float64)
+    v, f, n = SHAPES[kind].local_mesh(params)
     return build_mesh(v, f, n, to_world, vertex_normals=vertex_normals)
 
 

@@ -1,52 +1,111 @@
 """The validated scene objects both renderers read.
 
-A scene file (TOML, :mod:`brdfkit.scene.load`) becomes a :class:`Scene`.
-Names and units follow Mitsuba: point/spot ``intensity`` in W/sr,
-directional ``irradiance`` in W/m², area and ambient ``radiance`` in
-W/(m²·sr); angles at the user's edge are degrees (``_deg`` inside Python
-names, Mitsuba's key names in files).  Colours are linear RGB triples.
-Positions are world-space points; ``to_world`` is a 4×4 matrix.
+A scene file (TOML, :mod:`brdfkit.scene.load`) becomes a :class:`Scene`; so does a scene built in
+Python, through the same checks (each object validates itself on construction, with the key
+names of the file format).  Names and units follow Mitsuba: point/spot ``intensity`` in W/sr,
+directional ``irradiance`` in W/m², area and ambient ``radiance`` in W/(m²·sr); angles at the
+user's edge are degrees (``_deg`` inside Python names, Mitsuba's key names in files).  Colours
+are linear RGB triples.  Positions are world-space points; ``to_world`` is a 4×4 matrix.
+
+Light types live in :mod:`brdfkit.lights` (one file each), shape types in
+:mod:`brdfkit.scene.shapes` (one registry entry each).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 
 from brdfkit.brdf import BRDF
+from brdfkit.lights import AmbientLight, AreaLight, DirectionalLight, Light, PointLight, SpotLight
+from brdfkit.params import Key, check_choice, check_int, check_scalar, check_string, check_vec3, show
+from brdfkit.transform import check_transform, is_identity
+
+from .shapes import SHAPES, check_params
 
 Vec3 = tuple[float, float, float]
 RGB = tuple[float, float, float]
+
+CAMERA_TYPES = ("perspective", "orthographic")
+#: Largest image side: keeps a typo (e.g. 25600) from allocating gigabytes.
+MAX_RESOLUTION = 16384
+#: A camera target closer than this to its origin gives no view direction.
+MIN_VIEW_LENGTH = 1e-9
+#: Camera ``up`` within this sine of the view direction gives no usable image orientation.
+MIN_UP_SINE = 1e-6
+#: The field of view a perspective camera gets when the file gives none (degrees, along x).
+DEFAULT_FOV_DEG = 40.0
+#: Half the view's width an orthographic camera gets when the file gives none (world units).
+DEFAULT_ORTHO_SCALE = 1.0
+
+
+def _fov(name, value):
+    return check_scalar(name, value, 0.0, 180.0, lo_open=True, hi_open=True)
+
+
+def _positive(name, value):
+    return check_scalar(name, value, 0.0, lo_open=True)
+
+
+def _side(name, value):
+    return check_int(name, value, 1, MAX_RESOLUTION)
 
 
 @dataclass
 class Camera:
     """Perspective (``fov_deg`` along the image's x axis, as Mitsuba's default) or orthographic
-    (``scale``: half the width of the view in world units) camera at ``origin`` looking at ``target``."""
+    (``scale``: half the width of the view in world units) camera at ``origin`` looking at ``target``.
+
+    Checked on construction (fields set later are not re-checked).
+    """
 
     kind: str = "perspective"  # "perspective" | "orthographic"
     origin: Vec3 = (0.0, 0.0, 4.0)
     target: Vec3 = (0.0, 0.0, 0.0)
     up: Vec3 = (0.0, 1.0, 0.0)
-    fov_deg: float = 40.0
-    scale: float = 1.0
+    fov_deg: float | None = None
+    scale: float | None = None
     width: int = 256
     height: int = 256
+
+    KEYS = (Key("type", lambda n, v: check_choice(n, v, CAMERA_TYPES), "perspective", attr="kind"),
+            Key("origin", check_vec3, (0.0, 0.0, 4.0)), Key("target", check_vec3, (0.0, 0.0, 0.0)),
+            Key("up", check_vec3, (0.0, 1.0, 0.0)),
+            Key("fov", _fov, None, attr="fov_deg", doc="degrees along x; perspective only"),
+            Key("scale", _positive, None, doc="half the view's width; orthographic only"),
+            Key("width", _side, 256), Key("height", _side, 256))
+
+    def __post_init__(self):
+        for key in self.KEYS:
+            value = getattr(self, key.attribute)
+            if value is not None:
+                setattr(self, key.attribute, key.check(key.name, value))
+        if self.kind == "perspective":
+            if self.scale is not None:
+                raise ValueError("scale: only for type = 'orthographic'; a perspective camera uses fov")
+            self.fov_deg = DEFAULT_FOV_DEG if self.fov_deg is None else self.fov_deg
+        else:
+            if self.fov_deg is not None:
+                raise ValueError("fov: only for type = 'perspective'; an orthographic camera uses scale")
+            self.scale = DEFAULT_ORTHO_SCALE if self.scale is None else self.scale
+        view = np.subtract(self.target, self.origin)
+        if np.linalg.norm(view) < MIN_VIEW_LENGTH:
+            raise ValueError(f"target: must differ from origin, both are {list(self.origin)}")
+        view = view / np.linalg.norm(view)
+        up = np.asarray(self.up, dtype=np.float64)
+        if np.linalg.norm(up) < MIN_VIEW_LENGTH or np.linalg.norm(np.cross(view, up)) < MIN_UP_SINE * np.linalg.norm(up):
+            raise ValueError(f"up: must be non-zero and not parallel to the view direction "
+                             f"{[round(float(a), 6) for a in view]}, got {list(self.up)}")
 
 
 @dataclass
 class Shape:
     """One shape with one material.
 
-    ``kind`` and its ``params``:
-      - ``sphere``: ``center`` (Vec3), ``radius`` — shaded analytically;
-      - ``rectangle``: the square [-1, 1]² in z = 0, normal +z, placed by ``to_world``;
-      - ``cube``: the cube [-1, 1]³, placed by ``to_world``;
-      - ``mesh``: ``filename`` (OBJ or PLY, resolved relative to the scene file);
-      - ``icosphere``: ``subdivisions`` (int ≥ 0), unit radius;
-      - ``torus``: ``major_radius``, ``minor_radius``, ``segments`` (major, minor ints).
+    ``kind`` names a shape type of :data:`brdfkit.scene.shapes.SHAPES` (``sphere``,
+    ``rectangle``, ``cube``, ``mesh``, ``icosphere``, ``torus``) and ``params`` holds its keys
+    (checked, defaults filled in); ``to_world`` places every kind but the sphere.
     """
 
     kind: str
@@ -55,55 +114,24 @@ class Shape:
     to_world: np.ndarray = field(default_factory=lambda: np.eye(4))
     name: str = ""
 
-
-@dataclass
-class PointLight:
-    position: Vec3
-    intensity: RGB  # W/sr
-    #: classic attenuation 1/(a + b·d + c·d²), used only when rendering in "classic" mode
-    attenuation: tuple[float, float, float] = (0.0, 0.0, 1.0)
-
-
-@dataclass
-class DirectionalLight:
-    direction: Vec3  # the direction light travels (Mitsuba's convention), unit
-    irradiance: RGB  # W/m² on a surface facing the light
-
-
-@dataclass
-class SpotLight:
-    """Mitsuba's ``spot``: full intensity inside ``beam_width``, smooth falloff to 0 at ``cutoff_angle``."""
-
-    position: Vec3
-    target: Vec3
-    intensity: RGB  # W/sr on the axis
-    cutoff_angle_deg: float = 20.0
-    beam_width_deg: float = 15.0
-    attenuation: tuple[float, float, float] = (0.0, 0.0, 1.0)
-
-
-@dataclass
-class AreaLight:
-    """A one-sided emitter of constant ``radiance`` on a ``rectangle`` or ``sphere`` shape."""
-
-    shape: str  # "rectangle" | "sphere"
-    radiance: RGB  # W/(m²·sr)
-    params: dict = field(default_factory=dict)  # sphere: center, radius
-    to_world: np.ndarray = field(default_factory=lambda: np.eye(4))
-
-
-@dataclass
-class AmbientLight:
-    """Constant radiance from every direction: Mitsuba's ``constant`` emitter, the classic ``ka·Ia`` locally."""
-
-    radiance: RGB  # W/(m²·sr)
-
-
-Light = Union[PointLight, DirectionalLight, SpotLight, AreaLight, AmbientLight]
+    def __post_init__(self):
+        self.kind = check_choice("type", self.kind, tuple(SHAPES))
+        if not isinstance(self.material, BRDF):
+            raise ValueError(f"material: expected a brdfkit BRDF, got {show(self.material)}")
+        if not isinstance(self.params, dict):
+            raise ValueError(f"params: expected a table of the {self.kind}'s keys, got {show(self.params)}")
+        self.params = check_params(self.kind, self.params)
+        self.to_world = check_transform("to_world", np.eye(4) if self.to_world is None else self.to_world)
+        if not SHAPES[self.kind].transformable and not is_identity(self.to_world):
+            raise ValueError(f"to_world: not for a {self.kind}; place it with its own keys "
+                             f"({', '.join(k.name for k in SHAPES[self.kind].keys)})")
+        self.name = check_string("name", self.name)
 
 
 @dataclass
 class Scene:
+    """A camera, shapes with their materials, and lights (:mod:`brdfkit.lights`)."""
+
     name: str
     camera: Camera
     shapes: list[Shape]
@@ -111,3 +139,23 @@ class Scene:
     description: str = ""
     #: where the scene came from (a file path or "builtin:NAME"), for error messages
     source: str = ""
+
+    def __post_init__(self):
+        check_string("name", self.name)
+        check_string("description", self.description)
+        if not isinstance(self.camera, Camera):
+            raise ValueError(f"camera: expected a Camera, got {show(self.camera)}")
+        for i, s in enumerate(self.shapes):
+            if not isinstance(s, Shape):
+                raise ValueError(f"shapes[{i}]: expected a Shape, got {show(s)}")
+        for i, light in enumerate(self.lights):
+            if not isinstance(light, Light):
+                raise ValueError(f"lights[{i}]: expected a light of brdfkit.lights, got {show(light)}")
+        ambient = [i for i, x in enumerate(self.lights) if x.role == "ambient"]
+        if len(ambient) > 1:
+            raise ValueError(f"lights[{ambient[1]}]: a scene has at most one ambient light (Mitsuba allows one "
+                             f"environment emitter); the first is lights[{ambient[0]}]")
+
+
+__all__ = ["Camera", "Shape", "Scene", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "AmbientLight",
+           "Light", "CAMERA_TYPES", "MAX_RESOLUTION"]

@@ -1,0 +1,122 @@
+"""What every light type is: its keys, its checks, its Mitsuba form and its local kernel.
+
+A light type is one class (one file in :mod:`brdfkit.lights`) registered with
+:func:`register_light`.  Everything about it lives there:
+
+- ``kind`` — the scene file's ``type``; ``KEYS`` — its file keys, each with its check
+  (:mod:`brdfkit.params`), default and the Python attribute it fills.  The scene loader, the
+  TOML writer, the content hash and the Python constructor all read ``KEYS``, so a light built
+  in Python is checked exactly as one read from a file;
+- ``role`` — how the local renderer lights with it: ``"delta"`` (analytic incident light and a
+  shadow ray: point, spot, directional), ``"area"`` (samples of Mitsuba's own emitter) or
+  ``"ambient"`` (a constant environment);
+- :meth:`Light.mitsuba` — its ``mi.load_dict`` entry (an emitter, or an emitting shape);
+- :meth:`Light.local` — a :class:`LocalLight`, the Dr.Jit kernel the local renderer calls.
+
+Adding a light type: a new file here with one class, its import in ``lights/__init__.py``, and
+its row in ``docs/scene-format.md`` (``tests/test_extension.py`` registers one from a test).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from brdfkit.params import REQUIRED, Key, check_rgb
+
+#: Largest intensity, irradiance or radiance accepted (W/sr, W/m², W/(m²·sr)).  Radiance reaches
+#: the film in float32 and its variance as its square: 1e15 keeps both finite (and the variance
+#: of a pixel mean below float32's 3.4e38) for any light at least 1e-4 world units away.
+MAX_EMISSION = 1e15
+
+
+def check_emission(name: str, value) -> tuple[float, float, float]:
+    """An emitted quantity: 3 non-negative numbers (one for grey), at most :data:`MAX_EMISSION`."""
+    return check_rgb(name, value, 0.0, MAX_EMISSION)
+
+
+@dataclass(frozen=True)
+class LocalSample:
+    """One light sample at a shading point: unit world direction ``l`` toward the light, what
+    multiplies f·cosθ (``E``, RGB), and the point a shadow ray must reach (None: a ray to infinity)."""
+
+    l: Any
+    E: Any
+    target: Any = None
+
+
+class LocalLight:
+    """A light as the local renderer's kernels see it (Dr.Jit; one per light and render).
+
+    ``samples_2d`` is how many 2-D uniform numbers the light wants per pixel sample (stratified
+    area-light samples); :meth:`samples` returns its ``count`` :class:`LocalSample` s at
+    interactions ``it`` (``it.p``, ``it.n`` set), given those numbers.  ``ambient`` is the
+    constant radiance of an ambient light (RGB tuple, with ``count = 0``), else None.
+    """
+
+    samples_2d: int = 0
+    count: int = 1
+    ambient: tuple[float, float, float] | None = None
+
+    def samples(self, it, u2d: list, active) -> list[LocalSample]:
+        return []
+
+
+class Light:
+    """Base of every light type (each one a frozen dataclass whose fields are its ``KEYS``)."""
+
+    kind: ClassVar[str] = ""
+    role: ClassVar[str] = "delta"
+    KEYS: ClassVar[tuple[Key, ...]] = ()
+
+    def __post_init__(self):
+        # One validation path: the file loader and the Python constructor both come through here.
+        for key in self.KEYS:
+            value = getattr(self, key.attribute)
+            if value is None and key.default is None:
+                continue  # derived below
+            object.__setattr__(self, key.attribute, key.check(key.name, value))
+        self.derive()
+
+    def derive(self) -> None:
+        """Fill derived defaults and check keys against each other (``ValueError`` naming the key)."""
+
+    # --- the forms a light takes -------------------------------------------------------------
+    def table(self) -> dict[str, Any]:
+        """The light as its scene-file table (file key → plain value); None values are left out."""
+        out = {"type": self.kind}
+        for key in self.KEYS:
+            value = getattr(self, key.attribute)
+            if value is not None:
+                out[key.name] = value
+        return out
+
+    def mitsuba(self, effects) -> dict | None:
+        """The ``mi.load_dict`` entry of this light, or None where ``effects`` leave it out."""
+        raise NotImplementedError
+
+    def local(self, ctx) -> LocalLight | None:
+        """The local renderer's kernel for this light (``ctx``: :class:`brdfkit.render.local.LightContext`),
+        or None where ``ctx.effects`` leave it out."""
+        raise NotImplementedError
+
+    def with_(self, **changes) -> "Light":
+        return dataclasses.replace(self, **changes)
+
+
+#: ``type`` name → light class: the one registry every stage reads.
+LIGHTS: dict[str, type[Light]] = {}
+
+
+def register_light(cls: type[Light]) -> type[Light]:
+    """Class decorator: make ``cls`` known under ``cls.kind`` (scene files, dumps, both renderers)."""
+    if not cls.kind:
+        raise ValueError(f"{cls.__name__}: a light type needs a kind")
+    LIGHTS[cls.kind] = cls
+    return cls
+
+
+def unregister_light(kind: str) -> None:
+    """Forget a light type (tests that register a temporary one)."""
+    LIGHTS.pop(kind, None)

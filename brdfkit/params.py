@@ -1,0 +1,182 @@
+"""One validation path for every parameter a user gives: scene files, CLI options, Python constructors.
+
+Each check takes the parameter's *name* (a key path such as ``lights[1].intensity`` or an
+option such as ``--spp``) and the value, and returns the value in canonical form or raises
+``ValueError("<name>: expected <what is allowed>, got <value>")``.  Nothing is coerced:
+a string is not a number (``"0.5"``), a boolean is not a number (``true``), a nested list
+is not a colour.  The scene loader prefixes the file name; the CLI turns the error into one
+line and exit status 2; the models raise it as it is.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from numbers import Real
+from typing import Any, Callable
+
+import numpy as np
+
+#: Marks a key with no default: the file (or the constructor call) must give it.
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One key of a scene-file table (a light's, a shape's): its name, its check, its default.
+
+    ``check(name, value) -> value`` validates and canonicalises (raising ``ValueError`` that
+    starts with ``name``); ``default`` is a value, :data:`REQUIRED`, or ``None`` for "derived
+    from the other keys"; ``form`` tells the scene loader to convert the file's value first
+    (``"transform"``: a ``to_world`` table or array → a matrix; ``"path"``: a file name
+    relative to the scene file → an absolute path).  ``attr`` is the Python attribute (default:
+    the key's name).
+    """
+
+    name: str
+    check: Callable[[str, Any], Any]
+    default: Any = REQUIRED
+    form: str = ""
+    attr: str = ""
+    doc: str = ""
+
+    @property
+    def attribute(self) -> str:
+        return self.attr or self.name
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+
+def show(x: Any) -> str:
+    """A value as the user wrote it (TOML-ish): lists and numbers plainly, strings quoted."""
+    if isinstance(x, (bool, np.bool_)):
+        return "true" if x else "false"
+    if isinstance(x, str):
+        return repr(x) if len(x) <= 80 else repr(x[:77] + "...")
+    if isinstance(x, dict):
+        inner = ", ".join(f"{k} = {show(v)}" for k, v in list(x.items())[:8])
+        return "a table {" + inner + (", ..." if len(x) > 8 else "") + "}"
+    if isinstance(x, (list, tuple)):
+        inner = ", ".join(show(a) for a in list(x)[:8])
+        return "[" + inner + (", ..." if len(x) > 8 else "") + "]"
+    if isinstance(x, np.ndarray):
+        return show(x.tolist())
+    if x is None:
+        return "nothing"
+    if isinstance(x, float):
+        return repr(x)
+    if isinstance(x, (int, np.integer, np.floating)):
+        return repr(x.item() if hasattr(x, "item") else x)
+    # dates, times and anything else: the type, not a Python repr the user never wrote
+    return f"a {type(x).__name__} ({x})"
+
+
+def is_number(x: Any) -> bool:
+    """A real number that is not a boolean (numpy scalars included)."""
+    return isinstance(x, Real) and not isinstance(x, (bool, np.bool_))
+
+
+def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
+    if (lo, hi) == (-math.inf, math.inf):
+        return "a finite number"
+    if hi == math.inf:
+        return f"a number {'>' if lo_open else '≥'} {lo:g}"
+    if lo == -math.inf:
+        return f"a number {'<' if hi_open else '≤'} {hi:g}"
+    return f"a number in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+
+
+def _in(x: float, lo: float, hi: float, lo_open: bool, hi_open: bool) -> bool:
+    return math.isfinite(x) and (x > lo if lo_open else x >= lo) and (x < hi if hi_open else x <= hi)
+
+
+def check_scalar(name: str, value, lo: float = -math.inf, hi: float = math.inf, *,
+                 lo_open: bool = False, hi_open: bool = False) -> float:
+    """A finite real number in the interval given (closed unless ``lo_open``/``hi_open``)."""
+    if isinstance(value, np.ndarray) and value.shape == () and is_number(value.item()):
+        value = value.item()
+    if not (is_number(value) and _in(float(value), lo, hi, lo_open, hi_open)):
+        raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {show(value)}")
+    return float(value)
+
+
+def check_int(name: str, value, lo: int, hi: int | None = None, *, extra: tuple[int, ...] = ()) -> int:
+    """An integer (not a bool, not a float such as 2.0) in [lo, hi], or one of ``extra``."""
+    ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+    if ok and (int(value) in extra or (int(value) >= lo and (hi is None or int(value) <= hi))):
+        return int(value)
+    allowed = f"an integer ≥ {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
+    allowed += "".join(f" or {e}" for e in extra)
+    raise ValueError(f"{name}: expected {allowed}, got {show(value)}")
+
+
+def parse_int(name: str, text: str, lo: int, hi: int | None = None, *, extra: tuple[int, ...] = ()) -> int:
+    """A command-line integer: the text of a decimal integer, then :func:`check_int`."""
+    try:
+        value = int(str(text).strip())
+    except ValueError:
+        allowed = f"an integer ≥ {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
+        raise ValueError(f"{name}: expected {allowed}, got {str(text)!r}") from None
+    return check_int(name, value, lo, hi, extra=extra)
+
+
+def parse_float(name: str, text: str, lo: float = -math.inf, hi: float = math.inf, *,
+                lo_open: bool = False, hi_open: bool = False) -> float:
+    """A command-line number: the text of a finite decimal number, then :func:`check_scalar`."""
+    try:
+        value = float(str(text).strip())
+    except ValueError:
+        raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {str(text)!r}") from None
+    return check_scalar(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
+
+
+def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf) -> tuple[float, float, float]:
+    """A colour: one number (grey) or three, each finite and in [lo, hi]; a list, tuple or 1-D array."""
+    allowed = (f"one number or 3 numbers in [{lo:g}, {hi:g}]" if hi < math.inf
+               else f"one number or 3 numbers ≥ {lo:g}")
+    vals = None
+    if is_number(value):
+        vals = [value]
+    elif isinstance(value, np.ndarray) and value.ndim <= 1 and value.dtype.kind in "iuf":
+        vals = value.reshape(-1).tolist()
+    elif isinstance(value, (list, tuple)) and all(is_number(a) for a in value):
+        vals = list(value)
+    if vals is None or len(vals) not in (1, 3) or not all(_in(float(a), lo, hi, False, False) for a in vals):
+        raise ValueError(f"{name}: expected {allowed}, got {show(value)}")
+    vals = [float(a) for a in vals]
+    return tuple(vals * 3) if len(vals) == 1 else tuple(vals)
+
+
+def check_vec3(name: str, value) -> tuple[float, float, float]:
+    """Three finite numbers (a point or a vector)."""
+    vals = value.tolist() if isinstance(value, np.ndarray) and value.ndim == 1 else value
+    if not (isinstance(vals, (list, tuple)) and len(vals) == 3
+            and all(is_number(a) and math.isfinite(float(a)) for a in vals)):
+        raise ValueError(f"{name}: expected 3 finite numbers, got {show(value)}")
+    return tuple(float(a) for a in vals)
+
+
+def check_choice(name: str, value, allowed: tuple[str, ...]) -> str:
+    """One of the names ``allowed`` (exactly, case included)."""
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {show(value)}")
+    return value
+
+
+def check_bool(name: str, value) -> bool:
+    """``true`` or ``false`` (not 0, 1 or a string)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected true or false, got {show(value)}")
+    return bool(value)
+
+
+def check_string(name: str, value) -> str:
+    if not isinstance(value, str):
+        raise ValueError(f"{name}: expected a string, got {show(value)}")
+    return value
+
+
+__all__ = ["REQUIRED", "Key", "show", "is_number", "check_scalar", "check_int", "parse_int", "parse_float", "check_rgb",
+           "check_vec3", "check_choice", "check_bool", "check_string"]
