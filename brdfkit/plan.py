@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from brdfkit.effects import Effects
 from brdfkit.scene.model import Scene, Shape
 from brdfkit.scene.shapes import SHAPES
 
@@ -20,6 +21,10 @@ from brdfkit.scene.shapes import SHAPES
 MAX_CONVEXITY_FACES = 20_000
 #: Relative tolerance of the convexity test: vertices may lie this far (× mesh size) outside a face plane.
 CONVEXITY_TOL = 1e-9
+
+
+#: The plan's effect fields, in the order reports list them.
+EFFECT_NAMES = ("shadows", "interreflection", "ambient", "area_lights", "specular")
 
 
 @dataclass(frozen=True)
@@ -35,6 +40,15 @@ class Plan:
     def mitsuba_depths(self, wanted=(2, 3, 5, -1)) -> list[int]:
         """Path depths worth rendering: only depth 2 (direct light) when nothing interreflects."""
         return [d for d in wanted if d == 2 or self.interreflection]
+
+    def local_effects(self, **changes) -> Effects:
+        """The one mapping from this plan to the local renderer's switches: what the scene calls
+        for (no shadow rays where nothing can cast a shadow), with ``changes`` on top."""
+        return Effects(**{"shadows": self.shadows, **changes})
+
+    def simulated(self) -> list[str]:
+        """The effects this scene calls for, by name (for reports)."""
+        return [k for k in EFFECT_NAMES if getattr(self, k)]
 
 
 def _is_convex(shape: Shape) -> bool:

@@ -42,7 +42,7 @@ def test_skipping_shadow_rays_the_plan_rules_out_changes_no_pixel():
     # The planner's promise: an effect it switches off could not have changed the image.
     import numpy as np
 
-    from brdfkit.render.effects import Effects
+    from brdfkit.effects import Effects
     from brdfkit.render.local import render_local
     from brdfkit.scene import load_scene
 

@@ -85,7 +85,7 @@ def _local(scene, spp: int, aovs: bool = False):
 
     Without AOVs by default: the film then holds RGB only, the same output as the peer's.
     """
-    from brdfkit.render.effects import Effects
+    from brdfkit.effects import Effects
     from brdfkit.render.local import LocalRenderer
 
     t0 = time.perf_counter()

@@ -9,7 +9,7 @@ Importing this package does not import Mitsuba; the functions do on first use.
 
 from __future__ import annotations
 
-from .effects import Effects
+from brdfkit.effects import Effects
 
 __all__ = ["Effects", "build_mitsuba_scene", "mitsuba_scene_dict", "LocalRenderer", "LocalRender", "render_local"]
 

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 from brdfkit.errors import UserError
-from brdfkit.render.effects import SHADING_MODES
+from brdfkit.effects import SHADING_MODES
 
 RENDERERS = ("local", "mitsuba")
 OUTPUT_SUFFIXES = (".exr", ".png")
@@ -178,7 +178,6 @@ def run(args: argparse.Namespace) -> int:
 def _render_local(scene, *, spp: int, seed: int, shading: str):
     """The local renderer's image for ``scene`` (float32 (H, W, 3) linear radiance)."""
     from brdfkit.plan import plan
-    from brdfkit.render.effects import Effects
     from brdfkit.render.local import render_local
 
     # Simulate only what the scene calls for (brdfkit.plan): e.g. no shadow rays for one convex object.

@@ -17,7 +17,7 @@ builds, through Mitsuba's own film, sampler, camera rays and box filter; only
 4. adds the ambient term (see below).
 
 Materials come from the brdfkit :class:`~brdfkit.scene.model.Scene` (each shape's model, with
-the effect switches applied once by :meth:`~brdfkit.render.effects.Effects.material`); the
+the effect switches applied once by :meth:`~brdfkit.effects.Effects.material`); the
 Mitsuba scene supplies geometry, emitters to sample and camera rays only.
 
 With shadows, Phong shading and only point, spot and directional lights, this is
@@ -58,7 +58,7 @@ from brdfkit.scene.model import Scene
 from brdfkit.scene.shapes import SHAPES
 
 from .ambient import albedo_table
-from .effects import Effects
+from brdfkit.effects import Effects
 from .mitsuba_scene import build_mitsuba_scene, light_id, shape_id
 
 AOV_NAMES = ("mask", "normal.x", "normal.y", "normal.z", "depth")

@@ -15,7 +15,7 @@ Conversions, each done once here:
   view's width;
 - film: ``hdrfilm``, RGB float32, **box** filter; sampler: ``independent``;
 - materials: the shape's own model with the effect switches applied
-  (:meth:`brdfkit.render.effects.Effects.material`), through
+  (:meth:`brdfkit.effects.Effects.material`), through
   :func:`brdfkit.brdf.mitsuba_plugin.to_mitsuba`;
 - shapes: an analytic kind (the sphere) → Mitsuba ``sphere``; every other kind → an
   ``mi.Mesh`` built from :func:`brdfkit.scene.meshes.triangulate` (world-space vertices,
@@ -39,7 +39,7 @@ from brdfkit.scene.model import Camera, Scene, Shape
 from brdfkit.scene.shapes import SHAPES
 from brdfkit.transform import look_at
 
-from .effects import Effects
+from brdfkit.effects import Effects
 
 INTEGRATORS = ("path", "direct", "brdfkit_local")
 #: Default samples per pixel of a Mitsuba render built here.

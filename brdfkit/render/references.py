@@ -174,9 +174,9 @@ def _validate(spp, max_depth, seed, passes, pixels: int) -> tuple[int, int, int,
 
 
 def mitsuba_effects(effects=None) -> dict[str, bool]:
-    """The switches of ``effects`` (an :class:`~brdfkit.render.effects.Effects`, None = defaults)
+    """The switches of ``effects`` (an :class:`~brdfkit.effects.Effects`, None = defaults)
     that change a Mitsuba render."""
-    from brdfkit.render.effects import Effects
+    from brdfkit.effects import Effects
 
     effects = Effects() if effects is None else effects
     if not effects.shadows:
@@ -297,7 +297,7 @@ def _scene_hash(scene) -> str:
 
 def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int, effects=None) -> dict:
     """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings."""
-    from brdfkit.render.effects import Effects
+    from brdfkit.effects import Effects
 
     mi = _mitsuba()
     fx = mitsuba_effects(effects)
@@ -417,7 +417,7 @@ def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: 
     """Render ``scene`` with Mitsuba's ``path`` integrator (``max_depth`` 2 = direct light only) and
     return the image, its variance and the sidecar metadata, without touching any store.
 
-    ``effects``: an :class:`~brdfkit.render.effects.Effects` (ambient, specular and area_lights
+    ``effects``: an :class:`~brdfkit.effects.Effects` (ambient, specular and area_lights
     apply; None = all on).
     """
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
@@ -591,7 +591,7 @@ def stored_references(store: Path = Path("references")) -> list[Path]:
 def stale_reasons(sidecar: Path, scene) -> list[str]:
     """Why the stored reference at ``sidecar`` no longer matches ``scene`` (empty when current)."""
     meta = read_sidecar(sidecar)
-    from brdfkit.render.effects import Effects
+    from brdfkit.effects import Effects
 
     expected = expected_meta(scene, spp=meta.get("spp"), max_depth=meta.get("max_depth"),
                              seed=meta.get("seed"), passes=meta.get("passes"),

@@ -138,15 +138,12 @@ def local_variants(p: Plan) -> list[tuple[str, str, dict, tuple[int, ...]]]:
 
 
 def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
-    from brdfkit.render.effects import Effects
     from brdfkit.render.local import LocalRenderer
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
 
     out = []
-    # Simulate only what the scene calls for: no shadow rays where nothing can cast a shadow.
-    base = {"shadows": p.shadows}
     for method, label, changes, ladder in local_variants(p):
-        effects = Effects(**{**base, **changes})
+        effects = p.local_effects(**changes)  # simulate only what the scene calls for
         mi_scene = build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1, effects=effects)
         for spp in ladder:
             # The Gouraud/flat pre-pass is shading work, so construction is timed with the render.

@@ -123,8 +123,7 @@ def _scene_section(r: SceneResult, df: pd.DataFrame) -> str:
     name = r.scene.name
     parts = [f'<h2 id="{H.escape(name)}">{H.escape(name)}</h2>',
              f"<p>{H.escape(r.scene.description)}</p>"]
-    simulated = [k for k in ("shadows", "interreflection", "ambient", "area_lights", "specular")
-                 if getattr(r.plan, k)]
+    simulated = r.plan.simulated()
     parts.append('<p class="note">Effects this scene calls for: ' + H.escape(", ".join(simulated) or "none")
                  + ". Skipped: " + H.escape("; ".join(f"{k} ({v})" for k, v in r.skipped.items()) or "nothing")
                  + f". Display exposure {exposure:+.2f} stops.</p>")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from brdfkit.brdf import Lambert, from_spec
-from brdfkit.render.effects import Effects
+from brdfkit.effects import Effects
 from brdfkit.render.lights import MIN_LIGHT_DISTANCE, delta_light, incident
 from brdfkit.render.local import LocalRenderer
 from brdfkit.render.mitsuba_scene import _light_entry, build_mitsuba_scene

@@ -22,7 +22,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from brdfkit.render.effects import Effects
+from brdfkit.effects import Effects
 from brdfkit.render.local import LocalRenderer
 from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
 from brdfkit.scene import load_scene

@@ -9,7 +9,7 @@ import pytest
 
 from brdfkit.brdf import Lambert
 from brdfkit.errors import UserError
-from brdfkit.render.effects import Effects
+from brdfkit.effects import Effects
 from brdfkit.render.local import LocalRenderer
 from brdfkit.render.mitsuba_scene import build_mitsuba_scene, mitsuba_scene_dict, render_mitsuba
 from brdfkit.scene.meshes import triangulate

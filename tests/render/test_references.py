@@ -130,7 +130,7 @@ def test_code_changes_between_scene_and_pixels_make_a_reference_stale(tmp_path, 
         reasons = R.stale_reasons(ref.path, scene)
     assert [r.split(":")[0] for r in reasons] == ["conversion_fingerprint"]
 
-    from brdfkit.render.effects import Effects
+    from brdfkit.effects import Effects
 
     # Switched-off effects are other references, named for what they leave out.
     other = R.get_reference(scene, spp=4, max_depth=2, store=tmp_path / "store", effects=Effects(specular=False))

@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from brdfkit.render.effects import Effects
+from brdfkit.effects import Effects
 from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
 from brdfkit.scene import load_scene
 from brdfkit.scene.model import DirectionalLight
