@@ -23,17 +23,26 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "compare": ("brdfkit.compare.cli", "compare a test image with a reference: metrics and error maps"),
     "plot": ("brdfkit.plot.cli", "plot BRDF lobes, slices and albedo"),
     "report": ("brdfkit.report.cli", "run the default suite and write the accuracy report"),
+    "references": ("brdfkit.render.references_cli", "render or check the built-in suite's committed references"),
     "bench": ("brdfkit.bench.cli", "run a benchmark (candidate and peer timed side by side)"),
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="brdfkit", description=__doc__.splitlines()[0])
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module, help_) in COMMANDS.items():
+def add_subcommands(parser: argparse.ArgumentParser, commands: dict[str, tuple[str, str]], *, dest: str,
+                    required: bool = False) -> None:
+    """One subcommand per entry of ``commands`` (name → (module, help)); each module's
+    ``configure(parser)`` adds its options and ``run(args)`` is found again as ``args._module``.
+    The one dispatcher: ``brdfkit COMMAND`` and ``brdfkit bench NAME`` both use it."""
+    sub = parser.add_subparsers(dest=dest, metavar=dest.upper(), required=required)
+    for name, (module, help_) in commands.items():
         p = sub.add_parser(name, help=help_, description=help_)
         importlib.import_module(module).configure(p)
         p.set_defaults(_module=module)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="brdfkit", description=__doc__.splitlines()[0])
+    add_subcommands(parser, COMMANDS, dest="command")
     return parser
 
 

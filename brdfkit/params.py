@@ -134,8 +134,8 @@ def parse_float(name: str, text: str, lo: float = -math.inf, hi: float = math.in
 
 def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf) -> tuple[float, float, float]:
     """A colour: one number (grey) or three, each finite and in [lo, hi]; a list, tuple or 1-D array."""
-    allowed = (f"one number or 3 numbers in [{lo:g}, {hi:g}]" if hi < math.inf
-               else f"one number or 3 numbers ≥ {lo:g}")
+    allowed = (f"3 numbers in [{lo:g}, {hi:g}] (or one, for grey)" if hi < math.inf
+               else f"3 numbers ≥ {lo:g} (or one, for grey)")
     vals = None
     if is_number(value):
         vals = [value]

@@ -21,8 +21,7 @@ import numpy as np
 from scipy import special
 
 
-#: Rec.709 / sRGB luminance weights of linear RGB (the Y row of the RGB → XYZ matrix), stated once.
-REC709_LUMINANCE = (0.212671, 0.715160, 0.072169)
+from ..colour import REC709_LUMINANCE
 
 
 class NumpyOps:

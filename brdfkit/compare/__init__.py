@@ -10,7 +10,7 @@ Reference first everywhere; images are linear RGB radiance ``(H, W, 3)``.
 """
 
 from .delta_e import delta_e2000
-from .display import DISPLAY_TRANSFORM_TEXT, display, display_u8
+from ..display import DISPLAY_TRANSFORM_TEXT, display, display_u8
 from .flip import flip_hdr, flip_ldr
 from .metrics import METRICS, compare
 from .noise import ZTest, is_below_noise, noise_floor, summary, z_test

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import UserError
 from .checks import check_image, check_variance
-from .display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
+from ..display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
 from .metrics import METRICS, check_metric_names, compare
 from .noise import CORRECTIONS, noise_floor, summary, z_test
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .checks import check_mask, check_pair
-from .display import check_exposure, decode_display, display
+from ..display import check_exposure, decode_display, display
 from .result import MetricResult, masked_mean
 
 
@@ -41,5 +41,5 @@ def delta_e2000(reference: np.ndarray, test: np.ndarray, *, exposure: float = 0.
     m = check_mask(mask, r.shape)
     e = check_exposure(exposure)
     de = delta_e2000_lab(display_to_lab(display(r, exposure=e)), display_to_lab(display(t, exposure=e)))
-    return MetricResult("delta_e2000", masked_mean(de, m), de.astype(np.float32), False,
+    return MetricResult("delta_e2000", masked_mean(de, m), de.astype(np.float32),
                         {"space": "display", "exposure": e, "colour_space": "CIE L*a*b* (D65)"})

@@ -1,6 +1,6 @@
 """FLIP (Andersson et al. 2020, 2021) through NVIDIA's ``flip_evaluator``.
 
-LDR-FLIP compares the two display images (:func:`brdfkit.compare.display.display`);
+LDR-FLIP compares the two display images (:func:`brdfkit.display.display`);
 HDR-FLIP compares linear radiance, tone-mapping both over a range of exposures that
 it derives from the reference. Both give a per-pixel error in [0, 1] (0 = identical)
 and its mean.
@@ -24,9 +24,10 @@ import math
 
 import numpy as np
 
+from ..colour import REC709_LUMINANCE
 from ..errors import UserError
 from .checks import check_mask, check_pair
-from .display import check_exposure, display
+from ..display import check_exposure, display
 from .result import MetricResult, masked_mean
 
 #: FLIP's default observer: 0.7 m from a 0.7 m wide, 3840-pixel monitor ≈ 67 pixels per degree.
@@ -39,11 +40,8 @@ HDR_FLIP_MIN_PEAK_LUMINANCE = 1e-6
 
 
 def _peak_luminance(radiance: np.ndarray) -> float:
-    """Largest luminance Y of linear sRGB radiance (colour-science's sRGB → XYZ matrix, row Y)."""
-    import colour
-
-    y_row = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ[1]
-    return float((radiance @ y_row).max())
+    """Largest luminance Y of linear sRGB radiance."""
+    return float((radiance @ np.asarray(REC709_LUMINANCE)).max())
 
 
 def _check_ppd(ppd: float) -> float:
@@ -79,7 +77,7 @@ def flip_ldr(reference: np.ndarray, test: np.ndarray, *, exposure: float = 0.0,
     e = check_exposure(exposure)
     p = _check_ppd(ppd)
     fmap = _evaluate(display(r, exposure=e), display(t, exposure=e), "LDR", p)
-    return MetricResult("flip_ldr", masked_mean(fmap, m), fmap, False,
+    return MetricResult("flip_ldr", masked_mean(fmap, m), fmap,
                         {"space": "display", "exposure": e, "ppd": p})
 
 
@@ -100,4 +98,4 @@ def flip_hdr(reference: np.ndarray, test: np.ndarray, *, mask: np.ndarray | None
                         "HDR-FLIP takes its exposure range from the reference and is undefined for a "
                         "black image (use flip_ldr, or scale both images)")
     fmap = _evaluate(r, t, "HDR", p)
-    return MetricResult("flip_hdr", masked_mean(fmap, m), fmap, False, {"space": "linear", "ppd": p})
+    return MetricResult("flip_hdr", masked_mean(fmap, m), fmap, {"space": "linear", "ppd": p})

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import UserError
 from .checks import check_mask, check_pair
 from .delta_e import delta_e2000
-from .display import check_exposure
+from ..display import check_exposure
 from .flip import flip_hdr, flip_ldr
 from .pixel import psnr, relmse, rmse, ssim
 from .result import MetricResult
@@ -29,7 +29,7 @@ class MetricSpec:
 
     function: Callable[..., MetricResult]
     higher_is_better: bool
-    #: "display" (after :func:`brdfkit.compare.display.display`) or "linear" (radiance).
+    #: "display" (after :func:`brdfkit.display.display`) or "linear" (radiance).
     space: str
     unit: str
     label: str
@@ -45,6 +45,29 @@ METRICS: dict[str, MetricSpec] = {
     "rmse": MetricSpec(rmse, False, "linear", "radiance", "RMSE"),
     "relmse": MetricSpec(relmse, False, "linear", "", "relMSE"),
 }
+
+
+def register_metric(name: str, spec: MetricSpec) -> None:
+    """Make a metric known to :func:`compare`, noise floors, ``brdfkit compare`` and the report.
+
+    ``spec.function(reference, test, *, mask=None[, exposure=0.0])`` returns a
+    :class:`MetricResult` named ``name``.  Adding a metric is this call (in its family's module,
+    imported here) and a line in docs; ``tests/test_extension.py`` registers one from a test.
+    """
+    if not name or not callable(getattr(spec, "function", None)):
+        raise ValueError(f"register_metric: expected a name and a MetricSpec with a function, got {name!r}")
+    METRICS[name] = spec
+
+
+def unregister_metric(name: str) -> None:
+    """Forget a metric (tests that register a temporary one)."""
+    METRICS.pop(name, None)
+
+
+def heading(name: str) -> str:
+    """A metric's column heading: its label, with its unit where it has a short one (``PSNR dB``)."""
+    spec = METRICS[name]
+    return f"{spec.label} {spec.unit}" if spec.unit in ("dB",) else spec.label
 
 
 def check_metric_names(metrics: Iterable[str] | None) -> list[str]:

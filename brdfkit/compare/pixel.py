@@ -1,7 +1,7 @@
 """Pixel-statistics metrics: RMSE and relMSE on linear radiance, PSNR and SSIM on the display image.
 
 All take the reference first, then the test, as linear RGB radiance ``(H, W, 3)``
-(non-negative, finite); the LDR metrics apply :func:`brdfkit.compare.display.display`
+(non-negative, finite); the LDR metrics apply :func:`brdfkit.display.display`
 themselves, so they can never be fed an image encoded some other way.
 """
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from ..errors import UserError
 from .checks import check_mask, check_pair
-from .display import check_exposure, display
+from ..display import check_exposure, display
 from .result import MetricResult, masked_mean
 
 #: relMSE denominator offset, in (radiance units)²: keeps near-black reference pixels from
@@ -40,7 +40,7 @@ def rmse(reference: np.ndarray, test: np.ndarray, *, mask: np.ndarray | None = N
     r, t = check_pair(reference, test)
     m = check_mask(mask, r.shape)
     se = ((t - r) ** 2).mean(axis=2)
-    return MetricResult("rmse", math.sqrt(masked_mean(se, m)), se.astype(np.float32), False, {"space": "linear"})
+    return MetricResult("rmse", math.sqrt(masked_mean(se, m)), se.astype(np.float32), {"space": "linear"})
 
 
 def relmse(reference: np.ndarray, test: np.ndarray, *, mask: np.ndarray | None = None,
@@ -55,7 +55,7 @@ def relmse(reference: np.ndarray, test: np.ndarray, *, mask: np.ndarray | None =
     if not (math.isfinite(epsilon) and epsilon > 0):
         raise UserError(f"epsilon={epsilon!r}: expected a finite number > 0 (squared radiance units)")
     rel = ((t - r) ** 2 / (r ** 2 + epsilon)).mean(axis=2)
-    return MetricResult("relmse", masked_mean(rel, m), rel.astype(np.float32), False,
+    return MetricResult("relmse", masked_mean(rel, m), rel.astype(np.float32),
                         {"space": "linear", "epsilon": epsilon})
 
 
@@ -71,7 +71,7 @@ def psnr(reference: np.ndarray, test: np.ndarray, *, exposure: float = 0.0,
     dr, dt = display(r, exposure=e).astype(np.float64), display(t, exposure=e).astype(np.float64)
     mse = masked_mean(((dt - dr) ** 2).mean(axis=2), m)
     value = math.inf if mse == 0.0 else 10.0 * math.log10(DISPLAY_DATA_RANGE ** 2 / mse)
-    return MetricResult("psnr", value, None, True,
+    return MetricResult("psnr", value, None,
                         {"space": "display", "exposure": e, "data_range": DISPLAY_DATA_RANGE})
 
 
@@ -103,6 +103,6 @@ def ssim(reference: np.ndarray, test: np.ndarray, *, exposure: float = 0.0,
     pool = interior if m is None else (interior & m)
     if not pool.any():
         raise UserError(f"mask: selects no pixel farther than {pad} px from the border, where SSIM is pooled")
-    return MetricResult("ssim", masked_mean(smap, pool), smap.astype(np.float32), True,
+    return MetricResult("ssim", masked_mean(smap, pool), smap.astype(np.float32),
                         {"space": "display", "exposure": e, "data_range": DISPLAY_DATA_RANGE,
                          "window": f"gaussian sigma={SSIM_SIGMA} ({SSIM_WINDOW}x{SSIM_WINDOW})"})

@@ -20,8 +20,6 @@ class MetricResult:
     map
         Per-pixel ``(H, W)`` float32 map whose (masked) pooling gives ``value``, or ``None``
         where the metric has no per-pixel form (PSNR).
-    higher_is_better
-        True for similarity metrics (SSIM, PSNR), False for error metrics.
     details
         Options the value depends on (exposure, data range, window, ε, …), for the report.
     """
@@ -29,8 +27,14 @@ class MetricResult:
     name: str
     value: float
     map: np.ndarray | None
-    higher_is_better: bool
     details: dict = field(default_factory=dict)
+
+    @property
+    def higher_is_better(self) -> bool:
+        """True for similarity metrics (SSIM, PSNR), False for error metrics (from the registry)."""
+        from .metrics import METRICS
+
+        return METRICS[self.name].higher_is_better
 
 
 def masked_mean(values: np.ndarray, mask: np.ndarray | None) -> float:

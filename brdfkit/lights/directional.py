@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brdfkit.params import check_vec3
+from brdfkit.params import check_vec3, show
 
 from .base import Key, Light, LocalLight, LocalSample, check_emission, register_light
 
@@ -21,7 +21,7 @@ def check_direction(name: str, value) -> tuple[float, float, float]:
     v = np.array(check_vec3(name, value))
     n = float(np.linalg.norm(v))
     if not n >= MIN_LENGTH:
-        raise ValueError(f"{name}: expected a non-zero vector, got {list(map(float, v))}")
+        raise ValueError(f"{name}: expected a non-zero vector, got {show(value)}")
     return tuple(float(a) for a in (v if abs(n - 1.0) <= UNIT_TOL else v / n))
 
 

@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     theta_in = _number("--theta-in", args.theta_in, 0.0, D.MAX_THETA_DEG)
     exposure = 0.0
     if args.kind in ("sphere", "all"):
-        from ..compare.display import check_exposure  # the display transform's own range
+        from ..display import check_exposure  # the display transform's own range
 
         exposure = check_exposure(args.exposure, name="--exposure")
     channel = D.check_channel(args.channel, name="--channel")

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..brdf import BRDF
-from ..brdf.ops import REC709_LUMINANCE
+from ..colour import REC709_LUMINANCE
 from ..params import check_scalar
 from ..errors import UserError
 

@@ -235,8 +235,8 @@ def half_diff_slice(models, *, phi_d_deg: float = 90.0, channel: str = "luminanc
 def lit_sphere(models, *, light_theta_deg: float = 45.0, light_phi_deg: float = 135.0, exposure: float = 0.0,
                size: int = 160, fig: Figure | SubFigure | None = None) -> Figure | SubFigure:
     """Each model on a sphere under one directional light (all three channels), shown through
-    :func:`brdfkit.compare.display.display` with ``exposure`` in stops."""
-    from ..compare.display import check_exposure, display  # the one display transform
+    :func:`brdfkit.display.display` with ``exposure`` in stops."""
+    from ..display import check_exposure, display  # the one display transform
 
     models = D.as_models(models)
     exposure = check_exposure(exposure)

@@ -7,7 +7,7 @@ Examples::
     brdfkit render sphere-point --renderer mitsuba --spp 1024 --reference   # use / refresh the store
 
 An EXR output holds linear radiance (float32); a PNG output goes through the
-one display transform (:func:`brdfkit.compare.display.display_u8`).  A
+one display transform (:func:`brdfkit.display.display_u8`).  A
 Mitsuba render also writes its per-pixel variance of the mean next to an EXR
 output, as ``<out>-var.exr``.
 """
@@ -137,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
     scene = _load_scene(args.scene)
     out = None if (args.reference and args.out is None) else _check_out(args.out, scene.name, renderer)
     if out is not None and out.suffix.lower() == ".png":
-        from brdfkit.compare.display import check_exposure
+        from brdfkit.display import check_exposure
 
         exposure = check_exposure(exposure, name="--exposure")
     elif args.exposure is not None:
@@ -191,7 +191,7 @@ def _write(out: Path, image, variance, exposure: float) -> list[Path]:
     written = [out]
     try:
         if out.suffix.lower() == ".png":
-            from brdfkit.compare.display import display_u8
+            from brdfkit.display import display_u8
 
             write_png(out, display_u8(image, exposure=exposure))
         else:

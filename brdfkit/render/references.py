@@ -1,26 +1,8 @@
 """Mitsuba 3 reference renders of a :class:`~brdfkit.scene.model.Scene`, with their variance, and the store.
 
-A reference is a Monte Carlo estimate, so it travels with its per-pixel
-variance (DESIGN.md principle 6).
-
-Estimator
-    The scene's ``path`` integrator is wrapped in :class:`RGBMoment` (the way
-    Mitsuba's render tests use its ``moment`` integrator, but in RGB: Mitsuba's
-    own ``moment`` stores XYZ moments, from which RGB variances cannot be
-    recovered).  Each pixel's ``N = spp`` samples x_i give the first and second
-    moments m1 = Σx/N, m2 = Σx²/N (the box filter of radius ½ gives every
-    sample to exactly one pixel, with weight 1), and the variance *of the pixel
-    mean* is the unbiased
-
-        Var[m1] ≈ (m2 − m1²) / (N − 1)          (N − 1 degrees of freedom)
-
-    The samples are drawn in ``passes`` renders of about spp/passes samples
-    each — pass k uses Mitsuba seed ``seed·passes + k`` — to bound memory and to
-    tick a progress bar; the moments are combined weighted by each pass's
-    sample count, so the estimate does not depend on the split.  With
-    ``passes = 1`` (the default for small renders, :data:`SINGLE_PASS_SAMPLES`)
-    the image is exactly ``mi.render(scene, spp=spp, seed=seed)``: the same
-    pixel sample positions as the local renderer at the same spp and seed.
+A reference is a Monte Carlo estimate, so it travels with its per-pixel variance (DESIGN.md
+principle 6): the scene's ``path`` integrator through the moment estimator of
+:mod:`brdfkit.render.moments`.
 
 Store
     ``<store>/<scene>-d<max_depth|inf>-spp<spp>-seed<seed>.exr`` (radiance,
@@ -28,15 +10,18 @@ Store
     (the sidecar: scene hash, BRDF and conversion fingerprints, versions,
     variant, settings, estimator, render time, and the SHA-256 of both images).
     The scene hash covers the scene file's content; the BRDF fingerprint (the
-    models' values on fixed directions) and the conversion fingerprint (the
-    Mitsuba scene the converter makes) cover the code between the scene and the
-    pixels, so a reference goes stale when any of them changes.  The name holds no
+    models' values on fixed directions) and the conversion fingerprint (the very
+    Mitsuba scene dictionary that is rendered) cover the code between the scene and
+    the pixels, so a reference goes stale when any of them changes.  The name holds no
     variant: an ``llvm`` and a ``cuda`` render estimate the same image.  The
     sidecar is written last and is the commit marker: a reference exists only
     when its sidecar parses, its settings and hashes match the current scene,
     and both images have the digests it records.  Writers hold an exclusive
     ``fcntl.flock`` on ``.<name>.lock``, readers a shared one, so two
     processes asking for the same missing reference render it once.
+
+A scene is converted to Mitsuba once per request (:class:`_Job`): the dictionary that is
+fingerprinted is the one that is loaded and rendered.
 """
 
 from __future__ import annotations
@@ -56,21 +41,13 @@ import numpy as np
 
 from brdfkit.errors import UserError
 from brdfkit.io import file_sha256
+from brdfkit.params import check_int
+
+from .moments import ESTIMATOR, check_settings, render_moments
 
 #: Bumped when the file layout, the estimator or the pass seeding changes (old references then re-render).
-FORMAT_VERSION = 1
-#: Samples (spp × pixels) rendered in one pass: bounds the memory of the LLVM/CUDA wavefront, which
-#: holds every sample of a pass at once.
-MAX_SAMPLES_PER_PASS = 1 << 21
-#: Passes a longer render is split into at least (when spp allows): the progress bar ticks once per pass.
-MIN_PASSES = 8
-#: Renders of at most this many samples (e.g. 128×128 pixels × 16 spp, well under 2 s) run as one pass,
-#: so they are exactly ``mi.render(scene, spp, seed)`` and share the local renderer's pixel samples.
-SINGLE_PASS_SAMPLES = 1 << 18
-#: Fewest samples per pixel with which a variance can be estimated (N − 1 ≥ 1 degree of freedom).
-MIN_SPP = 2
-#: Mitsuba seeds are 32-bit unsigned integers; pass seeds ``seed·passes + k`` must stay below this.
-SEED_LIMIT = 1 << 32
+#: 2: the conversion fingerprint is that of the rendered dictionary; the BRDF fingerprint covers f only.
+FORMAT_VERSION = 2
 #: Radiance is stored as half float (relative step 2⁻¹¹ ≈ 4.9e-4) to keep committed files small.
 IMAGE_HALF = True
 #: Variance stays float32: half would flush the variance of a converged pixel (≲ 6e-8) to zero.
@@ -84,10 +61,6 @@ MESH_DECIMALS = 5
 #: The effect switches that change a Mitsuba render (shadows are always on in a path tracer;
 #: shading, area_samples and form concern the local renderer only).
 MITSUBA_EFFECTS = ("ambient", "specular", "area_lights")
-#: The estimator, as the sidecar states it.
-ESTIMATOR = ("per-pixel RGB moments over all spp samples (box filter); variance of the mean = "
-             "(E[x^2] - E[x]^2) / (spp - 1), clamped at 0 against float32 round-off; "
-             "passes combined weighted by samples; pass k uses Mitsuba seed seed*passes + k")
 
 _FIELDS_THAT_MUST_MATCH = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects",
                            "spp", "max_depth", "seed", "passes", "mitsuba")
@@ -133,46 +106,6 @@ class ReferencePaths:
 # --- settings ------------------------------------------------------------------------------------
 
 
-def _check_int(name: str, value, lo: int, hi: int | None = None, extra: tuple[int, ...] = ()) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise UserError(f"{name}: expected an integer, got {value!r}")
-    value = int(value)
-    if value in extra:
-        return value
-    if value < lo or (hi is not None and value > hi):
-        allowed = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        if extra:
-            allowed += " or " + " or ".join(map(str, extra))
-        raise UserError(f"{name}: expected an integer {allowed}, got {value}")
-    return value
-
-
-def default_passes(spp: int, pixels: int) -> int:
-    """Passes for ``spp`` samples on ``pixels`` pixels: one for a small render (at most
-    :data:`SINGLE_PASS_SAMPLES`), else at least :data:`MIN_PASSES` (≤ spp) and enough that no
-    pass exceeds :data:`MAX_SAMPLES_PER_PASS` samples."""
-    if spp * pixels <= SINGLE_PASS_SAMPLES:
-        return 1
-    by_memory = -(-spp * pixels // MAX_SAMPLES_PER_PASS)
-    return max(1, min(spp, max(MIN_PASSES, by_memory)))
-
-
-def pass_seeds(seed: int, passes: int) -> list[int]:
-    """Mitsuba seeds of the passes: disjoint between references with the same ``passes``."""
-    return [seed * passes + k for k in range(passes)]
-
-
-def _validate(spp, max_depth, seed, passes, pixels: int) -> tuple[int, int, int, int]:
-    spp = _check_int("spp", spp, MIN_SPP)
-    max_depth = _check_int("max_depth", max_depth, 1, extra=(-1,))
-    seed = _check_int("seed", seed, 0)
-    passes = default_passes(spp, pixels) if passes is None else _check_int("passes", passes, 1, spp)
-    if seed * passes + passes - 1 >= SEED_LIMIT:
-        raise UserError(f"seed: expected an integer in [0, {(SEED_LIMIT - passes) // passes}] for "
-                        f"{passes} passes (Mitsuba seeds are 32-bit), got {seed}")
-    return spp, max_depth, seed, passes
-
-
 def mitsuba_effects(effects=None) -> dict[str, bool]:
     """The switches of ``effects`` (an :class:`~brdfkit.effects.Effects`, None = defaults)
     that change a Mitsuba render."""
@@ -183,6 +116,14 @@ def mitsuba_effects(effects=None) -> dict[str, bool]:
         raise UserError("effects.shadows=false: Mitsuba's path tracer always traces shadows; "
                         "a reference cannot leave them out")
     return {k: bool(getattr(effects, k)) for k in MITSUBA_EFFECTS}
+
+
+def check_max_depth(max_depth) -> int:
+    """Mitsuba's path length: -1 (unbounded) or an integer ≥ 1 (2 = direct light only)."""
+    try:
+        return check_int("max_depth", max_depth, 1, extra=(-1,))
+    except ValueError as err:
+        raise UserError(str(err)) from None
 
 
 def reference_name(scene_name: str, *, spp: int, max_depth: int, seed: int,
@@ -209,16 +150,17 @@ def reference_paths(store: Path, scene_name: str, *, spp: int, max_depth: int, s
 def brdf_fingerprint(scene) -> str:
     """A digest of what the scene's BRDFs *compute*, not only of their parameters.
 
-    The scene hash covers each material's name and parameters; this covers the
-    code: every material is evaluated (f, pdf and sampled directions, numpy
-    float64 — the same formulas the Mitsuba plugin runs) on a fixed set of
-    directions, and the values are hashed.  A changed formula changes the
-    fingerprint and so invalidates the references it affects; a changed comment
-    does not.
+    The scene hash covers each material's name and parameters; this covers the code: every
+    material's f (numpy float64 — the formula the Mitsuba plugin runs) is evaluated on a fixed
+    set of direction pairs and the values are hashed.  The image a reference estimates depends
+    on f alone (the samplers only change its noise, and are validated on their own: χ² and
+    weight = f·cos/pdf), so a changed formula invalidates the references it affects, while a
+    changed sampler or comment does not.
     """
     rng = np.random.default_rng(12345)  # fixed: the directions must be the same in every process
     # Directions over the upper hemisphere, away from the grazing edge where tiny differences blow up.
     u = rng.random((64, 4))
+
     def hemi(a, b):
         cos_t = 0.05 + 0.95 * a
         sin_t = np.sqrt(1.0 - cos_t**2)
@@ -230,10 +172,7 @@ def brdf_fingerprint(scene) -> str:
         specs.setdefault(json.dumps(shape.material.to_spec(), sort_keys=True), shape.material)
     digest = hashlib.sha256()
     for key in sorted(specs):
-        model = specs[key]
-        s = model.sample(v=v, u=u[:, :2])
-        values = np.concatenate([np.ravel(model.eval(l=l, v=v)), np.ravel(model.pdf(l=l, v=v)),
-                                 np.ravel(s.l), np.ravel(s.weight)])
+        values = np.ravel(specs[key].eval(l=l, v=v))
         digest.update(key.encode())
         digest.update(" ".join(f"{x:.{FINGERPRINT_DIGITS - 1}e}" for x in values).encode())
     return digest.hexdigest()[:16]
@@ -271,41 +210,60 @@ def _canonical_numbers(x, out: list[str]) -> None:
         out.append(type(x).__name__)
 
 
-def conversion_fingerprint(scene, *, max_depth: int, effects=None) -> str:
-    """A digest of the Mitsuba scene that :func:`brdfkit.render.mitsuba_scene.mitsuba_scene_dict`
-    makes of ``scene``: camera, film, lights, shapes and mesh buffers as Mitsuba will see them.
+def conversion_fingerprint(mitsuba_dict: dict) -> str:
+    """A digest of the Mitsuba scene dictionary that is rendered: camera, film, integrator, lights,
+    shapes and mesh buffers as Mitsuba sees them.
 
-    The scene hash covers the brdfkit scene; this covers the conversion code, so
-    a changed convention (a field of view axis, a light's units) invalidates the
-    references it changes.
+    The scene hash covers the brdfkit scene; this covers the conversion code, so a changed
+    convention (a field of view axis, a light's units) invalidates the references it changes.
+    The sampler's ``sample_count`` is left out: the moment render sets the sample count of
+    every pass itself, and ``spp`` is a sidecar field of its own.
     """
-    from brdfkit.render.mitsuba_scene import mitsuba_scene_dict
-
-    d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator="path", spp=1, seed=0, effects=effects)
-    d.get("sensor", {}).get("sampler", {}).pop("seed", None)  # the seed is a setting of its own
-    d.get("sensor", {}).get("sampler", {}).pop("sample_count", None)  # so is spp
+    d = dict(mitsuba_dict)
+    sensor = dict(d.get("sensor", {}))
+    sensor["sampler"] = {k: v for k, v in sensor.get("sampler", {}).items() if k != "sample_count"}
+    d["sensor"] = sensor
     out: list[str] = []
     _canonical_numbers(d, out)
     return hashlib.sha256(" ".join(out).encode()).hexdigest()[:16]
 
 
-def _scene_hash(scene) -> str:
+@dataclass
+class _Job:
+    """One reference request: its settings, the Mitsuba dictionary (converted once) and the
+    sidecar fields a stored reference must match."""
+
+    scene: object
+    spp: int
+    max_depth: int
+    seed: int
+    passes: int
+    effects: object
+    mitsuba_dict: dict
+    expected: dict
+
+
+def _job(scene, *, spp, max_depth, seed, passes, effects) -> _Job:
+    from brdfkit.effects import Effects
+    from brdfkit.render.mitsuba_scene import mitsuba_scene_dict
     from brdfkit.scene import scene_hash
 
-    return scene_hash(scene)
-
-
-def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int, effects=None) -> dict:
-    """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings."""
-    from brdfkit.effects import Effects
-
     mi = _mitsuba()
+    pixels = int(scene.camera.width) * int(scene.camera.height)
+    max_depth = check_max_depth(max_depth)
+    spp, seed, passes = check_settings(spp, seed, passes, pixels)
     fx = mitsuba_effects(effects)
     effects = (Effects() if effects is None else effects).with_(**fx)
-    return {"format": FORMAT_VERSION, "scene_hash": _scene_hash(scene), "brdf_fingerprint": brdf_fingerprint(scene),
-            "conversion_fingerprint": conversion_fingerprint(scene, max_depth=max_depth, effects=effects),
-            "effects": fx, "spp": spp, "max_depth": max_depth, "seed": seed, "passes": passes,
-            "mitsuba": mi.__version__}
+    d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator="path", spp=spp, seed=seed, effects=effects)
+    expected = {"format": FORMAT_VERSION, "scene_hash": scene_hash(scene), "brdf_fingerprint": brdf_fingerprint(scene),
+                "conversion_fingerprint": conversion_fingerprint(d), "effects": fx, "spp": spp,
+                "max_depth": max_depth, "seed": seed, "passes": passes, "mitsuba": mi.__version__}
+    return _Job(scene, spp, max_depth, seed, passes, effects, d, expected)
+
+
+def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int | None = None, effects=None) -> dict:
+    """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings."""
+    return _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects).expected
 
 
 def mismatches(meta: dict, expected: dict) -> list[str]:
@@ -323,94 +281,6 @@ def _mitsuba():
     return mitsuba()
 
 
-_moment_registered: set[str] = set()
-MOMENT_PLUGIN = "brdfkit_rgb_moment"
-
-
-def _moment_integrator(nested):
-    """A :class:`RGBMoment` integrator around the Mitsuba integrator object ``nested``."""
-    mi = _mitsuba()
-    if mi.variant() not in _moment_registered:
-        import drjit as dr
-
-        class RGBMoment(mi.SamplingIntegrator):
-            """Runs ``nested`` and adds AOVs m1.{R,G,B} (x) and m2.{R,G,B} (x²) per sample."""
-
-            def __init__(self, props):
-                mi.SamplingIntegrator.__init__(self, props)
-                self.nested = props["nested"]
-
-            def sample(self, scene, sampler, ray, medium=None, active=True):
-                spec, valid, aovs = self.nested.sample(scene, sampler, ray, medium, active)
-                rgb = [spec[0], spec[1], spec[2]]
-                return spec, valid, rgb + [dr.square(c) for c in rgb] + list(aovs)
-
-            def aov_names(self):
-                return ["m1.R", "m1.G", "m1.B", "m2.R", "m2.G", "m2.B"] + list(self.nested.aov_names())
-
-            def to_string(self):
-                return f"RGBMoment[{self.nested}]"
-
-        mi.register_integrator(MOMENT_PLUGIN, lambda props: RGBMoment(props))
-        _moment_registered.add(mi.variant())
-    return mi.load_dict({"type": MOMENT_PLUGIN, "nested": nested})
-
-
-@dataclass
-class MomentRender:
-    """The output of :func:`render_moments`."""
-
-    image: np.ndarray  # float32 (H, W, 3): the mean over all samples
-    variance: np.ndarray  # float32 (H, W, 3): variance of that mean
-    seconds: float  # wall time of all passes (the first includes any kernel compilation)
-    first_pass_seconds: float
-    passes: int
-
-
-def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes: int | None = None,
-                   desc: str = "mitsuba", progress: bool | None = None,
-                   on_pass: Callable[[int], None] | None = None) -> MomentRender:
-    """Render a loaded Mitsuba scene with the moment estimator: with its own integrator (e.g.
-    ``path``), or with ``integrator`` (an integrator object, e.g. the local renderer's).
-
-    ``progress``: True/False forces the bar on/off, None shows it on a terminal
-    after :data:`brdfkit.progress.PROGRESS_DELAY_S` seconds.  ``on_pass(k)`` is
-    called after pass k (tests use it to interrupt a render part-way).
-    """
-    from brdfkit.progress import progress as progress_bar
-
-    mi = _mitsuba()
-    film = mi_scene.sensors()[0].film()
-    width, height = (int(x) for x in film.crop_size())
-    spp, _, seed, passes = _validate(spp, 1, seed, passes, width * height)
-    integrator = _moment_integrator(integrator if integrator is not None else mi_scene.integrator())
-    counts = [spp // passes + (1 if k < spp % passes else 0) for k in range(passes)]
-    s1 = np.zeros((height, width, 3))
-    s2 = np.zeros((height, width, 3))
-    t0 = time.perf_counter()
-    first = 0.0
-    with progress_bar(total=passes, desc=desc, unit="pass", enabled=progress) as bar:
-        for k, (n, pass_seed) in enumerate(zip(counts, pass_seeds(seed, passes))):
-            out = np.array(mi.render(mi_scene, integrator=integrator, spp=n, seed=pass_seed), dtype=np.float64)
-            if k == 0:  # the film's channel order, by name (the film may add channels of its own)
-                names = [f.name for f in film.bitmap().struct_()]
-                i1 = [names.index(f"m1.{c}") for c in "RGB"]
-                i2 = [names.index(f"m2.{c}") for c in "RGB"]
-            m1, m2 = out[..., i1], out[..., i2]
-            s1 += n * m1
-            s2 += n * m2
-            if k == 0:
-                first = time.perf_counter() - t0
-            bar.update(1)
-            if on_pass is not None:
-                on_pass(k)
-    seconds = time.perf_counter() - t0
-    mean = s1 / spp
-    # float32 moments can give m2 − m1² slightly below 0 where a pixel hardly varies: clamp at 0.
-    var = np.maximum(s2 / spp - mean**2, 0.0) / (spp - 1)
-    return MomentRender(mean.astype(np.float32), var.astype(np.float32), seconds, first, passes)
-
-
 def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: int | None = None,
                      effects=None, progress: bool | None = None,
                      on_pass: Callable[[int], None] | None = None) -> Reference:
@@ -420,21 +290,23 @@ def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: 
     ``effects``: an :class:`~brdfkit.effects.Effects` (ambient, specular and area_lights
     apply; None = all on).
     """
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    return _render(_job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects),
+                   progress=progress, on_pass=on_pass)
 
+
+def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
     mi = _mitsuba()  # first: it picks the libLLVM that Dr.Jit must load on import
     import drjit as dr
-    pixels = int(scene.camera.width) * int(scene.camera.height)
-    spp, max_depth, seed, passes = _validate(spp, max_depth, seed, passes, pixels)
-    meta = expected_meta(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects)
-    t0 = time.perf_counter()
-    mi_scene = build_mitsuba_scene(scene, max_depth=max_depth, integrator="path", spp=spp, seed=seed,
-                                   effects=effects)
-    build_s = time.perf_counter() - t0
-    out = render_moments(mi_scene, spp=spp, seed=seed, passes=passes, desc=f"mitsuba {scene.name}",
-                         progress=progress, on_pass=on_pass)
+
     import brdfkit
 
+    scene = job.scene
+    t0 = time.perf_counter()
+    mi_scene = mi.load_dict(job.mitsuba_dict)
+    build_s = time.perf_counter() - t0
+    out = render_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes, desc=f"mitsuba {scene.name}",
+                         progress=progress, on_pass=on_pass)
+    meta = dict(job.expected)
     meta.update({
         "scene": scene.name, "scene_source": scene.source,
         "resolution": [int(scene.camera.width), int(scene.camera.height)],
@@ -559,11 +431,10 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
     again and replaced (``refresh`` forces that).  With ``render_if_missing``
     False a missing or stale reference is a :class:`UserError` saying why.
     """
-    pixels = int(scene.camera.width) * int(scene.camera.height)
-    spp, max_depth, seed, passes = _validate(spp, max_depth, seed, passes, pixels)
-    paths = reference_paths(Path(store), scene.name, spp=spp, max_depth=max_depth, seed=seed,
-                            effects=mitsuba_effects(effects))
-    expected = expected_meta(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects)
+    job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects)
+    paths = reference_paths(Path(store), scene.name, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
+                            effects=job.expected["effects"])
+    expected = job.expected
     if not refresh:
         with _locked(paths.lock, exclusive=False):
             ref, reasons = _try_load(paths, expected)
@@ -578,9 +449,7 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
             ref, _ = _try_load(paths, expected)
             if ref is not None:
                 return ref
-        ref = render_reference(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes,
-                               effects=effects, progress=progress, on_pass=on_pass)
-        return store_reference(ref, paths)
+        return store_reference(_render(job, progress=progress, on_pass=on_pass), paths)
 
 
 def stored_references(store: Path = Path("references")) -> list[Path]:
@@ -637,42 +506,3 @@ def check_store(store: Path = REPO_STORE) -> dict[str, list[str]]:
                 reasons = [str(err)]
         out[sidecar.name] = reasons
     return out
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m brdfkit.render.references [--check] [NAME ...]``: (re)render the built-in suite's
-    committed references that are missing or stale, or with ``--check`` only list their state."""
-    import argparse
-    import sys
-
-    from brdfkit.scene import builtin_names, load_scene
-
-    parser = argparse.ArgumentParser(prog="python -m brdfkit.render.references", description=main.__doc__)
-    parser.add_argument("names", nargs="*", help="built-in scenes (default: all)")
-    parser.add_argument("--check", action="store_true", help="only report current / stale / missing")
-    parser.add_argument("--store", default=str(REPO_STORE))
-    args = parser.parse_args(argv)
-    names = args.names or builtin_names()
-    try:
-        unknown = [n for n in names if n not in builtin_names()]
-        if unknown:
-            raise UserError(f"{unknown[0]!r}: not a built-in scene; built-ins: {', '.join(builtin_names())}")
-        store = Path(args.store)
-        if args.check:
-            state = check_store(store)
-            for sidecar, reasons in state.items():
-                print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {'; '.join(reasons)}")
-            return 0 if not any(state.values()) else 1
-        for name in names:
-            for seed in SUITE_SEEDS:
-                ref = suite_reference(load_scene(name), seed=seed, store=store)
-                print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render, {ref.meta['passes']} passes",
-                      flush=True)
-    except UserError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

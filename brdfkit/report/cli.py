@@ -47,7 +47,7 @@ def _safe_name(name: str) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from brdfkit.compare.display import check_exposure
+    from brdfkit.display import check_exposure
     from brdfkit.scene import builtin_names, load_scene
 
     from .environment import environment

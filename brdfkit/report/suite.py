@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfkit.brdf.ops import REC709_LUMINANCE
+from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.plan import Plan, plan
 from brdfkit.progress import progress
 from brdfkit.scene.model import Scene
@@ -49,7 +49,7 @@ BASE_SPP = LOCAL_SPP[-1]
 #: Area-light samples per pixel sample for the local variants that vary them (16 is the default).
 AREA_SAMPLE_LADDER = (4, 64)
 #: The metrics computed for every comparison (all of brdfkit.compare's but HDR-FLIP).
-METRICS = ("flip_ldr", "ssim", "psnr", "delta_e2000", "rmse", "relmse")
+REPORT_METRICS = ("flip_ldr", "ssim", "psnr", "delta_e2000", "rmse", "relmse")
 #: HDR-FLIP costs about a second per image (it sweeps up to 25 exposures on dark backgrounds), so by
 #: default it is computed for the local renders only; ``all_metrics`` computes it everywhere.
 SLOW_METRICS = ("flip_hdr",)
@@ -167,7 +167,7 @@ def auto_exposure(reference: np.ndarray, mask: np.ndarray) -> float:
 def _local_variance(scene: Scene, mi_scene, effects) -> tuple[np.ndarray, np.ndarray]:
     """(image, variance of the mean) of the base local render, from per-sample moments (untimed)."""
     from brdfkit.render.local import LocalRenderer
-    from brdfkit.render.references import render_moments
+    from brdfkit.render.moments import render_moments
 
     renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
     m = render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=BASE_SPP, seed=7, progress=False)
@@ -200,11 +200,11 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     if not mask.any():
         mask = np.ones(mask.shape, dtype=bool)
     exposure = auto_exposure(ref.image, mask) if opts.exposure is None else opts.exposure
-    every = METRICS + SLOW_METRICS
+    every = REPORT_METRICS + SLOW_METRICS
     floors = {k: r.value for k, r in noise_floor(ref.image, refs[1][0].image, metrics=every,
                                                  exposure=exposure, mask=mask).items()}
     for c in candidates:
-        names = every if (opts.all_metrics or c.renderer == "local") else METRICS
+        names = every if (opts.all_metrics or c.renderer == "local") else REPORT_METRICS
         results = compare(ref.image, c.image, metrics=names, exposure=exposure, mask=mask)
         c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
         if c is base:

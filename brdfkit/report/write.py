@@ -7,20 +7,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from brdfkit.brdf.ops import REC709_LUMINANCE
+from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.io import atomic_write, write_text
 
 from . import html as H
 from .figures import accuracy_vs_time
 from .pareto import time_to_reach
-from .suite import AUTO_EXPOSURE_MEDIAN, BASE_SPP, LOCAL_VARIANT_SPP, METRICS, SLOW_METRICS, SceneResult
+from .suite import AUTO_EXPOSURE_MEDIAN, BASE_SPP, LOCAL_VARIANT_SPP, REPORT_METRICS, SLOW_METRICS, SceneResult
 
 #: Quality targets of the "time to reach" table.
 FLIP_TARGET = 0.05
 SSIM_TARGET = 0.95
-#: The columns the tables show, with their headings.
-SHOWN = (("flip_ldr", "FLIP"), ("ssim", "SSIM"), ("delta_e2000", "ΔE00"), ("psnr", "PSNR dB"),
-         ("relmse", "relMSE"))
+#: The metric columns the tables show (headings from the metric registry).
+SHOWN = ("flip_ldr", "ssim", "delta_e2000", "psnr", "relmse")
 #: The summary's verdict: the base local render "agrees within noise" when at most this fraction of
 #: covered pixels differ significantly from the reference (per-pixel z-test with both renders'
 #: variances, Bonferroni-corrected; a few silhouette pixels may differ by how a sphere is hit).
@@ -43,7 +42,7 @@ def metrics_table(results: list[SceneResult]) -> pd.DataFrame:
                    "ambient": c.settings.get("ambient", True),
                    "area_samples": c.settings.get("area_samples") if c.renderer == "local" else None,
                    "seconds": c.seconds, "compile_seconds": c.compile_seconds}
-            for m in METRICS + SLOW_METRICS:
+            for m in REPORT_METRICS + SLOW_METRICS:
                 row[m] = c.metrics[m]
                 row[f"{m}_floor"] = r.floors[m]
                 row[f"{m}_below_noise"] = (is_below_noise(m, c.metrics[m], r.floors[m])
@@ -95,13 +94,13 @@ def _markdown(df: pd.DataFrame) -> str:
 
 
 def _u8(radiance: np.ndarray, exposure: float) -> np.ndarray:
-    from brdfkit.compare.display import display_u8
+    from brdfkit.display import display_u8
 
     return display_u8(radiance, exposure=exposure)
 
 
 def _signed_difference_u8(reference: np.ndarray, test: np.ndarray) -> tuple[np.ndarray, float]:
-    from brdfkit.compare.display import colormap_u8
+    from brdfkit.display import colormap_u8
 
     d = (test.astype(np.float64) - reference) @ np.array(REC709_LUMINANCE)
     scale = float(np.percentile(np.abs(d), DIFF_PERCENTILE)) or float(np.abs(d).max()) or 1.0
@@ -117,7 +116,7 @@ def _caption(c, floors) -> list[str]:
 
 
 def _scene_section(r: SceneResult, df: pd.DataFrame) -> str:
-    from brdfkit.compare.display import colormap_u8
+    from brdfkit.display import colormap_u8
 
     exposure = r.exposure
     name = r.scene.name
@@ -171,12 +170,14 @@ def _scene_section(r: SceneResult, df: pd.DataFrame) -> str:
 
 
 def _comparison_table(g: pd.DataFrame) -> str:
-    headers = ["method", "spp", "time [s]", "compile [s]"] + [h for _, h in SHOWN] + ["signif. px"]
+    from brdfkit.compare.metrics import heading
+
+    headers = ["method", "spp", "time [s]", "compile [s]"] + [heading(m) for m in SHOWN] + ["signif. px"]
     rows, classes = [], []
     for _, row in g.iterrows():
         cells = [row.method, int(row.spp), row.seconds, row.compile_seconds]
         cls = ["", "", "", ""]
-        for m, _ in SHOWN:
+        for m in SHOWN:
             cells.append(row[m])
             cls.append("below" if row[f"{m}_below_noise"] else "")
         cells.append(row.significant_fraction)
@@ -211,7 +212,7 @@ def _brdf_plots(name: str, models) -> str:
 
 
 def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_seconds: float) -> Path:
-    from brdfkit.compare.display import DISPLAY_TRANSFORM_TEXT
+    from brdfkit.display import DISPLAY_TRANSFORM_TEXT
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -229,8 +230,8 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
         g = df[df.scene == r.scene.name]
         md += [f"## {r.scene.name}", "", r.scene.description, "", "### Time to reach a quality target", "",
                _markdown(time_to_reach_table(g)), "", "### Every comparison", "",
-               _markdown(g[["method", "spp", "seconds", "compile_seconds"] + [m for m, _ in SHOWN]
-                           + [f"{m}_floor" for m, _ in SHOWN[:2]] + ["significant_fraction"]]), ""]
+               _markdown(g[["method", "spp", "seconds", "compile_seconds"] + list(SHOWN)
+                           + [f"{m}_floor" for m in SHOWN[:2]] + ["significant_fraction"]]), ""]
     md += ["## Environment", "", _markdown(pd.DataFrame([env])), ""]
     write_text(out_dir / "report.md", "\n".join(md))
 

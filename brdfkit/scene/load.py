@@ -176,11 +176,26 @@ class _Loader:
             if key.form == "transform":
                 value = self.build(where, lambda v=value, k=key: parse_transform(k.name, v))
             elif key.form == "path":
-                if not isinstance(value, str):
-                    raise self.err(_join(where, key.name), f"expected a file name, got {show(value)}")
-                value = str((self.base_dir / value).resolve())
+                value = self.file(_join(where, key.name), value)
             out[key.attribute] = value
         return out
+
+    def file(self, where: str, rel) -> str:
+        """A file named relative to the scene file: it must exist and be a regular file; its absolute path."""
+        if not isinstance(rel, str) or not rel:
+            raise self.err(where, f"expected a file name, got {show(rel)}")
+        try:
+            path = (self.base_dir / rel).resolve()
+            st = path.stat()
+        except FileNotFoundError:
+            raise self.err(where, f"no such file {rel!r} (looked for {self.base_dir / rel})") from None
+        except (OSError, ValueError) as err:
+            raise self.err(where, f"cannot use {rel!r} as a file name ({getattr(err, 'strerror', None) or err})") from None
+        if stat.S_ISDIR(st.st_mode):
+            raise self.err(where, f"{rel!r} is a folder, not a file (looked at {path})")
+        if not stat.S_ISREG(st.st_mode):
+            raise self.err(where, f"{rel!r} is not a regular file (a device, pipe or socket)")
+        return str(path)
 
     # --- sections -------------------------------------------------------------------------------
     def scene(self, data: dict, default_name: str, source: str) -> Scene:

@@ -104,11 +104,11 @@ def _mesh_file(name, value):
 
     path = Path(check_string(name, value))
     if path.suffix.lower() not in (".obj", ".ply"):
-        raise ValueError(f"{name}: expected an .obj or .ply file, got {str(value)!r}")
+        raise ValueError(f"{name}: expected an .obj or .ply file, got {path.name!r}")
     try:
         meshes.read_mesh(path)
     except UserError as err:
-        raise ValueError(f"{name}: {err}") from None
+        raise ValueError(f"{name}: {err}") from None  # the reader's message names the file and line
     return str(path)
 
 
@@ -133,11 +133,11 @@ register_shape(ShapeType("sphere", (Key("center", check_vec3, (0.0, 0.0, 0.0)), 
 register_shape(ShapeType("rectangle", (), lambda p: meshes.rectangle(), convex=True,
                          doc="the square [-1, 1]² in z = 0, front side +z (one-sided: it cannot see itself)"))
 register_shape(ShapeType("cube", (), lambda p: meshes.cube(), convex=True, doc="the cube [-1, 1]³"))
+register_shape(ShapeType("mesh", (Key("filename", _mesh_file, form="path"),),
+                         lambda p: meshes.read_mesh(p["filename"]), doc="an OBJ or PLY file"))
 register_shape(ShapeType("icosphere", (Key("subdivisions", _subdivisions, 2),),
                          lambda p: meshes.icosphere(p["subdivisions"]), convex=True,
                          doc="the unit sphere as a subdivided icosahedron"))
 register_shape(ShapeType("torus", (Key("major_radius", _positive, 1.0), Key("minor_radius", _positive, 0.25),
                                    Key("segments", _segments, (48, 24))),
                          _torus_mesh, relate=_torus_radii, doc="a torus about the z axis"))
-register_shape(ShapeType("mesh", (Key("filename", _mesh_file, form="path"),),
-                         lambda p: meshes.read_mesh(p["filename"]), doc="an OBJ or PLY file"))

@@ -7,7 +7,7 @@ import pytest
 
 from brdfkit.compare import METRICS, compare
 from brdfkit.compare.delta_e import delta_e2000, delta_e2000_lab
-from brdfkit.compare.display import decode_display, display
+from brdfkit.display import decode_display, display
 from brdfkit.compare.flip import DEFAULT_PPD, flip_hdr, flip_ldr
 from brdfkit.compare.pixel import RELMSE_EPSILON, SSIM_WINDOW, psnr, relmse, rmse, ssim
 from brdfkit.errors import UserError

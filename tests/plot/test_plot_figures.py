@@ -11,7 +11,7 @@ from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
 from brdfkit.brdf import BlinnPhong, Lambert, Microfacet, Phong
-from brdfkit.compare.display import display
+from brdfkit.display import display
 from brdfkit.errors import UserError
 from brdfkit.plot import data as D
 from brdfkit.plot import figures as F

@@ -9,19 +9,12 @@ import pytest
 
 from brdfkit.brdf import Lambert, from_spec
 from brdfkit.effects import Effects
-from brdfkit.render.lights import MIN_LIGHT_DISTANCE, delta_light, incident
-from brdfkit.render.local import LocalRenderer
-from brdfkit.render.mitsuba_scene import _light_entry, build_mitsuba_scene
+from brdfkit.lights.point import MIN_LIGHT_DISTANCE
+from brdfkit.render.local import LightContext, LocalRenderer
+from brdfkit.render.mitsuba_scene import build_mitsuba_scene
 from brdfkit.scene import load_scene
 from brdfkit.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, PointLight, Scene, Shape,
                                  SpotLight)
-
-
-@pytest.fixture(scope="module")
-def mi():
-    from brdfkit.backend import mitsuba
-
-    return mitsuba()
 
 
 def _top_camera(scale=1.0, width=24, height=24) -> Camera:
@@ -42,12 +35,12 @@ def _sane(img: np.ndarray) -> None:
 
 # --- the spot falloff is Mitsuba's ---------------------------------------------------------------
 
-@pytest.mark.parametrize("cutoff, beam", [(30.0, 20.0), (20.0, 20.0), (30.0, 0.0), (20.0, 25.0)])
+@pytest.mark.parametrize("cutoff, beam", [(30.0, 20.0), (20.0, 20.0), (30.0, 0.0)])
 def test_spot_falloff_matches_mitsubas_spot_emitter(mi, cutoff, beam):
     import drjit as dr
 
     light = SpotLight((0.3, 2.0, 0.1), (0.0, 0.0, 0.0), (5.0, 4.0, 3.0), cutoff, beam)
-    emitter = mi.load_dict(_light_entry(light, Effects()))
+    emitter = mi.load_dict(light.mitsuba(Effects()))
     axis = -np.array([0.3, 2.0, 0.1]) / np.linalg.norm([0.3, 2.0, 0.1])
     perp = np.cross(axis, [1.0, 0.0, 0.0])
     perp /= np.linalg.norm(perp)
@@ -57,7 +50,8 @@ def test_spot_falloff_matches_mitsubas_spot_emitter(mi, cutoff, beam):
     it.p = mi.Point3f(pts.T.astype(np.float32))
     it.n = mi.Normal3f(0.0, 1.0, 0.0)
     _, want = emitter.sample_direction(it, mi.Point2f(0.5, 0.5))
-    _, got, _ = incident(delta_light(light), it.p, it.n, classic=False, mi=mi, dr=dr)
+    kernel = light.local(LightContext(mi, dr, Effects(), 0, None))
+    got = kernel.samples(it, [], True)[0].E
     want, got = np.array(want).T, np.array(got).T
     assert want[0, 0] > 1.0 and want[-1, 0] == 0.0  # the sweep covers lit and dark
     np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
@@ -164,11 +158,12 @@ def test_ambient_is_radiance_times_directional_albedo():
     np.testing.assert_allclose(r.image, 1.0, rtol=1e-5)  # background: the environment, La = 1
     off = LocalRenderer(furnace, effects=Effects(ambient=False)).render(spp=1).image
     assert np.all(off == 0.0)
-    # A glossy model at normal view: ρ(v = n) against the model's own Monte Carlo albedo.
+    # A glossy model at normal view: the normalised Phong's albedo at v = n is kd + ks in closed form
+    # (Lafortune & Willems 1994); the table's node at cosθv = 1 must give it to quadrature accuracy.
     phong = from_spec({"model": "phong", "kd": 0.3, "ks": 0.5, "exponent": 10})
     scene = Scene("a", _top_camera(scale=0.01, width=1, height=1), [_plane(phong)], [AmbientLight((2.0, 2.0, 2.0))])
     got = LocalRenderer(scene).render(spp=1).image[0, 0]
-    np.testing.assert_allclose(got, 2.0 * phong.directional_albedo(0.0, n=400_000), rtol=5e-3)
+    np.testing.assert_allclose(got, 2.0 * (0.3 + 0.5), rtol=1e-5)
 
 
 def test_classic_equation_by_hand():

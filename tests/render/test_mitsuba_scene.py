@@ -17,13 +17,6 @@ from brdfkit.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLig
                                  SpotLight)
 
 
-@pytest.fixture(scope="module")
-def mi():
-    from brdfkit.backend import mitsuba
-
-    return mitsuba()
-
-
 def _basis(cam: Camera):
     """Forward, right and up of a viewer at ``origin`` looking at ``target`` (independent of Mitsuba)."""
     f = np.subtract(cam.target, cam.origin, dtype=float)
@@ -153,12 +146,14 @@ def test_meshes_carry_the_triangulated_vertices_and_normals(mi):
     np.testing.assert_array_equal(faces, m.faces)
 
 
-def test_sphere_to_world_combines_with_centre_and_radius(mi):
-    shape = Shape("sphere", Lambert(0.5), params={"center": (0, 0, 1), "radius": 0.5},
-                  to_world=np.array([[2.0, 0, 0, 3], [0, 2, 0, 0], [0, 0, 2, 0], [0, 0, 0, 1]]))
+def test_sphere_is_placed_by_centre_and_radius_not_to_world(mi):
+    shape = Shape("sphere", Lambert(0.5), params={"center": (3, 0, 1), "radius": 0.5})
     bbox = build_mitsuba_scene(Scene("s", Camera(), [shape], []), spp=1).shapes()[0].bbox()
-    np.testing.assert_allclose(np.array(bbox.min), [2, -1, 1], atol=1e-5)
-    np.testing.assert_allclose(np.array(bbox.max), [4, 1, 3], atol=1e-5)
+    np.testing.assert_allclose(np.array(bbox.min), [2.5, -0.5, 0.5], atol=1e-5)
+    np.testing.assert_allclose(np.array(bbox.max), [3.5, 0.5, 1.5], atol=1e-5)
+    # A to_world would make it an ellipsoid that the analytic shading cannot follow: refused.
+    with pytest.raises(ValueError, match="to_world: not for a sphere"):
+        Shape("sphere", Lambert(0.5), to_world=np.diag([2.0, 1.0, 1.0, 1.0]))
 
 
 # --- switches and errors -------------------------------------------------------------------------

@@ -15,42 +15,21 @@ import numpy as np
 import pytest
 
 from brdfkit.errors import UserError
+from brdfkit.render import moments as M
 from brdfkit.render import references as R
 from brdfkit.scene import load_scene
+from scenes import tiny_scene_toml
 
 REPO = Path(__file__).resolve().parents[2]
 
-# A small scene with an area light (so pixels carry real Monte Carlo noise) and a ground plane.
-TINY = """
-name = "tiny"
-[camera]
-origin = [0, 0.5, 4]
-target = [0, 0, 0]
-fov = 40
-width = {width}
-height = {height}
-
-[[shapes]]
-type = "sphere"
-radius = 0.8
-material = {{ model = "lambert", albedo = {albedo} }}
-
-[[shapes]]
-type = "rectangle"
-to_world = {{ scale = 3, rotate = {{ axis = [1, 0, 0], angle = -90 }}, translate = [0, -0.8, 0] }}
-material = {{ model = "lambert", albedo = 0.5 }}
-
-[[lights]]
-type = "area"
-shape = "rectangle"
-radiance = [8, 8, 8]
-to_world = {{ scale = 0.5, rotate = {{ axis = [1, 0, 0], angle = 90 }}, translate = [0.5, 2, 0.5] }}
-"""
 
 
 def tiny_scene(folder: Path, albedo: str = "[0.8, 0.3, 0.2]", width: int = 24, height: int = 16):
+    """A small scene with an area light (so pixels carry real Monte Carlo noise) and a ground plane."""
     path = folder / "tiny.toml"
-    path.write_text(TINY.format(albedo=albedo, width=width, height=height))
+    path.write_text(tiny_scene_toml(width=width, height=height, radius=0.8, light="area",
+                                    material=f'{{ model = "lambert", albedo = {albedo} }}',
+                                    ground='{ model = "lambert", albedo = 0.5 }'))
     return load_scene(path)
 
 
@@ -154,19 +133,19 @@ def test_edited_image_is_not_trusted(tmp_path):
 
 
 def test_bad_settings_are_named():
-    with pytest.raises(UserError, match="spp: expected an integer >= 2, got 1"):
-        R.default_passes(1, 1) and R._validate(1, 2, 0, None, 10)
-    with pytest.raises(UserError, match="max_depth"):
-        R._validate(4, 0, 0, None, 10)
+    with pytest.raises(UserError, match="spp: expected an integer ≥ 2, got 1"):
+        M.check_settings(1, 0, None, 10)
+    with pytest.raises(UserError, match="max_depth: expected an integer ≥ 1 or -1, got 0"):
+        R.check_max_depth(0)
     with pytest.raises(UserError, match="seed"):
-        R._validate(4, 2, 2**32, None, 10)
+        M.check_settings(4, 2**32, None, 10)
 
 
 def test_default_passes():
-    assert R.default_passes(16, 128 * 128) == 1  # small: one pass, the same samples as mi.render
-    assert R.default_passes(64, 128 * 128) == R.MIN_PASSES  # long enough for a progress bar to tick
-    assert R.default_passes(4096, 256 * 256) == 128  # 2^28 samples in passes of at most 2^21
-    assert R.default_passes(3, 512 * 512) == 3  # never more passes than samples
+    assert M.default_passes(16, 128 * 128) == 1  # small: one pass, the same samples as mi.render
+    assert M.default_passes(64, 128 * 128) == M.MIN_PASSES  # long enough for a progress bar to tick
+    assert M.default_passes(4096, 256 * 256) == 128  # 2^28 samples in passes of at most 2^21
+    assert M.default_passes(3, 512 * 512) == 3  # never more passes than samples
 
 
 def test_progress_ticks_once_per_pass(tmp_path, monkeypatch):
@@ -361,7 +340,7 @@ def test_moments_do_not_depend_on_the_pass_split(tmp_path):
 
 def test_committed_references_are_current():
     """Every built-in scene has its committed references, and each still matches the scene, the
-    BRDF code and the Mitsuba conversion (re-render stale ones: ``python -m brdfkit.render.references``)."""
+    BRDF code and the Mitsuba conversion (re-render stale ones: ``brdfkit references``)."""
     from brdfkit.scene import builtin_names
 
     state = R.check_store(R.REPO_STORE)

@@ -11,32 +11,14 @@ import pytest
 
 from brdfkit.cli import main
 from brdfkit.io import read_exr
+from scenes import tiny_scene_toml
 
-TINY = """
-name = "tiny"
-[camera]
-origin = [0, 0, 4]
-target = [0, 0, 0]
-fov = 40
-width = 20
-height = 12
-
-[[shapes]]
-type = "sphere"
-radius = 1
-material = { model = "lambert", albedo = [0.8, 0.4, 0.2] }
-
-[[lights]]
-type = "point"
-position = [2, 2, 4]
-intensity = [20, 20, 20]
-"""
 
 
 @pytest.fixture
 def scene_file(tmp_path) -> Path:
     path = tmp_path / "tiny.toml"
-    path.write_text(TINY)
+    path.write_text(tiny_scene_toml(material='{ model = "lambert", albedo = [0.8, 0.4, 0.2] }'))
     return path
 
 

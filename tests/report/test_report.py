@@ -7,36 +7,12 @@ import pandas as pd
 import pytest
 
 from brdfkit.report.browser import check_page, find_chromium
+from scenes import tiny_scene_toml
 
 # A name and description with HTML in them: the report must show them as text.
-SCENE = """
-name = "tiny<script>alert(1)</script>"
-description = "a <b>bold</b> & risky description"
-
-[camera]
-type = "perspective"
-origin = [0, 0, 4]
-target = [0, 0, 0]
-fov = 40
-width = 32
-height = 32
-
-[[shapes]]
-type = "sphere"
-center = [0, 0, 0]
-radius = 1
-material = { model = "lambert", albedo = 0.6 }
-
-[[shapes]]
-type = "rectangle"
-to_world = { scale = [3, 3, 1], translate = [0, 0, -1] }
-material = { model = "phong", kd = 0.4, ks = 0.2, exponent = 20 }
-
-[[lights]]
-type = "point"
-position = [2, 2, 3]
-intensity = 20
-"""
+SCENE = tiny_scene_toml(name="tiny<script>alert(1)</script>", description="a <b>bold</b> & risky description",
+                        width=32, height=32, material='{ model = "lambert", albedo = 0.6 }',
+                        ground='{ model = "phong", kd = 0.4, ks = 0.2, exponent = 20 }')
 
 
 @pytest.fixture(scope="module")

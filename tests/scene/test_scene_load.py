@@ -9,7 +9,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from brdfkit.brdf import MODELS, Lambert, Phong
+from brdfkit.brdf import MODELS, model_names, Lambert, Phong
 from brdfkit.errors import UserError
 from brdfkit.scene import dumps, load, loads, scene_hash, scene_to_dict
 from brdfkit.scene.model import AmbientLight, AreaLight, DirectionalLight, PointLight, SpotLight
@@ -97,7 +97,7 @@ radiance = 0.1
     assert isinstance(d, DirectionalLight) and d.direction == (0.0, 0.0, -1.0)  # normalised
     assert isinstance(sp, SpotLight) and sp.cutoff_angle_deg == 40.0
     assert sp.beam_width_deg == 30.0  # Mitsuba's default: three quarters of the cutoff
-    assert isinstance(asph, AreaLight) and asph.params == {"center": (1.0, 2.0, 3.0), "radius": 0.5}
+    assert isinstance(asph, AreaLight) and (asph.center, asph.radius) == ((1.0, 2.0, 3.0), 0.5)
     assert isinstance(arect, AreaLight) and arect.to_world[1, 3] == 2.0
     assert isinstance(amb, AmbientLight) and amb.radiance == (0.1, 0.1, 0.1)
 
@@ -211,7 +211,7 @@ radiance = 3
 ERRORS = [
     # (what, replace this, with this, expected message after "scene.toml: ")
     ("negative intensity", "intensity = 10", "intensity = [-1, 0, 0]",
-     "lights[0].intensity: expected 3 non-negative numbers (or one, for grey), got [-1, 0, 0]"),
+     "lights[0].intensity: expected 3 numbers in [0, 1e+15] (or one, for grey), got [-1, 0, 0]"),
     ("unknown key (typo)", "intensity = 10", "intensty = 10",
      "lights[0].intensty: unknown key; allowed: type, position, intensity, attenuation"),
     ("unknown top-level key", "[camera]", "resolution = 3\n[camera]",
@@ -229,9 +229,9 @@ ERRORS = [
     ("missing material", 'material = { model = "lambert", albedo = 0.5 }', "",
      "shapes[0].material: required key is missing"),
     ("unknown model", 'model = "lambert"', 'model = "lambertian"',
-     f"shapes[0].material.model: expected one of {', '.join(map(repr, sorted(MODELS)))}, got 'lambertian'"),
+     f"shapes[0].material.model: expected one of {', '.join(map(repr, model_names()))}, got 'lambertian'"),
     ("bad material parameter value", "albedo = 0.5", "albedo = 1.5",
-     "shapes[0].material.albedo: expected one number or 3 numbers in [0, 1], got 1.5"),
+     "shapes[0].material.albedo: expected 3 numbers in [0, 1] (or one, for grey), got 1.5"),
     ("unknown material parameter", "albedo = 0.5", "albedo = 0.5, roughness = 2",
      "shapes[0].material.roughness: unknown parameter for model 'lambert'; allowed: albedo"),
     ("undefined named material", 'material = { model = "lambert", albedo = 0.5 }', 'material = "chalk"',
@@ -243,7 +243,8 @@ ERRORS = [
     ("singular transform", 'type = "sphere"', 'type = "cube"\nto_world = { scale = [1, 0, 1] }',
      "shapes[0].to_world.scale: expected non-zero scale factors, got [1, 0, 1]"),
     ("singular matrix", 'type = "sphere"', 'type = "cube"\nto_world = { matrix = [[1,0,0,0],[1,0,0,0],[0,0,1,0],[0,0,0,1]] }',
-     "shapes[0].to_world: the transform is singular (it flattens the shape); scale factors must be non-zero"),
+     "shapes[0].to_world: shrinks the shape to 0 of its size along some axis; expected at least 1e-09 "
+     "(a zero or vanishing scale flattens it)"),
     ("projective matrix", 'type = "sphere"', 'type = "cube"\nto_world = { matrix = [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,1,1]] }',
      "shapes[0].to_world.matrix: expected an affine matrix (last row [0, 0, 0, 1]), got last row [0, 0, 1, 1]"),
     ("matrix mixed with steps", 'type = "sphere"',
@@ -291,7 +292,7 @@ ERRORS = [
     ("missing camera", "[camera]\norigin = [0, 0, 5]", "",
      "camera: required key is missing"),
     ("torus minor radius larger than major", 'type = "sphere"', 'type = "torus"\nmajor_radius = 1\nminor_radius = 2',
-     "shapes[0].minor_radius: expected a number in (0, 1], got 2"),
+     "shapes[0].minor_radius: expected a number in (0, major_radius = 1], got 2"),
     ("torus segments", 'type = "sphere"', 'type = "torus"\nsegments = [2, 8]',
      "shapes[0].segments: expected 2 integers [major, minor] in [3, 4096], got [2, 8]"),
     ("icosphere level", 'type = "sphere"', 'type = "icosphere"\nsubdivisions = 9',
@@ -313,7 +314,7 @@ def test_empty_shapes(tmp_path):
 
 def test_missing_mesh_file(tmp_path):
     msg = error_of(tmp_path, BASE.replace('type = "sphere"', 'type = "mesh"\nfilename = "bunny.obj"'))
-    assert msg == (f"{tmp_path / 'scene.toml'}: shapes[0].filename: no such mesh file 'bunny.obj' "
+    assert msg == (f"{tmp_path / 'scene.toml'}: shapes[0].filename: no such file 'bunny.obj' "
                    f"(looked for {tmp_path / 'bunny.obj'})")
 
 

@@ -290,7 +290,7 @@ def test_triangulate_shapes_in_world_space(tmp_path):
     assert sphere.n_faces == 20 * 4 ** meshes.SPHERE_SUBDIVISIONS
     assert np.allclose(np.linalg.norm(sphere.vertices - [0, 0, 1], axis=1), 2.0)
     assert np.allclose(sphere.normals, (sphere.vertices - [0, 0, 1]) / 2.0)
-    light = triangulate(AreaLight("rectangle", (1.0, 1.0, 1.0), {}, np.diag([2.0, 2.0, 1.0, 1.0])))
+    light = triangulate(AreaLight("rectangle", (1.0, 1.0, 1.0), to_world=np.diag([2.0, 2.0, 1.0, 1.0])))
     assert light.face_areas.sum() == 16.0
     (tmp_path / "c.obj").write_text(CORNER_OBJ)
     mesh = triangulate(Shape("mesh", mat, {"filename": str(tmp_path / "c.obj")}, to_world))

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from brdfkit.compare.display import (DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, decode_display,
+from brdfkit.display import (DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, decode_display,
                                      display, display_u8, to_uint8)
 from brdfkit.errors import UserError
 
@@ -68,3 +68,13 @@ def test_display_refuses_non_finite_and_non_rgb():
     with pytest.raises(UserError, match=r"radiance: expected shape \(\.\.\., 3\)"):
         display(np.zeros((2, 2, 4)))
     assert display(np.array([[[-1.0, 0.0, 1.0]]])).tolist() == [[[0.0, 0.0, 1.0]]]
+
+
+def test_the_luminance_weights_are_the_y_row_of_the_srgb_matrix_delta_e_uses():
+    import colour
+
+    from brdfkit.colour import REC709_LUMINANCE
+
+    y_row = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ[1]
+    np.testing.assert_allclose(REC709_LUMINANCE, y_row, rtol=0, atol=1e-12)
+    assert sum(REC709_LUMINANCE) == pytest.approx(1.0, abs=1e-12)  # white has luminance 1

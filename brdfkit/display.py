@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import UserError
+from .errors import UserError
 
 #: One sentence the report and ``brdfkit compare`` print to state how images were displayed.
 DISPLAY_TRANSFORM_TEXT = (

@@ -1,0 +1,165 @@
+"""The moment estimator: a render's per-pixel mean *and* the variance of that mean.
+
+Any Mitsuba integrator (the path tracer for a reference, the local renderer's own for its
+supersampling noise) is wrapped in :class:`RGBMoment` — the way Mitsuba's render tests use its
+``moment`` integrator, but in RGB (Mitsuba's own ``moment`` stores XYZ moments, from which RGB
+variances cannot be recovered).  Each pixel's ``N = spp`` samples x_i give the first and second
+moments m1 = Σx/N, m2 = Σx²/N (the box filter of radius ½ gives every sample to exactly one
+pixel, with weight 1), and the variance *of the pixel mean* is the unbiased
+
+    Var[m1] ≈ (m2 − m1²) / (N − 1)          (N − 1 degrees of freedom)
+
+The samples are drawn in ``passes`` renders of about spp/passes samples each — pass k uses
+Mitsuba seed ``seed·passes + k`` — to bound memory and to tick a progress bar; the moments are
+combined in float64 weighted by each pass's sample count, so the estimate does not depend on the
+split.  With ``passes = 1`` (the default for small renders, :data:`SINGLE_PASS_SAMPLES`) the
+image is exactly ``mi.render(scene, spp=spp, seed=seed)``: the same pixel sample positions as
+the local renderer at the same spp and seed.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from brdfkit.errors import UserError
+from brdfkit.params import check_int
+
+#: Samples (spp × pixels) rendered in one pass: bounds the memory of the LLVM/CUDA wavefront, which
+#: holds every sample of a pass at once.
+MAX_SAMPLES_PER_PASS = 1 << 21
+#: Passes a longer render is split into at least (when spp allows): the progress bar ticks once per pass.
+MIN_PASSES = 8
+#: Renders of at most this many samples (e.g. 128×128 pixels × 16 spp, well under 2 s) run as one pass,
+#: so they are exactly ``mi.render(scene, spp, seed)`` and share the local renderer's pixel samples.
+SINGLE_PASS_SAMPLES = 1 << 18
+#: Fewest samples per pixel with which a variance can be estimated (N − 1 ≥ 1 degree of freedom).
+MIN_SPP = 2
+#: Mitsuba seeds are 32-bit unsigned integers; pass seeds ``seed·passes + k`` must stay below this.
+SEED_LIMIT = 1 << 32
+#: The estimator, as sidecars and reports state it.
+ESTIMATOR = ("per-pixel RGB moments over all spp samples (box filter); variance of the mean = "
+             "(E[x^2] - E[x]^2) / (spp - 1), clamped at 0 against float32 round-off; "
+             "passes combined weighted by samples; pass k uses Mitsuba seed seed*passes + k")
+MOMENT_PLUGIN = "brdfkit_rgb_moment"
+
+
+def default_passes(spp: int, pixels: int) -> int:
+    """Passes for ``spp`` samples on ``pixels`` pixels: one for a small render (at most
+    :data:`SINGLE_PASS_SAMPLES`), else at least :data:`MIN_PASSES` (≤ spp) and enough that no
+    pass exceeds :data:`MAX_SAMPLES_PER_PASS` samples."""
+    if spp * pixels <= SINGLE_PASS_SAMPLES:
+        return 1
+    by_memory = -(-spp * pixels // MAX_SAMPLES_PER_PASS)
+    return max(1, min(spp, max(MIN_PASSES, by_memory)))
+
+
+def pass_seeds(seed: int, passes: int) -> list[int]:
+    """Mitsuba seeds of the passes: disjoint between renders with the same ``passes``."""
+    return [seed * passes + k for k in range(passes)]
+
+
+def check_settings(spp, seed, passes, pixels: int) -> tuple[int, int, int]:
+    """(spp, seed, passes) checked, passes defaulted (:func:`default_passes`); UserError naming the setting."""
+    try:
+        spp = check_int("spp", spp, MIN_SPP)
+        seed = check_int("seed", seed, 0)
+        passes = default_passes(spp, pixels) if passes is None else check_int("passes", passes, 1, spp)
+    except ValueError as err:
+        raise UserError(str(err)) from None
+    if seed * passes + passes - 1 >= SEED_LIMIT:
+        raise UserError(f"seed: expected an integer in [0, {(SEED_LIMIT - passes) // passes}] for "
+                        f"{passes} passes (Mitsuba seeds are 32-bit), got {seed}")
+    return spp, seed, passes
+
+
+_registered: set[str] = set()
+
+
+def moment_integrator(nested):
+    """A :class:`RGBMoment` integrator around the Mitsuba integrator object ``nested``."""
+    from brdfkit.backend import mitsuba
+
+    mi = mitsuba()
+    if mi.variant() not in _registered:
+        import drjit as dr
+
+        class RGBMoment(mi.SamplingIntegrator):
+            """Runs ``nested`` and adds AOVs m1.{R,G,B} (x) and m2.{R,G,B} (x²) per sample."""
+
+            def __init__(self, props):
+                mi.SamplingIntegrator.__init__(self, props)
+                self.nested = props["nested"]
+
+            def sample(self, scene, sampler, ray, medium=None, active=True):
+                spec, valid, aovs = self.nested.sample(scene, sampler, ray, medium, active)
+                rgb = [spec[0], spec[1], spec[2]]
+                return spec, valid, rgb + [dr.square(c) for c in rgb] + list(aovs)
+
+            def aov_names(self):
+                return ["m1.R", "m1.G", "m1.B", "m2.R", "m2.G", "m2.B"] + list(self.nested.aov_names())
+
+            def to_string(self):
+                return f"RGBMoment[{self.nested}]"
+
+        mi.register_integrator(MOMENT_PLUGIN, lambda props: RGBMoment(props))
+        _registered.add(mi.variant())
+    return mi.load_dict({"type": MOMENT_PLUGIN, "nested": nested})
+
+
+@dataclass
+class MomentRender:
+    """The output of :func:`render_moments`."""
+
+    image: np.ndarray  # float32 (H, W, 3): the mean over all samples
+    variance: np.ndarray  # float32 (H, W, 3): variance of that mean
+    seconds: float  # wall time of all passes (the first includes any kernel compilation)
+    first_pass_seconds: float
+    passes: int
+
+
+def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes: int | None = None,
+                   desc: str = "mitsuba", progress: bool | None = None,
+                   on_pass: Callable[[int], None] | None = None) -> MomentRender:
+    """Render a loaded Mitsuba scene with the moment estimator: with its own integrator (e.g.
+    ``path``), or with ``integrator`` (an integrator object, e.g. the local renderer's).
+
+    ``progress``: True/False forces the bar on/off, None shows it on a terminal
+    after :data:`brdfkit.progress.PROGRESS_DELAY_S` seconds.  ``on_pass(k)`` is
+    called after pass k (tests use it to interrupt a render part-way).
+    """
+    from brdfkit.backend import mitsuba
+    from brdfkit.progress import progress as progress_bar
+
+    mi = mitsuba()
+    film = mi_scene.sensors()[0].film()
+    width, height = (int(x) for x in film.crop_size())
+    spp, seed, passes = check_settings(spp, seed, passes, width * height)
+    wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator())
+    counts = [spp // passes + (1 if k < spp % passes else 0) for k in range(passes)]
+    s1 = np.zeros((height, width, 3))
+    s2 = np.zeros((height, width, 3))
+    t0 = time.perf_counter()
+    first = 0.0
+    with progress_bar(total=passes, desc=desc, unit="pass", enabled=progress) as bar:
+        for k, (n, pass_seed) in enumerate(zip(counts, pass_seeds(seed, passes))):
+            out = np.array(mi.render(mi_scene, integrator=wrapped, spp=n, seed=pass_seed), dtype=np.float64)
+            if k == 0:  # the film's channel order, by name (the film may add channels of its own)
+                names = [f.name for f in film.bitmap().struct_()]
+                i1 = [names.index(f"m1.{c}") for c in "RGB"]
+                i2 = [names.index(f"m2.{c}") for c in "RGB"]
+            s1 += n * out[..., i1]
+            s2 += n * out[..., i2]
+            if k == 0:
+                first = time.perf_counter() - t0
+            bar.update(1)
+            if on_pass is not None:
+                on_pass(k)
+    seconds = time.perf_counter() - t0
+    mean = s1 / spp
+    # float32 moments can give m2 − m1² slightly below 0 where a pixel hardly varies: clamp at 0.
+    var = np.maximum(s2 / spp - mean**2, 0.0) / (spp - 1)
+    return MomentRender(mean.astype(np.float32), var.astype(np.float32), seconds, first, passes)
