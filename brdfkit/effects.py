@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 
 from brdfkit.brdf import BRDF, from_spec
 from brdfkit.errors import UserError
+from brdfkit.params import check_bool, check_choice, check_int
 
 SHADING_MODES = ("flat", "gouraud", "phong")
 LIGHTING_FORMS = ("physical", "classic")
@@ -48,18 +49,14 @@ class Effects:
     form: str = "physical"
 
     def __post_init__(self):
-        if self.shading not in SHADING_MODES:
-            raise UserError(f"effects.shading: expected one of {', '.join(map(repr, SHADING_MODES))}, "
-                            f"got {self.shading!r}")
-        if self.form not in LIGHTING_FORMS:
-            raise UserError(f"effects.form: expected one of {', '.join(map(repr, LIGHTING_FORMS))}, "
-                            f"got {self.form!r}")
-        for name in ("shadows", "ambient", "specular", "area_lights"):
-            if not isinstance(getattr(self, name), bool):
-                raise UserError(f"effects.{name}: expected true or false, got {getattr(self, name)!r}")
-        n = self.area_samples
-        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_AREA_SAMPLES:
-            raise UserError(f"effects.area_samples: expected an integer in [1, {MAX_AREA_SAMPLES}], got {n!r}")
+        try:
+            check_choice("effects.shading", self.shading, SHADING_MODES)
+            check_choice("effects.form", self.form, LIGHTING_FORMS)
+            for name in ("shadows", "ambient", "specular", "area_lights"):
+                check_bool(f"effects.{name}", getattr(self, name))
+            check_int("effects.area_samples", self.area_samples, 1, MAX_AREA_SAMPLES)
+        except ValueError as err:
+            raise UserError(str(err)) from None
 
     def with_(self, **changes) -> "Effects":
         """A copy with some switches changed (validated again)."""

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from brdfkit.errors import UserError
+from brdfkit.params import check_choice, parse_int
 from brdfkit.effects import SHADING_MODES
 
 RENDERERS = ("local", "mitsuba")
@@ -58,19 +59,16 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def _int_option(name: str, text, lo: int, extra: tuple[int, ...] = ()) -> int:
     try:
-        value = int(str(text))
-    except ValueError:
-        value = None
-    if value is None or (value < lo and value not in extra):
-        allowed = f"an integer >= {lo}" + "".join(f" or {e}" for e in extra)
-        raise UserError(f"{name}: expected {allowed}, got {text!r}")
-    return value
+        return parse_int(name, text, lo, extra=extra)
+    except ValueError as err:
+        raise UserError(str(err)) from None
 
 
 def _choice(name: str, text: str, allowed: tuple[str, ...]) -> str:
-    if text not in allowed:
-        raise UserError(f"{name}: expected one of {', '.join(allowed)}, got {text!r}")
-    return text
+    try:
+        return check_choice(name, text, allowed)
+    except ValueError as err:
+        raise UserError(str(err)) from None
 
 
 def _check_out(text: str | None, scene_name: str, renderer: str) -> Path:

@@ -16,6 +16,15 @@ depend on how a flat region happens to be split into triangles.
 Degenerate (zero-area) triangles are kept — the renderers never hit them —
 but contribute nothing to vertex normals and get a finite unit face normal,
 so no NaN ever leaves this module.
+
+Why brdfkit reads OBJ and PLY itself rather than through Mitsuba's ``obj``/``ply`` plugins
+(already a dependency), measured with Mitsuba 3.9.1: its PLY reader refuses polygon faces (a
+quad gives "trailing tokens after end of PLY file"), which the scene format fan-triangulates;
+it silently accepts a face list of floats (``property list uchar float vertex_indices`` loads,
+truncated) where brdfkit must refuse a silent coercion; a negative face count is reported as
+'could not parse "uchar" value … (may be due to non-triangular faces)'; and no message names a
+line.  This reader gives ``file:line: what was expected, got what`` for every one of these
+(``tests/scene/test_scene_meshes.py``).  It is the only mesh reader in brdfkit.
 """
 
 from __future__ import annotations

@@ -234,10 +234,19 @@ def _obj(tmp_path, text: str) -> str:
 
 @pytest.mark.parametrize("shading", ["flat", "gouraud", "phong"])
 def test_point_light_on_the_surface(shading):
+    # Closer than MIN_LIGHT_DISTANCE the distance is clamped, so no pixel can exceed the Lambert
+    # plane's albedo/π · I / MIN_LIGHT_DISTANCE²; a light lying in the plane (z = 0) reaches every
+    # other point at grazing incidence (cosθ = 0) and lights nothing.
+    bound = 0.5 / math.pi * 1.0 / MIN_LIGHT_DISTANCE ** 2
     for z in (MIN_LIGHT_DISTANCE / 100, 0.0):
         scene = Scene("d0", _top_camera(width=9, height=9), [_plane()], [PointLight((0, 0, z), (1.0, 1.0, 1.0))])
         img = LocalRenderer(scene, effects=Effects(shading=shading)).render(spp=2).image
         _sane(img)
+        assert img.max() <= bound * (1 + 1e-6)
+        if z == 0.0:
+            assert img.max() == 0.0
+        elif shading == "phong":
+            assert img[4, 4, 0] == img.max() > 0  # the pixel under the light is the brightest
 
 
 def test_spot_with_beam_equal_to_cutoff_is_a_hard_disc():
@@ -247,9 +256,12 @@ def test_spot_with_beam_equal_to_cutoff_is_a_hard_disc():
     _sane(img)
     lit = img[..., 0] > 0
     assert 0 < lit.mean() < 0.5
-    # Inside the disc the falloff is exactly 1: radiance is the unattenuated point-light value.
+    # Inside the disc the falloff is exactly 1: radiance is the point-light value ρ/π·I·h/(h² + r²)^{3/2}
+    # at height h = 2, r the sample's offset from the axis.  Over the centre pixel r ≤ the half
+    # diagonal r_max, which moves the value by at most 1.5·r_max²/h² (first order) from r = 0.
     c = img[16, 16, 0]
-    np.testing.assert_allclose(c, 0.5 / math.pi * 4.0 / 4.0, rtol=1e-2)
+    r_max = math.sqrt(2) * 0.5 * (2.0 / 32)  # orthographic scale 1: the view is 2 wide, 32 px
+    np.testing.assert_allclose(c, 0.5 / math.pi * 4.0 / 4.0, rtol=1.5 * r_max ** 2 / 4.0)
 
 
 OBJ_DEGENERATE = """v -1 -1 0
@@ -312,4 +324,8 @@ def test_area_light_touching_the_surface_stays_finite():
     scene = Scene("touch", _top_camera(width=12, height=12), [_plane(half=2.0)],
                   [AreaLight("rectangle", (5.0, 5.0, 5.0), to_world=np.diag([0.5, 0.5, 1.0, 1.0]))])
     for shading in ("phong", "gouraud"):
-        _sane(LocalRenderer(scene, effects=Effects(shading=shading, area_samples=4)).render(spp=2).image)
+        img = LocalRenderer(scene, effects=Effects(shading=shading, area_samples=4)).render(spp=2).image
+        _sane(img)
+        # Coplanar with the lit plane, the emitter reaches it only at grazing incidence: each of a
+        # pixel's 2 samples sees either the emitter's own radiance or nothing, so pixels are k·5/2.
+        assert np.all(np.isin(img, (0.0, 2.5, 5.0))), np.unique(img)

@@ -19,7 +19,13 @@ def test_side_by_side_reports_both_renderers():
         assert set(r[key]) == {"local", "local+aovs", "direct", "direct e=L"}
         assert all(v > 0 and math.isfinite(v) for v in r[key].values())
     assert all(len(v) == 2 for v in r["warm_all_s"].values())
-    assert r["ratio_local_over_direct"] == pytest.approx(r["warm_median_s"]["local"] / r["warm_median_s"]["direct"])
+    # The summary is derived from the raw timings: medians, minima and the ratio, recomputed here.
+    import statistics
+
+    for k, times in r["warm_all_s"].items():
+        assert r["warm_median_s"][k] == statistics.median(times) and r["warm_min_s"][k] == min(times)
+    assert r["ratio_local_over_direct"] == pytest.approx(statistics.median(r["warm_all_s"]["local"])
+                                                         / statistics.median(r["warm_all_s"]["direct"]))
 
 
 def test_cli_writes_json_and_rejects_bad_counts(tmp_path, capsys):

@@ -112,11 +112,17 @@ def test_delta_light_units_in_mitsuba_and_locally(case):
 
 def test_ambient_is_a_constant_emitter_of_that_radiance():
     # Nothing occludes a plane: it reflects albedo · La, in both renderers (Mitsuba's up to noise).
+    from brdfkit.render.moments import render_moments
+
     scene = _plane_scene([AmbientLight((1.0, 2.0, 0.5))])
-    ref = render_mitsuba(build_mitsuba_scene(scene, max_depth=2), spp=256)
     local = LocalRenderer(scene).render(spp=1).image
     np.testing.assert_allclose(local[..., :3].reshape(-1, 3), np.tile([0.5, 1.0, 0.25], (9, 1)), rtol=1e-3)
-    np.testing.assert_allclose(ref.reshape(-1, 3).mean(0), [0.5, 1.0, 0.25], rtol=0.03)
+    ref = render_moments(build_mitsuba_scene(scene, max_depth=2), spp=256, seed=3)
+    # The 9-pixel mean against its own standard error (independent pixels): within 4σ, a false
+    # alarm once in ~16 000 runs per channel.
+    mean = ref.image.reshape(-1, 3).mean(0)
+    sigma = np.sqrt(ref.variance.reshape(-1, 3).sum(0)) / 9
+    assert np.all(np.abs(mean - [0.5, 1.0, 0.25]) < 4 * sigma), (mean, sigma)
 
 
 def test_area_light_radiance_seen_directly(mi):

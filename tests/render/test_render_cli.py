@@ -75,13 +75,13 @@ def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
 
 @pytest.mark.parametrize("argv, message", [
     (["no-such-scene"], "no such scene file or built-in scene"),
-    (["{scene}", "--renderer", "raytracer"], "--renderer: expected one of local, mitsuba, got 'raytracer'"),
-    (["{scene}", "--spp", "many"], "--spp: expected an integer >= 1, got 'many'"),
+    (["{scene}", "--renderer", "raytracer"], "--renderer: expected one of 'local', 'mitsuba', got 'raytracer'"),
+    (["{scene}", "--spp", "many"], "--spp: expected an integer ≥ 1, got 'many'"),
     (["{scene}", "--renderer", "mitsuba", "--spp", "1"], "--spp: expected an integer >= 2 for --renderer mitsuba"),
-    (["{scene}", "--renderer", "mitsuba", "--max-depth", "0"], "--max-depth: expected an integer >= 1 or -1"),
+    (["{scene}", "--renderer", "mitsuba", "--max-depth", "0"], "--max-depth: expected an integer ≥ 1 or -1"),
     (["{scene}", "--renderer", "mitsuba", "--shading", "flat"], "--shading: applies to --renderer local only"),
     (["{scene}", "--max-depth", "3"], "--max-depth: applies to --renderer mitsuba only"),
-    (["{scene}", "--shading", "smooth"], "--shading: expected one of flat, gouraud, phong, got 'smooth'"),
+    (["{scene}", "--shading", "smooth"], "--shading: expected one of 'flat', 'gouraud', 'phong', got 'smooth'"),
     (["{scene}", "--reference"], "--reference: applies to --renderer mitsuba only"),
     (["{scene}", "--renderer", "mitsuba", "--refresh"], "--refresh: only meaningful with --reference"),
     (["{scene}", "--out", "{tmp}/x.jpg"], "expected a file ending in .exr or .png, got '.jpg'"),

@@ -1,5 +1,6 @@
 """``brdfkit report`` end to end on a tiny scene: files, tables, escaping, and the page in Chromium."""
 
+import os
 import subprocess
 import sys
 
@@ -56,10 +57,22 @@ def test_names_from_scene_files_are_escaped(report):
     assert "<b>bold</b>" not in text and "&lt;b&gt;bold&lt;/b&gt; &amp; risky" in text
 
 
+#: CI sets this so that a missing browser fails the browser tests instead of skipping them.
+REQUIRE_BROWSER = os.environ.get("BRDFKIT_REQUIRE_BROWSER", "") == "1"
+
+
+def need_browser():
+    """Skip (on a user's machine) or fail (in CI, BRDFKIT_REQUIRE_BROWSER=1) without headless Chromium."""
+    if find_chromium() is None:
+        msg = "headless Chromium (Debian's chromium and chromium-driver) is not installed"
+        if REQUIRE_BROWSER:
+            pytest.fail(msg + " and BRDFKIT_REQUIRE_BROWSER=1 requires it")
+        pytest.skip(msg + "; `apt-get install chromium chromium-driver` runs this test (CI does)")
+
+
 @pytest.mark.slow
-@pytest.mark.skipif(find_chromium() is None, reason="headless Chromium (Debian's chromium and chromium-driver) "
-                                                    "is not installed; .ci/run installs it")
 def test_page_loads_every_image_without_console_errors(report):
+    need_browser()
     out, _ = report
     check = check_page(out / "index.html")
     assert check.images >= 8

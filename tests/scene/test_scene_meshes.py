@@ -203,8 +203,11 @@ def test_icosphere(s):
     m = build_mesh(v, f, n)
     assert np.all(np.einsum("ij,ij->i", m.face_normals, v[f].mean(axis=1)) > 0)  # outward
     assert signed_volume(m) > 0
-    # Inscribed polyhedra approach the sphere from below.
-    assert 0 < 4 * math.pi / 3 - signed_volume(m) < {0: 2.3, 1: 0.6, 3: 0.04}[s]
+    # An inscribed convex polyhedron lies between the unit sphere and the ball of its inradius
+    # (the nearest face plane), so its volume does too: 4π/3·r_in³ < V < 4π/3.
+    r_in = float(np.min(np.einsum("ij,ij->i", m.face_normals, v[f[:, 0]])))
+    assert 0 < r_in < 1
+    assert 4 * math.pi / 3 * r_in ** 3 < signed_volume(m) < 4 * math.pi / 3
 
 
 def test_torus():
