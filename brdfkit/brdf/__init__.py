@@ -25,6 +25,20 @@ ALIASES: dict[str, dict[str, Any]] = {
 }
 
 
+def register_model(cls: type[BRDF]) -> type[BRDF]:
+    """Make a model class known under ``cls.model`` (scene files, ``from_spec``, the Mitsuba plugin,
+    the CLI); usable as a class decorator.  The built-in models are listed in :data:`MODELS` above."""
+    if not (isinstance(cls, type) and issubclass(cls, BRDF) and cls.model):
+        raise ValueError(f"register_model: expected a BRDF subclass with a model name, got {cls!r}")
+    MODELS[cls.model] = cls
+    return cls
+
+
+def unregister_model(name: str) -> None:
+    """Forget a model (tests that register a temporary one)."""
+    MODELS.pop(name, None)
+
+
 def model_names() -> list[str]:
     """Every name a spec's ``model`` may take: the registered models and the aliases."""
     return sorted(set(MODELS) | set(ALIASES))
@@ -58,4 +72,4 @@ def from_spec(spec: dict[str, Any], *, where: str = "material") -> BRDF:
 
 
 __all__ = ["BRDF", "Sample", "Lambert", "Phong", "BlinnPhong", "Microfacet", "MODELS", "ALIASES", "from_spec",
-           "model_names"]
+           "model_names", "register_model", "unregister_model"]

@@ -183,16 +183,17 @@ class LocalRenderer:
 
     def _light_samples_active(self, it, n_shade, u2d, active):
         """The body of :meth:`_light_samples`, traced for packets with at least one active lane."""
-        dr, scene = self.dr, self.mi_scene
+        mi, dr, scene = self.mi, self.dr, self.mi_scene
         out = []
         for kernel, u in zip(self.lights, u2d):
             for s in kernel.samples(it, u, active):
-                lit = active & (dr.dot(s.l, n_shade) > 0) & (dr.max(s.E) > 0)
+                l, E = mi.Vector3f(s.l), mi.Color3f(s.E)  # whatever array types the kernel built them with
+                lit = active & (dr.dot(l, n_shade) > 0) & (dr.max(E) > 0)
                 if self.effects.shadows:
-                    spawn = ((lambda l=s.l: it.spawn_ray(l)) if s.target is None
-                             else (lambda t=s.target: it.spawn_ray_to(t)))
+                    spawn = ((lambda l=l: it.spawn_ray(l)) if s.target is None
+                             else (lambda t=mi.Point3f(s.target): it.spawn_ray_to(t)))
                     lit = _unoccluded(scene, spawn, lit, dr)
-                out.append((s.l, dr.select(lit, s.E, 0.0)))
+                out.append((l, dr.select(lit, E, 0.0)))
         return out
 
     def _draw_2d(self, sampler, active):
