@@ -49,6 +49,35 @@ def test_report_writes_html_markdown_and_csv(report):
 
 
 @pytest.mark.slow
+def test_report_numbers_are_the_metrics_of_the_renders_they_name(report):
+    """The CSV's numbers, recomputed from the renders they name: the base local render (Phong shading,
+    the top of its spp ladder, seed 7) against the stored reference, and the noise floor between the
+    two stored references — with brdfkit.compare directly, not through the report."""
+    from brdfkit.compare import compare
+    from brdfkit.plan import plan
+    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.references import get_reference
+    from brdfkit.report.suite import BASE_SPP, COVERAGE_MIN, auto_exposure
+    from brdfkit.scene import load_scene
+
+    out, _ = report
+    root = out.parent.parent
+    scene = load_scene(root / "tiny.toml")
+    refs = [get_reference(scene, spp=64, max_depth=-1, seed=s, store=root / "refs", render_if_missing=False)
+            for s in (0, 1)]
+    local = LocalRenderer(scene, effects=plan(scene).local_effects()).render(spp=BASE_SPP, seed=7)
+    mask = local.mask >= COVERAGE_MIN
+    exposure = auto_exposure(refs[0].image, mask)
+    want = compare(refs[0].image, local.image, metrics=["flip_ldr", "ssim", "relmse"], exposure=exposure, mask=mask)
+    floor = compare(refs[0].image, refs[1].image, metrics=["flip_ldr"], exposure=exposure, mask=mask)
+    df = pd.read_csv(out / "metrics.csv")
+    row = df[(df.method == "local phong") & (df.spp == BASE_SPP)].iloc[0]
+    for name in ("flip_ldr", "ssim", "relmse"):
+        assert row[name] == pytest.approx(want[name].value, rel=1e-6), name
+    assert row["flip_ldr_floor"] == pytest.approx(floor["flip_ldr"].value, rel=1e-6)
+
+
+@pytest.mark.slow
 def test_names_from_scene_files_are_escaped(report):
     out, _ = report
     text = (out / "index.html").read_text()
