@@ -41,6 +41,10 @@ from .spec import Specced
 #: an unnormalised l gives a cosine power of the wrong base, e.g. 2.2e12 for |l| = 2).  float32
 #: round-off of a unit vector is ~1e-7.
 UNIT_NORM_TOL = 1e-5
+#: A pdf above this has overflowed (or is about to overflow) float32 — a glossy lobe seen within
+#: ~1e-35 of the horizon: such a direction is treated as never sampled (pdf 0, weight 0), the same
+#: in ``density`` and ``sample_f`` so that a path tracer's MIS never meets inf/inf.
+PDF_OVERFLOW = 1e38
 #: The lobe-selection floor: where a model has two lobes, each is sampled at least this often, so
 #: the mixture's pdf is positive wherever its f is (the lobe weights are heuristics, not bounds).
 P_LOBE_MIN = 0.1
@@ -100,12 +104,13 @@ class BRDF(Specced):
 
     def density(self, ops, l, v):
         """The solid-angle density with which :meth:`sample_f` produces ``l`` given ``v``."""
-        return self._pdf(ops, l, v)
+        p = self._pdf(ops, l, v)
+        return ops.where(p < PDF_OVERFLOW, p, 0.0)
 
     def sample_f(self, ops, v, u_lobe, u1, u2):
         """Direction, weight f·cosθ/pdf and pdf; weight 0 and pdf 0 for a rejected sample."""
         l = self._sample_dir(ops, v, u_lobe, u1, u2)
-        pdf = self._pdf(ops, l, v)
+        pdf = self.density(ops, l, v)
         ok = pdf > 0
         weight = ops.where_rgb(ok, self.f_cos(ops, l, v) / ops.rgb(ops.where(ok, pdf, 1.0)), 0.0)
         return l, weight, ops.where(ok, pdf, 0.0)
@@ -121,7 +126,7 @@ class BRDF(Specced):
         """Solid-angle density of :meth:`sample` producing ``l`` given ``v``."""
         l, v = _directions(l=l, v=v)
         with np.errstate(all="ignore"):
-            return np.broadcast_to(self._pdf(NP, l, v), l.shape[:-1]).copy()
+            return np.broadcast_to(self.density(NP, l, v), l.shape[:-1]).copy()
 
     def sample(self, v=None, u=None) -> Sample:
         """Sample ``l`` given ``v`` from uniform numbers ``u`` in [0, 1).
@@ -182,10 +187,10 @@ def _as_dirs(name: str, x) -> np.ndarray:
     norm = np.sqrt(np.sum(a * a, axis=-1))
     bad = np.abs(norm - 1.0) > UNIT_NORM_TOL
     if np.any(bad):
-        first = a[bad][0] if a.ndim > 1 else a
+        flat, lengths = a.reshape(-1, 3), norm.reshape(-1)
+        k = int(np.flatnonzero(bad.reshape(-1))[0])
         raise ValueError(f"{name}: expected unit directions (|{name}| = 1 within {UNIT_NORM_TOL:g}), got "
-                         f"{np.round(first, 6).tolist()} of length {float(np.atleast_1d(norm)[bad][0]):.6g}; "
-                         "normalise it first")
+                         f"{np.round(flat[k], 6).tolist()} of length {float(lengths[k]):.6g}; normalise it first")
     return a
 
 

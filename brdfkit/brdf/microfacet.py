@@ -75,6 +75,10 @@ SMITH_FORMS = ("exact", "walter-rational")
 
 _INV_SQRT_PI = 1.0 / math.sqrt(math.pi)
 
+#: Above this α²tan²θ, GGX's Λ = t/(2(1 + √(1+t))) is √t/2 to float32 precision (relative 1/√t < 1e-15)
+#: and the exact form would divide inf by inf once t overflows.
+GGX_LAMBDA_ASYMPTOTIC = 1e30
+
 
 def _alpha(name: str, value) -> float:
     return check_scalar(name, value, 0.0, lo_open=True)
@@ -189,7 +193,9 @@ class GGX(MicrofacetDistribution):
     def Lambda(self, ops, w):
         t, ok = self._tan2_alpha2(ops, w)
         t = ops.where(ok, t, 0.0)
-        return ops.where(ok, t / (2.0 * (1.0 + ops.sqrt(1.0 + t))), math.inf)
+        # Where α²tan²θ overflows (cosθ ~ 1e-19 in float32) the quotient is inf/inf; Λ → √t/2 there.
+        lam = ops.where(t < GGX_LAMBDA_ASYMPTOTIC, t / (2.0 * (1.0 + ops.sqrt(1.0 + t))), 0.5 * ops.sqrt(t))
+        return ops.where(ok, lam, math.inf)
 
     def sample_visible(self, ops, w, u1, u2):
         a = self.alpha_eff
@@ -248,7 +254,11 @@ class Beckmann(MicrofacetDistribution):
         z2 = z * z
         up = z > 0
         z2s = ops.where(up, z2, 1.0)
-        return ops.where(up, ops.exp(-(x * x + y * y) / (a2 * z2s)) / (math.pi * a2 * z2s * z2s), 0.0)
+        # Within ~1e-11 of the horizon cos⁴θ underflows float32 to 0 while exp(−tan²θ/α²) is 0 already:
+        # the limit is 0, not 0/0 (Mitsuba's roughconductor gives 0 there too).
+        den = math.pi * a2 * z2s * z2s
+        e = ops.exp(-(x * x + y * y) / (a2 * z2s))
+        return ops.where(up & (den > 0), e / ops.where(den > 0, den, 1.0), 0.0)
 
     def Lambda(self, ops, w):
         t, ok = self._tan2_alpha2(ops, w)
@@ -376,7 +386,11 @@ class Microfacet(BRDF):
     # --- kernels ----------------------------------------------------------------------------
     def _glossy(self, ops, l, v, h, cl, cv):
         """F D G / (4 cosθl cosθv), RGB, for l and v above the horizon (garbage elsewhere)."""
-        spec = self.dist.D(ops, h) * self.dist.G(ops, v, l, h, self.masking) / (4.0 * cl * cv)
+        # cosθl·cosθv underflows float32 for two directions within ~1e-19 of the horizon, where
+        # G (Λ → ∞) and D are 0 already: the limit is 0, not 0/0.
+        den = 4.0 * cl * cv
+        spec = ops.where(den > 0, self.dist.D(ops, h) * self.dist.G(ops, v, l, h, self.masking)
+                         / ops.where(den > 0, den, 1.0), 0.0)
         return self.fresnel.F(ops, ops.dot(v, h)) * ops.rgb(spec)
 
     def _eval(self, ops, l, v):

@@ -23,6 +23,10 @@ from scipy import special
 
 from ..colour import REC709_LUMINANCE
 
+#: Below this squared length (float32's smallest normal number is 1.2e-38) a Dr.Jit vector is
+#: rescaled before normalising: its squared norm has lost precision or underflowed to 0.
+MIN_NORMAL_SQUARED_NORM = 1e-30
+
 
 class NumpyOps:
     """float64 numpy arrays: directions and colours are ``(..., 3)``."""
@@ -118,8 +122,11 @@ class NumpyOps:
 
     @staticmethod
     def normalize(v):
-        n = np.linalg.norm(v, axis=-1, keepdims=True)
-        return v / np.where(n > 0, n, 1.0)
+        # Scale by the largest component first, so |v|² cannot underflow (or overflow); 0 stays 0.
+        m = np.max(np.abs(v), axis=-1, keepdims=True)
+        w = v / np.where(m > 0, m, 1.0)
+        n = np.sqrt(np.sum(w * w, axis=-1, keepdims=True))
+        return w / np.where(n > 0, n, 1.0)
 
 
 NP = NumpyOps()
@@ -140,10 +147,22 @@ class DrJitOps:
         self.erf, self.erfinv = dr.erf, dr.erfinv
         self.safe_sqrt = dr.safe_sqrt
         self.where = self.where_rgb = dr.select
-        self.dot, self.cross, self.normalize = dr.dot, dr.cross, dr.normalize
+        self.dot, self.cross = dr.dot, dr.cross
 
     def clip(self, x, lo, hi):
         return self.dr.clip(x, lo, hi)
+
+    def normalize(self, v):
+        """``v / |v|`` that stays finite: where |v|² would underflow float32 (|v| ≲ 1e-19, e.g. l + v
+        for two grazing directions of opposite azimuth) ``v`` is first scaled by its largest
+        component; the zero vector stays 0."""
+        dr = self.dr
+        sq = dr.squared_norm(v)
+        tiny = sq < MIN_NORMAL_SQUARED_NORM
+        m = dr.maximum(dr.maximum(dr.abs(v.x), dr.abs(v.y)), dr.abs(v.z))
+        w = dr.select(tiny, v / dr.select(m > 0, m, 1.0), v)
+        sq = dr.select(tiny, dr.squared_norm(w), sq)
+        return w * dr.select(sq > 0, dr.rsqrt(sq), 0.0)
 
     def powr(self, base, exponent: float):
         dr = self.dr

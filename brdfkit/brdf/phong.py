@@ -137,6 +137,16 @@ class _LobeModel(BRDF):
         f = diffuse + ops.color(self.ks) * ops.rgb(spec)
         return ops.where_rgb(up, f, 0.0)
 
+    def f_cos(self, ops, l, v):
+        """f·cosθl; for the classic forms exactly the lecture's kd·(n·l) + ks·c^n, with no 1/(n·l)
+        formed and cancelled (it overflows float32 for l within ~1e-38 of the horizon)."""
+        if not self._classic:
+            return super().f_cos(ops, l, v)
+        up = (ops.z(l) > 0) & (ops.z(v) > 0)
+        spec = self._spec_lobe(ops, l, v)
+        f_cos = ops.color(self.kd) * ops.rgb(ops.z(l)) + ops.color(self.ks) * ops.rgb(spec)
+        return ops.where_rgb(up, f_cos, 0.0)
+
     def _pdf(self, ops, l, v):
         up = (ops.z(l) > 0) & (ops.z(v) > 0)
         p_d = self.p_diffuse
