@@ -9,7 +9,9 @@ exposes ``configure(parser)`` and ``run(args) -> int``.  A :class:`UserError`
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
 
 from .errors import UserError
@@ -28,6 +30,48 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+# --- options every command spells the same way ------------------------------------------------------
+
+def add_out(parser: argparse.ArgumentParser, help_: str, *, metavar: str = "FILE") -> None:
+    """``-o/--out``: where a command writes its main output."""
+    parser.add_argument("-o", "--out", default=None, metavar=metavar, help=help_)
+
+
+def add_json(parser: argparse.ArgumentParser) -> None:
+    """``--json``: print the results as JSON on stdout instead of a table."""
+    parser.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+
+
+def add_progress(parser: argparse.ArgumentParser) -> None:
+    """``--progress/--no-progress``: force progress bars on or off (default: on a terminal)."""
+    bar = parser.add_mutually_exclusive_group()
+    bar.add_argument("--progress", dest="progress", action="store_const", const=True, default=None,
+                     help="show progress bars even when stderr is not a terminal")
+    bar.add_argument("--no-progress", dest="progress", action="store_const", const=False,
+                     help="never show progress bars")
+
+
+def print_json(data) -> None:
+    """``data`` as indented JSON on stdout (inf and NaN written as strings/null, never invalid JSON)."""
+    import json
+    import math
+
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+        if isinstance(x, dict):
+            return {str(k): clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        if hasattr(x, "item") and callable(x.item):  # numpy scalars
+            return clean(x.item())
+        if hasattr(x, "__fspath__"):
+            return str(x)
+        return x
+
+    print(json.dumps(clean(data), indent=2, allow_nan=False))
+
+
 def add_subcommands(parser: argparse.ArgumentParser, commands: dict[str, tuple[str, str]], *, dest: str,
                     required: bool = False) -> None:
     """One subcommand per entry of ``commands`` (name → (module, help)); each module's
@@ -40,26 +84,62 @@ def add_subcommands(parser: argparse.ArgumentParser, commands: dict[str, tuple[s
         p.set_defaults(_module=module)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a usage mistake is one line on stderr (and exit 2), like every other error."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="brdfkit", description=__doc__.splitlines()[0])
+    from . import __version__
+
+    parser = _Parser(prog="brdfkit", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"brdfkit {__version__}")
     add_subcommands(parser, COMMANDS, dest="command")
     return parser
 
 
+def _on_sigterm(signum, frame):
+    # A polite kill unwinds like Ctrl-C, so temporary files are removed (brdfkit.io.atomic_write).
+    raise KeyboardInterrupt
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe (``brdfkit compare --json | head``) send the rest of stdout nowhere, so the
+    interpreter's final flush does not fail again."""
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "command", None):
-        parser.print_help()
-        return 2
+    """The ``brdfkit`` command: 0 on success, 1 when a check it ran failed, 2 for a user's mistake
+    (one line on stderr, no traceback), 130 when interrupted."""
+    command = "brdfkit"
     try:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (a test calling main() from a worker thread)
+        pass
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if not getattr(args, "command", None):
+            parser.print_help()
+            return 2
+        command = f"brdfkit {args.command}"
         return int(importlib.import_module(args._module).run(args) or 0)
     except UserError as err:
-        print(f"brdfkit {args.command}: error: {err}", file=sys.stderr)
+        print(f"{command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"brdfkit {args.command}: interrupted", file=sys.stderr)
+        print(f"{command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 0
 
 
 if __name__ == "__main__":

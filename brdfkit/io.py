@@ -1,8 +1,14 @@
-"""Files: atomic writes, OpenEXR radiance and PNG display images.
+"""Files: atomic writes, output checks, safe file names, OpenEXR radiance and PNG display images.
 
 Everything brdfkit writes goes through :func:`atomic_write`: the bytes land in
 a temporary file beside the target and are renamed over it, so a killed
-process leaves either the old file or the new one, never half of one.
+process leaves either the old file or the new one, never half of one.  The
+temporary file is named ``.<name>.<pid>-<random><suffix>``: it is removed on
+every exit path Python sees (an exception, Ctrl-C, SIGTERM through the CLI),
+and a later write of the same file removes those of processes no longer alive
+(a SIGKILL).  Outputs that belong together are one file (a multi-layer EXR with
+radiance and variance, :func:`write_exr_layers`), so they are whole or absent
+together.
 """
 
 from __future__ import annotations
@@ -19,12 +25,78 @@ import numpy as np
 from .errors import UserError
 
 
+#: Longest default file stem made from a user's name (a scene name, a case name): well below
+#: the 255-byte limit of common file systems once suffixes (``-var``, ``.exr``) are added.
+MAX_STEM = 100
+
+
+def safe_stem(name: str, *, fallback: str = "scene") -> str:
+    """A file stem made from a user's ``name``: letters, digits, ``-``, ``_`` and ``.`` kept, anything
+    else (``/``, ``..``, NUL, spaces) replaced by ``_``, no leading dot, at most :data:`MAX_STEM`
+    characters (a long name keeps its start and gets a digest of the whole, so two names stay apart)."""
+    stem = "".join(ch if (ch.isascii() and ch.isalnum()) or ch in "-_." else "_" for ch in str(name))
+    stem = stem.lstrip(".") or fallback
+    if len(stem) > MAX_STEM:
+        stem = stem[:MAX_STEM - 9] + "-" + hashlib.sha256(str(name).encode("utf-8", "replace")).hexdigest()[:8]
+    return stem
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def clean_stale_temps(path) -> list[Path]:
+    """Remove the temporary files :func:`atomic_write` left beside ``path`` in processes that are gone."""
+    path = Path(path)
+    removed = []
+    for tmp in path.parent.glob(f".{path.name}.*"):
+        pid = tmp.name[len(path.name) + 2:].split("-", 1)[0]
+        if pid.isdigit() and int(pid) != os.getpid() and not _pid_alive(int(pid)):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+                removed.append(tmp)
+    return removed
+
+
+def check_output_file(path, *, name: str, suffixes: tuple[str, ...]) -> Path:
+    """An output file path checked before any work: the right suffix, not a folder, and a folder that
+    can be written (created if missing).  ``name`` is the option (``--out``) for the message."""
+    out = Path(path)
+    if out.suffix.lower() not in suffixes:
+        raise UserError(f"{name} {out}: expected a file name ending in {' or '.join(suffixes)}, "
+                        f"got {out.suffix or 'no suffix'!r}")
+    if out.is_dir():
+        raise UserError(f"{name} {out}: is a folder; give a file name ending in {' or '.join(suffixes)}")
+    check_output_dir(out.parent if str(out.parent) else Path("."), name=f"{name} {out}")
+    if out.exists() and not os.access(out, os.W_OK):
+        raise UserError(f"{name} {out}: the file exists and is not writable")
+    return out
+
+
+def check_output_dir(folder, *, name: str) -> Path:
+    """A folder outputs will be written to: it, or its nearest existing parent, must be a writable folder."""
+    folder = Path(folder)
+    existing = folder
+    while not existing.exists():  # atomic_write creates missing folders; check the first that exists
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise UserError(f"{name}: cannot write in {existing} (not a writable folder)")
+    return folder
+
+
 @contextlib.contextmanager
 def atomic_write(path, suffix: str | None = None):
     """Yield a temporary path beside ``path``; rename it over ``path`` if the block succeeds."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix or path.suffix or ".tmp",
+    clean_stale_temps(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=suffix or path.suffix or ".tmp",
                                dir=path.parent)
     os.close(fd)
     # mkstemp makes the file private (0600); give it the mode a plain open() would.
@@ -87,21 +159,63 @@ def write_exr(path, image: np.ndarray, *, half: bool = False, channels: list[str
         bmp.write(str(tmp), mi.Bitmap.FileFormat.OpenEXR)
 
 
-def read_exr(path) -> np.ndarray:
-    """Read an OpenEXR file as float32 ``(H, W, C)``; a clear error if it is missing or unreadable."""
+def write_exr_layers(path, layers: dict[str, np.ndarray]) -> None:
+    """Write several ``(H, W, 3)`` images into one float32 OpenEXR file, atomically: the first layer
+    as ``R, G, B``, each other as ``<name>.R, <name>.G, <name>.B`` (e.g. ``variance``)."""
+    from .backend import mitsuba
+
+    mi = mitsuba()
+    names, parts = [], []
+    for i, (layer, img) in enumerate(layers.items()):
+        a = np.asarray(img, dtype=np.float32)
+        if a.ndim != 3 or a.shape[2] != 3:
+            raise ValueError(f"layer {layer!r}: expected an (H, W, 3) image, got shape {a.shape}")
+        names += list("RGB") if i == 0 else [f"{layer}.{c}" for c in "RGB"]
+        parts.append(a)
+    data = np.ascontiguousarray(np.concatenate(parts, axis=2))
+    bmp = mi.Bitmap(data, mi.Bitmap.PixelFormat.MultiChannel, names)
+    with atomic_write(path, ".exr") as tmp:
+        bmp.write(str(tmp), mi.Bitmap.FileFormat.OpenEXR)
+
+
+#: The first bytes of every OpenEXR file (its magic number, 20000630 as a little-endian int32).
+EXR_MAGIC = b"\x76\x2f\x31\x01"
+#: The first bytes of 8-bit image formats someone might pass as radiance.
+_LDR_MAGIC = {b"\x89PNG": "a PNG image", b"\xff\xd8\xff": "a JPEG image"}
+
+
+def read_exr_layers(path) -> dict[str, np.ndarray]:
+    """An OpenEXR file's layers as float32 arrays: ``""`` the main image (``(H, W, C)``), and each
+    named layer (``variance``) as ``(H, W, 3)``; a clear error if it is missing or not OpenEXR."""
     from .backend import mitsuba
 
     mi = mitsuba()
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no such file (expected an OpenEXR image)")
+    with open(path, "rb") as f:
+        head = f.read(4)
+    if head != EXR_MAGIC:
+        kind = next((what for magic, what in _LDR_MAGIC.items() if head.startswith(magic)), None)
+        if kind:
+            raise UserError(f"{path}: is {kind} (8-bit display values), not OpenEXR radiance; "
+                            "radiance must be linear floating point (.exr)")
+        raise UserError(f"{path}: not an OpenEXR file (it does not start with the OpenEXR magic number)")
     try:
         bmp = mi.Bitmap(str(path))
+        out = {}
+        for name, part in bmp.split():
+            part = part.convert(part.pixel_format(), mi.Struct.Type.Float32, False)
+            arr = np.array(part, dtype=np.float32)
+            out["" if name == "<root>" else name] = arr if arr.ndim == 3 else arr[..., None]
     except Exception as err:  # Mitsuba raises RuntimeError with its own text
         raise UserError(f"{path}: not a readable OpenEXR image ({str(err).splitlines()[0][:120]})") from None
-    bmp = bmp.convert(bmp.pixel_format(), mi.Struct.Type.Float32, False)
-    arr = np.array(bmp, dtype=np.float32)
-    return arr if arr.ndim == 3 else arr[..., None]
+    return out
+
+
+def read_exr(path) -> np.ndarray:
+    """Read an OpenEXR file's main image as float32 ``(H, W, C)`` (see :func:`read_exr_layers`)."""
+    return read_exr_layers(path)[""]
 
 
 def write_png(path, image_u8: np.ndarray) -> None:

@@ -11,3 +11,28 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "plugins": ("brdfkit.bench.plugins", "path tracing with brdfkit plugin BSDFs vs Mitsuba's C++ built-ins"),
     "renderer": ("brdfkit.bench.renderer", "local renderer vs Mitsuba's direct integrator on built-in scene 3"),
 }
+
+
+def add_size_options(parser, *, size: int, spp: int, repeat: int) -> None:
+    """The options every benchmark spells the same way: ``--size`` (image side), ``--spp``,
+    ``--repeat`` (timed repetitions of each side), ``--json`` (the figures on stdout)."""
+    from brdfkit.cli import add_json
+
+    parser.add_argument("--size", default=str(size), help=f"image width and height in pixels (default {size})")
+    parser.add_argument("--spp", default=str(spp), help=f"samples per pixel (default {spp})")
+    parser.add_argument("--repeat", default=str(repeat), help=f"timed repetitions of each side (default {repeat})")
+    add_json(parser)
+
+
+def positive_ints(args, *names: str) -> dict[str, int]:
+    """The named options as integers ≥ 1 (a UserError naming the option otherwise)."""
+    from brdfkit.errors import UserError
+    from brdfkit.params import parse_int
+
+    out = {}
+    for name in names:
+        try:
+            out[name] = parse_int(f"--{name.replace('_', '-')}", getattr(args, name), 1)
+        except ValueError as err:
+            raise UserError(str(err)) from None
+    return out

@@ -26,10 +26,10 @@ ETA, K = (0.143, 0.374, 1.442), (3.983, 2.385, 1.603)
 
 
 def configure(parser) -> None:
-    parser.add_argument("--width", type=int, default=256, help="image width and height in pixels (default 256)")
-    parser.add_argument("--spp", type=int, default=32, help="samples per pixel (default 32)")
-    parser.add_argument("--reps", type=int, default=7, help="timed repetitions of each scene (default 7)")
-    parser.add_argument("--max-depth", type=int, default=6, help="path depth (default 6)")
+    from . import add_size_options
+
+    add_size_options(parser, size=256, spp=32, repeat=7)
+    parser.add_argument("--max-depth", default="6", help="path depth (default 6)")
 
 
 def materials(kind: str) -> tuple[dict, dict]:
@@ -107,14 +107,17 @@ def measure(*, width: int = 256, spp: int = 32, reps: int = 7, max_depth: int = 
 
 
 def run(args) -> int:
-    from brdfkit.errors import UserError
+    from brdfkit.cli import print_json
 
-    for name in ("width", "spp", "reps", "max_depth"):
-        if getattr(args, name) < 1:
-            raise UserError(f"--{name.replace('_', '-')}: expected an integer ≥ 1, got {getattr(args, name)}")
-    r = measure(width=args.width, spp=args.spp, reps=args.reps, max_depth=args.max_depth)
+    from . import positive_ints
+
+    o = positive_ints(args, "size", "spp", "repeat", "max_depth")
+    r = measure(width=o["size"], spp=o["spp"], reps=o["repeat"], max_depth=o["max_depth"])
+    if args.json:
+        print_json(r)
+        return 0
     print(f"variant {r['variant']} (libLLVM {r['libllvm'] or '-'}); {r['width']}x{r['width']} px x {r['spp']} spp "
-          f"= {r['samples']:,} samples per render, path depth {args.max_depth}, {r['reps']} interleaved repetitions")
+          f"= {r['samples']:,} samples per render, path depth {o['max_depth']}, {r['reps']} interleaved repetitions")
     print(f"{'scene':26s} {'warm-up s':>10s} {'compile s':>10s} {'median s':>9s} {'min s':>7s} {'max s':>7s} "
           f"{'mean pixel':>10s}")
     labels = {"plugin": "brdfkit plugins", "builtin": "Mitsuba built-ins"}

@@ -22,14 +22,13 @@ faces), each from the same base configuration.
 
 Usage::
 
-    brdfkit bench renderer [--size 512] [--spp 4] [--repeat 5] [--scaling] [--json FILE]
+    brdfkit bench renderer [--size 512] [--spp 4] [--repeat 5] [--scaling] [--json]
     python -m brdfkit.bench.renderer ...
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 from dataclasses import replace
@@ -197,30 +196,27 @@ def _print(result: dict) -> None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--size", type=int, default=512, help="image width and height (default 512)")
-    parser.add_argument("--spp", type=int, default=4, help="samples per pixel (default 4)")
-    parser.add_argument("--repeat", type=int, default=5, help="warm runs of each renderer (default 5)")
+    from . import add_size_options
+
+    add_size_options(parser, size=512, spp=4, repeat=5)
     parser.add_argument("--scaling", action="store_true", help="also time resolution, light and triangle scaling")
-    parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
 
 
 def run(args) -> int:
-    from brdfkit.errors import UserError
-
-    for name in ("size", "spp", "repeat"):
-        if getattr(args, name) < 1:
-            raise UserError(f"--{name}: expected an integer >= 1, got {getattr(args, name)}")
-    result = {"side_by_side": side_by_side(args.size, args.spp, args.repeat)}
-    if args.scaling:
-        result["scaling"] = scaling(args.size, args.spp, args.repeat)
     from brdfkit.backend import info
+    from brdfkit.cli import print_json
 
+    from . import positive_ints
+
+    o = positive_ints(args, "size", "spp", "repeat")
+    result = {"side_by_side": side_by_side(o["size"], o["spp"], o["repeat"])}
+    if args.scaling:
+        result["scaling"] = scaling(o["size"], o["spp"], o["repeat"])
     result["backend"] = {k: v for k, v in info().items() if k != "why"}
-    _print(result)
     if args.json:
-        from brdfkit.io import write_text
-
-        write_text(args.json, json.dumps(result, indent=1))
+        print_json(result)
+    else:
+        _print(result)
     return 0
 
 

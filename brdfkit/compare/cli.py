@@ -2,7 +2,7 @@
 
 Prints a table (or JSON with ``--json``) of every metric; with ``--floor-reference`` (a second,
 independent reference) each metric's noise floor and whether the difference is below it; with
-``--variance`` (the reference's variance of the mean) the per-pixel z-test. ``--out-dir`` writes
+``--variance`` (the reference's variance of the mean) the per-pixel z-test. ``-o/--out DIR`` writes
 the error maps (PNG for viewing, EXR for numbers) and ``metrics.json``, each file atomically.
 """
 
@@ -34,7 +34,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("reference", metavar="REFERENCE", help="reference radiance, OpenEXR (linear RGB)")
     parser.add_argument("test", metavar="TEST", help="test radiance, OpenEXR, same resolution")
     parser.add_argument("--json", action="store_true", help="print the results as JSON")
-    parser.add_argument("--out-dir", metavar="DIR", help="write error maps and metrics.json here")
+    parser.add_argument("-o", "--out", metavar="DIR", help="write error maps and metrics.json into this folder")
     parser.add_argument("--exposure", type=float, default=0.0, metavar="E",
                         help="display exposure in stops for the LDR metrics and PNGs (default 0)")
     parser.add_argument("--variance", metavar="VAR.exr",
@@ -113,6 +113,13 @@ def _write_maps(out: Path, ref: np.ndarray, test: np.ndarray, results: dict, zte
 
 def run(args: argparse.Namespace) -> int:
     exposure = check_exposure(args.exposure, name="--exposure")
+    if args.out:  # checked before any work, so a long comparison never ends in a write error
+        from ..io import check_output_dir
+
+        out = Path(args.out)
+        if out.exists() and not out.is_dir():
+            raise UserError(f"-o/--out {out}: exists and is not a folder")
+        check_output_dir(out, name=f"-o/--out {out}")
     names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()])
     ref = _load_rgb(args.reference, "reference")
     test = _load_rgb(args.test, "test")
@@ -149,10 +156,8 @@ def run(args: argparse.Namespace) -> int:
         data["z_test"] = {"variance": str(args.variance), "alpha": ztest.alpha, "correction": ztest.correction,
                           "threshold_abs_z": ztest.threshold, "significant_fraction": ztest.fraction,
                           "null_fraction_bound": ztest.null_fraction}
-    if args.out_dir:
-        out = Path(args.out_dir)
-        if out.exists() and not out.is_dir():
-            raise UserError(f"--out-dir {out}: exists and is not a directory")
+    if args.out:
+        out = Path(args.out)
         data["maps"] = _write_maps(out, ref, test, results, ztest, exposure)
         from ..io import write_text
 

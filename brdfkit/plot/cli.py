@@ -49,7 +49,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help=f"{', '.join(D.CHANNELS)} (default luminance, Rec.709 weights)")
     parser.add_argument("--exposure", type=str, default="0", metavar="STOPS",
                         help="exposure of the lit sphere, in stops (default 0)")
-    parser.add_argument("--out", default=None, metavar="FILE",
+    parser.add_argument("-o", "--out", default=None, metavar="FILE",
                         help="output file; .png, .svg or .pdf (default plot-KIND.png)")
     group = parser.add_argument_group("model parameters (each applies to MODEL only)")
     for name, models in S.model_parameters().items():
@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     from . import figures as F  # matplotlib only when plotting
 
     # Every check up front: nothing is computed or written for a bad call.
-    out = F.check_out_path(args.out or f"plot-{args.kind}.png", name="--out")
+    out = F.check_out_path(args.out or f"plot-{args.kind}.png", name="-o/--out")
     theta_in = _number("--theta-in", args.theta_in, 0.0, D.MAX_THETA_DEG)
     exposure = 0.0
     if args.kind in ("sphere", "all"):

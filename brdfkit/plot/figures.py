@@ -329,13 +329,11 @@ def all_plots(models, *, theta_in_deg: float = 45.0, log: bool = False, cos: boo
 # --- files ----------------------------------------------------------------------------------------
 
 def check_out_path(path, *, name: str = "out") -> Path:
-    """The output file name, whose extension picks the format (see :data:`FORMATS`)."""
-    p = Path(path)
-    if p.suffix.lower() not in FORMATS:
-        raise UserError(f"{name}: expected a file name ending in {', '.join(FORMATS)}, got {str(path)!r}")
-    if p.exists() and p.is_dir():
-        raise UserError(f"{name}: {str(path)!r} is a directory; give a file name ending in {', '.join(FORMATS)}")
-    return p
+    """The output file name, whose extension picks the format (see :data:`FORMATS`), in a folder that
+    can be written — checked before any plotting."""
+    from brdfkit.io import check_output_file
+
+    return check_output_file(path, name=name, suffixes=tuple(FORMATS))
 
 
 def save_figure(fig: Figure | SubFigure, path, *, dpi: int = PNG_DPI) -> Path:

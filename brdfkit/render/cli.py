@@ -2,64 +2,67 @@
 
 Examples::
 
-    brdfkit render cornell-box --renderer mitsuba --spp 256 --out cornell.exr
-    brdfkit render my_scene.toml --renderer local --shading gouraud --out faceted.png
+    brdfkit render cornell-box --renderer mitsuba --spp 256 -o cornell.exr
+    brdfkit render my_scene.toml --renderer local --shading gouraud -o faceted.png
     brdfkit render sphere-point --renderer mitsuba --spp 1024 --reference   # use / refresh the store
 
-An EXR output holds linear radiance (float32); a PNG output goes through the
-one display transform (:func:`brdfkit.display.display_u8`).  A
-Mitsuba render also writes its per-pixel variance of the mean next to an EXR
-output, as ``<out>-var.exr``.
+An EXR output holds linear radiance (float32); a Mitsuba render's EXR also holds its per-pixel
+variance of the mean as the layer ``variance`` of the same file (whole or absent together;
+``brdfkit compare`` reads it).  A PNG output goes through the one display transform
+(:func:`brdfkit.display.display_u8`).  Without ``-o`` the output is
+``<scene name>-<renderer>.exr`` in the current folder, the name made safe for a file name.
+Mitsuba renders full light transport (``--max-depth -1``, Mitsuba's own default) unless told
+otherwise, and the command says which depth it rendered.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
 import time
 from pathlib import Path
 
+from brdfkit.cli import add_json, add_out, add_progress, print_json
+from brdfkit.effects import SHADING_MODES
 from brdfkit.errors import UserError
 from brdfkit.params import check_choice, parse_int
-from brdfkit.effects import SHADING_MODES
 
 RENDERERS = ("local", "mitsuba")
 OUTPUT_SUFFIXES = (".exr", ".png")
 #: Samples per pixel when --spp is not given: enough for a first look, quick on two cores.
 DEFAULT_SPP = {"local": 4, "mitsuba": 64}
-#: Mitsuba path length when --max-depth is not given: 2 = direct light only, what the local renderer computes.
-DEFAULT_MAX_DEPTH = 2
+#: Mitsuba path length when --max-depth is not given: Mitsuba's own default, unbounded (full light
+#: transport, what "a reference" means); 2 is direct light only, what the local renderer computes.
+DEFAULT_MAX_DEPTH = -1
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
+    from brdfkit.render.moments import MAX_SPP
+
     parser.add_argument("scene", metavar="SCENE", help="a scene file (.toml) or a built-in scene name "
                         "(see `brdfkit scenes`)")
     parser.add_argument("--renderer", default="local", help="local (default) or mitsuba")
-    parser.add_argument("--spp", default=None, help=f"samples per pixel (default: local {DEFAULT_SPP['local']}, "
-                        f"mitsuba {DEFAULT_SPP['mitsuba']})")
-    parser.add_argument("--max-depth", default=None, help="Mitsuba path length, 2 = direct light only "
-                        f"(default {DEFAULT_MAX_DEPTH}; -1 = unbounded); mitsuba only")
+    parser.add_argument("--spp", default=None, help=f"samples per pixel, at most {MAX_SPP} (default: local "
+                        f"{DEFAULT_SPP['local']}, mitsuba {DEFAULT_SPP['mitsuba']})")
+    parser.add_argument("--max-depth", default=None, help="Mitsuba path length: -1 = unbounded (default, full "
+                        "light transport), 2 = direct light only; mitsuba only")
     parser.add_argument("--shading", default=None, help="flat, gouraud or phong (default phong); local only")
     parser.add_argument("--seed", default="0", help="random seed (default 0)")
-    parser.add_argument("--out", default=None, help="output file, .exr (linear radiance) or .png (display); "
-                        "default <scene>-<renderer>.exr in the current folder (with --reference: none, "
-                        "the store holds the render)")
+    add_out(parser, "output file, .exr (linear radiance; with Mitsuba also its variance) or .png (display); "
+                    "default <scene>-<renderer>.exr in the current folder (with --reference: none, the "
+                    "store holds the render)")
     parser.add_argument("--exposure", default=None, help="exposure in stops for a .png output (default 0)")
     parser.add_argument("--reference", action="store_true",
                         help="mitsuba only: take the render from the reference store if it is current, "
                              "else render it and store it there")
     parser.add_argument("--refresh", action="store_true", help="with --reference: render again even if current")
     parser.add_argument("--store", default="references", help="the reference store folder (default references)")
-    bar = parser.add_mutually_exclusive_group()
-    bar.add_argument("--progress", dest="progress", action="store_const", const=True, default=None,
-                     help="show a progress bar even when stderr is not a terminal")
-    bar.add_argument("--no-progress", dest="progress", action="store_const", const=False,
-                     help="never show a progress bar")
+    add_json(parser)
+    add_progress(parser)
 
 
-def _int_option(name: str, text, lo: int, extra: tuple[int, ...] = ()) -> int:
+def _int_option(name: str, text, lo: int, hi: int | None = None, extra: tuple[int, ...] = ()) -> int:
     try:
-        return parse_int(name, text, lo, extra=extra)
+        return parse_int(name, text, lo, hi, extra=extra)
     except ValueError as err:
         raise UserError(str(err)) from None
 
@@ -71,23 +74,12 @@ def _choice(name: str, text: str, allowed: tuple[str, ...]) -> str:
         raise UserError(str(err)) from None
 
 
-def _check_out(text: str | None, scene_name: str, renderer: str) -> Path:
-    """The output path, checked before any rendering so a long render never ends in a write error."""
-    out = Path(text) if text else Path(f"{scene_name}-{renderer}.exr")
-    if out.suffix.lower() not in OUTPUT_SUFFIXES:
-        raise UserError(f"--out {out}: expected a file ending in {' or '.join(OUTPUT_SUFFIXES)}, "
-                        f"got {out.suffix or 'no suffix'!r}")
-    if out.is_dir():
-        raise UserError(f"--out {out}: is a folder; give a file name ending in .exr or .png")
-    parent = out.parent if str(out.parent) else Path(".")
-    existing = parent
-    while not existing.exists():  # atomic_write creates missing folders; check the first that exists
-        existing = existing.parent
-    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
-        raise UserError(f"--out {out}: cannot write in {existing} (not a writable folder)")
-    if out.exists() and not os.access(out, os.W_OK):
-        raise UserError(f"--out {out}: the file exists and is not writable")
-    return out
+def default_out(scene_name: str, renderer: str) -> Path:
+    """The output a render writes without ``-o``: a safe file name in the current folder, never a path
+    the scene's ``name`` could steer elsewhere (``../x``, ``/abs``, NUL, 300 characters)."""
+    from brdfkit.io import safe_stem
+
+    return Path(f"{safe_stem(scene_name)}-{renderer}.exr")
 
 
 def _load_scene(name_or_path: str):
@@ -102,10 +94,13 @@ def _load_scene(name_or_path: str):
 
 
 def run(args: argparse.Namespace) -> int:
+    from brdfkit.io import check_output_file
+    from brdfkit.render.moments import MAX_SPP
+
     # Every option is checked before anything is rendered, so a long render never ends in a usage error.
     renderer = _choice("--renderer", args.renderer, RENDERERS)
-    spp = _int_option("--spp", args.spp, 1) if args.spp is not None else DEFAULT_SPP[renderer]
-    seed = _int_option("--seed", args.seed, 0)
+    spp = _int_option("--spp", args.spp, 1, MAX_SPP) if args.spp is not None else DEFAULT_SPP[renderer]
+    seed = _int_option("--seed", args.seed, 0, (1 << 32) - 1)
     if renderer == "mitsuba":
         if args.shading is not None:
             raise UserError("--shading: applies to --renderer local only (Mitsuba shades with the "
@@ -113,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
         max_depth = (_int_option("--max-depth", args.max_depth, 1, extra=(-1,))
                      if args.max_depth is not None else DEFAULT_MAX_DEPTH)
         if spp < 2:
-            raise UserError(f"--spp: expected an integer >= 2 for --renderer mitsuba (the variance "
+            raise UserError(f"--spp: expected an integer ≥ 2 for --renderer mitsuba (the variance "
                             f"estimate needs two samples), got {spp}")
     else:
         if args.max_depth is not None:
@@ -133,7 +128,10 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--exposure: expected a number of stops, got {args.exposure!r}") from None
 
     scene = _load_scene(args.scene)
-    out = None if (args.reference and args.out is None) else _check_out(args.out, scene.name, renderer)
+    out = None
+    if not (args.reference and args.out is None):
+        out = check_output_file(args.out if args.out is not None else default_out(scene.name, renderer),
+                                name="-o/--out", suffixes=OUTPUT_SUFFIXES)
     if out is not None and out.suffix.lower() == ".png":
         from brdfkit.display import check_exposure
 
@@ -143,61 +141,80 @@ def run(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     variance = None
+    result = {"scene": scene.name, "renderer": renderer, "spp": spp, "seed": seed,
+              "width": scene.camera.width, "height": scene.camera.height}
     if renderer == "mitsuba":
         from brdfkit.render import references
 
+        result["max_depth"] = max_depth
         if args.reference:
             passes_done: list[int] = []
             ref = references.get_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
                                            store=Path(args.store), refresh=args.refresh, progress=args.progress,
                                            on_pass=passes_done.append)
-            files = ", ".join(str(ref.path.parent / ref.meta["files"][k]["name"]) for k in ("image", "variance"))
-            if passes_done:
-                print(f"wrote reference {ref.path} with {files} (rendered in {ref.meta['render_time_s']:.2f} s)")
-            else:
-                print(f"reused reference {ref.path} (current; rendered {ref.meta.get('created_utc', '?')} "
-                      f"in {ref.meta['render_time_s']:.2f} s)")
+            result["reference"] = str(ref.path)
+            result["reference_status"] = "rendered" if passes_done else "reused"
         else:
             ref = references.render_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
                                               progress=args.progress)
         image, variance = ref.image, ref.variance
     else:
-        image = _render_local(scene, spp=spp, seed=seed, shading=shading)
-    seconds = time.perf_counter() - t0
-    if out is None:
+        image = _render_local(scene, spp=spp, seed=seed, shading=shading, progress=args.progress)
+        result["shading"] = shading
+    result["seconds"] = round(time.perf_counter() - t0, 3)
+    _check_finite(image, variance, scene)
+    if out is not None:
+        result["out"] = str(_write(out, image, variance, exposure))
+    if args.json:
+        print_json(result)
         return 0
-
-    written = _write(out, image, variance, exposure)
-    what = " and ".join(str(p) for p in written)
-    print(f"wrote {what} ({renderer}, {image.shape[1]}x{image.shape[0]}, {spp} spp, {seconds:.2f} s)")
+    depth = ""
+    if renderer == "mitsuba":
+        depth = ", depth ∞ (full light transport)" if max_depth == -1 else f", depth {max_depth}" + (
+            " (direct light only)" if max_depth == 2 else "")
+    if args.reference:
+        how = "wrote" if result["reference_status"] == "rendered" else "reused current"
+        print(f"{how} reference {result['reference']}")
+    if out is not None:
+        layers = " (radiance and variance)" if variance is not None and out.suffix.lower() == ".exr" else ""
+        print(f"wrote {out}{layers} ({renderer}{depth}, {image.shape[1]}x{image.shape[0]}, {spp} spp, "
+              f"{result['seconds']:.2f} s)")
     return 0
 
 
-def _render_local(scene, *, spp: int, seed: int, shading: str):
+def _render_local(scene, *, spp: int, seed: int, shading: str, progress=None):
     """The local renderer's image for ``scene`` (float32 (H, W, 3) linear radiance)."""
     from brdfkit.plan import plan
-    from brdfkit.render.local import render_local
+    from brdfkit.render.local import LocalRenderer
 
     # Simulate only what the scene calls for (brdfkit.plan): e.g. no shadow rays for one convex object.
     effects = plan(scene).local_effects(shading=shading)
-    return render_local(scene, effects=effects, spp=spp, seed=seed).image
+    return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed, progress=progress).image
 
 
-def _write(out: Path, image, variance, exposure: float) -> list[Path]:
-    from brdfkit.io import write_exr, write_png
+def _check_finite(image, variance, scene) -> None:
+    """A render whose radiance (or variance) overflowed float32 is refused with the lights to blame."""
+    import numpy as np
 
-    written = [out]
+    if np.all(np.isfinite(image)) and (variance is None or np.all(np.isfinite(variance))):
+        return
+    what = "radiance" if not np.all(np.isfinite(image)) else "variance"
+    raise UserError(f"{scene.source or scene.name}: the render's {what} overflowed float32 (a light too "
+                    "bright or too close to a surface); lower the lights' intensity or move them away")
+
+
+def _write(out: Path, image, variance, exposure: float) -> Path:
+    from brdfkit.io import write_exr, write_exr_layers, write_png
+
     try:
         if out.suffix.lower() == ".png":
             from brdfkit.display import display_u8
 
             write_png(out, display_u8(image, exposure=exposure))
+        elif variance is not None:
+            write_exr_layers(out, {"radiance": image, "variance": variance})
         else:
             write_exr(out, image)
-            if variance is not None:
-                var_path = out.with_name(f"{out.stem}-var{out.suffix}")
-                write_exr(var_path, variance)
-                written.append(var_path)
     except OSError as err:
-        raise UserError(f"--out {out}: cannot write ({err.strerror or err})") from None
-    return written
+        raise UserError(f"-o/--out {out}: cannot write ({err.strerror or err})") from None
+    return out

@@ -68,6 +68,9 @@ MIN_NORMAL_SQ = 0.25
 #: Vertex-attribute and face-attribute names the Gouraud and flat pre-passes write on each mesh.
 GOURAUD_ATTR = "vertex_brdfkit_gouraud"
 FLAT_ATTR = "face_brdfkit_flat"
+#: Samples (spp × pixels) rendered in one pass of the local renderer: bounds the memory of the
+#: wavefront (every sample of a pass is live at once; measured ~0.3 kB each with AOVs).
+MAX_SAMPLES_PER_PASS = 1 << 22
 #: Seed of the fixed random offsets the pre-passes use for area-light strata (they have no sampler).
 PREPASS_SEED = 0x6272646B
 
@@ -329,17 +332,33 @@ class LocalRenderer:
         return L, active, channels
 
     # --- public ---------------------------------------------------------------------------------------
-    def render(self, *, spp: int = 4, seed: int = 0, aovs: bool = True) -> LocalRender:
+    def render(self, *, spp: int = 4, seed: int = 0, aovs: bool = True, progress: bool | None = None) -> LocalRender:
         """Render with ``spp`` samples per pixel (supersampling) and sampler ``seed``.
 
         ``aovs=False`` skips the mask/normal/depth channels (``None`` in the result): the film
         then holds RGB only, like Mitsuba's own integrators, which is what the benchmark times.
+        A render of more samples than one wavefront holds (:data:`MAX_SAMPLES_PER_PASS`) runs in
+        passes (pass k with seed ``seed·passes + k``, averaged by sample count); a smaller one is
+        exactly ``mi.render(scene, spp, seed)``, the reference's pixel samples.
         """
-        if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
-            raise UserError(f"spp: expected an integer >= 1, got {spp!r}")
+        from brdfkit.progress import progress as progress_bar
+
+        from .moments import MAX_SPP, pass_seeds, split_passes
+
+        if isinstance(spp, bool) or not isinstance(spp, int) or not 1 <= spp <= MAX_SPP:
+            raise UserError(f"spp: expected an integer in [1, {MAX_SPP}], got {spp!r}")
+        pixels = int(self.scene.camera.width) * int(self.scene.camera.height)
+        passes = max(1, -(-spp * pixels // MAX_SAMPLES_PER_PASS))
         t0 = time.perf_counter()
-        img = self.mi.render(self.mi_scene, integrator=self._integrators[bool(aovs)], spp=spp, seed=int(seed))
-        arr = np.array(img, dtype=np.float32)
+        total = None
+        with progress_bar(total=passes, desc=f"local {self.scene.name}", unit="pass", enabled=progress) as bar:
+            for n, pass_seed in zip(split_passes(spp, passes), pass_seeds(int(seed), passes) if passes > 1 else [seed]):
+                img = self.mi.render(self.mi_scene, integrator=self._integrators[bool(aovs)], spp=n,
+                                     seed=int(pass_seed))
+                arr = np.array(img, dtype=np.float64 if passes > 1 else np.float32) * (n / spp if passes > 1 else 1)
+                total = arr if total is None else total + arr
+                bar.update(1)
+        arr = total.astype(np.float32)
         seconds = time.perf_counter() - t0
         if not aovs:
             return LocalRender(image=np.ascontiguousarray(arr[..., :3]), mask=None, normal=None, depth=None,

@@ -38,6 +38,9 @@ MIN_PASSES = 8
 SINGLE_PASS_SAMPLES = 1 << 18
 #: Fewest samples per pixel with which a variance can be estimated (N − 1 ≥ 1 degree of freedom).
 MIN_SPP = 2
+#: Most samples per pixel any render accepts (local or Mitsuba): past 2²⁴ a float32 film's running
+#: mean has no digit left for one more sample (its relative step is 2⁻²⁴), so more buys nothing.
+MAX_SPP = 1 << 24
 #: Mitsuba seeds are 32-bit unsigned integers; pass seeds ``seed·passes + k`` must stay below this.
 SEED_LIMIT = 1 << 32
 #: The estimator, as sidecars and reports state it.
@@ -45,6 +48,11 @@ ESTIMATOR = ("per-pixel RGB moments over all spp samples (box filter); variance 
              "(E[x^2] - E[x]^2) / (spp - 1), clamped at 0 against float32 round-off; "
              "passes combined weighted by samples; pass k uses Mitsuba seed seed*passes + k")
 MOMENT_PLUGIN = "brdfkit_rgb_moment"
+
+
+def split_passes(spp: int, passes: int) -> list[int]:
+    """The sample count of each pass: ``spp`` split as evenly as integers allow."""
+    return [spp // passes + (1 if k < spp % passes else 0) for k in range(passes)]
 
 
 def default_passes(spp: int, pixels: int) -> int:
@@ -65,7 +73,7 @@ def pass_seeds(seed: int, passes: int) -> list[int]:
 def check_settings(spp, seed, passes, pixels: int) -> tuple[int, int, int]:
     """(spp, seed, passes) checked, passes defaulted (:func:`default_passes`); UserError naming the setting."""
     try:
-        spp = check_int("spp", spp, MIN_SPP)
+        spp = check_int("spp", spp, MIN_SPP, MAX_SPP)
         seed = check_int("seed", seed, 0)
         passes = default_passes(spp, pixels) if passes is None else check_int("passes", passes, 1, spp)
     except ValueError as err:
@@ -139,7 +147,7 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
     width, height = (int(x) for x in film.crop_size())
     spp, seed, passes = check_settings(spp, seed, passes, width * height)
     wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator())
-    counts = [spp // passes + (1 if k < spp % passes else 0) for k in range(passes)]
+    counts = split_passes(spp, passes)
     s1 = np.zeros((height, width, 3))
     s2 = np.zeros((height, width, 3))
     t0 = time.perf_counter()

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
+
+from brdfkit.cli import add_json, print_json
 
 from .library import builtin_description, builtin_names, builtin_text
 
@@ -12,25 +13,24 @@ from .library import builtin_description, builtin_names, builtin_text
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("name", nargs="?", metavar="NAME",
                         help="print this built-in scene's TOML (omit to list them all)")
+    add_json(parser)
 
 
 def run(args: argparse.Namespace) -> int:
     if args.name is None:
         names = builtin_names()
+        if args.json:
+            print_json([{"name": n, "description": builtin_description(n)} for n in names])
+            return 0
         width = max(map(len, names), default=0)
         text = "".join(f"{name:<{width}}  {builtin_description(name)}\n" for name in names)
     else:
         text = builtin_text(args.name)  # a UserError listing the names if there is no such scene
-    _write(text)
+        if args.json:
+            from . import load_scene, scene_to_dict
+
+            print_json(scene_to_dict(load_scene(args.name)))
+            return 0
+    sys.stdout.write(text)
+    sys.stdout.flush()
     return 0
-
-
-def _write(text: str) -> None:
-    """Write to stdout; a reader that stops early (``brdfkit scenes | head``) is not an error."""
-    try:
-        sys.stdout.write(text)
-        sys.stdout.flush()
-    except BrokenPipeError:
-        # Point stdout at /dev/null so the interpreter's final flush does not fail again.
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())

@@ -81,7 +81,7 @@ def test_out_dir_maps(files, tmp_path, capsys):
     from brdfkit.io import read_exr
 
     out = tmp_path / "maps"
-    assert main(["compare", files["ref"], files["test"], "--out-dir", str(out), "--variance", files["var"],
+    assert main(["compare", files["ref"], files["test"], "-o", str(out), "--variance", files["var"],
                  "--json"]) == 0
     printed = _strict_json(capsys.readouterr().out)
     expected = {"reference.png", "test.png", "flip_ldr.png", "flip_ldr.exr", "flip_hdr.png", "flip_hdr.exr",
@@ -124,7 +124,7 @@ def test_rgba_drops_alpha(files, capsys):
     (["{ref}", "{test}", "--variance", "{small}"], "small.exr: shape"),
     (["{ref}", "{test}", "--floor-reference", "{ref}"], "identical"),
     (["{ref}", "{test}", "--variance", "{var}", "--alpha", "2"], "alpha=2"),
-    (["{ref}", "{test}", "--out-dir", "{ref}"], "exists and is not a directory"),
+    (["{ref}", "{test}", "-o", "{ref}"], "exists and is not a folder"),
 ])
 def test_user_errors_exit_2_with_one_line(files, capsys, tmp_path, args, message):
     argv = ["compare"] + [a.format(**files) for a in args]
@@ -137,7 +137,7 @@ def test_user_errors_exit_2_with_one_line(files, capsys, tmp_path, args, message
 def test_no_traceback_from_the_real_command(files, tmp_path):
     out = tmp_path / "never"
     proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "compare", files["ref"], files["not_exr"],
-                           "--out-dir", str(out)], capture_output=True, text=True, timeout=120)
+                           "-o", str(out)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
     assert not out.exists()  # nothing written when the input is bad

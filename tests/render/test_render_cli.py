@@ -23,12 +23,16 @@ def scene_file(tmp_path) -> Path:
 
 
 def test_mitsuba_to_exr_writes_image_and_variance(scene_file, tmp_path, capsys):
+    from brdfkit.io import read_exr_layers
+
     out = tmp_path / "out" / "m.exr"  # the folder does not exist yet
-    rc = main(["render", str(scene_file), "--renderer", "mitsuba", "--spp", "8", "--out", str(out)])
+    rc = main(["render", str(scene_file), "--renderer", "mitsuba", "--spp", "8", "-o", str(out)])
     assert rc == 0
     printed = capsys.readouterr().out
-    assert f"wrote {out} and {out.with_name('m-var.exr')}" in printed and " s)" in printed
-    image, var = read_exr(out), read_exr(out.with_name("m-var.exr"))
+    assert f"wrote {out} (radiance and variance) (mitsuba, depth ∞ (full light transport)" in printed
+    assert " s)" in printed
+    layers = read_exr_layers(out)  # one file: whole or absent together
+    image, var = layers[""], layers["variance"]
     assert image.shape == var.shape == (12, 20, 3)
     # The sphere's centre is lit by a warm light reflection: R > G > B there, black background.
     assert image[6, 10, 0] > image[6, 10, 1] > image[6, 10, 2] > 0
@@ -62,12 +66,12 @@ def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
             str(store), "--out", str(tmp_path / "r.exr")]
     assert main(args) == 0
     first = capsys.readouterr().out
-    sidecar = store / "tiny-d2-spp8-seed0.json"
-    assert f"wrote reference {sidecar} with {store / 'tiny-d2-spp8-seed0.exr'}" in first and sidecar.exists()
+    sidecar = store / "tiny-dinf-spp8-seed0.json"
+    assert f"wrote reference {sidecar}" in first and sidecar.exists()
     assert (tmp_path / "r.exr").exists()
     stamp = sidecar.stat().st_mtime_ns
     assert main(args[:-2]) == 0  # no --out: the store is the output
-    assert f"reused reference {sidecar}" in capsys.readouterr().out
+    assert f"reused current reference {sidecar}" in capsys.readouterr().out
     assert sidecar.stat().st_mtime_ns == stamp, "a current reference is reused, not rewritten"
     assert main(args + ["--refresh"]) == 0
     assert sidecar.stat().st_mtime_ns != stamp
@@ -76,15 +80,15 @@ def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
 @pytest.mark.parametrize("argv, message", [
     (["no-such-scene"], "no such scene file or built-in scene"),
     (["{scene}", "--renderer", "raytracer"], "--renderer: expected one of 'local', 'mitsuba', got 'raytracer'"),
-    (["{scene}", "--spp", "many"], "--spp: expected an integer ≥ 1, got 'many'"),
-    (["{scene}", "--renderer", "mitsuba", "--spp", "1"], "--spp: expected an integer >= 2 for --renderer mitsuba"),
+    (["{scene}", "--spp", "many"], "--spp: expected an integer in [1, 16777216], got 'many'"),
+    (["{scene}", "--renderer", "mitsuba", "--spp", "1"], "--spp: expected an integer ≥ 2 for --renderer mitsuba"),
     (["{scene}", "--renderer", "mitsuba", "--max-depth", "0"], "--max-depth: expected an integer ≥ 1 or -1"),
     (["{scene}", "--renderer", "mitsuba", "--shading", "flat"], "--shading: applies to --renderer local only"),
     (["{scene}", "--max-depth", "3"], "--max-depth: applies to --renderer mitsuba only"),
     (["{scene}", "--shading", "smooth"], "--shading: expected one of 'flat', 'gouraud', 'phong', got 'smooth'"),
     (["{scene}", "--reference"], "--reference: applies to --renderer mitsuba only"),
     (["{scene}", "--renderer", "mitsuba", "--refresh"], "--refresh: only meaningful with --reference"),
-    (["{scene}", "--out", "{tmp}/x.jpg"], "expected a file ending in .exr or .png, got '.jpg'"),
+    (["{scene}", "--out", "{tmp}/x.jpg"], "expected a file name ending in .exr or .png, got '.jpg'"),
     (["{scene}", "--out", "{scene}/x.exr"], "cannot write in"),
     (["{scene}", "--out", "{tmp}/x.png", "--exposure", "bright"], "--exposure: expected a number of stops"),
     (["{scene}", "--out", "{tmp}/x.exr", "--exposure", "1"], "--exposure: applies to a .png output only"),
