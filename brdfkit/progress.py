@@ -22,7 +22,7 @@ import sys
 from typing import Iterator, Protocol
 
 #: Seconds a piece of work must run before its bar is drawn: shorter work finishes before a bar helps.
-PROGRESS_DELAY_S = 2.0
+PROGRESS_DELAY_S = 1.0
 #: ``1``/``on`` forces bars on (even when stderr is not a terminal), ``0``/``off`` forces them off.
 PROGRESS_ENV = "BRDFKIT_PROGRESS"
 

@@ -25,9 +25,12 @@ from typing import Any, ClassVar
 
 from brdfkit.params import REQUIRED, Key, check_rgb
 
-#: Largest intensity, irradiance or radiance accepted (W/sr, W/m², W/(m²·sr)).  Radiance reaches
-#: the film in float32 and its variance as its square: 1e15 keeps both finite (and the variance
-#: of a pixel mean below float32's 3.4e38) for any light at least 1e-4 world units away.
+#: Largest intensity, irradiance or radiance accepted (W/sr, W/m², W/(m²·sr)).  A render stores its
+#: radiance and the variance of its pixel means in float32 (largest 3.4e38); the variance scales as
+#: (emission/d²)², so 1e15 keeps both finite for every surface at least 1e-2 world units from a
+#: light.  Closer than that a bright light's variance can still overflow: the renders then refuse
+#: the result by name instead of storing inf.  Moments are accumulated scaled by the brightest light
+#: (:func:`brdfkit.render.moments.emission_scale`), so x² never overflows the film itself.
 MAX_EMISSION = 1e15
 
 
@@ -91,6 +94,12 @@ class Light:
             if value is not None:
                 out[key.name] = value
         return out
+
+    def emission(self) -> float:
+        """The light's largest emitted quantity (W/sr, W/m² or W/(m²·sr)): the largest value of its
+        keys checked as emission (:func:`check_emission`); the moment render scales by it."""
+        values = [max(getattr(self, k.attribute)) for k in self.KEYS if k.check is check_emission]
+        return float(max(values, default=0.0))
 
     def mitsuba(self, effects) -> dict | None:
         """The ``mi.load_dict`` entry of this light, or None where ``effects`` leave it out."""

@@ -87,8 +87,9 @@ def check_settings(spp, seed, passes, pixels: int) -> tuple[int, int, int]:
 _registered: set[str] = set()
 
 
-def moment_integrator(nested):
-    """A :class:`RGBMoment` integrator around the Mitsuba integrator object ``nested``."""
+def moment_integrator(nested, scale: float = 1.0):
+    """A :class:`RGBMoment` integrator around the Mitsuba integrator object ``nested``; the moments
+    are of x/``scale`` (see :func:`render_moments`)."""
     from brdfkit.backend import mitsuba
 
     mi = mitsuba()
@@ -101,10 +102,12 @@ def moment_integrator(nested):
             def __init__(self, props):
                 mi.SamplingIntegrator.__init__(self, props)
                 self.nested = props["nested"]
+                self.inv_scale = 1.0 / props.get("scale", 1.0)
 
             def sample(self, scene, sampler, ray, medium=None, active=True):
                 spec, valid, aovs = self.nested.sample(scene, sampler, ray, medium, active)
-                rgb = [spec[0], spec[1], spec[2]]
+                # Moments of x/scale: x² would overflow the float32 film for x ≳ 1.8e19.
+                rgb = [spec[0] * self.inv_scale, spec[1] * self.inv_scale, spec[2] * self.inv_scale]
                 return spec, valid, rgb + [dr.square(c) for c in rgb] + list(aovs)
 
             def aov_names(self):
@@ -115,7 +118,7 @@ def moment_integrator(nested):
 
         mi.register_integrator(MOMENT_PLUGIN, lambda props: RGBMoment(props))
         _registered.add(mi.variant())
-    return mi.load_dict({"type": MOMENT_PLUGIN, "nested": nested})
+    return mi.load_dict({"type": MOMENT_PLUGIN, "nested": nested, "scale": float(scale)})
 
 
 @dataclass
@@ -130,10 +133,14 @@ class MomentRender:
 
 
 def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes: int | None = None,
-                   desc: str = "mitsuba", progress: bool | None = None,
+                   desc: str = "mitsuba", progress: bool | None = None, scale: float = 1.0,
                    on_pass: Callable[[int], None] | None = None) -> MomentRender:
     """Render a loaded Mitsuba scene with the moment estimator: with its own integrator (e.g.
     ``path``), or with ``integrator`` (an integrator object, e.g. the local renderer's).
+
+    ``scale``: the film accumulates the moments of x/scale in float32 and they are scaled back in
+    float64, so a scene whose radiance is of order ``scale`` (:func:`emission_scale`) keeps x²
+    finite; the mean and variance returned are of x itself.
 
     ``progress``: True/False forces the bar on/off, None shows it on a terminal
     after :data:`brdfkit.progress.PROGRESS_DELAY_S` seconds.  ``on_pass(k)`` is
@@ -146,7 +153,9 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
     film = mi_scene.sensors()[0].film()
     width, height = (int(x) for x in film.crop_size())
     spp, seed, passes = check_settings(spp, seed, passes, width * height)
-    wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator())
+    if not (isinstance(scale, (int, float)) and 0 < scale < float("inf")):
+        raise UserError(f"scale: expected a finite number > 0, got {scale!r}")
+    wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
     counts = split_passes(spp, passes)
     s1 = np.zeros((height, width, 3))
     s2 = np.zeros((height, width, 3))
@@ -170,4 +179,12 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
     mean = s1 / spp
     # float32 moments can give m2 − m1² slightly below 0 where a pixel hardly varies: clamp at 0.
     var = np.maximum(s2 / spp - mean**2, 0.0) / (spp - 1)
-    return MomentRender(mean.astype(np.float32), var.astype(np.float32), seconds, first, passes)
+    with np.errstate(over="ignore"):  # beyond float32: inf, which the callers refuse by name
+        return MomentRender((mean * scale).astype(np.float32), (var * scale * scale).astype(np.float32),
+                            seconds, first, passes)
+
+
+def emission_scale(scene) -> float:
+    """The scale of a scene's radiance for :func:`render_moments`: its brightest light's emitted
+    quantity (intensity, irradiance or radiance), 1 for a scene no brighter than that."""
+    return max([1.0] + [light.emission() for light in scene.lights])

@@ -43,15 +43,18 @@ from brdfkit.errors import UserError
 from brdfkit.io import file_sha256
 from brdfkit.params import check_int
 
-from .moments import ESTIMATOR, check_settings, render_moments
+from .moments import ESTIMATOR, check_settings, emission_scale, render_moments
 
 #: Bumped when the file layout, the estimator or the pass seeding changes (old references then re-render).
 #: 2: the conversion fingerprint is that of the rendered dictionary; the BRDF fingerprint covers f only.
 FORMAT_VERSION = 2
-#: Radiance is stored as half float (relative step 2⁻¹¹ ≈ 4.9e-4) to keep committed files small.
-IMAGE_HALF = True
-#: Variance stays float32: half would flush the variance of a converged pixel (≲ 6e-8) to zero.
-VARIANCE_HALF = False
+#: Largest value stored as half float: half's maximum is 65504; a margin keeps rounding from reaching inf.
+HALF_MAX = 60000.0
+#: Radiance is stored as half float (relative step 2⁻¹¹ ≈ 4.9e-4, small committed files) only where that
+#: rounding is at most this fraction of every pixel's own standard error — below the noise, so the
+#: z-test cannot tell — and nothing overflows; otherwise float32 (a bright light, a converged or
+#: noise-free pixel).  The variance is always float32: half would flush a converged pixel's (≲ 6e-8) to 0.
+HALF_NOISE_FRACTION = 0.1
 #: Significant digits of the BRDF values hashed into the fingerprint: well above float64 libm noise.
 FINGERPRINT_DIGITS = 9
 #: Significant digits of the numbers in the converted Mitsuba scene that are hashed (float32 holds ~7).
@@ -305,7 +308,7 @@ def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
     mi_scene = mi.load_dict(job.mitsuba_dict)
     build_s = time.perf_counter() - t0
     out = render_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes, desc=f"mitsuba {scene.name}",
-                         progress=progress, on_pass=on_pass)
+                         progress=progress, scale=emission_scale(scene), on_pass=on_pass)
     meta = dict(job.expected)
     meta.update({
         "scene": scene.name, "scene_source": scene.source,
@@ -394,6 +397,17 @@ def _try_load(paths: ReferencePaths, expected: dict) -> tuple[Reference | None, 
         return None, [str(err)]
 
 
+def image_storage(image: np.ndarray, variance: np.ndarray) -> str:
+    """``"float16"`` where half precision loses nothing the noise does not hide, else ``"float32"``
+    (see :data:`HALF_NOISE_FRACTION`)."""
+    img = np.asarray(image, dtype=np.float32)
+    if not np.all(np.isfinite(img)) or float(np.abs(img).max(initial=0.0)) >= HALF_MAX:
+        return "float32"
+    rounding = np.abs(img.astype(np.float16).astype(np.float32) - img)
+    allowed = HALF_NOISE_FRACTION * np.sqrt(np.maximum(np.asarray(variance, dtype=np.float64), 0.0))
+    return "float16" if bool(np.all(rounding <= allowed)) else "float32"
+
+
 def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
     """Write ``ref`` to ``paths``: sidecar removed first, images next, sidecar (with digests) last.
 
@@ -407,14 +421,18 @@ def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
             tmp.unlink()
     with contextlib.suppress(FileNotFoundError):
         paths.sidecar.unlink()
-    write_exr(paths.image, ref.image, half=IMAGE_HALF)
-    write_exr(paths.variance, ref.variance, half=VARIANCE_HALF)
+    if not (np.all(np.isfinite(ref.image)) and np.all(np.isfinite(ref.variance))):
+        raise UserError(f"{paths.sidecar}: the render overflowed float32 (a light too bright or too close to a "
+                        "surface); nothing stored")
+    dtype = image_storage(ref.image, ref.variance)
+    write_exr(paths.image, ref.image, half=dtype == "float16")
+    write_exr(paths.variance, ref.variance)
     meta = dict(ref.meta)
     meta["files"] = {
         "image": {"name": paths.image.name, "sha256": file_sha256(paths.image, cached=False),
-                  "dtype": "float16" if IMAGE_HALF else "float32", "content": "radiance, linear Rec.709 RGB"},
+                  "dtype": dtype, "content": "radiance, linear Rec.709 RGB"},
         "variance": {"name": paths.variance.name, "sha256": file_sha256(paths.variance, cached=False),
-                     "dtype": "float16" if VARIANCE_HALF else "float32", "content": "variance of the pixel mean"},
+                     "dtype": "float32", "content": "variance of the pixel mean"},
     }
     write_text(paths.sidecar, json.dumps(meta, indent=1, sort_keys=True) + "\n")
     return load_reference(paths.sidecar)

@@ -66,11 +66,16 @@ def run(args: argparse.Namespace) -> int:
     opts = SuiteOptions(reference_spp=ref_spp, ladder=QUICK_LADDER if args.quick else FULL_LADDER,
                         store=args.references or default_store(), exposure=exposure, progress=args.progress,
                         all_metrics=args.all_metrics)
+    from brdfkit.progress import progress
+
     t0 = time.perf_counter()
     results = []
-    for i, scene in enumerate(scenes):
-        print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
-        results.append(run_scene(scene, opts))
+    with progress(total=len(scenes), desc="report", unit="scene", enabled=args.progress) as bar:
+        for i, scene in enumerate(scenes):
+            print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
+            bar.set_postfix_str(scene.name)
+            results.append(run_scene(scene, opts))
+            bar.update(1)
     index = write_report(results, args.out_root / name, env=environment(),
                          total_seconds=time.perf_counter() - t0)
     print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")

@@ -28,13 +28,13 @@ def test_side_by_side_reports_both_renderers():
                                                          / statistics.median(r["warm_all_s"]["direct"]))
 
 
-def test_cli_writes_json_and_rejects_bad_counts(tmp_path, capsys):
+def test_cli_prints_a_table_or_json_and_rejects_bad_counts(capsys):
     parser = argparse.ArgumentParser()
     bench.configure(parser)
-    out = tmp_path / "bench.json"
-    assert bench.run(parser.parse_args(["--size", "16", "--spp", "1", "--repeat", "1", "--json", str(out)])) == 0
-    data = json.loads(out.read_text())
-    assert data["side_by_side"]["size"] == 16 and "variant" in data["backend"]
+    assert bench.run(parser.parse_args(["--size", "16", "--spp", "1", "--repeat", "1"])) == 0
     assert "ratio local / direct" in capsys.readouterr().out
-    with pytest.raises(UserError, match="--spp: expected an integer >= 1, got 0"):
+    assert bench.run(parser.parse_args(["--size", "16", "--spp", "1", "--repeat", "1", "--json"])) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["side_by_side"]["size"] == 16 and "variant" in data["backend"]
+    with pytest.raises(UserError, match="--spp: expected an integer ≥ 1, got '0'"):
         bench.run(parser.parse_args(["--spp", "0"]))

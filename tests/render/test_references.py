@@ -133,7 +133,7 @@ def test_edited_image_is_not_trusted(tmp_path):
 
 
 def test_bad_settings_are_named():
-    with pytest.raises(UserError, match="spp: expected an integer ≥ 2, got 1"):
+    with pytest.raises(UserError, match=r"spp: expected an integer in \[2, 16777216\], got 1"):
         M.check_settings(1, 0, None, 10)
     with pytest.raises(UserError, match="max_depth: expected an integer ≥ 1 or -1, got 0"):
         R.check_max_depth(0)
