@@ -36,5 +36,5 @@ def test_cli_prints_a_table_or_json_and_rejects_bad_counts(capsys):
     assert bench.run(parser.parse_args(["--size", "16", "--spp", "1", "--repeat", "1", "--json"])) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["side_by_side"]["size"] == 16 and "variant" in data["backend"]
-    with pytest.raises(UserError, match="--spp: expected an integer ≥ 1, got '0'"):
+    with pytest.raises(UserError, match="--spp: expected an integer ≥ 1, got 0"):
         bench.run(parser.parse_args(["--spp", "0"]))
