@@ -125,7 +125,10 @@ def main(argv: list[str] | None = None) -> int:
         pass
     try:
         parser = build_parser()
-        args = parser.parse_args(argv)
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as done:  # --help, --version, or a usage mistake already printed on one line
+            return int(done.code or 0)
         if not getattr(args, "command", None):
             parser.print_help()
             return 2

@@ -132,10 +132,13 @@ def parse_float(name: str, text: str, lo: float = -math.inf, hi: float = math.in
     return check_scalar(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
 
-def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf) -> tuple[float, float, float]:
-    """A colour: one number (grey) or three, each finite and in [lo, hi]; a list, tuple or 1-D array."""
-    allowed = (f"3 numbers in [{lo:g}, {hi:g}] (or one, for grey)" if hi < math.inf
-               else f"3 numbers ≥ {lo:g} (or one, for grey)")
+def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf, *,
+              lo_open: bool = False) -> tuple[float, float, float]:
+    """A colour: one number (grey) or three, each finite and in [lo, hi] ((lo, hi] with ``lo_open``);
+    a list, tuple or 1-D array of numbers."""
+    each = (f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]" if hi < math.inf
+            else f"{'>' if lo_open else '≥'} {lo:g}")
+    allowed = f"3 numbers {each} (or one, for grey)"
     vals = None
     if is_number(value):
         vals = [value]
@@ -143,7 +146,7 @@ def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf) -> tuple[
         vals = value.reshape(-1).tolist()
     elif isinstance(value, (list, tuple)) and all(is_number(a) for a in value):
         vals = list(value)
-    if vals is None or len(vals) not in (1, 3) or not all(_in(float(a), lo, hi, False, False) for a in vals):
+    if vals is None or len(vals) not in (1, 3) or not all(_in(float(a), lo, hi, lo_open, False) for a in vals):
         raise ValueError(f"{name}: expected {allowed}, got {show(value)}")
     vals = [float(a) for a in vals]
     return tuple(vals * 3) if len(vals) == 1 else tuple(vals)

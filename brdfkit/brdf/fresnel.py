@@ -87,9 +87,7 @@ class Conductor(Fresnel):
     type = "conductor"
 
     def __init__(self, eta, k):
-        self.eta = check_rgb("eta", eta, 0.0)
-        if any(e == 0.0 for e in self.eta):
-            raise ValueError(f"eta: expected one number or 3 numbers in (0, inf], got {eta!r}")
+        self.eta = check_rgb("eta", eta, 0.0, lo_open=True)
         self.k = check_rgb("k", k, 0.0)
         self._matched = tuple(float(e == 1.0 and kk == 0.0) for e, kk in zip(self.eta, self.k))
 
@@ -141,9 +139,7 @@ class Dielectric(Fresnel):
     type = "dielectric"
 
     def __init__(self, eta=1.5):
-        self.eta = check_rgb("eta", eta, 0.0)
-        if any(e == 0.0 for e in self.eta):
-            raise ValueError(f"eta: expected one number or 3 numbers in (0, inf], got {eta!r}")
+        self.eta = check_rgb("eta", eta, 0.0, lo_open=True)
         self._matched = tuple(float(e == 1.0) for e in self.eta)
 
     def params(self):

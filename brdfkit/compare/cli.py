@@ -113,6 +113,9 @@ def _write_maps(out: Path, ref: np.ndarray, test: np.ndarray, results: dict, zte
 
 def run(args: argparse.Namespace) -> int:
     exposure = check_exposure(args.exposure, name="--exposure")
+    if not 0.0 < args.alpha < 1.0:
+        raise UserError(f"--alpha: expected a significance level strictly between 0 and 1 (e.g. 0.01), "
+                        f"got {args.alpha:g}")
     if args.out:  # checked before any work, so a long comparison never ends in a write error
         from ..io import check_output_dir
 

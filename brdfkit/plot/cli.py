@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..params import check_scalar
+from ..params import parse_float
 from ..errors import UserError
 from . import data as D
 from . import spec as S
@@ -80,7 +80,7 @@ def _primary_model(args: argparse.Namespace):
 
 def _number(option: str, text: str, lo: float, hi: float) -> float:
     try:
-        return check_scalar(option, text, lo, hi)
+        return parse_float(option, text, lo, hi)
     except ValueError as err:
         raise UserError(str(err)) from None
 

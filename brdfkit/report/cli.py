@@ -20,30 +20,23 @@ def default_store() -> Path:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--name", default=DEFAULT_NAME, help="report folder name under reports/ (default: %(default)s)")
-    parser.add_argument("--out-root", type=Path, default=REPORTS_DIR, help="where report folders go (default: reports/)")
+    from brdfkit.cli import add_out, add_progress
+
+    add_out(parser, f"the report's folder (default: {REPORTS_DIR / DEFAULT_NAME})", metavar="DIR")
     parser.add_argument("--scenes", default=None,
                         help="comma-separated built-in names or scene files (default: every built-in scene)")
     parser.add_argument("--quick", action="store_true",
                         help="a shorter Mitsuba spp ladder (1…64 instead of 1…1024)")
-    parser.add_argument("--references", type=Path, default=None,
-                        help="reference store (default: the checkout's references/)")
-    parser.add_argument("--reference-spp", type=int, default=None,
+    parser.add_argument("--store", default=None,
+                        help="the reference store folder (default: the checkout's references/)")
+    parser.add_argument("--reference-spp", default=None,
                         help="spp of the global-illumination references (default: the suite's, 4096)")
     parser.add_argument("--all-metrics", action="store_true",
                         help="compute HDR-FLIP for the Mitsuba renders too (about 1 s per image)")
-    parser.add_argument("--exposure", type=float, default=None,
+    parser.add_argument("--exposure", default=None,
                         help="display exposure in stops for every scene (default: per scene, 0 unless the "
                              "typical pixel would be clipped)")
-    parser.add_argument("--progress", dest="progress", action="store_true", default=None,
-                        help="force progress bars on (default: on a terminal)")
-    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bars")
-
-
-def _safe_name(name: str) -> str:
-    if not name or any(ch in name for ch in "/\\\0") or name in (".", ".."):
-        raise UserError(f"--name: expected a folder name without slashes, got {name!r}")
-    return name
+    add_progress(parser)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,18 +47,25 @@ def run(args: argparse.Namespace) -> int:
     from .suite import FULL_LADDER, QUICK_LADDER, REFERENCE_SPP, SuiteOptions, run_scene
     from .write import write_report
 
-    name = _safe_name(args.name)
+    from brdfkit.io import check_output_dir
+    from brdfkit.params import parse_int
+
+    out = Path(args.out) if args.out is not None else REPORTS_DIR / DEFAULT_NAME
+    if out.exists() and not out.is_dir():
+        raise UserError(f"-o/--out {out}: exists and is not a folder")
+    check_output_dir(out, name=f"-o/--out {out}")
     exposure = None if args.exposure is None else check_exposure(args.exposure, name="--exposure")
     wanted = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else builtin_names()
     if not wanted:
         raise UserError("--scenes: the list is empty; give built-in names (brdfkit scenes) or scene files")
     scenes = [load_scene(s) for s in wanted]  # every scene validated before any rendering
-    ref_spp = REFERENCE_SPP if args.reference_spp is None else args.reference_spp
-    if isinstance(ref_spp, bool) or ref_spp < 2:
-        raise UserError(f"--reference-spp: expected an integer >= 2 (a variance needs two samples), got {ref_spp}")
+    try:
+        ref_spp = REFERENCE_SPP if args.reference_spp is None else parse_int("--reference-spp", args.reference_spp, 2)
+    except ValueError as err:
+        raise UserError(f"{err} (a variance needs two samples)") from None
+    store = Path(args.store) if args.store else default_store()
     opts = SuiteOptions(reference_spp=ref_spp, ladder=QUICK_LADDER if args.quick else FULL_LADDER,
-                        store=args.references or default_store(), exposure=exposure, progress=args.progress,
-                        all_metrics=args.all_metrics)
+                        store=store, exposure=exposure, progress=args.progress, all_metrics=args.all_metrics)
     from brdfkit.progress import progress
 
     t0 = time.perf_counter()
@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
             bar.set_postfix_str(scene.name)
             results.append(run_scene(scene, opts))
             bar.update(1)
-    index = write_report(results, args.out_root / name, env=environment(),
+    index = write_report(results, out, env=environment(),
                          total_seconds=time.perf_counter() - t0)
     print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")
     print(index.resolve())

@@ -23,8 +23,8 @@ def report(tmp_path_factory):
     scene.write_text(SCENE)
     proc = subprocess.run(
         [sys.executable, "-m", "brdfkit.cli", "report", "--scenes", str(scene), "--quick",
-         "--reference-spp", "64", "--references", str(root / "refs"), "--out-root", str(root / "out"),
-         "--name", "t", "--no-progress"],
+         "--reference-spp", "64", "--store", str(root / "refs"), "-o", str(root / "out" / "t"),
+         "--no-progress"],
         capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     return root / "out" / "t", proc
@@ -110,10 +110,11 @@ def test_page_loads_every_image_without_console_errors(report):
 
 
 def test_bad_options_are_one_line_errors(tmp_path):
-    for args, needle in ((["--name", "a/b"], "--name"), (["--reference-spp", "1"], "--reference-spp"),
+    (tmp_path / "file").write_text("")
+    for args, needle in ((["-o", str(tmp_path / "file")], "-o/--out"), (["--reference-spp", "1"], "--reference-spp"),
                          (["--scenes", "no-such-scene"], "no-such-scene")):
-        proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "report", *args, "--out-root", str(tmp_path)],
+        proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "report", "-o", str(tmp_path / "r"), *args],
                               capture_output=True, text=True, timeout=120)
         assert proc.returncode == 2, proc.stderr
         assert needle in proc.stderr and "Traceback" not in proc.stderr
-    assert not any(tmp_path.iterdir())
+    assert [p.name for p in tmp_path.iterdir()] == ["file"]
