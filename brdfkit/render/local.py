@@ -39,8 +39,9 @@ that nothing occludes (no ambient occlusion).  ρ is tabulated per material over
 defines one, else its ``kd`` (the classroom convention ka = kd), else the same ρ.
 
 Output: float32 ``(H, W, 3)`` linear radiance, and AOVs: ``mask`` (pixel coverage in [0, 1]),
-``normal`` (world-space shading normal used, averaged over the pixel's samples) and
-``depth`` (distance along the camera ray, world units; 0 where nothing was hit).
+``normal`` (world-space shading normal used, averaged over the pixel's samples),
+``depth`` (distance along the camera ray, world units; 0 where nothing was hit) and the shape
+index moments behind :meth:`LocalRender.object_mask` (the pixels of one object: per-model metrics).
 """
 
 from __future__ import annotations
@@ -61,7 +62,11 @@ from .ambient import albedo_table
 from brdfkit.effects import Effects
 from .mitsuba_scene import build_mitsuba_scene, light_id, shape_id
 
-AOV_NAMES = ("mask", "normal.x", "normal.y", "normal.z", "depth")
+AOV_NAMES = ("mask", "normal.x", "normal.y", "normal.z", "depth", "shape.m1", "shape.m2")
+#: A pixel belongs wholly to one shape when the mean of its samples' (shape index + 1) and the mean
+#: of its square agree with that index to within this (exact integers average exactly in float32
+#: for any spp ≤ 2^24; a pixel shared by two shapes misses by at least 1/spp).
+PURE_PIXEL_TOL = 1e-3
 #: A shading normal whose squared length is below this after interpolation has cancelled (or is
 #: NaN): the geometric normal is used instead, so no NaN reaches the BRDF.
 MIN_NORMAL_SQ = 0.25
@@ -84,6 +89,17 @@ class LocalRender:
     normal: np.ndarray | None  # (H, W, 3) float32 world-space normal
     depth: np.ndarray | None  # (H, W) float32 ray distance
     seconds: float  # wall time of the render call (kernel compilation included on a first call)
+    #: (H, W, 2) float32: the pixel's mean of (index of the shape hit + 1, 0 for nothing) and of its square
+    shape_moments: np.ndarray | None = None
+
+    def object_mask(self, index: int) -> np.ndarray:
+        """(H, W) bool: the pixels whose every sample hit shape ``index`` of the scene (Mitsuba can tell
+        which shape each camera ray hits; a pixel on a silhouette or shared by two shapes is left out)."""
+        if self.shape_moments is None:
+            raise ValueError("object_mask: this render was made without AOVs (render(aovs=True))")
+        k = float(index + 1)
+        m1, m2 = self.shape_moments[..., 0], self.shape_moments[..., 1]
+        return (np.abs(m1 - k) < PURE_PIXEL_TOL) & (np.abs(m2 - k * k) < PURE_PIXEL_TOL * k)
 
 
 @dataclass(frozen=True)
@@ -327,8 +343,11 @@ class LocalRenderer:
             L += dr.switch(index, targets, frame.s, frame.t, frame.n, wi, samples, valid & hit)
         if not aovs:
             return L, active, []
+        shape = mi.Float(0.0)
+        for mat in self.materials:
+            shape = dr.select(valid & (si.shape == mi.ShapePtr(mat.shape)), float(mat.index + 1), shape)
         channels = [dr.select(valid, 1.0, 0.0), dr.select(valid, normal.x, 0.0), dr.select(valid, normal.y, 0.0),
-                    dr.select(valid, normal.z, 0.0), dr.select(valid, si.t, 0.0)]
+                    dr.select(valid, normal.z, 0.0), dr.select(valid, si.t, 0.0), shape, shape * shape]
         return L, active, channels
 
     # --- public ---------------------------------------------------------------------------------------
@@ -365,7 +384,7 @@ class LocalRenderer:
                                seconds=seconds)
         return LocalRender(image=np.ascontiguousarray(arr[..., :3]), mask=np.ascontiguousarray(arr[..., 3]),
                            normal=np.ascontiguousarray(arr[..., 4:7]), depth=np.ascontiguousarray(arr[..., 7]),
-                           seconds=seconds)
+                           seconds=seconds, shape_moments=np.ascontiguousarray(arr[..., 8:10]))
 
     def integrator(self, *, aovs: bool = True):
         """The Mitsuba integrator object (for ``mi.render`` with this renderer's ``mi_scene``)."""

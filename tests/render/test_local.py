@@ -329,3 +329,30 @@ def test_area_light_touching_the_surface_stays_finite():
         # Coplanar with the lit plane, the emitter reaches it only at grazing incidence: each of a
         # pixel's 2 samples sees either the emitter's own radiance or nothing, so pixels are k·5/2.
         assert np.all(np.isin(img, (0.0, 2.5, 5.0))), np.unique(img)
+
+
+def test_object_masks_are_the_pixels_each_shape_covers_alone():
+    # Two spheres apart and a floor behind: each pixel belongs to at most one mask, a pixel that
+    # all samples see on one sphere is in that sphere's mask, and silhouette pixels are in none.
+    red, blue = from_spec({"model": "lambert", "albedo": [0.8, 0.1, 0.1]}), from_spec({"model": "lambert", "albedo": 0.5})
+    shapes = [Shape("sphere", red, {"center": (-0.6, 0, 0), "radius": 0.5}),
+              Shape("sphere", blue, {"center": (0.6, 0, 0), "radius": 0.5}),
+              Shape("rectangle", Lambert(0.3), to_world=np.array([[3.0, 0, 0, 0], [0, 3, 0, 0], [0, 0, 1, -1],
+                                                                   [0, 0, 0, 1]]))]
+    r = LocalRenderer(Scene("two", _top_camera(scale=1.5, width=48, height=32), shapes,
+                            [PointLight((0, 0, 4), (9.0, 9.0, 9.0))])).render(spp=16)
+    masks = [r.object_mask(i) for i in range(3)]
+    assert all(m.sum() > 50 for m in masks)
+    assert not np.any(masks[0] & masks[1]) and not np.any((masks[0] | masks[1]) & masks[2])
+    # Orthographic from +z: the pixel centres whose whole footprint lies inside a sphere's disc.
+    ys, xs = np.mgrid[0:32, 0:48]
+    x, y = (xs + 0.5) / 48 * 3 - 1.5, 1.0 - (ys + 0.5) / 32 * 2
+    half = 1.5 / 48 * math.sqrt(2)  # half a pixel's diagonal in world units
+    inside = np.hypot(x + 0.6, y) < 0.5 - half
+    outside = np.hypot(x + 0.6, y) > 0.5 + half
+    assert np.all(masks[0][inside]) and not np.any(masks[0][outside])
+    # A pixel in no mask mixes two shapes: it straddles a silhouette, within half a diagonal of a circle.
+    none = ~(masks[0] | masks[1] | masks[2])
+    assert none.sum() > 10
+    near = np.minimum(np.abs(np.hypot(x + 0.6, y) - 0.5), np.abs(np.hypot(x - 0.6, y) - 0.5)) <= half
+    assert np.all(near[none])
