@@ -12,7 +12,10 @@ Order of preference:
 3. ``llvm_ad_rgb`` with the first libLLVM that passes the probe;
 4. ``scalar_rgb``, with a warning that says what to install.
 
-Call :func:`mitsuba` to get the ``mitsuba`` module with the variant set.
+Call :func:`mitsuba` to get the ``mitsuba`` module with the variant set.  Spectral transport uses
+the spectral variant of the same backend (``cuda_ad_spectral``, ``llvm_ad_spectral`` or
+``scalar_spectral``): ``mitsuba(spectral=True)`` switches to it, ``mitsuba(spectral=False)`` back;
+``mitsuba()`` keeps whichever of the two is active (RGB at first).
 """
 
 from __future__ import annotations
@@ -29,7 +32,8 @@ from pathlib import Path
 
 VARIANT_ENV = "BRDFKIT_VARIANT"
 LLVM_ENV = "DRJIT_LIBLLVM_PATH"
-ALLOWED_VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
+ALLOWED_VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb", "cuda_ad_spectral", "llvm_ad_spectral",
+                    "scalar_spectral")
 # A child process that has not finished a tiny kernel in this time is treated as broken.
 PROBE_TIMEOUT_S = 60
 #: Bumped when the meaning or wording of a cached verdict changes, so old verdicts are not reused.
@@ -212,16 +216,32 @@ def _pick_llvm(reasons: list[str]) -> str | None:
     return None
 
 
-def mitsuba():
-    """Return the ``mitsuba`` module with brdfkit's chosen variant set."""
-    choice = choose()
+def variant_for(spectral: bool) -> str:
+    """The variant of brdfkit's chosen backend for RGB or spectral transport."""
+    base = choose().variant
+    stem = base.rsplit("_", 1)[0]  # cuda_ad / llvm_ad / scalar
+    return f"{stem}_spectral" if spectral else f"{stem}_rgb"
+
+
+def mitsuba(spectral: bool | None = None):
+    """Return the ``mitsuba`` module with brdfkit's chosen variant set.
+
+    ``spectral``: True for the spectral variant of the chosen backend, False for the RGB one, None
+    (default) to keep whichever of the two is active (the RGB one if neither is).
+    """
+    choose()
     import mitsuba as mi
 
-    if mi.variant() != choice.variant:
-        if choice.variant not in mi.variants():
-            raise RuntimeError(f"{VARIANT_ENV}={choice.variant}: not a Mitsuba variant; "
+    current = mi.variant()
+    if spectral is None:
+        wanted = current if current in (variant_for(False), variant_for(True)) else variant_for(False)
+    else:
+        wanted = variant_for(bool(spectral))
+    if current != wanted:
+        if wanted not in mi.variants():
+            raise RuntimeError(f"{VARIANT_ENV}={choose().variant}: Mitsuba has no variant {wanted!r}; "
                                f"allowed: {', '.join(ALLOWED_VARIANTS)}")
-        mi.set_variant(choice.variant)
+        mi.set_variant(wanted)
     return mi
 
 

@@ -38,6 +38,9 @@ class Effects:
     - ``form``: ``"physical"`` (inverse-square falloff, ambient = radiance × directional albedo)
       or ``"classic"`` (the lecture's attenuation ``1/(a + b·d + c·d²)``, ambient ``ka·Ia``).
       Local renderer only.
+    - ``spectral``: transport light per wavelength (Mitsuba's spectral variant; spectra where the
+      scene gives them, RGB upsampled as Mitsuba does) instead of in RGB.  Mitsuba only: the local
+      renderer is RGB, so "what RGB costs" is part of its measured gap.
     """
 
     shading: str = "phong"
@@ -47,12 +50,13 @@ class Effects:
     area_lights: bool = True
     area_samples: int = 16
     form: str = "physical"
+    spectral: bool = False
 
     def __post_init__(self):
         try:
             check_choice("effects.shading", self.shading, SHADING_MODES)
             check_choice("effects.form", self.form, LIGHTING_FORMS)
-            for name in ("shadows", "ambient", "specular", "area_lights"):
+            for name in ("shadows", "ambient", "specular", "area_lights", "spectral"):
                 check_bool(f"effects.{name}", getattr(self, name))
             check_int("effects.area_samples", self.area_samples, 1, MAX_AREA_SAMPLES)
         except ValueError as err:

@@ -28,7 +28,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..params import check_rgb
+from ..colour import Spectrum, as_rgb, plain
+from ..params import check_choice, check_colour
 from .ops import NP
 from .spec import Specced, build
 
@@ -63,7 +64,8 @@ def _unit_cos(ops, cos_theta):
 class Conductor(Fresnel):
     """Exact unpolarised Fresnel reflectance of a conductor with complex index ``eta + i·k``.
 
-    ``eta`` (real part, > 0) and ``k`` (extinction, ≥ 0) are RGB.  The formula
+    ``eta`` (real part, > 0) and ``k`` (extinction, ≥ 0) are RGB or ``ior`` spectra; or name a
+    ``material`` whose spectra Mitsuba ships (``"Au"``, ``"Cu"``, ``"Cr"``, … :mod:`brdfkit.spectra`).  The formula
     is the real-arithmetic form of the complex Fresnel equations (as in
     Moeller's *Optics*, which Mitsuba's ``fresnel_conductor`` also follows):
     with c = cosθ, s² = 1 − c² and a + ib = √((η + ik)² − s²), i.e.
@@ -86,13 +88,29 @@ class Conductor(Fresnel):
 
     type = "conductor"
 
-    def __init__(self, eta, k):
-        self.eta = check_rgb("eta", eta, 0.0, lo_open=True)
-        self.k = check_rgb("k", k, 0.0)
-        self._matched = tuple(float(e == 1.0 and kk == 0.0) for e, kk in zip(self.eta, self.k))
+    def __init__(self, eta=None, k=None, material: str | None = None):
+        if material is not None:
+            if eta is not None or k is not None:
+                raise ValueError("material: give a material name or eta and k, not both")
+            from ..spectra import conductor_names, conductor_spectra
+
+            self.material = check_choice("material", material, tuple(conductor_names()))
+            self.eta, self.k = conductor_spectra(self.material)
+        else:
+            if eta is None or k is None:
+                raise ValueError(f"{'eta' if eta is None else 'k'}: missing; a conductor needs eta and k "
+                                 "(or a material name, e.g. material = \"Au\")")
+            self.material = None
+            self.eta = check_colour("eta", eta, 0.0, kind="ior", lo_open=True)
+            self.k = check_colour("k", k, 0.0, kind="ior")
+        rgb_eta, rgb_k = as_rgb(self.eta), as_rgb(self.k)
+        spectral = isinstance(self.eta, Spectrum) or isinstance(self.k, Spectrum)
+        self._matched = tuple(float(not spectral and e == 1.0 and kk == 0.0) for e, kk in zip(rgb_eta, rgb_k))
 
     def params(self):
-        return {"eta": list(self.eta), "k": list(self.k)}
+        if self.material is not None:
+            return {"material": self.material}
+        return {"eta": plain(self.eta), "k": plain(self.k)}
 
     def F(self, ops, cos_theta):
         c = ops.rgb(_unit_cos(ops, cos_theta))
@@ -139,11 +157,11 @@ class Dielectric(Fresnel):
     type = "dielectric"
 
     def __init__(self, eta=1.5):
-        self.eta = check_rgb("eta", eta, 0.0, lo_open=True)
-        self._matched = tuple(float(e == 1.0) for e in self.eta)
+        self.eta = check_colour("eta", eta, 0.0, kind="ior", lo_open=True)
+        self._matched = tuple(float(not isinstance(self.eta, Spectrum) and e == 1.0) for e in as_rgb(self.eta))
 
     def params(self):
-        return {"eta": list(self.eta)}
+        return {"eta": plain(self.eta)}
 
     def F(self, ops, cos_theta):
         c = ops.rgb(_unit_cos(ops, cos_theta))
@@ -172,10 +190,10 @@ class Schlick(Fresnel):
     type = "schlick"
 
     def __init__(self, f0=0.04):
-        self.f0 = check_rgb("f0", f0, 0.0, 1.0)
+        self.f0 = check_colour("f0", f0, 0.0, 1.0)
 
     def params(self):
-        return {"f0": list(self.f0)}
+        return {"f0": plain(self.f0)}
 
     def F(self, ops, cos_theta):
         c = _unit_cos(ops, cos_theta)

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from ..params import check_rgb
+from ..colour import plain
+from ..params import check_colour
 from .base import BRDF
 from .hemisphere import square_to_cosine_hemisphere
 
@@ -12,17 +13,18 @@ from .hemisphere import square_to_cosine_hemisphere
 class Lambert(BRDF):
     """f(l, v) = albedo/π for l and v above the horizon; cosine-weighted sampling.
 
-    ``albedo`` is the RGB directional albedo (fraction of incident power reflected), in [0, 1].
+    ``albedo`` is the directional albedo (fraction of incident power reflected), in [0, 1]: RGB, or a
+    reflectance spectrum (:mod:`brdfkit.spectra`).
     """
 
     model = "lambert"
     lobes = ("diffuse",)
 
     def __init__(self, albedo=0.5):
-        self.albedo = check_rgb("albedo", albedo, 0.0, 1.0)
+        self.albedo = check_colour("albedo", albedo, 0.0, 1.0)
 
     def params(self):
-        return {"albedo": list(self.albedo)}
+        return {"albedo": plain(self.albedo)}
 
     def _eval(self, ops, l, v):
         up = (ops.z(l) > 0) & (ops.z(v) > 0)

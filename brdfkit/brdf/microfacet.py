@@ -44,7 +44,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..params import check_choice, check_rgb, check_scalar
+from ..colour import as_rgb, plain
+from ..params import check_choice, check_colour, check_scalar
 from .base import BRDF, lobe_probability, pick_lobe
 from .fresnel import Dielectric, Fresnel, fresnel_from_spec
 from .hemisphere import reflect, square_to_cosine_hemisphere
@@ -360,19 +361,19 @@ class Microfacet(BRDF):
                       else _alpha("alpha", DEFAULT_ALPHA if alpha is None else alpha))
         self.fresnel: Fresnel = fresnel_from_spec(Dielectric(1.5) if fresnel is None else fresnel)
         self.masking = check_choice("masking", masking, MASKINGS)
-        self.kd = check_rgb("kd", kd, 0.0, 1.0)
+        self.kd = check_colour("kd", kd, 0.0, 1.0)
         self.smith = check_choice("smith", smith, SMITH_FORMS)
         if self.distribution == "ggx" and self.smith != "exact":
             raise ValueError(f"smith: {smith!r} applies to distribution='beckmann' only; "
                              f"GGX's Λ is exact in closed form (use 'exact')")
         self.dist: MicrofacetDistribution = (
             GGX(self.alpha) if self.distribution == "ggx" else Beckmann(self.alpha, smith=self.smith))
-        has_base = any(c > 0 for c in self.kd)
+        has_base = any(c > 0 for c in as_rgb(self.kd))
         self.lobes = ("diffuse", "glossy") if has_base else ("glossy",)
         # The glossy lobe is weighted by F where it is strongest (normal incidence); it is always
         # present, so a black F still gets the floor of the policy.
         ws = max(NP.luminance(self.fresnel.eval(1.0)), 1e-300)
-        self.p_diffuse = lobe_probability(NP.luminance(self.kd), ws)
+        self.p_diffuse = lobe_probability(NP.luminance(as_rgb(self.kd)), ws)
 
     @classmethod
     def from_roughness(cls, roughness: float, **kwargs) -> "Microfacet":
@@ -381,7 +382,7 @@ class Microfacet(BRDF):
 
     def params(self):
         return {"distribution": self.distribution, "alpha": self.alpha, "fresnel": self.fresnel.to_spec(),
-                "masking": self.masking, "kd": list(self.kd), "smith": self.smith}
+                "masking": self.masking, "kd": plain(self.kd), "smith": self.smith}
 
     # --- kernels ----------------------------------------------------------------------------
     def _glossy(self, ops, l, v, h, cl, cv):

@@ -21,7 +21,7 @@ import numpy as np
 from scipy import special
 
 
-from ..colour import REC709_LUMINANCE
+from ..colour import REC709_LUMINANCE, as_rgb
 
 #: Below this squared length (float32's smallest normal number is 1.2e-38) a Dr.Jit vector is
 #: rescaled before normalising: its squared norm has lost precision or underflowed to 0.
@@ -77,14 +77,13 @@ class NumpyOps:
 
     @staticmethod
     def color(c):
-        """A constant colour (a model parameter)."""
-        return np.asarray(c, dtype=np.float64)
+        """A constant colour (a model parameter: RGB, or a spectrum, which numpy sees as its RGB)."""
+        return np.asarray(as_rgb(c), dtype=np.float64)
 
     @staticmethod
     def luminance(c) -> float:
         """Rec.709 luminance of a constant colour (used for lobe-selection weights)."""
-        c = np.asarray(c, dtype=np.float64)
-        return float(np.dot(REC709_LUMINANCE, c))
+        return float(np.dot(REC709_LUMINANCE, as_rgb(c)))
 
     @staticmethod
     def full_like(x, value):
@@ -176,7 +175,7 @@ class DrJitOps:
         return s
 
     def color(self, c):
-        return self.mi.Color3f(*[float(v) for v in np.asarray(c, dtype=np.float64)])
+        return self.mi.Color3f(*as_rgb(c))
 
     luminance = staticmethod(NumpyOps.luminance)
 
@@ -201,6 +200,19 @@ class DrJitOps:
     @staticmethod
     def scale(v, s):
         return v * s
+
+
+class SpectralOps(DrJitOps):
+    """Dr.Jit in a spectral variant: a colour is a ``mi.Spectrum`` at the sampled wavelengths of one
+    interaction.  ``colour_at(c)`` evaluates a colour parameter (RGB or spectrum) there; the
+    Mitsuba plugin binds one of these per call, so the models' kernels run unchanged."""
+
+    def __init__(self, base: DrJitOps, colour_at):
+        self.__dict__.update(base.__dict__)
+        self._colour_at = colour_at
+
+    def color(self, c):
+        return self._colour_at(c)
 
 
 _drjit_ops: dict[str, DrJitOps] = {}

@@ -43,7 +43,8 @@ import math
 from collections.abc import Sequence
 from typing import Any, ClassVar
 
-from ..params import check_choice, check_rgb, check_scalar
+from ..colour import as_rgb, plain
+from ..params import check_choice, check_colour, check_scalar
 from .base import BRDF, lobe_probability, pick_lobe
 from .hemisphere import (cosine_power_pdf, mirror, reflect, square_to_cosine_hemisphere, square_to_cosine_power,
                          to_world)
@@ -76,8 +77,8 @@ class _LobeModel(BRDF):
 
     def __init__(self, kd: float | Sequence[float] = 0.5, ks: float | Sequence[float] = 0.3,
                  exponent: float = 30.0, form: str = "normalized"):
-        self.kd = check_rgb("kd", kd, 0.0, 1.0)
-        self.ks = check_rgb("ks", ks, 0.0, 1.0)
+        self.kd = check_colour("kd", kd, 0.0, 1.0)
+        self.ks = check_colour("ks", ks, 0.0, 1.0)
         self.exponent = check_scalar("exponent", exponent, 0.0)
         self.form = check_choice("form", form, self.forms)
         #: Reciprocal and energy conserving only in the "normalized" form (see the module docstring).
@@ -88,7 +89,7 @@ class _LobeModel(BRDF):
         self.p_diffuse = lobe_probability(NP.luminance(a_d), NP.luminance(a_s))
 
     def params(self) -> dict[str, Any]:
-        return {"kd": list(self.kd), "ks": list(self.ks), "exponent": self.exponent, "form": self.form}
+        return {"kd": plain(self.kd), "ks": plain(self.ks), "exponent": self.exponent, "form": self.form}
 
     # --- what a subclass supplies ---------------------------------------------------------
     def _spec_normalization(self) -> float:
@@ -118,7 +119,7 @@ class _LobeModel(BRDF):
         """
         d = math.pi if self._classic else 1.0
         s = self._spec_albedo_at_normal()
-        return tuple(d * c for c in self.kd), tuple(s * c for c in self.ks)
+        return tuple(d * c for c in as_rgb(self.kd)), tuple(s * c for c in as_rgb(self.ks))
 
     def _spec_lobe(self, ops, l, v):
         """ks-free specular lobe: norm·[c > 0]·c^n, c the lobe cosine."""

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .base import Key, Light, LocalLight, check_emission, register_light
+from brdfkit.colour import as_rgb
+
+from .base import emission_entry, Key, Light, LocalLight, check_emission, register_light
 
 
 @register_light
@@ -26,12 +28,12 @@ class AmbientLight(Light):
     def mitsuba(self, effects):
         if not effects.ambient:
             return None
-        return {"type": "constant", "radiance": {"type": "rgb", "value": list(self.radiance)}}
+        return {"type": "constant", "radiance": emission_entry(self.radiance, effects)}
 
     def local(self, ctx):
         if not ctx.effects.ambient:
             return None
         kernel = LocalLight()
         kernel.count = 0
-        kernel.ambient = tuple(float(c) for c in self.radiance)
+        kernel.ambient = as_rgb(self.radiance)
         return kernel

@@ -14,7 +14,9 @@ import numpy as np
 from brdfkit.params import check_choice, check_scalar, check_vec3
 from brdfkit.transform import check_transform
 
-from .base import Key, Light, LocalLight, LocalSample, check_emission, register_light
+from brdfkit.colour import as_rgb
+
+from .base import emission_entry, Key, Light, LocalLight, LocalSample, check_emission, register_light
 
 AREA_SHAPES = ("rectangle", "sphere")
 
@@ -76,7 +78,7 @@ class AreaLight(Light):
 
         mi = mitsuba()
         # The emitter's own surface reflects nothing, locally and in Mitsuba.
-        entry = {"emitter": {"type": "area", "radiance": {"type": "rgb", "value": list(self.radiance)}},
+        entry = {"emitter": {"type": "area", "radiance": emission_entry(self.radiance, effects)},
                  "bsdf": to_mitsuba(Lambert(0.0))}
         if self.shape == "rectangle":
             return {"type": "rectangle", "to_world": mi.ScalarTransform4f(self.to_world.tolist()), **entry}

@@ -23,7 +23,8 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
-from brdfkit.params import REQUIRED, Key, check_rgb
+from brdfkit.colour import Spectrum, as_rgb, plain
+from brdfkit.params import REQUIRED, Key, check_colour
 
 #: Largest intensity, irradiance or radiance accepted (W/sr, W/m², W/(m²·sr)).  A render stores its
 #: radiance and the variance of its pixel means in float32 (largest 3.4e38); the variance scales as
@@ -34,9 +35,25 @@ from brdfkit.params import REQUIRED, Key, check_rgb
 MAX_EMISSION = 1e15
 
 
-def check_emission(name: str, value) -> tuple[float, float, float]:
-    """An emitted quantity: 3 non-negative numbers (one for grey), at most :data:`MAX_EMISSION`."""
-    return check_rgb(name, value, 0.0, MAX_EMISSION)
+def check_emission(name: str, value):
+    """An emitted quantity: 3 non-negative numbers (one for grey), at most :data:`MAX_EMISSION`, or an
+    emission spectrum (:mod:`brdfkit.spectra`: blackbody, illuminant, spectrum table or file)."""
+    if not isinstance(value, (dict, Spectrum)):
+        return check_colour(name, value, 0.0, MAX_EMISSION, kind="emission")
+    value = check_colour(name, value, 0.0, kind="emission")  # a shape, scaled to its luminance
+    if max(as_rgb(value)) > MAX_EMISSION:
+        raise ValueError(f"{name}.scale: the spectrum's RGB reaches {max(as_rgb(value)):.3g}; expected at most "
+                         f"{MAX_EMISSION:g}")
+    return value
+
+
+def emission_entry(value, effects) -> dict:
+    """An emitted quantity as Mitsuba takes it: RGB (Mitsuba upsamples it with its D65 illuminant in a
+    spectral variant), or a spectrum through Mitsuba's ``irregular`` spectrum when rendering spectrally."""
+    if isinstance(value, Spectrum) and getattr(effects, "spectral", False):
+        return {"type": "irregular", "wavelengths": ", ".join(f"{w:.6g}" for w in value.wavelengths),
+                "values": ", ".join(f"{v:.9g}" for v in value.values)}
+    return {"type": "rgb", "value": list(as_rgb(value))}
 
 
 @dataclass(frozen=True)
@@ -92,13 +109,13 @@ class Light:
         for key in self.KEYS:
             value = getattr(self, key.attribute)
             if value is not None:
-                out[key.name] = value
+                out[key.name] = plain(value) if isinstance(value, Spectrum) else value
         return out
 
     def emission(self) -> float:
         """The light's largest emitted quantity (W/sr, W/m² or W/(m²·sr)): the largest value of its
         keys checked as emission (:func:`check_emission`); the moment render scales by it."""
-        values = [max(getattr(self, k.attribute)) for k in self.KEYS if k.check is check_emission]
+        values = [max(as_rgb(getattr(self, k.attribute))) for k in self.KEYS if k.check is check_emission]
         return float(max(values, default=0.0))
 
     def mitsuba(self, effects) -> dict | None:

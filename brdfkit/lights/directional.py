@@ -8,7 +8,9 @@ import numpy as np
 
 from brdfkit.params import check_vec3, show
 
-from .base import Key, Light, LocalLight, LocalSample, check_emission, register_light
+from brdfkit.colour import as_rgb
+
+from .base import emission_entry, Key, Light, LocalLight, LocalSample, check_emission, register_light
 
 #: A direction shorter than this cannot be normalised meaningfully (user input is O(1)).
 MIN_LENGTH = 1e-9
@@ -40,7 +42,7 @@ class DirectionalLight(Light):
 
     def mitsuba(self, effects):
         return {"type": "directional", "direction": list(self.direction),
-                "irradiance": {"type": "rgb", "value": list(self.irradiance)}}
+                "irradiance": emission_entry(self.irradiance, effects)}
 
     def local(self, ctx):
         return _DirectionalKernel(self, ctx)
@@ -52,4 +54,4 @@ class _DirectionalKernel(LocalLight):
 
     def samples(self, it, u2d, active):
         mi = self.ctx.mi
-        return [LocalSample(-mi.Vector3f(*self.light.direction), mi.Color3f(*self.light.irradiance), None)]
+        return [LocalSample(-mi.Vector3f(*self.light.direction), mi.Color3f(*as_rgb(self.light.irradiance)), None)]

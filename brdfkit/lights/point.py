@@ -6,7 +6,9 @@ from dataclasses import dataclass
 
 from brdfkit.params import check_rgb, check_vec3
 
-from .base import Key, Light, LocalLight, LocalSample, check_emission, register_light
+from brdfkit.colour import as_rgb
+
+from .base import emission_entry, Key, Light, LocalLight, LocalSample, check_emission, register_light
 
 #: Distances to a point or spot light are clamped to at least this (world units): a light on the
 #: surface would give I/0² = inf; 1e-4 keeps the image finite while leaving any real scene unchanged.
@@ -61,7 +63,7 @@ class PointLight(Light):
 
     def mitsuba(self, effects):
         return {"type": "point", "position": list(self.position),
-                "intensity": {"type": "rgb", "value": list(self.intensity)}}
+                "intensity": emission_entry(self.intensity, effects)}
 
     def local(self, ctx):
         return _PointKernel(self, ctx)
@@ -74,5 +76,5 @@ class _PointKernel(LocalLight):
 
     def samples(self, it, u2d, active):
         l, dist, pos = toward(self.light.position, it, self.ctx)
-        E = self.ctx.mi.Color3f(*self.light.intensity) * falloff(dist, self.light.attenuation, self.classic)
+        E = self.ctx.mi.Color3f(*as_rgb(self.light.intensity)) * falloff(dist, self.light.attenuation, self.classic)
         return [LocalSample(l, E, pos)]

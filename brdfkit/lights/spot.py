@@ -12,7 +12,9 @@ import numpy as np
 from brdfkit.params import check_scalar, check_vec3
 from brdfkit.transform import look_at
 
-from .base import Key, Light, LocalLight, LocalSample, check_emission, register_light
+from brdfkit.colour import as_rgb
+
+from .base import emission_entry, Key, Light, LocalLight, LocalSample, check_emission, register_light
 from .point import ATTENUATION, falloff, toward
 
 #: A spot whose beam_width equals its cutoff_angle has no transition band; dividing by a band at
@@ -66,7 +68,7 @@ class SpotLight(Light):
         return look_at(self.position, self.target)
 
     def mitsuba(self, effects):
-        return {"type": "spot", "to_world": self.to_world(), "intensity": {"type": "rgb", "value": list(self.intensity)},
+        return {"type": "spot", "to_world": self.to_world(), "intensity": emission_entry(self.intensity, effects),
                 "cutoff_angle": float(self.cutoff_angle_deg), "beam_width": float(self.beam_width_deg)}
 
     def local(self, ctx):
@@ -93,7 +95,7 @@ class _SpotKernel(LocalLight):
     def samples(self, it, u2d, active):
         dr = self.ctx.dr
         l, dist, pos = toward(self.light.position, it, self.ctx)
-        E = self.ctx.mi.Color3f(*self.light.intensity) * falloff(dist, self.light.attenuation, self.classic)
+        E = self.ctx.mi.Color3f(*as_rgb(self.light.intensity)) * falloff(dist, self.light.attenuation, self.classic)
         # The cosine to the axis the way Mitsuba's emitter computes it (-l in the light's frame, z),
         # so both renderers round alike where acos is ill-conditioned (near the axis).
         E = E * self.profile(dr.normalize(self.to_light @ -l).z)

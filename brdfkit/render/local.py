@@ -132,10 +132,17 @@ class LocalRenderer:
     """
 
     def __init__(self, scene: Scene, *, effects: Effects | None = None, mi_scene=None):
+        from brdfkit.backend import mitsuba
+
+        effects = effects or Effects()
+        if effects.spectral:
+            raise UserError("effects.spectral=true: the local renderer transports light in RGB (its spectral "
+                            "gap to the reference is part of what it is measured on)")
+        mitsuba(spectral=False)  # RGB kernels, whatever variant was active before
         self.ops = ops = drjit_ops()
         self.mi, self.dr = ops.mi, ops.dr
         self.scene = scene
-        self.effects = effects = effects or Effects()
+        self.effects = effects
         self.mi_scene = mi_scene if mi_scene is not None else build_mitsuba_scene(
             scene, integrator="brdfkit_local", spp=1, effects=effects)
         self._collect()

@@ -54,10 +54,10 @@ def light_id(i: int) -> str:
     return f"light_{i}"
 
 
-def _mi():
+def _mi(spectral: bool | None = None):
     from brdfkit.backend import mitsuba
 
-    return mitsuba()
+    return mitsuba(spectral=spectral)
 
 
 def camera_to_world(camera: Camera):
@@ -142,6 +142,10 @@ def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "
                        spp: int = DEFAULT_SPP, seed: int = 0, effects: Effects | None = None) -> dict:
     """The ``mi.load_dict`` dictionary behind :func:`build_mitsuba_scene` (meshes as ``mi.Mesh`` objects)."""
     effects = effects or Effects()
+    if effects.spectral and integrator == "brdfkit_local":
+        raise UserError("effects.spectral=true: the local renderer transports light in RGB; spectral "
+                        "transport is Mitsuba's (render the reference spectrally)")
+    _mi(spectral=effects.spectral)  # the variant every object below is made in
     if not effects.shadows and integrator != "brdfkit_local":
         raise UserError("effects.shadows=false: Mitsuba's path tracer always traces shadows; "
                         "switch shadows off only for the local renderer")
@@ -181,9 +185,8 @@ def build_mitsuba_scene(scene: Scene, *, max_depth: int = -1, integrator: str = 
     seed gives the same pixel samples in both renderers.  (A seed in the sampler would be *added*
     to the render's seed and shift one renderer's samples only.)
     """
-    mi = _mi()
-    return mi.load_dict(mitsuba_scene_dict(scene, max_depth=max_depth, integrator=integrator, spp=spp,
-                                           seed=seed, effects=effects))
+    d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator=integrator, spp=spp, seed=seed, effects=effects)
+    return _mi().load_dict(d)
 
 
 def render_mitsuba(mi_scene, *, spp: int, seed: int = 0, integrator=None) -> np.ndarray:

@@ -106,9 +106,17 @@ def moment_integrator(nested, scale: float = 1.0):
 
             def sample(self, scene, sampler, ray, medium=None, active=True):
                 spec, valid, aovs = self.nested.sample(scene, sampler, ray, medium, active)
+                if mi.is_spectral:
+                    # Each sample's own RGB estimate, as the film forms it: the spectrum at the ray's
+                    # wavelengths, divided by their sampling density, through the CIE observer to sRGB.
+                    w = 1.0 / mi.pdf_rgb_spectrum(ray.wavelengths)
+                    c = mi.spectrum_to_srgb(mi.unpolarized_spectrum(spec) * w, ray.wavelengths, active)
+                    channels = [c.x, c.y, c.z]
+                else:
+                    channels = [spec[0], spec[1], spec[2]]
                 # Moments of x/scale: x² would overflow the float32 film for x ≳ 1.8e19.
-                rgb = [spec[0] * self.inv_scale, spec[1] * self.inv_scale, spec[2] * self.inv_scale]
-                return spec, valid, rgb + [dr.square(c) for c in rgb] + list(aovs)
+                rgb = [x * self.inv_scale for x in channels]
+                return spec, valid, rgb + [dr.square(x) for x in rgb] + list(aovs)
 
             def aov_names(self):
                 return ["m1.R", "m1.G", "m1.B", "m2.R", "m2.G", "m2.B"] + list(self.nested.aov_names())

@@ -63,7 +63,7 @@ CONVERSION_DIGITS = 6
 MESH_DECIMALS = 5
 #: The effect switches that change a Mitsuba render (shadows are always on in a path tracer;
 #: shading, area_samples and form concern the local renderer only).
-MITSUBA_EFFECTS = ("ambient", "specular", "area_lights")
+MITSUBA_EFFECTS = ("ambient", "specular", "area_lights", "spectral")
 
 _FIELDS_THAT_MUST_MATCH = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects",
                            "spp", "max_depth", "seed", "passes", "mitsuba")
@@ -132,9 +132,11 @@ def check_max_depth(max_depth) -> int:
 def reference_name(scene_name: str, *, spp: int, max_depth: int, seed: int,
                    effects: dict[str, bool] | None = None) -> str:
     """The store's file stem for these settings (variant-independent); switched-off effects are
-    named (``-noambient``, ``-nospecular``, ``-noarea_lights``)."""
+    named (``-noambient``, ``-nospecular``, ``-noarea_lights``), spectral transport ``-spectral``."""
     safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in scene_name) or "scene"
-    off = "".join(f"-no{k}" for k, on in (effects or {}).items() if not on)
+    fx = dict(effects or {})
+    off = "".join(f"-no{k}" for k, on in fx.items() if not on and k != "spectral")
+    off += "-spectral" if fx.get("spectral") else ""
     depth = "inf" if max_depth == -1 else str(max_depth)
     return f"{safe}-d{depth}-spp{spp}-seed{seed}{off}"
 
@@ -251,13 +253,13 @@ def _job(scene, *, spp, max_depth, seed, passes, effects) -> _Job:
     from brdfkit.render.mitsuba_scene import mitsuba_scene_dict
     from brdfkit.scene import scene_hash
 
-    mi = _mitsuba()
     pixels = int(scene.camera.width) * int(scene.camera.height)
     max_depth = check_max_depth(max_depth)
     spp, seed, passes = check_settings(spp, seed, passes, pixels)
     fx = mitsuba_effects(effects)
     effects = (Effects() if effects is None else effects).with_(**fx)
     d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator="path", spp=spp, seed=seed, effects=effects)
+    mi = _mitsuba()
     expected = {"format": FORMAT_VERSION, "scene_hash": scene_hash(scene), "brdf_fingerprint": brdf_fingerprint(scene),
                 "conversion_fingerprint": conversion_fingerprint(d), "effects": fx, "spp": spp,
                 "max_depth": max_depth, "seed": seed, "passes": passes, "mitsuba": mi.__version__}
@@ -298,7 +300,9 @@ def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: 
 
 
 def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
-    mi = _mitsuba()  # first: it picks the libLLVM that Dr.Jit must load on import
+    from brdfkit.backend import mitsuba
+
+    mi = mitsuba(spectral=job.effects.spectral)  # first: it picks the libLLVM that Dr.Jit must load
     import drjit as dr
 
     import brdfkit
