@@ -23,6 +23,9 @@ SUITE: tuple[str, ...] = (
     "white-furnace",       # 6 Lambert albedo 1 in a constant environment
     "coloured-lights",     # 7 red light on a green surface is black
     "classic-equation",    # 8 the lecture's illumination equation, worked by hand at one pixel
+    "colorchecker-a",      # 9 spectral: ColorChecker reflectances under illuminant A
+    "colorchecker-f2",     # 10 spectral: ... under fluorescent F2
+    "conductors",          # 11 spectral: gold and chromium indices of refraction
 )
 
 
