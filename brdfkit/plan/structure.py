@@ -1,4 +1,4 @@
-"""Which effects a scene calls for (DESIGN.md: Scene → Plan → both renderers).
+"""Which effects a scene's *structure* rules out, with proofs (DESIGN.md: Scene → Plan → renderers).
 
 Simulate only what can change a pixel: a single convex object under point lights casts no shadow
 on itself and has no interreflection, so shadow rays and path depths beyond 2 cost time and buy
@@ -17,10 +17,14 @@ from brdfkit.effects import Effects
 from brdfkit.scene.model import Scene, Shape
 from brdfkit.scene.shapes import SHAPES
 
-#: Above this many faces the convexity test (O(F·V)) is skipped and the mesh treated as non-convex.
-MAX_CONVEXITY_FACES = 20_000
 #: Relative tolerance of the convexity test: vertices may lie this far (× mesh size) outside a face plane.
 CONVEXITY_TOL = 1e-9
+#: Faces whose plane is tested against all hull vertices at once (bounds the test's memory to
+#: BLOCK × vertices float64, 8 MB for 1024 × 1024).
+CONVEXITY_BLOCK = 1024
+#: Face-plane × vertex tests the slow path does at most (about a second); beyond it a mesh whose
+#: faces are not exactly its hull's facets is treated as not proven convex.
+CONVEXITY_MAX_WORK = 2e8
 
 
 #: The plan's effect fields, in the order reports list them.
@@ -60,13 +64,56 @@ def _is_convex(shape: Shape) -> bool:
 
 
 def mesh_is_convex(mesh) -> bool:
-    """Every vertex lies on the inner side of every face plane (False for meshes too large to test)."""
-    if mesh.n_faces > MAX_CONVEXITY_FACES:
-        return False
+    """Every vertex lies on the inner side of every face plane (the mesh bounds a convex solid).
+
+    A vertex strictly inside the convex hull (scipy's Qhull, O(V log V)) settles it at once: the
+    mesh is not convex (a torus, a dent).  Otherwise the face planes are tested against the hull's
+    vertices in blocks of :data:`CONVEXITY_BLOCK` faces (matrix products, early exit), so a
+    16,000-face sphere is decided in milliseconds and no F × V × 3 array is ever built.
+    """
+    from scipy.spatial import ConvexHull, QhullError
+
     v, f, n = mesh.vertices, mesh.faces, mesh.face_normals
+    if len(f) == 0:
+        return False
     size = float(np.ptp(v, axis=0).max()) or 1.0
-    d = np.einsum("fk,fvk->fv", n, v[None, :, :] - v[f[:, 0]][:, None, :])
-    return bool(np.all(d <= CONVEXITY_TOL * size))
+    try:
+        hull = ConvexHull(v)
+        # Fast path, O(F log F): a convex triangle mesh's faces are the hull's facets.
+        if len(hull.simplices) == len(f):
+            ours = np.sort(f, axis=1)
+            theirs = np.sort(hull.simplices, axis=1)
+            if np.array_equal(ours[np.lexsort(ours.T[::-1])], theirs[np.lexsort(theirs.T[::-1])]):
+                return _faces_face_outward(mesh, hull)
+        candidates = v[hull.vertices]
+        if len(np.unique(f)) > len(hull.vertices):
+            # Some vertex the faces use is not a hull vertex: inside the hull (or on a flat part of it,
+            # where the face-plane test below decides).
+            used = np.zeros(len(v), dtype=bool)
+            used[hull.vertices] = True
+            inner = v[~used & np.isin(np.arange(len(v)), f)]
+            eq = hull.equations  # (H, 4): n·x + d ≤ 0 inside
+            depth = inner @ eq[:, :3].T + eq[:, 3]
+            if np.any(np.max(depth, axis=1) < -CONVEXITY_TOL * size):
+                return False  # strictly inside: the surface turns inwards somewhere
+            candidates = v
+    except (QhullError, ValueError):  # flat or degenerate point sets: test every vertex
+        candidates = v
+    if len(f) * len(candidates) > CONVEXITY_MAX_WORK:
+        return False  # too large to prove here: no proof, so every effect stays on (conservative)
+    for start in range(0, len(f), CONVEXITY_BLOCK):
+        block = slice(start, start + CONVEXITY_BLOCK)
+        offsets = np.einsum("fk,fk->f", n[block], v[f[block, 0]])
+        if np.any(n[block] @ candidates.T - offsets[:, None] > CONVEXITY_TOL * size):
+            return False
+    return True
+
+
+def _faces_face_outward(mesh, hull) -> bool:
+    """The mesh's faces are the hull's facets; convex as a *surface* only if each faces outward."""
+    centre = mesh.vertices[hull.vertices].mean(axis=0)
+    centroids = mesh.vertices[mesh.faces].mean(axis=1)
+    return bool(np.all(np.einsum("fk,fk->f", mesh.face_normals, centroids - centre) > 0))
 
 
 def plan(scene: Scene) -> Plan:
