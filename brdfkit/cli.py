@@ -19,7 +19,7 @@ from .errors import UserError
 #: subcommand → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "info": ("brdfkit.backend_cli", "print the Mitsuba variant, the libLLVM in use and why"),
-    "validate": ("brdfkit.validate", "run the BRDF checks (quick form) and print/write the table"),
+    "validate": ("brdfkit.validate.cli", "run the BRDF checks (quick form) and print/write the table"),
     "scenes": ("brdfkit.scene.cli", "list the built-in scenes, or print one as TOML"),
     "render": ("brdfkit.render.cli", "render a scene with the local renderer or Mitsuba"),
     "compare": ("brdfkit.compare.cli", "compare a test image with a reference: metrics and error maps"),

@@ -1,9 +1,10 @@
 """Named parameter sets on which every cross-model check runs (``brdfkit validate`` and the tests).
 
 A :class:`Case` is a model spec (as :func:`brdfkit.brdf.from_spec` takes it), the view angles
-its sampler is tested at, and what it claims: classic forms are not physically based, so
-their reciprocity and albedo are measured and reported but not claimed.  Cases whose model is
-not registered in :data:`brdfkit.brdf.MODELS` are left out by :func:`available_cases`.
+its sampler is tested at, and what it claims: classic forms are neither reciprocal nor energy
+conserving, so those are measured and reported but not claimed.  Every case's model must be
+registered in :data:`brdfkit.brdf.MODELS`: :func:`select_cases` refuses a case it cannot build
+rather than leave it (and every test on it) out in silence.
 
 The sets include the hard ones the issue names: exponent 1000, alpha 0.02, a view at 85°,
 GGX and Beckmann, both maskings, a Lambertian base (``kd``).
@@ -11,10 +12,10 @@ GGX and Beckmann, both maskings, a Lambertian base (``kd``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
-from . import MODELS, BRDF, from_spec
+from brdfkit.brdf import BRDF, MODELS, from_spec
 
 #: View angles (degrees) at which each sampler is tested unless a case says otherwise.
 DEFAULT_VIEWS_DEG = (0.0, 45.0, 85.0)
@@ -24,21 +25,23 @@ DEFAULT_VIEWS_DEG = (0.0, 45.0, 85.0)
 class Case:
     """One named parameter set.
 
-    ``energy_conserving``: the case claims directional albedo ≤ 1 (a normalised, physically
-    based form with kd + ks ≤ 1).  ``lossless``: no absorption (albedo 1, F = 1), so it runs
-    the white-furnace render.  ``furnace_claimed``: it claims to vanish into the furnace within
-    1 % — False where a single-scattering microfacet model's known energy loss (rays reflected
-    below the horizon, masking; what Kulla–Conty compensate) exceeds that: measured, reported.
+    ``reciprocal``: the case claims f(l, v) = f(v, l) (every form but the classic ones, which
+    are defined per unit incident light).  ``energy_conserving``: the case claims directional
+    albedo ≤ 1 (a normalised, physically based form with kd + ks ≤ 1).  ``lossless``: no
+    absorption (albedo 1, F = 1), so it runs the white-furnace render.  ``furnace_claimed``: it
+    claims to vanish into the furnace within 1 % — False where a single-scattering microfacet
+    model's known energy loss (rays reflected below the horizon, masking; what Kulla–Conty
+    compensate) exceeds that: measured, reported.
     """
 
     name: str
     spec: dict[str, Any]
     views_deg: tuple[float, ...] = DEFAULT_VIEWS_DEG
+    reciprocal: bool = True
     energy_conserving: bool = True
     lossless: bool = False
     furnace_claimed: bool = True
     note: str = ""
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def model_name(self) -> str:
@@ -48,10 +51,15 @@ class Case:
         return from_spec(dict(self.spec), where=f"case {self.name!r}")
 
     def physically_based(self) -> bool:
-        """The model's own flag (classic forms say False)."""
-        return bool(getattr(self.build(), "physically_based", True))
+        """The model's own flag (classic and approximate forms say False)."""
+        return bool(self.build().physically_based)
+
+    def claims_albedo(self) -> bool:
+        """Albedo ≤ 1 is claimed by a physically based form with kd + ks ≤ 1."""
+        return self.physically_based() and self.energy_conserving
 
 
+_CLASSIC_NOTE = "classic form: not reciprocal, not energy conserving (measured, not claimed)"
 _CONDUCTOR_AU = {"type": "conductor", "eta": [0.143, 0.374, 1.442], "k": [3.983, 2.385, 1.603]}
 _F_ONE = {"type": "one"}  # F ≡ 1: lossless apart from the single-scattering model's own loss
 
@@ -65,7 +73,7 @@ CASES: tuple[Case, ...] = (
     Case("phong-normalized-n1000", {"model": "phong", "kd": 0.0, "ks": 1.0, "exponent": 1000.0,
                                     "form": "normalized"}),
     Case("phong-classic-n20", {"model": "phong", "kd": 0.3, "ks": 0.6, "exponent": 20.0, "form": "classic"},
-         energy_conserving=False, note="classic form: not reciprocal, not energy conserving (measured, not claimed)"),
+         reciprocal=False, energy_conserving=False, note=_CLASSIC_NOTE),
     # Blinn-Phong
     Case("blinn-normalized-n50", {"model": "blinn-phong", "kd": 0.2, "ks": 0.8, "exponent": 50.0,
                                   "form": "normalized"}),
@@ -74,7 +82,7 @@ CASES: tuple[Case, ...] = (
     Case("blinn-approx-n50", {"model": "blinn-phong", "kd": 0.0, "ks": 1.0, "exponent": 50.0, "form": "approx"},
          energy_conserving=False, note="(n+8)/(8π) approximation: reciprocal, overshoots albedo 1 (measured)"),
     Case("blinn-classic-n50", {"model": "blinn-phong", "kd": 0.3, "ks": 0.6, "exponent": 50.0, "form": "classic"},
-         energy_conserving=False, note="classic form: not reciprocal, not energy conserving (measured, not claimed)"),
+         reciprocal=False, energy_conserving=False, note=_CLASSIC_NOTE),
     # Microfacet
     Case("ggx-a0.02-separable", {"model": "microfacet", "distribution": "ggx", "alpha": 0.02,
                                  "masking": "separable", "fresnel": _CONDUCTOR_AU}),
@@ -99,15 +107,24 @@ CASES: tuple[Case, ...] = (
 )
 
 
-def available_cases(names: list[str] | None = None) -> list[Case]:
-    """The cases whose model is registered, in order; ``names`` selects by case or model name."""
-    found = [c for c in CASES if c.model_name in MODELS]
-    if names:
-        known = {c.name for c in CASES} | {c.model_name for c in CASES}
-        unknown = [n for n in names if n not in known]
-        if unknown:
-            raise ValueError(f"case {unknown[0]!r}: unknown; allowed: case names "
-                             f"({', '.join(c.name for c in found)}) or model names "
-                             f"({', '.join(sorted({c.model_name for c in found}))})")
-        found = [c for c in found if c.name in names or c.model_name in names]
-    return found
+def select_cases(names: list[str] | None = None) -> list[Case]:
+    """The cases in order; ``names`` selects by case or model name.
+
+    A case whose model is not registered is a ``LookupError``, not a silent omission: the tests
+    and ``brdfkit validate`` run on every case, so a case that vanished would take its evidence
+    with it.  An unknown name in ``names`` is a ``ValueError`` naming what is allowed.
+    """
+    unregistered = [c for c in CASES if c.model_name not in MODELS]
+    if unregistered:
+        c = unregistered[0]
+        raise LookupError(f"case {c.name!r}: model {c.model_name!r} is not registered; registered models: "
+                         f"{', '.join(sorted(MODELS))}")
+    if not names:
+        return list(CASES)
+    known = {c.name for c in CASES} | {c.model_name for c in CASES}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise ValueError(f"case {unknown[0]!r}: unknown; allowed: case names "
+                         f"({', '.join(c.name for c in CASES)}) or model names "
+                         f"({', '.join(sorted({c.model_name for c in CASES}))})")
+    return [c for c in CASES if c.name in names or c.model_name in names]
