@@ -4,9 +4,12 @@ import math
 
 import pandas as pd
 
-from brdfkit import cli, validate
+import pytest
+
+from brdfkit import cli
 from brdfkit.brdf import MODELS, Lambert
-from brdfkit.brdf import cases as cases_mod
+from brdfkit.validate import cases as cases_mod
+from brdfkit.validate.cli import COLUMNS
 
 
 def test_a_passing_case_exits_0_and_writes_the_csv(tmp_path, capsys):
@@ -14,9 +17,9 @@ def test_a_passing_case_exits_0_and_writes_the_csv(tmp_path, capsys):
     rc = cli.main(["validate", "--case", "lambert-white", "--csv", str(out)])
     assert rc == 0
     df = pd.read_csv(out)
-    assert tuple(df.columns) == validate.COLUMNS
-    assert set(df["check"]) == {"plugin_vs_formula", "chi2_pvalue", "weight_error", "pdf_integral",
-                                "reciprocity", "albedo", "furnace_render", "mitsuba_builtin"}
+    assert tuple(df.columns) == COLUMNS
+    assert set(df["check"]) == {"plugin_vs_formula", "float32_rounding", "chi2_pvalue", "weight_error",
+                                "pdf_integral", "reciprocity", "albedo", "furnace_render", "mitsuba_builtin"}
     assert (df["status"] == "pass").all()
     assert sorted(df.loc[df["check"] == "chi2_pvalue", "view_deg"]) == [0.0, 45.0, 85.0]
     printed = capsys.readouterr().out
@@ -64,3 +67,21 @@ def test_unknown_case_is_a_user_error(tmp_path, capsys):
 def test_list(capsys):
     assert cli.main(["validate", "--list"]) == 0
     assert "lambert-grey" in capsys.readouterr().out
+
+
+def test_blinn_phongs_approximate_form_claims_reciprocity_but_not_albedo(tmp_path):
+    # (n+8)/(8π) keeps the lobe symmetric in l and v, and overshoots albedo 1: one claimed, one reported.
+    out = tmp_path / "v.csv"
+    assert cli.main(["validate", "--case", "blinn-approx-n50", "--no-render", "--csv", str(out)]) == 0
+    df = pd.read_csv(out).set_index("check")
+    assert df.loc["reciprocity", "status"] == "pass"
+    assert df.loc["albedo", "status"] == "not claimed" and df.loc["albedo", "value"] > 1.0
+
+
+def test_a_case_whose_model_is_not_registered_is_an_error_not_an_omission(monkeypatch):
+    orphan = cases_mod.Case("orphan", {"model": "no-such-model-test"})
+    monkeypatch.setattr(cases_mod, "CASES", cases_mod.CASES + (orphan,))
+    with pytest.raises(LookupError, match=r"case 'orphan': model 'no-such-model-test' is not registered"):
+        cases_mod.select_cases()
+    with pytest.raises(LookupError, match="orphan"):
+        cases_mod.select_cases(["lambert-grey"])  # even when the orphan is not asked for

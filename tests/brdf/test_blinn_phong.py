@@ -8,18 +8,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from _lobe_checks import (
-    albedo_at_normal_incidence,
-    albedo_grid,
-    chi2_passes,
-    direction,
-    drjit_eval_pdf,
-    pdf_integral_grid,
-    random_upper,
-    well_conditioned,
-)
+from _independent import albedo_at_normal_incidence
+from brdfkit.brdf.hemisphere import direction
+from brdfkit.validate import physics, sampling
+from brdfkit.validate.mitsuba_calls import kernels_float32
+from brdfkit.validate.plugin import plugin_vs_formula
+from brdfkit.validate.tolerances import FULL, QUICK, TOLERANCES, chi2_level
 from brdfkit.brdf import BlinnPhong, from_spec
 
+MODEL = BlinnPhong
 KD, KS = np.array([0.2, 0.3, 0.1]), np.array([0.5, 0.4, 0.7])
 U_EDGE = 1.0 - 2.0**-24  # the largest float32 below 1
 FORMS = ["normalized", "approx", "classic"]
@@ -28,6 +25,11 @@ FORMS = ["normalized", "approx", "classic"]
 def exact_norm(n):
     """(n+2)(n+4)/(8π(2^(−n/2)+n)), written out here independently of the module."""
     return (n + 2) * (n + 4) / (8 * math.pi * (2 ** (-n / 2) + n))
+
+
+def norm_by_hand(form, n):
+    """The specular factor each non-classic form documents, independently of the module."""
+    return exact_norm(n) if form == "normalized" else (n + 8) / (8 * math.pi)
 
 
 # --- closed forms -----------------------------------------------------------------------------
@@ -43,8 +45,7 @@ def test_closed_form_on_a_theta_sweep(theta_deg, n, form):
     if form == "classic":
         expected = KD + KS * lobe / math.cos(t)
     else:
-        norm = exact_norm(n) if form == "normalized" else (n + 8) / (8 * math.pi)
-        expected = KD / math.pi + KS * norm * lobe
+        expected = KD / math.pi + KS * norm_by_hand(form, n) * lobe
     np.testing.assert_allclose(f, expected, rtol=1e-11)
 
 
@@ -59,8 +60,9 @@ def test_exact_normalisation_gives_albedo_ks_at_normal_incidence(n):
 @pytest.mark.parametrize("n", [0.0, 0.5, 2.0, 10.0, 50.0])
 def test_exact_normalisation_albedo_never_exceeds_ks_at_other_views(n):
     m = BlinnPhong(0.0, 1.0, n)
-    a = np.array([albedo_grid(m, math.radians(t), m=500) for t in (0, 20, 45, 70, 85, 89.9)])
-    assert np.all(a <= 1 + 2e-3), a  # 2e-3: the midpoint rule's own error at n = 50
+    a = np.array([physics.directional_albedo(m, theta_v=math.radians(t), size=FULL)[0]
+                  for t in (0, 20, 45, 70, 85, 89.9)])
+    assert np.all(a <= TOLERANCES["albedo"]), a
     if n == 0:
         np.testing.assert_allclose(a, 1.0, rtol=1e-6)  # n = 0 is Lambert: albedo 1 at every view
     else:
@@ -108,7 +110,10 @@ def test_retro_reflection_l_equals_v(theta_deg, form):
     m = BlinnPhong(KD, KS, n, form=form)
     f = m.eval(l=d, v=d)
     lobe = math.cos(t) ** n
-    expected = (KD + KS * lobe / math.cos(t)) if form == "classic" else KD / math.pi + KS * m._spec_norm * lobe
+    if form == "classic":
+        expected = KD + KS * lobe / math.cos(t)
+    else:
+        expected = KD / math.pi + KS * norm_by_hand(form, n) * lobe
     np.testing.assert_allclose(f, expected, rtol=1e-10)
 
 
@@ -129,13 +134,14 @@ def test_huge_and_zero_exponents_are_finite_in_float64_and_drjit(n, form):
     l = np.array([[0.8, 0.0, 0.6], [0.0, 0.0, -1.0], [0.6, 0.0, -0.8], [-0.6, 0.0, 0.8], [0.28, 0.96, 0.0]])
     v = np.array([[0.8, 0.0, 0.6], [0.0, 0.0, 1.0], [-0.6, 0.0, 0.8], [0.6, 0.0, -0.8], [-0.28, -0.96, 0.0]])
     m = BlinnPhong(KD, KS, n, form=form)
-    f64, p64 = m.eval(l=l, v=v), m.pdf(l=l, v=v)
-    f32, p32 = drjit_eval_pdf(m, l, v)
-    for f, p in ((f64, p64), (f32, p32)):
+    f_cos64, p64 = m.eval(l=l, v=v) * np.maximum(l[:, 2:], 0.0), m.pdf(l=l, v=v)
+    f_cos32, p32 = kernels_float32(m, l, v)
+    for f, p in ((f_cos64, p64), (f_cos32, p32)):
         assert np.all(np.isfinite(f)) and np.all(np.isfinite(p))
         assert np.all(f[1:] == 0) and np.all(p[1:] == 0)
-    np.testing.assert_allclose(f32[0], f64[0], rtol=1e-5)  # l = v at 53°: n·h = 0.6, well conditioned for n ≤ 1
-    assert f64[0, 0] > 0
+    # l = v at 53°: n·h = 0.6, well conditioned for n ≤ 1.
+    np.testing.assert_allclose(f_cos32[0], f_cos64[0], rtol=1e-5)
+    assert f_cos64[0, 0] > 0
 
 
 @pytest.mark.parametrize("cos_t", [0.0, 1e-7, 1e-4])
@@ -156,7 +162,7 @@ def test_grazing_cosines_are_finite_and_take_the_right_limit(cos_t, form, which)
     if form == "classic":
         expected = KD + KS * h[2] ** n / l[2]
     else:
-        expected = KD / math.pi + KS * m._spec_norm * h[2] ** n
+        expected = KD / math.pi + KS * norm_by_hand(form, n) * h[2] ** n
     np.testing.assert_allclose(f, expected, rtol=1e-9)
 
 
@@ -192,26 +198,31 @@ def test_half_vector_sample_at_u_zero_is_the_mirror_direction():
 
 @pytest.mark.parametrize("n,theta_v_deg", [(0.0, 60.0), (30.0, 0.0), (1000.0, 85.0)])
 def test_pdf_integrates_to_the_acceptance_rate(n, theta_v_deg):
-    m = BlinnPhong(KD, KS, n)
-    v = direction(math.radians(theta_v_deg))
-    s = m.sample(v=v, u=np.random.default_rng(2).random((400_000, 2)))
-    accept = float((s.pdf > 0).mean())
-    integral = pdf_integral_grid(m, v)
-    assert abs(integral - accept) < 3e-3, (integral, accept)
-    assert integral <= 1 + 1e-3
+    # Rejected samples (below the horizon) carry pdf 0: ∫_{H+} pdf = P(accept) — the density really is
+    # the sampler's density, not merely normalised.
+    r = sampling.pdf_integral(MODEL(KD, KS, n), theta_v=math.radians(theta_v_deg), size=QUICK)
+    assert r.value <= TOLERANCES["pdf_integral"], r
+    assert r.integral <= 1 + TOLERANCES["pdf_integral"], r
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("model,theta_v_deg", [
+CHI2_CASES = [
     (BlinnPhong(KD, KS, 0.0), 30.0),
     (BlinnPhong(KD, KS, 30.0, form="classic"), 60.0),
     (BlinnPhong(KD, KS, 30.0, form="approx"), 20.0),
     (BlinnPhong([0.1, 0.1, 0.1], [0.9, 0.6, 0.8], 1000.0), 85.0),
     (BlinnPhong(0.0, 1.0, 5.0), 89.0),
-], ids=["n0", "classic30", "approx30", "n1000-85deg", "pure-spec-89deg"])
+]
+#: This module's χ² family: each test at the Šidák level of the family's 1 %.
+CHI2_LEVEL = chi2_level(len(CHI2_CASES))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model,theta_v_deg", CHI2_CASES,
+                         ids=["n0", "classic30", "approx30", "n1000-85deg", "pure-spec-89deg"])
 def test_chi2_sampler_matches_pdf_through_the_plugin(model, theta_v_deg):
-    ok, messages = chi2_passes(model, theta_v_deg)
-    assert ok, messages
+    test = sampling.chi2_test(model, theta_v=math.radians(theta_v_deg), size=FULL)
+    assert not test.fail, test.messages
+    assert sampling.chi2_pvalue(test) >= CHI2_LEVEL, test.messages
 
 
 # --- float32 (Dr.Jit) and the Mitsuba plugin ------------------------------------------------------
@@ -219,20 +230,14 @@ def test_chi2_sampler_matches_pdf_through_the_plugin(model, theta_v_deg):
 @pytest.mark.parametrize("form", FORMS)
 @pytest.mark.parametrize("n", [1.0, 30.0, 1e4])
 def test_float32_drjit_agrees_with_float64_where_well_conditioned(form, n):
-    rng = np.random.default_rng(5)
-    l, v = random_upper(rng, 20_000), random_upper(rng, 20_000)
-    mirror = np.stack([-v[:, 0], -v[:, 1], v[:, 2]], -1)
-    l = np.concatenate([l, mirror[:500], v[:500]])
-    v = np.concatenate([v, v[:500], v[:500]])
-    m = BlinnPhong(KD, KS, n, form=form)
-    f64, p64 = m.eval(l=l, v=v), m.pdf(l=l, v=v)
-    f32, p32 = drjit_eval_pdf(m, l, v)
-    good = well_conditioned(m, l, v)
-    assert good.mean() > (0.3 if n < 1e4 else 0.05)
-    np.testing.assert_allclose(f32[good], f64[good], rtol=1e-4)
-    pos = good & (p64 > 0)
-    np.testing.assert_allclose(p32[pos], p64[pos], rtol=1e-4)
-    assert np.all(np.isfinite(f32)) and np.all(f32 >= 0) and np.all(np.isfinite(p32))
+    # The plugin's check, on exponents beyond the named cases; its pairs include mirror pairs
+    # (h = n, the lobe's peak) and retro-reflection.  At n = 1e4 nothing is well conditioned (one
+    # ulp of n·h moves cos^n by 1e-3): every value is held to the rounding its estimate allows.
+    r = plugin_vs_formula(BlinnPhong(KD, KS, n, form=form), size=QUICK)
+    assert r.value <= TOLERANCES["plugin_vs_formula"], r
+    assert r.rounding_ratio <= TOLERANCES["float32_rounding"], r
+    if n < 1e4:
+        assert r.compared >= 0.3 * r.significant, r
 
 
 # --- properties (hypothesis) --------------------------------------------------------------------
@@ -258,10 +263,10 @@ def test_normalized_forms_are_reciprocal_nonnegative_and_finite(a, kd, ks, n, fo
 # --- parameters -------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kwargs,match", [
-    ({"kd": -0.1}, r"kd: expected one number or 3 numbers in \[0, 1\], got -0.1"),
-    ({"ks": float("nan")}, r"ks: expected one number or 3 numbers in \[0, 1\], got nan"),
-    ({"exponent": -0.5}, r"exponent: expected a number in \[0, inf\], got -0.5"),
-    ({"exponent": None}, r"exponent: expected a number in \[0, inf\], got None"),
+    ({"kd": -0.1}, r"kd: expected 3 numbers in \[0, 1\] \(or one, for grey\), got -0.1"),
+    ({"ks": float("nan")}, r"ks: expected 3 numbers in \[0, 1\] \(or one, for grey\), got nan"),
+    ({"exponent": -0.5}, r"exponent: expected a number ≥ 0, got -0.5"),
+    ({"exponent": None}, r"exponent: expected a number ≥ 0, got nothing"),
     ({"form": "exact"}, r"form: expected one of 'normalized', 'approx', 'classic', got 'exact'"),
 ])
 def test_bad_parameters_name_parameter_value_and_range(kwargs, match):

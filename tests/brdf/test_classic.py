@@ -79,9 +79,9 @@ def test_physical_reading_with_a_lambert_and_the_kd_mapping():
 
 
 @pytest.mark.parametrize("kwargs,match", [
-    ({"ka": 1.5}, r"ka: expected one number or 3 numbers in \[0, 1\], got 1.5"),
-    ({"ia": -1}, r"ia: expected one number or 3 numbers in \[0, inf\], got -1"),
-    ({"lights": [((0, 0, 1), -0.5)]}, r"lights\[0\].intensity: expected .* \[0, inf\], got -0.5"),
+    ({"ka": 1.5}, r"ka: expected 3 numbers in \[0, 1\] \(or one, for grey\), got 1.5"),
+    ({"ia": -1}, r"ia: expected 3 numbers ≥ 0 \(or one, for grey\), got -1"),
+    ({"lights": [((0, 0, 1), -0.5)]}, r"lights\[0\].intensity: expected 3 numbers ≥ 0 \(or one, for grey\), got -0.5"),
     ({"lights": [((0, 0, 0), 1.0)]}, r"lights\[0\].direction: expected finite non-zero directions"),
     ({"lights": [(0, 0, 1)]}, r"lights\[0\]: expected a pair \(direction, intensity\), got \(0, 0, 1\)"),
     ({"view": (0, 1)}, r"view: expected a direction array of shape \(\.\.\., 3\), got shape \(2,\)"),

@@ -111,12 +111,12 @@ def test_spec_round_trip(obj):
 
 
 @pytest.mark.parametrize("make,match", [
-    (lambda: Conductor(-0.1, 1.0), r"eta: expected one number or 3 numbers in \[0, inf\], got -0.1"),
-    (lambda: Conductor(0.0, 1.0), r"eta: expected one number or 3 numbers in \(0, inf\], got 0.0"),
+    (lambda: Conductor(-0.1, 1.0), r"eta: expected 3 numbers > 0 \(or one, for grey\), got -0.1"),
+    (lambda: Conductor(0.0, 1.0), r"eta: expected 3 numbers > 0 \(or one, for grey\), got 0.0"),
     (lambda: Conductor(1.0, float("nan")), r"k: expected .* got nan"),
-    (lambda: Conductor(1.0, [1, 2]), r"k: expected one number or 3 numbers"),
+    (lambda: Conductor(1.0, [1, 2]), r"k: expected 3 numbers ≥ 0 \(or one, for grey\), got \[1, 2\]"),
     (lambda: Dielectric(-1.5), r"eta: expected"),
-    (lambda: Schlick(1.2), r"f0: expected one number or 3 numbers in \[0, 1\], got 1.2"),
+    (lambda: Schlick(1.2), r"f0: expected 3 numbers in \[0, 1\] \(or one, for grey\), got 1.2"),
     (lambda: fresnel_from_spec({"type": "metal"}), r"fresnel.type: expected one of 'conductor', 'dielectric', 'one', 'schlick', got 'metal'"),
     (lambda: fresnel_from_spec({"type": "conductor", "eta": 1, "k": 1, "n": 2}), r"fresnel.n: unknown parameter for Fresnel 'conductor'; allowed: eta, k"),
     (lambda: fresnel_from_spec({"type": "conductor", "eta": 1}), r"fresnel.k: missing; Fresnel 'conductor' needs k"),

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from brdfkit.brdf import Lambert, from_spec
+from brdfkit.validate.builtin import builtin_agreement, mitsuba_builtin
+from brdfkit.validate.tolerances import FULL, builtin_tolerance
 
 
 def _dir(theta, phi=0.0):
@@ -49,7 +51,7 @@ def test_view_below_the_horizon_gives_rejected_samples():
 
 @pytest.mark.parametrize("bad", [-0.1, 1.5, float("nan"), [0.1, 0.2], "red"])
 def test_bad_albedo_names_parameter_value_and_range(bad):
-    with pytest.raises(ValueError, match=r"albedo: expected one number or 3 numbers in \[0, 1\]"):
+    with pytest.raises(ValueError, match=r"albedo: expected 3 numbers in \[0, 1\] \(or one, for grey\)"):
         Lambert(bad)
 
 
@@ -74,33 +76,28 @@ def test_shapes_broadcast_and_keywords():
 
 
 def test_lambert_equals_mitsubas_diffuse_at_many_random_pairs_grazing_included():
-    # Issue 2 §3: ≥ 10⁴ random pairs per case, grazing ones included, max rel error ≤ 1e-4 where f > 1e-6.
-    # Mitsuba's eval takes (si.wi = our v, wo = our l) and returns f·cosθ_l.
-    from brdfkit.backend import mitsuba
+    # Issue 2 §3: ≥ 10⁴ random pairs per case, grazing ones included, max rel error ≤ 1e-4 where f > 1e-6,
+    # measured by the check `brdfkit validate` runs (eval as f·cosθ with si.wi = our v, wo = our l; and the pdf).
+    model = Lambert([0.2, 0.5, 0.8])
+    assert mitsuba_builtin(model)["type"] == "diffuse"
+    r = builtin_agreement(model, size=FULL)
+    assert r.value <= builtin_tolerance(model), r
+    # Every pair lies above the horizon, so every pair is compared, a third of them grazing.
+    assert r.compared == FULL.pairs and r.grazing >= FULL.pairs // 4, r
 
-    mi = mitsuba()
-    import drjit as dr
 
-    albedo = [0.2, 0.5, 0.8]
-    rng = np.random.default_rng(11)
-    n = 12_000
-
-    def upper(m, grazing):
-        cos = 10 ** rng.uniform(-4, -1, m) if grazing else rng.random(m)
-        phi, s = rng.random(m) * 2 * math.pi, np.sqrt(1 - cos * cos)
-        return np.stack([s * np.cos(phi), s * np.sin(phi), cos], -1)
-
-    half = n // 2
-    l = np.concatenate([upper(half, False), upper(n - half, True)]).astype(np.float32).astype(np.float64)
-    v = np.concatenate([upper(half, True), upper(n - half, False)]).astype(np.float32).astype(np.float64)
-    si = dr.zeros(mi.SurfaceInteraction3f)
-    si.wi = mi.Vector3f(v.T)
-    ref = mi.load_dict({"type": "diffuse", "reflectance": {"type": "rgb", "value": albedo}})
-    got = np.array(ref.eval(mi.BSDFContext(), si, mi.Vector3f(l.T))).T.astype(np.float64)
-    ours = Lambert(albedo).eval(l=l, v=v) * l[:, 2:3]
-    cmp = Lambert(albedo).eval(l=l, v=v) > 1e-6
-    assert cmp.all(axis=-1).sum() == n  # every pair is above the horizon, so every pair is compared
-    assert np.max(np.abs(got[cmp] / ours[cmp] - 1.0)) <= 1e-4
-    # And the pdf: cosine-weighted sampling in both.
-    pdf = np.array(ref.pdf(mi.BSDFContext(), si, mi.Vector3f(l.T))).astype(np.float64)
-    assert np.max(np.abs(pdf / Lambert(albedo).pdf(l=l, v=v) - 1.0)) <= 1e-4
+def test_bad_directions_are_refused_with_the_argument_named():
+    m = Lambert(0.5)
+    up = [0.0, 0.0, 1.0]
+    with pytest.raises(ValueError, match=r"l: expected unit directions \(\|l\| = 1 within 1e-05\), "
+                                         r"got \[0.0, 0.0, 2.0\] of length 2"):
+        m.eval(l=[0.0, 0.0, 2.0], v=up)
+    with pytest.raises(ValueError, match=r"v: contains NaN or Inf"):
+        m.pdf(l=up, v=[0.0, float("nan"), 1.0])
+    with pytest.raises(ValueError, match=r"v: contains NaN or Inf"):
+        m.sample(v=[0.0, 0.0, float("inf")], u=[0.5, 0.5])
+    with pytest.raises(ValueError, match=r"u: expected numbers in \[0, 1\)"):
+        m.sample(v=up, u=[0.5, 1.5])
+    # float32 rounding of a unit vector (~1e-7) is not a mistake.
+    d = np.array([0.6, 0.0, 0.8], dtype=np.float32).astype(np.float64)
+    np.testing.assert_allclose(m.eval(l=d, v=up), 0.5 / math.pi, rtol=1e-15)

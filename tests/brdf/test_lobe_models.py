@@ -9,11 +9,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from _lobe_checks import direction, plugin_eval_pdf_sample, random_upper, well_conditioned
 from brdfkit.brdf import BlinnPhong, Phong
+from brdfkit.brdf.hemisphere import direction, upper_directions
+from brdfkit.validate.mitsuba_calls import bsdf_eval_pdf, bsdf_sample, load_plugin
+from brdfkit.validate.pairs import round_to_float32
+from brdfkit.validate.plugin import plugin_vs_formula
+from brdfkit.validate.tolerances import QUICK, TOLERANCES
 
 KD, KS = np.array([0.2, 0.3, 0.1]), np.array([0.5, 0.4, 0.7])
 U_EDGE = 1.0 - 2.0**-24  # the largest float32 below 1
+#: The plugin's sampled direction against numpy's from the same three numbers: float32 rounding of
+#: a warped direction at exponent 25 (a few ulps of sinθ near the lobe axis, ~1e-6), with margin.
+SAMPLE_DIRECTION_ATOL = 2e-4
+#: ... and its weight f·cosθ/pdf, where both accept: float32 f and pdf of the same cosine.
+SAMPLE_WEIGHT_RTOL = 2e-3
 MODEL_FORMS = [(Phong, "normalized"), (Phong, "classic"),
                (BlinnPhong, "normalized"), (BlinnPhong, "approx"), (BlinnPhong, "classic")]
 IDS = [f"{cls.model}-{form}" for cls, form in MODEL_FORMS]
@@ -28,35 +37,42 @@ def test_below_or_on_the_horizon_is_exactly_zero(cls, form, l, v):
     assert m.pdf(l=l, v=v) == 0.0
 
 
+def _float32_pairs(n: int, seed: int):
+    """Uniform pairs on the upper hemisphere (no grazing share), rounded to float32 so both paths see the same."""
+    rng = np.random.default_rng(seed)
+    return round_to_float32(upper_directions(n, rng)), round_to_float32(upper_directions(n, rng))
+
+
 @pytest.mark.parametrize("cls,form", MODEL_FORMS, ids=IDS)
 def test_plugin_eval_pdf_and_sample_equal_the_formula(cls, form):
     m = cls(KD, KS, 25.0, form=form)
-    rng = np.random.default_rng(7)
-    l, v, u = random_upper(rng, 4000), random_upper(rng, 4000), rng.random((4000, 2)).astype(np.float32)
-    val, pdf, wo, w, bpdf = plugin_eval_pdf_sample(m, l, v, u)
-    good = well_conditioned(m, l, v)
-    # Mitsuba's eval is f·cosθ_l with the light direction as wo and si.wi = our v.
-    np.testing.assert_allclose(val[good], (m.eval(l=l, v=v) * l[:, 2:])[good], rtol=1e-4)
-    np.testing.assert_allclose(pdf[good], m.pdf(l=l, v=v)[good], rtol=1e-4)
-    s = m.sample(v=v, u=u.astype(np.float64))
+    r = plugin_vs_formula(m, size=QUICK)
+    assert r.value <= TOLERANCES["plugin_vs_formula"] and r.rounding_ratio <= TOLERANCES["float32_rounding"], r
+    # The sampler: the same three numbers (lobe, then direction) give the same sample both ways.
+    l, v = _float32_pairs(4000, seed=7)
+    u = round_to_float32(np.random.default_rng(7).random((4000, 3)))
+    wo, w, bpdf = bsdf_sample(load_plugin(m), v, u)
+    s = m.sample(v=v, u=u)
     ok = (bpdf > 0) & (s.pdf > 0)
     assert ok.mean() > 0.5
-    np.testing.assert_allclose(wo[ok], s.l[ok], atol=2e-4)
-    np.testing.assert_allclose(w[ok], s.weight[ok], rtol=2e-3)
+    np.testing.assert_allclose(wo[ok], s.l[ok], atol=SAMPLE_DIRECTION_ATOL)
+    np.testing.assert_allclose(w[ok], s.weight[ok], rtol=SAMPLE_WEIGHT_RTOL)
+    # Both lobes were drawn, each exactly where the lobe number chose it.
+    assert 0 < (u[:, 0] < m.p_diffuse).mean() < 1
 
 
 @pytest.mark.parametrize("cls", [Phong, BlinnPhong])
 @pytest.mark.parametrize("kd,ks", [(0.0, 0.5), (0.5, 0.0), (0.0, 0.0)], ids=["specular-only", "diffuse-only", "black"])
 def test_single_lobe_and_black_materials_sample_finitely_in_float32(cls, kd, ks):
-    # One lobe with probability 1 sends pick_lobe's other uniform to ±inf; that lane must be discarded cleanly.
+    # One lobe with probability 1: the lobe number must never reach the other lobe, at the edges either.
     m = cls(kd, ks, 50.0)
-    rng = np.random.default_rng(9)
-    l, v = random_upper(rng, 2000), random_upper(rng, 2000)
-    u = rng.random((2000, 2)).astype(np.float32)
-    u[:2] = [[0.0, 0.0], [U_EDGE, U_EDGE]]
-    results = plugin_eval_pdf_sample(m, l, v, u)
-    assert all(np.all(np.isfinite(x)) for x in results)
-    val, _, _, w, bpdf = results
+    l, v = _float32_pairs(2000, seed=9)
+    u = round_to_float32(np.random.default_rng(9).random((2000, 3)))
+    u[:2] = [[0.0, 0.0, 0.0], [U_EDGE, U_EDGE, U_EDGE]]
+    bsdf = load_plugin(m)
+    val, pdf = bsdf_eval_pdf(bsdf, l, v)
+    wo, w, bpdf = bsdf_sample(bsdf, v, u)
+    assert all(np.all(np.isfinite(x)) for x in (val, pdf, wo, w, bpdf))
     assert np.all(val >= 0) and np.all(w >= 0) and (bpdf > 0).mean() > 0.8
     if kd == ks == 0:
         assert np.all(val == 0) and np.all(w == 0)

@@ -10,11 +10,17 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from scipy import special
+
 from brdfkit.brdf import from_spec
+from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.brdf.fresnel import Conductor, Dielectric, One, Schlick
+from brdfkit.brdf.hemisphere import mirror, square_to_cosine_hemisphere
 from brdfkit.brdf.microfacet import ALPHA_MIN, GGX, Beckmann, Microfacet
-from brdfkit.brdf.checks import visible_normal_integral
 from brdfkit.brdf.ops import NP
+from brdfkit.validate.builtin import visible_normal_integral, weak_furnace_error
+from brdfkit.validate.plugin import plugin_vs_formula
+from brdfkit.validate.tolerances import QUICK, TOLERANCES
 
 ALUMINIUM = Conductor([1.657, 0.880, 0.521], [9.224, 6.270, 4.837])
 DISTS = {"ggx": lambda a: GGX(a), "beckmann": lambda a: Beckmann(a),
@@ -36,18 +42,46 @@ def _dir_cos(cos_t, phi=0.0):
     return np.array([s * math.cos(phi), s * math.sin(phi), cos_t])
 
 
+# --- each term in closed form, as a function of angles, written here independently of the module --------
+
+def D_by_hand(name: str, a: float, cos_m):
+    """D(θm): GGX 1/(π a² cos⁴θ (1 + tan²θ/a²)²), Beckmann exp(−tan²θ/a²)/(π a² cos⁴θ)."""
+    c2 = np.asarray(cos_m, dtype=np.float64) ** 2
+    t2 = (1.0 - c2) / c2
+    if name == "ggx":
+        return 1.0 / (math.pi * a * a * c2 * c2 * (1.0 + t2 / (a * a)) ** 2)
+    return np.exp(-t2 / (a * a)) / (math.pi * a * a * c2 * c2)
+
+
+def Lambda_by_hand(name: str, a: float, cos_w):
+    """Λ(θ): GGX (√(1 + a² tan²θ) − 1)/2; Beckmann with x = 1/(a tanθ) exactly
+    (erf(x) − 1)/2 + e^(−x²)/(2x√π), or as Walter's rational G1 fit (Λ = 1/G1 − 1)."""
+    c = np.asarray(cos_w, dtype=np.float64)
+    tan = np.sqrt(1.0 - c * c) / c
+    if name == "ggx":
+        return (np.sqrt(1.0 + a * a * tan * tan) - 1.0) / 2.0
+    x = 1.0 / (a * tan)
+    if name == "beckmann":
+        return (special.erf(x) - 1.0) / 2.0 + np.exp(-x * x) / (2.0 * x * math.sqrt(math.pi))
+    g1 = np.where(x < 1.6, (3.535 * x + 2.181 * x * x) / (1.0 + 2.276 * x + 2.577 * x * x), 1.0)
+    return 1.0 / g1 - 1.0
+
+
 ALPHAS_FURNACE = [0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0]
 THETAS_FURNACE = [0, 15, 30, 45, 60, 70, 80, 85, 88, 89]
 
 
-@pytest.mark.parametrize("name", ["ggx", "beckmann"])
-def test_weak_white_furnace_holds_within_1e3_for_exact_smith(name):
-    # Heitz 2014: ∫ G1(v, m) max(0, v·m) D(m) dm / cosθv = 1 for every v; the issue allows 1e-3.
-    worst = max(abs(visible_normal_integral(DISTS[name](a), math.radians(t)) - 1.0)
-                for a in ALPHAS_FURNACE for t in THETAS_FURNACE)
-    assert worst <= 1e-3
-    # With the exact Λ the identity is exact: what is left is quadrature round-off.
-    assert worst <= 1e-8, worst
+#: With the exact Λ the weak white furnace identity is exact: what is left is quadrature round-off.
+QUADRATURE_ROUND_OFF = 1e-8
+
+
+@pytest.mark.parametrize("cls", [GGX, Beckmann], ids=["ggx", "beckmann"])
+def test_weak_white_furnace_holds_for_exact_smith(cls):
+    # Heitz 2014: ∫ G1(v, m) max(0, v·m) D(m) dm / cosθv = 1 for every v — the check `brdfkit validate`
+    # runs, here on a finer grid of alphas and views.
+    worst = weak_furnace_error(cls, alphas=ALPHAS_FURNACE, thetas_deg=THETAS_FURNACE)
+    assert worst <= TOLERANCES["weak_furnace"]
+    assert worst <= QUADRATURE_ROUND_OFF, worst
 
 
 @pytest.mark.parametrize("name", ["ggx", "beckmann"])
@@ -71,24 +105,33 @@ def test_walter_rational_smith_is_mitsubas_approximation_and_measured_against_ex
         g_rat = Beckmann(a, smith="walter-rational").G1(NP, w, m)
         worst_g1 = max(worst_g1, float(np.max(np.abs(g_rat / g_exact - 1))))
     assert 1e-4 < worst_g1 < 0.0035, worst_g1
-    # ... and so it breaks the weak white furnace identity by more than the 1e-3 the issue allows.
-    worst_wf = max(abs(visible_normal_integral(DISTS["beckmann-rational"](a), math.radians(t)) - 1.0)
-                   for a in (0.05, 0.2, 1.0) for t in (0, 60, 85, 89))
-    assert 1e-3 < worst_wf < 0.0035 + 1e-4, worst_wf
+    # ... and so it breaks the weak white furnace identity by more than the 1e-3 the issue allows: the
+    # check has the power to see it.
+    worst_wf = weak_furnace_error(Beckmann, smith="walter-rational", alphas=(0.05, 0.2, 1.0),
+                                  thetas_deg=(0, 60, 85, 89))
+    assert TOLERANCES["weak_furnace"] < worst_wf < 0.0035 + 1e-4, worst_wf
 
 
 @pytest.mark.parametrize("name", ["ggx", "beckmann", "beckmann-rational"])
-def test_pdf_visible_is_the_furnace_integrand(name):
+def test_pdf_visible_and_height_correlated_g_equal_their_closed_forms(name):
+    # Visible normals: G1(w, m) max(0, w·m) D(m) / cosθw with G1 = χ⁺(w·m)/(1 + Λ(w)); height-correlated
+    # masking: 1/(1 + Λ(w) + Λ(wo)) where both see m — each from the angle formulas above.
     rng = np.random.default_rng(1)
-    dist = DISTS[name](0.3)
-    w = _unit(rng.normal(size=(500, 3)))
-    m = _unit(rng.normal(size=(500, 3)))
-    w[:, 2], m[:, 2] = np.abs(w[:, 2]), np.abs(m[:, 2])
-    ref = dist.G1(NP, w, m) * np.maximum(np.sum(w * m, -1), 0) * dist.D(NP, m) / w[:, 2]
-    np.testing.assert_allclose(dist.pdf_visible(NP, w, m), ref, rtol=1e-15)
-    terms = dist.eval_terms(w=w, m=m, wo=w[::-1], masking="height-correlated")
-    np.testing.assert_array_equal(terms["pdf_visible"], dist.pdf_visible(NP, w, m))
-    np.testing.assert_array_equal(terms["G"], dist.G(NP, w, w[::-1], m, "height-correlated"))
+    a = 0.3
+    dist = DISTS[name](a)
+    w, wo, m = (_unit(rng.normal(size=(500, 3))) for _ in range(3))
+    w[:, 2], wo[:, 2], m[:, 2] = np.abs(w[:, 2]), np.abs(wo[:, 2]), np.abs(m[:, 2])
+    kind = "beckmann-rational" if name == "beckmann-rational" else name
+    lam_w, lam_o = Lambda_by_hand(kind, a, w[:, 2]), Lambda_by_hand(kind, a, wo[:, 2])
+    wm, om = np.sum(w * m, -1), np.sum(wo * m, -1)
+    pdf_visible = np.where(wm > 0, 1.0 / (1.0 + lam_w), 0.0) * np.maximum(wm, 0.0) * D_by_hand(
+        name.split("-")[0], a, m[:, 2]) / w[:, 2]
+    g_height = np.where((wm > 0) & (om > 0), 1.0 / (1.0 + lam_w + lam_o), 0.0)
+    assert (pdf_visible > 0).mean() > 0.3 and (g_height > 0).mean() > 0.1  # both branches are exercised
+    terms = dist.eval_terms(w=w, m=m, wo=wo, masking="height-correlated")
+    np.testing.assert_allclose(terms["pdf_visible"], pdf_visible, rtol=1e-10)
+    np.testing.assert_allclose(dist.pdf_visible(NP, w, m), pdf_visible, rtol=1e-10)
+    np.testing.assert_allclose(terms["G"], g_height, rtol=1e-10)
 
 
 def _unit(x):
@@ -169,7 +212,7 @@ def test_hard_directions_are_finite_nonnegative_and_zero_below_the_horizon(param
     assert np.all(f[~on_horizon] > 0) and np.all(pdf[~on_horizon] > 0)
     # Below the horizon, and l = −v.
     v0 = _dir(0.4, 0.2)
-    below = np.array([[0.3, 0.1, -0.9], -v0, [0, 0, -1.0]])
+    below = np.array([_unit(np.array([0.3, 0.1, -0.9])), -v0, [0, 0, -1.0]])
     for a, b in ((below, v0), (v0, below)):
         assert np.all(m.eval(l=a, v=b) == 0) and np.all(m.pdf(l=a, v=b) == 0)
 
@@ -201,15 +244,21 @@ def test_grazing_light_vanishes_linearly_with_the_cosine(name, masking):
     assert fc[1e-7] / fc[1e-4] == pytest.approx(1e-3, rel=3e-2)
 
 
-def test_retro_reflection_and_mirror_pairs_equal_the_formula():
-    for name in ("ggx", "beckmann"):
-        mdl = Microfacet(name, 0.4, ALUMINIUM, masking="height-correlated")
-        d = mdl.dist
-        v = _dir(math.radians(50), 0.3)
-        # l = v: h = v, v·h = 1.
-        lam = d.Lambda(NP, v)
-        expected = ALUMINIUM.eval(1.0) * d.D(NP, v) / (1 + 2 * lam) / (4 * v[2] ** 2)
-        np.testing.assert_allclose(mdl.eval(l=v, v=v), expected, rtol=1e-13)
+@pytest.mark.parametrize("name", ["ggx", "beckmann"])
+@pytest.mark.parametrize("theta_deg", [0.0, 20.0, 50.0, 80.0])
+def test_retro_reflection_and_mirror_pairs_equal_the_formula(name, theta_deg):
+    a = 0.4
+    mdl = Microfacet(name, a, ALUMINIUM, masking="height-correlated")
+    v = _dir(math.radians(theta_deg), 0.3)
+    c = v[2]
+    g = 1.0 / (1.0 + 2.0 * Lambda_by_hand(name, a, c)) if theta_deg > 0 else 1.0  # height-correlated, l and v alike
+    # l = v (retro-reflection): h = v, v·h = 1, so F(1) D(θv) G / (4 cos²θv).
+    retro = ALUMINIUM.eval(1.0) * D_by_hand(name, a, c) * g / (4 * c * c)
+    np.testing.assert_allclose(mdl.eval(l=v, v=v), retro, rtol=1e-12)
+    # l = mirror of v about n (the mirror pair): h = n, v·h = cosθv, D(n) = 1/(π a²).
+    l = mirror(NP, v)
+    mirrored = ALUMINIUM.eval(c) / (math.pi * a * a) * g / (4 * c * c)
+    np.testing.assert_allclose(mdl.eval(l=l, v=v), mirrored, rtol=1e-12)
 
 
 @settings(max_examples=150, deadline=None)
@@ -271,12 +320,13 @@ def test_float32_sampler_extreme_inputs_are_finite_and_consistent(params):
     v = np.repeat(views, len(U_HARD), axis=0).astype(np.float32)
     u = np.tile(U_HARD, (len(views), 1)).astype(np.float32)
     vv = mi.Vector3f(v.T)
-    l, w, pdf = m._sample(ops, vv, mi.Float(u[:, 0]), mi.Float(u[:, 1]))
+    # The hard numbers drive the lobe choice too (0, ½ and the largest float32 below 1).
+    l, w, pdf = m.sample_f(ops, vv, mi.Float(u[:, 0]), mi.Float(u[:, 0]), mi.Float(u[:, 1]))
     l_np, w_np, pdf_np = np.array(l).T, np.array(w).T, np.array(pdf)
     assert np.all(np.isfinite(l_np)) and np.all(np.isfinite(w_np)) and np.all(np.isfinite(pdf_np))
     assert np.all(w_np >= 0) and np.all(pdf_np >= 0)
     np.testing.assert_allclose(np.linalg.norm(l_np, axis=-1), 1.0, rtol=1e-5)
-    np.testing.assert_array_equal(pdf_np, np.array(m._pdf(ops, l, vv)))
+    np.testing.assert_array_equal(pdf_np, np.array(m.density(ops, l, vv)))
 
 
 @pytest.mark.parametrize("alpha", [0.01, 0.3, 1.0, 1.5])
@@ -331,7 +381,7 @@ def test_sampler_jacobian_times_pdf_is_one(name, alpha, theta_deg):
 def test_mixture_pdf_is_the_lobe_weighted_sum():
     glossy = Microfacet("ggx", 0.2, Schlick(0.5))
     mixed = Microfacet("ggx", 0.2, Schlick(0.5), kd=[0.5, 0.4, 0.3])
-    assert 0.1 <= mixed.p_diffuse <= 0.9 and mixed.lobes == ("diffuse", "glossy") and glossy.lobes == ("glossy",)
+    assert mixed.lobes == ("diffuse", "glossy") and glossy.lobes == ("glossy",)
     rng = np.random.default_rng(7)
     l, v = _unit(rng.normal(size=(400, 3))), _unit(rng.normal(size=(400, 3)))
     l[:, 2], v[:, 2] = np.abs(l[:, 2]), np.abs(v[:, 2])
@@ -339,61 +389,57 @@ def test_mixture_pdf_is_the_lobe_weighted_sum():
     np.testing.assert_allclose(mixed.pdf(l=l, v=v), p * l[:, 2] / math.pi + (1 - p) * glossy.pdf(l=l, v=v), rtol=1e-13)
     np.testing.assert_allclose(mixed.eval(l=l, v=v), glossy.eval(l=l, v=v) + np.array([0.5, 0.4, 0.3]) / math.pi,
                                rtol=1e-13)
-    # The lobe is chosen with probability p_diffuse.
-    s = mixed.sample(v=v[:1], u=rng.random((20000, 2)))
-    cos_pdf = s.l[:, 2] / math.pi
-    assert np.all(s.pdf >= p * cos_pdf * (1 - 1e-12))
+
+
+#: The luminance weights the policy weighs lobes by (brdfkit.colour; tests/plot/test_plot_data.py derives them
+#: from the Rec.709 primaries): this test checks the policy, not the weights.
+LUMINANCE = np.array(REC709_LUMINANCE)
+
+
+@pytest.mark.parametrize("kd,f0,expected", [
+    # The policy: luminance(kd) against luminance(F at normal incidence), kept in [0.1, 0.9].
+    ([0.5, 0.4, 0.3], 0.5, float(LUMINANCE @ [0.5, 0.4, 0.3]) / (float(LUMINANCE @ [0.5, 0.4, 0.3]) + 0.5)),
+    ([0.02, 0.02, 0.02], 0.9, 0.1),  # 0.022 by the weights alone: the floor
+    ([1.0, 1.0, 1.0], 0.01, 0.9),  # 0.99 by the weights alone: the ceiling
+    ([0.0, 0.0, 0.0], 0.5, 0.0),  # no diffuse lobe: never sampled
+], ids=["weighted", "floor", "ceiling", "no-base"])
+def test_the_lobe_is_chosen_with_exactly_the_policys_probability(kd, f0, expected):
+    m = Microfacet("ggx", 0.2, Schlick(f0), kd=kd)
+    assert m.p_diffuse == pytest.approx(expected, rel=1e-12)
+    # Three numbers per sample: the diffuse lobe is drawn exactly where the lobe number is below p_diffuse,
+    # and its direction is the cosine warp of the other two.
+    rng = np.random.default_rng(7)
+    n = 20_000
+    u = rng.random((n, 3))
+    v = np.broadcast_to(_dir(0.6, 0.2), (n, 3))
+    s = m.sample(v=v, u=u)
+    diffuse = np.all(s.l == square_to_cosine_hemisphere(NP, u[:, 1], u[:, 2]), axis=-1)
+    np.testing.assert_array_equal(diffuse, u[:, 0] < expected)
+    # Two numbers per sample (a stratified pattern): the first chooses the lobe and is stretched back
+    # onto [0, 1) for the direction, so a regular grid in it splits between the lobes as p_diffuse does.
+    if expected > 0:
+        u2 = np.stack([(np.arange(n) + 0.5) / n, rng.random(n)], -1)
+        chose = u2[:, 0] < expected
+        s2 = m.sample(v=v, u=u2)
+        diffuse2 = np.all(s2.l == square_to_cosine_hemisphere(NP, u2[:, 0] / expected, u2[:, 1]), axis=-1)
+        np.testing.assert_array_equal(diffuse2, chose)
+        assert abs(chose.mean() - expected) <= 1.0 / n
 
 
 # --- float32 (Dr.Jit) vs float64 (numpy) --------------------------------------------------------
-
-def _hard_and_random_pairs(n: int, seed: int):
-    rng = np.random.default_rng(seed)
-    l, v = _unit(rng.normal(size=(n, 3))), _unit(rng.normal(size=(n, 3)))
-    l[:, 2], v[:, 2] = np.abs(l[:, 2]), np.abs(v[:, 2])
-    hard = []
-    for cl in (1e-4, 1e-2, 0.5, 1.0):
-        for cv in (1e-4, 1e-2, 0.5, 1.0):
-            hard.append((_dir_cos(cl, 0.3), _dir_cos(cv, 2.5)))
-        hard.append((_dir_cos(cl, math.pi + 0.2), _dir_cos(cl, 0.2)))
-        hard.append((_dir_cos(cl, 1.0), _dir_cos(cl, 1.0)))
-    hl, hv = np.array([h[0] for h in hard]), np.array([h[1] for h in hard])
-    l, v = np.concatenate([l, hl]), np.concatenate([v, hv])
-    return l.astype(np.float32).astype(np.float64), v.astype(np.float32).astype(np.float64)
-
 
 @pytest.mark.parametrize("params", [dict(distribution="ggx", alpha=0.5), dict(distribution="ggx", alpha=0.02),
                                     dict(distribution="beckmann", alpha=0.3, masking="height-correlated"),
                                     dict(distribution="beckmann", alpha=1.5, smith="walter-rational"),
                                     dict(distribution="ggx", alpha=1e-3, kd=0.3)], ids=str)
 def test_float32_drjit_agrees_with_float64_where_well_conditioned(params):
-    from brdfkit.brdf.ops import drjit_ops
-
-    ops = drjit_ops()
-    mi = ops.mi
-    m = Microfacet(fresnel=ALUMINIUM, **params)
-    l, v = _hard_and_random_pairs(4000, seed=11)
-    f64 = m.eval(l=l, v=v)
-    f32 = np.array(m._eval(ops, mi.Vector3f(l.T), mi.Vector3f(v.T))).T
-    p64 = m.pdf(l=l, v=v)
-    p32 = np.array(m._pdf(ops, mi.Vector3f(l.T), mi.Vector3f(v.T)))
-    # Conditioning: how much f moves when its inputs move by float32 round-off (a few random tries).
-    rng = np.random.default_rng(0)
-    sens = np.zeros_like(f64)
-    for _ in range(4):
-        jl, jv = (_unit(x * (1 + 2**-23 * rng.choice([-1, 1], size=x.shape))) for x in (l, v))
-        sens = np.maximum(sens, np.abs(m.eval(l=jl, v=jv) - f64))
-    good = (f64 > 1e-10) & (sens <= 1e-5 * f64)
-    assert good.mean() > 0.6, good.mean()
-    n_hard = len(l) - 4000
-    hard_good = good[-n_hard:].all(axis=-1).mean()
-    rel = np.abs(f32 - f64)[good] / f64[good]
-    print(f"float32 vs float64 {params}: {good.mean():.3f} of values well conditioned "
-          f"({hard_good:.2f} of the hard pairs), max rel {rel.max():.2e}")
-    assert hard_good >= 0.5
-    assert rel.max() <= 1e-4, rel.max()
-    gp = good.all(axis=-1)
-    np.testing.assert_allclose(p32[gp], p64[gp], rtol=1e-4)
+    # The plugin's check (brdfkit.validate.plugin), on parameters beyond the named cases: float32 vs
+    # float64 where the formula is well conditioned, and within the estimated rounding elsewhere; its
+    # pairs include grazing ones, mirror pairs (h = n) and retro-reflection.
+    r = plugin_vs_formula(Microfacet(fresnel=ALUMINIUM, **params), size=QUICK)
+    print(f"float32 vs float64 {params}: {r}")
+    assert r.value <= TOLERANCES["plugin_vs_formula"], r
+    assert r.rounding_ratio <= TOLERANCES["float32_rounding"], r
 
 
 # --- parameters ------------------------------------------------------------------------------------
@@ -425,14 +471,17 @@ def test_alpha_is_clamped_like_mitsuba_but_reported_as_given():
 
 
 @pytest.mark.parametrize("kwargs,match", [
-    (dict(alpha=0.0), r"alpha: expected a number in \(0, inf\], got 0.0"),
-    (dict(alpha=-0.1), r"alpha: expected a number in \(0, inf\], got -0.1"),
+    (dict(alpha=0.0), r"alpha: expected a number > 0, got 0.0"),
+    (dict(alpha=-0.1), r"alpha: expected a number > 0, got -0.1"),
+    (dict(alpha=True), r"alpha: expected a number > 0, got true"),
+    (dict(roughness=0.0), r"roughness: expected a number > 0, got 0.0"),
+    (dict(alpha=0.1, roughness=0.3), r"roughness: give alpha or roughness \(alpha = roughness²\), not both"),
     (dict(alpha=float("nan")), r"alpha: expected .* got nan"),
     (dict(alpha=float("inf")), r"alpha: expected .* got inf"),
     (dict(alpha="rough"), r"alpha: expected .* got 'rough'"),
     (dict(distribution="phong"), r"distribution: expected one of 'ggx', 'beckmann', got 'phong'"),
     (dict(masking="uncorrelated"), r"masking: expected one of 'separable', 'height-correlated', got 'uncorrelated'"),
-    (dict(kd=-0.1), r"kd: expected one number or 3 numbers in \[0, 1\], got -0.1"),
+    (dict(kd=-0.1), r"kd: expected 3 numbers in \[0, 1\] \(or one, for grey\), got -0.1"),
     (dict(smith="walter-rational"), r"smith: 'walter-rational' applies to distribution='beckmann' only"),
     (dict(distribution="beckmann", smith="fast"), r"smith: expected one of 'exact', 'walter-rational', got 'fast'"),
     (dict(fresnel={"type": "conductor", "eta": -1, "k": 1}), r"fresnel.eta: expected .* got -1"),
@@ -447,5 +496,15 @@ def test_spec_errors_carry_the_key_path():
     with pytest.raises(ValueError, match=r"scene.toml: materials.gold.fresnel.k: expected .* got nan"):
         from_spec({"model": "microfacet", "fresnel": {"type": "conductor", "eta": 0.2, "k": float("nan")}},
                   where="scene.toml: materials.gold")
-    with pytest.raises(ValueError, match=r"material.roughness: unknown parameter for model 'microfacet'"):
-        from_spec({"model": "microfacet", "roughness": 0.3})
+    with pytest.raises(ValueError, match=r"material.rougness: unknown parameter for model 'microfacet'"):
+        from_spec({"model": "microfacet", "rougness": 0.3})
+    with pytest.raises(ValueError, match=r"material.distribution: model 'ggx' means distribution = 'ggx'"):
+        from_spec({"model": "ggx", "distribution": "beckmann"})
+
+
+def test_roughness_and_the_aliases_build_the_same_model_as_alpha():
+    # alpha = roughness², stated once (DESIGN.md): 0.3² = 0.09.
+    assert from_spec({"model": "microfacet", "roughness": 0.3}).alpha == pytest.approx(0.09, rel=1e-15)
+    assert from_spec({"model": "ggx", "roughness": 0.3}) == Microfacet("ggx", alpha=0.3 ** 2)
+    assert from_spec({"model": "beckmann", "alpha": 0.2}) == Microfacet("beckmann", alpha=0.2)
+    assert from_spec({"model": "ggx"}).to_spec()["model"] == "microfacet"

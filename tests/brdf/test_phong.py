@@ -8,18 +8,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from _lobe_checks import (
-    albedo_at_normal_incidence,
-    albedo_grid,
-    chi2_passes,
-    direction,
-    drjit_eval_pdf,
-    pdf_integral_grid,
-    random_upper,
-    well_conditioned,
-)
+from _independent import albedo_at_normal_incidence
+from brdfkit.brdf.hemisphere import direction
+from brdfkit.validate import physics, sampling
+from brdfkit.validate.mitsuba_calls import kernels_float32
+from brdfkit.validate.plugin import plugin_vs_formula
+from brdfkit.validate.tolerances import FULL, QUICK, TOLERANCES, chi2_level
 from brdfkit.brdf import Phong, from_spec
 
+MODEL = Phong
 KD, KS = np.array([0.2, 0.3, 0.1]), np.array([0.5, 0.4, 0.7])
 U_EDGE = 1.0 - 2.0**-24  # the largest float32 below 1
 
@@ -63,8 +60,8 @@ def test_albedo_at_normal_incidence_by_quadrature(n, form):
 
 def test_normalized_albedo_is_largest_at_normal_incidence():
     m = Phong(0.0, 1.0, 10.0)
-    a = [albedo_grid(m, math.radians(t)) for t in (0, 30, 60, 85, 89.9)]
-    assert abs(a[0] - 1.0) < 2e-3  # the grid rule's own error at n = 10
+    a = [physics.directional_albedo(m, theta_v=math.radians(t), size=FULL)[0] for t in (0, 30, 60, 85, 89.9)]
+    assert abs(a[0] - 1.0) < 1e-7  # ks exactly (the closed form above)
     assert all(x < y for x, y in zip(a[1:], a[:-1])), a
 
 
@@ -102,10 +99,10 @@ def test_huge_and_zero_exponents_with_negative_lobe_cosines(n, form):
     diffuse = KD if form == "classic" else KD / math.pi
     assert np.all(spec_only.eval(l=l, v=v) == 0.0)
     np.testing.assert_allclose(m.eval(l=l, v=v)[0], diffuse, rtol=1e-15)
-    f32, p32 = drjit_eval_pdf(m, l, v)
-    assert np.all(np.isfinite(f32)) and np.all(np.isfinite(p32))
-    assert np.all(drjit_eval_pdf(spec_only, l, v)[0] == 0.0)
-    np.testing.assert_allclose(f32[0], diffuse, rtol=1e-6)
+    f_cos32, p32 = kernels_float32(m, l, v)
+    assert np.all(np.isfinite(f_cos32)) and np.all(np.isfinite(p32))
+    assert np.all(kernels_float32(spec_only, l, v)[0] == 0.0)
+    np.testing.assert_allclose(f_cos32[0], diffuse * l[0, 2], rtol=1e-6)
     np.testing.assert_allclose(p32[0], m.pdf(l=l, v=v)[0], rtol=1e-5)
 
 
@@ -158,25 +155,27 @@ def test_sampler_edges_and_weight_is_f_cos_over_pdf(form, n, theta_v_deg):
 def test_pdf_integrates_to_the_acceptance_rate(n, theta_v_deg):
     # Rejected samples (below the horizon) carry pdf 0: ∫_{H+} pdf = P(accept) — the density really is
     # the sampler's density, not merely normalised.
-    m = Phong(KD, KS, n)
-    v = direction(math.radians(theta_v_deg))
-    s = m.sample(v=v, u=np.random.default_rng(2).random((400_000, 2)))
-    accept = float((s.pdf > 0).mean())
-    integral = pdf_integral_grid(m, v)
-    assert abs(integral - accept) < 3e-3, (integral, accept)
-    assert integral <= 1 + 1e-3
+    r = sampling.pdf_integral(MODEL(KD, KS, n), theta_v=math.radians(theta_v_deg), size=QUICK)
+    assert r.value <= TOLERANCES["pdf_integral"], r
+    assert r.integral <= 1 + TOLERANCES["pdf_integral"], r
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("model,theta_v_deg", [
+CHI2_CASES = [
     (Phong(KD, KS, 0.0), 30.0),
     (Phong(KD, KS, 30.0, form="classic"), 60.0),
     (Phong([0.1, 0.1, 0.1], [0.9, 0.6, 0.8], 1000.0), 85.0),
     (Phong(0.0, 1.0, 5.0), 89.0),
-], ids=["n0", "classic30", "n1000-85deg", "pure-spec-89deg"])
+]
+#: This module's χ² family: each test at the Šidák level of the family's 1 %.
+CHI2_LEVEL = chi2_level(len(CHI2_CASES))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model,theta_v_deg", CHI2_CASES, ids=["n0", "classic30", "n1000-85deg", "pure-spec-89deg"])
 def test_chi2_sampler_matches_pdf_through_the_plugin(model, theta_v_deg):
-    ok, messages = chi2_passes(model, theta_v_deg)
-    assert ok, messages
+    test = sampling.chi2_test(model, theta_v=math.radians(theta_v_deg), size=FULL)
+    assert not test.fail, test.messages
+    assert sampling.chi2_pvalue(test) >= CHI2_LEVEL, test.messages
 
 
 # --- float32 (Dr.Jit) and the Mitsuba plugin ------------------------------------------------------
@@ -184,21 +183,14 @@ def test_chi2_sampler_matches_pdf_through_the_plugin(model, theta_v_deg):
 @pytest.mark.parametrize("form", ["normalized", "classic"])
 @pytest.mark.parametrize("n", [1.0, 30.0, 1e4])
 def test_float32_drjit_agrees_with_float64_where_well_conditioned(form, n):
-    rng = np.random.default_rng(5)
-    l, v = random_upper(rng, 20_000), random_upper(rng, 20_000)
-    # Hard inputs too: mirror pairs, retro-reflection, near-grazing.
-    mirror = np.stack([-v[:, 0], -v[:, 1], v[:, 2]], -1)
-    l = np.concatenate([l, mirror[:500], v[:500]])
-    v = np.concatenate([v, v[:500], v[:500]])
-    m = Phong(KD, KS, n, form=form)
-    f64, p64 = m.eval(l=l, v=v), m.pdf(l=l, v=v)
-    f32, p32 = drjit_eval_pdf(m, l, v)
-    good = well_conditioned(m, l, v)
-    assert good.mean() > (0.3 if n < 1e4 else 0.05)  # the check must cover a real share of inputs
-    np.testing.assert_allclose(f32[good], f64[good], rtol=1e-4)
-    pos = good & (p64 > 0)
-    np.testing.assert_allclose(p32[pos], p64[pos], rtol=1e-4)
-    assert np.all(np.isfinite(f32)) and np.all(f32 >= 0) and np.all(np.isfinite(p32))
+    # The plugin's check, on exponents beyond the named cases; its pairs include mirror pairs and
+    # retro-reflection.  At n = 1e4 nothing is well conditioned (one ulp of r·v moves cos^n by 1e-3),
+    # and every value is held to the rounding its estimate allows instead.
+    r = plugin_vs_formula(Phong(KD, KS, n, form=form), size=QUICK)
+    assert r.value <= TOLERANCES["plugin_vs_formula"], r
+    assert r.rounding_ratio <= TOLERANCES["float32_rounding"], r
+    if n < 1e4:
+        assert r.compared >= 0.3 * r.significant, r
 
 
 # --- properties (hypothesis) --------------------------------------------------------------------
@@ -224,13 +216,13 @@ def test_normalized_is_reciprocal_nonnegative_and_finite(a, kd, ks, n):
 # --- parameters -------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("kwargs,match", [
-    ({"kd": -0.1}, r"kd: expected one number or 3 numbers in \[0, 1\], got -0.1"),
-    ({"ks": float("nan")}, r"ks: expected one number or 3 numbers in \[0, 1\], got nan"),
+    ({"kd": -0.1}, r"kd: expected 3 numbers in \[0, 1\] \(or one, for grey\), got -0.1"),
+    ({"ks": float("nan")}, r"ks: expected 3 numbers in \[0, 1\] \(or one, for grey\), got nan"),
     ({"ks": [0.1, 1.2, 0.3]}, r"ks: expected .* got \[0.1, 1.2, 0.3\]"),
-    ({"exponent": -1}, r"exponent: expected a number in \[0, inf\], got -1"),
-    ({"exponent": float("nan")}, r"exponent: expected a number in \[0, inf\], got nan"),
-    ({"exponent": float("inf")}, r"exponent: expected a number in \[0, inf\], got inf"),
-    ({"exponent": "shiny"}, r"exponent: expected a number in \[0, inf\], got 'shiny'"),
+    ({"exponent": -1}, r"exponent: expected a number ≥ 0, got -1"),
+    ({"exponent": float("nan")}, r"exponent: expected a number ≥ 0, got nan"),
+    ({"exponent": float("inf")}, r"exponent: expected a number ≥ 0, got inf"),
+    ({"exponent": "shiny"}, r"exponent: expected a number ≥ 0, got 'shiny'"),
     ({"form": "approx"}, r"form: expected one of 'normalized', 'classic', got 'approx'"),
 ])
 def test_bad_parameters_name_parameter_value_and_range(kwargs, match):
@@ -242,5 +234,5 @@ def test_spec_round_trip_flags_and_registry():
     m = Phong([0.1, 0.2, 0.3], 0.4, 17.5, form="classic")
     assert from_spec(m.to_spec()) == m and m.to_spec()["model"] == "phong"
     assert not m.physically_based and Phong().physically_based
-    with pytest.raises(ValueError, match=r"scene.toml: m.exponent: expected a number in \[0, inf\], got -2"):
+    with pytest.raises(ValueError, match=r"scene.toml: m.exponent: expected a number ≥ 0, got -2"):
         from_spec({"model": "phong", "exponent": -2}, where="scene.toml: m")
