@@ -196,7 +196,14 @@ BAD_INPUTS = [
 def test_bad_inputs_raise_user_error(metric, case, ref, test, message):
     with pytest.raises(UserError, match=message):
         METRICS[metric].function(ref, test)
-    assert issubclass(UserError, ValueError)
+
+
+def test_a_metrics_bad_input_is_also_a_value_error_for_python_callers():
+    # Library callers catch ValueError (numpy's and scikit-image's convention); the CLI turns the same
+    # UserError into one line and exit status 2.
+    with pytest.raises(ValueError, match="does not match reference") as caught:
+        METRICS["psnr"].function(GOOD, np.full((16, 17, 3), 0.5))
+    assert isinstance(caught.value, UserError)
 
 
 def test_option_checks():

@@ -70,8 +70,7 @@ def test_the_call_a_user_expects(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv, name, check", [
-    (["lambert", "albedo=0.8,0.5,0.2", "--kind", "albedo", "--channel", "r", "--albedo-method", "quadrature"],
-     "a.svg",
+    (["lambert", "albedo=0.8,0.5,0.2", "--kind", "albedo", "--channel", "r"], "a.svg",
      lambda b: ET.fromstring(b).tag.endswith("svg")),
     (["phong:exponent=20,form=classic", "--kind", "lobe3d", "--log", "--cos", "--theta-in", "60"], "l.pdf",
      lambda b: b.startswith(b"%PDF-")),
@@ -88,12 +87,14 @@ def test_each_kind_writes_its_file(tmp_path, argv, name, check):
 
 @pytest.mark.parametrize("argv, message", [
     (["nope"], r"MODEL: unknown model 'nope'; expected one of .*lambert"),
-    (["blinn-phong", "--exponent", "-3"], r"blinn-phong\.exponent: expected a number in \[0, inf\], got -3"),
+    (["blinn-phong", "--exponent", "-3"], r"blinn-phong\.exponent: expected a number ≥ 0, got -3"),
     (["blinn-phong", "--alpha", "0.2"], r"blinn-phong\.alpha: unknown parameter for model 'blinn-phong'"),
     (["phong", "exponent=3", "--exponent", "4"], r"--exponent: parameter 'exponent' of phong given twice"),
-    (["lambert", "--out", "x.jpg"], r"--out: expected a file name ending in \.png, \.svg, \.pdf, got 'x\.jpg'"),
+    (["lambert", "--out", "x.jpg"],
+     r"-o/--out x\.jpg: expected a file name ending in \.png or \.svg or \.pdf, got '\.jpg'"),
     (["lambert", "--channel", "alpha"], r"--channel: expected one of luminance, R, G, B, got 'alpha'"),
-    (["lambert", "--theta-in", "90"], r"--theta-in: expected a number in \[0, 89\.5\], got '90'"),
+    (["lambert", "--theta-in", "90"], r"--theta-in: expected a number in \[0, 89\.5\], got 90"),
+    (["lambert", "--theta-in", "steep"], r"--theta-in: expected a number in \[0, 89\.5\], got 'steep'"),
     (["lambert", "--kind", "sphere", "--exposure", "lots"], r"--exposure='lots': expected a number of stops"),
     (["lambert", "--compare", "ggx:alpha=oops"], r"--compare ggx\.alpha: expected .*got 'oops'"),
 ])

@@ -31,12 +31,34 @@ def _dir(theta: np.ndarray | float) -> np.ndarray:
     return np.stack([np.sin(theta), np.zeros_like(theta), np.cos(theta)], axis=-1)
 
 
-def test_luminance_weights_are_the_ops_definition():
-    rng = np.random.default_rng(1)
-    colours = rng.random((20, 3))
-    got = D.channel_values(colours, "luminance")
-    assert got == pytest.approx([NP.luminance(c) for c in colours], rel=1e-14)
-    assert D.REC709_WEIGHTS.sum() == pytest.approx(1.0, abs=1e-12)
+def _rec709_luminance_by_hand() -> np.ndarray:
+    """The Y row of the RGB → XYZ matrix, derived from the BT.709 primaries and the D65 white point."""
+    primaries = [(0.64, 0.33), (0.30, 0.60), (0.15, 0.06)]  # R, G, B (x, y)
+    white = (0.3127, 0.3290)
+
+    def xyz(x, y):
+        return np.array([x / y, 1.0, (1.0 - x - y) / y])
+
+    m = np.stack([xyz(*p) for p in primaries], axis=1)
+    scale = np.linalg.solve(m, xyz(*white))  # each primary's Y so that R = G = B = 1 is the white
+    return m[1] * scale
+
+
+#: The standard publishes the weights to four decimals (0.2126, 0.7152, 0.0722): half a unit of the last.
+PUBLISHED_PRECISION = 5e-5
+
+
+def test_luminance_weights_are_rec709s_from_its_primaries():
+    by_hand = _rec709_luminance_by_hand()
+    assert by_hand == pytest.approx([0.2126, 0.7152, 0.0722], abs=PUBLISHED_PRECISION)  # the derivation itself
+    basis = np.eye(3)
+    assert D.channel_values(basis, "luminance") == pytest.approx(by_hand, abs=PUBLISHED_PRECISION)
+    assert [NP.luminance(c) for c in basis] == pytest.approx(by_hand, abs=PUBLISHED_PRECISION)
+    assert D.REC709_WEIGHTS.sum() == pytest.approx(1.0, abs=1e-12)  # white has luminance 1
+    # ... applied linearly to any colour, and the other channels are the colour's own.
+    colours = np.random.default_rng(1).random((20, 3))
+    assert D.channel_values(colours, "luminance") == pytest.approx(colours @ D.channel_values(basis, "luminance"),
+                                                                   rel=1e-14)
     assert D.channel_values(colours, "g") == pytest.approx(colours[:, 1])
 
 
@@ -120,38 +142,53 @@ def test_lambert_half_diff_slice_is_flat():
     assert s.values == pytest.approx(np.full((10, 10), 0.8 / math.pi), rel=1e-14)
 
 
-@pytest.mark.parametrize("method", D.ALBEDO_METHODS)
-def test_lambert_albedo_curve_is_flat_at_the_albedo(method):
-    c = D.albedo_curve_data(Lambert(ALBEDO), channel="luminance", method=method, theta_deg=[0, 30, 60, 89])
-    # Cosine-weighted sampling and Gauss–Legendre are both exact for a constant f.
-    assert c.albedo == pytest.approx(np.full(4, NP.luminance(ALBEDO)), rel=1e-12)
+#: The accuracy the hemisphere toolbox states for its albedo quadrature (brdfkit.brdf.hemisphere,
+#: ALBEDO_QUAD_THETA/PHI).  Where a view's rings meet the horizon their φ range has a square-root
+#: onset, so even a constant f is integrated to ~4e-8 at 30°, not to round-off.
+QUADRATURE_ACCURACY = 1e-6
+
+
+def test_lambert_albedo_curve_is_flat_at_the_albedo():
+    c = D.albedo_curve_data(Lambert(ALBEDO), channel="R", theta_deg=[0, 30, 60, 89])
+    assert c.albedo == pytest.approx(np.full(4, ALBEDO[0]), rel=QUADRATURE_ACCURACY)
     assert c.theta_deg == pytest.approx([0, 30, 60, 89])
 
 
 def test_default_albedo_angles_cover_the_hemisphere_short_of_grazing():
-    c = D.albedo_curve_data(Lambert(0.5), channel="R", method="quadrature")
+    c = D.albedo_curve_data(Lambert(0.5), channel="R")
     assert c.theta_deg[0] == 0.0 and c.theta_deg[-1] == 89.0 and np.all(np.diff(c.theta_deg) > 0)
 
 
-def test_quadrature_albedo_of_normalized_phong_at_normal_incidence_is_ks():
+@pytest.mark.parametrize("channel,ks", [("R", 0.9), ("G", 0.6), ("B", 0.3)])
+def test_albedo_of_normalized_phong_at_normal_incidence_is_ks(channel, ks):
     # (n+2)/(2π) ∫ cos^(n+1) θ dω = 1, so with kd = 0 the albedo at θ_v = 0 is ks exactly.
     m = Phong(kd=0.0, ks=(0.9, 0.6, 0.3), exponent=20.0)
-    assert D.quadrature_albedo(m, 0.0) == pytest.approx([0.9, 0.6, 0.3], rel=1e-10)
+    assert D.albedo_curve_data(m, channel=channel, theta_deg=[0.0]).albedo == pytest.approx([ks], rel=1e-10)
 
 
-@pytest.mark.parametrize("model", [MODELS[1], MODELS[3]], ids=[IDS[1], IDS[3]])
-def test_quadrature_agrees_with_the_models_sampled_albedo(model):
-    # Independent estimators of the same integral: Gauss–Legendre vs importance-sampled MC
-    # (200k samples; the tolerance is several MC standard errors for these smooth lobes).
-    for theta in (0.2, 1.0):
-        assert D.quadrature_albedo(model, theta) == pytest.approx(model.directional_albedo(theta), abs=5e-3)
+#: Samples of the Monte Carlo cross-check, and how many of its standard errors the two may differ by.
+MC_SAMPLES, MC_SIGMAS = 200_000, 5.0
 
 
-def test_albedo_rejects_bad_method_and_angles():
-    with pytest.raises(UserError, match="method: expected one of model, quadrature, got 'mc'"):
-        D.albedo_curve_data(Lambert(0.5), method="mc")
+@pytest.mark.parametrize("model", [MODELS[1], MODELS[3], MODELS[4]], ids=[IDS[1], IDS[3], IDS[4]])
+def test_albedo_curve_agrees_with_an_importance_sampled_estimate(model):
+    # An independent estimator of the same integral: the mean sample weight f·cosθ/pdf of the model's
+    # own sampler, against the curve's quadrature, within a few of the estimate's standard errors.
+    thetas = [10.0, 60.0]
+    curve = D.albedo_curve_data(model, channel="R", theta_deg=thetas)
+    rng = np.random.default_rng(4)
+    for theta, albedo in zip(thetas, curve.albedo):
+        v = np.broadcast_to(_dir(math.radians(theta)), (MC_SAMPLES, 3))
+        w = model.sample(v=v, u=rng.random((MC_SAMPLES, 3))).weight[:, 0]
+        sigma = w.std() / math.sqrt(MC_SAMPLES)
+        assert abs(w.mean() - albedo) <= MC_SIGMAS * sigma + 1e-12, (theta, w.mean(), albedo, sigma)
+
+
+def test_albedo_rejects_bad_angles():
     with pytest.raises(UserError, match=r"theta_deg: expected a number in \[0, 89.5\], got 95"):
         D.albedo_curve_data(Lambert(0.5), theta_deg=[0, 95])
+    with pytest.raises(UserError, match=r"theta_deg: expected a non-empty list of angles"):
+        D.albedo_curve_data(Lambert(0.5), theta_deg=[])
 
 
 def test_view_direction_rejects_grazing_and_negative_angles():

@@ -88,17 +88,17 @@ def test_slice_figure_images_are_the_data_on_a_shared_log_scale():
 
 
 def test_albedo_figure_marks_one_and_plots_the_curves():
-    fig = F.albedo_curve([LAMBERT, PHONG], channel="R", method="quadrature")
+    fig = F.albedo_curve([LAMBERT, PHONG], channel="R")
     ax = fig.axes[0]
     (one,) = [ln for ln in ax.get_lines() if "energy" in ln.get_label()]
     assert list(one.get_ydata()) == [1.0, 1.0]
     lambert, phong = _curves(fig)
-    assert np.asarray(lambert.get_ydata()) == pytest.approx(np.full(len(D.ALBEDO_THETAS_DEG), 0.8), rel=1e-12)
-    expected = D.albedo_curve_data(PHONG, channel="R", method="quadrature").albedo
-    assert np.asarray(phong.get_ydata()) == pytest.approx(expected)
+    # Lambert's curve is its albedo, to the accuracy the hemisphere toolbox states for its quadrature.
+    assert np.asarray(lambert.get_ydata()) == pytest.approx(np.full(len(D.ALBEDO_THETAS_DEG), 0.8), rel=1e-6)
+    expected = D.albedo_curve_data(PHONG, channel="R").albedo
+    assert np.asarray(phong.get_ydata()) == pytest.approx(expected, rel=1e-12)
     assert "unitless" in ax.get_ylabel() and "deg" in ax.get_xlabel()
     assert "quadrature" in ax.get_title()
-    assert "importance-sampled" in F.plot(LAMBERT, "albedo", albedo_method="model").axes[0].get_title()
 
 
 def test_lit_sphere_figure_shows_the_display_transform_of_the_radiance():
@@ -157,7 +157,8 @@ def test_a_failed_save_leaves_the_old_file_and_no_partial_one(tmp_path, monkeypa
 
 
 def test_save_rejects_unknown_formats(tmp_path):
-    with pytest.raises(UserError, match=r"out: expected a file name ending in \.png, \.svg, \.pdf, got '.*x\.jpg'"):
+    with pytest.raises(UserError,
+                       match=r"out .*x\.jpg: expected a file name ending in \.png or \.svg or \.pdf, got '\.jpg'"):
         F.save_figure(F.polar_slice(LAMBERT), tmp_path / "x.jpg")
     assert not list(tmp_path.iterdir())
 
@@ -174,9 +175,18 @@ def test_package_exports_resolve_and_defer_matplotlib():
     import sys
 
     import brdfkit.plot as P
+    from brdfkit.plot import spec as S
 
-    for name in P.__all__:
-        assert getattr(P, name) is not None
+    # Each lazily exported name is the very object of the module that defines it, and nothing else is exported.
+    expected = {"CHANNELS": D.CHANNELS, "FORMATS": F.FORMATS, "KINDS": F.KINDS, "albedo_curve": F.albedo_curve,
+                "all_plots": F.all_plots, "half_diff_slice": F.half_diff_slice, "lit_sphere": F.lit_sphere,
+                "lobe_3d": F.lobe_3d, "model_label": F.model_label, "plot": F.plot, "polar_slice": F.polar_slice,
+                "save_figure": F.save_figure, "parse_spec": S.parse_spec}
+    assert sorted(P.__all__) == sorted(expected)
+    for name, obj in expected.items():
+        assert getattr(P, name) is obj, name
+    with pytest.raises(AttributeError, match="has no attribute 'lobe3d'"):
+        P.lobe3d  # noqa: B018 (the attribute access is the test)
     # `brdfkit --help` imports every subcommand: the plot command must not pull matplotlib in.
     code = "import sys, brdfkit.plot, brdfkit.plot.cli; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
