@@ -119,7 +119,7 @@ def test_spec_round_trip(obj):
     (lambda: Schlick(1.2), r"f0: expected 3 numbers in \[0, 1\] \(or one, for grey\), got 1.2"),
     (lambda: fresnel_from_spec({"type": "metal"}), r"fresnel.type: expected one of 'conductor', 'dielectric', 'one', 'schlick', got 'metal'"),
     (lambda: fresnel_from_spec({"type": "conductor", "eta": 1, "k": 1, "n": 2}), r"fresnel.n: unknown parameter for Fresnel 'conductor'; allowed: eta, k"),
-    (lambda: fresnel_from_spec({"type": "conductor", "eta": 1}), r"fresnel.k: missing; Fresnel 'conductor' needs k"),
+    (lambda: fresnel_from_spec({"type": "conductor", "eta": 1}), r"fresnel.k: missing; a conductor needs eta and k"),
     (lambda: fresnel_from_spec({"type": "dielectric", "eta": "glass"}), r"fresnel.eta: expected .* got 'glass'"),
     (lambda: fresnel_from_spec(1.5), r"fresnel: expected a Fresnel object or a table with a 'type' key"),
 ])

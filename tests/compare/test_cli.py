@@ -115,7 +115,7 @@ def test_rgba_drops_alpha(files, capsys):
 
 @pytest.mark.parametrize("args,message", [
     (["{ref}", "{dir}/missing.exr"], "missing.exr: no such file"),
-    (["{ref}", "{not_exr}"], "not.exr: not a readable OpenEXR image"),
+    (["{ref}", "{not_exr}"], "not.exr: not an OpenEXR file"),
     (["{ref}", "{small}"], "does not match the reference"),
     (["{ref}", "{nan}"], r"nan.exr: contains NaN or Inf"),
     (["{ref}", "{gray}"], "gray.exr: the test has 1 channel"),
@@ -123,7 +123,7 @@ def test_rgba_drops_alpha(files, capsys):
     (["{ref}", "{test}", "--exposure", "inf"], "--exposure"),
     (["{ref}", "{test}", "--variance", "{small}"], "small.exr: shape"),
     (["{ref}", "{test}", "--floor-reference", "{ref}"], "identical"),
-    (["{ref}", "{test}", "--variance", "{var}", "--alpha", "2"], "alpha=2"),
+    (["{ref}", "{test}", "--variance", "{var}", "--alpha", "2"], "--alpha: expected a significance level .*, got 2"),
     (["{ref}", "{test}", "-o", "{ref}"], "exists and is not a folder"),
 ])
 def test_user_errors_exit_2_with_one_line(files, capsys, tmp_path, args, message):
