@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brdfkit.colour import as_rgb
+
 from brdfkit.brdf import BRDF
 from brdfkit.brdf.ops import NP, NumpyOps
 
@@ -54,7 +56,7 @@ class Float32Ops(NumpyOps):
 
     @staticmethod
     def color(c):
-        return np.asarray(c, dtype=np.float32)
+        return np.asarray(as_rgb(c), dtype=np.float32)
 
     @staticmethod
     def full_like(x, value):
