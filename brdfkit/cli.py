@@ -21,6 +21,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "info": ("brdfkit.backend_cli", "print the Mitsuba variant, the libLLVM in use and why"),
     "validate": ("brdfkit.validate.cli", "run the BRDF checks (quick form) and print/write the table"),
     "scenes": ("brdfkit.scene.cli", "list the built-in scenes, or print one as TOML"),
+    "plan": ("brdfkit.plan.cli", "which effects a scene calls for at a target error, predicted and decided"),
     "render": ("brdfkit.render.cli", "render a scene with the local renderer or Mitsuba"),
     "compare": ("brdfkit.compare.cli", "compare a test image with a reference: metrics and error maps"),
     "plot": ("brdfkit.plot.cli", "plot BRDF lobes, slices and albedo"),

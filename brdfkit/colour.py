@@ -76,8 +76,12 @@ class Spectrum:
         return values @ cmfs / cmfs[:, 1].sum()
 
     def rgb(self) -> tuple[float, float, float]:
-        """Linear sRGB (Rec.709 primaries, D65) of this spectrum."""
-        return tuple(float(c) for c in xyz_to_rgb(self.xyz()))
+        """Linear sRGB (Rec.709 primaries, D65) of this spectrum, within what RGB can hold: a saturated
+        spectrum's negative components (outside the sRGB gamut: the ColorChecker's cyan, say) are
+        clipped at 0, and a reflectance's at 1 — the spectral render keeps the colour RGB loses."""
+        rgb = xyz_to_rgb(self.xyz())
+        hi = 1.0 if self.kind == "reflectance" else np.inf
+        return tuple(float(c) for c in np.clip(rgb, 0.0, hi))
 
     def luminance(self) -> float:
         return float(self.xyz()[1])

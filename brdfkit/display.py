@@ -117,3 +117,19 @@ def colormap_u8(values: np.ndarray, *, vmin: float, vmax: float, cmap: str = "ma
     rgb = np.rint(rgba[..., :3] * 255.0).astype(np.uint8)
     rgb[~np.isfinite(v)] = 0
     return rgb
+
+
+#: Automatic display exposure: the median covered pixel is shown at most this bright, so a scene whose
+#: typical radiance sits at the clip point (the white furnace's 1.0) is not half clipped, which would
+#: make every LDR metric compare clipped noise.  Darker scenes keep exposure 0.
+AUTO_EXPOSURE_MEDIAN = 0.5
+
+
+def auto_exposure(radiance: np.ndarray, mask: np.ndarray | None = None) -> float:
+    """min(0, log2(AUTO_EXPOSURE_MEDIAN / median luminance of the covered pixels)), in stops: the one
+    rule the report and the planner display a scene by."""
+    from .colour import REC709_LUMINANCE
+
+    px = radiance[mask] if mask is not None else radiance.reshape(-1, 3)
+    median = float(np.median(px @ np.array(REC709_LUMINANCE))) if len(px) else 0.0
+    return min(0.0, float(np.log2(AUTO_EXPOSURE_MEDIAN / median))) if median > 0 else 0.0

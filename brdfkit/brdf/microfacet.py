@@ -375,6 +375,12 @@ class Microfacet(BRDF):
         ws = max(NP.luminance(self.fresnel.eval(1.0)), 1e-300)
         self.p_diffuse = lobe_probability(NP.luminance(as_rgb(self.kd)), ws)
 
+    def diffuse_part(self):
+        """The model without its glossy (microfacet) lobe: its Lambertian base (black without one)."""
+        from .lambert import Lambert
+
+        return Lambert(self.kd)
+
     @classmethod
     def from_roughness(cls, roughness: float, **kwargs) -> "Microfacet":
         """The model for perceptual ``roughness`` (> 0): alpha = roughness²."""

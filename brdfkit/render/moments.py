@@ -185,6 +185,10 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
                 on_pass(k)
     seconds = time.perf_counter() - t0
     mean = s1 / spp
+    if mi.is_spectral:
+        # A colour outside the sRGB gamut has negative components: clipped at 0, as the display
+        # transform clips it (brdfkit's images are non-negative radiance); the variance is kept.
+        mean = np.maximum(mean, 0.0)
     # float32 moments can give m2 − m1² slightly below 0 where a pixel hardly varies: clamp at 0.
     var = np.maximum(s2 / spp - mean**2, 0.0) / (spp - 1)
     with np.errstate(over="ignore"):  # beyond float32: inf, which the callers refuse by name

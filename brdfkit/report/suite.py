@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfkit.colour import REC709_LUMINANCE
+from brdfkit.display import AUTO_EXPOSURE_MEDIAN, auto_exposure  # noqa: F401 - the one exposure rule
 from brdfkit.plan import Plan, plan
 from brdfkit.progress import progress
 from brdfkit.scene.model import Scene
@@ -55,10 +55,7 @@ REPORT_METRICS = ("flip_ldr", "ssim", "psnr", "delta_e2000", "rmse", "relmse")
 SLOW_METRICS = ("flip_hdr",)
 #: Pixels that count: those a camera ray hits geometry in, by the local render's coverage.
 COVERAGE_MIN = 0.5
-#: Automatic display exposure: the median covered pixel of the reference is shown at most this bright,
-#: so a scene whose typical radiance sits at the clip point (the white furnace's 1.0) is not half
-#: clipped, which would make every LDR metric compare clipped noise.  Darker scenes keep exposure 0.
-AUTO_EXPOSURE_MEDIAN = 0.5
+
 
 
 
@@ -156,12 +153,6 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
                 out[-1].settings["renderer"] = (mi_scene, effects)
             bar.update(1)
     return out
-
-
-def auto_exposure(reference: np.ndarray, mask: np.ndarray) -> float:
-    """min(0, log2(AUTO_EXPOSURE_MEDIAN / median luminance of the covered reference pixels)), in stops."""
-    median = float(np.median(reference[mask] @ np.array(REC709_LUMINANCE))) if mask.any() else 0.0
-    return min(0.0, float(np.log2(AUTO_EXPOSURE_MEDIAN / median))) if median > 0 else 0.0
 
 
 def _local_variance(scene: Scene, mi_scene, effects) -> tuple[np.ndarray, np.ndarray]:

@@ -217,7 +217,7 @@ def test_interrupt_and_broken_pipe_print_no_traceback(files, tmp_path):
     import time
 
     proc = subprocess.Popen([sys.executable, "-m", "brdfkit.cli", "render", str(files["scene"]), "--renderer",
-                             "mitsuba", "--spp", "4096", "-o", str(tmp_path / "x.exr")],
+                             "mitsuba", "--spp", "2000000", "-o", str(tmp_path / "x.exr")],
                             stderr=subprocess.PIPE, text=True)
     time.sleep(1.5)  # inside start-up or the render: either way one line, no traceback
     proc.send_signal(signal.SIGINT)
