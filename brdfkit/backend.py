@@ -165,6 +165,11 @@ def choose() -> BackendChoice:
         return _choice
 
     user_variant = os.environ.get(VARIANT_ENV)
+    if user_variant and user_variant not in ALLOWED_VARIANTS:
+        from .errors import UserError
+
+        raise UserError(f"{VARIANT_ENV}={user_variant}: not a Mitsuba variant brdfkit renders with; allowed: "
+                        f"{', '.join(ALLOWED_VARIANTS)}")
     if user_variant:
         choice = BackendChoice(user_variant, reasons=[f"{VARIANT_ENV}={user_variant} set by the user"])
         if user_variant.startswith("llvm"):
