@@ -17,7 +17,6 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
-from brdfkit.colour import Spectrum
 from brdfkit.errors import UserError
 from brdfkit.scene.model import Scene
 
@@ -86,16 +85,7 @@ class ScenePlan:
 
 def has_spectra(scene: Scene) -> bool:
     """Whether any light or material of the scene is given as a spectrum."""
-    for light in scene.lights:
-        if any(isinstance(getattr(light, k.attribute), Spectrum) for k in light.KEYS):
-            return True
-    for shape in scene.shapes:
-        m = shape.material
-        objs = [m] + [getattr(m, "fresnel")] if hasattr(m, "fresnel") else [m]
-        for o in objs:
-            if any(isinstance(v, Spectrum) for v in vars(o).values()):
-                return True
-    return False
+    return scene.has_spectra()
 
 
 def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, reference_spp: int | None = None) -> ScenePlan:

@@ -56,6 +56,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
                              "else render it and store it there")
     parser.add_argument("--refresh", action="store_true", help="with --reference: render again even if current")
     parser.add_argument("--store", default="references", help="the reference store folder (default references)")
+    parser.add_argument("--plan", action="store_true",
+                        help="render what `brdfkit plan` chooses for the scene at --target: the reference's path "
+                             "depth, spp and RGB or spectral transport, or the local renderer's switches (explicit "
+                             "--spp/--max-depth still win)")
+    parser.add_argument("--target", default=None, help="with --plan: the error budget, e.g. flip=0.02 (the planner's "
+                        "default)")
     add_json(parser)
     add_progress(parser)
 
@@ -127,7 +133,20 @@ def run(args: argparse.Namespace) -> int:
         except ValueError:
             raise UserError(f"--exposure: expected a number of stops, got {args.exposure!r}") from None
 
+    if args.target is not None and not args.plan:
+        raise UserError("--target: only meaningful with --plan")
     scene = _load_scene(args.scene)
+    chosen = None
+    if args.plan:
+        from brdfkit.plan.decide import DEFAULT_TARGET, make_plan, parse_target
+
+        target = parse_target(args.target) if args.target is not None else DEFAULT_TARGET
+        chosen = make_plan(scene, target=target)
+        if renderer == "mitsuba":
+            if args.spp is None:
+                spp = chosen.reference["spp"]
+            if args.max_depth is None:
+                max_depth = chosen.reference["max_depth"]
     out = None
     if not (args.reference and args.out is None):
         out = check_output_file(args.out if args.out is not None else default_out(scene.name, renderer),
@@ -151,15 +170,16 @@ def run(args: argparse.Namespace) -> int:
             passes_done: list[int] = []
             ref = references.get_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
                                            store=Path(args.store), refresh=args.refresh, progress=args.progress,
-                                           on_pass=passes_done.append)
+                                           on_pass=passes_done.append, effects=_reference_effects(scene, chosen))
             result["reference"] = str(ref.path)
             result["reference_status"] = "rendered" if passes_done else "reused"
         else:
             ref = references.render_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
-                                              progress=args.progress)
+                                              progress=args.progress, effects=_reference_effects(scene, chosen))
         image, variance = ref.image, ref.variance
+        result["spectral"] = bool(ref.meta["effects"].get("spectral"))
     else:
-        image = _render_local(scene, spp=spp, seed=seed, shading=shading, progress=args.progress)
+        image = _render_local(scene, spp=spp, seed=seed, shading=shading, progress=args.progress, chosen=chosen)
         result["shading"] = shading
     result["seconds"] = round(time.perf_counter() - t0, 3)
     _check_finite(image, variance, scene)
@@ -172,6 +192,9 @@ def run(args: argparse.Namespace) -> int:
     if renderer == "mitsuba":
         depth = ", depth ∞ (full light transport)" if max_depth == -1 else f", depth {max_depth}" + (
             " (direct light only)" if max_depth == 2 else "")
+        depth += ", spectral" if result["spectral"] else ""
+    if chosen is not None:
+        depth += f", as planned for {chosen.target[0]} ≤ {chosen.target[1]:g}"
     if args.reference:
         how = "wrote" if result["reference_status"] == "rendered" else "reused current"
         print(f"{how} reference {result['reference']}")
@@ -182,13 +205,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _render_local(scene, *, spp: int, seed: int, shading: str, progress=None):
+def _reference_effects(scene, chosen):
+    """The switches a Mitsuba render simulates: the plan's where one was made, else everything the
+    scene gives — spectral transport where it gives spectra."""
+    from brdfkit.effects import Effects
+
+    if chosen is None:
+        return Effects(spectral=scene.has_spectra())
+    r = chosen.reference
+    return Effects(spectral=r["spectral"], ambient=r["ambient"], specular=r["specular"])
+
+
+def _render_local(scene, *, spp: int, seed: int, shading: str, progress=None, chosen=None):
     """The local renderer's image for ``scene`` (float32 (H, W, 3) linear radiance)."""
+    from brdfkit.effects import Effects
     from brdfkit.plan import plan
     from brdfkit.render.local import LocalRenderer
 
-    # Simulate only what the scene calls for (brdfkit.plan): e.g. no shadow rays for one convex object.
-    effects = plan(scene).local_effects(shading=shading)
+    if chosen is not None:
+        loc = dict(chosen.local)
+        loc["shading"] = shading
+        effects = Effects(**loc)
+    else:
+        # Simulate only what the scene calls for (brdfkit.plan): e.g. no shadow rays for one convex object.
+        effects = plan(scene).local_effects(shading=shading)
     return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed, progress=progress).image
 
 

@@ -504,9 +504,13 @@ SUITE_SEEDS = (0, 1)
 def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path = REPO_STORE,
                     render_if_missing: bool = True, progress: bool | None = None) -> Reference:
     """The committed full-transport reference of a built-in scene (rendered and stored if missing
-    or stale).  ``seed`` in :data:`SUITE_SEEDS` picks one of the two independent references."""
+    or stale).  ``seed`` in :data:`SUITE_SEEDS` picks one of the two independent references.  A scene
+    that gives spectra is rendered spectrally (its truth); an RGB scene in RGB."""
+    from brdfkit.effects import Effects
+
     return get_reference(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=seed, store=store,
-                         render_if_missing=render_if_missing, progress=progress)
+                         render_if_missing=render_if_missing, progress=progress,
+                         effects=Effects(spectral=scene.has_spectra()))
 
 
 def check_store(store: Path = REPO_STORE) -> dict[str, list[str]]:

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfkit.display import AUTO_EXPOSURE_MEDIAN, auto_exposure  # noqa: F401 - the one exposure rule
+from brdfkit.effects import Effects
 from brdfkit.plan import Plan, plan
 from brdfkit.progress import progress
 from brdfkit.scene.model import Scene
@@ -106,7 +107,7 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[
 
     out = []
     for depth in p.mitsuba_depths(DEPTHS):
-        mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1)
+        mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1, effects=Effects(spectral=scene.has_spectra()))
         name = "∞" if depth == -1 else str(depth)
         for spp in opts.ladder:
             t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
@@ -178,7 +179,8 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
         refs = []
         for seed in REFERENCE_SEEDS:
             t = timed(lambda: get_reference(scene, spp=opts.reference_spp, max_depth=-1, seed=seed,
-                                            store=opts.store, progress=False))
+                                            store=opts.store, progress=False,
+                                            effects=Effects(spectral=scene.has_spectra())))
             # A stored reference loads in milliseconds: report the time its render took.
             refs.append((t.value, float(t.value.meta.get("render_time_s", t.seconds + t.compile_seconds))))
             bar.update(1)

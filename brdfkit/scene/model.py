@@ -140,6 +140,20 @@ class Scene:
     #: where the scene came from (a file path or "builtin:NAME"), for error messages
     source: str = ""
 
+    def has_spectra(self) -> bool:
+        """Whether any light or material is given as a spectrum (then spectral transport is the truth)."""
+        from brdfkit.colour import Spectrum
+
+        for light in self.lights:
+            if any(isinstance(getattr(light, k.attribute), Spectrum) for k in light.KEYS):
+                return True
+        for shape in self.shapes:
+            m = shape.material
+            for obj in (m, getattr(m, "fresnel", None)):
+                if obj is not None and any(isinstance(v, Spectrum) for v in vars(obj).values()):
+                    return True
+        return False
+
     def __post_init__(self):
         check_string("name", self.name)
         check_string("description", self.description)
