@@ -9,6 +9,7 @@ from __future__ import annotations
 #: benchmark name → (module, one-line help)
 BENCHMARKS: dict[str, tuple[str, str]] = {
     "plugins": ("brdfkit.bench.plugins", "path tracing with brdfkit plugin BSDFs vs Mitsuba's C++ built-ins"),
+    "planner": ("brdfkit.bench.planner", "the planner's predictions against ablation, planned vs unplanned time"),
     "renderer": ("brdfkit.bench.renderer", "local renderer vs Mitsuba's direct integrator on built-in scene 3"),
 }
 

@@ -6,8 +6,9 @@ add), and among the combinations that fit, the one that saves the most time is c
 reference's sample count is then the smallest (a power of two) whose predicted noise error is at
 most half the target — noise and the effects left out are two different ways to miss it.
 
-The *unplanned* configuration it is measured against keeps everything: every effect, full path
-depth, spectral transport wherever the scene gives a spectrum, and the samples its own noise needs.
+The *unplanned* configuration it is measured against is what brdfkit renders without a plan: every
+effect, full path depth, spectral transport wherever the scene gives a spectrum, and the committed
+references' 4096 samples per pixel.
 """
 
 from __future__ import annotations
@@ -126,7 +127,7 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
     amb = amb or ambient.evidence == "proof"
     spec = spec or specular.evidence == "proof"
     full_noise = noise_spectral if spectra else noise_rgb
-    unplanned_spp = reference_spp or full_noise.spp_for(metric, NOISE_SHARE * budget)
+    unplanned_spp = reference_spp or REFERENCE_SPP
     reference = {"max_depth": depth, "spp": spp, "spectral": sp, "ambient": amb, "specular": spec}
     unplanned = {"max_depth": -1, "spp": unplanned_spp, "spectral": spectra, "ambient": True, "specular": True}
 

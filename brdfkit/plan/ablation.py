@@ -1,0 +1,173 @@
+"""Proof by ablation: each effect rendered with and without, at reference quality, against what the
+planner predicted; and the planned configuration's time against the one that keeps everything.
+
+For every scene and effect the *measured* contribution is the target metric between the render with
+the effect and the render without it, both at full resolution:
+
+- path depth: Mitsuba at :data:`ABLATION_SPP`, depth d against full depth, the same seed (common
+  random numbers: the difference is the extra bounces, not noise);
+- ambient light, glossy lobes: Mitsuba with and without, the same seed;
+- spectral transport: Mitsuba spectral against RGB (independent noise: the pair's noise floor is
+  reported beside it);
+- shadows, shading, area-light samples: the local renderer, which alone can leave them out.
+
+A prediction *agrees* when it is within a factor 2 of the measurement, or both are below the noise
+floor (the same metric between two independent renders with the effect).  A *miss* is an effect the
+plan left out whose measured contribution exceeds the target.
+
+The time comparison renders, per scene, the planned reference configuration and the unplanned one
+(every effect, full depth, spectral wherever the scene gives spectra) at the sample counts each
+needs for the target noise, and measures both against the scene's committed reference.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from brdfkit.effects import Effects
+
+from . import predict as P
+from .decide import ScenePlan, make_plan
+
+#: Samples per pixel of the ablation renders.
+ABLATION_SPP = 256
+#: A prediction agrees with a measurement within this factor.
+AGREEMENT_FACTOR = 2.0
+
+
+@dataclass
+class Row:
+    scene: str
+    effect: str
+    left_out: bool
+    predicted: float
+    sigma: float
+    measured: float
+    noise_floor: float
+    evidence: str
+
+    @property
+    def agrees(self) -> bool:
+        if self.predicted <= self.noise_floor and self.measured <= self.noise_floor:
+            return True
+        lo, hi = sorted((max(self.predicted, 1e-12), max(self.measured, 1e-12)))
+        return hi / lo <= AGREEMENT_FACTOR
+
+    def miss(self, target: float) -> bool:
+        return self.left_out and self.measured > target
+
+
+def _mitsuba(scene, *, depth=-1, spp=ABLATION_SPP, seed=0, **fx):
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+
+    s = build_mitsuba_scene(scene, max_depth=depth, spp=spp, effects=Effects(**fx))
+    return np.maximum(render_mitsuba(s, spp=spp, seed=seed)[..., :3], 0.0)
+
+
+def _local(scene, effects, spp=16):
+    from brdfkit.render.local import LocalRenderer
+
+    return LocalRenderer(scene, effects=effects).render(spp=spp, seed=7).image
+
+
+def ablate(scene, plan: ScenePlan) -> list[Row]:
+    """Measure every effect the plan predicted (see the module docstring)."""
+    metric, _ = plan.target
+    ctx = P.context(scene)
+    spectral = scene.has_spectra()
+    m = lambda a, b: P.metrics(a, b, ctx.mask, ctx.exposure)[metric]  # noqa: E731
+    full = _mitsuba(scene, spectral=spectral)
+    other = _mitsuba(scene, seed=1, spectral=spectral)
+    floor = m(full, other)
+    decisions = {d.prediction.effect: d for d in plan.decisions}
+    rows = []
+
+    def add(name, measured, noise=floor):
+        d = decisions[name]
+        p = d.prediction
+        rows.append(Row(scene.name, name, not d.kept and p.evidence != "proof", p.value[metric], p.sigma[metric],
+                        measured, noise, p.evidence))
+
+    for name, d in decisions.items():
+        p = d.prediction
+        if name.startswith("bounces beyond depth"):
+            depth = p.setting["max_depth"]
+            add(name, 0.0 if p.evidence == "proof" else m(full, _mitsuba(scene, depth=depth, spectral=spectral)))
+        elif name in ("ambient", "specular"):
+            add(name, 0.0 if p.evidence == "proof" else m(full, _mitsuba(scene, spectral=spectral, **{name: False})))
+        elif name == "spectral":
+            if p.evidence == "proof":
+                add(name, 0.0)
+            else:
+                add(name, m(full, _mitsuba(scene, seed=2, spectral=False)))
+        elif name in ("shadows", "shading"):
+            if p.evidence == "proof":
+                add(name, 0.0, noise=0.0)
+            else:
+                fx = P.structural_plan(scene).local_effects()  # deterministic: no noise floor
+                add(name, m(_local(scene, fx), _local(scene, fx.with_(**p.setting))), noise=0.0)
+        elif name == "area-light samples":
+            if p.evidence == "proof":
+                add(name, 0.0, noise=0.0)
+            else:
+                fx = P.structural_plan(scene).local_effects()
+                conv = _local(scene, fx.with_(area_samples=P.AREA_SAMPLES_CONVERGED))
+                add(name, m(conv, _local(scene, fx.with_(**p.setting))),
+                    noise=m(conv, _local(scene, fx.with_(area_samples=P.AREA_SAMPLES_CONVERGED), spp=17)))
+    return rows
+
+
+@dataclass
+class Timing:
+    scene: str
+    planned_seconds: float
+    unplanned_seconds: float
+    planned_error: float
+    unplanned_error: float
+    planned: dict
+    unplanned: dict
+
+
+def timing(scene, plan: ScenePlan, truth: np.ndarray) -> Timing:
+    """Render the planned and the unplanned reference configurations and time them (see the module
+    docstring); each one's error against ``truth`` (the committed full reference)."""
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+
+    metric, _ = plan.target
+    ctx = P.context(scene)
+    out = {}
+    for which, cfg in (("planned", plan.reference), ("unplanned", plan.unplanned)):
+        fx = Effects(spectral=cfg["spectral"], ambient=cfg["ambient"], specular=cfg["specular"])
+        s = build_mitsuba_scene(scene, max_depth=cfg["max_depth"], spp=cfg["spp"], effects=fx)
+        render_mitsuba(s, spp=1, seed=0)  # compiled first: both are timed warm
+        t0 = time.perf_counter()
+        img = np.maximum(render_mitsuba(s, spp=cfg["spp"], seed=5)[..., :3], 0.0)
+        out[which] = (time.perf_counter() - t0, P.metrics(truth, img, ctx.mask, ctx.exposure)[metric])
+    return Timing(scene.name, out["planned"][0], out["unplanned"][0], out["planned"][1], out["unplanned"][1],
+                  dict(plan.reference), dict(plan.unplanned))
+
+
+def run_suite(names, *, target, progress=None):
+    """(plans, rows, timings) for the named built-in scenes."""
+    from brdfkit.progress import progress as bar
+    from brdfkit.render.references import suite_reference
+    from brdfkit.scene import load_scene
+
+    plans, rows, timings = {}, [], []
+    with bar(total=len(names), desc="planner ablation", unit="scene", enabled=progress) as b:
+        for name in names:
+            scene = load_scene(name)
+            b.set_postfix_str(name)
+            plan = make_plan(scene, target=target)
+            plans[name] = plan
+            rows += ablate(scene, plan)
+            truth = suite_reference(scene, progress=False).image
+            timings.append(timing(scene, plan, truth))
+            b.update(1)
+    return plans, rows, timings
+
+
+__all__ = ["ABLATION_SPP", "Row", "Timing", "ablate", "timing", "run_suite"]
