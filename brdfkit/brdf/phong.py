@@ -76,11 +76,19 @@ class _LobeModel(BRDF):
     forms: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, kd: float | Sequence[float] = 0.5, ks: float | Sequence[float] = 0.3,
-                 exponent: float = 30.0, form: str = "normalized"):
+                 exponent: float = 30.0, form: str = "normalized", ka: float | Sequence[float] | None = None):
         self.kd = check_colour("kd", kd, 0.0, 1.0)
         self.ks = check_colour("ks", ks, 0.0, 1.0)
         self.exponent = check_scalar("exponent", exponent, 0.0)
         self.form = check_choice("form", form, self.forms)
+        if ka is not None and self.form != "classic":
+            raise ValueError(f"ka: only for form = 'classic' (the lecture's ambient reflectance); the {self.form!r} "
+                             "form's ambient is the ambient radiance × its directional albedo")
+        #: The lecture's ambient reflectance ka (classic form only; None elsewhere).  Not part of f:
+        #: only the classic lighting form's ambient term ka·Ia reads it.  Default kd, the classroom
+        #: convention — stated here and in docs/classic-vs-physical.md.
+        self._ka_given = ka is not None
+        self.ka = check_colour("ka", ka, 0.0, 1.0) if ka is not None else (self.kd if form == "classic" else None)
         #: Reciprocal and energy conserving only in the "normalized" form (see the module docstring).
         self.physically_based = self.form == "normalized"
         self._classic = self.form == "classic"
@@ -89,7 +97,10 @@ class _LobeModel(BRDF):
         self.p_diffuse = lobe_probability(NP.luminance(a_d), NP.luminance(a_s))
 
     def params(self) -> dict[str, Any]:
-        return {"kd": plain(self.kd), "ks": plain(self.ks), "exponent": self.exponent, "form": self.form}
+        out = {"kd": plain(self.kd), "ks": plain(self.ks), "exponent": self.exponent, "form": self.form}
+        if self._ka_given:  # a defaulted ka (= kd) is not written, so old specs and hashes are unchanged
+            out["ka"] = plain(self.ka)
+        return out
 
     # --- what a subclass supplies ---------------------------------------------------------
     def _spec_normalization(self) -> float:
@@ -170,7 +181,9 @@ class Phong(_LobeModel):
     Lafortune & Willems 1994, kd/π + ks·(n+2)/(2π)·cos^n α: reciprocal, its directional
     albedo is kd + ks at normal incidence and less elsewhere, so kd + ks ≤ 1 conserves
     energy.  "classic" is the lecture's kd·(n·l) + ks·(r·v)^n per unit incident light
-    (f = kd + ks·(r·v)^n/(n·l)); mapping: ``docs/classic-vs-physical.md``.
+    (f = kd + ks·(r·v)^n/(n·l)); mapping: ``docs/classic-vs-physical.md``.  ``ka`` (classic form
+    only, RGB in [0, 1], default ``kd``) is the lecture's ambient reflectance: the classic lighting
+    form adds ka·Ia; it is not part of f.
     """
 
     model = "phong"
@@ -215,7 +228,8 @@ class BlinnPhong(_LobeModel):
       power (albedo at normal incidence, the largest over θ_v): not energy conserving,
       ``physically_based`` is False.  ``tests/brdf/test_blinn_phong.py`` measures these
       figures by quadrature of ``eval``.
-    - "classic": kd·(n·l) + ks·(n·h)^n per unit incident light, f = kd + ks·(n·h)^n/(n·l).
+    - "classic": kd·(n·l) + ks·(n·h)^n per unit incident light, f = kd + ks·(n·h)^n/(n·l);
+      ``ka`` (default ``kd``) is its ambient reflectance, as for :class:`Phong`.
     """
 
     model = "blinn-phong"

@@ -92,3 +92,21 @@ def test_bad_input_names_the_parameter(kwargs, match):
             "model": Phong(KD, KS, N_EXP, form="classic"), **kwargs}
     with pytest.raises(ValueError, match=match):
         classic_illumination(args.pop("normal"), args.pop("view"), args.pop("lights"), **args)
+
+
+def test_ka_defaults_to_kd_and_is_only_for_the_classic_forms():
+    for cls in (Phong, BlinnPhong):
+        m = cls(KD, KS, N_EXP, form="classic")
+        assert m.ka == m.kd and "ka" not in m.to_spec()  # the stated default; old specs unchanged
+        k = cls(KD, KS, N_EXP, form="classic", ka=KA)
+        assert k.ka == KA and k.to_spec()["ka"] == list(KA)
+        assert type(k)(**{p: v for p, v in k.to_spec().items() if p != "model"}) == k  # the spec rebuilds it
+        # ka is not part of f: the BRDF (and so every reference) is the same.
+        l, v = np.array([0.3, 0.1, 0.9]), np.array([-0.2, 0.4, 0.8])
+        l, v = l / np.linalg.norm(l), v / np.linalg.norm(v)
+        assert np.array_equal(k.eval(l=l, v=v), m.eval(l=l, v=v))
+        assert cls(KD, KS, N_EXP).ka is None
+        with pytest.raises(ValueError, match=r"ka: only for form = 'classic'"):
+            cls(KD, KS, N_EXP, ka=0.2)
+        with pytest.raises(ValueError, match=r"ka: expected 3 numbers in \[0, 1\]"):
+            cls(KD, KS, N_EXP, form="classic", ka=[0.2, 2.0, 0.1])
