@@ -40,6 +40,8 @@ class Plan:
     meshes: bool
     specular: bool
     reasons: dict[str, str] = field(default_factory=dict)
+    #: What the scene's ``[local]`` table asks of the local renderer (Effects keyword arguments).
+    local: dict = field(default_factory=dict)
 
     def mitsuba_depths(self, wanted=(2, 3, 5, -1)) -> list[int]:
         """Path depths worth rendering: only depth 2 (direct light) when nothing interreflects."""
@@ -47,8 +49,9 @@ class Plan:
 
     def local_effects(self, **changes) -> Effects:
         """The one mapping from this plan to the local renderer's switches: what the scene calls
-        for (no shadow rays where nothing can cast a shadow), with ``changes`` on top."""
-        return Effects(**{"shadows": self.shadows, **changes})
+        for (no shadow rays where nothing can cast a shadow), then the scene's ``[local]`` table
+        (lighting form, shading, interpolation, lines), with ``changes`` on top."""
+        return Effects(**{"shadows": self.shadows, **self.local, **changes})
 
     def simulated(self) -> list[str]:
         """The effects this scene calls for, by name (for reports)."""
@@ -140,4 +143,4 @@ def plan(scene: Scene) -> Plan:
     if not specular:
         reasons["specular"] = "no material has a glossy lobe"
     return Plan(shadows=shadows, interreflection=interreflection, ambient=ambient, area_lights=area,
-                meshes=meshes, specular=specular, reasons=reasons)
+                meshes=meshes, specular=specular, reasons=reasons, local=scene.local_effects())

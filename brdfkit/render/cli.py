@@ -4,6 +4,8 @@ Examples::
 
     brdfkit render cornell-box --renderer mitsuba --spp 256 -o cornell.exr
     brdfkit render my_scene.toml --renderer local --shading gouraud -o faceted.png
+    brdfkit render classic-equation                # the lecture's I = ka·Ia + Σ Il·(...) (its [local] form)
+    brdfkit render lowpoly --shading gouraud --interpolation affine --form classic
     brdfkit render sphere-point --renderer mitsuba --spp 1024 --reference   # use / refresh the store
 
 An EXR output holds linear radiance (float32); a Mitsuba render's EXR also holds its per-pixel
@@ -22,7 +24,7 @@ import time
 from pathlib import Path
 
 from brdfkit.cli import add_json, add_out, add_progress, print_json
-from brdfkit.effects import SHADING_MODES
+from brdfkit.effects import INTERPOLATIONS, LIGHTING_FORMS, SHADING_MODES
 from brdfkit.errors import UserError
 from brdfkit.params import check_choice, parse_int
 
@@ -45,7 +47,19 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         f"{DEFAULT_SPP['local']}, mitsuba {DEFAULT_SPP['mitsuba']})")
     parser.add_argument("--max-depth", default=None, help="Mitsuba path length: -1 = unbounded (default, full "
                         "light transport), 2 = direct light only; mitsuba only")
-    parser.add_argument("--shading", default=None, help="flat, gouraud or phong (default phong); local only")
+    parser.add_argument("--shading", default=None, help="flat, gouraud or phong (default: the scene's [local] "
+                        "shading, else phong); local only")
+    parser.add_argument("--form", default=None, help="lighting form: physical, classic (the lecture's ka·Ia and "
+                        "attenuation 1/(a + b·d + c·d²)) or gooch (cool-to-warm NPR tone); default: the scene's "
+                        "[local] form, else physical; local only")
+    parser.add_argument("--interpolation", default=None, help="perspective (correct) or affine (screen space, "
+                        "what a rasterizer without perspective correction does); default: the scene's, else "
+                        "perspective; local only")
+    lines = parser.add_mutually_exclusive_group()
+    lines.add_argument("--lines", dest="lines", action="store_const", const=True, default=None,
+                       help="draw silhouette, crease and border lines over meshes (NPR); local only")
+    lines.add_argument("--no-lines", dest="lines", action="store_const", const=False,
+                       help="no lines, whatever the scene's [local] table says")
     parser.add_argument("--seed", default="0", help="random seed (default 0)")
     add_out(parser, "output file, .exr (linear radiance; with Mitsuba also its variance) or .png (display); "
                     "default <scene>-<renderer>.exr in the current folder (with --reference: none, the "
@@ -107,10 +121,15 @@ def run(args: argparse.Namespace) -> int:
     renderer = _choice("--renderer", args.renderer, RENDERERS)
     spp = _int_option("--spp", args.spp, 1, MAX_SPP) if args.spp is not None else DEFAULT_SPP[renderer]
     seed = _int_option("--seed", args.seed, 0, (1 << 32) - 1)
+    local_changes = {}
     if renderer == "mitsuba":
         if args.shading is not None:
             raise UserError("--shading: applies to --renderer local only (Mitsuba shades with the "
                             "mesh's own normals)")
+        for flag, value in (("--form", args.form), ("--interpolation", args.interpolation),
+                            ("--lines" if args.lines else "--no-lines", args.lines)):
+            if value is not None:
+                raise UserError(f"{flag}: applies to --renderer local only (Mitsuba renders light transport)")
         max_depth = (_int_option("--max-depth", args.max_depth, 1, extra=(-1,))
                      if args.max_depth is not None else DEFAULT_MAX_DEPTH)
         if spp < 2:
@@ -123,7 +142,14 @@ def run(args: argparse.Namespace) -> int:
         for flag, on in (("--reference", args.reference), ("--refresh", args.refresh)):
             if on:
                 raise UserError(f"{flag}: applies to --renderer mitsuba only")
-        shading = _choice("--shading", args.shading, SHADING_MODES) if args.shading is not None else "phong"
+        if args.shading is not None:
+            local_changes["shading"] = _choice("--shading", args.shading, SHADING_MODES)
+        if args.form is not None:
+            local_changes["form"] = _choice("--form", args.form, LIGHTING_FORMS)
+        if args.interpolation is not None:
+            local_changes["interpolation"] = _choice("--interpolation", args.interpolation, INTERPOLATIONS)
+        if args.lines is not None:
+            local_changes["lines"] = args.lines
     if args.refresh and not args.reference:
         raise UserError("--refresh: only meaningful with --reference")
     exposure = 0.0
@@ -179,8 +205,10 @@ def run(args: argparse.Namespace) -> int:
         image, variance = ref.image, ref.variance
         result["spectral"] = bool(ref.meta["effects"].get("spectral"))
     else:
-        image = _render_local(scene, spp=spp, seed=seed, shading=shading, progress=args.progress, chosen=chosen)
-        result["shading"] = shading
+        effects = local_effects(scene, local_changes, chosen=chosen)
+        image = _render_local(scene, spp=spp, seed=seed, effects=effects, progress=args.progress)
+        result.update(shading=effects.shading, form=effects.form, interpolation=effects.interpolation,
+                      lines=effects.lines, gi_counterpart=effects.gi_counterpart)
     result["seconds"] = round(time.perf_counter() - t0, 3)
     _check_finite(image, variance, scene)
     if out is not None:
@@ -193,6 +221,11 @@ def run(args: argparse.Namespace) -> int:
         depth = ", depth ∞ (full light transport)" if max_depth == -1 else f", depth {max_depth}" + (
             " (direct light only)" if max_depth == 2 else "")
         depth += ", spectral" if result["spectral"] else ""
+    else:
+        depth = f", {result['shading']} shading" + ("" if result["form"] == "physical" else f", {result['form']} form")
+        depth += ", affine interpolation" if result["interpolation"] == "affine" else ""
+        depth += ", lines" if result["lines"] else ""
+        depth += "" if result["gi_counterpart"] else " (no GI counterpart)"
     if chosen is not None:
         depth += f", as planned for {chosen.target[0]} ≤ {chosen.target[1]:g}"
     if args.reference:
@@ -216,19 +249,23 @@ def _reference_effects(scene, chosen):
     return Effects(spectral=r["spectral"], ambient=r["ambient"], specular=r["specular"])
 
 
-def _render_local(scene, *, spp: int, seed: int, shading: str, progress=None, chosen=None):
-    """The local renderer's image for ``scene`` (float32 (H, W, 3) linear radiance)."""
+def local_effects(scene, changes: dict, *, chosen=None):
+    """The local renderer's switches for ``scene``: what the scene calls for (:mod:`brdfkit.plan`, e.g. no
+    shadow rays for one convex object; or the planner's choice with ``--plan``), then the scene's
+    ``[local]`` table, then the command line's ``changes`` (shading, form, interpolation, lines)."""
     from brdfkit.effects import Effects
     from brdfkit.plan import plan
-    from brdfkit.render.local import LocalRenderer
 
     if chosen is not None:
-        loc = dict(chosen.local)
-        loc["shading"] = shading
-        effects = Effects(**loc)
-    else:
-        # Simulate only what the scene calls for (brdfkit.plan): e.g. no shadow rays for one convex object.
-        effects = plan(scene).local_effects(shading=shading)
+        loc = {k: v for k, v in chosen.local.items() if k != "shading"}  # the planner's shading is its default
+        return Effects(**{**loc, **scene.local_effects(), **changes})
+    return plan(scene).local_effects(**changes)
+
+
+def _render_local(scene, *, spp: int, seed: int, effects, progress=None):
+    """The local renderer's image for ``scene`` (float32 (H, W, 3) linear radiance)."""
+    from brdfkit.render.local import LocalRenderer
+
     return LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed, progress=progress).image
 
 

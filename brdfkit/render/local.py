@@ -53,14 +53,16 @@ from functools import partial
 import numpy as np
 
 from brdfkit.brdf.classic import illumination
+from brdfkit.colour import as_rgb
 from brdfkit.brdf.ops import drjit_ops
 from brdfkit.errors import UserError
+from brdfkit.npr import gooch_tone
 from brdfkit.scene.model import Scene
 from brdfkit.scene.shapes import SHAPES
 
 from .ambient import albedo_table
 from brdfkit.effects import Effects
-from .mitsuba_scene import build_mitsuba_scene, light_id, shape_id
+from .mitsuba_scene import build_mitsuba_scene, light_id, project, shape_id, world_to_camera
 
 AOV_NAMES = ("mask", "normal.x", "normal.y", "normal.z", "depth", "shape.m1", "shape.m2")
 #: A pixel belongs wholly to one shape when the mean of its samples' (shape index + 1) and the mean
@@ -121,6 +123,8 @@ class _Material:
     is_mesh: bool
     albedo: object | None = None  # mi Float table of ρ(cosθv), RGB interleaved
     ka: tuple | None = None
+    gooch: tuple | None = None  # (k_c, k_w) of the cool-to-warm tone (form = "gooch")
+    vertex_colours: object | None = None  # mi Float, RGB interleaved: Gouraud colours for affine interpolation
 
 
 class LocalRenderer:
@@ -149,6 +153,8 @@ class LocalRenderer:
         self._integrators = {True: _make_integrator(self, aovs=True), False: _make_integrator(self, aovs=False)}
         if effects.shading in ("gouraud", "flat"):
             self._prepass()
+        #: (H, W) coverage of the NPR line overlay, or None (``effects.lines``)
+        self.lines = self._line_overlay() if effects.lines else None
 
     # --- what the scene holds ------------------------------------------------------------------
     def _collect(self) -> None:
@@ -160,7 +166,7 @@ class LocalRenderer:
                 raise RuntimeError(f"{shape_id(i)}: the Mitsuba scene was not built from this scene")
             s = by_id[shape_id(i)]
             self.materials.append(_Material(i, s, fx.material(shape.material), not SHAPES[shape.kind].analytic))
-        self.lights = []
+        self.lights, roles = [], []
         #: whether a camera ray can see an emitting surface (an area light): added as at depth 0
         self.sees_emitters = False
         for i, light in enumerate(self.scene.lights):
@@ -169,18 +175,36 @@ class LocalRenderer:
             kernel = light.local(ctx)
             if kernel is not None:
                 self.lights.append(kernel)
+                roles.append(light.role)
                 self.sees_emitters |= light.role == "area"
         ambient = [k.ambient for k in self.lights if k.ambient is not None]
         self.ambient = tuple(float(sum(a[c] for a in ambient)) for c in range(3)) if ambient else None
+        if fx.form == "gooch":
+            self.ambient = None  # Gooch's tone has no ambient term
+            for m in self.materials:
+                m.gooch = fx.gooch.ends(m.model)
         if self.ambient is not None:
             for m in self.materials:
-                # The lecture's ka; where a model has none, the usual classroom choice ka = kd.
-                ka = getattr(m.model, "ka", getattr(m.model, "kd", None))
+                # The lecture's ka (the classic forms' own, default kd); where a model has none, the
+                # usual classroom choice ka = kd.
+                ka = getattr(m.model, "ka", None)
+                ka = getattr(m.model, "kd", None) if ka is None else ka
                 if fx.form == "classic" and ka is not None:
-                    m.ka = tuple(float(x) for x in np.broadcast_to(np.asarray(ka, float), 3))
+                    m.ka = tuple(float(x) for x in as_rgb(ka))
                 else:
                     m.albedo = mi.Float(albedo_table(m.model).reshape(-1).astype(np.float32))
         self.n_samples = sum(k.count for k in self.lights)
+        #: Indices (into the flat list of light samples) of the point, spot and directional lights':
+        #: the directions Gooch's tone averages n·l over.
+        self.delta_samples, k = [], 0
+        for kernel, role in zip(self.lights, roles):
+            if role == "delta":
+                self.delta_samples += list(range(k, k + kernel.count))
+            k += kernel.count
+        if fx.form == "gooch" and not self.delta_samples:
+            raise UserError(f"{self.scene.source or self.scene.name}: form = 'gooch' needs a point, spot or "
+                            "directional light (the tone's l)")
+        self.to_camera = mi.Transform4f(world_to_camera(self.scene.camera).tolist())
         cam = self.scene.camera
         self.cam_origin = np.asarray(cam.origin, float)
         fwd = np.asarray(cam.target, float) - self.cam_origin
@@ -215,7 +239,7 @@ class LocalRenderer:
             for s in kernel.samples(it, u, active):
                 l, E = mi.Vector3f(s.l), mi.Color3f(s.E)  # whatever array types the kernel built them with
                 lit = active & (dr.dot(l, n_shade) > 0) & (dr.max(E) > 0)
-                if self.effects.shadows:
+                if self.effects.shadows and self.effects.form != "gooch":  # Gooch's tone casts no shadows
                     spawn = ((lambda l=l: it.spawn_ray(l)) if s.target is None
                              else (lambda t=mi.Point3f(s.target): it.spawn_ray_to(t)))
                     lit = _unoccluded(scene, spawn, lit, dr)
@@ -227,8 +251,12 @@ class LocalRenderer:
         return [[sampler.next_2d(active) for _ in range(k.samples_2d)] for k in self.lights]
 
     def _shade(self, mat: _Material, frame, wi, samples):
-        """The illumination sum for one material: ambient + Σ f(l, v)·cosθ·E over the light samples."""
+        """The illumination sum for one material: ambient + Σ f(l, v)·cosθ·E over the light samples
+        (``form = "gooch"``: the cool-to-warm tone of n·l averaged over the delta lights instead)."""
         mi, dr = self.mi, self.dr
+        if mat.gooch is not None:
+            cos_nl = sum(frame.to_local(samples[k][0]).z for k in self.delta_samples) / len(self.delta_samples)
+            return gooch_tone(self.ops, cos_nl, *mat.gooch)
         ambient = None
         if self.ambient is not None:
             amb = mi.Color3f(*self.ambient)
@@ -250,6 +278,34 @@ class LocalRenderer:
     def _shade_frame(self, mat: _Material, s, t, n, wi, samples, active=True):
         """:meth:`_shade` with the frame passed as its three axes (the form ``dr.switch`` routes)."""
         return self._shade(mat, self.mi.Frame3f(s, t, n), wi, samples)
+
+    # --- screen-space (affine) interpolation ------------------------------------------------------
+    def _screen_barycentrics(self, mesh, prim, ray, active):
+        """Barycentric weights of the camera ray's screen position in the projected triangle ``prim``,
+        and the triangle's vertex indices.
+
+        A rasterizer that interpolates linearly in screen space (no perspective correction) uses these
+        weights; the hit point's own barycentrics — what Mitsuba's ``eval_attribute`` and shading frame
+        use — are the perspective-correct ones.  Both agree under an orthographic camera.  Screen space
+        is the sensor's camera space divided by depth (perspective); any affine map of it (the pixel
+        grid) leaves the weights unchanged.
+        """
+        mi, dr = self.mi, self.dr
+        fi = mesh.face_indices(prim, active)
+        perspective = self.scene.camera.kind == "perspective"
+
+        def screen(q):
+            return mi.Point2f(q.x / q.z, q.y / q.z) if perspective else mi.Point2f(q.x, q.y)
+
+        s0, s1, s2 = (screen(self.to_camera @ mesh.vertex_position(i, active)) for i in (fi.x, fi.y, fi.z))
+        sp = screen(self.to_camera @ ray.d) if perspective else screen(self.to_camera @ ray.o)
+        e1, e2, ep = s1 - s0, s2 - s0, sp - s0
+        den = e1.x * e2.y - e1.y * e2.x
+        ok = den != 0  # a triangle seen exactly edge-on: no screen area (and hardly ever hit)
+        inv = dr.select(ok, 1.0 / dr.select(ok, den, 1.0), 0.0)
+        b1 = dr.select(ok, (ep.x * e2.y - ep.y * e2.x) * inv, 1.0 / 3.0)
+        b2 = dr.select(ok, (e1.x * ep.y - e1.y * ep.x) * inv, 1.0 / 3.0)
+        return (1.0 - b1 - b2, b1, b2), fi
 
     # --- Gouraud and flat pre-passes --------------------------------------------------------------
     def _view_dirs(self, p):
@@ -297,6 +353,47 @@ class LocalRenderer:
             if mesh.has_attribute(name):
                 mesh.remove_attribute(name)
             mesh.add_attribute(name, 3, L.reshape(-1).tolist())
+            if name == GOURAUD_ATTR:
+                mat.vertex_colours = mi.Float(L.reshape(-1))
+
+    # --- NPR lines ----------------------------------------------------------------------------------
+    def _line_overlay(self) -> np.ndarray:
+        """(H, W) coverage of every mesh's silhouette, crease and border edges that the eye sees
+        (:mod:`brdfkit.npr`); visibility by shadow-ray queries of this very Mitsuba scene."""
+        from brdfkit.npr import feature_edges, line_coverage
+        from brdfkit.scene.meshes import triangulate
+
+        mi, dr = self.mi, self.dr
+        cam = self.scene.camera
+        perspective = cam.kind == "perspective"
+        segments = []
+        for shape in self.scene.shapes:
+            if SHAPES[shape.kind].analytic:
+                continue  # an analytic sphere has no edges
+            mesh = triangulate(shape)
+            view = {"eye": self.cam_origin} if perspective else {"view_dir": self.cam_forward}
+            edges = feature_edges(mesh.vertices, mesh.faces, mesh.face_normals,
+                                  crease_angle_deg=self.effects.crease_angle_deg, **view)
+            segments.append(edges.all())
+        segments = np.concatenate(segments, axis=0) if segments else np.zeros((0, 2, 3))
+        reach = float(np.linalg.norm(np.ptp(segments.reshape(-1, 3), axis=0))) if len(segments) else 1.0
+
+        def visible(points: np.ndarray) -> np.ndarray:
+            from brdfkit.npr import LINE_VISIBILITY_EPS
+
+            if perspective:
+                origin = np.broadcast_to(self.cam_origin, points.shape)
+            else:  # from in front of the point, along the view direction
+                origin = points - (reach + 1.0 + float(np.abs(points).max())) * self.cam_forward
+            d = points - origin
+            dist = np.linalg.norm(d, axis=1)
+            ray = mi.Ray3f(mi.Point3f(origin.T.astype(np.float32)),
+                           mi.Vector3f((d / dist[:, None]).T.astype(np.float32)))
+            ray.maxt = mi.Float((dist * (1.0 - LINE_VISIBILITY_EPS)).astype(np.float32))
+            blocked = self.mi_scene.ray_test(ray, mi.Bool(True))
+            return ~np.array(blocked, dtype=bool).reshape(-1)
+
+        return line_coverage(segments, lambda p: project(cam, p), visible, (int(cam.height), int(cam.width)))
 
     # --- the per-sample kernel ----------------------------------------------------------------------
     def sample(self, scene, sampler, ray, active, *, aovs: bool = True):
@@ -320,6 +417,23 @@ class LocalRenderer:
         frame = mi.Frame3f(dr.select(bad, geo.s, si.sh_frame.s), dr.select(bad, geo.t, si.sh_frame.t),
                            dr.select(bad, geo.n, si.sh_frame.n))
         wi = dr.select(bad, geo.to_local(-ray.d), si.wi)
+        affine = {}  # material index → Gouraud colour interpolated in screen space
+        if fx.interpolation == "affine" and fx.shading != "flat":
+            for mat in self.materials:
+                if not mat.is_mesh:
+                    continue
+                hit = valid & (si.shape == mi.ShapePtr(mat.shape))
+                b, fi = self._screen_barycentrics(mat.shape, si.prim_index, ray, hit)
+                if fx.shading == "gouraud":
+                    c = [dr.gather(mi.Color3f, mat.vertex_colours, i, hit) for i in (fi.x, fi.y, fi.z)]
+                    affine[mat.index] = b[0] * c[0] + b[1] * c[1] + b[2] * c[2]
+                    continue
+                vn = [mat.shape.vertex_normal(i, hit) for i in (fi.x, fi.y, fi.z)]
+                n = dr.normalize(b[0] * vn[0] + b[1] * vn[1] + b[2] * vn[2])
+                ok = hit & (dr.squared_norm(n) > MIN_NORMAL_SQ)
+                f = mi.Frame3f(n)
+                frame = mi.Frame3f(dr.select(ok, f.s, frame.s), dr.select(ok, f.t, frame.t), dr.select(ok, f.n, frame.n))
+                wi = dr.select(ok, f.to_local(-ray.d), wi)
         normal = frame.n
 
         per_pixel = [m for m in self.materials if not (m.is_mesh and fx.shading != "phong")]
@@ -332,7 +446,8 @@ class LocalRenderer:
         for mat in self.materials:
             hit = valid & (si.shape == mi.ShapePtr(mat.shape))
             if mat.is_mesh and fx.shading == "gouraud":
-                L += dr.select(hit, mat.shape.eval_attribute_3(GOURAUD_ATTR, si, hit), 0.0)
+                colour = affine[mat.index] if mat.index in affine else mat.shape.eval_attribute_3(GOURAUD_ATTR, si, hit)
+                L += dr.select(hit, colour, 0.0)
             elif mat.is_mesh and fx.shading == "flat":
                 L += dr.select(hit, mat.shape.eval_attribute_3(FLAT_ATTR, si, hit), 0.0)
                 normal = dr.select(hit, si.n, normal)
@@ -385,6 +500,8 @@ class LocalRenderer:
                 total = arr if total is None else total + arr
                 bar.update(1)
         arr = total.astype(np.float32)
+        if self.lines is not None:  # NPR lines: black, antialiased, over the radiance
+            arr[..., :3] *= (1.0 - self.lines[..., None]).astype(np.float32)
         seconds = time.perf_counter() - t0
         if not aovs:
             return LocalRender(image=np.ascontiguousarray(arr[..., :3]), mask=None, normal=None, depth=None,

@@ -29,6 +29,7 @@ brdfkit scene), so the local renderer can find each one again.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -67,6 +68,32 @@ def camera_to_world(camera: Camera):
         return look
     s = float(camera.scale)
     return look @ _mi().ScalarTransform4f().scale([s, s, 1.0])
+
+
+def world_to_camera(camera: Camera) -> np.ndarray:
+    """4×4 numpy matrix from world space to the sensor's camera space (+z forward; for an
+    orthographic camera scaled so the view spans x ∈ [-1, 1])."""
+    return np.linalg.inv(np.array(camera_to_world(camera).matrix, dtype=np.float64))
+
+
+def project(camera: Camera, points) -> np.ndarray:
+    """Pixel coordinates ``(N, 2)`` (x to the right, y down, pixel ``(i, j)`` spans [i, i+1] × [j, j+1])
+    of world points ``(N, 3)``, as Mitsuba's sensor maps them: the inverse of how it turns a film
+    position into a camera ray (perspective: ``fov`` along x; both: the film's aspect ratio).  Points
+    behind a perspective camera give NaN.  ``tests/render/test_local.py`` checks it against Mitsuba's
+    own ``sensor.sample_direction``."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    q = (world_to_camera(camera) @ np.concatenate([p, np.ones((len(p), 1))], axis=1).T).T[:, :3]
+    w, h = float(camera.width), float(camera.height)
+    if camera.kind == "perspective":
+        t = math.tan(math.radians(camera.fov_deg) / 2.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.where(q[:, 2] > 0, q[:, 2], np.nan)
+            x, y = q[:, 0] / (z * t), q[:, 1] / (z * t)
+    else:
+        x, y = q[:, 0], q[:, 1]
+    # Camera x points left and y up; film x right and y down.  y is scaled by the aspect ratio.
+    return np.stack([w * (0.5 - 0.5 * x), h * (0.5 - 0.5 * (w / h) * y)], axis=1)
 
 
 def sensor_dict(camera: Camera, *, spp: int) -> dict:
@@ -196,5 +223,6 @@ def render_mitsuba(mi_scene, *, spp: int, seed: int = 0, integrator=None) -> np.
     return np.array(img, dtype=np.float32)
 
 
-__all__ = ["build_mitsuba_scene", "mitsuba_scene_dict", "sensor_dict", "camera_to_world", "mitsuba_mesh",
+__all__ = ["build_mitsuba_scene", "mitsuba_scene_dict", "sensor_dict", "camera_to_world", "world_to_camera",
+           "project", "mitsuba_mesh",
            "mesh_arrays", "render_mitsuba", "shape_id", "light_id", "INTEGRATORS", "DEFAULT_SPP"]

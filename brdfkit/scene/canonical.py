@@ -5,7 +5,8 @@
 4×4 nested lists, materials as their ``to_spec()``).  :func:`scene_hash` is a
 sha256 over the parts of it that affect pixels — camera, shapes, materials,
 transforms, lights and the *bytes* of every mesh file — so the reference
-store re-renders exactly when a render could differ.  Names, descriptions,
+store re-renders exactly when a render could differ.  Names, descriptions, the ``[local]``
+table (how the local renderer draws the scene: no reference depends on it),
 where the file lives and how it was written (a table or an array of
 transform steps, named or inline materials) do not change the hash.
 """
@@ -49,13 +50,14 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
                "to_world": s.to_world} for s in scene.shapes]
     lights = [light.table() for light in scene.lights]
     return _plain({"name": scene.name, "description": scene.description, "camera": cam,
-                   "shapes": shapes, "lights": lights})
+                   "shapes": shapes, "lights": lights, "local": scene.local})
 
 
 def scene_hash(scene: Scene) -> str:
     """sha256 hex digest of what affects ``scene``'s pixels (see the module docstring)."""
     d = scene_to_dict(scene)
-    del d["name"], d["description"]
+    # How the local renderer draws the scene changes no reference's pixels.
+    del d["name"], d["description"], d["local"]
     for s in d["shapes"]:
         del s["name"]
         if "filename" in s["params"]:

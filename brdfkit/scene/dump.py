@@ -60,6 +60,10 @@ def dumps(scene: Scene, *, base_dir: str | os.PathLike | None = None) -> str:
     put("name", scene.name)
     if scene.description:
         put("description", scene.description)
+    if scene.local:
+        out += ["", "[local]"]
+        for key, value in scene.local.items():
+            put(key, value)
     out += ["", "[camera]"]
     for key in Camera.KEYS:
         value = getattr(scene.camera, key.attribute)

@@ -36,7 +36,7 @@ MAX_SCENE_BYTES = 16 << 20
 #: axis), and parsing thousands of levels exhausts Python's recursion limit.
 MAX_NESTING = 32
 
-TOP_KEYS = ("name", "description", "camera", "materials", "shapes", "lights")
+TOP_KEYS = ("name", "description", "camera", "materials", "shapes", "lights", "local")
 
 
 def read_scene_text(path: str | os.PathLike, *, label: str | None = None) -> str:
@@ -206,8 +206,12 @@ class _Loader:
         materials = self.materials(data.get("materials", {}))
         shapes = [self.shape(f"shapes[{i}]", s, materials) for i, s in enumerate(self.array("shapes", data["shapes"]))]
         lights = [self.light(f"lights[{i}]", x) for i, x in enumerate(self.array("lights", data["lights"]))]
+        local = data.get("local", {})
+        if not isinstance(local, dict):
+            raise self.err("local", f"expected a table ([local]) of how the local renderer draws the scene, "
+                                    f"got {show(local)}")
         return self.build("", lambda: Scene(name=name, camera=camera, shapes=shapes, lights=lights,
-                                            description=description, source=source))
+                                            description=description, source=source, local=local))
 
     def camera(self, x) -> Camera:
         self.table("camera", x, tuple(k.name for k in Camera.KEYS))

@@ -130,7 +130,12 @@ class Shape:
 
 @dataclass
 class Scene:
-    """A camera, shapes with their materials, and lights (:mod:`brdfkit.lights`)."""
+    """A camera, shapes with their materials, and lights (:mod:`brdfkit.lights`).
+
+    ``local`` is the file's ``[local]`` table (checked, canonical): how the local renderer draws the
+    scene unless told otherwise — lighting form, shading, interpolation, NPR lines
+    (:data:`brdfkit.effects.LOCAL_KEYS`).  It changes no reference, so the content hash leaves it out.
+    """
 
     name: str
     camera: Camera
@@ -139,6 +144,21 @@ class Scene:
     description: str = ""
     #: where the scene came from (a file path or "builtin:NAME"), for error messages
     source: str = ""
+    local: dict = field(default_factory=dict)
+
+    def local_effects(self) -> dict:
+        """The :class:`~brdfkit.effects.Effects` keyword arguments the ``[local]`` table asks for."""
+        from brdfkit.effects import local_effects
+
+        return local_effects(self.local)
+
+    @property
+    def gi_counterpart(self) -> bool:
+        """False for a scene drawn non-photorealistically (Gooch's tone, lines): a global-illumination
+        reference is not what it approximates, so it gets no reference and no metrics against one."""
+        from brdfkit.effects import Effects
+
+        return Effects(**self.local_effects()).gi_counterpart
 
     def has_spectra(self) -> bool:
         """Whether any light or material is given as a spectrum (then spectral transport is the truth)."""
@@ -155,8 +175,11 @@ class Scene:
         return False
 
     def __post_init__(self):
+        from brdfkit.effects import check_local
+
         check_string("name", self.name)
         check_string("description", self.description)
+        self.local = check_local("local", self.local)
         if not isinstance(self.camera, Camera):
             raise ValueError(f"camera: expected a Camera, got {show(self.camera)}")
         for i, s in enumerate(self.shapes):

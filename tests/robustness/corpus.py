@@ -67,7 +67,11 @@ BASE = {
     "description": "every key of every section",
     "camera": {"type": "perspective", "origin": [0, 1, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov": 40,
                "width": 16, "height": 12},
-    "materials": {"m": {"model": "phong", "kd": 0.4, "ks": 0.3, "exponent": 20, "form": "normalized"}},
+    "local": {"form": "gooch", "shading": "gouraud", "interpolation": "affine", "lines": True, "crease_angle": 45,
+              "gooch": {"cool": [0, 0, 0.4], "warm": [0.4, 0.4, 0], "cool_mix": 0.2, "warm_mix": 0.6}},
+    "materials": {"m": {"model": "phong", "kd": 0.4, "ks": 0.3, "exponent": 20, "form": "normalized"},
+                  "c": {"model": "blinn-phong", "form": "classic", "kd": 0.4, "ks": 0.2, "exponent": 10,
+                        "ka": [0.1, 0.2, 0.3]}},
     "shapes": [
         {"type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m", "name": "ball"},
         {"type": "rectangle", "to_world": {"scale": 3, "translate": [0, -1, 0]},
@@ -167,6 +171,19 @@ def scene_cases() -> list[Case]:
         for v in NOT_A_STRING:
             add("types", p, v)
 
+    # The [local] table (issue 12): how the local renderer draws the scene.
+    for p in (["local", "crease_angle"], ["local", "gooch", "cool_mix"], ["local", "gooch", "warm_mix"]):
+        for v in NOT_A_NUMBER:
+            add("types", p, v)
+    for p in (["local", "gooch", "cool"], ["local", "gooch", "warm"], ["materials", "c", "ka"]):
+        for v in NOT_A_COLOUR:
+            add("types", p, v)
+    for p in (["local", "form"], ["local", "shading"], ["local", "interpolation"]):
+        for v in NOT_A_STRING:
+            add("types", p, v)
+    for v in (1, "true", [True], {"a": 1}):
+        add("types", ["local", "lines"], v)
+
     # --- ranges ------------------------------------------------------------------------------------
     for p, bad in ([["camera", "fov"], [0, 180, -5, 1e9]], [["camera", "width"], [0, -1, 100000, 2.5]],
                    [["camera", "height"], [0, 16385]], [["shapes", 0, "radius"], [0, -1]],
@@ -178,6 +195,12 @@ def scene_cases() -> list[Case]:
                    [["materials", "m", "exponent"], [-1]], [["shapes", 3, "material", "alpha"], [0, -0.1]],
                    [["shapes", 3, "material", "fresnel", "eta"], [0, -1.5]],
                    [["shapes", 5, "material", "roughness"], [0]], [["lights", 5, "radiance"], [-0.5]]):
+        for v in bad:
+            add("ranges", p, v)
+    for p, bad in ([["local", "crease_angle"], [0, 180, -10, 1e9]], [["local", "gooch", "cool_mix"], [-0.1, 1.5]],
+                   [["local", "gooch", "cool"], [-1, [0, 0, -0.4]]], [["materials", "c", "ka"], [1.5, [0.1, 2, 0.1]]],
+                   [["local", "form"], ["clasic", "Gooch", "npr"]], [["local", "shading"], ["smooth"]],
+                   [["local", "interpolation"], ["linear", "screen"]]):
         for v in bad:
             add("ranges", p, v)
     add("ranges", ["lights", 1, "target"], [0, 4, 0], ident="spot aimed at itself")
@@ -220,6 +243,12 @@ def scene_cases() -> list[Case]:
     add("structure", ["lights", 3, "radius"], 1, where="lights[3].radius", ident="rectangle light radius")
     add("structure", ["lights", 4, "to_world"], {"scale": 2}, where="lights[4].to_world", ident="sphere light to_world")
     add("structure", ["camera", "scale"], 2, where="camera.scale", ident="perspective with scale")
+    add("structure", ["local"], "classic", where="local", ident="local as a string")
+    add("structure", ["local", "shadows"], False, where="local.shadows", ident="unknown key in local")
+    add("structure", ["local", "gooch", "blue"], 0.4, where="local.gooch.blue", ident="unknown key in local.gooch")
+    add("structure", ["local", "form"], "classic", where="local.gooch", ident="gooch colours without form gooch")
+    add("structure", ["local", "lines"], False, where="local.crease_angle", ident="crease angle without lines")
+    add("structure", ["materials", "m", "ka"], 0.2, where="materials.m.ka", ident="ka on a normalized form")
     add("structure", ["shapes", 2, "material", "alpha"], 0.1, where="shapes[2].material.alpha",
         ident="alpha on blinn-phong")
     add("structure", ["shapes", 5, "material", "alpha"], 0.1, where="shapes[5].material.roughness",

@@ -215,7 +215,7 @@ ERRORS = [
     ("unknown key (typo)", "intensity = 10", "intensty = 10",
      "lights[0].intensty: unknown key; allowed: type, position, intensity, attenuation"),
     ("unknown top-level key", "[camera]", "resolution = 3\n[camera]",
-     "resolution: unknown key; allowed: name, description, camera, materials, shapes, lights"),
+     "resolution: unknown key; allowed: name, description, camera, materials, shapes, lights, local"),
     ("wrong type: string for a vector", "origin = [0, 0, 5]", 'origin = "0 0 5"',
      "camera.origin: expected 3 finite numbers, got '0 0 5'"),
     ("wrong type: float resolution", "origin = [0, 0, 5]", "origin = [0, 0, 5]\nwidth = 12.5",
