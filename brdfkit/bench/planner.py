@@ -33,7 +33,10 @@ def run(args) -> int:
     from brdfkit.scene import builtin_names
 
     target = parse_target(args.target)
-    names = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else builtin_names()
+    from brdfkit.scene import reference_names
+
+    # The planner predicts errors against global illumination: NPR scenes have none to predict.
+    names = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else reference_names()
     unknown = [n for n in names if n not in builtin_names()]
     if unknown:
         raise UserError(f"--scenes: {unknown[0]!r} is not a built-in scene; built-ins: {', '.join(builtin_names())}")

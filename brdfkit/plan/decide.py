@@ -91,6 +91,13 @@ def has_spectra(scene: Scene) -> bool:
 
 def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, reference_spp: int | None = None) -> ScenePlan:
     """Predict every effect of ``scene`` and decide (see the module docstring)."""
+    if not scene.gi_counterpart:
+        from brdfkit.errors import UserError
+        from brdfkit.params import show
+
+        raise UserError(f"{scene.source or scene.name}: drawn non-photorealistically ([local] form "
+                        f"{scene.local.get('form', 'physical')!r}, lines = {show(scene.local.get('lines', False))}): it has no "
+                        "global-illumination counterpart, so there is no error against one to plan for")
     metric, budget = target
     t0 = time.perf_counter()
     ctx = P.context(scene)

@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from brdfkit.scene import builtin_names, load_scene
 
     from .environment import environment
-    from .suite import FULL_LADDER, QUICK_LADDER, REFERENCE_SPP, SuiteOptions, run_scene
+    from .suite import FULL_LADDER, QUICK_LADDER, REFERENCE_SPP, SuiteOptions, run_local_only, run_scene
     from .write import write_report
 
     from brdfkit.io import check_output_dir
@@ -69,15 +69,20 @@ def run(args: argparse.Namespace) -> int:
     from brdfkit.progress import progress
 
     t0 = time.perf_counter()
-    results = []
+    results, local_only = [], []
     with progress(total=len(scenes), desc="report", unit="scene", enabled=args.progress) as bar:
         for i, scene in enumerate(scenes):
-            print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
             bar.set_postfix_str(scene.name)
-            results.append(run_scene(scene, opts))
+            if scene.gi_counterpart:
+                print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
+                results.append(run_scene(scene, opts))
+            else:  # NPR: nothing in light transport to compare with
+                print(f"[{i + 1}/{len(scenes)}] {scene.name} (no GI counterpart: local render only, no metrics)",
+                      flush=True)
+                local_only.append(run_local_only(scene, opts))
             bar.update(1)
     index = write_report(results, out, env=environment(),
-                         total_seconds=time.perf_counter() - t0)
+                         total_seconds=time.perf_counter() - t0, local_only=local_only)
     print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")
     print(index.resolve())
     return 0

@@ -166,6 +166,30 @@ def _local_variance(scene: Scene, mi_scene, effects) -> tuple[np.ndarray, np.nda
     return m.image, m.variance
 
 
+@dataclass
+class LocalOnlyResult:
+    """A scene with no global-illumination counterpart (``Scene.gi_counterpart`` False: NPR): its local
+    render only — no reference, no metrics, since nothing in light transport is what it approximates."""
+
+    scene: Scene
+    effects: Effects
+    image: np.ndarray
+    seconds: float
+    compile_seconds: float
+    why: str = ("drawn non-photorealistically (Gooch's tone, lines): no global-illumination counterpart, "
+                "so it is shown without metrics against GI")
+
+
+def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
+    """The local render of a scene without a GI counterpart, at the base variant's spp."""
+    from brdfkit.render.local import LocalRenderer
+
+    effects = plan(scene).local_effects()
+    t = timed(lambda: LocalRenderer(scene, effects=effects).render(spp=BASE_SPP, seed=7, progress=opts.progress))
+    return LocalOnlyResult(scene=scene, effects=effects, image=t.value.image, seconds=t.seconds,
+                           compile_seconds=t.compile_seconds)
+
+
 def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     from brdfkit.compare import compare
     from brdfkit.compare.noise import noise_floor, z_test

@@ -211,7 +211,24 @@ def _brdf_plots(name: str, models) -> str:
     return "<h3>The scene's BRDFs</h3><div class=\"grid\">" + "".join(figs) + "</div>"
 
 
-def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_seconds: float) -> Path:
+def _local_only_section(r) -> str:
+    """A scene without a GI counterpart (:class:`~brdfkit.report.suite.LocalOnlyResult`): its render and why
+    it has no metrics."""
+    name = r.scene.name
+    fx = r.effects
+    how = f"{fx.form} form, {fx.shading} shading" + (", silhouette and crease lines" if fx.lines else "")
+    fig = H.figure(H.data_uri_png(_u8(r.image, 0.0)),
+                   [f"local, {how}, {BASE_SPP} spp", f"{r.seconds * 1e3:.1f} ms (+{r.compile_seconds * 1e3:.0f} ms compile)"],
+                   alt=f"{name} local render")
+    return (f'<section class="scene"><h2 id="{H.escape(name)}">{H.escape(name)}</h2>'
+            f"<p>{H.escape(r.scene.description)}</p>"
+            f'<p class="note">No metrics: {H.escape(r.why)}.</p><div class="grid">{fig}</div></section>')
+
+
+def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_seconds: float,
+                 local_only=()) -> Path:
+    """The report of ``results``; ``local_only`` (:class:`~brdfkit.report.suite.LocalOnlyResult`) are scenes
+    with no GI counterpart (NPR), shown after the compared ones without metrics, saying so."""
     from brdfkit.display import DISPLAY_TRANSFORM_TEXT
 
     out_dir = Path(out_dir)
@@ -232,6 +249,8 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
                _markdown(time_to_reach_table(g)), "", "### Every comparison", "",
                _markdown(g[["method", "spp", "seconds", "compile_seconds"] + list(SHOWN)
                            + [f"{m}_floor" for m in SHOWN[:2]] + ["significant_fraction"]]), ""]
+    for r in local_only:
+        md += [f"## {r.scene.name}", "", r.scene.description, "", f"No metrics: {r.why}.", ""]
     md += ["## Environment", "", _markdown(pd.DataFrame([env])), ""]
     write_text(out_dir / "report.md", "\n".join(md))
 
@@ -251,7 +270,12 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
             H.table(list(summary.columns), summary.itertuples(index=False, name=None)),
             "<p>Scenes: " + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
                                        for r in results) + ".</p>"]
+    if local_only:
+        body.append("<p>Without a GI counterpart (non-photorealistic; shown without metrics): "
+                    + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
+                                for r in local_only) + ".</p>")
     body += [_scene_section(r, df) for r in results]
+    body += [_local_only_section(r) for r in local_only]
     body += ['<h2 id="environment">Environment</h2>',
              H.table(["what", "value"], list(env.items()), left=2)]
     index = out_dir / "index.html"

@@ -18,7 +18,7 @@ from brdfkit.errors import UserError
 
 from .canonical import scene_hash, scene_to_dict
 from .dump import dumps
-from .library import builtin_description, builtin_names, builtin_path, builtin_text
+from .library import builtin_description, builtin_names, builtin_path, builtin_text, reference_names
 from .load import load, loads
 from .meshes import Mesh, triangulate
 from .model import AmbientLight, AreaLight, Camera, DirectionalLight, PointLight, Scene, Shape, SpotLight
@@ -43,6 +43,6 @@ def load_scene(path_or_builtin_name: str | os.PathLike) -> Scene:
     raise UserError(f"{s!r}: no such scene file or built-in scene; built-ins: {', '.join(builtin_names())}")
 
 
-__all__ = ["load_scene", "load", "loads", "builtin_names", "builtin_description", "builtin_path",
+__all__ = ["load_scene", "load", "loads", "builtin_names", "reference_names", "builtin_description", "builtin_path",
            "builtin_text", "scene_hash", "scene_to_dict", "dumps", "triangulate", "Mesh", "Scene", "Camera",
            "Shape", "SHAPES", "ShapeType", "register_shape", "PointLight", "DirectionalLight", "SpotLight", "AreaLight", "AmbientLight"]

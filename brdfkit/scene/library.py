@@ -2,7 +2,8 @@
 
 Each file's top-level ``description`` is its one-line summary.  :data:`SUITE`
 fixes the order of the default suite (issue 3 §1); any further ``.toml`` files
-in the folder follow it alphabetically.
+in the folder follow it alphabetically.  :func:`reference_names` leaves out the scenes
+that have no global-illumination counterpart (NPR, issue 12 §3).
 """
 
 from __future__ import annotations
@@ -37,6 +38,15 @@ def builtin_names() -> list[str]:
     """Names of the built-in scenes: the suite in order, then any others alphabetically."""
     present = {p.stem for p in _folder().glob("*.toml")}
     return [n for n in SUITE if n in present] + sorted(present - set(SUITE))
+
+
+def reference_names() -> list[str]:
+    """The built-in scenes a global-illumination reference can be compared with, in order: every one
+    but those drawn non-photorealistically (``Scene.gi_counterpart`` False, e.g. ``npr-gooch``).  The
+    reference store, ``brdfkit references`` and the report's metrics cover these."""
+    from . import load_scene
+
+    return [n for n in builtin_names() if load_scene(n).gi_counterpart]
 
 
 def builtin_path(name: str) -> Path:

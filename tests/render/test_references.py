@@ -341,12 +341,12 @@ def test_moments_do_not_depend_on_the_pass_split(tmp_path):
 def test_committed_references_are_current():
     """Every built-in scene has its committed references, and each still matches the scene, the
     BRDF code and the Mitsuba conversion (re-render stale ones: ``brdfkit references``)."""
-    from brdfkit.scene import builtin_names
+    from brdfkit.scene import reference_names
 
     state = R.check_store(R.REPO_STORE)
     stale = {name: reasons for name, reasons in state.items() if reasons}
     assert not stale, f"stale committed references: {stale}"
-    for scene in builtin_names():
+    for scene in reference_names():  # NPR scenes have no GI counterpart, so no reference
         for seed in R.SUITE_SEEDS:
             stem = R.reference_name(scene, spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH, seed=seed)
             assert f"{stem}.json" in state, f"built-in scene {scene!r} has no committed reference {stem}"
