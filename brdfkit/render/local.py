@@ -32,11 +32,25 @@ Shading modes (meshes; spheres are always shaded analytically, per pixel):
 - ``flat``: a pre-pass lights every face once, at its centroid with its face normal; pixels
   take their face's colour (a mesh face attribute).
 
+Interpolation (``Effects.interpolation``): ``perspective`` uses the hit point's barycentrics — what
+Mitsuba's shading frame and ``eval_attribute`` give, perspective-correct by construction;
+``affine`` uses the barycentrics of the camera ray's position in the *projected* triangle (what a
+rasterizer without perspective correction interpolates with), for Gouraud's colours and Phong
+shading's normals alike (:meth:`LocalRenderer._screen_barycentrics`).
+
+Lighting forms (``Effects.form``): ``physical`` and ``classic`` as below; ``gooch`` shades with the
+cool-to-warm tone of :func:`brdfkit.npr.gooch_tone` (n·l averaged over the point, spot and
+directional lights; no shadows, no ambient term).  ``Effects.lines`` draws the meshes' silhouette,
+crease and border edges over the image (:func:`brdfkit.npr.line_coverage`), each line sample kept
+where a ray from the eye reaches it unoccluded in this very Mitsuba scene.
+
 Ambient light (physical form): ambient radiance × the material's directional albedo
 ρ(θv) = ∫ f cosθ dω over the hemisphere — what a constant environment would give a surface
 that nothing occludes (no ambient occlusion).  ρ is tabulated per material over cosθv
 (:mod:`brdfkit.render.ambient`).  Classic form: ``ka·Ia`` with the model's ``ka`` where it
-defines one, else its ``kd`` (the classroom convention ka = kd), else the same ρ.
+defines one (the classic Phong and Blinn-Phong forms: default ``kd``), else its ``kd`` (the
+classroom convention ka = kd), else the same ρ; point and spot lights fall off as the lecture's
+``1/(a + b·d + c·d²)`` (each light's ``attenuation``).
 
 Output: float32 ``(H, W, 3)`` linear radiance, and AOVs: ``mask`` (pixel coverage in [0, 1]),
 ``normal`` (world-space shading normal used, averaged over the pixel's samples),
