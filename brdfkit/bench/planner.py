@@ -43,6 +43,7 @@ def run(args) -> int:
     misses = [r for r in rows if r.miss(target[1])]
     planned = sum(t.planned_seconds for t in timings)
     unplanned = sum(t.unplanned_seconds for t in timings)
+    equal = sum(t.equal_noise_seconds for t in timings)
     from brdfkit.render.references import SUITE_SPP, suite_reference
     from brdfkit.scene import load_scene
 
@@ -53,6 +54,7 @@ def run(args) -> int:
                "agreeing": agree, "agreement_share": agree / max(len(measured), 1), "misses": len(misses),
                "planned_seconds": planned, "unplanned_seconds": unplanned,
                "time_ratio": planned / unplanned if unplanned else float("nan"),
+               "equal_noise_seconds": equal, "time_ratio_equal_noise": planned / equal if equal else float("nan"),
                "pilot_seconds": pilots, "reference_seconds": reference_seconds,
                "pilot_share": pilots / reference_seconds if reference_seconds else float("nan"),
                "reference_spp": SUITE_SPP}
@@ -69,18 +71,22 @@ def run(args) -> int:
         print(f"{r.scene:17} {r.effect:26} {'left out' if r.left_out else 'kept':8} "
               f"{r.predicted:8.4f} ± {r.sigma:6.4f} {r.measured:9.4f} {r.noise_floor:8.4f}  "
               f"{'yes' if r.agrees else 'NO':6}  {r.evidence}" + ("  MISS" if r.miss(target[1]) else ""))
-    print(f"\n{'scene':17} {'planned config':34} {'s':>7} {m:>8} | {'unplanned config':34} {'s':>7} {m:>8}")
+    print(f"\n{'scene':17} {'planned config':34} {'s':>7} {m:>8} | {'unplanned config':34} {'s':>7} {m:>8} | "
+          f"{'unplanned, equal noise':>22} {'s':>7} {m:>8}")
     for t in timings:
         def cfg(c):
             return (f"depth {'∞' if c['max_depth'] == -1 else c['max_depth']}, {c['spp']} spp, "
                     f"{'spectral' if c['spectral'] else 'RGB'}")
         print(f"{t.scene:17} {cfg(t.planned):34} {t.planned_seconds:7.2f} {t.planned_error:8.4f} | "
-              f"{cfg(t.unplanned):34} {t.unplanned_seconds:7.2f} {t.unplanned_error:8.4f}")
+              f"{cfg(t.unplanned):34} {t.unplanned_seconds:7.2f} {t.unplanned_error:8.4f} | "
+              f"{str(t.unplanned['spp_equal_noise']) + ' spp':>22} {t.equal_noise_seconds:7.2f} {t.equal_noise_error:8.4f}")
     print(f"\nmisses (left out, measured > {target[1]:g}): {len(misses)} (goal 0)")
     print(f"predicted within ×2 of measured, or both below noise: {agree}/{len(measured)} = "
           f"{100 * summary['agreement_share']:.0f} % (goal ≥ 90 %)")
     print(f"planned / unplanned reference time, summed: {planned:.2f} s / {unplanned:.2f} s = "
           f"{summary['time_ratio']:.2f} (goal ≤ 0.5)")
+    print(f"planned / unplanned at equal noise, summed: {planned:.2f} s / {equal:.2f} s = "
+          f"{summary['time_ratio_equal_noise']:.2f} (the saving from depth, ambient, glossy lobes and transport alone)")
     print(f"pilots: {pilots:.2f} s against {reference_seconds:.1f} s for the committed {SUITE_SPP}-spp references "
           f"= {100 * summary['pilot_share']:.1f} % (goal ≤ 10 %)")
     return 0

@@ -16,8 +16,10 @@ floor (the same metric between two independent renders with the effect).  A *mis
 plan left out whose measured contribution exceeds the target.
 
 The time comparison renders, per scene, the planned reference configuration and the unplanned one
-(every effect, full depth, spectral wherever the scene gives spectra) at the sample counts each
-needs for the target noise, and measures both against the scene's committed reference.
+(every effect, full depth, spectral wherever the scene gives spectra) twice: at the committed
+references' 4096 spp (what brdfkit renders without a plan) and at the sample count it needs for
+the planned reference's noise (equal noise: the saving is then depth and transport alone); each is
+measured against the scene's committed reference.
 """
 
 from __future__ import annotations
@@ -129,6 +131,8 @@ class Timing:
     unplanned_error: float
     planned: dict
     unplanned: dict
+    equal_noise_seconds: float = 0.0  # the unplanned configuration at the planned one's noise
+    equal_noise_error: float = 0.0
 
 
 def timing(scene, plan: ScenePlan, truth: np.ndarray) -> Timing:
@@ -139,7 +143,8 @@ def timing(scene, plan: ScenePlan, truth: np.ndarray) -> Timing:
     metric, _ = plan.target
     ctx = P.context(scene)
     out = {}
-    for which, cfg in (("planned", plan.reference), ("unplanned", plan.unplanned)):
+    equal = dict(plan.unplanned, spp=plan.unplanned["spp_equal_noise"])
+    for which, cfg in (("planned", plan.reference), ("unplanned", plan.unplanned), ("equal", equal)):
         fx = Effects(spectral=cfg["spectral"], ambient=cfg["ambient"], specular=cfg["specular"])
         s = build_mitsuba_scene(scene, max_depth=cfg["max_depth"], spp=cfg["spp"], effects=fx)
         render_mitsuba(s, spp=1, seed=0)  # compiled first: both are timed warm
@@ -147,7 +152,7 @@ def timing(scene, plan: ScenePlan, truth: np.ndarray) -> Timing:
         img = np.maximum(render_mitsuba(s, spp=cfg["spp"], seed=5)[..., :3], 0.0)
         out[which] = (time.perf_counter() - t0, P.metrics(truth, img, ctx.mask, ctx.exposure)[metric])
     return Timing(scene.name, out["planned"][0], out["unplanned"][0], out["planned"][1], out["unplanned"][1],
-                  dict(plan.reference), dict(plan.unplanned))
+                  dict(plan.reference), dict(plan.unplanned), out["equal"][0], out["equal"][1])
 
 
 def run_suite(names, *, target, progress=None):

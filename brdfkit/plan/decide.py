@@ -8,7 +8,8 @@ most half the target — noise and the effects left out are two different ways t
 
 The *unplanned* configuration it is measured against is what brdfkit renders without a plan: every
 effect, full path depth, spectral transport wherever the scene gives a spectrum, and the committed
-references' 4096 samples per pixel.
+references' 4096 samples per pixel (``spp``); ``spp_equal_noise`` is the sample count that
+configuration needs for the same noise share of the target, for a comparison at equal noise.
 """
 
 from __future__ import annotations
@@ -129,7 +130,8 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
     full_noise = noise_spectral if spectra else noise_rgb
     unplanned_spp = reference_spp or REFERENCE_SPP
     reference = {"max_depth": depth, "spp": spp, "spectral": sp, "ambient": amb, "specular": spec}
-    unplanned = {"max_depth": -1, "spp": unplanned_spp, "spectral": spectra, "ambient": True, "specular": True}
+    unplanned = {"max_depth": -1, "spp": unplanned_spp, "spectral": spectra, "ambient": True, "specular": True,
+                 "spp_equal_noise": reference_spp or full_noise.spp_for(metric, NOISE_SHARE * budget)}
 
     # --- the local renderer: its own switches, in its own budget.
     local_skips = []

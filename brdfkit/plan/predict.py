@@ -309,7 +309,8 @@ def predict_spectral(ctx: Context) -> Prediction:
     """RGB against spectral transport: the closed-form colours of every light × lobe colour, on the
     local renderer's per-light, per-lobe achromatic geometry; light reflected more than once (from
     the bounce pilot, where the scene has any) is corrected with the two-bounce colours."""
-    from brdfkit.colour import Spectrum
+    from brdfkit.colour import REC709_LUMINANCE, Spectrum
+    from brdfkit.lights.base import check_emission
     from brdfkit.render.local import LocalRenderer
     from brdfkit.scene.model import Shape
 
@@ -327,21 +328,19 @@ def predict_spectral(ctx: Context) -> Prediction:
     colours = [(s.material, c) for s in scene.shapes for c in _lobe_colours(s.material) if c is not None]
     prefetch([("reflectance", _rgb(c)) for _, c in colours if not isinstance(c, Spectrum)]
              + [("emission", _rgb(getattr(li, k.attribute))) for li in scene.lights for k in li.KEYS
-                if k.name in ("intensity", "irradiance", "radiance") and not isinstance(getattr(li, k.attribute), Spectrum)])
+                if k.check is check_emission and not isinstance(getattr(li, k.attribute), Spectrum)])
     # Per pixel: the shape it shows (pure pixels only), whose lobe colours apply.
     owner = np.full(ctx.mask.shape, -1)
     for k in range(len(scene.shapes)):
         owner[ctx.base.object_mask(k)] = k
     correction = np.zeros(ctx.base.image.shape)
-    white_light = {"point": "intensity", "spot": "intensity", "directional": "irradiance", "area": "radiance",
-                   "ambient": "radiance"}
-    for i, light in enumerate(scene.lights):
-        key = white_light.get(light.kind)
-        if key is None:
+    for light in scene.lights:
+        emitted = [k for k in light.KEYS if k.check is check_emission]
+        if not emitted:
             continue
-        attr = next(k.attribute for k in light.KEYS if k.name == key)
+        attr = emitted[0].attribute
         emission = getattr(light, attr)
-        lum = max(float(np.dot((0.2126, 0.7152, 0.0722), _rgb(emission))), 1e-30)
+        lum = max(float(np.dot(REC709_LUMINANCE, _rgb(emission))), 1e-30)
         lone = light.with_(**{attr: (lum, lum, lum)})
         for lobe in (0, 1):
             shapes = []

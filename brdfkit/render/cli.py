@@ -135,18 +135,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.target is not None and not args.plan:
         raise UserError("--target: only meaningful with --plan")
-    scene = _load_scene(args.scene)
-    chosen = None
     if args.plan:
-        from brdfkit.plan.decide import DEFAULT_TARGET, make_plan, parse_target
+        from brdfkit.plan.decide import DEFAULT_TARGET, parse_target
 
         target = parse_target(args.target) if args.target is not None else DEFAULT_TARGET
-        chosen = make_plan(scene, target=target)
-        if renderer == "mitsuba":
-            if args.spp is None:
-                spp = chosen.reference["spp"]
-            if args.max_depth is None:
-                max_depth = chosen.reference["max_depth"]
+    scene = _load_scene(args.scene)
     out = None
     if not (args.reference and args.out is None):
         out = check_output_file(args.out if args.out is not None else default_out(scene.name, renderer),
@@ -157,6 +150,17 @@ def run(args: argparse.Namespace) -> int:
         exposure = check_exposure(exposure, name="--exposure")
     elif args.exposure is not None:
         raise UserError("--exposure: applies to a .png output only (an .exr holds linear radiance)")
+
+    chosen = None
+    if args.plan:
+        from brdfkit.plan.decide import make_plan
+
+        chosen = make_plan(scene, target=target)
+        if renderer == "mitsuba":
+            if args.spp is None:
+                spp = chosen.reference["spp"]
+            if args.max_depth is None:
+                max_depth = chosen.reference["max_depth"]
 
     t0 = time.perf_counter()
     variance = None

@@ -53,3 +53,24 @@ def test_skipping_shadow_rays_the_plan_rules_out_changes_no_pixel():
     without = render_local(scene, effects=Effects(shadows=False), spp=2).image
     assert with_rays.max() > 0.1
     np.testing.assert_array_equal(with_rays, without)
+
+
+def test_a_large_mesh_is_decided_and_a_dent_in_it_is_found():
+    # 20,480 faces: the old F × V × 3 test needed gigabytes here; a dent of one vertex must still show.
+    import numpy as np
+
+    mesh = triangulate(Shape("icosphere", M, {"subdivisions": 5}), vertex_normals=False)
+    assert len(mesh.faces) == 20480
+    assert mesh_is_convex(mesh)
+    dented = mesh.vertices.copy()
+    dented[123] *= 0.9
+    from dataclasses import replace
+
+    assert not mesh_is_convex(replace(mesh, vertices=dented, face_normals=_normals(dented, mesh.faces)))
+
+
+def _normals(v, f):
+    import numpy as np
+
+    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
