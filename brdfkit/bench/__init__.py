@@ -10,6 +10,7 @@ from __future__ import annotations
 BENCHMARKS: dict[str, tuple[str, str]] = {
     "plugins": ("brdfkit.bench.plugins", "path tracing with brdfkit plugin BSDFs vs Mitsuba's C++ built-ins"),
     "planner": ("brdfkit.bench.planner", "the planner's predictions against ablation, planned vs unplanned time"),
+    "spectral": ("brdfkit.bench.spectral", "Mitsuba spectral vs RGB transport: time per render and cost at equal noise"),
     "renderer": ("brdfkit.bench.renderer", "local renderer vs Mitsuba's direct integrator on built-in scene 3"),
 }
 

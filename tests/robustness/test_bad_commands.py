@@ -143,6 +143,11 @@ COMMANDS = [
     (["bench", "plugins", "--repeat", "x"], "--repeat"),
     (["bench", "plugins", "--max-depth", "0"], "--max-depth"),
     (["bench", "plugins", "--width", "4"], "unrecognized arguments"),
+    (["bench", "spectral", "--scenes", "nope"], "--scenes: 'nope' is not a built-in scene"),
+    (["bench", "spectral", "--scenes", ","], "--scenes"),
+    (["bench", "spectral", "--spp", "0"], "--spp"),
+    (["bench", "planner", "--scenes", "nope"], "--scenes: 'nope' is not a built-in scene"),
+    (["bench", "planner", "--target", "flip=-1"], "--target"),
     # plan, and render --plan
     (["plan"], "the following arguments are required: SCENE"),
     (["plan", "{missing}"], "no such scene file"),
