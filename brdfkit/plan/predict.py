@@ -239,7 +239,12 @@ def predict_bounces(ctx: Context, reference_spp: int) -> list[Prediction]:
             images[seed, d] = img
             ctx.pilot_seconds += seconds
             ctx.depth_times[d] = ctx.depth_times.get(d, 0.0) + 0.5 * seconds
-            t_full[d] = ctx.depth_times[d] * (full_px / pilot_px) * (reference_spp / PILOT_SPP)
+    # A path stopped earlier costs no more: timings on a shared machine fluctuate, so keep them
+    # non-decreasing in depth (full depth last).
+    running = 0.0
+    for d in DEPTHS + (-1,):
+        running = ctx.depth_times[d] = max(running, ctx.depth_times[d])
+        t_full[d] = running * (full_px / pilot_px) * (reference_spp / PILOT_SPP)
     out = []
     for d in DEPTHS:
         vals = [metrics(images[s, -1], images[s, d], mask, ctx.exposure, ppd_scale=scale) for s in (0, 1)]
