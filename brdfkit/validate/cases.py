@@ -107,8 +107,41 @@ CASES: tuple[Case, ...] = (
 )
 
 
+#: The distribution checks (the weak white furnace of each normal distribution): selectable by name,
+#: run by default and with any microfacet case only when no selection is given.
+DISTRIBUTION_CHECKS = ("ggx-distribution", "beckmann-distribution")
+
+
+def case_from_spec(text: str) -> Case:
+    """A case from a model spec, ``MODEL[:key=value,...]`` as ``brdfkit plot --compare`` takes it
+    (``ggx:alpha=0.5``).  Its claims follow from the model: reciprocity unless a classic form;
+    albedo ≤ 1 for a physically based form whose largest kd + ks is at most 1; the white furnace
+    for a lossless model (albedo 1, or F = 1 with no diffuse base), claimed within 1 % except by a
+    single-scattering microfacet model rougher than alpha 0.05 (its energy loss is measured)."""
+    import numpy as np
+
+    from brdfkit.plot.spec import parse_spec
+
+    model = parse_spec(text, where="--case")
+    spec = model.to_spec()
+    form = spec.get("form")
+    peak = lambda key: float(np.max(spec.get(key, 0.0)))  # noqa: E731
+    conserving = bool(model.physically_based) and peak("kd") + peak("ks") <= 1.0
+    if spec["model"] == "lambert":
+        lossless = peak("albedo") == 1.0 and float(np.min(spec["albedo"])) == 1.0
+    elif spec["model"] == "microfacet":
+        lossless = spec.get("fresnel", {}).get("type") == "one" and peak("kd") == 0.0
+    else:
+        lossless = False
+    single = spec["model"] == "microfacet" and spec.get("multiple_scattering", "none") == "none"
+    furnace = not (single and float(spec.get("alpha", 0.0)) > 0.05)
+    return Case(text, spec, reciprocal=form != "classic", energy_conserving=conserving, lossless=lossless,
+                furnace_claimed=furnace, note="" if furnace else "single scattering loses energy at this roughness")
+
+
 def select_cases(names: list[str] | None = None) -> list[Case]:
-    """The cases in order; ``names`` selects by case or model name.
+    """The cases in order; ``names`` selects by exact case name, by model name (every case of that
+    model), or by model spec (``ggx:alpha=0.5``, a case of its own; see :func:`case_from_spec`).
 
     A case whose model is not registered is a ``LookupError``, not a silent omission: the tests
     and ``brdfkit validate`` run on every case, so a case that vanished would take its evidence
@@ -121,10 +154,39 @@ def select_cases(names: list[str] | None = None) -> list[Case]:
                          f"{', '.join(sorted(MODELS))}")
     if not names:
         return list(CASES)
-    known = {c.name for c in CASES} | {c.model_name for c in CASES}
-    unknown = [n for n in names if n not in known]
-    if unknown:
-        raise ValueError(f"case {unknown[0]!r}: unknown; allowed: case names "
-                         f"({', '.join(c.name for c in CASES)}) or model names "
-                         f"({', '.join(sorted({c.model_name for c in CASES}))})")
-    return [c for c in CASES if c.name in names or c.model_name in names]
+    by_name = {c.name: c for c in CASES}
+    models = {c.model_name for c in CASES}
+    out: list[Case] = []
+    for name in names:
+        if name in by_name:
+            picked = [by_name[name]]
+        elif name in models:
+            picked = [c for c in CASES if c.model_name == name]
+        elif name in DISTRIBUTION_CHECKS:
+            picked = []
+        elif ":" in name or _is_model_name(name):
+            from brdfkit.errors import UserError
+
+            try:
+                picked = [case_from_spec(name)]
+            except UserError as err:
+                raise ValueError(str(err).removeprefix("--case: ").removeprefix("--case ")) from None
+        else:
+            raise ValueError(f"case {name!r}: unknown; allowed: case names "
+                             f"({', '.join(c.name for c in CASES)}), {', '.join(DISTRIBUTION_CHECKS)}, "
+                             f"model names ({', '.join(sorted(models))}) or a model spec such as 'ggx:alpha=0.5'")
+        out += [c for c in picked if c not in out]
+    return out
+
+
+def selected_distributions(names: list[str] | None) -> tuple[str, ...]:
+    """The distribution checks a selection asks for: all when there is no selection."""
+    if not names:
+        return DISTRIBUTION_CHECKS
+    return tuple(n for n in DISTRIBUTION_CHECKS if n in names)
+
+
+def _is_model_name(name: str) -> bool:
+    from brdfkit.plot.spec import known_names
+
+    return name.strip().lower() in known_names()

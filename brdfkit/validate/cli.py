@@ -55,18 +55,25 @@ class Row:
 
 
 def configure(parser) -> None:
-    parser.add_argument("--csv", type=Path, default=DEFAULT_CSV,
-                        help=f"where to write the table as CSV (default: {DEFAULT_CSV})")
+    from brdfkit.cli import add_json, add_out
+
+    add_out(parser, f"where to write the table as CSV (default: {DEFAULT_CSV})")
     parser.add_argument("--case", action="append", metavar="NAME", default=None,
-                        help="run only this case or model (repeatable); default: every case")
+                        help="run exactly this case (--list names them), every case of a model (lambert, phong, "
+                             "blinn-phong, microfacet), a distribution check (ggx-distribution, "
+                             "beckmann-distribution) or a model spec such as 'ggx:alpha=0.5' (repeatable); "
+                             "default: every case")
+    add_json(parser)
     parser.add_argument("--size", choices=tuple(SIZES), default="quick",
                         help="quick (default, well under a minute) or full (the test suite's sample counts)")
     parser.add_argument("--no-render", action="store_true", help="skip the white-furnace renders")
     parser.add_argument("--list", action="store_true", help="list the cases and exit")
 
 
-def work_units(cases, size: Size, *, render: bool = True) -> list[tuple[str, Callable[[], list[Row]]]]:
-    """(label, thunk) per unit of work, in order; each thunk measures and returns its rows (not yet judged)."""
+def work_units(cases, size: Size, *, render: bool = True,
+               distributions=("ggx-distribution", "beckmann-distribution")) -> list[tuple[str, Callable[[], list[Row]]]]:
+    """(label, thunk) per unit of work, in order; each thunk measures and returns its rows (not yet judged).
+    ``distributions``: the weak-white-furnace checks to run (:data:`.cases.DISTRIBUTION_CHECKS`)."""
     from . import builtin, physics, plugin, sampling
     from .mitsuba_calls import load_plugin
 
@@ -141,10 +148,12 @@ def work_units(cases, size: Size, *, render: bool = True) -> list[tuple[str, Cal
             work.append((f"{case.name}: Mitsuba built-in", rows_builtin))
         if case.lossless and render:
             work.append((f"{case.name}: furnace render", rows_furnace))
-    if any(c.model_name == "microfacet" for c in cases):
+    if distributions:
         from brdfkit.brdf.microfacet import GGX, Beckmann
 
         for label, cls in (("ggx", GGX), ("beckmann", Beckmann)):
+            if f"{label}-distribution" not in distributions:
+                continue
             def rows_weak_furnace(label=label, cls=cls):
                 err = builtin.weak_furnace_error(cls)
                 return [Row(f"{label}-distribution", "microfacet", "weak_furnace", math.nan, err, "<=",
@@ -156,12 +165,13 @@ def work_units(cases, size: Size, *, render: bool = True) -> list[tuple[str, Cal
     return work
 
 
-def measure(cases, size: Size, *, render: bool = True, progress: bool | None = None) -> list[Row]:
+def measure(cases, size: Size, *, render: bool = True, progress: bool | None = None,
+            distributions=("ggx-distribution", "beckmann-distribution")) -> list[Row]:
     """Run every unit of :func:`work_units` under brdfkit's progress bar; return the judged rows."""
     from brdfkit.progress import progress as progress_bar
 
     rows: list[Row] = []
-    work = work_units(cases, size, render=render)
+    work = work_units(cases, size, render=render, distributions=distributions)
     with progress_bar(total=len(work), desc="validate", unit="check", enabled=progress) as bar:
         for label, thunk in work:
             bar.set_postfix_str(label, refresh=False)
@@ -177,27 +187,38 @@ def to_frame(rows: list[Row]):
 
 
 def run(args) -> int:
-    from brdfkit.io import atomic_write
+    from brdfkit.cli import print_json
+    from brdfkit.io import atomic_write, check_output_file
 
-    from .cases import select_cases
+    from .cases import select_cases, selected_distributions
 
     try:
         cases = select_cases(args.case)
     except ValueError as err:
         raise UserError(f"--case: {str(err)}") from None
+    distributions = selected_distributions(args.case)
     if args.list:
         for c in cases:
             print(f"{c.name:28s} {json.dumps(c.build().to_spec(), sort_keys=True)}")
+        for name in distributions:
+            print(f"{name:28s} the weak white furnace of the distribution, over alpha and view angle")
         return 0
-    if args.csv.exists() and args.csv.is_dir():
-        raise UserError(f"--csv {args.csv}: is a directory; give a file path such as {DEFAULT_CSV}")
+    out = check_output_file(args.out if args.out is not None else DEFAULT_CSV, name="-o/--out", suffixes=(".csv",))
     size = SIZES[args.size]
 
     t0 = time.perf_counter()
-    rows = measure(cases, size, render=not args.no_render)
+    rows = measure(cases, size, render=not args.no_render, distributions=distributions)
     df = to_frame(rows)
-    with atomic_write(args.csv, ".csv") as tmp:
+    with atomic_write(out, ".csv") as tmp:
         df.to_csv(tmp, index=False)
+    seconds = time.perf_counter() - t0
+    failed = df[df["status"] == "FAIL"]
+    not_claimed = df[df["status"] == "not claimed"]
+    if args.json:
+        print_json({"cases": [c.name for c in cases] + list(distributions), "seconds": seconds, "csv": str(out),
+                    "passed": int((df["status"] == "pass").sum()), "failed": len(failed),
+                    "not_claimed": len(not_claimed), "rows": [asdict(r) for r in rows]})
+        return 1 if len(failed) else 0
 
     show = df.drop(columns=["detail", "bound", "claimed"]).copy()
     show["view_deg"] = show["view_deg"].map(lambda x: "" if math.isnan(x) else f"{x:g}")
@@ -207,11 +228,10 @@ def run(args) -> int:
 
     with pd.option_context("display.max_rows", None, "display.width", 200):
         print(show.to_string(index=False))
-    failed = df[df["status"] == "FAIL"]
-    not_claimed = df[df["status"] == "not claimed"]
-    print(f"\n{len(df)} measurements on {len(cases)} cases in {time.perf_counter() - t0:.1f} s: "
+    n = len(cases) + len(distributions)
+    print(f"\n{len(df)} measurements on {n} case{'s' if n != 1 else ''} in {seconds:.1f} s: "
           f"{int((df['status'] == 'pass').sum())} pass, {len(failed)} FAIL, "
-          f"{len(not_claimed)} not claimed (reported only). CSV: {args.csv}")
+          f"{len(not_claimed)} not claimed (reported only). CSV: {out}")
     for _, r in failed.iterrows():
         print(f"FAIL {r['case']} {r['check']}"
               + ("" if math.isnan(r["view_deg"]) else f" at θv={r['view_deg']:g}°")

@@ -167,6 +167,13 @@ COMMANDS = [
     (["validate", "--case", "no-such-case"], "no-such-case"),
     (["validate", "--size", "huge"], "--size"),
     (["validate", "--bogus"], "unrecognized arguments"),
+    (["validate", "--case", "ggx:alfa=0.5"], "--case: ggx.alfa: unknown parameter"),
+    (["validate", "--case", "ggx:alpha=-1"], "--case"),
+    (["validate", "--case", "ggx:alpha"], "--case"),
+    (["validate", "-o", "{dir}/v.txt"], "expected a file name ending in .csv"),
+    (["validate", "-o", "{dir}"], "-o/--out"),
+    (["validate", "-o", "{ro}/v.csv"], "cannot write in"),
+    (["validate", "--csv", "{dir}/v.csv"], "unrecognized arguments"),
 ]
 
 
