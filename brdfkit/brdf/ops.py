@@ -11,11 +11,17 @@ local renderer.  The two namespaces expose the same names; nothing else in
 Scalars and colours differ only in numpy, where a scalar field must gain a
 trailing axis before it meets an RGB array: use :meth:`rgb` to lift a
 scalar to colour and :meth:`where_rgb` to select colours by a scalar mask.
+
+Tabulated functions: a :class:`Table` holds samples on a uniform grid over [0, 1] (1-D) or
+[0, 1]² (2-D); ``ops.lookup(table, x)`` / ``ops.lookup(table, x, y)`` interpolates them
+(piecewise linear, bilinear), in numpy directly and in Dr.Jit by ``dr.gather`` from the table's
+values uploaded once per variant.  The caller maps its own coordinates onto [0, 1].
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from scipy import special
@@ -26,6 +32,46 @@ from ..colour import REC709_LUMINANCE, as_rgb
 #: Below this squared length (float32's smallest normal number is 1.2e-38) a Dr.Jit vector is
 #: rescaled before normalising: its squared norm has lost precision or underflowed to 0.
 MIN_NORMAL_SQUARED_NORM = 1e-30
+
+
+class Table:
+    """Samples of a scalar function on a uniform grid over [0, 1] (shape ``(n,)``) or [0, 1]² (``(n0, n1)``).
+
+    Node ``i`` of an axis with ``n`` nodes sits at ``i / (n − 1)``; :meth:`NumpyOps.lookup` and
+    :meth:`DrJitOps.lookup` interpolate linearly along each axis and clamp coordinates into
+    [0, 1].  The values are copied and frozen; the Dr.Jit copy is made on first use per variant.
+    """
+
+    def __init__(self, values):
+        v = np.array(values, dtype=np.float64)
+        if v.ndim not in (1, 2) or min(v.shape) < 2:
+            raise ValueError(f"values: expected a 1-D or 2-D grid with at least 2 nodes per axis, got shape {v.shape}")
+        if not np.all(np.isfinite(v)):
+            raise ValueError("values: contains NaN or Inf; a table must be finite")
+        v.setflags(write=False)
+        self.values = v
+        self._device: dict[str, Any] = {}
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self.values.shape
+
+    def device(self, mi):
+        """The values as one flat ``mi.Float`` of the active variant (row-major), uploaded once."""
+        key = mi.variant()
+        if key not in self._device:
+            self._device[key] = mi.Float(np.ascontiguousarray(self.values.ravel(), dtype=np.float32))
+        return self._device[key]
+
+    def __repr__(self) -> str:
+        return f"Table(shape={self.shape})"
+
+
+def _cell(x, n: int, floor, clip, minimum):
+    """Cell index ``i`` in [0, n − 2] and the fraction ``t`` in [0, 1] of ``x`` (clamped to [0, 1])."""
+    xs = clip(x, 0.0, 1.0) * (n - 1)
+    i = minimum(floor(xs), n - 2)
+    return i, xs - i
 
 
 class NumpyOps:
@@ -127,6 +173,26 @@ class NumpyOps:
         n = np.sqrt(np.sum(w * w, axis=-1, keepdims=True))
         return w / np.where(n > 0, n, 1.0)
 
+    # Tables.
+    @staticmethod
+    def lookup(table: Table, x, y=None):
+        """Linear (1-D) or bilinear (2-D) interpolation of ``table`` at coordinates in [0, 1] (clamped)."""
+        vals = table.values
+        x = np.asarray(x)
+        i, t = _cell(x, vals.shape[0], np.floor, np.clip, np.minimum)
+        i = i.astype(np.intp)
+        if vals.ndim == 1:
+            if y is not None:
+                raise ValueError("lookup: a 1-D table takes one coordinate")
+            return vals[i] * (1.0 - t) + vals[i + 1] * t
+        if y is None:
+            raise ValueError("lookup: a 2-D table takes two coordinates")
+        j, s = _cell(np.asarray(y), vals.shape[1], np.floor, np.clip, np.minimum)
+        j = j.astype(np.intp)
+        lo = vals[i, j] * (1.0 - s) + vals[i, j + 1] * s
+        hi = vals[i + 1, j] * (1.0 - s) + vals[i + 1, j + 1] * s
+        return lo * (1.0 - t) + hi * t
+
 
 NP = NumpyOps()
 
@@ -200,6 +266,30 @@ class DrJitOps:
     @staticmethod
     def scale(v, s):
         return v * s
+
+    def lookup(self, table: Table, x, y=None):
+        """:meth:`NumpyOps.lookup` in Dr.Jit: the same interpolation, gathering from ``table.device``."""
+        mi, dr = self.mi, self.dr
+        buf = table.device(mi)
+        n0 = table.shape[0]
+        i, t = _cell(x, n0, dr.floor, dr.clip, dr.minimum)
+        i = mi.UInt32(i)
+        if len(table.shape) == 1:
+            if y is not None:
+                raise ValueError("lookup: a 1-D table takes one coordinate")
+            return dr.gather(mi.Float, buf, i) * (1.0 - t) + dr.gather(mi.Float, buf, i + 1) * t
+        if y is None:
+            raise ValueError("lookup: a 2-D table takes two coordinates")
+        n1 = table.shape[1]
+        j, s = _cell(y, n1, dr.floor, dr.clip, dr.minimum)
+        k = i * n1 + mi.UInt32(j)
+
+        def at(idx):
+            return dr.gather(mi.Float, buf, idx)
+
+        lo = at(k) * (1.0 - s) + at(k + 1) * s
+        hi = at(k + n1) * (1.0 - s) + at(k + n1 + 1) * s
+        return lo * (1.0 - t) + hi * t
 
 
 class SpectralOps(DrJitOps):
