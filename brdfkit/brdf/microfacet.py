@@ -20,6 +20,11 @@ The BRDF is
 
     f(l, v) = F(v·h) D(h) G(l, v, h) / (4 cosθl cosθv)  [+ kd/π]
 
+and, with ``multiple_scattering`` other than ``"none"``, the energy that single scattering
+loses put back from a precomputed albedo table (:mod:`brdfkit.brdf.multiscatter`):
+``"kulla-conty"`` adds the reciprocal lobe F_ms (1 − E(μl))(1 − E(μv)) / (π (1 − E_avg)),
+``"turquin"`` scales the lobe above by 1 + F0 (1 − E(μv)) / E(μv) (not reciprocal).
+
 Each distribution is an object with one method (an ``ops`` kernel, numpy and
 Dr.Jit alike) per term, in the manner of pbrt-v4's
 ``TrowbridgeReitzDistribution``: :meth:`D`, :meth:`Lambda`, :meth:`G1`,
@@ -70,6 +75,8 @@ COT_AT_NORMAL = 1e10
 BECKMANN_NEWTON_STEPS = 8
 
 MASKINGS = ("separable", "height-correlated")
+#: Energy compensation for multiple scattering (:mod:`brdfkit.brdf.multiscatter`, imported when used).
+MULTIPLE_SCATTERING = ("none", "kulla-conty", "turquin")
 #: The width a Microfacet gets when neither alpha nor roughness is given.
 DEFAULT_ALPHA = 0.1
 SMITH_FORMS = ("exact", "walter-rational")
@@ -343,17 +350,24 @@ class Microfacet(BRDF):
         exceed 1 when kd and F are both large (plastic-like look, not a layered model).
     smith : "exact" | "walter-rational"
         Beckmann only: exact Λ or Mitsuba's rational approximation (see :class:`Beckmann`).
+    multiple_scattering : "none" | "kulla-conty" | "turquin"
+        Energy compensation for the light single scattering loses (:mod:`brdfkit.brdf.multiscatter`):
+        none (default), Kulla & Conty 2017's added lobe (reciprocal) or Turquin 2019's scaling
+        (not reciprocal).  Needs ``smith="exact"`` and alpha ≤ 1 (the table's range).  Written into
+        :meth:`params` only when not "none", so existing specs and scene hashes are unchanged.
 
     Sampling: visible normals of the distribution seen from v (reflected about the
-    sampled m); with kd > 0, a cosine-weighted base lobe chosen with probability
-    :attr:`p_diffuse` (:func:`brdfkit.brdf.base.lobe_probability` of the luminance of kd against
-    that of F at normal incidence).  ``_pdf`` is the exact density of that mixture.
+    sampled m); with kd > 0 or the Kulla–Conty lobe, a cosine-weighted lobe chosen with
+    probability :attr:`p_diffuse` (:func:`brdfkit.brdf.base.lobe_probability` of the luminance of
+    kd plus that of the Kulla–Conty lobe's albedo at normal incidence, against that of F at
+    normal incidence).  ``_pdf`` is the exact density of that mixture.
     """
 
     model = "microfacet"
 
     def __init__(self, distribution: str = "ggx", alpha: float | None = None, fresnel: Any = None,
-                 masking: str = "separable", kd=0.0, smith: str = "exact", roughness: float | None = None):
+                 masking: str = "separable", kd=0.0, smith: str = "exact", roughness: float | None = None,
+                 multiple_scattering: str = "none"):
         self.distribution = check_choice("distribution", distribution, tuple(DISTRIBUTIONS))
         if alpha is not None and roughness is not None:
             raise ValueError("roughness: give alpha or roughness (alpha = roughness²), not both")
@@ -368,12 +382,30 @@ class Microfacet(BRDF):
                              f"GGX's Λ is exact in closed form (use 'exact')")
         self.dist: MicrofacetDistribution = (
             GGX(self.alpha) if self.distribution == "ggx" else Beckmann(self.alpha, smith=self.smith))
-        has_base = any(c > 0 for c in as_rgb(self.kd))
-        self.lobes = ("diffuse", "glossy") if has_base else ("glossy",)
+        self.multiple_scattering = check_choice("multiple_scattering", multiple_scattering, MULTIPLE_SCATTERING)
+        self._ms = None
+        w_cos = NP.luminance(as_rgb(self.kd))
+        if self.multiple_scattering != "none":
+            from .multiscatter import ALPHA_TABLE_MAX, Compensation
+
+            if self.smith != "exact":
+                raise ValueError(f"multiple_scattering: {multiple_scattering!r} is tabulated for the exact Smith Λ; "
+                                 f"use smith='exact' (walter-rational only reproduces Mitsuba's roughconductor)")
+            if self.alpha > ALPHA_TABLE_MAX:
+                raise ValueError(f"multiple_scattering: {multiple_scattering!r} is tabulated for alpha ≤ "
+                                 f"{ALPHA_TABLE_MAX:g}, got alpha = {self.alpha!r}; use multiple_scattering='none'")
+            self._ms = Compensation(self.multiple_scattering, self.distribution, self.masking,
+                                    self.dist.alpha_eff, self.fresnel)
+            if self.multiple_scattering == "kulla-conty":
+                w_cos += self._ms.albedo_at_normal()[1]
+        self._has_base = any(c > 0 for c in as_rgb(self.kd))
+        # The cosine-sampled lobe carries the kd base and the Kulla–Conty lobe (both smooth).
+        self._kulla_conty = self.multiple_scattering == "kulla-conty"
+        self.lobes = ("diffuse", "glossy") if self._has_base or self._kulla_conty else ("glossy",)
         # The glossy lobe is weighted by F where it is strongest (normal incidence); it is always
         # present, so a black F still gets the floor of the policy.
         ws = max(NP.luminance(self.fresnel.eval(1.0)), 1e-300)
-        self.p_diffuse = lobe_probability(NP.luminance(as_rgb(self.kd)), ws)
+        self.p_diffuse = lobe_probability(w_cos, ws)
 
     def diffuse_part(self):
         """The model without its glossy (microfacet) lobe: its Lambertian base (black without one)."""
@@ -387,8 +419,11 @@ class Microfacet(BRDF):
         return cls(roughness=roughness, **kwargs)
 
     def params(self):
-        return {"distribution": self.distribution, "alpha": self.alpha, "fresnel": self.fresnel.to_spec(),
-                "masking": self.masking, "kd": plain(self.kd), "smith": self.smith}
+        p = {"distribution": self.distribution, "alpha": self.alpha, "fresnel": self.fresnel.to_spec(),
+             "masking": self.masking, "kd": plain(self.kd), "smith": self.smith}
+        if self.multiple_scattering != "none":
+            p["multiple_scattering"] = self.multiple_scattering
+        return p
 
     # --- kernels ----------------------------------------------------------------------------
     def _glossy(self, ops, l, v, h, cl, cv):
@@ -406,7 +441,11 @@ class Microfacet(BRDF):
         cl_s, cv_s = ops.where(up, cl, 1.0), ops.where(up, cv, 1.0)
         h = ops.normalize(l + v)
         f = self._glossy(ops, l, v, h, cl_s, cv_s)
-        if self.p_diffuse > 0:
+        if self.multiple_scattering == "turquin":
+            f = f * self._ms.turquin_factor(ops, v)
+        elif self._kulla_conty:
+            f = f + self._ms.kulla_conty(ops, l, v)
+        if self._has_base:
             f = f + ops.color(self.kd) * (1.0 / math.pi)
         return ops.where_rgb(up, f, 0.0)
 
@@ -432,4 +471,4 @@ class Microfacet(BRDF):
 
 
 __all__ = ["ALPHA_MIN", "alpha_from_roughness", "MicrofacetDistribution", "GGX", "Beckmann", "DISTRIBUTIONS", "Microfacet",
-           "MASKINGS", "SMITH_FORMS"]
+           "MASKINGS", "SMITH_FORMS", "MULTIPLE_SCATTERING"]
