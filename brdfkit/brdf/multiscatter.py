@@ -493,7 +493,7 @@ def _print_walk(args) -> None:
                 single = rho if ms == "none" else single
                 gap = r.albedo - single
                 share = np.where(np.abs(gap) > 0, (rho - r.albedo) / np.where(np.abs(gap) > 0, gap, 1.0), 0.0)
-                print(f"    {ms:12s} {_rgb(rho)}  model − walk {_rgb(rho - r.albedo)}  gap share {_rgb(share, 3)}")
+                print(f"    {ms:12s} {_rgb(rho)}  model − walk {_rgb(rho - r.albedo, 5)}  gap share {_rgb(share, 3)}")
 
 
 if __name__ == "__main__":
