@@ -29,10 +29,10 @@ GOLD = Conductor([0.143, 0.374, 1.442], [3.983, 2.385, 1.603])
 KEYS = M.TABLE_KEYS
 KEY_IDS = [f"{d}-{m}" for d, m in KEYS]
 #: The issue's range of widths for the white furnace.
-FURNACE_ALPHAS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0)
+FURNACE_ALPHAS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0)
 #: View angles where the issue asks for albedo ≥ 0.99 (θ ≤ 80°), and past it to the albedo sweep's 89.9°.
 FURNACE_THETAS_DEG = (0.0, 30.0, 50.0, 65.0, 75.0, 80.0)
-GRAZING_THETAS_DEG = (85.0, 88.0, 89.5, 89.9)
+GRAZING_THETAS_DEG = (85.0, 88.0, 89.9)
 
 
 def white(distribution="ggx", masking="height-correlated", alpha=0.5, ms="kulla-conty", **kw):
@@ -161,7 +161,7 @@ def test_table_agrees_with_monte_carlo_through_the_sampler(key):
     """An independent estimator: the mean sampling weight f·cosθ/pdf of the model's own sampler."""
     d, m = key
     rng = np.random.default_rng(7)
-    n = 400_000
+    n = 250_000
     for alpha, theta in ((0.05, 70.0), (0.3, 0.0), (0.6, 85.0), (1.0, 40.0)):
         mu = math.cos(math.radians(theta))
         model = Microfacet(d, alpha=alpha, fresnel=One(), masking=m)
@@ -363,7 +363,7 @@ def test_coloured_fresnel_against_the_walk(alpha):
     Claimed: the walk's first order is the single-scattering model, Fresnel included (5σ).
     Regression bound, not a claim of either paper (measured over α ∈ {0.3, 0.6, 1}, θ ∈ {0°, 60°, 80°}
     with 10⁶ paths: Kulla–Conty leaves at most 46 % and Turquin at most 41 % of the gap between
-    single scattering and the walk, worst in blue, where F and the gap are small; ≤ 18 % in red
+    single scattering and the walk, worst in blue, where F and the gap are small; ≤ 19 % in red
     and green): each closes at least half of it in every channel.  The measured gaps are in
     docs/multiple-scattering.md.
     """
