@@ -104,6 +104,16 @@ CASES: tuple[Case, ...] = (
     Case("ggx-a0.3-white", {"model": "microfacet", "distribution": "ggx", "alpha": 0.3, "masking": "separable",
                             "fresnel": _F_ONE}, lossless=True, furnace_claimed=False,
          note="single scattering loses energy at this roughness (no multiple-scattering term): measured"),
+    # Microfacet with multiple-scattering compensation (docs/multiple-scattering.md)
+    Case("ggx-a1-white-kulla-conty", {"model": "microfacet", "distribution": "ggx", "alpha": 1.0,
+                                      "masking": "height-correlated", "fresnel": _F_ONE,
+                                      "multiple_scattering": "kulla-conty"}, lossless=True),
+    Case("ggx-a0.6-gold-kulla-conty", {"model": "microfacet", "distribution": "ggx", "alpha": 0.6,
+                                       "masking": "height-correlated", "fresnel": _CONDUCTOR_AU,
+                                       "multiple_scattering": "kulla-conty"}),
+    Case("ggx-a0.6-white-turquin", {"model": "microfacet", "distribution": "ggx", "alpha": 0.6, "masking": "separable",
+                                    "fresnel": _F_ONE, "multiple_scattering": "turquin"}, reciprocal=False,
+         lossless=True, note="Turquin 2019 scales f by a function of v alone: not reciprocal (measured)"),
 )
 
 
