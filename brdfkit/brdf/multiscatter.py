@@ -73,6 +73,7 @@ from ..io import atomic_write
 from .fresnel import One
 from .microfacet import ALPHA_MIN, MULTIPLE_SCATTERING, Microfacet
 from .ops import NP, Table
+
 #: (distribution, masking) pairs that have a table.
 TABLE_KEYS = tuple((d, m) for d in ("ggx", "beckmann") for m in ("separable", "height-correlated"))
 #: Nodes per axis (x = √α, y = √μ).  Linear interpolation's error falls as the square of the
@@ -88,9 +89,11 @@ ALPHA_TABLE_MAX = 1.0
 MU_GRAZING = 1e-6
 #: Below this 1 − E_avg nothing measurable is lost, and the Kulla–Conty lobe is 0 (its 0/0 limit).
 ENERGY_LOSS_MIN = 1e-12
-#: Nodes of the Gauss–Legendre rule for F_avg = 2∫F(μ)μ dμ: F is smooth in μ (Schlick is a
-#: polynomial of degree 6 in μ), so 64 nodes are exact to round-off.
-FRESNEL_AVERAGE_NODES = 64
+#: Composite Gauss–Legendre rule for F_avg = 2∫F(μ)μ dμ, panels × nodes per panel: exact to
+#: round-off for a smooth F (conductors, dielectrics with η ≥ 1, Schlick), within 2e-4 for a
+#: dielectric seen from inside (η < 1), whose total-internal-reflection edge is a square-root kink
+#: (measured at η = 0.7: 1.6e-4; far below what F_ms's one-F_avg-per-bounce model is off by).
+FRESNEL_AVERAGE_PANELS, FRESNEL_AVERAGE_NODES = 64, 8
 
 #: Quadrature of :func:`single_scattering_albedo`: Gauss–Legendre nodes per panel, uniform panels
 #: per axis, and the geometric refinement toward the mirror direction — breakpoints at distances
@@ -103,7 +106,7 @@ ALBEDO_DEPTH_MIN, ALBEDO_DEPTH_MAX = 12, 48
 
 DATA_FILE = Path(__file__).with_name("data") / "microfacet_albedo.npz"
 #: Stored in single precision: its rounding (< 6e-8) is far below the interpolation error (~1e-4),
-#: and the Dr.Jit kernels read float32 anyway; the file is half the size (≈ 0.25 MB for four tables).
+#: and the Dr.Jit kernels read float32 anyway; the file is half the size (0.19 MB for four tables).
 TABLE_DTYPE = np.float32
 #: Written into the data file; :func:`load_tables` refuses a file with another.
 TABLE_FORMAT = "brdfkit microfacet single-scattering albedo E(sqrt(alpha), sqrt(mu)), F = 1, float32, v1"
@@ -243,9 +246,8 @@ def energy_curve(distribution: str, masking: str, alpha: float) -> tuple[Table, 
 
 
 def fresnel_average(fresnel) -> np.ndarray:
-    """F_avg = 2∫₀¹ F(μ) μ dμ (RGB), by Gauss–Legendre (:data:`FRESNEL_AVERAGE_NODES`)."""
-    x, w = np.polynomial.legendre.leggauss(FRESNEL_AVERAGE_NODES)
-    mu, wm = 0.5 * (x + 1.0), 0.5 * w
+    """F_avg = 2∫₀¹ F(μ) μ dμ (RGB), by a composite Gauss–Legendre rule (:data:`FRESNEL_AVERAGE_PANELS`)."""
+    mu, wm = _gauss_panels(np.linspace(0.0, 1.0, FRESNEL_AVERAGE_PANELS + 1), FRESNEL_AVERAGE_NODES)
     return np.sum(fresnel.eval(mu) * (2.0 * mu * wm)[:, None], axis=0)
 
 
