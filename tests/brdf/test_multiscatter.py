@@ -376,3 +376,20 @@ def test_coloured_fresnel_against_the_walk(alpha):
             comp = albedo(Microfacet(alpha=alpha, fresnel=GOLD, masking="height-correlated", multiple_scattering=ms),
                           theta)
             assert np.all(np.abs(comp - r.albedo) < gap / 2), (ms, theta, comp, r.albedo, single)
+
+
+def test_fresnel_average():
+    """F_avg = 2∫F(μ)μ dμ: closed forms, and the dielectric seen from inside (a kink at total reflection)."""
+    from brdfkit.brdf.fresnel import Dielectric, Schlick
+
+    assert np.allclose(M.fresnel_average(One()), 1.0, atol=1e-14)
+    # Schlick: 2∫(F0 + (1 − F0)(1 − μ)⁵)μ dμ = F0 + (1 − F0)·2/42.
+    np.testing.assert_allclose(M.fresnel_average(Schlick(0.3)), 0.3 + 0.7 * 2 / 42, atol=1e-14)
+    inside = Dielectric(0.7)
+    mu_c = math.sqrt(1 - 0.49)  # below it every ray is totally reflected
+    x, w = np.polynomial.legendre.leggauss(200)
+    exact = 0.0
+    for a, b in ((0.0, mu_c), (mu_c, 1.0)):
+        mu, wm = 0.5 * (b - a) * x + 0.5 * (a + b), 0.5 * (b - a) * w
+        exact = exact + np.sum(inside.eval(mu) * (2 * mu * wm)[:, None], axis=0)
+    assert np.all(np.abs(M.fresnel_average(inside) - exact) < 2e-4)
