@@ -124,8 +124,9 @@ DISTRIBUTION_CHECKS = ("ggx-distribution", "beckmann-distribution")
 
 def case_from_spec(text: str) -> Case:
     """A case from a model spec, ``MODEL[:key=value,...]`` as ``brdfkit plot --compare`` takes it
-    (``ggx:alpha=0.5``).  Its claims follow from the model: reciprocity unless a classic form;
-    albedo ≤ 1 for a physically based form whose largest kd + ks is at most 1; the white furnace
+    (``ggx:alpha=0.5``).  Its claims follow from the model: reciprocity unless a classic form or
+    Turquin's multiple-scattering compensation; albedo ≤ 1 for a physically based form whose
+    largest kd + ks is at most 1; the white furnace
     for a lossless model (albedo 1, or F = 1 with no diffuse base), claimed within 1 % except by a
     single-scattering microfacet model rougher than alpha 0.05 (its energy loss is measured)."""
     import numpy as np
@@ -145,7 +146,9 @@ def case_from_spec(text: str) -> Case:
         lossless = False
     single = spec["model"] == "microfacet" and spec.get("multiple_scattering", "none") == "none"
     furnace = not (single and float(spec.get("alpha", 0.0)) > 0.05)
-    return Case(text, spec, reciprocal=form != "classic", energy_conserving=conserving, lossless=lossless,
+    # Turquin's compensation scales f by a function of v alone (docs/multiple-scattering.md).
+    reciprocal = form != "classic" and spec.get("multiple_scattering") != "turquin"
+    return Case(text, spec, reciprocal=reciprocal, energy_conserving=conserving, lossless=lossless,
                 furnace_claimed=furnace, note="" if furnace else "single scattering loses energy at this roughness")
 
 
