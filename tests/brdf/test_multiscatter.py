@@ -393,3 +393,13 @@ def test_fresnel_average():
         mu, wm = 0.5 * (b - a) * x + 0.5 * (a + b), 0.5 * (b - a) * w
         exact = exact + np.sum(inside.eval(mu) * (2 * mu * wm)[:, None], axis=0)
     assert np.all(np.abs(M.fresnel_average(inside) - exact) < 2e-4)
+
+
+def test_a_spec_case_claims_what_the_compensation_gives():
+    from brdfkit.validate.cases import case_from_spec
+
+    kc = case_from_spec("ggx:alpha=0.5,multiple_scattering=kulla-conty")
+    tq = case_from_spec("ggx:alpha=0.5,multiple_scattering=turquin")
+    assert kc.reciprocal and not tq.reciprocal
+    assert kc.furnace_claimed and tq.furnace_claimed and kc.claims_albedo() and tq.claims_albedo()
+    assert physics.reciprocity_error(tq.build(), size=QUICK) > 1e3 * TOLERANCES["reciprocity"]
