@@ -185,12 +185,13 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
                 on_pass(k)
     seconds = time.perf_counter() - t0
     mean = s1 / spp
-    if mi.is_spectral:
-        # A colour outside the sRGB gamut has negative components: clipped at 0, as the display
-        # transform clips it (brdfkit's images are non-negative radiance); the variance is kept.
-        mean = np.maximum(mean, 0.0)
     # float32 moments can give m2 − m1² slightly below 0 where a pixel hardly varies: clamp at 0.
     var = np.maximum(s2 / spp - mean**2, 0.0) / (spp - 1)
+    if mi.is_spectral:
+        # A colour outside the sRGB gamut has negative components: the mean is clipped at 0, as the
+        # display transform clips it (brdfkit's images are non-negative radiance); its variance is
+        # the estimator's, from the unclipped mean.
+        mean = np.maximum(mean, 0.0)
     with np.errstate(over="ignore"):  # beyond float32: inf, which the callers refuse by name
         return MomentRender((mean * scale).astype(np.float32), (var * scale * scale).astype(np.float32),
                             seconds, first, passes)

@@ -50,7 +50,8 @@ def test_colorchecker_patches_are_the_colour_science_answer(illuminant):
     E = scene.lights[0].irradiance
     for i, name in enumerate(colorchecker_names()):
         rho = spectrum_from_spec("r", {"type": "colorchecker", "name": name}, kind="reflectance")
-        want_spectral = xyz_to_rgb((rho.at(lam) * E.at(lam)) @ cmfs / cmfs[:, 1].sum()) / np.pi
+        # outside the sRGB gamut (orange under A has negative blue) the render's mean is clipped at 0
+        want_spectral = np.maximum(xyz_to_rgb((rho.at(lam) * E.at(lam)) @ cmfs / cmfs[:, 1].sum()) / np.pi, 0.0)
         want_rgb = np.asarray(rho.rgb()) * np.asarray(E.rgb()) / np.pi
         row, col = divmod(i, 6)
         sl = (slice(row * 11 + 3, row * 11 + 8), slice(col * 11 + 3, col * 11 + 8))  # inside the patch
