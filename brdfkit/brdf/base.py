@@ -80,7 +80,7 @@ class BRDF(Specced):
 
     #: The name under which :func:`brdfkit.brdf.from_spec` knows the model.
     model: ClassVar[str] = ""
-    #: True for forms that are reciprocal and energy conserving (the classic forms are not).
+    #: True for forms meant to be energy conserving (the classic and approximate forms are not).
     physically_based: ClassVar[bool] = True
     #: Lobes in Mitsuba's terms: "diffuse", "glossy" or both.
     lobes: ClassVar[tuple[str, ...]] = ()
@@ -151,6 +151,17 @@ class BRDF(Specced):
     def directional_albedo(self, theta_v: float) -> np.ndarray:
         """ρ(v) = ∫ f cosθ dω (RGB) for a view at ``theta_v`` radians (:func:`hemisphere.directional_albedo`)."""
         return hemisphere.directional_albedo(self, float(theta_v))
+
+    @property
+    def reciprocal(self) -> bool:
+        """Whether f(l, v) = f(v, l) is claimed: every form but the classic ones (defined per unit
+        incident light) and Turquin's energy compensation (a factor that depends on v alone)."""
+        return getattr(self, "form", None) != "classic"
+
+    def lobe_width(self, mu: float) -> float | None:
+        """The angular width (radians, in l) of the model's narrowest lobe about the mirror direction
+        for a view of cosine ``mu``, so quadratures can resolve it; None when there is no narrow lobe."""
+        return None
 
     # --- parameters ---------------------------------------------------------------------------
     def params(self) -> dict[str, Any]:

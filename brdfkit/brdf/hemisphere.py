@@ -28,11 +28,16 @@ import numpy as np
 
 #: Below this sin θ an axis is taken as the normal itself (the frame about it is then arbitrary).
 POLE_EPS = 1e-12
-#: Gauss–Legendre nodes per θ panel and per ring of :func:`hemisphere_quadrature` in
-#: :func:`directional_albedo` (validation uses its own sizes): a lobe of exponent 10⁴ or
-#: α = 0.01 is resolved to < 1e-6 relative (``tests/brdf/test_hemisphere.py``).
-ALBEDO_QUAD_THETA = 16
-ALBEDO_QUAD_PHI = 128
+#: :func:`directional_albedo`'s quadrature: Gauss–Legendre nodes per panel, uniform panels per axis,
+#: and the geometric refinement toward the mirror direction — breakpoints at distances (π/2)·2⁻ʲ
+#: down to ALBEDO_RESOLUTION × the model's narrowest lobe width (:meth:`BRDF.lobe_width`), with at
+#: least ALBEDO_DEPTH[0] and at most ALBEDO_DEPTH[1] levels.  Measured against a converged rule
+#: (8 nodes, resolution 1e-3): within 3e-7 relative for GGX α 0.01–1 and Phong / Blinn-Phong up to
+#: exponent 1000, θv 0–89.9° (``tests/brdf/test_hemisphere.py``), at about 10 ms per view.
+ALBEDO_NODES = 6
+ALBEDO_UNIFORM_PANELS = 8
+ALBEDO_RESOLUTION = 1e-2
+ALBEDO_DEPTH = (6, 48)
 
 
 # --- directions ---------------------------------------------------------------------------------
@@ -160,19 +165,54 @@ def hemisphere_quadrature(v: np.ndarray, *, n_theta: int = 24, n_phi: int = 256)
     return l[keep], w[keep]
 
 
-def directional_albedo(model, theta_v: float, *, n_theta: int = ALBEDO_QUAD_THETA,
-                       n_phi: int = ALBEDO_QUAD_PHI) -> np.ndarray:
+def gauss_panels(breaks, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of ``n``-point Gauss–Legendre on each panel between sorted ``breaks``."""
+    x, w = np.polynomial.legendre.leggauss(n)
+    b = np.array(sorted(breaks), dtype=np.float64)
+    a, c = b[:-1], b[1:]
+    half = 0.5 * (c - a)
+    return (half[:, None] * x + (0.5 * (a + c))[:, None]).ravel(), (half[:, None] * w).ravel()
+
+
+def breaks_toward(peak: float, lo: float, hi: float, depth: int, uniform: int = ALBEDO_UNIFORM_PANELS) -> set[float]:
+    """``uniform`` equal panels on [lo, hi], refined geometrically toward ``peak`` (``depth`` halvings)."""
+    b = set(np.linspace(lo, hi, uniform + 1).tolist()) | {peak}
+    for j in range(1, depth + 1):
+        d = (hi - lo) * 2.0 ** -j
+        b |= {min(max(peak - d, lo), hi), min(max(peak + d, lo), hi)}
+    return b
+
+
+def directional_albedo(model, theta_v: float, *, nodes: int = ALBEDO_NODES, resolution: float = ALBEDO_RESOLUTION,
+                       depth: tuple[int, int] = ALBEDO_DEPTH, uniform: int = ALBEDO_UNIFORM_PANELS) -> np.ndarray:
     """ρ(v) = ∫ f(l, v) cosθl dω over the upper hemisphere (RGB) for a view at ``theta_v`` radians.
 
-    Deterministic (:func:`hemisphere_quadrature` about the mirror direction), so the ambient
-    table, the plots and the validation all see the same number for the same model.
+    Deterministic, so the ambient table, the plots, the multiple-scattering tables and the
+    validation all see the same number for the same model: tensor Gauss–Legendre over
+    θl ∈ [0, π/2] and φl ∈ [0, π] (isotropic models are even in φl with v at φ = 0), panels refined
+    geometrically toward the mirror direction (θv, π) down to ``resolution`` × the model's lobe
+    width there (:meth:`BRDF.lobe_width`; a narrow lobe at grazing view is ≈ 2αμv wide).  The
+    horizon is an edge of the domain and f·cosθl vanishes there continuously, so no panel
+    straddles a kink.  See :data:`ALBEDO_NODES` for the measured accuracy.
     """
-    v = direction(theta_v)
-    l, w = hemisphere_quadrature(v, n_theta=n_theta, n_phi=n_phi)
-    f = model.eval(l=l, v=np.broadcast_to(v, l.shape))
-    return np.sum(f * (w * l[:, 2])[:, None], axis=0)
+    theta_v = float(theta_v)
+    mu = math.cos(theta_v)
+    width = model.lobe_width(mu) if hasattr(model, "lobe_width") else None
+    if width:
+        levels = math.ceil(math.log2((math.pi / 2) / (resolution * max(width, 1e-300))))
+    else:
+        levels = depth[0]
+    levels = int(min(max(levels, depth[0]), depth[1]))
+    th, wth = gauss_panels(breaks_toward(theta_v, 0.0, math.pi / 2, levels, uniform), nodes)
+    ph, wph = gauss_panels(breaks_toward(math.pi, 0.0, math.pi, levels, uniform), nodes)
+    T, P = np.meshgrid(th, ph, indexing="ij")
+    st = np.sin(T)
+    l = np.stack([st * np.cos(P), st * np.sin(P), np.cos(T)], axis=-1).reshape(-1, 3)
+    v = np.broadcast_to(np.array([math.sin(theta_v), 0.0, mu]), l.shape)
+    f = np.asarray(model.eval(l=l, v=v), dtype=np.float64).reshape(T.shape + (-1,))
+    return 2.0 * np.einsum("ijc,ij->c", f, np.cos(T) * st * np.outer(wth, wph))
 
 
 __all__ = ["direction", "upper_directions", "reflect", "mirror", "to_world", "to_local",
            "square_to_cosine_hemisphere", "square_to_cosine_power", "cosine_power_pdf",
-           "hemisphere_quadrature", "directional_albedo"]
+           "hemisphere_quadrature", "gauss_panels", "breaks_toward", "directional_albedo"]

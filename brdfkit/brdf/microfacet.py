@@ -418,6 +418,14 @@ class Microfacet(BRDF):
         """The model for perceptual ``roughness`` (> 0): alpha = roughness²."""
         return cls(roughness=roughness, **kwargs)
 
+    @property
+    def reciprocal(self) -> bool:
+        return self.multiple_scattering != "turquin"  # Turquin's factor depends on v alone
+
+    def lobe_width(self, mu: float) -> float:
+        # The half-vector lobe, α wide, maps to l by 2(v·h) with v·h = μv at the peak.
+        return 2.0 * self.dist.alpha_eff * max(mu, 0.0)
+
     def params(self):
         p = {"distribution": self.distribution, "alpha": self.alpha, "fresnel": self.fresnel.to_spec(),
              "masking": self.masking, "kd": plain(self.kd), "smith": self.smith}

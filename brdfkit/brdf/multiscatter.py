@@ -72,6 +72,7 @@ import numpy as np
 from ..io import atomic_write
 from .fresnel import One
 from .microfacet import ALPHA_MIN, MULTIPLE_SCATTERING, Microfacet
+from .hemisphere import directional_albedo, gauss_panels
 from .ops import NP, Table
 
 #: (distribution, masking) pairs that have a table.
@@ -118,45 +119,13 @@ def table_name(distribution: str, masking: str) -> str:
 
 # --- the table entries: the model's own single-scattering albedo ---------------------------------
 
-def _gauss_panels(breaks, n: int) -> tuple[np.ndarray, np.ndarray]:
-    x, w = np.polynomial.legendre.leggauss(n)
-    b = np.array(sorted(breaks))
-    a, c = b[:-1], b[1:]
-    half = 0.5 * (c - a)
-    return (half[:, None] * x + (0.5 * (a + c))[:, None]).ravel(), (half[:, None] * w).ravel()
-
-
-def _breaks_toward(peak: float, lo: float, hi: float, depth: int) -> set[float]:
-    b = set(np.linspace(lo, hi, ALBEDO_UNIFORM_PANELS + 1).tolist()) | {peak}
-    for j in range(1, depth + 1):
-        d = (hi - lo) * 2.0 ** -j
-        b |= {min(max(peak - d, lo), hi), min(max(peak + d, lo), hi)}
-    return b
-
-
 def microfacet_albedo(model, mu: float) -> np.ndarray:
-    """ρ(μ) = ∫ f(l, v) cosθl dω_l (RGB) of a :class:`~brdfkit.brdf.microfacet.Microfacet` for μv = ``mu``.
-
-    Deterministic and accurate where :func:`brdfkit.brdf.hemisphere.directional_albedo` is not
-    (a narrow lobe at grazing view: its width in l is ≈ 2αμv): tensor Gauss–Legendre over
-    θl ∈ [0, π/2] and φl ∈ [0, π] (f is even in φl with v at φ = 0), breakpoints refined
-    geometrically toward the mirror direction (θv, π).  The horizon is an edge of the domain and
-    f·cosθl vanishes there continuously, so no panel straddles a kink.
-    """
-    alpha_eff = model.dist.alpha_eff
-    width = 2.0 * alpha_eff * max(mu, 1e-300)
-    depth = int(min(max(math.ceil(math.log2((math.pi / 2) / (LOBE_RESOLUTION * width))),
-                        ALBEDO_DEPTH_MIN), ALBEDO_DEPTH_MAX))
-    theta_v = math.acos(min(max(mu, 0.0), 1.0))
-    th, wth = _gauss_panels(_breaks_toward(theta_v, 0.0, math.pi / 2, depth), ALBEDO_GAUSS_NODES)
-    ph, wph = _gauss_panels(_breaks_toward(math.pi, 0.0, math.pi, depth), ALBEDO_GAUSS_NODES)
-    T, P = np.meshgrid(th, ph, indexing="ij")
-    st = np.sin(T)
-    l = np.stack([st * np.cos(P), st * np.sin(P), np.cos(T)], axis=-1)
-    v = np.array([math.sin(theta_v), 0.0, math.cos(theta_v)])
-    with np.errstate(all="ignore"):
-        f = model._eval(NP, l, np.broadcast_to(v, l.shape))
-    return 2.0 * np.einsum("ijc,ij->c", f, np.cos(T) * st * np.outer(wth, wph))
+    """ρ(μ) = ∫ f(l, v) cosθl dω_l (RGB) of a :class:`~brdfkit.brdf.microfacet.Microfacet` for μv = ``mu``:
+    :func:`brdfkit.brdf.hemisphere.directional_albedo` at the tables' resolution (8 nodes per panel,
+    refined to 10⁻³ of the lobe's width, at least 12 levels)."""
+    return directional_albedo(model, math.acos(min(max(mu, 0.0), 1.0)), nodes=ALBEDO_GAUSS_NODES,
+                              resolution=LOBE_RESOLUTION, depth=(ALBEDO_DEPTH_MIN, ALBEDO_DEPTH_MAX),
+                              uniform=ALBEDO_UNIFORM_PANELS)
 
 
 def single_scattering_albedo(distribution: str, masking: str, alpha: float, mu: float) -> float:
@@ -247,7 +216,7 @@ def energy_curve(distribution: str, masking: str, alpha: float) -> tuple[Table, 
 
 def fresnel_average(fresnel) -> np.ndarray:
     """F_avg = 2∫₀¹ F(μ) μ dμ (RGB), by a composite Gauss–Legendre rule (:data:`FRESNEL_AVERAGE_PANELS`)."""
-    mu, wm = _gauss_panels(np.linspace(0.0, 1.0, FRESNEL_AVERAGE_PANELS + 1), FRESNEL_AVERAGE_NODES)
+    mu, wm = gauss_panels(np.linspace(0.0, 1.0, FRESNEL_AVERAGE_PANELS + 1), FRESNEL_AVERAGE_NODES)
     return np.sum(fresnel.eval(mu) * (2.0 * mu * wm)[:, None], axis=0)
 
 

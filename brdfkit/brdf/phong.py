@@ -187,6 +187,10 @@ class Phong(_LobeModel):
     def _lobe_cos(self, ops, l, v):
         return ops.dot(mirror(ops, l), v)
 
+    def lobe_width(self, mu: float) -> float:
+        # cos^n of the angle to the mirror direction ≈ exp(−nθ²/2): width 1/√n, whatever the view.
+        return 1.0 / math.sqrt(max(self.exponent, 1.0))
+
     def _spec_pdf(self, ops, l, v):
         # r·v = l·(mirror of v): the lobe is cos^n about the mirrored view direction.  The cosine is
         # computed exactly as eval computes it, so that c^n cancels bit for bit in the sample weight
@@ -237,6 +241,10 @@ class BlinnPhong(_LobeModel):
 
     def _lobe_cos(self, ops, l, v):
         return ops.z(ops.normalize(l + v))
+
+    def lobe_width(self, mu: float) -> float:
+        # (n·h)^n is 1/√n wide in h; l = 2(v·h)h − v maps it to ≈ 2μv/√n about the mirror direction.
+        return 2.0 * max(mu, 0.0) / math.sqrt(max(self.exponent, 1.0))
 
     def _spec_pdf(self, ops, l, v):
         h = ops.normalize(l + v)

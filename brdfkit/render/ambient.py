@@ -25,10 +25,10 @@ from brdfkit.brdf.hemisphere import directional_albedo
 TABLE_SIZE = 65
 #: The grazing node cosθv = 0 is evaluated at this cosine instead: at exactly 0 every model returns 0.
 MIN_COS_V = 1e-3
-#: Quadrature size per entry (Gauss–Legendre nodes per θ panel, per ring): measured against 32 × 256,
-#: the error is below 3e-7 for θv ≤ 57° and 1e-3 at 86° (GGX α 0.05, the hardest lobe tried) —
-#: far below what the ambient term needs — at a quarter of the validation size's cost.
-TABLE_QUADRATURE = (8, 64)
+#: Gauss–Legendre nodes per panel of each entry's quadrature (the hemisphere toolbox's default is 6):
+#: measured against the converged rule, within 5e-5 relative for GGX α 0.01–1 and Phong / Blinn-Phong
+#: up to exponent 1000, θv 0–89.9° — far below what the ambient term needs — at half the default's cost.
+TABLE_NODES = 4
 
 
 def albedo_table(model: BRDF) -> np.ndarray:
@@ -40,5 +40,4 @@ def albedo_table(model: BRDF) -> np.ndarray:
 def _table(spec: str) -> np.ndarray:
     model = from_spec(json.loads(spec))
     cos_v = np.maximum(np.linspace(0.0, 1.0, TABLE_SIZE), MIN_COS_V)
-    n_theta, n_phi = TABLE_QUADRATURE
-    return np.array([directional_albedo(model, math.acos(c), n_theta=n_theta, n_phi=n_phi) for c in cos_v])
+    return np.array([directional_albedo(model, math.acos(c), nodes=TABLE_NODES) for c in cos_v])

@@ -33,8 +33,9 @@ GRAZING_COS = 1e-2
 def mitsuba_builtin(model: BRDF) -> dict | None:
     """The ``mi.load_dict`` entry of Mitsuba's C++ BSDF that computes the same f, or None.
 
-    Lambert ↔ ``diffuse``; a conductor microfacet with separable masking and no ``kd`` ↔
-    ``roughconductor`` (Beckmann only with ``smith="walter-rational"``, the G1 Mitsuba uses).
+    Lambert ↔ ``diffuse``; a conductor microfacet with separable masking, no ``kd`` and no
+    multiple-scattering compensation (Mitsuba has none) ↔ ``roughconductor`` (Beckmann only with
+    ``smith="walter-rational"``, the G1 Mitsuba uses).
     """
     from brdfkit.brdf.fresnel import Conductor
     from brdfkit.brdf.lambert import Lambert
@@ -45,8 +46,9 @@ def mitsuba_builtin(model: BRDF) -> dict | None:
     if isinstance(model, Microfacet):
         p = model.params()
         beckmann_ok = p["distribution"] != "beckmann" or p.get("smith") == "walter-rational"
+        single = p.get("multiple_scattering", "none") == "none"
         if (isinstance(model.fresnel, Conductor) and p["masking"] == "separable" and not any(p["kd"])
-                and beckmann_ok):
+                and beckmann_ok and single):
             f = model.fresnel.params()
             return {"type": "roughconductor", "distribution": p["distribution"], "alpha": p["alpha"],
                     "eta": {"type": "rgb", "value": list(f["eta"])}, "k": {"type": "rgb", "value": list(f["k"])}}

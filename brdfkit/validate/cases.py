@@ -135,7 +135,6 @@ def case_from_spec(text: str) -> Case:
 
     model = parse_spec(text, where="--case")
     spec = model.to_spec()
-    form = spec.get("form")
     peak = lambda key: float(np.max(spec.get(key, 0.0)))  # noqa: E731
     conserving = bool(model.physically_based) and peak("kd") + peak("ks") <= 1.0
     if spec["model"] == "lambert":
@@ -146,9 +145,7 @@ def case_from_spec(text: str) -> Case:
         lossless = False
     single = spec["model"] == "microfacet" and spec.get("multiple_scattering", "none") == "none"
     furnace = not (single and float(spec.get("alpha", 0.0)) > 0.05)
-    # Turquin's compensation scales f by a function of v alone (docs/multiple-scattering.md).
-    reciprocal = form != "classic" and spec.get("multiple_scattering") != "turquin"
-    return Case(text, spec, reciprocal=reciprocal, energy_conserving=conserving, lossless=lossless,
+    return Case(text, spec, reciprocal=model.reciprocal, energy_conserving=conserving, lossless=lossless,
                 furnace_claimed=furnace, note="" if furnace else "single scattering loses energy at this roughness")
 
 

@@ -41,8 +41,9 @@ def reciprocity_error(model: BRDF, *, size: Size = QUICK, seed: int = 0) -> floa
 
 
 def directional_albedo(model: BRDF, *, theta_v: float, size: Size = QUICK) -> np.ndarray:
-    """∫ f(l, v) cosθl dω over the upper hemisphere (RGB), at the quadrature resolution of ``size``."""
-    return quadrature_albedo(model, theta_v, n_theta=size.quad_theta, n_phi=size.quad_phi)
+    """∫ f(l, v) cosθl dω over the upper hemisphere (RGB): the hemisphere toolbox's quadrature, the same
+    at every ``size`` (it is deterministic and resolves every lobe; ``size`` sets how many views)."""
+    return quadrature_albedo(model, theta_v)
 
 
 def albedo_views(size: Size = QUICK) -> np.ndarray:

@@ -58,3 +58,10 @@ def test_the_check_sees_the_exact_smith_differ_from_roughconductor_by_walters_ap
 def test_a_model_without_a_builtin_is_refused():
     with pytest.raises(ValueError, match="no Mitsuba built-in computes this model"):
         builtin_agreement(Microfacet("ggx", 0.1, Conductor(ETA, K), kd=0.5), size=QUICK)
+
+
+def test_a_compensated_conductor_has_no_builtin():
+    # Mitsuba's roughconductor is single scattering: a Kulla–Conty lobe on top is not what it computes.
+    plain = Microfacet("ggx", 0.3, Conductor(ETA, K))
+    assert mitsuba_builtin(plain)["type"] == "roughconductor"
+    assert mitsuba_builtin(Microfacet("ggx", 0.3, Conductor(ETA, K), multiple_scattering="kulla-conty")) is None

@@ -3,9 +3,8 @@ plugin, and a brute-force random walk on the microsurface.
 
 The albedo table is validated on its own first (generator converged, closed form, Monte Carlo,
 the file equal to what the generator computes, interpolation error), then the two compensations
-that use it.  Directional albedo is integrated by :func:`multiscatter.microfacet_albedo` (refined
-toward the mirror direction): :func:`brdfkit.brdf.hemisphere.directional_albedo` under-resolves
-narrow lobes at grazing view (see ``test_default_albedo_quadrature_misses_grazing_narrow_lobes``).
+that use it.  Directional albedo is integrated by :func:`multiscatter.microfacet_albedo`: the
+hemisphere toolbox's rule (refined toward the mirror direction) at the tables' finer resolution.
 """
 
 from __future__ import annotations
@@ -226,13 +225,14 @@ def test_uncompensated_loss_is_what_the_issue_measured():
         assert abs(M.energy_curve("ggx", "height-correlated", alpha)[1] - e_avg) < 2e-4
 
 
-def test_default_albedo_quadrature_misses_grazing_narrow_lobes():
-    """Why this file integrates with microfacet_albedo: measured, for the record (not a claim of this issue)."""
+def test_the_models_albedo_is_the_tables_quadrature_at_grazing():
+    """The model's own directional albedo (the hemisphere toolbox's default rule) agrees with the
+    tables' finer rule on the hardest lobe: α 0.01 at θv = 89.94°."""
     model = white(alpha=0.01, ms="none")
     fine = float(albedo(model, math.degrees(math.acos(1e-3)))[0])
-    coarse = float(model.directional_albedo(math.acos(1e-3))[0])
+    default = float(model.directional_albedo(math.acos(1e-3))[0])
     assert abs(fine - 0.979610) < 1e-5  # converged (and the Monte Carlo test above agrees)
-    assert coarse < fine - 0.1, coarse  # hemisphere.directional_albedo: 0.681 at θv = 89.94°
+    assert abs(default - fine) < 1e-6, (default, fine)
 
 
 @pytest.mark.slow

@@ -143,8 +143,7 @@ def test_lambert_half_diff_slice_is_flat():
 
 
 #: The accuracy the hemisphere toolbox states for its albedo quadrature (brdfkit.brdf.hemisphere,
-#: ALBEDO_QUAD_THETA/PHI).  Where a view's rings meet the horizon their φ range has a square-root
-#: onset, so even a constant f is integrated to ~4e-8 at 30°, not to round-off.
+#: ALBEDO_NODES: 3e-7 relative).
 QUADRATURE_ACCURACY = 1e-6
 
 
