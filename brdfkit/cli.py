@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "report": ("brdfkit.report.cli", "run the default suite and write the accuracy report"),
     "references": ("brdfkit.render.references_cli", "render or check the built-in suite's committed references"),
     "bench": ("brdfkit.bench.cli", "run a benchmark (candidate and peer timed side by side)"),
+    "sweep": ("brdfkit.sweep.cli", "run a sweep over models, parameters and scenes on Dask (resumable)"),
 }
 
 

@@ -1,0 +1,133 @@
+"""What runs on a Dask worker (or, with ``--serial``, in the sweep's own process).
+
+Every task first calls :func:`setup_worker`: Mitsuba through :func:`brdfkit.backend.mitsuba`
+(which probes and picks the libLLVM before Dr.Jit loads), then Dr.Jit's thread count.  A worker
+whose backend cannot be set up raises :class:`WorkerSetupError` naming the worker and why, at
+once; the sweep retires that worker and carries on with the others (or stops, when none is
+left), so a broken machine never hangs a sweep.  A worker that *dies* (a crash inside Dr.Jit, the
+kernel's OOM killer) is Dask's to notice: its nanny restarts it, the scheduler reruns the task
+elsewhere and gives up with ``KilledWorker`` after ``distributed.scheduler.allowed-failures``.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+
+import numpy as np
+
+from . import adapter
+
+#: Variants a sweep can render with (the local renderer is a vectorised Dr.Jit integrator).
+VECTOR_VARIANTS = ("llvm_ad_rgb", "cuda_ad_rgb")
+
+
+class WorkerSetupError(RuntimeError):
+    """This worker cannot render: its message names the worker, the host and the reason."""
+
+    def __init__(self, message: str, worker: str = ""):
+        super().__init__(message)
+        self.worker = worker
+
+    def __reduce__(self):
+        return (WorkerSetupError, (str(self), self.worker))
+
+
+_state: dict = {}
+
+
+def worker_address() -> str:
+    """The Dask worker's address, or ``local pid N`` outside a worker."""
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):
+        return f"local pid {os.getpid()}"
+
+
+def setup_worker(threads: int | None) -> dict:
+    """Set up Mitsuba and Dr.Jit's thread pool in this process once (again if ``threads`` changes)."""
+    if _state.get("threads", object()) == threads and "info" in _state:
+        return _state["info"]
+    where = f"worker {worker_address()} on {socket.gethostname()}"
+    try:
+        choice = adapter.backend_choice()
+        adapter.mitsuba()
+    except Exception as err:  # the backend's own errors say what to install or set
+        raise WorkerSetupError(f"{where}: cannot set up Mitsuba: {type(err).__name__}: "
+                               f"{str(err).strip().splitlines()[0] if str(err).strip() else ''}",
+                               worker_address()) from None
+    if choice.variant not in VECTOR_VARIANTS:
+        raise WorkerSetupError(f"{where}: Mitsuba runs as {choice.variant}, but a sweep needs a vectorised "
+                               f"variant ({', '.join(VECTOR_VARIANTS)}): no usable libLLVM "
+                               f"({'; '.join(choice.reasons)}); install karellen-llvm-core (pip) there",
+                               worker_address())
+    used = adapter.set_thread_count(threads)
+    info = {"worker": worker_address(), "host": socket.gethostname(), "pid": os.getpid(),
+            "variant": choice.variant, "libllvm": choice.libllvm or "", "threads": used}
+    _state.update(threads=threads, info=info)
+    return info
+
+
+def warm_task(threads: int | None) -> dict:
+    """Set the worker up (imports, backend) while the client is still planning."""
+    return setup_worker(threads)
+
+
+def reference_task(job, threads: int | None):
+    """Render one reference (not stored: the client stores what comes back)."""
+    info = setup_worker(threads)
+    t0 = time.time()
+    ref = adapter.render_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
+                                   effects=job.effects())
+    ref.meta["sweep_task"] = {**info, "started_unix": t0, "finished_unix": time.time()}
+    return ref
+
+
+def point_task(job, threads: int | None, reference, floor_reference=None) -> dict:
+    """Render the point locally and compare it with its reference: the metrics, their floors, times."""
+    info = setup_worker(threads)
+    t0 = time.time()
+    local = dict(job.local)
+    spp, seed = local.pop("spp"), local.pop("seed")
+    render = adapter.render_local(job.scene, effects=adapter.effects(**local), spp=spp, seed=seed)
+    c0 = time.perf_counter()
+    cmp = job.compare
+    mask = (render["mask"] >= adapter.coverage_min()) if cmp["mask"] == "coverage" else None
+    if mask is not None and not mask.any():
+        mask = None  # nothing covered (a camera that sees only background): compare every pixel
+    full = np.ones(reference.image.shape[:2], dtype=bool) if mask is None else mask
+    exposure = adapter.auto_exposure(reference.image, full) if cmp["exposure"] == "auto" else float(cmp["exposure"])
+    values = adapter.compare(reference.image, render["image"], metrics=cmp["metrics"], exposure=exposure, mask=mask)
+    floors = (adapter.noise_floor(reference.image, floor_reference.image, metrics=cmp["metrics"], exposure=exposure,
+                                  mask=mask) if floor_reference is not None else {})
+    compare_s = time.perf_counter() - c0
+    out: dict = {}
+    for m in cmp["metrics"]:
+        v = values.get(m, float("nan"))
+        f = floors.get(m, float("nan"))
+        out[m] = v
+        out[f"{m}_floor"] = f
+        out[f"{m}_below_noise"] = adapter.is_below_noise(m, v, f)
+    out.update({
+        "exposure": exposure,
+        "covered_fraction": float(full.mean()),
+        "local_seconds": render["seconds"],
+        "local_compile_seconds": render["compile_seconds"],
+        "compare_seconds": compare_s,
+        "reference_seconds": adapter.reference_render_seconds(reference),
+        "floor_reference_seconds": (adapter.reference_render_seconds(floor_reference)
+                                    if floor_reference is not None else float("nan")),
+        "started_unix": t0,
+        "finished_unix": time.time(),
+        "task_seconds": time.time() - t0,
+        **{k: info[k] for k in ("worker", "host", "variant", "threads")},
+    })
+    return out
+
+
+def hold(value):
+    """A stored reference, handed to the points that need it (the value travels in the task)."""
+    return value
