@@ -12,10 +12,13 @@ from pathlib import Path
 
 from brdfkit.errors import UserError
 
+#: Where results go without --out (generated output, like the report's reports/<name>/).
+DEFAULT_OUT = Path("reports") / "sweeps"
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("spec", metavar="SPEC.toml", help="the sweep file (docs/sweeps.md)")
-    parser.add_argument("--out", metavar="DIR", help="results folder (default: sweeps/<name>); a rerun resumes it")
+    parser.add_argument("--out", metavar="DIR", help="results folder (default: reports/sweeps/<name>); a rerun resumes it")
     parser.add_argument("--store", metavar="DIR", help="reference store (default: <out>/references)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="an existing Dask scheduler (tcp://host:8786); default: a LocalCluster on 127.0.0.1")
@@ -50,7 +53,7 @@ def run(args) -> int:
         raise UserError("--serial and --scheduler: choose one (--serial runs without Dask)")
     spec = load_spec(args.spec)
     plan = make_plan(spec)
-    out = Path(args.out) if args.out else Path("sweeps") / spec.name
+    out = Path(args.out) if args.out else DEFAULT_OUT / spec.name
     if args.check:
         print(f"{spec.label}: {len(plan.points)} points ({plan.duplicates} duplicates merged), "
               f"{len(plan.refs)} references; swept: {', '.join(spec.axes) or 'nothing'}")

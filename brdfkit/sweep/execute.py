@@ -59,6 +59,11 @@ TABLE_EVERY_S = 10.0
 CORES_PER_PROCESS = 8
 
 
+#: What Dask's nanny sets in every worker process before it starts (distributed's default
+#: ``distributed.nanny.pre-spawn-environ``); ``--serial`` sets the same in its own process.
+PRE_SPAWN_ENVIRON = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+
+
 class SweepAborted(UserError):
     """The sweep stopped before every point finished; what finished is saved and a rerun resumes."""
 
@@ -173,11 +178,21 @@ def _store(plan: Plan, key: str, ref, store: Path):
                                    effects=job.effects(), store=store)
 
 
+def _worker_environ() -> None:
+    """Give this process the environment Dask gives its worker processes (one OpenMP/BLAS thread:
+    ``distributed.nanny.pre-spawn-environ``), unless the user set those variables.  It matters:
+    FLIP's OpenMP threads next to Dr.Jit's pool made a 64² comparison 8x slower (130 ms vs 15 ms).
+    Effective for the libraries not loaded yet (the metrics load on first use)."""
+    for k, v in PRE_SPAWN_ENVIRON.items():
+        os.environ.setdefault(k, v)
+
+
 # --- serial ------------------------------------------------------------------------------------------------
 
 
 def _run_serial(plan, todo, needed, results: ResultsFolder, opts: RunOptions, stats: RunStats) -> None:
     """Every task in this process, in order: the benchmark's peer and a debugging aid."""
+    _worker_environ()
     tasks.setup_worker(opts.threads)
     stats.workers, stats.threads = 1, tasks.setup_worker(opts.threads)["threads"]
     refs = _load_stored(plan, needed, opts.store_dir)
@@ -220,13 +235,20 @@ def _has_bokeh() -> bool:
     return importlib.util.find_spec("bokeh") is not None
 
 
-def start_local_cluster(processes: int, *, log=None):
+#: Dask settings of the sweep's own LocalCluster: no statistical profiler in the workers (it samples the
+#: task thread's stack every 10 ms, under the GIL the renders' Python tracing needs).
+LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False}
+
+
+def start_local_cluster(processes: int):
     """A LocalCluster of ``processes`` worker processes (one task at a time each), on 127.0.0.1 only."""
+    import dask
     from distributed import LocalCluster
 
-    return LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, host="127.0.0.1",
-                        dashboard_address="127.0.0.1:0",  # its HTTP server runs regardless; any free port
-                        worker_dashboard_address=None, silence_logs=logging.ERROR)
+    with dask.config.set(LOCAL_CLUSTER_CONFIG):
+        return LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address="127.0.0.1:0",  # its HTTP server runs regardless; any free port
+                            worker_dashboard_address=None, silence_logs=logging.ERROR)
 
 
 def _connect(opts: RunOptions):

@@ -1,6 +1,6 @@
 """The results folder: one file per finished point (written as it finishes), the tidy table, the run log.
 
-Layout (``OUT`` = ``--out``, default ``sweeps/<name>``)::
+Layout (``OUT`` = ``--out``, default ``reports/sweeps/<name>``)::
 
     OUT/spec.toml            the sweep file of the latest run
     OUT/points/<key>.json    one finished point: its parameters, metrics, floors, times, worker
@@ -68,7 +68,7 @@ class ResultsFolder:
 
     def write_point(self, job, result: dict, run_id: str) -> None:
         rec = {"format": FORMAT, "key": job.key, "origin": job.point.origin,
-               "overrides": job.point.overrides, "info": job.info,
+               "overrides": job.point.overrides, "info": job.info, "refs": list(job.refs),
                "result": {k: _jsonable(v) for k, v in result.items()}, "run": run_id,
                "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
         adapter.write_text(self.points / f"{job.key}.json", json.dumps(rec, indent=1, default=str) + "\n")

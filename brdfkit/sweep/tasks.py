@@ -82,7 +82,7 @@ def reference_task(job, threads: int | None):
     t0 = time.time()
     ref = adapter.render_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
                                    effects=job.effects())
-    ref.meta["sweep_task"] = {**info, "started_unix": t0, "finished_unix": time.time()}
+    ref.meta["sweep_task"] = {**info, "key": job.key, "started_unix": t0, "finished_unix": time.time()}
     return ref
 
 
