@@ -211,6 +211,18 @@ def render_reference(scene, *, spp: int, max_depth: int, seed: int, effects):
     return _render(scene, spp=spp, max_depth=max_depth, seed=seed, effects=effects, progress=False)
 
 
+def as_stored(ref):
+    """``ref`` with its images at the precision the store keeps them (half-float radiance), so a point
+    compares with the same numbers whether its reference was just rendered or loaded on a rerun."""
+    from brdfkit.render import references as R
+
+    if R.IMAGE_HALF:
+        ref.image = ref.image.astype(np.float16).astype(np.float32)
+    if R.VARIANCE_HALF:
+        ref.variance = ref.variance.astype(np.float16).astype(np.float32)
+    return ref
+
+
 def stored_reference(scene, *, spp: int, max_depth: int, seed: int, effects, store: Path):
     """The reference in ``store`` for exactly these settings and this scene content, or None."""
     from brdfkit.render.references import get_reference

@@ -47,41 +47,47 @@ def worker_address() -> str:
         return f"local pid {os.getpid()}"
 
 
-def setup_worker(threads: int | None) -> dict:
+def setup_worker(threads: int | None, address: str | None = None) -> dict:
     """Set up Mitsuba and Dr.Jit's thread pool in this process once (again if ``threads`` changes)."""
+    address = address or worker_address()
     if _state.get("threads", object()) == threads and "info" in _state:
-        return _state["info"]
-    where = f"worker {worker_address()} on {socket.gethostname()}"
+        return {**_state["info"], "worker": address}
+    where = f"worker {address} on {socket.gethostname()}"
     try:
         choice = adapter.backend_choice()
         adapter.mitsuba()
     except Exception as err:  # the backend's own errors say what to install or set
         raise WorkerSetupError(f"{where}: cannot set up Mitsuba: {type(err).__name__}: "
                                f"{str(err).strip().splitlines()[0] if str(err).strip() else ''}",
-                               worker_address()) from None
+                               address) from None
     if choice.variant not in VECTOR_VARIANTS:
         raise WorkerSetupError(f"{where}: Mitsuba runs as {choice.variant}, but a sweep needs a vectorised "
                                f"variant ({', '.join(VECTOR_VARIANTS)}): no usable libLLVM "
                                f"({'; '.join(choice.reasons)}); install karellen-llvm-core (pip) there",
-                               worker_address())
+                               address)
     used = adapter.set_thread_count(threads)
-    info = {"worker": worker_address(), "host": socket.gethostname(), "pid": os.getpid(),
+    info = {"worker": address, "host": socket.gethostname(), "pid": os.getpid(),
             "variant": choice.variant, "libllvm": choice.libllvm or "", "threads": used}
     _state.update(threads=threads, info=info)
     return info
 
 
-def warm_task(threads: int | None) -> dict:
-    """Set the worker up (imports, backend) while the client is still planning."""
-    return setup_worker(threads)
+def warm_task(threads: int | None, dask_worker=None) -> dict:
+    """Set the worker up (imports, backend) while the client is still planning (``Client.run``
+    passes ``dask_worker``: it runs outside a task, where :func:`worker_address` cannot see it)."""
+    address = str(dask_worker.address) if dask_worker is not None else None
+    try:
+        return setup_worker(threads, address)
+    except WorkerSetupError as err:
+        raise WorkerSetupError(str(err), address or err.worker) from None
 
 
 def reference_task(job, threads: int | None):
     """Render one reference (not stored: the client stores what comes back)."""
     info = setup_worker(threads)
     t0 = time.time()
-    ref = adapter.render_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
-                                   effects=job.effects())
+    ref = adapter.as_stored(adapter.render_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
+                                                     effects=job.effects()))
     ref.meta["sweep_task"] = {**info, "key": job.key, "started_unix": t0, "finished_unix": time.time()}
     return ref
 

@@ -1,0 +1,135 @@
+"""`brdfkit sweep` on a LocalCluster: the table, resume, Dask = serial, the outputs, the CLI's errors."""
+
+from __future__ import annotations
+
+import math
+import shutil
+import signal
+import time
+
+import pandas as pd
+import pytest
+
+from _sweep_helpers import brdfkit, kill_group, point_files, runs, spec_text, start_sweep, wait_for
+
+METRICS = ("flip_ldr", "ssim", "relmse")
+
+
+@pytest.fixture(scope="module")
+def done_sweep(tmp_path_factory):
+    """A 4-point sweep run once on the default LocalCluster, then again (nothing left to do)."""
+    folder = tmp_path_factory.mktemp("sweep")
+    spec = folder / "t.toml"
+    spec.write_text(spec_text())
+    out = folder / "out"
+    first = brdfkit("sweep", spec, "--out", out)
+    second = brdfkit("sweep", spec, "--out", out)
+    return spec, out, first, second
+
+
+def test_local_cluster_sweep_writes_one_row_per_point_with_metrics_floors_and_times(done_sweep):
+    spec, out, first, _ = done_sweep
+    assert first.returncode == 0, first.stderr
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == 4 and df["key"].is_unique
+    assert sorted(zip(df["model.exponent"], df["reference_model.roughness"])) == [
+        (10.0, 0.2), (10.0, 0.5), (100.0, 0.2), (100.0, 0.5)]
+    for m in METRICS:
+        assert df[m].map(math.isfinite).all() and df[f"{m}_floor"].map(math.isfinite).all()
+        assert {True, False} >= set(df[f"{m}_below_noise"])
+    # A Blinn-Phong lobe differs from GGX by far more than the references differ from each other.
+    assert (df["flip_ldr"] > df["flip_ldr_floor"]).all()
+    assert (df["task_seconds"] > 0).all() and (df["local_samples"] == 24 * 24 * 2).all()
+    assert df["worker"].str.startswith("tcp://127.0.0.1:").all()
+    csv = pd.read_csv(out / "results.csv")
+    assert list(csv.columns) == list(df.columns) and len(csv) == 4
+    assert (out / "index.html").read_text().count("<img") == len(list((out / "plots").glob("*.png"))) > 0
+    assert len(list((out / "references").glob("*.json"))) == 4  # 2 roughness values × 2 seeds
+    run = runs(out)[0]
+    assert run["mode"] == "dask-local" and run["points_computed"] == 4 and run["references_rendered"] == 4
+
+
+def test_a_rerun_computes_nothing_and_changes_no_point(done_sweep):
+    spec, out, first, second = done_sweep
+    assert second.returncode == 0, second.stderr
+    r = runs(out)[1]
+    assert (r["points_done_before"], r["points_computed"], r["references_needed"]) == (4, 0, 0)
+    assert "4 of 4 points" in second.stderr
+
+
+def test_growing_the_grid_computes_only_the_new_points_and_reuses_stored_references(done_sweep, tmp_path):
+    spec, done, _, _ = done_sweep
+    out = tmp_path / "out"
+    shutil.copytree(done, out)
+    before = point_files(out)
+    spec2 = tmp_path / "t.toml"
+    spec2.write_text(spec_text(exponents=(10, 100, 1000)))
+    res = brdfkit("sweep", spec2, "--out", out, "--serial")
+    assert res.returncode == 0, res.stderr
+    r = runs(out)[-1]
+    assert (r["points_done_before"], r["points_computed"]) == (4, 2)
+    assert (r["references_loaded"], r["references_rendered"]) == (4, 0)  # the two new points need the same references
+    after = point_files(out)
+    assert {k: after[k] for k in before} == before  # the finished points' files are untouched
+    assert len(pd.read_csv(out / "results.csv")) == 6
+
+
+def test_dask_and_serial_give_the_same_numbers(done_sweep, tmp_path):
+    spec, out, _, _ = done_sweep
+    serial = tmp_path / "serial"
+    res = brdfkit("sweep", spec, "--out", serial, "--serial")
+    assert res.returncode == 0, res.stderr
+    a = pd.read_parquet(out / "results.parquet").set_index("key").sort_index()
+    b = pd.read_parquet(serial / "results.parquet").set_index("key").sort_index()
+    assert list(a.index) == list(b.index)
+    for m in METRICS:
+        pd.testing.assert_series_equal(a[m], b[m], rtol=1e-12)
+        pd.testing.assert_series_equal(a[f"{m}_floor"], b[f"{m}_floor"], rtol=1e-12)
+    assert runs(serial)[0]["mode"] == "serial"
+
+
+def test_killed_mid_sweep_resumes_without_recomputing_or_losing_points(tmp_path):
+    """Kill `brdfkit sweep` (client, scheduler and its LocalCluster workers: the whole process group)
+    once a few points are saved; the rerun computes exactly the others and the table has every point once."""
+    spec = tmp_path / "t.toml"
+    spec.write_text(spec_text(size=32, exponents=(5, 10, 20, 50, 100, 200), roughness=(0.2, 0.3, 0.4, 0.6, 0.8),
+                              ref_spp=256, local_spp=4))
+    out = tmp_path / "out"
+    proc = start_sweep(spec, "--out", out)
+    try:
+        wait_for(lambda: len(point_files(out)) >= 3 or proc.poll() is not None, 240, "3 finished points")
+    finally:
+        kill_group(proc, signal.SIGKILL)
+    first = point_files(out)
+    first_refs = {p.name: p.stat().st_mtime_ns for p in (out / "references").glob("*.json")}
+    assert 3 <= len(first) < 30, f"the sweep was not interrupted mid-way ({len(first)} points saved)"
+    assert not list((out / "points").glob("*.tmp"))
+    res = brdfkit("sweep", spec, "--out", out)
+    assert res.returncode == 0, res.stderr
+    r = runs(out)[-1]
+    assert r["points_done_before"] == len(first) and r["points_computed"] == 30 - len(first)
+    final = point_files(out)
+    assert {k: final[k] for k in first} == first  # finished points: not recomputed, not rewritten
+    # References stored before the kill are loaded, not rendered again.
+    assert {p.name: p.stat().st_mtime_ns for p in (out / "references").glob("*.json") if p.name in first_refs} \
+        == first_refs
+    assert r["references_loaded"] + r["references_rendered"] == r["references_needed"]
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == 30 and df["key"].is_unique and set(df["key"]) == {k[:-5] for k in final}
+
+
+def test_cli_check_lists_points_and_errors_are_one_line_exit_2(tmp_path):
+    spec = tmp_path / "t.toml"
+    spec.write_text(spec_text())
+    res = brdfkit("sweep", spec, "--check")
+    assert res.returncode == 0 and "4 points (0 duplicates merged), 4 references" in res.stdout
+    bad = tmp_path / "bad.toml"
+    bad.write_text(spec_text(exponents=(10, "high")))
+    res = brdfkit("sweep", bad, "--out", tmp_path / "o")
+    assert res.returncode == 2
+    assert res.stderr.strip().splitlines() == [
+        f"brdfkit sweep: error: {bad}: grid: model.exponent[1], reference_model.roughness[0]: model.exponent: "
+        "expected a number ≥ 0, got 'high'"]
+    assert not (tmp_path / "o").exists()  # nothing written for a file that does not validate
+    res = brdfkit("sweep", spec, "--processes", "0")
+    assert res.returncode == 2 and "--processes: expected an integer >= 1, got 0" in res.stderr
