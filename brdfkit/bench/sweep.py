@@ -22,7 +22,7 @@ comes from the candidate's own measurements (:mod:`brdfkit.sweep.scaling` states
 
 Usage::
 
-    brdfkit bench sweep [--size 128] [--ref-spp 256] [--repeat 3] [--layouts 1x2,2x1] [--json FILE]
+    brdfkit bench sweep [--size 128] [--ref-spp 1024] [--repeat 3] [--layouts 1x2,2x1] [--json FILE]
 """
 
 from __future__ import annotations
@@ -197,7 +197,7 @@ def _print(res: dict) -> None:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--size", type=int, default=128, help="image width and height (default 128)")
-    parser.add_argument("--ref-spp", type=int, default=256, help="reference samples per pixel (default 256)")
+    parser.add_argument("--ref-spp", type=int, default=1024, help="reference samples per pixel (default 1024)")
     parser.add_argument("--repeat", type=int, default=3, help="alternating runs of each (default 3)")
     parser.add_argument("--layouts", default="", metavar="PxT,...",
                         help="also time LocalCluster layouts: P worker processes × T Dr.Jit threads (e.g. 1x2,2x1)")

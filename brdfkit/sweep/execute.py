@@ -51,6 +51,9 @@ CLOSE_TIMEOUT_S = 20.0
 #: A sweep stops once this many points have died with their workers (``KilledWorker``): workers
 #: that keep dying point to the machine (a crash in Dr.Jit/LLVM, memory), not to one point.
 MAX_KILLED_POINTS = 3
+#: A sweep stops once more workers than this failed to set up Mitsuba (a nanny restarts a broken
+#: worker under a new address, which would fail again).
+MAX_RETIRED_WORKERS = 16
 #: Minimum seconds between rewrites of the tidy table while a sweep runs.
 TABLE_EVERY_S = 10.0
 #: Default LocalCluster layout, chosen by measurement (``brdfkit bench sweep --layouts``, docs/sweeps.md):
@@ -350,6 +353,9 @@ def _submit_and_collect(client, plan, todo, needed, stored, threads, results: Re
         if worker in bad_workers:
             return
         bad_workers[worker] = why
+        if len(bad_workers) > MAX_RETIRED_WORKERS:  # nannies that keep restarting broken workers
+            raise SweepAborted(f"{len(bad_workers)} workers could not set up Mitsuba; the last: {why}; "
+                               f"{_saved(stats)}")
         stats.retired_workers.append({"worker": worker, "why": why})
         _say(opts, f"brdfkit sweep: retiring {why}")
         with contextlib.suppress(Exception):
