@@ -27,11 +27,14 @@ def run_sweep(spec: Spec, opts: RunOptions, *, outputs: bool = True) -> RunStats
     from . import execute
 
     plan = make_plan(spec)
-    stats = execute.run(plan, opts)
-    if outputs:
-        from .summary import write_outputs
+    try:
+        stats = execute.run(plan, opts)
+        if outputs:
+            from .summary import write_outputs
 
-        write_outputs(plan, opts.out, stats)
+            write_outputs(plan, opts.out, stats)
+    finally:
+        execute.wait_closed()
     return stats
 
 

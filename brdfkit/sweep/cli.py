@@ -75,7 +75,10 @@ def run(args) -> int:
     except SweepAborted as err:
         print(f"brdfkit sweep: stopped: {err}", file=sys.stderr)
         code = 1
-    paths = write_outputs(plan, out, stats)
+    try:
+        paths = write_outputs(plan, out, stats)
+    finally:
+        execute.wait_closed()
     if stats is not None:
         done = stats.points_done_before + stats.points_computed
         print(f"brdfkit sweep: {done} of {stats.points_total} points in {out} ({stats.points_done_before} from earlier "

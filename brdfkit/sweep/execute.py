@@ -65,6 +65,7 @@ CORES_PER_PROCESS = 8
 #: What Dask's nanny sets in every worker process before it starts (distributed's default
 #: ``distributed.nanny.pre-spawn-environ``); ``--serial`` sets the same in its own process.
 PRE_SPAWN_ENVIRON = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+# (Dask also sets MALLOC_TRIM_THRESHOLD_; the sweep's LocalCluster does not: see LOCAL_CLUSTER_CONFIG.)
 
 
 class SweepAborted(UserError):
@@ -117,6 +118,8 @@ class RunStats:
     first_task_unix: float | None = None
     last_task_unix: float | None = None
     task_seconds: float = 0.0
+    #: seconds the client spent on finished tasks (fetching results, storing references, writing rows)
+    client_seconds: float = 0.0
     aborted: str = ""
     errors: dict = field(default_factory=dict)
 
@@ -238,9 +241,14 @@ def _has_bokeh() -> bool:
     return importlib.util.find_spec("bokeh") is not None
 
 
-#: Dask settings of the sweep's own LocalCluster: no statistical profiler in the workers (it samples the
-#: task thread's stack every 10 ms, under the GIL the renders' Python tracing needs).
-LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Dask settings of the sweep's own LocalCluster:
+#: - glibc's own malloc trim threshold instead of Dask's ``MALLOC_TRIM_THRESHOLD_=65536``, which hands
+#:   every freed buffer over 64 KiB back to the OS: measured on 2 cores, it made a 128² comparison
+#:   1.5x slower (58 vs 38 ms) and a reference render ~8 % slower (fresh pages for every buffer);
+#: - no statistical profiler in the workers (it samples the task thread's stack every 10 ms, under the
+#:   GIL the renders' Python tracing needs).
+LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                        "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 def start_local_cluster(processes: int):
@@ -307,11 +315,28 @@ def _run_dask(plan, todo, needed, results: ResultsFolder, opts: RunOptions, stat
                    + (f", dashboard {link}" if link else ""))
         _submit_and_collect(client, plan, todo, needed, stored, threads, results, opts, stats, box.get("warm", {}))
     finally:
+        # Close in the background: the caller writes the outputs meanwhile, then calls wait_closed().
+        closer = threading.Thread(target=_close, args=(client, cluster), name="brdfkit-sweep-close", daemon=True)
+        closer.start()
+        _closing.append(closer)
+
+
+_closing: list[threading.Thread] = []
+
+
+def _close(client, cluster) -> None:
+    with contextlib.suppress(Exception):
+        client.close(timeout=CLOSE_TIMEOUT_S)
+    if cluster is not None:
         with contextlib.suppress(Exception):
-            client.close(timeout=CLOSE_TIMEOUT_S)
-        if cluster is not None:
-            with contextlib.suppress(Exception):
-                cluster.close(timeout=CLOSE_TIMEOUT_S)
+            cluster.close(timeout=CLOSE_TIMEOUT_S)
+
+
+def wait_closed(timeout: float = CLOSE_TIMEOUT_S * 2) -> None:
+    """Wait (bounded) for the clusters of earlier runs to finish closing."""
+    deadline = time.monotonic() + timeout
+    while _closing:
+        _closing.pop().join(max(0.0, deadline - time.monotonic()))
 
 
 def _dashboard_link(client) -> str:
@@ -408,6 +433,7 @@ def _submit_and_collect(client, plan, todo, needed, stored, threads, results: Re
                 kind, key = live.pop(f)
                 status = f.status
                 if status == "finished":
+                    h0 = time.perf_counter()
                     try:
                         value = f.result(timeout=CONNECT_TIMEOUT_S)
                     except Exception as err:
@@ -423,6 +449,7 @@ def _submit_and_collect(client, plan, todo, needed, stored, threads, results: Re
                         _task_times(stats, value)
                         bar.update(1)
                     f.release()
+                    stats.client_seconds += time.perf_counter() - h0
                 elif status == "error":
                     exc = f.exception(timeout=CONNECT_TIMEOUT_S)
                     if isinstance(exc, tasks.WorkerSetupError):
