@@ -22,7 +22,7 @@ comes from the candidate's own measurements (:mod:`brdfkit.sweep.scaling` states
 
 Usage::
 
-    brdfkit bench sweep [--size 128] [--ref-spp 1024] [--repeat 3] [--layouts 1x2,2x1] [--json FILE]
+    brdfkit bench sweep [--size 128] [--ref-spp 4096] [--repeat 3] [--layouts 1x2,2x1] [--json FILE]
 """
 
 from __future__ import annotations
@@ -152,14 +152,18 @@ def side_by_side(size: int, ref_spp: int, repeat: int, layouts: list[tuple[int, 
             for k, extra in variants.items():
                 out = work / f"{k.replace(' ', '-')}-{r}"
                 walls[k].append(_run(_brdfkit("sweep", str(spec), "--out", str(out), *extra), env))
-                if r == repeat - 1:
+                # The model takes the least disturbed run (the fastest) of each variant.
+                if walls[k][-1] == min(walls[k]):
                     measured[k] = _measured(out, walls[k][-1])
                 shutil.rmtree(out, ignore_errors=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     med = {k: statistics.median(v) for k, v in walls.items()}
+    best = {k: min(v) for k, v in walls.items()}
+    pairs = [a / b for a, b in zip(walls["dask"], walls["plain"])]
     return {"size": size, "ref_spp": ref_spp, "repeat": repeat, "cores": cores, "default_layout": list(default),
-            "walls_s": walls, "median_s": med, "ratio_dask_over_plain": med["dask"] / med["plain"],
+            "walls_s": walls, "median_s": med, "min_s": best, "ratio_dask_over_plain": med["dask"] / med["plain"],
+            "ratio_min_dask_over_plain": best["dask"] / best["plain"], "pair_ratios": pairs,
             "measured": measured}
 
 
@@ -176,13 +180,15 @@ def _print(res: dict) -> None:
     for k, v in res["walls_s"].items():
         label = {"dask": f"dask LocalCluster {d[0]}x{d[1]} (default)", "plain": f"plain process, {res['cores']} threads"}.get(k, k)
         print(f"  {label:38} median {res['median_s'][k]:7.2f} s   runs: {', '.join(f'{x:.2f}' for x in v)}")
-    print(f"ratio dask / plain: {res['ratio_dask_over_plain']:.3f}  (goal <= 1.10)")
+    print(f"ratio dask / plain: {res['ratio_dask_over_plain']:.3f} of medians, {res['ratio_min_dask_over_plain']:.3f} of "
+          f"the fastest runs, per pair {', '.join(f'{x:.2f}' for x in res['pair_ratios'])}  (goal <= 1.10)")
     for k in res["walls_s"]:
         if k.startswith("dask ") and k != "dask":
-            print(f"ratio {k} / dask {d[0]}x{d[1]}: {res['median_s'][k] / res['median_s']['dask']:.3f}")
+            print(f"ratio {k} / dask {d[0]}x{d[1]}: {res['median_s'][k] / res['median_s']['dask']:.3f} of medians, "
+                  f"{res['min_s'][k] / res['min_s']['dask']:.3f} of the fastest runs")
     m = res["measured"]["dask"]
     n = m.notes
-    print(f"\nmeasured on the default layout: {n['tasks']} tasks, {n['busy_s']:.2f} s busy on {n['workers']} worker(s); "
+    print(f"\nmeasured on the default layout (its fastest run): {n['tasks']} tasks, {n['busy_s']:.2f} s busy on {n['workers']} worker(s); "
           f"fixed cost t_fixed = {m.t_fixed:.2f} s (start, imports, cluster, outputs, close); "
           f"per-task overhead o = {m.overhead * 1000:.1f} ms")
     pm = res["measured"]["plain"]
@@ -197,7 +203,7 @@ def _print(res: dict) -> None:
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--size", type=int, default=128, help="image width and height (default 128)")
-    parser.add_argument("--ref-spp", type=int, default=1024, help="reference samples per pixel (default 1024)")
+    parser.add_argument("--ref-spp", type=int, default=4096, help="reference samples per pixel (default 4096, reference quality)")
     parser.add_argument("--repeat", type=int, default=3, help="alternating runs of each (default 3)")
     parser.add_argument("--layouts", default="", metavar="PxT,...",
                         help="also time LocalCluster layouts: P worker processes × T Dr.Jit threads (e.g. 1x2,2x1)")

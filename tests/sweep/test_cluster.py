@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import glob
-import signal
 import time
 from pathlib import Path
 
@@ -47,7 +46,7 @@ def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path):
     spec = long_spec(tmp_path)
     out = tmp_path / "out"
     with cluster(tmp_path / "cluster") as c:
-        proc = start_sweep(spec, "--out", out, "--scheduler", c.address)
+        proc = start_sweep(spec, "--out", out, "--scheduler", c.address, "--progress")
         try:
             wait_for(lambda: len(point_files(out)) >= 2 or proc.poll() is not None, BOUNDED_S, "2 points")
             kill_group(c.workers[0])  # the machine is gone: nanny and worker
@@ -55,6 +54,7 @@ def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path):
         finally:
             kill_group(proc)
         assert proc.returncode == 0, stderr + c.logs()
+    assert "sweep t:" in stderr and "point" in stderr  # the progress bar (asked for: stderr is no terminal)
     df = pd.read_parquet(out / "results.parquet")
     assert len(df) == 30 and df["key"].is_unique
     assert runs(out)[0]["points_computed"] == 30

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import shutil
 import signal
-import time
 
 import pandas as pd
 import pytest
@@ -72,6 +71,18 @@ def test_growing_the_grid_computes_only_the_new_points_and_reuses_stored_referen
     after = point_files(out)
     assert {k: after[k] for k in before} == before  # the finished points' files are untouched
     assert len(pd.read_csv(out / "results.csv")) == 6
+
+
+def test_outputs_only_rewrites_the_page_from_the_folder(done_sweep, tmp_path):
+    spec, done, _, _ = done_sweep
+    out = tmp_path / "out"
+    shutil.copytree(done, out)
+    (out / "index.html").unlink()
+    res = brdfkit("sweep", spec, "--out", out, "--outputs-only")
+    assert res.returncode == 0 and res.stdout.strip() == str(out / "index.html")
+    page = (out / "index.html").read_text()
+    assert "Sweep t" in page and "4 of 4 points finished" in page and "Best value per series" in page
+    assert len(runs(out)) == 2  # no run: nothing computed, nothing logged
 
 
 def test_dask_and_serial_give_the_same_numbers(done_sweep, tmp_path):
