@@ -216,10 +216,8 @@ def as_stored(ref):
     compares with the same numbers whether its reference was just rendered or loaded on a rerun."""
     from brdfkit.render import references as R
 
-    if R.IMAGE_HALF:
+    if R.image_storage(ref.image, ref.variance) == "float16":  # the store's own choice, per image
         ref.image = ref.image.astype(np.float16).astype(np.float32)
-    if R.VARIANCE_HALF:
-        ref.variance = ref.variance.astype(np.float16).astype(np.float32)
     return ref
 
 
@@ -259,7 +257,7 @@ def coverage_min() -> float:
 
 
 def auto_exposure(reference: np.ndarray, mask: np.ndarray) -> float:
-    from brdfkit.report.suite import auto_exposure as _auto
+    from brdfkit.display import auto_exposure as _auto  # the one exposure rule (the report's too)
 
     return float(_auto(reference, mask))
 

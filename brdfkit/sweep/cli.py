@@ -87,7 +87,8 @@ def run(args) -> int:
               f"{stats.finished_unix - stats.started_unix:.1f} s", file=sys.stderr)
         if stats.errors:
             first = next(iter(stats.errors.items()))
-            print(f"brdfkit sweep: {len(stats.errors)} failed; first: {first[0][:12]}: {first[1]}; details in "
+            what = first[0] if first[0].startswith("reference ") else f"point {first[0][:12]}"
+            print(f"brdfkit sweep: {len(stats.errors)} failed; first: {what}: {first[1]}; details in "
                   f"{out / 'errors'}; the same command retries them", file=sys.stderr)
             code = 1
     print(paths["html"])

@@ -40,7 +40,7 @@ class RefJob:
     spp: int
     max_depth: int
     seed: int
-    switches: dict  # ambient, specular, area_lights
+    switches: dict  # ambient, specular, area_lights, spectral
 
     def effects(self):
         return adapter.effects(**self.switches)
@@ -175,7 +175,7 @@ def make_plan(spec: Spec) -> Plan:
         ref_hash = hash_of(ref_scene)
         ref_scene = replace(ref_scene, name=f"{base.name}-{ref_hash[:NAME_HASH_CHARS]}")
         r = point.reference
-        switches = {k: r[k] for k in ("ambient", "specular", "area_lights")}
+        switches = {k: r[k] for k in ("ambient", "specular", "area_lights", "spectral")}
         ref_keys = []
         for seed in r["seeds"]:
             key = _digest({"format": FORMAT, "scene": ref_hash, "spp": r["spp"], "max_depth": r["max_depth"],

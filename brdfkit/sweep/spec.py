@@ -29,7 +29,9 @@ TOP_KEYS = ("name", "description", "scenes", "model_shapes", "model", "reference
 OVERRIDABLE = ("scenes", "model", "reference_model", "model_shapes", "scene", "light_ring", "local", "reference",
                "compare")
 LOCAL_KEYS = ("spp", "seed")  # + every Effects switch
-REFERENCE_KEYS = ("spp", "max_depth", "seeds", "ambient", "specular", "area_lights")
+REFERENCE_KEYS = ("spp", "max_depth", "seeds", "ambient", "specular", "area_lights", "spectral")
+#: Effects switches that only Mitsuba honours: they belong to [reference], not [local].
+MITSUBA_ONLY = ("spectral",)
 COMPARE_KEYS = ("metrics", "exposure", "mask")
 LIGHT_RING_KEYS = ("count", "radius", "height", "center", "intensity", "phase")
 PLOT_KEYS = ("x", "metrics", "series", "logx", "logy")
@@ -39,7 +41,7 @@ MASKS = ("coverage", "all")
 DEFAULT_LOCAL = {"spp": 16, "seed": 7}
 #: Reference defaults: full light transport like the report; two seeds, so every metric has a noise floor.
 DEFAULT_REFERENCE = {"spp": 256, "max_depth": -1, "seeds": [0, 1], "ambient": True, "specular": True,
-                     "area_lights": True}
+                     "area_lights": True, "spectral": False}
 DEFAULT_METRICS = ["flip_ldr", "ssim", "delta_e2000", "psnr", "relmse"]
 DEFAULT_COMPARE = {"metrics": DEFAULT_METRICS, "exposure": "auto", "mask": "coverage"}
 DEFAULT_LIGHT_RING = {"radius": 4.0, "height": 4.0, "center": [0.0, 0.0, 0.0], "phase": 0.0}
@@ -248,7 +250,7 @@ def from_dict(data: dict, *, label: str, base_dir: Path, default_name: str = "sw
 
 
 def _local_keys() -> tuple[str, ...]:
-    return LOCAL_KEYS + tuple(adapter.effects_fields())
+    return LOCAL_KEYS + tuple(k for k in adapter.effects_fields() if k not in MITSUBA_ONLY)
 
 
 def _check_override_path(label: str, origin: str, path: str) -> None:
@@ -357,7 +359,7 @@ def _check_reference(where: str, ref: dict) -> dict:
         raise UserError(f"{where}: reference.seeds: expected 1 or 2 different seeds (the second gives every "
                         f"metric's noise floor), got {show(seeds)}")
     out["seeds"] = [_int(where, f"reference.seeds[{i}]", s, 0, (1 << 24) - 1) for i, s in enumerate(seeds)]
-    for k in ("ambient", "specular", "area_lights"):
+    for k in ("ambient", "specular", "area_lights", "spectral"):
         if not isinstance(ref[k], bool):
             raise UserError(f"{where}: reference.{k}: expected true or false, got {show(ref[k])}")
         out[k] = ref[k]
