@@ -119,8 +119,10 @@ class FeatureEdges:
         return np.concatenate([self.silhouette, self.crease, self.border], axis=0)
 
 
-def _edge_faces(vertices: np.ndarray, faces: np.ndarray):
-    """(welded edges ``(E, 2)`` of vertex indices, the faces on each edge as a list per edge)."""
+def mesh_edges(vertices: np.ndarray, faces: np.ndarray):
+    """A mesh's edges, its vertices welded by position: ``(ends, owner, start, count)`` — ``ends``
+    ``(E, 2)`` vertex indices of each edge, and the faces on edge ``e`` are
+    ``owner[start[e]:start[e] + count[e]]``."""
     size = float(np.ptp(vertices, axis=0).max()) or 1.0
     key = np.round(vertices / (WELD_REL * size)).astype(np.int64)
     _, weld = np.unique(key, axis=0, return_inverse=True)
@@ -156,7 +158,7 @@ def feature_edges(vertices, faces, face_normals, *, eye=None, view_dir=None,
     empty = np.zeros((0, 2, 3))
     if len(f) == 0:
         return FeatureEdges(empty, empty, empty)
-    ends, owner, start, count = _edge_faces(v, f)
+    ends, owner, start, count = mesh_edges(v, f)
     seg = v[ends]  # (E, 2, 3)
     mid = seg.mean(axis=1)
     e = mid - np.asarray(eye, float) if eye is not None else np.broadcast_to(np.asarray(view_dir, float), mid.shape)
@@ -218,5 +220,5 @@ def line_coverage(segments: np.ndarray, project, visible, shape: tuple[int, int]
     return cover
 
 
-__all__ = ["Gooch", "gooch_tone", "diffuse_colour", "feature_edges", "FeatureEdges", "line_coverage",
+__all__ = ["Gooch", "gooch_tone", "diffuse_colour", "mesh_edges", "feature_edges", "FeatureEdges", "line_coverage",
            "LINE_WIDTH_PX", "DEFAULT_CREASE_ANGLE_DEG"]

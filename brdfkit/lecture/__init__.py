@@ -10,6 +10,13 @@ Non-photorealistic shading (Gooch's tone, silhouettes, creases) is a lighting fo
 renderer (:mod:`brdfkit.npr`) with a built-in scene, ``npr-gooch``.
 """
 
-from .artefacts import ARTEFACTS, Artefact, render_artefacts
-
 __all__ = ["ARTEFACTS", "Artefact", "render_artefacts"]
+
+
+def __getattr__(name):
+    # Imported on first use, so `brdfkit --help` (which imports brdfkit.lecture.cli) stays quick.
+    if name in __all__:
+        from . import artefacts
+
+        return getattr(artefacts, name)
+    raise AttributeError(f"module 'brdfkit.lecture' has no attribute {name!r}")

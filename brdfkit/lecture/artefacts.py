@@ -32,8 +32,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from brdfkit.brdf import Lambert, Phong
 from brdfkit.colour import REC709_LUMINANCE
@@ -62,7 +60,7 @@ class Artefact:
     title: str
     explanation: str
     numbers: dict[str, Any]
-    figure: Figure
+    figure: Any  # a matplotlib Figure (Agg canvas)
     command: str = field(default="")
 
     def summary(self) -> dict[str, Any]:
@@ -89,7 +87,11 @@ def luminance(img: np.ndarray) -> np.ndarray:
     return np.asarray(img, dtype=np.float64) @ np.asarray(REC709_LUMINANCE)
 
 
-def _figure(width: float, height: float) -> Figure:
+def _figure(width: float, height: float):
+    # matplotlib is imported here, not at the top: `brdfkit --help` imports every command's module.
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(width, height), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
@@ -555,7 +557,7 @@ def silhouettes(*, size: int = 256, spp: int = DEFAULT_SPP, levels: tuple[int, .
     sphere, so that area divided by the circle's perimeter is the outline's mean radial error (pixels);
     its largest possible value is the sagitta of the longest edge, 1 − min |edge midpoint|, by geometry.
     """
-    from brdfkit.npr import _edge_faces
+    from brdfkit.npr import mesh_edges
     from brdfkit.scene.meshes import icosphere
 
     cam = _top_camera(size, size, scale)
@@ -569,7 +571,7 @@ def silhouettes(*, size: int = 256, spp: int = DEFAULT_SPP, levels: tuple[int, .
                        spp=spp, seed=5, shading="phong")
         deficit = float((sphere.mask - mesh.mask).sum())
         v, f, _ = icosphere(s)
-        ends = _edge_faces(v, f)[0]
+        ends = mesh_edges(v, f)[0]
         sagitta = 1.0 - float(np.linalg.norm(v[ends].mean(axis=1), axis=1).min())
         rows.append({"subdivisions": s, "faces": int(len(f)), "area_deficit_px": deficit,
                      "mean_radial_error_px": deficit / perimeter, "mean_radial_error": deficit / perimeter / r_px,

@@ -374,10 +374,10 @@ class LocalRenderer:
     def _line_overlay(self) -> np.ndarray:
         """(H, W) coverage of every mesh's silhouette, crease and border edges that the eye sees
         (:mod:`brdfkit.npr`); visibility by shadow-ray queries of this very Mitsuba scene."""
-        from brdfkit.npr import feature_edges, line_coverage
+        from brdfkit.npr import LINE_VISIBILITY_EPS, feature_edges, line_coverage
         from brdfkit.scene.meshes import triangulate
 
-        mi, dr = self.mi, self.dr
+        mi = self.mi
         cam = self.scene.camera
         perspective = cam.kind == "perspective"
         segments = []
@@ -393,8 +393,6 @@ class LocalRenderer:
         reach = float(np.linalg.norm(np.ptp(segments.reshape(-1, 3), axis=0))) if len(segments) else 1.0
 
         def visible(points: np.ndarray) -> np.ndarray:
-            from brdfkit.npr import LINE_VISIBILITY_EPS
-
             if perspective:
                 origin = np.broadcast_to(self.cam_origin, points.shape)
             else:  # from in front of the point, along the view direction
