@@ -21,6 +21,7 @@ darkest lit pixels weigh heavily. The mask changes only the pooling, not that ra
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -32,6 +33,12 @@ from .result import MetricResult, masked_mean
 
 #: FLIP's default observer: 0.7 m from a 0.7 m wide, 3840-pixel monitor ≈ 67 pixels per degree.
 DEFAULT_PPD = 67.02064514160156
+
+# flip-evaluator runs on OpenMP (its own libgomp, read when it is first imported).  OpenMP threads
+# that spin while they wait compete with Dr.Jit's thread pool: one FLIP of 160×120 took 0.12 s
+# beside a render and 0.03 s with passive waiting (both threads kept) — so waiting is passive
+# unless the user chose otherwise.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 #: HDR-FLIP takes its exposure range from the reference: start = log2(x_max / Y_max) and
 #: stop = log2(x_max / max(Y_median, float32 ε ≈ 1.2e-7)); a reference whose peak luminance is
