@@ -55,7 +55,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="mitsuba only: take the render from the reference store if it is current, "
                              "else render it and store it there")
     parser.add_argument("--refresh", action="store_true", help="with --reference: render again even if current")
-    parser.add_argument("--store", default="references", help="the reference store folder (default references)")
+    parser.add_argument("--store", default=None, help="with --reference: the reference store folder (default: "
+                        "the references shipped with brdfkit, and $BRDFKIT_REFERENCES or the user cache for any other)")
     parser.add_argument("--plan", action="store_true",
                         help="render what `brdfkit plan` chooses for the scene at --target: the reference's path "
                              "depth, spp and RGB or spectral transport, or the local renderer's switches (explicit "
@@ -173,7 +174,8 @@ def run(args: argparse.Namespace) -> int:
         if args.reference:
             passes_done: list[int] = []
             ref = references.get_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
-                                           store=Path(args.store), refresh=args.refresh, progress=args.progress,
+                                           store=None if args.store is None else Path(args.store),
+                                           refresh=args.refresh, progress=args.progress,
                                            on_pass=passes_done.append, effects=_reference_effects(scene, chosen))
             result["reference"] = str(ref.path)
             result["reference_status"] = "rendered" if passes_done else "reused"

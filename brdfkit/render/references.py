@@ -5,20 +5,39 @@ principle 6): the scene's ``path`` integrator through the moment estimator of
 :mod:`brdfkit.render.moments`.
 
 Store
-    ``<store>/<scene>-d<max_depth|inf>-spp<spp>-seed<seed>.exr`` (radiance,
-    half float), ``…-var.exr`` (variance of the mean, float32) and ``….json``
-    (the sidecar: scene hash, BRDF and conversion fingerprints, versions,
-    variant, settings, estimator, render time, and the SHA-256 of both images).
-    The scene hash covers the scene file's content; the BRDF fingerprint (the
-    models' values on fixed directions) and the conversion fingerprint (the very
-    Mitsuba scene dictionary that is rendered) cover the code between the scene and
-    the pixels, so a reference goes stale when any of them changes.  The name holds no
-    variant: an ``llvm`` and a ``cuda`` render estimate the same image.  The
-    sidecar is written last and is the commit marker: a reference exists only
-    when its sidecar parses, its settings and hashes match the current scene,
-    and both images have the digests it records.  Writers hold an exclusive
-    ``fcntl.flock`` on ``.<name>.lock``, readers a shared one, so two
+    Files are keyed by *content*, not by the scene's name:
+    ``<store>/<name>-<key>-spp<spp>-seed<seed>.exr`` (radiance, half float where the
+    noise hides the rounding, else float32), ``…-var.exr`` (variance of the mean,
+    float32) and ``….json`` (the sidecar: scene hash, BRDF and conversion fingerprints,
+    versions, variant, settings, estimator, render time, and the SHA-256 of both
+    images).  ``<key>`` (:func:`reference_key`) is a digest of what decides the image
+    the reference estimates: the canonical scene hash (which leaves the scene's name
+    out), the BRDF fingerprint (the models' values on fixed directions), the
+    conversion fingerprint (the very Mitsuba scene dictionary that is rendered),
+    the Mitsuba effects, ``max_depth``, the Mitsuba version and the store format.
+    ``<name>`` is only a label for people: lookups match ``*-<key>-spp…-seed…``, so
+    two scenes with one name never share a reference and a renamed copy of a scene
+    finds the reference of the original.  The name holds no variant: an ``llvm``
+    and a ``cuda`` render estimate the same image.
+
+    A stored reference whose scene, BRDF code or conversion changed is not found
+    under the new key; it is *stale*, and :func:`stale_candidates` finds it again
+    by the scene's source (its file, or ``builtin:NAME``) and settings, so messages
+    can say what changed.
+
+    The sidecar is written last and is the commit marker: a reference exists only
+    when its sidecar parses, its settings and hashes match the current scene, and
+    both images have the digests it records.  Writers hold an exclusive
+    ``fcntl.flock`` on ``.<key>-spp…-seed….lock``, readers a shared one, so two
     processes asking for the same missing reference render it once.
+
+Where references live (:func:`default_stores`)
+    The built-in suite's references ship inside the package as ``brdfkit.references``
+    (the repository's top-level ``references/`` folder, mapped into the package at
+    build time; :func:`package_store`).  Everything else is written to the user's
+    store (:func:`user_store`): ``$BRDFKIT_REFERENCES`` if set, else
+    ``$XDG_CACHE_HOME/brdfkit/references`` (``~/.cache/brdfkit/references``) — never
+    into an installed package or the committed store unless that folder is named.
 
 A scene is converted to Mitsuba once per request (:class:`_Job`): the dictionary that is
 fingerprinted is the one that is loaded and rendered.
@@ -47,7 +66,8 @@ from .moments import ESTIMATOR, check_settings, emission_scale, render_moments
 
 #: Bumped when the file layout, the estimator or the pass seeding changes (old references then re-render).
 #: 2: the conversion fingerprint is that of the rendered dictionary; the BRDF fingerprint covers f only.
-FORMAT_VERSION = 2
+#: 3: files named by content key (:func:`reference_key`), not by scene name and settings.
+FORMAT_VERSION = 3
 #: Largest value stored as half float: half's maximum is 65504; a margin keeps rounding from reaching inf.
 HALF_MAX = 60000.0
 #: Radiance is stored as half float (relative step 2⁻¹¹ ≈ 4.9e-4, small committed files) only where that
@@ -67,6 +87,16 @@ MITSUBA_EFFECTS = ("ambient", "specular", "area_lights", "spectral")
 
 _FIELDS_THAT_MUST_MATCH = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects",
                            "spp", "max_depth", "seed", "passes", "mitsuba")
+#: The sidecar fields the content key is a digest of: what decides the image a reference estimates
+#: (spp and seed only decide its noise, and are named in the file name beside the key).
+KEY_FIELDS = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects", "max_depth",
+              "mitsuba")
+#: Hex digits of the content key in file names: 64 bits, no collision among any realistic number of scenes.
+KEY_DIGITS = 16
+#: Longest scene-name label in a file name (the key, not the label, identifies the reference).
+LABEL_CHARS = 40
+#: The environment variable naming the user's reference store.
+STORE_ENV = "BRDFKIT_REFERENCES"
 
 
 @dataclass
@@ -129,24 +159,108 @@ def check_max_depth(max_depth) -> int:
         raise UserError(str(err)) from None
 
 
-def reference_name(scene_name: str, *, spp: int, max_depth: int, seed: int,
-                   effects: dict[str, bool] | None = None) -> str:
-    """The store's file stem for these settings (variant-independent); switched-off effects are
-    named (``-noambient``, ``-nospecular``, ``-noarea_lights``), spectral transport ``-spectral``."""
-    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in scene_name) or "scene"
-    fx = dict(effects or {})
-    off = "".join(f"-no{k}" for k, on in fx.items() if not on and k != "spectral")
-    off += "-spectral" if fx.get("spectral") else ""
-    depth = "inf" if max_depth == -1 else str(max_depth)
-    return f"{safe}-d{depth}-spp{spp}-seed{seed}{off}"
+def reference_key(meta: dict) -> str:
+    """The content key of a reference: a digest of its sidecar's :data:`KEY_FIELDS`."""
+    blob = json.dumps({k: meta.get(k) for k in KEY_FIELDS}, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:KEY_DIGITS]
 
 
-def reference_paths(store: Path, scene_name: str, *, spp: int, max_depth: int, seed: int,
-                    effects: dict[str, bool] | None = None) -> ReferencePaths:
-    stem = reference_name(scene_name, spp=spp, max_depth=max_depth, seed=seed, effects=effects)
+def _suffix(spp: int, seed: int) -> str:
+    return f"spp{spp}-seed{seed}"
+
+
+def reference_name(scene_name: str, *, key: str, spp: int, seed: int) -> str:
+    """The store's file stem: a label made from the scene's name, then the content key and settings."""
+    from brdfkit.io import safe_stem
+
+    label = safe_stem(scene_name)[:LABEL_CHARS].rstrip("-_.") or "scene"
+    return f"{label}-{key}-{_suffix(spp, seed)}"
+
+
+def reference_paths(store: Path, scene_name: str, *, key: str, spp: int, seed: int) -> ReferencePaths:
+    """Where the reference of content ``key`` and these settings is written in ``store`` (labelled
+    ``scene_name``); the lock is named by key and settings only, so every label of one content shares it."""
     store = Path(store)
+    stem = reference_name(scene_name, key=key, spp=spp, seed=seed)
     return ReferencePaths(image=store / f"{stem}.exr", variance=store / f"{stem}-var.exr",
-                          sidecar=store / f"{stem}.json", lock=store / f".{stem}.lock")
+                          sidecar=store / f"{stem}.json", lock=store / f".{key}-{_suffix(spp, seed)}.lock")
+
+
+def paths_of(sidecar: Path) -> ReferencePaths:
+    """The files of the stored reference whose sidecar is ``sidecar``."""
+    sidecar = Path(sidecar)
+    stem = sidecar.name[:-len(".json")]
+    key_and_settings = "-".join(stem.rsplit("-", 3)[1:])
+    return ReferencePaths(image=sidecar.with_name(f"{stem}.exr"), variance=sidecar.with_name(f"{stem}-var.exr"),
+                          sidecar=sidecar, lock=sidecar.with_name(f".{key_and_settings}.lock"))
+
+
+def find_sidecars(store: Path, key: str, *, spp: int | None = None, seed: int | None = None) -> list[Path]:
+    """The sidecars in ``store`` with content key ``key`` (and, when given, these spp and seed), sorted."""
+    pattern = f"*-{key}-spp{'*' if spp is None else spp}-seed{'*' if seed is None else seed}.json"
+    return sorted(p for p in Path(store).glob(pattern) if not p.name.startswith("."))
+
+
+# --- where stores live -------------------------------------------------------------------------------
+
+
+def package_store() -> Path | None:
+    """The folder of the references shipped with brdfkit (the package ``brdfkit.references``, which
+    is the repository's ``references/`` mapped in at build time), or None where there is none."""
+    from importlib import resources
+
+    try:
+        folder = Path(str(resources.files("brdfkit.references")))
+    except (ModuleNotFoundError, TypeError):
+        # An editable install made before the mapping existed: the checkout's folder, if there is one.
+        folder = Path(__file__).resolve().parents[2] / "references"
+    return folder if folder.is_dir() else None
+
+
+def user_store() -> Path:
+    """The user's reference store: ``$BRDFKIT_REFERENCES`` if set, else the user cache
+    (``$XDG_CACHE_HOME/brdfkit/references``, by default ``~/.cache/brdfkit/references``)."""
+    named = os.environ.get(STORE_ENV, "").strip()
+    if named:
+        return Path(named).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "brdfkit" / "references"
+
+
+def default_stores() -> tuple[list[Path], Path]:
+    """(folders read, in order; the folder written): the user's store first, then the shipped one;
+    new references always go to the user's store."""
+    write = user_store()
+    read = [write] + [p for p in [package_store()] if p is not None and p.resolve() != write.resolve()]
+    return read, write
+
+
+def installed_locations() -> list[Path]:
+    """Folders that belong to installed Python packages (site-packages) and the shipped store:
+    nothing brdfkit renders on a user's behalf is written inside them."""
+    import site
+    import sysconfig
+
+    out = {Path(sysconfig.get_paths()[k]) for k in ("purelib", "platlib")}
+    with contextlib.suppress(Exception):
+        out.update(Path(p) for p in site.getsitepackages())
+    return sorted(out)
+
+
+def check_writable_store(folder: Path, *, name: str = "store") -> Path:
+    """``folder`` as a place to write user references: a :class:`UserError` if it lies inside
+    site-packages or is the shipped store (where a non-editable install must never be written)."""
+    folder = Path(folder).expanduser()
+    resolved = folder.resolve()
+    shipped = package_store()
+    for root in installed_locations():
+        if resolved == root.resolve() or root.resolve() in resolved.parents:
+            raise UserError(f"{name} {folder}: inside the installed packages ({root}); name a folder of your own "
+                            f"(${STORE_ENV}) or leave it unset for the user cache")
+    if shipped is not None and resolved == shipped.resolve():
+        raise UserError(f"{name} {folder}: is brdfkit's shipped reference store; user references go to "
+                        f"${STORE_ENV} or the user cache ({user_store()})")
+    return folder
 
 
 # --- what identifies a reference ---------------------------------------------------------------
@@ -247,6 +361,13 @@ class _Job:
     mitsuba_dict: dict
     expected: dict
 
+    @property
+    def key(self) -> str:
+        return reference_key(self.expected)
+
+    def paths(self, store: Path) -> ReferencePaths:
+        return reference_paths(store, self.scene.name, key=self.key, spp=self.spp, seed=self.seed)
+
 
 def _job(scene, *, spp, max_depth, seed, passes, effects) -> _Job:
     from brdfkit.effects import Effects
@@ -269,6 +390,15 @@ def _job(scene, *, spp, max_depth, seed, passes, effects) -> _Job:
 def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int | None = None, effects=None) -> dict:
     """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings."""
     return _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects).expected
+
+
+def scene_origin(scene) -> str:
+    """Where a scene came from, as stale references are matched: ``builtin:NAME``, a scene file's
+    absolute path, or the scene's own ``source`` label (a scene made from text)."""
+    source = str(getattr(scene, "source", "") or "")
+    if source and not source.startswith("builtin:") and Path(source).is_file():
+        return str(Path(source).resolve())
+    return source or f"name:{scene.name}"
 
 
 def mismatches(meta: dict, expected: dict) -> list[str]:
@@ -315,7 +445,7 @@ def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
                          progress=progress, scale=emission_scale(scene), on_pass=on_pass)
     meta = dict(job.expected)
     meta.update({
-        "scene": scene.name, "scene_source": scene.source,
+        "scene": scene.name, "scene_source": scene_origin(scene), "key": job.key,
         "resolution": [int(scene.camera.width), int(scene.camera.height)],
         "integrator": "path", "pass_seeds": "seed*passes + k, k = 0..passes-1", "estimator": ESTIMATOR,
         "variance_of": "pixel mean", "variant": mi.variant(), "drjit": dr.__version__,
@@ -332,14 +462,23 @@ def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
 
 @contextlib.contextmanager
 def _locked(path: Path, exclusive: bool) -> Iterator[None]:
-    """Hold ``flock`` on ``path`` (shared or exclusive); a store we cannot write is read unlocked."""
+    """Hold ``flock`` on ``path``: exclusive (creating the lock file) or shared.
+
+    A shared lock is taken only where the lock file exists, so reading a store creates nothing in it
+    (the shipped store inside an installed package is only ever read).  Reading unlocked is safe:
+    the sidecar is written last and records both images' digests, so a reader racing a writer sees
+    no reference, or a whole one.
+    """
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        if exclusive:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        else:
+            fd = os.open(path, os.O_RDONLY)
     except OSError as err:
         if exclusive:
             raise UserError(f"{path.parent}: cannot write the reference store ({err.strerror})") from None
-        yield  # read-only store: nobody can be writing it through us
+        yield  # no lock file (nobody has written here through a lock) or a store we cannot open
         return
     try:
         fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
@@ -385,20 +524,56 @@ def load_reference(sidecar: Path) -> Reference:
     return Reference(arrays[0], arrays[1], meta, sidecar)
 
 
-def _try_load(paths: ReferencePaths, expected: dict) -> tuple[Reference | None, list[str]]:
-    if not paths.sidecar.exists():
+def _try_load(sidecar: Path, expected: dict) -> tuple[Reference | None, list[str]]:
+    if not sidecar.exists():
         return None, ["no stored reference"]
     try:
-        meta = read_sidecar(paths.sidecar)
+        meta = read_sidecar(sidecar)
     except UserError as err:
         return None, [str(err)]
     reasons = mismatches(meta, expected)
     if reasons:
         return None, reasons
     try:
-        return load_reference(paths.sidecar), []
+        return load_reference(sidecar), []
     except UserError as err:
         return None, [str(err)]
+
+
+def _find_current(stores: list[Path], job: "_Job", *, lock: bool = True) -> tuple[Reference | None, list[str]]:
+    """The first usable stored reference of ``job`` in ``stores`` (each read under its shared lock,
+    unless the caller holds the exclusive one: ``lock=False``)."""
+    reasons: list[str] = []
+    for store in stores:
+        for sidecar in find_sidecars(store, job.key, spp=job.spp, seed=job.seed):
+            with _locked(paths_of(sidecar).lock, exclusive=False) if lock else contextlib.nullcontext():
+                ref, why = _try_load(sidecar, job.expected)
+            if ref is not None:
+                return ref, []
+            reasons += why
+    return None, reasons
+
+
+def stale_candidates(stores: list[Path], scene, *, max_depth: int, effects=None, spp: int | None = None,
+                     seed: int | None = None, key: str | None = None) -> list[tuple[Path, dict]]:
+    """Stored references of the same scene (by :func:`scene_origin`) and settings whose content key is
+    not ``key`` (the current one): what a changed scene file, BRDF formula or conversion left behind.
+    (sidecar, meta) pairs, newest first."""
+    origin = scene_origin(scene)
+    fx = mitsuba_effects(effects)
+    out = []
+    for store in stores:
+        for sidecar in stored_references(store):
+            try:
+                meta = read_sidecar(sidecar)
+            except UserError:
+                continue
+            if (meta.get("scene_source") != origin or meta.get("max_depth") != max_depth
+                    or meta.get("effects") != fx or (spp is not None and meta.get("spp") != spp)
+                    or (seed is not None and meta.get("seed") != seed) or reference_key(meta) == key):
+                continue
+            out.append((sidecar, meta))
+    return sorted(out, key=lambda sm: str(sm[1].get("created_utc", "")), reverse=True)
 
 
 def image_storage(image: np.ndarray, variance: np.ndarray) -> str:
@@ -442,40 +617,52 @@ def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
     return load_reference(paths.sidecar)
 
 
-def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path = Path("references"),
+def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
                   render_if_missing: bool = True, refresh: bool = False, passes: int | None = None,
                   effects=None, progress: bool | None = None,
                   on_pass: Callable[[int], None] | None = None) -> Reference:
     """The stored reference of ``scene`` for these settings, rendered (and stored) if missing or stale.
 
-    A stored reference is reused when its sidecar's scene hash, BRDF
-    fingerprint, settings and Mitsuba version match; otherwise it is rendered
-    again and replaced (``refresh`` forces that).  With ``render_if_missing``
-    False a missing or stale reference is a :class:`UserError` saying why.
+    ``store``: one folder, read and written; None (the default) reads the user's store and then the
+    references shipped with brdfkit, and writes to the user's store (:func:`default_stores`).
+    A stored reference is used when its content key (:func:`reference_key`) and settings match;
+    otherwise it is rendered and stored (``refresh`` forces that).  With ``render_if_missing``
+    False a missing or stale reference is a :class:`UserError` saying why (for a stale one: what
+    changed since it was stored).
     """
     job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects)
-    paths = reference_paths(Path(store), scene.name, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
-                            effects=job.expected["effects"])
-    expected = job.expected
+    if store is None:
+        read, write = default_stores()
+        check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
+    else:
+        read, write = [Path(store)], Path(store)
     if not refresh:
-        with _locked(paths.lock, exclusive=False):
-            ref, reasons = _try_load(paths, expected)
+        ref, reasons = _find_current(read, job)
         if ref is not None:
             return ref
         if not render_if_missing:
-            raise UserError(f"{paths.sidecar}: no usable reference for scene {scene.name!r} "
-                            f"({'; '.join(reasons)}); render it with render_if_missing=True")
+            stale = stale_candidates(read, scene, max_depth=job.max_depth, effects=job.effects, spp=job.spp,
+                                     seed=job.seed, key=job.key)
+            if stale:
+                reasons = [f"stale {stale[0][0]}: " + "; ".join(mismatches(stale[0][1], job.expected))]
+            raise UserError(f"{job.paths(write).sidecar}: no usable reference for scene {scene.name!r} "
+                            f"({'; '.join(reasons) or 'no stored reference'}); render it with "
+                            "render_if_missing=True")
+    paths = job.paths(write)
     with _locked(paths.lock, exclusive=True):
         if not refresh:
             # Another process may have rendered it while we waited for the lock.
-            ref, _ = _try_load(paths, expected)
+            ref, _ = _find_current([write], job, lock=False)
             if ref is not None:
                 return ref
         return store_reference(_render(job, progress=progress, on_pass=on_pass), paths)
 
 
-def stored_references(store: Path = Path("references")) -> list[Path]:
-    """The sidecars in ``store``, sorted."""
+def stored_references(store: Path | None = None) -> list[Path]:
+    """The sidecars in ``store`` (default: the shipped store), sorted."""
+    store = package_store() if store is None else Path(store)
+    if store is None or not Path(store).is_dir():
+        return []
     return sorted(p for p in Path(store).glob("*.json") if not p.name.startswith("."))
 
 
@@ -487,12 +674,25 @@ def stale_reasons(sidecar: Path, scene) -> list[str]:
     expected = expected_meta(scene, spp=meta.get("spp"), max_depth=meta.get("max_depth"),
                              seed=meta.get("seed"), passes=meta.get("passes"),
                              effects=Effects().with_(**(meta.get("effects") or {})))
-    return mismatches(meta, expected)
+    reasons = mismatches(meta, expected)
+    if not reasons and not sidecar.name.endswith(f"-{reference_key(expected)}-{_suffix(meta['spp'], meta['seed'])}.json"):
+        reasons = [f"file name: not named by its content key {reference_key(expected)}"]
+    return reasons
+
+
+def remove_reference(sidecar: Path) -> None:
+    """Delete a stored reference: its sidecar first (so it stops existing at once), then its images."""
+    paths = paths_of(sidecar)
+    with _locked(paths.lock, exclusive=True):
+        for f in (paths.sidecar, paths.image, paths.variance):
+            with contextlib.suppress(FileNotFoundError):
+                f.unlink()
 
 
 # --- the committed references of the built-in suite ----------------------------------------------------
 
-#: The repository's reference folder (found from this file; absent in a wheel install).
+#: The repository's reference folder, where ``brdfkit references`` writes: ``references/`` of this
+#: checkout (absent in a wheel install, whose shipped store is read-only: :func:`package_store`).
 REPO_STORE = Path(__file__).resolve().parents[2] / "references"
 #: Settings of the committed references: full light transport (unbounded depth, Russian roulette),
 #: 4096 spp, two independent seeds so every metric can be reported next to its noise floor.
@@ -501,11 +701,12 @@ SUITE_MAX_DEPTH = -1
 SUITE_SEEDS = (0, 1)
 
 
-def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path = REPO_STORE,
+def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path | None = None,
                     render_if_missing: bool = True, progress: bool | None = None) -> Reference:
     """The committed full-transport reference of a built-in scene (rendered and stored if missing
     or stale).  ``seed`` in :data:`SUITE_SEEDS` picks one of the two independent references.  A scene
-    that gives spectra is rendered spectrally (its truth); an RGB scene in RGB."""
+    that gives spectra is rendered spectrally (its truth); an RGB scene in RGB.  ``store`` as for
+    :func:`get_reference`."""
     from brdfkit.effects import Effects
 
     return get_reference(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=seed, store=store,
@@ -513,16 +714,22 @@ def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path = REPO_STO
                          effects=Effects(spectral=scene.has_spectra()))
 
 
-def check_store(store: Path = REPO_STORE) -> dict[str, list[str]]:
-    """Every stored reference of a built-in scene, with why it is stale (empty list: current)."""
+def check_store(store: Path | None = None) -> dict[str, list[str]]:
+    """Every stored reference in ``store`` (default: the shipped one), with why it is stale (empty
+    list: current); a reference of anything but a built-in scene is listed as such."""
     from brdfkit.scene import builtin_names, load_scene
 
     out: dict[str, list[str]] = {}
     builtins = set(builtin_names())
     for sidecar in stored_references(store):
-        name = str(read_sidecar(sidecar).get("scene", ""))
-        if name not in builtins:
-            out[sidecar.name] = [f"scene {name!r} is not a built-in scene"]
+        try:
+            source = str(read_sidecar(sidecar).get("scene_source", ""))
+        except UserError as err:
+            out[sidecar.name] = [str(err)]
+            continue
+        name = source.removeprefix("builtin:")
+        if not source.startswith("builtin:") or name not in builtins:
+            out[sidecar.name] = [f"scene source {source!r} is not a built-in scene"]
             continue
         reasons = stale_reasons(sidecar, load_scene(name))
         if not reasons:

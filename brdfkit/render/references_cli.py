@@ -1,8 +1,12 @@
 """``brdfkit references [--check] [NAME ...]``: the built-in suite's committed references.
 
 Without ``--check``, renders (and stores) every reference of the named built-in scenes (default:
-all) that is missing or stale; with it, only lists each stored reference as current or STALE
-(and why), exiting 1 when any is stale.
+all) that is missing or stale, and removes the stale files it replaces; with it, only lists each
+stored reference as current or STALE (and why), exiting 1 when any is stale or missing.
+
+The default folder is the checkout's ``references/`` (what the package ships as
+``brdfkit.references``).  In an installed wheel there is no checkout: ``--check`` reads the
+shipped store, and rendering needs ``--store DIR`` (nothing is written into site-packages).
 """
 
 from __future__ import annotations
@@ -14,31 +18,67 @@ from brdfkit.errors import UserError
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    from .references import REPO_STORE
-
     parser.add_argument("names", nargs="*", metavar="NAME", help="built-in scenes (default: all)")
     parser.add_argument("--check", action="store_true", help="only report current / stale / missing")
-    parser.add_argument("--store", default=str(REPO_STORE), help="the reference store folder (default: %(default)s)")
+    parser.add_argument("--store", default=None,
+                        help="the reference store folder (default: the checkout's references/; "
+                             "--check without a checkout: the references shipped with brdfkit)")
+
+
+def _store(args) -> Path:
+    from .references import REPO_STORE, check_writable_store, package_store
+
+    if args.store is not None:
+        store = Path(args.store)
+        if store.exists() and not store.is_dir():
+            raise UserError(f"--store {store}: exists and is not a folder")
+        if not args.check and store.resolve() != REPO_STORE.resolve():
+            check_writable_store(store, name="--store")  # never into site-packages or the shipped store
+        return store
+    if REPO_STORE.is_dir():
+        return REPO_STORE
+    if args.check and package_store() is not None:
+        return package_store()
+    raise UserError("no checkout to write references into (brdfkit is installed from a wheel, whose shipped "
+                    "references are read-only); give --store DIR")
 
 
 def run(args: argparse.Namespace) -> int:
+    from brdfkit.effects import Effects
     from brdfkit.scene import builtin_names, load_scene
 
-    from .references import SUITE_SEEDS, check_store, suite_reference
+    from .references import (SUITE_MAX_DEPTH, SUITE_SEEDS, SUITE_SPP, check_store, expected_meta, find_sidecars,
+                             reference_key, remove_reference, stale_candidates, suite_reference)
 
     names = args.names or builtin_names()
     unknown = [n for n in names if n not in builtin_names()]
     if unknown:
         raise UserError(f"{unknown[0]!r}: not a built-in scene; built-ins: {', '.join(builtin_names())}")
-    store = Path(args.store)
+    store = _store(args)
     if args.check:
         state = check_store(store)
+        missing = []
+        for name in names:
+            scene = load_scene(name)
+            for seed in SUITE_SEEDS:
+                key = reference_key(expected_meta(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=seed,
+                                                  effects=Effects(spectral=scene.has_spectra())))
+                if not find_sidecars(store, key, spp=SUITE_SPP, seed=seed):
+                    missing.append(f"{name} seed {seed}")
         for sidecar, reasons in state.items():
             print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {'; '.join(reasons)}")
-        return 0 if not any(state.values()) else 1
+        for what in missing:
+            print(f"MISSING  {what} (spp {SUITE_SPP}, max_depth {SUITE_MAX_DEPTH})")
+        return 0 if not any(state.values()) and not missing else 1
     for name in names:
+        scene = load_scene(name)
+        fx = Effects(spectral=scene.has_spectra())  # as suite_reference renders it
         for seed in SUITE_SEEDS:
-            ref = suite_reference(load_scene(name), seed=seed, store=store)
+            ref = suite_reference(scene, seed=seed, store=store)
             print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render, {ref.meta['passes']} passes",
                   flush=True)
+            for sidecar, _ in stale_candidates([store], scene, max_depth=SUITE_MAX_DEPTH, effects=fx, spp=SUITE_SPP,
+                                               seed=seed, key=ref.meta["key"]):
+                remove_reference(sidecar)
+                print(f"removed stale {sidecar.name}", flush=True)
     return 0

@@ -13,10 +13,10 @@ REPORTS_DIR = Path("reports")
 DEFAULT_NAME = "default"
 
 
-def default_store() -> Path:
-    """The committed references: ``references/`` of this checkout (else of the working directory)."""
-    repo = Path(__file__).resolve().parents[2] / "references"
-    return repo if repo.is_dir() else Path("references")
+def default_store() -> Path | None:
+    """None: the default stores of :func:`brdfkit.render.references.default_stores` (the references
+    shipped with brdfkit, read; the user's store for anything else, read and written)."""
+    return None
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -28,7 +28,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true",
                         help="a shorter Mitsuba spp ladder (1…64 instead of 1…1024)")
     parser.add_argument("--store", default=None,
-                        help="the reference store folder (default: the checkout's references/)")
+                        help="the reference store folder (default: the references shipped with brdfkit, and "
+                             "$BRDFKIT_REFERENCES or the user cache for any other)")
     parser.add_argument("--reference-spp", default=None,
                         help="spp of the global-illumination references (default: the suite's, 4096)")
     parser.add_argument("--all-metrics", action="store_true",

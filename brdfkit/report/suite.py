@@ -95,7 +95,7 @@ class SceneResult:
 class SuiteOptions:
     ladder: tuple[int, ...] = FULL_LADDER
     reference_spp: int = REFERENCE_SPP
-    store: Path = Path("references")
+    store: Path | None = None  # None: the default stores (brdfkit.render.references.default_stores)
     #: display exposure in stops for every scene; None chooses one per scene (:func:`auto_exposure`)
     exposure: float | None = None
     progress: bool | None = None

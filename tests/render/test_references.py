@@ -47,7 +47,8 @@ def test_reuse_then_rerender_when_the_scene_changes(tmp_path):
     count = PassCounter()
     first = R.get_reference(scene, spp=16, max_depth=3, store=store, on_pass=count)
     assert count.n == first.meta["passes"] >= 1
-    assert first.path == store / "tiny-d3-spp16-seed0.json"
+    assert first.path == store / f"tiny-{first.meta['key']}-spp16-seed0.json"
+    assert first.meta["key"] == R.reference_key(first.meta) and len(first.meta["key"]) == R.KEY_DIGITS
     assert first.image.shape == first.variance.shape == (16, 24, 3)
     assert np.all(np.isfinite(first.image)) and first.image.max() > 0
     assert np.all(first.variance >= 0) and first.variance.max() > 0
@@ -63,13 +64,16 @@ def test_reuse_then_rerender_when_the_scene_changes(tmp_path):
     fresh = R.render_reference(scene, spp=16, max_depth=3)
     np.testing.assert_allclose(first.image, fresh.image, rtol=2**-11, atol=1e-7)
 
-    changed = tiny_scene(tmp_path, albedo="[0.2, 0.8, 0.3]")
+    changed = tiny_scene(tmp_path, albedo="[0.2, 0.8, 0.3]")  # the same file, edited
     assert R.stale_reasons(first.path, changed), "a changed material must make the reference stale"
-    with pytest.raises(UserError, match="scene_hash"):
+    with pytest.raises(UserError, match=r"stale .*tiny-.*scene_hash: stored"):
         R.get_reference(changed, spp=16, max_depth=3, store=store, render_if_missing=False)
     redone = R.get_reference(changed, spp=16, max_depth=3, store=store, on_pass=count)
     assert count.n == 2 * first.meta["passes"]
-    assert redone.path == first.path and redone.meta["scene_hash"] != first.meta["scene_hash"]
+    # New content, new key: a new file beside the old one, which is found as the stale one it replaces.
+    assert redone.path != first.path and redone.meta["scene_hash"] != first.meta["scene_hash"]
+    assert [s for s, _ in R.stale_candidates([store], changed, max_depth=3, spp=16, seed=0,
+                                              key=redone.meta["key"])] == [first.path]
     # Green sphere now: its centre pixel's G/R ratio flips.
     c = redone.image[8, 12]
     assert c[1] > c[0] and first.image[8, 12][0] > first.image[8, 12][1]
@@ -77,9 +81,8 @@ def test_reuse_then_rerender_when_the_scene_changes(tmp_path):
 
     # Other settings are other references, side by side.
     other = R.get_reference(changed, spp=16, max_depth=2, store=store)
-    assert other.path.name == "tiny-d2-spp16-seed0.json"
-    assert sorted(p.name for p in R.stored_references(store)) == ["tiny-d2-spp16-seed0.json",
-                                                                   "tiny-d3-spp16-seed0.json"]
+    assert other.meta["key"] != redone.meta["key"] and other.path.name.startswith("tiny-")
+    assert sorted(R.stored_references(store)) == sorted([first.path, redone.path, other.path])
 
 
 def test_code_changes_between_scene_and_pixels_make_a_reference_stale(tmp_path, monkeypatch):
@@ -113,7 +116,7 @@ def test_code_changes_between_scene_and_pixels_make_a_reference_stale(tmp_path, 
 
     # Switched-off effects are other references, named for what they leave out.
     other = R.get_reference(scene, spp=4, max_depth=2, store=tmp_path / "store", effects=Effects(specular=False))
-    assert other.path.name == "tiny-d2-spp4-seed0-nospecular.json"
+    assert other.meta["effects"]["specular"] is False and other.meta["key"] != ref.meta["key"]
     with pytest.raises(UserError, match="shadows"):
         R.get_reference(scene, spp=4, max_depth=2, store=tmp_path / "store", effects=Effects(shadows=False))
 
@@ -294,7 +297,8 @@ def test_two_processes_render_once(tmp_path):
         "exactly one process renders; the other waits for the lock and reuses its result"
     assert results[0]["sha"] == results[1]["sha"]
     (store / "go").unlink()
-    ref = R.load_reference(store / "tiny-d2-spp16-seed0.json")
+    [sidecar] = R.stored_references(store)
+    ref = R.load_reference(sidecar)
     assert ref.meta["files"]["image"]["sha256"] == results[0]["sha"]
 
 
@@ -335,7 +339,91 @@ def test_moments_do_not_depend_on_the_pass_split(tmp_path):
     assert abs(z.mean()) < 0.2 and 0.6 < z.std() < 1.5
 
 
+# --- content keys and where references live --------------------------------------------------------
+
+
+def test_a_renamed_copy_finds_the_reference_and_one_name_never_collides(tmp_path):
+    store = tmp_path / "store"
+    scene = tiny_scene(tmp_path)
+    first = R.get_reference(scene, spp=8, max_depth=2, store=store)
+    # A copy under another name and another file: the same content, so the same reference, not rendered again.
+    copy_file = tmp_path / "copy" / "mine.toml"
+    copy_file.parent.mkdir()
+    copy_file.write_text((tmp_path / "tiny.toml").read_text().replace('name = "tiny"', 'name = "renamed"'))
+    copy = load_scene(copy_file)
+    assert copy.name == "renamed"
+    count = PassCounter()
+    found = R.get_reference(copy, spp=8, max_depth=2, store=store, on_pass=count)
+    assert count.n == 0 and found.path == first.path
+    # Another scene with the same name "tiny": its own reference; the first is untouched.
+    other_file = tmp_path / "other" / "tiny.toml"
+    other_file.parent.mkdir()
+    other_file.write_text(tiny_scene_toml(width=24, height=16, radius=0.5, light="area",
+                                          material='{ model = "lambert", albedo = 0.9 }'))
+    other = R.get_reference(load_scene(other_file), spp=8, max_depth=2, store=store)
+    assert other.meta["scene"] == "tiny" and other.meta["key"] != first.meta["key"]
+    assert R.load_reference(first.path).meta["files"] == first.meta["files"]
+    assert len(R.stored_references(store)) == 2
+
+
+def test_default_store_is_the_users_never_the_shipped_one(tmp_path, monkeypatch):
+    user = tmp_path / "mine"
+    monkeypatch.setenv(R.STORE_ENV, str(user))
+    read, write = R.default_stores()
+    assert write == user and read[0] == user
+    shipped = R.package_store()
+    assert shipped is not None and shipped in read and (shipped / "README.md").is_file()
+    ref = R.get_reference(tiny_scene(tmp_path), spp=4, max_depth=2)
+    assert ref.path.parent == user
+    monkeypatch.delenv(R.STORE_ENV)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    assert R.user_store() == tmp_path / "cache" / "brdfkit" / "references"
+
+
+def test_writing_into_installed_packages_or_the_shipped_store_is_refused(tmp_path, monkeypatch):
+    import sysconfig
+
+    site = Path(sysconfig.get_paths()["purelib"])
+    with pytest.raises(UserError, match="inside the installed packages"):
+        R.check_writable_store(site / "brdfkit-refs")
+    monkeypatch.setenv(R.STORE_ENV, str(site / "somewhere"))
+    with pytest.raises(UserError, match=r"\$BRDFKIT_REFERENCES .*inside the installed packages"):
+        R.get_reference(tiny_scene(tmp_path), spp=4, max_depth=2)
+    with pytest.raises(UserError, match="shipped reference store"):
+        R.check_writable_store(R.package_store())
+    assert R.check_writable_store(tmp_path / "ok") == tmp_path / "ok"
+
+
+def test_reading_a_store_creates_nothing_in_it(tmp_path):
+    store = tmp_path / "store"
+    scene = tiny_scene(tmp_path)
+    ref = R.get_reference(scene, spp=4, max_depth=2, store=store)
+    for lock in store.glob(".*.lock"):
+        lock.unlink()
+    store.chmod(0o555)
+    try:
+        before = sorted(p.name for p in store.iterdir())
+        again = R.get_reference(scene, spp=4, max_depth=2, store=store)
+        assert again.path == ref.path and sorted(p.name for p in store.iterdir()) == before
+    finally:
+        store.chmod(0o755)
+
+
 # --- the committed references ------------------------------------------------------------------------
+
+
+def _suite_sidecar(store: Path, scene_name: str, seed: int) -> Path:
+    key = R.reference_key(R.expected_meta(load_scene(scene_name), spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH,
+                                          seed=seed))
+    found = R.find_sidecars(store, key, spp=R.SUITE_SPP, seed=seed)
+    assert found, f"built-in scene {scene_name!r} seed {seed} has no current committed reference (key {key}); " \
+                  "render it: brdfkit references"
+    return found[0]
+
+
+def test_the_shipped_store_is_the_checkouts_references_folder():
+    """In this (editable) install the package's ``brdfkit.references`` is the top-level folder itself."""
+    assert R.package_store().resolve() == (REPO / "references").resolve() == R.REPO_STORE.resolve()
 
 
 def test_committed_references_are_current():
@@ -348,19 +436,18 @@ def test_committed_references_are_current():
     assert not stale, f"stale committed references: {stale}"
     for scene in builtin_names():
         for seed in R.SUITE_SEEDS:
-            stem = R.reference_name(scene, spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH, seed=seed)
-            assert f"{stem}.json" in state, f"built-in scene {scene!r} has no committed reference {stem}"
+            assert _suite_sidecar(R.REPO_STORE, scene, seed).name in state
+    assert len(state) == len(builtin_names()) * len(R.SUITE_SEEDS), "no references but the suite's"
 
 
 def test_committed_references_are_small_and_independent():
     for sidecar in R.stored_references(R.REPO_STORE):
         meta = R.read_sidecar(sidecar)
-        assert meta["files"]["image"]["dtype"] == "float16"
+        assert meta["files"]["image"]["dtype"] in ("float16", "float32")
         size = sum((R.REPO_STORE / meta["files"][k]["name"]).stat().st_size for k in ("image", "variance"))
         assert size < 400_000, f"{sidecar.name}: {size} bytes; keep committed references small"
     # The two seeds of a scene are independent estimates: their difference is noise of the stated size.
-    a, b = (R.load_reference(R.REPO_STORE / f"{R.reference_name('cornell-box', spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH, seed=s)}.json")
-            for s in R.SUITE_SEEDS)
+    a, b = (R.load_reference(_suite_sidecar(R.REPO_STORE, "cornell-box", s)) for s in R.SUITE_SEEDS)
     var = a.variance + b.variance
     ok = var > 0
     z = (a.image - b.image)[ok] / np.sqrt(var[ok])
