@@ -1,9 +1,19 @@
-"""``brdfkit compare REFERENCE TEST``: metrics between two EXR images, and their error maps.
+"""``brdfkit compare REFERENCE TEST``: metrics between two EXR images, their error maps, and a verdict for CI.
 
 Prints a table (or JSON with ``--json``) of every metric; with ``--floor-reference`` (a second,
-independent reference) each metric's noise floor and whether the difference is below it; with
-``--variance`` (the reference's variance of the mean) the per-pixel z-test. ``-o/--out DIR`` writes
-the error maps (PNG for viewing, EXR for numbers) and ``metrics.json``, each file atomically.
+independent reference) each metric's noise floor and whether the difference is below it.  The
+per-pixel z-test runs whenever a variance of the pixel mean is known: the ``variance`` layer of a
+multi-layer EXR (``brdfkit render --renderer mitsuba -o X.exr`` writes one), read from both the
+reference and the test automatically, or ``--variance`` / ``--test-variance`` files.
+``-o/--out DIR`` writes the error maps (PNG for viewing, EXR for numbers) and ``metrics.json``,
+each file atomically.
+
+``--fail-on 'NAME OP VALUE'`` (repeatable; OP one of ``>``, ``>=``, ``<``, ``<=``) states when the
+comparison fails, e.g. ``--fail-on 'significant>0.0025' --fail-on 'flip>0.05'``: NAME is
+``significant`` (the fraction of pixel-channels beyond the z-test threshold, so
+``significant>0.0025`` is Mitsuba's render-test rule with the default Šidák correction) or a
+metric (``brdfkit compare --help`` lists them; ``flip`` is LDR-FLIP).  Exit status: 0 when every
+criterion passes (or none is given), 1 when one fails, 2 on bad input (one line naming it).
 """
 
 from __future__ import annotations
@@ -11,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +31,13 @@ from .checks import check_image, check_variance
 from ..display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
 from .metrics import METRICS, check_metric_names, compare
 from .noise import CORRECTIONS, noise_floor, summary, z_test
+from ..testing.decision import METRIC_ALIASES, metric_name, sidak_threshold
+
+#: The z-test corrections this command offers: Šidák (the regression tests' and Mitsuba's) and noise.py's.
+CLI_CORRECTIONS = ("sidak",) + tuple(CORRECTIONS)
+#: A --fail-on criterion: NAME OP VALUE.
+_CRITERION = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(>=|<=|>|<)\s*([^\s]+)\s*$")
+_OPS = {">": lambda a, b: a > b, ">=": lambda a, b: a >= b, "<": lambda a, b: a < b, "<=": lambda a, b: a <= b}
 
 #: ΔE00 at which the ΔE PNG saturates: ~10 just-noticeable differences, a fixed scale so maps
 #: from different runs can be compared by eye.
@@ -38,28 +56,72 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exposure", type=float, default=0.0, metavar="E",
                         help="display exposure in stops for the LDR metrics and PNGs (default 0)")
     parser.add_argument("--variance", metavar="VAR.exr",
-                        help="the reference's per-pixel variance of the mean (the reference store "
-                             "writes it beside the image as <name>-var.exr): run the z-test")
+                        help="the reference's per-pixel variance of the mean (default: the reference's own "
+                             "'variance' layer, if it has one; the reference store writes <name>-var.exr)")
+    parser.add_argument("--test-variance", metavar="VAR.exr",
+                        help="the test's per-pixel variance of the mean (default: the test's own 'variance' "
+                             "layer, if it has one; none: the test is taken as noise-free)")
     parser.add_argument("--alpha", type=float, default=0.01,
                         help="z-test significance level (default 0.01)")
-    parser.add_argument("--correction", choices=CORRECTIONS, default="bonferroni",
-                        help="z-test threshold: for the whole image (bonferroni, default) or per pixel")
+    parser.add_argument("--correction", choices=CLI_CORRECTIONS, default="sidak",
+                        help="z-test threshold per pixel-channel: sidak (default; 1-(1-alpha)^(1/pixels), "
+                             "Mitsuba's render tests), bonferroni (alpha/(3 pixels)) or per-pixel (alpha/3)")
+    parser.add_argument("--fail-on", action="append", default=[], metavar="CRITERION",
+                        help="fail (exit 1) when this holds, e.g. 'significant>0.0025' or 'flip>0.05'; "
+                             f"names: significant, {', '.join(list(METRICS) + sorted(METRIC_ALIASES))}; repeatable")
     parser.add_argument("--floor-reference", metavar="REF_B.exr",
                         help="a second reference rendered with another seed: report noise floors")
     parser.add_argument("--metrics", metavar="LIST",
                         help=f"comma-separated subset of: {', '.join(METRICS)} (default: all)")
 
 
-def _load_rgb(path: str, what: str) -> np.ndarray:
-    """Read an EXR as (H, W, 3); RGBA drops alpha, anything else is an error naming the file."""
-    from ..io import read_exr
+def _load_layers(path: str, what: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """Read an EXR as (H, W, 3) and its ``variance`` layer if it has one; RGBA drops alpha, anything
+    else is an error naming the file."""
+    from ..io import read_exr_layers
 
-    img = read_exr(path)
+    layers = read_exr_layers(path)
+    img = layers[""]
     if img.shape[2] == 4:
         img = img[..., :3]  # alpha (coverage) is not radiance
     if img.shape[2] != 3:
         raise UserError(f"{path}: the {what} has {img.shape[2]} channel(s); expected RGB or RGBA")
-    return check_image(f"{path}", img, quantity="variance" if what == "variance" else "radiance")
+    img = check_image(f"{path}", img, quantity="variance" if what == "variance" else "radiance")
+    var = layers.get("variance")
+    if var is not None:
+        var = check_image(f"{path} (variance layer)", var, quantity="variance")
+        check_variance(f"{path} (variance layer)", var, img.shape)
+    return img, var
+
+
+def _load_rgb(path: str, what: str) -> np.ndarray:
+    return _load_layers(path, what)[0]
+
+
+def parse_criterion(text: str) -> tuple[str, str, float]:
+    """``'flip>0.05'`` → ("flip_ldr", ">", 0.05); a UserError naming the option otherwise."""
+    m = _CRITERION.match(str(text))
+    if not m:
+        raise UserError(f"--fail-on {text!r}: expected NAME OP VALUE with OP one of >, >=, <, <= "
+                        "(e.g. 'significant>0.0025' or 'flip>0.05')")
+    name, op, value = m.groups()
+    try:
+        limit = float(value)
+    except ValueError:
+        limit = math.nan
+    if not math.isfinite(limit):
+        raise UserError(f"--fail-on {text!r}: {value!r} is not a finite number")
+    if name.lower() != "significant":
+        try:
+            name = metric_name(name)
+        except UserError:
+            raise UserError(f"--fail-on {text!r}: unknown name {name!r}; choose significant or one of "
+                            f"{', '.join(list(METRICS) + sorted(METRIC_ALIASES))}") from None
+    else:
+        name = "significant"
+        if not 0.0 <= limit <= 1.0:
+            raise UserError(f"--fail-on {text!r}: significant is a fraction of pixel-channels, in [0, 1]")
+    return name, op, limit
 
 
 def _number(x: float):
@@ -124,15 +186,24 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"-o/--out {out}: exists and is not a folder")
         check_output_dir(out, name=f"-o/--out {out}")
     names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()])
-    ref = _load_rgb(args.reference, "reference")
-    test = _load_rgb(args.test, "test")
+    criteria = [(text, *parse_criterion(text)) for text in args.fail_on]
+    names += [name for _, name, _, _ in criteria if name != "significant" and name not in names]
+    ref, ref_layer = _load_layers(args.reference, "reference")
+    test, test_layer = _load_layers(args.test, "test")
     if ref.shape != test.shape:
         raise UserError(f"{args.test}: resolution {test.shape[1]}×{test.shape[0]} does not match the reference "
                         f"{args.reference} ({ref.shape[1]}×{ref.shape[0]})")
-    variance = None
+    variance, variance_from = ref_layer, (f"{args.reference} (variance layer)" if ref_layer is not None else None)
     if args.variance:
-        variance = _load_rgb(args.variance, "variance")
+        variance, variance_from = _load_rgb(args.variance, "variance"), str(args.variance)
         check_variance(args.variance, variance, ref.shape)
+    test_variance, test_variance_from = test_layer, (f"{args.test} (variance layer)" if test_layer is not None else None)
+    if args.test_variance:
+        test_variance, test_variance_from = _load_rgb(args.test_variance, "variance"), str(args.test_variance)
+        check_variance(args.test_variance, test_variance, ref.shape)
+    if any(name == "significant" for _, name, _, _ in criteria) and variance is None and test_variance is None:
+        raise UserError("--fail-on significant: needs a variance of the pixel mean (a 'variance' layer in the "
+                        "reference or test EXR, --variance or --test-variance)")
     ref_b = None
     if args.floor_reference:
         ref_b = _load_rgb(args.floor_reference, "reference")
@@ -142,8 +213,9 @@ def run(args: argparse.Namespace) -> int:
 
     results = compare(ref, test, metrics=names, exposure=exposure)
     floors = noise_floor(ref, ref_b, metrics=names, exposure=exposure) if ref_b is not None else None
-    ztest = (z_test(ref, test, reference_variance=variance, alpha=args.alpha, correction=args.correction)
-             if variance is not None else None)
+    ztest = None
+    if variance is not None or test_variance is not None:
+        ztest = _z_test(ref, test, variance, test_variance, alpha=args.alpha, correction=args.correction)
 
     data: dict = {"reference": str(args.reference), "test": str(args.test),
                   "height": int(ref.shape[0]), "width": int(ref.shape[1]), "exposure": exposure,
@@ -156,9 +228,19 @@ def run(args: argparse.Namespace) -> int:
     if floors is not None:
         data["floor_reference"] = str(args.floor_reference)
     if ztest is not None:
-        data["z_test"] = {"variance": str(args.variance), "alpha": ztest.alpha, "correction": ztest.correction,
-                          "threshold_abs_z": ztest.threshold, "significant_fraction": ztest.fraction,
+        data["z_test"] = {"variance": variance_from, "test_variance": test_variance_from, "alpha": ztest.alpha,
+                          "correction": ztest.correction, "threshold_abs_z": ztest.threshold,
+                          "significant_fraction": ztest.fraction,
+                          "significant_channel_fraction": ztest.channel_fraction,
                           "null_fraction_bound": ztest.null_fraction}
+    if criteria:
+        rows = []
+        for text, name, op, limit in criteria:
+            value = ztest.channel_fraction if name == "significant" else float(results[name].value)
+            rows.append({"criterion": text.strip(), "name": name, "op": op, "limit": limit, "value": _number(value),
+                         "failed": bool(_OPS[op](value, limit))})
+        data["criteria"] = rows
+        data["passed"] = not any(r["failed"] for r in rows)
     if args.out:
         out = Path(args.out)
         data["maps"] = _write_maps(out, ref, test, results, ztest, exposure)
@@ -166,11 +248,41 @@ def run(args: argparse.Namespace) -> int:
 
         write_text(out / "metrics.json", json.dumps(data, indent=2, allow_nan=False) + "\n")
 
+    status = 1 if criteria and not data["passed"] else 0
     if args.json:
         print(json.dumps(data, indent=2, allow_nan=False))
-        return 0
+        return status
     _print_table(data)
-    return 0
+    return status
+
+
+class _CliZTest:
+    """The z-test as this command reports it (noise.py's fields, plus the pixel-channel fraction)."""
+
+    def __init__(self, z, significant, fraction, channel_fraction, alpha, correction, threshold, null_fraction):
+        self.z, self.significant, self.fraction = z, significant, fraction
+        self.channel_fraction, self.alpha, self.correction = channel_fraction, alpha, correction
+        self.threshold, self.null_fraction = threshold, null_fraction
+
+
+def _z_test(ref, test, variance, test_variance, *, alpha: float, correction: str) -> _CliZTest:
+    """z from :func:`brdfkit.compare.z_test` (both variances), thresholded by ``correction``."""
+    from scipy.stats import norm
+
+    zt = z_test(ref, test, reference_variance=np.zeros_like(ref) if variance is None else variance,
+                test_variance=test_variance, alpha=alpha, correction="per-pixel")
+    n = int(ref.shape[0] * ref.shape[1])
+    if correction == "sidak":
+        threshold = sidak_threshold(alpha, n)
+        null = 3 * float(norm.sf(threshold)) * 2  # per pixel: three channels, two-sided
+    elif correction == "bonferroni":
+        threshold, null = float(norm.isf(alpha / (3 * n) / 2)), alpha / n
+    else:
+        threshold, null = float(norm.isf(alpha / 3 / 2)), alpha
+    beyond = np.abs(zt.z) > threshold
+    significant = beyond.any(axis=2)
+    return _CliZTest(zt.z, significant, float(significant.mean()), float(beyond.mean()), float(alpha), correction,
+                     threshold, min(1.0, null))
 
 
 def _fmt(v) -> str:
@@ -195,9 +307,13 @@ def _print_table(data: dict) -> None:
         print(line + (f"  {row['unit']}" if row["unit"] and not has_floor else ""))
     if "z_test" in data:
         z = data["z_test"]
-        print(f"z-test ({z['correction']}, alpha={z['alpha']:g}, |z| > {z['threshold_abs_z']:.3g}): "
-              f"{100 * z['significant_fraction']:.3g}% of pixels differ significantly "
-              f"(noise alone: <= {100 * z['null_fraction_bound']:.3g}%)")
+        against = " and ".join(f"{who} {src}" for who, src in (("reference variance", z["variance"]),
+                                                              ("test variance", z["test_variance"])) if src)
+        print(f"z-test ({z['correction']}, alpha={z['alpha']:g}, |z| > {z['threshold_abs_z']:.3g}; {against}): "
+              f"{100 * z['significant_fraction']:.3g}% of pixels, {100 * z['significant_channel_fraction']:.3g}% "
+              f"of pixel-channels differ significantly (noise alone: <= {100 * z['null_fraction_bound']:.3g}% of pixels)")
+    for row in data.get("criteria", []):
+        print(f"{'FAIL' if row['failed'] else 'pass'}  {row['criterion']}: {row['name']} = {_fmt(row['value'])}")
     print(data["display_transform"])
     if "maps" in data:
         print(f"maps written: {', '.join(sorted(data['maps']))}")

@@ -70,7 +70,7 @@ def test_json_with_floor_and_variance(files, capsys):
     for name in ("flip_ldr", "rmse", "delta_e2000"):
         assert data["metrics"][name]["below_noise"] is False
     z = data["z_test"]
-    assert z["correction"] == "bonferroni" and z["alpha"] == 0.01
+    assert z["correction"] == "sidak" and z["alpha"] == 0.01
     # the brightened half differs by 10–20σ: marked; the other half is noise: (almost) never marked
     assert z["significant_fraction"] == pytest.approx(0.5, abs=0.01)
 

@@ -1,0 +1,131 @@
+"""What a regression check accepts: numpy arrays, EXR files, and brdfkit scenes rendered by either renderer.
+
+- :func:`load_image` — an array, an OpenEXR file (its ``variance`` layer, when it has one, is the
+  image's variance: ``brdfkit render --renderer mitsuba -o X.exr`` writes that), or any object
+  with ``image`` and ``variance`` attributes (a :class:`~brdfkit.render.references.Reference`,
+  a :class:`Rendered`) → :class:`Rendered`;
+- :func:`render_scene` — a brdfkit scene rendered by ``"mitsuba"`` (path tracing) or ``"local"``
+  (the local renderer), each with its own measured variance of the pixel mean (per-sample
+  moments, :mod:`brdfkit.render.moments`), never a borrowed one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from brdfkit.errors import UserError
+
+#: Samples per pixel of a test render of a brdfkit scene when none is given: Mitsuba's render tests
+#: spend a budget of 2·10⁶ samples per image; this is that budget over a 128×128 image, rounded down
+#: to a power of two (and used for every size: a test states its own spp where it needs another).
+DEFAULT_TEST_SPP = 64
+#: Test renders use seeds from here on: references use small seeds (the suite 0 and 1, a
+#: regenerated one below 2²⁰), and Mitsuba pass seeds are ``seed·passes + k`` with at most a few
+#: thousand passes, so the two never draw the same random numbers.
+TEST_SEED_BASE = 1 << 28
+
+
+@dataclass
+class Rendered:
+    """An image with its per-pixel variance of the mean (None: deterministic) and a label."""
+
+    image: np.ndarray
+    variance: np.ndarray | None = None
+    label: str = "image"
+    meta: dict = field(default_factory=dict)
+
+
+def _rgb(a, label: str) -> np.ndarray:
+    a = np.asarray(a)
+    if a.ndim == 3 and a.shape[2] == 4:
+        a = a[..., :3]  # alpha is coverage, not radiance
+    if a.ndim != 3 or a.shape[2] != 3:
+        raise UserError(f"{label}: expected an (H, W, 3) RGB image (or RGBA), got shape {a.shape}")
+    return a.astype(np.float32, copy=False)
+
+
+def load_image(x, *, variance=None, label: str = "image") -> Rendered:
+    """``x`` as a :class:`Rendered`: an ``(H, W, 3|4)`` array, an EXR path (``str`` or ``Path``) whose
+    ``variance`` layer is read when present, or an object with ``image`` (and ``variance``).
+
+    ``variance`` given explicitly (an array or an EXR path) overrides the one found with ``x``.
+    """
+    from brdfkit.compare.checks import check_image
+
+    var = None
+    meta: dict = {}
+    if isinstance(x, Rendered):
+        img, var, label, meta = x.image, x.variance, x.label, dict(x.meta)
+    elif isinstance(x, (str, Path)):
+        from brdfkit.io import read_exr_layers
+
+        layers = read_exr_layers(x)
+        img = layers[""]
+        var = layers.get("variance")
+        label = str(x)
+    elif hasattr(x, "image"):
+        img, var = x.image, getattr(x, "variance", None)
+        meta = dict(getattr(x, "meta", None) or {})
+        path = getattr(x, "path", None)
+        label = str(path) if path is not None else label
+    else:
+        img = x
+    if variance is not None:
+        var = load_image(variance, label=f"{label} variance").image if isinstance(variance, (str, Path)) else variance
+    img = _rgb(img, label)
+    check_image(label, img)
+    if var is not None:
+        var = _rgb(var, f"{label} variance")
+        check_image(f"{label} variance", var, quantity="variance")
+        if var.shape != img.shape:
+            raise UserError(f"{label} variance: shape {var.shape} does not match the image's {img.shape}")
+    return Rendered(img, var, label, meta)
+
+
+def seed_for(name: str) -> int:
+    """A seed for a test render, fixed per test ``name`` and apart from every reference seed."""
+    return TEST_SEED_BASE + zlib.crc32(name.encode()) % (1 << 20)
+
+
+def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SPP, seed: int = 0,
+                 max_depth: int = -1, shading: str = "phong", effects=None, progress: bool | None = False) -> Rendered:
+    """Render a brdfkit scene (a :class:`~brdfkit.scene.Scene`, a scene file or a built-in name) with
+    ``"mitsuba"`` (``path``, ``max_depth``) or ``"local"`` (the plan's effects, ``shading``), returning
+    the image and its own variance of the pixel mean."""
+    from brdfkit.params import check_choice
+    from brdfkit.render.references import render_reference
+
+    scene = as_scene(scene)
+    try:
+        renderer = check_choice("renderer", renderer, ("mitsuba", "local"))
+    except ValueError as err:
+        raise UserError(str(err)) from None
+    if renderer == "mitsuba":
+        ref = render_reference(scene, spp=spp, max_depth=max_depth, seed=seed, effects=effects, progress=progress)
+        return Rendered(ref.image, ref.variance, f"mitsuba {scene.name} ({spp} spp, seed {seed})", ref.meta)
+    from brdfkit.plan import plan
+    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.moments import render_moments
+
+    fx = effects if effects is not None else plan(scene).local_effects(shading=shading)
+    renderer_ = LocalRenderer(scene, effects=fx)
+    m = render_moments(renderer_.mi_scene, integrator=renderer_.integrator(aovs=False), spp=spp, seed=seed,
+                       desc=f"local {scene.name}", progress=progress)
+    return Rendered(m.image, m.variance, f"local {scene.name} ({spp} spp, seed {seed})",
+                    {"renderer": "local", "spp": spp, "seed": seed, "effects": dataclasses.asdict(fx)})
+
+
+def as_scene(scene):
+    """A :class:`~brdfkit.scene.Scene` from a Scene, a scene file path or a built-in scene name."""
+    from brdfkit.scene import Scene, load_scene
+
+    if isinstance(scene, Scene):
+        return scene
+    if isinstance(scene, (str, Path)):
+        return load_scene(scene)
+    raise UserError(f"scene: expected a Scene, a scene file or a built-in name, got {type(scene).__name__}")
