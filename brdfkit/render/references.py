@@ -561,6 +561,7 @@ def stale_candidates(stores: list[Path], scene, *, max_depth: int, effects=None,
     (sidecar, meta) pairs, newest first."""
     origin = scene_origin(scene)
     fx = mitsuba_effects(effects)
+    defaults = mitsuba_effects(None)
     out = []
     for store in stores:
         for sidecar in stored_references(store):
@@ -568,8 +569,10 @@ def stale_candidates(stores: list[Path], scene, *, max_depth: int, effects=None,
                 meta = read_sidecar(sidecar)
             except UserError:
                 continue
+            # Effects a sidecar older than a switch does not name had that switch's default value.
+            stored_fx = {**defaults, **(meta.get("effects") or {})} if isinstance(meta.get("effects"), dict) else None
             if (meta.get("scene_source") != origin or meta.get("max_depth") != max_depth
-                    or meta.get("effects") != fx or (spp is not None and meta.get("spp") != spp)
+                    or stored_fx != fx or (spp is not None and meta.get("spp") != spp)
                     or (seed is not None and meta.get("seed") != seed) or reference_key(meta) == key):
                 continue
             out.append((sidecar, meta))

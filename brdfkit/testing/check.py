@@ -30,7 +30,7 @@ from pathlib import Path
 from brdfkit.errors import UserError
 
 from .decision import Verdict, match_reference
-from .inputs import Rendered, as_scene, load_image
+from .inputs import Rendered, as_scene, default_effects, load_image
 
 #: Default results folder of :func:`assert_matches_reference` outside pytest (relative to the working folder).
 DEFAULT_RESULTS = Path("brdfkit-results")
@@ -139,6 +139,7 @@ class RegressionStore:
         from brdfkit.render import references as R
 
         scene = as_scene(scene)
+        effects = default_effects(scene) if effects is None else effects
         job_meta = R.expected_meta(scene, spp=2, max_depth=max_depth, seed=0, effects=effects)
         key = R.reference_key(job_meta)
         stores = self._read_stores()

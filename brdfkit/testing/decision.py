@@ -185,7 +185,10 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
         threshold = sidak_threshold(a, n_pixels)
         extra["threshold"] = threshold
         failing = (np.abs(z) > threshold) & sel[..., None]
-        frac_fail = float(failing.sum()) / (CHANNELS * n_pixels)
+        total = CHANNELS * n_pixels
+        frac_fail = float(failing.sum()) / total
+        # Counted in whole pixel-channels (Mitsuba: passing/3 ≥ 0.9975·pixels), free of float round-off.
+        allowed = math.floor((1.0 - pf) * total + 1e-9)
         noise = {(True, True): "both images' variances", (True, False): "the reference's variance (image "
                  "taken as noise-free)", (False, True): "the image's variance (reference taken as noise-free)"}
         rule_text = (f"noise-aware z-test against {noise[(vr is not None, vt is not None)]}: Šidák α = {a:g} over "
@@ -193,9 +196,9 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
                      "pixel-channels pass")
         worst = np.unravel_index(int(np.argmax(np.where(sel[..., None], np.abs(z), 0))), z.shape)
         criteria.append(Criterion(
-            "z-test", 1.0 - frac_fail, pf, 1.0 - frac_fail >= pf,
+            "z-test", 1.0 - frac_fail, pf, int(failing.sum()) <= allowed,
             f"z-test: {_pct(frac_fail)} of pixel-channels ({int(failing.sum())} of {CHANNELS * n_pixels}) beyond "
-            f"|z| > {threshold:.3g}, allowed ≤ {_pct(1 - pf)}; largest |z| = {abs(float(z[worst])):.3g} at pixel "
+            f"|z| > {threshold:.3g}, allowed ≤ {_pct(1 - pf)} ({allowed}); largest |z| = {abs(float(z[worst])):.3g} at pixel "
             f"(x={worst[1]}, y={worst[0]}) channel {'RGB'[worst[2]]}; mean z = {float(z[sel].mean()):+.3g}"))
     elif r is not None:
         rt = _number("rtol", rtol, 0.0, math.inf, open_lo=False)

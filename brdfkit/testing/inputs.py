@@ -106,6 +106,7 @@ def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SP
     except ValueError as err:
         raise UserError(str(err)) from None
     if renderer == "mitsuba":
+        effects = default_effects(scene) if effects is None else effects
         ref = render_reference(scene, spp=spp, max_depth=max_depth, seed=seed, effects=effects, progress=progress)
         return Rendered(ref.image, ref.variance, f"mitsuba {scene.name} ({spp} spp, seed {seed})", ref.meta)
     from brdfkit.plan import plan
@@ -118,6 +119,14 @@ def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SP
                        desc=f"local {scene.name}", progress=progress)
     return Rendered(m.image, m.variance, f"local {scene.name} ({spp} spp, seed {seed})",
                     {"renderer": "local", "spp": spp, "seed": seed, "effects": dataclasses.asdict(fx)})
+
+
+def default_effects(scene):
+    """The effects a scene's reference is rendered with when none are given: everything on, and
+    spectral transport where the scene gives spectra (its truth), as the suite's references are."""
+    from brdfkit.effects import Effects
+
+    return Effects(spectral=bool(scene.has_spectra()))
 
 
 def as_scene(scene):

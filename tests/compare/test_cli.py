@@ -141,3 +141,88 @@ def test_no_traceback_from_the_real_command(files, tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
     assert not out.exists()  # nothing written when the input is bad
+
+
+# --- shell CI: variance layers, --test-variance, --fail-on and the exit status ------------------------
+
+
+@pytest.fixture(scope="module")
+def ci_files(tmp_path_factory):
+    """A reference and tests as multi-layer EXRs (radiance + 'variance', as `brdfkit render` writes them)."""
+    from brdfkit.io import write_exr, write_exr_layers
+
+    d = tmp_path_factory.mktemp("ci")
+    rng = np.random.default_rng(8)
+    y, x = np.mgrid[0:H, 0:W] / W
+    truth = 0.3 + 0.5 * x[..., None] * np.array([1.0, 0.8, 0.6])
+    var = np.full(truth.shape, SIGMA**2)
+    paths = {k: d / f"{k}.exr" for k in ("ref", "same", "bright", "plain_same", "var", "bright_small_var")}
+    write_exr_layers(paths["ref"], {"radiance": truth + rng.normal(size=truth.shape) * SIGMA, "variance": var})
+    write_exr_layers(paths["same"], {"radiance": truth + rng.normal(size=truth.shape) * SIGMA, "variance": var})
+    write_exr_layers(paths["bright"], {"radiance": 1.1 * truth + rng.normal(size=truth.shape) * SIGMA,
+                                       "variance": var})
+    write_exr(paths["plain_same"], truth + rng.normal(size=truth.shape) * SIGMA)
+    write_exr(paths["var"], var)
+    # A 10 % brightening that the test's own (large) variance hides, but a small one would not.
+    write_exr_layers(paths["bright_small_var"], {"radiance": 1.1 * truth, "variance": 100 * var})
+    return {k: str(v) for k, v in paths.items()}
+
+
+def test_variance_layers_are_read_from_both_images(ci_files, capsys):
+    assert main(["compare", ci_files["ref"], ci_files["same"], "--json", "--metrics", "rmse"]) == 0
+    z = _strict_json(capsys.readouterr().out)["z_test"]
+    assert z["variance"].endswith("ref.exr (variance layer)") and z["test_variance"].endswith("same.exr (variance layer)")
+    assert z["correction"] == "sidak" and z["significant_channel_fraction"] < 0.0025
+
+
+def test_fail_on_exit_status(ci_files, capsys):
+    rule = ["--fail-on", "significant>0.0025", "--fail-on", "flip>0.1"]
+    assert main(["compare", ci_files["ref"], ci_files["same"], *rule]) == 0  # two estimates of one image
+    out = capsys.readouterr().out
+    assert "pass  significant>0.0025: significant = " in out and "pass  flip>0.1: flip_ldr = " in out
+    assert main(["compare", ci_files["ref"], ci_files["bright"], *rule, "--json"]) == 1  # 10 % brighter
+    data = _strict_json(capsys.readouterr().out)
+    assert data["passed"] is False
+    rows = {r["criterion"]: r for r in data["criteria"]}
+    assert rows["significant>0.0025"]["failed"] and rows["significant>0.0025"]["value"] > 0.2
+    assert rows["flip>0.1"]["failed"] is (rows["flip>0.1"]["value"] > 0.1)
+    assert main(["compare", ci_files["ref"], ci_files["bright"], "--fail-on", "psnr<10"]) == 0
+    capsys.readouterr()
+
+
+def test_test_variance_counts(ci_files, capsys):
+    """The same 10 % brightening: hidden by the test's own large variance, found without it."""
+    rule = ["--fail-on", "significant>0.0025"]
+    assert main(["compare", ci_files["ref"], ci_files["bright_small_var"], *rule]) == 0
+    capsys.readouterr()
+    assert main(["compare", ci_files["ref"], ci_files["bright_small_var"], *rule, "--test-variance",
+                 ci_files["var"]]) == 1
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--fail-on", "flip=0.05"], "expected NAME OP VALUE"),
+    (["--fail-on", "lpips>0.1"], "unknown name 'lpips'"),
+    (["--fail-on", "flip>x"], "not a finite number"),
+    (["--fail-on", "significant>2"], r"in \[0, 1\]"),
+])
+def test_fail_on_mistakes_exit_2(ci_files, capsys, args, message):
+    assert main(["compare", ci_files["ref"], ci_files["same"], *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(message, err), err
+
+
+def test_significant_needs_a_variance(ci_files, capsys):
+    assert main(["compare", ci_files["plain_same"], ci_files["plain_same"], "--fail-on", "significant>0"]) == 2
+    assert "needs a variance" in capsys.readouterr().err
+
+
+def test_png_is_refused_as_radiance(ci_files, tmp_path, capsys):
+    from brdfkit.display import display_u8
+    from brdfkit.io import read_exr, write_png
+
+    png = tmp_path / "looks.exr"  # an 8-bit PNG, even named .exr
+    write_png(tmp_path / "x.png", display_u8(read_exr(ci_files["same"])[..., :3]))
+    png.write_bytes((tmp_path / "x.png").read_bytes())
+    assert main(["compare", ci_files["ref"], str(png), "--fail-on", "flip>0.05"]) == 2
+    assert "is a PNG image (8-bit display values), not OpenEXR radiance" in capsys.readouterr().err

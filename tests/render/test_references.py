@@ -413,8 +413,11 @@ def test_reading_a_store_creates_nothing_in_it(tmp_path):
 
 
 def _suite_sidecar(store: Path, scene_name: str, seed: int) -> Path:
-    key = R.reference_key(R.expected_meta(load_scene(scene_name), spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH,
-                                          seed=seed))
+    from brdfkit.effects import Effects
+
+    scene = load_scene(scene_name)
+    key = R.reference_key(R.expected_meta(scene, spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH, seed=seed,
+                                          effects=Effects(spectral=scene.has_spectra())))
     found = R.find_sidecars(store, key, spp=R.SUITE_SPP, seed=seed)
     assert found, f"built-in scene {scene_name!r} seed {seed} has no current committed reference (key {key}); " \
                   "render it: brdfkit references"
