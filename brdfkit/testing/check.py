@@ -63,6 +63,11 @@ def _utc() -> str:
 def check_images(obtained: Rendered, reference: Rendered | None, *, name: str, results: Path | None,
                  context: list[str] | None = None, **rule) -> Verdict:
     """Decide, and on failure write the files under ``results`` and raise :class:`ReferenceMismatch`."""
+    rule = dict(rule)
+    if reference is not None and reference.variance is not None:
+        rule.setdefault("reference_spp", reference.meta.get("spp"))
+    if obtained.variance is not None:
+        rule.setdefault("test_spp", obtained.meta.get("spp"))
     verdict = match_reference(obtained.image, None if reference is None else reference.image,
                               variance=None if reference is None else reference.variance,
                               test_variance=obtained.variance, **rule)

@@ -9,7 +9,12 @@ Three kinds of criteria, each one line when it fails:
   ``pass_fraction`` of the pixel-channels pass — Mitsuba 3's own render-test rule
   (``src/render/tests/test_renders.py``: α = 0.01, N = pixel count, 99.75 %).  Unlike Mitsuba's,
   both variances count (Mitsuba's uses the reference's per-sample variance over the test's spp),
-  so a reference with little noise and a test with much are both judged by their own noise;
+  so a reference with little noise and a test with much are both judged by their own noise.
+  Each variance is itself estimated from the render's samples; where the sample counts are known
+  (``reference_spp``/``test_spp``; brdfkit's renders and stored references carry them) the
+  threshold is Student's t with the Welch–Satterthwaite degrees of freedom of each pixel-channel
+  instead of the normal's, so a test at 16 spp is not failed by the heavy tails of its own
+  variance estimate (measured: tests/testing/test_plugin.py renders at 16 spp);
 - **plain tolerance** (neither image has a variance, i.e. both are deterministic):
   ``|obtained − reference| ≤ atol + rtol·|reference|`` at every pixel-channel;
 - **optional bounds**: metrics from :data:`brdfkit.compare.METRICS` (``{"flip_ldr": 0.05}``:
@@ -124,11 +129,34 @@ def _pct(x: float) -> str:
     return f"{100 * x:.4g} %"
 
 
+def _welch_dof(vr, vt, reference_spp, test_spp):
+    """Welch–Satterthwaite degrees of freedom of ``(t − r) / sqrt(vr + vt)`` per pixel-channel, from the
+    sample counts behind each variance (None where no count is known: the normal threshold)."""
+    terms = []
+    for v, n in ((vr, reference_spp), (vt, test_spp)):
+        if v is None:
+            continue
+        if n is None:
+            terms.append((v, None))
+            continue
+        n = int(n)
+        if n < 2:
+            raise UserError(f"spp={n}: a variance estimate needs at least 2 samples per pixel")
+        terms.append((v, n))
+    if not any(n is not None for _, n in terms):
+        return None
+    total = sum(v for v, _ in terms)
+    denom = sum(v * v / (n - 1) for v, n in terms if n is not None)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dof = np.where(denom > 0, total * total / np.where(denom > 0, denom, 1.0), np.inf)
+    return dof
+
+
 def match_reference(image, reference=None, *, variance=None, test_variance=None, alpha: float = DEFAULT_ALPHA,
                     pass_fraction: float = DEFAULT_PASS_FRACTION, rtol: float = DEFAULT_RTOL,
                     atol: float = DEFAULT_ATOL, metrics: dict[str, float] | None = None,
                     expected_mean=None, mean_rtol: float = DEFAULT_MEAN_RTOL, mask=None,
-                    exposure: float = 0.0) -> Verdict:
+                    exposure: float = 0.0, reference_spp: int | None = None, test_spp: int | None = None) -> Verdict:
     """Decide whether ``image`` matches ``reference`` (see the module docstring for the rules).
 
     Parameters
@@ -149,6 +177,9 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
         A closed-form mean of ``image`` (a number, or one per channel) and its relative tolerance.
     mask
         Optional ``(H, W)`` boolean array of the pixels checked.
+    reference_spp, test_spp
+        Samples per pixel behind each variance estimate (None: taken as exact); they give the
+        t-test's degrees of freedom.
     exposure
         Display exposure (stops) for the display-space metrics.
     """
@@ -184,21 +215,33 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
         z = zt.z
         threshold = sidak_threshold(a, n_pixels)
         extra["threshold"] = threshold
-        failing = (np.abs(z) > threshold) & sel[..., None]
+        dof = _welch_dof(vr, vt, reference_spp, test_spp)
+        if dof is None:
+            limit = threshold
+            how = "|z| >"
+        else:
+            from scipy.stats import t as student
+
+            limit = np.where(np.isfinite(dof), student.isf(sidak_level(a, n_pixels) / 2, np.where(
+                np.isfinite(dof), dof, 1.0)), threshold)
+            how = f"|z| > the Student-t quantile (Welch dof from {reference_spp or '∞'} and {test_spp or '∞'} spp; ≥"
+            extra["dof_min"] = float(np.min(dof))
+        failing = (np.abs(z) > limit) & sel[..., None]
         total = CHANNELS * n_pixels
         frac_fail = float(failing.sum()) / total
         # Counted in whole pixel-channels (Mitsuba: passing/3 ≥ 0.9975·pixels), free of float round-off.
         allowed = math.floor((1.0 - pf) * total + 1e-9)
         noise = {(True, True): "both images' variances", (True, False): "the reference's variance (image "
                  "taken as noise-free)", (False, True): "the image's variance (reference taken as noise-free)"}
+        beyond = f"|z| > {threshold:.3g}" if dof is None else f"{how} {threshold:.3g})"
         rule_text = (f"noise-aware z-test against {noise[(vr is not None, vt is not None)]}: Šidák α = {a:g} over "
-                     f"{n_pixels} pixels, |z| > {threshold:.3g} per pixel-channel, pass when ≥ {_pct(pf)} of "
+                     f"{n_pixels} pixels, {beyond} per pixel-channel, pass when ≥ {_pct(pf)} of "
                      "pixel-channels pass")
         worst = np.unravel_index(int(np.argmax(np.where(sel[..., None], np.abs(z), 0))), z.shape)
         criteria.append(Criterion(
             "z-test", 1.0 - frac_fail, pf, int(failing.sum()) <= allowed,
             f"z-test: {_pct(frac_fail)} of pixel-channels ({int(failing.sum())} of {CHANNELS * n_pixels}) beyond "
-            f"|z| > {threshold:.3g}, allowed ≤ {_pct(1 - pf)} ({allowed}); largest |z| = {abs(float(z[worst])):.3g} at pixel "
+            f"{'|z| > ' + format(threshold, '.3g') if dof is None else 'the t threshold'}, allowed ≤ {_pct(1 - pf)} ({allowed}); largest |z| = {abs(float(z[worst])):.3g} at pixel "
             f"(x={worst[1]}, y={worst[0]}) channel {'RGB'[worst[2]]}; mean z = {float(z[sel].mean()):+.3g}"))
     elif r is not None:
         rt = _number("rtol", rtol, 0.0, math.inf, open_lo=False)
