@@ -20,10 +20,13 @@ import numpy as np
 
 from brdfkit.errors import UserError
 
-#: Samples per pixel of a test render of a brdfkit scene when none is given: Mitsuba's render tests
-#: spend a budget of 2·10⁶ samples per image; this is that budget over a 128×128 image, rounded down
-#: to a power of two (and used for every size: a test states its own spp where it needs another).
-DEFAULT_TEST_SPP = 64
+#: Samples per pixel of a test render of a brdfkit scene when none is given.  Measured on the built-in
+#: scenes (tests/testing/acceptance.py): at 64 spp a Mitsuba render of material-row fails the default rule
+#: against its own reference (0.55–0.65 % of pixel-channels beyond the threshold, its mean z −0.29: glossy
+#: highlights of a small light are rare paths, and 64 samples mostly miss them); at 128 it is borderline
+#: (0.23–0.26 %), at 256 well inside (0.05–0.07 %, allowed 0.25 %).  Mitsuba's own render tests spend
+#: 2·10⁶ samples per image; 256 spp on 128×128 is 4·10⁶.
+DEFAULT_TEST_SPP = 256
 #: Test renders use seeds from here on: references use small seeds (the suite 0 and 1, a
 #: regenerated one below 2²⁰), and Mitsuba pass seeds are ``seed·passes + k`` with at most a few
 #: thousand passes, so the two never draw the same random numbers.
