@@ -1,0 +1,82 @@
+"""The references ship inside the package: the packages pyproject.toml lists, and a real wheel installed
+outside the checkout that passes a user's test offline and writes nothing into site-packages."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import tomllib
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_every_package_under_brdfkit_is_listed_in_pyproject():
+    import setuptools
+
+    listed = set(tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {p for p in setuptools.find_namespace_packages(where=str(REPO), include=["brdfkit", "brdfkit.*"])
+             if "__pycache__" not in p}
+    assert found | {"brdfkit.references"} == listed, \
+        "pyproject.toml [tool.setuptools] packages must list every package (the list is explicit because " \
+        f"references/ is mapped in): add {sorted(found - listed)}, drop {sorted(listed - found - {'brdfkit.references'})}"
+
+
+def _files(folder: Path) -> dict[str, tuple[int, int]]:
+    return {str(p.relative_to(folder)): (p.stat().st_size, p.stat().st_mtime_ns)
+            for p in folder.rglob("*") if p.is_file()}
+
+
+@pytest.mark.slow
+def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
+    """Non-editable: build the wheel, install it into a fresh environment outside the checkout (its
+    dependencies are this environment's, offered by a path file), run a user's test that uses a
+    built-in reference, and compare site-packages before and after."""
+    import sysconfig
+
+    wheels = tmp_path / "wheels"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w",
+                    str(wheels), str(REPO)], check=True, capture_output=True, timeout=300)
+    [wheel] = wheels.glob("brdfkit-*.whl")
+    venv = tmp_path / "venv"
+    subprocess.run([sys._base_executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=120)
+    python = venv / "bin" / "python"
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q", "--no-deps",
+                    "--no-index", str(wheel)], check=True, capture_output=True, timeout=300)
+    site = Path(subprocess.run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")  # numpy, mitsuba, pytest, ...
+    shipped = site / "brdfkit" / "references"
+    assert len(list(shipped.glob("*.json"))) >= 2 and (shipped / "README.md").is_file()
+
+    user = tmp_path / "project"
+    user.mkdir()
+    (user / "test_user.py").write_text(textwrap.dedent("""
+        import brdfkit
+        from brdfkit.render.references import package_store
+
+        def test_installed_not_the_checkout():
+            assert "/venv/" in brdfkit.__file__ and package_store() is not None
+            assert "/venv/" in str(package_store())
+
+        def test_against_a_builtin_reference(render_regression):
+            render_regression.check_render("sphere-point", spp=64)
+    """))
+    before = _files(site)
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("BRDFKIT_REFERENCES", "PYTHON"))}
+    # Bytecode caches are the interpreter's and pytest's (assertion rewriting), not brdfkit's: off, so
+    # that site-packages can be compared whole.
+    env.update(HOME=str(tmp_path / "home"), XDG_CACHE_HOME=str(tmp_path / "cache"), BRDFKIT_PROGRESS="0",
+               PYTHONDONTWRITEBYTECODE="1",
+               # offline: any attempt to reach a network would fail
+               http_proxy="http://127.0.0.1:9", https_proxy="http://127.0.0.1:9", no_proxy="")
+    proc = subprocess.run([str(python), "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_user.py"], cwd=user,
+                          capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    after = _files(site)
+    assert after == before, f"site-packages changed: {sorted(set(after) ^ set(before))}"
+    assert not (tmp_path / "cache" / "brdfkit" / "references").exists()
