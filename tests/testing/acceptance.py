@@ -76,7 +76,8 @@ def brightness_bias(name: str, trials: int, bias: float = 0.01, spp: int | None 
     return {"scene": name, "spp": spp, "trials": trials, "bias": bias, "detected": caught}
 
 
-def missing_bounce(name: str, trials: int, depths=(3, 4, 5), spp: int | None = None, store: Path | None = None) -> dict:
+def missing_bounce(name: str, trials: int, depths=(3, 4, 5), spp: int | None = None, store: Path | None = None,
+                   reference_spp: int = 4096) -> dict:
     from brdfkit.render.references import get_reference
     from brdfkit.scene import load_scene
     from brdfkit.testing import DEFAULT_TEST_SPP, render_scene
@@ -88,7 +89,7 @@ def missing_bounce(name: str, trials: int, depths=(3, 4, 5), spp: int | None = N
     out = {"scene": name, "spp": spp, "trials": trials, "one_bounce_short": {}, "vs_full_transport": {}}
     full = _shipped(name)
     for k in depths:
-        ref = get_reference(scene, spp=4096, max_depth=k, seed=1, store=store, progress=False)
+        ref = get_reference(scene, spp=reference_spp, max_depth=k, seed=1, store=store, progress=False)
         ref = Rendered(ref.image, ref.variance, str(ref.path), ref.meta)
         short = full_caught = 0
         for t in range(trials):
