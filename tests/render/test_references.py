@@ -448,7 +448,11 @@ def test_committed_references_are_small_and_independent():
         meta = R.read_sidecar(sidecar)
         assert meta["files"]["image"]["dtype"] in ("float16", "float32")
         size = sum((R.REPO_STORE / meta["files"][k]["name"]).stat().st_size for k in ("image", "variance"))
-        assert size < 400_000, f"{sidecar.name}: {size} bytes; keep committed references small"
+        width, height = meta["resolution"]
+        # Half floats where the noise allows, float32 otherwise: never more than raw float32 radiance and
+        # variance (24 bytes a pixel) plus the EXR header.
+        budget = (12 if meta["files"]["image"]["dtype"] == "float32" else 6) * width * height + 12 * width * height
+        assert size < budget + 40_000, f"{sidecar.name}: {size} bytes for {width}×{height}; keep committed references small"
     # The two seeds of a scene are independent estimates: their difference is noise of the stated size.
     a, b = (R.load_reference(_suite_sidecar(R.REPO_STORE, "cornell-box", s)) for s in R.SUITE_SEEDS)
     var = a.variance + b.variance

@@ -66,7 +66,7 @@ def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
             str(store), "--out", str(tmp_path / "r.exr")]
     assert main(args) == 0
     first = capsys.readouterr().out
-    sidecar = store / "tiny-dinf-spp8-seed0.json"
+    [sidecar] = store.glob("tiny-*-spp8-seed0.json")  # named by content key (brdfkit.render.references)
     assert f"wrote reference {sidecar}" in first and sidecar.exists()
     assert (tmp_path / "r.exr").exists()
     stamp = sidecar.stat().st_mtime_ns

@@ -67,7 +67,7 @@ def test_the_same_file_renders_both_ways_and_the_store_tells_them_apart(tmp_path
     scene = _small("conductors", 32, 16)
     refs = [get_reference(scene, spp=16, max_depth=2, store=tmp_path, effects=Effects(spectral=sp))
             for sp in (False, True)]
-    assert refs[0].path != refs[1].path and refs[1].path.name.endswith("-spectral.json")
+    assert refs[0].path != refs[1].path and refs[0].meta["key"] != refs[1].meta["key"]
     assert refs[1].meta["effects"]["spectral"] is True and refs[1].meta["variant"].endswith("_spectral")
     # A conductor's Fresnel curve over wavelength is not its RGB reduction: the two images differ.
     lit = refs[0].image.max(axis=2) > 0.05

@@ -33,8 +33,8 @@ SCENE_TEST = textwrap.dedent("""
     import numpy as np
 
     def test_scene(render_regression):
-        r = render_regression.render("scene.toml", spp=16)
-        render_regression.check(r, scene="scene.toml", spp=64)
+        r = render_regression.render("scene.toml", spp=64)
+        render_regression.check(r, scene="scene.toml", spp=256)
 """)
 
 
@@ -114,15 +114,15 @@ def test_snapshot_update_flow(tmp_path):
 def test_scene_reference_update_flow(tmp_path):
     root = _project(tmp_path, SCENE_TEST)
     scene = root / "scene.toml"
-    scene.write_text(tiny_scene_toml(width=16, height=12, light="area", ground='{ model = "lambert", albedo = 0.5 }'))
+    scene.write_text(tiny_scene_toml(width=32, height=24, light="area", ground='{ model = "lambert", albedo = 0.5 }'))
     first = _run(root)
     assert first.returncode == 1 and "no reference of scene 'tiny'" in first.stdout, first.stdout
     made = _run(root, *_command(first.stdout))
-    assert made.returncode == 1 and "created the reference of scene 'tiny' (max_depth -1, 64 spp)" in made.stdout
+    assert made.returncode == 1 and "created the reference of scene 'tiny' (max_depth -1, 256 spp)" in made.stdout
     [sidecar] = (root / "refs").glob("*.json")
     meta = json.loads(sidecar.read_text())
-    assert meta["spp"] == 64 and meta["seed"] >= 2 and sidecar.name.startswith(f"tiny-{meta['key']}-spp64-")
-    assert _run(root).returncode == 0  # a Mitsuba render at 16 spp agrees with it within noise
+    assert meta["spp"] == 256 and meta["seed"] >= 2 and sidecar.name.startswith(f"tiny-{meta['key']}-spp256-")
+    assert _run(root).returncode == 0  # a Mitsuba render at 64 spp agrees with it within noise
 
     # An intended change to the scene: the reference is stale, an error naming the command, not re-rendered.
     scene.write_text(scene.read_text().replace("radiance = [8, 8, 8]", "radiance = [9, 9, 9]"))
