@@ -106,13 +106,18 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=100)
     parser.add_argument("--noise-scenes", default="sphere-point,cornell-box,material-row")
+    parser.add_argument("--depths", default="3,4,5", help="reference depths k of the missing-bounce test")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
-    result = {"pure_noise": [pure_noise(n, args.trials) for n in args.noise_scenes.split(",")],
-              "brightness_bias": brightness_bias("sphere-point", args.trials),
-              "missing_bounce": missing_bounce("cornell-box", args.trials)}
-    result["seconds"] = round(time.perf_counter() - t0, 1)
-    print(json.dumps(result, indent=1))
+
+    def emit(key, value):  # one JSON line per result, as it comes
+        print(json.dumps({key: value, "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
+
+    emit("brightness_bias", brightness_bias("sphere-point", args.trials))
+    for name in args.noise_scenes.split(","):
+        emit("pure_noise", pure_noise(name, args.trials))
+    emit("missing_bounce", missing_bounce("cornell-box", args.trials,
+                                          depths=tuple(int(d) for d in args.depths.split(","))))
     return 0
 
 
