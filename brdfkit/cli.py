@@ -145,6 +145,23 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return 0
+    except Exception as err:
+        # Ctrl-C inside an extension module's import (Mitsuba's set_variant) surfaces as the
+        # SystemError or ImportError it caused: still an interruption, not a crash.
+        if _caused_by_interrupt(err):
+            print(f"{command}: interrupted", file=sys.stderr)
+            return 130
+        raise
+
+
+def _caused_by_interrupt(err: BaseException) -> bool:
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt):
+            return True
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return False
 
 
 if __name__ == "__main__":

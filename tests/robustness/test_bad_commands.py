@@ -254,3 +254,18 @@ def test_interrupt_and_broken_pipe_print_no_traceback(files, tmp_path):
     shell = subprocess.run(f"{sys.executable} -m brdfkit.cli scenes --json | head -c 10", shell=True,
                            capture_output=True, text=True, timeout=120)
     assert "Traceback" not in shell.stderr and "BrokenPipe" not in shell.stderr, shell.stderr
+
+
+def test_an_interrupt_inside_an_extensions_import_is_an_interruption(monkeypatch, capsys):
+    # Ctrl-C while Mitsuba's modules load reaches Python as the SystemError it caused.
+    import brdfkit.scene.cli as scenes_cli
+
+    def interrupted(*a, **k):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as err:
+            raise SystemError("<built-in function set_variant> returned a result with an exception set") from err
+
+    monkeypatch.setattr(scenes_cli, "builtin_names", interrupted)
+    assert main(["scenes"]) == 130
+    assert capsys.readouterr().err.strip() == "brdfkit scenes: interrupted"
