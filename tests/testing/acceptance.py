@@ -107,17 +107,21 @@ def main(argv=None) -> int:
     parser.add_argument("--trials", type=int, default=100)
     parser.add_argument("--noise-scenes", default="sphere-point,cornell-box,material-row")
     parser.add_argument("--depths", default="3,4,5", help="reference depths k of the missing-bounce test")
+    parser.add_argument("--parts", default="bias,noise,bounce", help="which measurements (default: all three)")
     args = parser.parse_args(argv)
+    parts = {p.strip() for p in args.parts.split(",")}
     t0 = time.perf_counter()
 
     def emit(key, value):  # one JSON line per result, as it comes
         print(json.dumps({key: value, "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
 
-    emit("brightness_bias", brightness_bias("sphere-point", args.trials))
-    for name in args.noise_scenes.split(","):
+    if "bias" in parts:
+        emit("brightness_bias", brightness_bias("sphere-point", args.trials))
+    for name in args.noise_scenes.split(",") if "noise" in parts else ():
         emit("pure_noise", pure_noise(name, args.trials))
-    emit("missing_bounce", missing_bounce("cornell-box", args.trials,
-                                          depths=tuple(int(d) for d in args.depths.split(","))))
+    if "bounce" in parts:
+        emit("missing_bounce", missing_bounce("cornell-box", args.trials,
+                                              depths=tuple(int(d) for d in args.depths.split(","))))
     return 0
 
 
