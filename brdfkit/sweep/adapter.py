@@ -237,8 +237,8 @@ def store_reference(ref, scene, *, spp: int, max_depth: int, seed: int, effects,
     commit protocol (images first, sidecar last); returns the stored reference."""
     from brdfkit.render import references as R
 
-    paths = R.reference_paths(Path(store), scene.name, spp=spp, max_depth=max_depth, seed=seed,
-                              effects=R.mitsuba_effects(effects))
+    key = R.reference_key(R.expected_meta(scene, spp=spp, max_depth=max_depth, seed=seed, effects=effects))
+    paths = R.reference_paths(Path(store), scene.name, key=key, spp=spp, seed=seed)
     with R._locked(paths.lock, exclusive=True):  # noqa: SLF001 - the store's lock, taken as get_reference does
         return R.store_reference(ref, paths)
 
