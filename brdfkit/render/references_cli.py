@@ -23,6 +23,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--store", default=None,
                         help="the reference store folder (default: the checkout's references/; "
                              "--check without a checkout: the references shipped with brdfkit)")
+    from brdfkit.cli import add_json
+
+    add_json(parser)
 
 
 def _store(args) -> Path:
@@ -65,20 +68,39 @@ def run(args: argparse.Namespace) -> int:
                                                   effects=Effects(spectral=scene.has_spectra())))
                 if not find_sidecars(store, key, spp=SUITE_SPP, seed=seed):
                     missing.append(f"{name} seed {seed}")
+        ok = not any(state.values()) and not missing
+        if args.json:
+            from brdfkit.cli import print_json
+
+            print_json({"store": str(store), "current": ok,
+                        "references": [{"sidecar": str(k), "state": "STALE" if v else "current", "reasons": v}
+                                       for k, v in state.items()],
+                        "missing": [{"what": m, "spp": SUITE_SPP, "max_depth": SUITE_MAX_DEPTH} for m in missing]})
+            return 0 if ok else 1
         for sidecar, reasons in state.items():
             print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {'; '.join(reasons)}")
         for what in missing:
             print(f"MISSING  {what} (spp {SUITE_SPP}, max_depth {SUITE_MAX_DEPTH})")
-        return 0 if not any(state.values()) and not missing else 1
+        return 0 if ok else 1
+    rendered = []
     for name in names:
         scene = load_scene(name)
         fx = Effects(spectral=scene.has_spectra())  # as suite_reference renders it
         for seed in SUITE_SEEDS:
             ref = suite_reference(scene, seed=seed, store=store)
-            print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render, {ref.meta['passes']} passes",
-                  flush=True)
+            rendered.append({"sidecar": str(ref.path), "render_time_s": ref.meta["render_time_s"],
+                             "passes": ref.meta["passes"]})
+            if not args.json:
+                print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render, {ref.meta['passes']} passes",
+                      flush=True)
             for sidecar, _ in stale_candidates([store], scene, max_depth=SUITE_MAX_DEPTH, effects=fx, spp=SUITE_SPP,
                                                seed=seed, key=ref.meta["key"]):
                 remove_reference(sidecar)
-                print(f"removed stale {sidecar.name}", flush=True)
+                rendered[-1].setdefault("removed_stale", []).append(str(sidecar))
+                if not args.json:
+                    print(f"removed stale {sidecar.name}", flush=True)
+    if args.json:
+        from brdfkit.cli import print_json
+
+        print_json({"store": str(store), "references": rendered})
     return 0

@@ -459,3 +459,15 @@ def test_committed_references_are_small_and_independent():
     ok = var > 0
     z = (a.image - b.image)[ok] / np.sqrt(var[ok])
     assert ok.mean() > 0.5 and abs(z.mean()) < 0.05 and 0.8 < z.std() < 1.25
+
+
+def test_references_check_json_lists_every_committed_reference(capsys):
+    import json as _json
+
+    from brdfkit.cli import main
+
+    rc = main(["references", "--check", "--json"])
+    out = _json.loads(capsys.readouterr().out)
+    states = {r["state"] for r in out["references"]}
+    assert rc == (0 if out["current"] else 1)
+    assert states <= {"current", "STALE"} and len(out["references"]) >= 22  # 11 scenes × 2 seeds
