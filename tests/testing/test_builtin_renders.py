@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import pytest
 
-from brdfkit.scene import builtin_names
+from brdfkit.scene import reference_names
 
 
-@pytest.mark.parametrize("name", builtin_names())
+@pytest.mark.parametrize("name", reference_names())  # NPR scenes have no GI counterpart, no reference
 def test_mitsuba_render_matches_the_shipped_reference(render_regression, name):
     render_regression.check_render(name, renderer="mitsuba")
 
