@@ -38,6 +38,8 @@ from .decide import ScenePlan, make_plan
 ABLATION_SPP = 256
 #: A prediction agrees with a measurement within this factor.
 AGREEMENT_FACTOR = 2.0
+#: Timed runs of the planned and equal-noise configurations (alternating; the median is kept).
+TIMING_REPEAT = 3
 
 
 @dataclass
@@ -140,19 +142,45 @@ def timing(scene, plan: ScenePlan, truth: np.ndarray) -> Timing:
     docstring); each one's error against ``truth`` (the committed full reference)."""
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
 
+    from brdfkit.backend import mitsuba
+
     metric, _ = plan.target
     ctx = P.context(scene)
-    out = {}
     equal = dict(plan.unplanned, spp=plan.unplanned["spp_equal_noise"])
-    for which, cfg in (("planned", plan.reference), ("unplanned", plan.unplanned), ("equal", equal)):
+    configs = {"planned": plan.reference, "unplanned": plan.unplanned, "equal": equal}
+    same = _render_settings(plan.reference) == _render_settings(equal)
+    scenes = {}
+    for which, cfg in configs.items():
+        if which == "equal" and same:
+            continue
         fx = Effects(spectral=cfg["spectral"], ambient=cfg["ambient"], specular=cfg["specular"])
-        s = build_mitsuba_scene(scene, max_depth=cfg["max_depth"], spp=cfg["spp"], effects=fx)
-        render_mitsuba(s, spp=1, seed=0)  # compiled first: both are timed warm
-        t0 = time.perf_counter()
-        img = np.maximum(render_mitsuba(s, spp=cfg["spp"], seed=5)[..., :3], 0.0)
-        out[which] = (time.perf_counter() - t0, P.metrics(truth, img, ctx.mask, ctx.exposure)[metric])
+        scenes[which] = build_mitsuba_scene(scene, max_depth=cfg["max_depth"], spp=cfg["spp"], effects=fx)
+        render_mitsuba(scenes[which], spp=1, seed=0)  # compiled first: every one is timed warm
+    mitsuba(spectral=False)
+    times = {k: [] for k in scenes}
+    images = {}
+    # The short renders alternate, TIMING_REPEAT times, so that load on a shared machine hits them
+    # alike (median); the long 4096-spp one runs once.
+    for r in range(TIMING_REPEAT):
+        for which in scenes:
+            if which == "unplanned" and r > 0:
+                continue
+            mitsuba(spectral=configs[which]["spectral"])  # the variant its scene was built in (not timed)
+            t0 = time.perf_counter()
+            img = np.maximum(render_mitsuba(scenes[which], spp=configs[which]["spp"], seed=5)[..., :3], 0.0)
+            times[which].append(time.perf_counter() - t0)
+            images[which] = img
+    mitsuba(spectral=False)
+    if same:  # the planned reference is the unplanned one at equal noise: one render, one time
+        times["equal"], images["equal"] = times["planned"], images["planned"]
+    out = {k: (float(np.median(times[k])), P.metrics(truth, images[k], ctx.mask, ctx.exposure)[metric])
+           for k in configs}
     return Timing(scene.name, out["planned"][0], out["unplanned"][0], out["planned"][1], out["unplanned"][1],
                   dict(plan.reference), dict(plan.unplanned), out["equal"][0], out["equal"][1])
+
+
+def _render_settings(cfg: dict) -> tuple:
+    return tuple(cfg[k] for k in ("max_depth", "spp", "spectral", "ambient", "specular"))
 
 
 def run_suite(names, *, target, progress=None):

@@ -296,18 +296,30 @@ def _lobe_colours(model):
 
 
 def _fresnel_at_normal(fresnel):
+    """A Fresnel term's reflectance at normal incidence as spectral transport sees it: a conductor's
+    from its complex index at every wavelength (given as spectra, or RGB upsampled as Mitsuba does);
+    any other term's RGB value, which the spectral variant upsamples as a reflectance."""
+    from brdfkit.brdf.fresnel import Conductor
     from brdfkit.colour import WAVELENGTHS, Spectrum
 
     from .spectral import spectrum_values
 
-    params = getattr(fresnel, "eta", None), getattr(fresnel, "k", None)
-    if isinstance(params[0], Spectrum) or isinstance(params[1], Spectrum):
+    if isinstance(fresnel, Conductor):
         lam = np.asarray(WAVELENGTHS, dtype=np.float64)
-        eta = spectrum_values(params[0], "ior")
-        k = spectrum_values(params[1], "ior") if params[1] is not None else np.zeros_like(lam)
+        eta = spectrum_values(fresnel.eta, "ior")
+        k = spectrum_values(fresnel.k, "ior")
         f0 = ((eta - 1) ** 2 + k ** 2) / ((eta + 1) ** 2 + k ** 2)
         return Spectrum(lam, np.clip(f0, 0.0, 1.0), "reflectance", {"type": "fresnel-at-normal"})
     return tuple(float(x) for x in fresnel.eval(1.0))
+
+
+def _rgb_transport_colour(model, lobe: int, colour) -> np.ndarray:
+    """The colour RGB transport gives a lobe: the Fresnel term evaluated on RGB indices for a
+    microfacet's specular lobe (Fresnel is not linear in η and k, so it is not the RGB of the
+    spectral reflectance), the colour's RGB otherwise."""
+    if model.model == "microfacet" and lobe == 1:
+        return np.asarray(model.fresnel.eval(1.0), dtype=np.float64)
+    return np.asarray(_rgb(colour), dtype=np.float64)
 
 
 def predict_spectral(ctx: Context) -> Prediction:
@@ -360,7 +372,8 @@ def predict_spectral(ctx: Context) -> Prediction:
                 colour = _lobe_colours(s.material)[lobe]
                 if colour is None:
                     continue
-                spectral, product = bounce_colours(emission, [colour])
+                spectral, _ = bounce_colours(emission, [colour])
+                product = np.asarray(_rgb(emission), dtype=np.float64) * _rgb_transport_colour(s.material, lobe, colour)
                 here = owner == k
                 correction[here] += geometry[here, None] * (spectral - product)
     base = ctx.base.image.astype(np.float64)
@@ -395,8 +408,9 @@ def _two_bounce_factor(scene) -> np.ndarray:
     from .spectral import bounce_colours
 
     colours = [c for s in scene.shapes for c in [_lobe_colours(s.material)[0]] if c is not None and max(_rgb(c)) > 0]
-    lights = [getattr(li, k.attribute) for li in scene.lights for k in li.KEYS if k.name in
-              ("intensity", "irradiance", "radiance")]
+    from brdfkit.lights.base import check_emission
+
+    lights = [getattr(li, k.attribute) for li in scene.lights for k in li.KEYS if k.check is check_emission]
     if not colours or not lights:
         return np.ones(3)
     light = max(lights, key=lambda e: max(_rgb(e)))

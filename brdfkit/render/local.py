@@ -429,20 +429,37 @@ def _lookup(table, cos_v, mi, dr):
 
 
 def _make_integrator(renderer: LocalRenderer, *, aovs: bool):
-    mi = renderer.mi
+    """The renderer as a Mitsuba integrator.  It holds the renderer weakly: a cycle (renderer →
+    integrator → renderer) would keep the renderer's ``mi.Scene`` alive until Python's cycle
+    collector ran, and a collection that frees a scene's plugin BSDFs while Dr.Jit traces another
+    render's calls over every registered BSDF crashes the process (seen: 1 run in 3 of the planner)."""
+    return _integrator_class(renderer.mi)(renderer, aovs)
 
-    class BrdfkitLocalIntegrator(mi.SamplingIntegrator):
-        def __init__(self):
-            mi.SamplingIntegrator.__init__(self, mi.Properties())
 
-        def aov_names(self):
-            return list(AOV_NAMES) if aovs else []
+_INTEGRATOR_CLASSES: dict[str, type] = {}
 
-        def sample(self, scene, sampler, ray, medium=None, active=True):
-            L, valid, channels = renderer.sample(scene, sampler, ray, active, aovs=aovs)
-            return L, valid, channels
 
-        def to_string(self):
-            return f"BrdfkitLocalIntegrator[{renderer.effects}]"
+def _integrator_class(mi) -> type:
+    """One integrator class per Mitsuba variant (a class made per renderer would be a new type each time)."""
+    import weakref
 
-    return BrdfkitLocalIntegrator()
+    variant = mi.variant()
+    if variant not in _INTEGRATOR_CLASSES:
+        class BrdfkitLocalIntegrator(mi.SamplingIntegrator):
+            def __init__(self, renderer, aovs):
+                mi.SamplingIntegrator.__init__(self, mi.Properties())
+                self._renderer = weakref.ref(renderer)
+                self._aovs = bool(aovs)
+
+            def aov_names(self):
+                return list(AOV_NAMES) if self._aovs else []
+
+            def sample(self, scene, sampler, ray, medium=None, active=True):
+                return self._renderer().sample(scene, sampler, ray, active, aovs=self._aovs)
+
+            def to_string(self):
+                r = self._renderer()
+                return f"BrdfkitLocalIntegrator[{r.effects if r is not None else 'released'}]"
+
+        _INTEGRATOR_CLASSES[variant] = BrdfkitLocalIntegrator
+    return _INTEGRATOR_CLASSES[variant]

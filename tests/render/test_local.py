@@ -356,3 +356,27 @@ def test_object_masks_are_the_pixels_each_shape_covers_alone():
     assert none.sum() > 10
     near = np.minimum(np.abs(np.hypot(x + 0.6, y) - 0.5), np.abs(np.hypot(x - 0.6, y) - 0.5)) <= half
     assert np.all(near[none])
+
+
+def test_a_local_renderer_is_freed_without_the_cycle_collector(tiny_scene_file):
+    # A cycle through the renderer would keep its mi.Scene (and its plugin BSDFs) alive until a
+    # collection — and a collection that frees plugin BSDFs while Dr.Jit traces another render's
+    # calls over every registered BSDF crashes the process.
+    import gc
+    import weakref
+
+    from brdfkit.render.local import LocalRenderer
+    from brdfkit.scene import load_scene
+
+    gc.collect()
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        renderer = LocalRenderer(load_scene(str(tiny_scene_file)))
+        renderer.render(spp=1)
+        alive = weakref.ref(renderer)
+        del renderer
+        assert alive() is None, "the local renderer is held by a reference cycle"
+    finally:
+        if was:
+            gc.enable()
