@@ -57,7 +57,8 @@ def run(args) -> int:
                "equal_noise_seconds": equal, "time_ratio_equal_noise": planned / equal if equal else float("nan"),
                "pilot_seconds": pilots, "reference_seconds": reference_seconds,
                "pilot_share": pilots / reference_seconds if reference_seconds else float("nan"),
-               "reference_spp": SUITE_SPP}
+               "reference_spp": SUITE_SPP,
+               "planner_warm_seconds": {n: p.seconds["planner"] for n, p in plans.items()}}
     if args.json:
         print_json({"summary": summary, "rows": [dict(asdict(r), agrees=r.agrees, miss=r.miss(target[1]))
                                                  for r in rows], "timings": [asdict(t) for t in timings],
@@ -87,6 +88,10 @@ def run(args) -> int:
           f"{summary['time_ratio']:.2f} (goal ≤ 0.5)")
     print(f"planned / unplanned at equal noise, summed: {planned:.2f} s / {equal:.2f} s = "
           f"{summary['time_ratio_equal_noise']:.2f} (the saving from depth, ambient, glossy lobes and transport alone)")
+    warm = {n: p.seconds["planner"] for n, p in plans.items()}
+    slowest = max(warm, key=warm.get)
+    print(f"planner, warm: {', '.join(f'{n} {t:.2f} s' for n, t in warm.items())}; slowest {slowest} "
+          f"{warm[slowest]:.2f} s (goal ≤ 5 s)")
     print(f"pilots: {pilots:.2f} s against {reference_seconds:.1f} s for the committed {SUITE_SPP}-spp references "
           f"= {100 * summary['pilot_share']:.1f} % (goal ≤ 10 %)")
     return 0

@@ -194,7 +194,8 @@ def run_suite(names, *, target, progress=None):
         for name in names:
             scene = load_scene(name)
             b.set_postfix_str(name)
-            plan = make_plan(scene, target=target)
+            make_plan(scene, target=target)  # cold: compiles the kernels
+            plan = make_plan(scene, target=target)  # warm: the planner's time as a user sees it twice
             plans[name] = plan
             rows += ablate(scene, plan)
             truth = suite_reference(scene, progress=False).image
