@@ -2,7 +2,7 @@
 
 The sweep (:func:`bench_spec`): Blinn-Phong exponent 10…300 × GGX roughness 0.2…0.8 on built-in
 scene ``sphere-point`` at ``--size``² pixels — 16 points (local render, 16 spp, compared with its
-reference) and 8 references (Mitsuba ``path``, ``max_depth`` 2, ``--ref-spp`` spp, 2 seeds each
+reference) and 8 references (Mitsuba ``path``, ``max_depth`` 2, ``--spp`` spp, 2 seeds each
 for the noise floor).
 
 - candidate: ``brdfkit sweep SPEC`` — a LocalCluster with the default layout (worker processes ×
@@ -22,7 +22,7 @@ comes from the candidate's own measurements (:mod:`brdfkit.sweep.scaling` states
 
 Usage::
 
-    brdfkit bench sweep [--size 128] [--ref-spp 4096] [--repeat 3] [--layouts 1x2,2x1] [--json FILE]
+    brdfkit bench sweep [--size 128] [--spp 4096] [--repeat 3] [--layouts 1x2,2x1] [--json]
 """
 
 from __future__ import annotations
@@ -202,12 +202,12 @@ def _print(res: dict) -> None:
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--size", type=int, default=128, help="image width and height (default 128)")
-    parser.add_argument("--ref-spp", type=int, default=4096, help="reference samples per pixel (default 4096, reference quality)")
-    parser.add_argument("--repeat", type=int, default=3, help="alternating runs of each (default 3)")
+    from . import add_size_options
+
+    # The options every benchmark spells the same way; --spp is the references' samples per pixel.
+    add_size_options(parser, size=128, spp=4096, repeat=3)
     parser.add_argument("--layouts", default="", metavar="PxT,...",
                         help="also time LocalCluster layouts: P worker processes × T Dr.Jit threads (e.g. 1x2,2x1)")
-    parser.add_argument("--json", metavar="FILE", help="write the figures as JSON")
 
 
 def _layouts(text: str) -> list[tuple[int, int]]:
@@ -226,22 +226,24 @@ def _layouts(text: str) -> list[tuple[int, int]]:
 
 
 def run(args) -> int:
+    from brdfkit.cli import print_json
     from brdfkit.errors import UserError
 
-    for name in ("size", "ref_spp", "repeat"):
-        if getattr(args, name) < (2 if name == "ref_spp" else 1):
-            raise UserError(f"--{name.replace('_', '-')}: expected a larger integer, got {getattr(args, name)}")
-    res = side_by_side(args.size, args.ref_spp, args.repeat, _layouts(args.layouts))
+    from . import positive_ints
+
+    o = positive_ints(args, "size", "spp", "repeat")
+    if o["spp"] < 2:
+        raise UserError(f"--spp: expected an integer ≥ 2 (a reference's variance needs two samples), got {o['spp']}")
+    res = side_by_side(o["size"], o["spp"], o["repeat"], _layouts(args.layouts))
     m = res["measured"]["dask"]
     res["scaling"] = {"1": scaling_estimate(m, 1), "25": scaling_estimate(m, 25)}
-    _print(res)
     if args.json:
-        from brdfkit.io import write_text
-
         out = dict(res)
         out["measured"] = {k: {"t_fixed": v.t_fixed, "overhead": v.overhead, **v.notes}
                            for k, v in res["measured"].items()}
-        write_text(args.json, json.dumps(out, indent=1))
+        print_json(out)
+        return 0
+    _print(res)
     return 0
 
 

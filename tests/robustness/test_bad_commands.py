@@ -154,6 +154,10 @@ COMMANDS = [
     (["bench", "spectral", "--scenes", "nope"], "--scenes: 'nope' is not a built-in scene"),
     (["bench", "spectral", "--scenes", ","], "--scenes"),
     (["bench", "spectral", "--spp", "0"], "--spp"),
+    (["bench", "sweep", "--spp", "1"], "--spp"),
+    (["bench", "sweep", "--size", "x"], "--size"),
+    (["bench", "sweep", "--layouts", "2y1"], "--layouts"),
+    (["bench", "sweep", "--ref-spp", "4"], "unrecognized arguments"),
     (["bench", "planner", "--scenes", "nope"], "--scenes: 'nope' is not a built-in scene"),
     (["bench", "planner", "--target", "flip=-1"], "--target"),
     # plan, and render --plan

@@ -47,11 +47,12 @@ def test_estimate_reports_speedup_against_one_machine():
 
 @pytest.mark.slow
 def test_bench_sweep_runs_both_and_prints_the_ratio(tmp_path):
-    out = tmp_path / "b.json"
-    res = brdfkit("bench", "sweep", "--size", "16", "--ref-spp", "4", "--repeat", "1", "--json", out, timeout=600)
+    res = brdfkit("bench", "sweep", "--size", "16", "--spp", "4", "--repeat", "1", timeout=600)
     assert res.returncode == 0, res.stderr
     assert "ratio dask / plain:" in res.stdout and "scaling estimate" in res.stdout
-    data = json.loads(out.read_text())
+    res = brdfkit("bench", "sweep", "--size", "16", "--spp", "4", "--repeat", "1", "--json", timeout=600)
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
     assert data["median_s"]["dask"] > 0 and data["median_s"]["plain"] > 0
     assert data["measured"]["dask"]["tasks"] == 16 + 8
     rows = data["scaling"]["25"]
