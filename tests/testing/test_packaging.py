@@ -16,11 +16,13 @@ REPO = Path(__file__).resolve().parents[2]
 
 
 def test_every_package_under_brdfkit_is_listed_in_pyproject():
-    import setuptools
-
+    # Every folder under brdfkit/ is a package to setuptools (namespace packages included). The walk is
+    # done here rather than by setuptools.find_namespace_packages: importing setuptools inside a test
+    # process where distutils is already imported fails in setuptools' own distutils shim.
     listed = set(tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
-    found = {p for p in setuptools.find_namespace_packages(where=str(REPO), include=["brdfkit", "brdfkit.*"])
-             if "__pycache__" not in p}
+    root = REPO / "brdfkit"
+    found = {".".join(("brdfkit",) + d.relative_to(root).parts) for d in [root, *root.rglob("*")]
+             if d.is_dir() and "__pycache__" not in d.parts}
     assert found | {"brdfkit.references"} == listed, \
         "pyproject.toml [tool.setuptools] packages must list every package (the list is explicit because " \
         f"references/ is mapped in): add {sorted(found - listed)}, drop {sorted(listed - found - {'brdfkit.references'})}"
