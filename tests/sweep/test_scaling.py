@@ -46,10 +46,11 @@ def test_estimate_reports_speedup_against_one_machine():
 
 
 @pytest.mark.slow
-def test_bench_sweep_runs_both_and_prints_the_ratio(tmp_path):
-    res = brdfkit("bench", "sweep", "--size", "16", "--spp", "4", "--repeat", "1", timeout=600)
-    assert res.returncode == 0, res.stderr
-    assert "ratio dask / plain:" in res.stdout and "scaling estimate" in res.stdout
+def test_bench_sweep_runs_both_and_prints_the_ratio(capsys):
+    """One run (JSON); the text printer is then fed the same measurements, so both outputs are checked
+    without timing both sides twice."""
+    from brdfkit.bench.sweep import _print
+
     res = brdfkit("bench", "sweep", "--size", "16", "--spp", "4", "--repeat", "1", "--json", timeout=600)
     assert res.returncode == 0, res.stderr
     data = json.loads(res.stdout)
@@ -57,3 +58,13 @@ def test_bench_sweep_runs_both_and_prints_the_ratio(tmp_path):
     assert data["measured"]["dask"]["tasks"] == 16 + 8
     rows = data["scaling"]["25"]
     assert rows[0]["machines"] == 1 and rows[-1]["seconds"] < rows[0]["seconds"]
+
+    def measured(d):
+        notes = {k: v for k, v in d.items() if k not in ("t_fixed", "overhead")}
+        return Measured(tasks=[], t_fixed=d["t_fixed"], overhead=d["overhead"],
+                        workers_per_machine=d.get("workers", 1), notes=notes)
+
+    _print({**data, "measured": {k: measured(v) for k, v in data["measured"].items()}})
+    text = capsys.readouterr().out
+    assert f"ratio dask / plain: {data['ratio_dask_over_plain']:.3f}" in text
+    assert "scaling estimate" in text and "N=32" in text
