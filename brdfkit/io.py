@@ -1,4 +1,4 @@
-"""Files: atomic writes, output checks, safe file names, OpenEXR radiance and PNG display images.
+"""Files: atomic writes, output checks, safe file names, TOML input files, OpenEXR radiance and PNG display images.
 
 Everything brdfkit writes goes through :func:`atomic_write`: the bytes land in
 a temporary file beside the target and are renamed over it, so a killed
@@ -16,13 +16,91 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import stat
 import tempfile
+import tomllib
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 from .errors import UserError
+
+
+#: Deepest nesting of TOML tables and arrays accepted in an input file (a scene, a sweep): they need 5
+#: or so (a transform step's rotate axis), and parsing thousands of levels exhausts Python's recursion.
+MAX_TOML_NESTING = 32
+
+
+def read_toml_text(path: str | os.PathLike, *, what: str, max_bytes: int, label: str | None = None,
+                   too_big_hint: str = "") -> str:
+    """The text of a TOML input file (``what``: "scene file", "sweep file"): a regular file of at most
+    ``max_bytes`` bytes, UTF-8.  A folder, a device, a pipe or a socket is refused before it is read
+    (``/dev/zero`` would be read without end, a FIFO would block)."""
+    path = Path(path)
+    label = label or str(path)
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        raise UserError(f"{label}: no such {what}") from None
+    except OSError as err:
+        raise UserError(f"{label}: cannot read the {what} ({err.strerror or err})") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise UserError(f"{label}: is a folder, not a {what} (.toml)")
+    if not stat.S_ISREG(st.st_mode):
+        raise UserError(f"{label}: not a regular file (a device, pipe or socket); expected a {what} (.toml)")
+    if st.st_size > max_bytes:
+        raise UserError(f"{label}: {st.st_size} bytes; a {what} may have at most {max_bytes}{too_big_hint}")
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise UserError(f"{label}: cannot read the {what} ({err.strerror or err})") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise UserError(f"{label}: not UTF-8 text (byte {err.start}: {data[err.start:err.start + 1]!r}); "
+                        f"{what}s are UTF-8 TOML") from None
+
+
+def _toml_nesting(text: str) -> int:
+    """An upper bound of the nesting depth of TOML ``text`` (brackets and braces outside strings)."""
+    depth = worst = 0
+    quote = None
+    escaped = False
+    for ch in text:
+        if quote:
+            if escaped:
+                escaped = False
+            elif ch == "\\" and quote == '"':
+                escaped = True
+            elif ch == quote:
+                quote = None
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{":
+            depth += 1
+            worst = max(worst, depth)
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+        elif ch == "#":
+            quote = "\n"  # a comment runs to the end of the line
+    return worst
+
+
+def parse_toml(text: str, *, label: str, what: str) -> dict:
+    """TOML ``text`` parsed, every failure one :class:`UserError` naming ``label``: a syntax error,
+    nesting deeper than :data:`MAX_TOML_NESTING` (checked before parsing)."""
+    if not isinstance(text, str):
+        raise UserError(f"{label}: expected TOML text, got {type(text).__name__}")
+    if _toml_nesting(text) > MAX_TOML_NESTING:
+        raise UserError(f"{label}: tables and arrays nested more than {MAX_TOML_NESTING} deep; a {what} needs "
+                        "only a few levels")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise UserError(f"{label}: invalid TOML: {err}") from None
+    except RecursionError:
+        raise UserError(f"{label}: tables and arrays nested too deep to parse") from None
 
 
 #: Longest default file stem made from a user's name (a scene name, a case name): well below

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import os
 import stat
-import tomllib
 from pathlib import Path
 from typing import Any
 
 from brdfkit.brdf import BRDF, from_spec
 from brdfkit.errors import UserError
+from brdfkit.io import parse_toml, read_toml_text
 from brdfkit.lights import LIGHTS
 from brdfkit.params import show
 from brdfkit.transform import parse_transform
@@ -32,39 +32,14 @@ from .shapes import SHAPES
 
 #: Largest scene file read (bytes): a scene is a few kilobytes; meshes live in their own files.
 MAX_SCENE_BYTES = 16 << 20
-#: Deepest nesting of tables and arrays accepted; a scene needs 5 or so (a transform step's rotate
-#: axis), and parsing thousands of levels exhausts Python's recursion limit.
-MAX_NESTING = 32
 
 TOP_KEYS = ("name", "description", "camera", "materials", "shapes", "lights", "local")
 
 
 def read_scene_text(path: str | os.PathLike, *, label: str | None = None) -> str:
     """The text of a scene file: a regular file of at most :data:`MAX_SCENE_BYTES`, UTF-8."""
-    path = Path(path)
-    label = label or str(path)
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        raise UserError(f"{label}: no such scene file") from None
-    except OSError as err:
-        raise UserError(f"{label}: cannot read the scene file ({err.strerror or err})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise UserError(f"{label}: is a folder, not a scene file (.toml)")
-    if not stat.S_ISREG(st.st_mode):
-        raise UserError(f"{label}: not a regular file (a device, pipe or socket); expected a scene file (.toml)")
-    if st.st_size > MAX_SCENE_BYTES:
-        raise UserError(f"{label}: {st.st_size} bytes; a scene file may have at most {MAX_SCENE_BYTES} "
-                        "(meshes belong in their own .obj/.ply files)")
-    try:
-        data = path.read_bytes()
-    except OSError as err:
-        raise UserError(f"{label}: cannot read the scene file ({err.strerror or err})") from None
-    try:
-        return data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise UserError(f"{label}: not UTF-8 text (byte {err.start}: {data[err.start:err.start + 1]!r}); "
-                        "scene files are UTF-8 TOML") from None
+    return read_toml_text(path, what="scene file", max_bytes=MAX_SCENE_BYTES, label=label,
+                          too_big_hint=" (meshes belong in their own .obj/.ply files)")
 
 
 def load(path: str | os.PathLike, *, label: str | None = None) -> Scene:
@@ -78,46 +53,11 @@ def load(path: str | os.PathLike, *, label: str | None = None) -> Scene:
     return loads(text, label=label, base_dir=path.parent, default_name=path.stem, source=str(path))
 
 
-def _nesting(text: str) -> int:
-    """An upper bound of the nesting depth of TOML ``text`` (brackets and braces outside strings)."""
-    depth = worst = 0
-    quote = None
-    escaped = False
-    for ch in text:
-        if quote:
-            if escaped:
-                escaped = False
-            elif ch == "\\" and quote == '"':
-                escaped = True
-            elif ch == quote:
-                quote = None
-        elif ch in "\"'":
-            quote = ch
-        elif ch in "[{":
-            depth += 1
-            worst = max(worst, depth)
-        elif ch in "]}":
-            depth = max(depth - 1, 0)
-        elif ch == "#":
-            quote = "\n"  # a comment runs to the end of the line
-    return worst
-
-
 def loads(text: str, *, label: str = "<string>", base_dir: str | os.PathLike = ".",
           default_name: str = "scene", source: str | None = None) -> Scene:
     """Parse and validate scene TOML ``text``.  ``label`` names it in errors; mesh filenames
     resolve relative to ``base_dir``; ``default_name`` is used when the file sets no ``name``."""
-    if not isinstance(text, str):
-        raise UserError(f"{label}: expected TOML text, got {type(text).__name__}")
-    if _nesting(text) > MAX_NESTING:
-        raise UserError(f"{label}: tables and arrays nested more than {MAX_NESTING} deep; a scene file needs "
-                        "only a few levels")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise UserError(f"{label}: invalid TOML: {err}") from None
-    except RecursionError:
-        raise UserError(f"{label}: tables and arrays nested too deep to parse") from None
+    data = parse_toml(text, label=label, what="scene file")
     return from_dict(data, label=label, base_dir=base_dir, default_name=default_name,
                      source=label if source is None else source)
 

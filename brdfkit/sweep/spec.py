@@ -13,12 +13,12 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from brdfkit.errors import UserError
+from brdfkit.io import parse_toml, read_toml_text
 from brdfkit.params import show
 
 from . import adapter, paths
@@ -114,31 +114,13 @@ def load_spec(path: str | Path) -> Spec:
     """Read and validate the sweep file at ``path``."""
     path = Path(path)
     label = str(path)
-    try:
-        if path.is_dir():
-            raise UserError(f"{label}: is a folder, not a sweep file (.toml)")
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise UserError(f"{label}: no such sweep file") from None
-    except OSError as err:
-        raise UserError(f"{label}: cannot read the sweep file ({err.strerror or err})") from None
-    if len(data) > MAX_SPEC_BYTES:
-        raise UserError(f"{label}: {len(data)} bytes; a sweep file may have at most {MAX_SPEC_BYTES}")
-    try:
-        text = data.decode("utf-8")
-    except UnicodeDecodeError as err:
-        raise UserError(f"{label}: not UTF-8 text (byte {err.start}); sweep files are UTF-8 TOML") from None
+    text = read_toml_text(path, what="sweep file", max_bytes=MAX_SPEC_BYTES, label=label)
     return loads_spec(text, label=label, base_dir=path.parent, default_name=path.stem)
 
 
 def loads_spec(text: str, *, label: str = "<sweep>", base_dir: str | Path = ".", default_name: str = "sweep") -> Spec:
     """Parse and validate sweep TOML ``text``; scene paths resolve relative to ``base_dir``."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise UserError(f"{label}: invalid TOML: {err}") from None
-    except RecursionError:
-        raise UserError(f"{label}: tables and arrays nested too deep to parse") from None
+    data = parse_toml(text, label=label, what="sweep file")
     spec = from_dict(data, label=label, base_dir=Path(base_dir), default_name=default_name)
     spec.text = text
     return spec

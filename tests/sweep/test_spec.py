@@ -190,3 +190,25 @@ def test_the_readme_example_is_valid_and_what_the_readme_says():
     assert s.axes == ["model.exponent", "reference_model.roughness"]
     assert len(plan.points) == 40 and len(plan.refs) == 10
     assert json.loads(plan.points[0].info["reference_model_spec"])["distribution"] == "ggx"
+
+
+def test_a_sweep_file_that_is_not_a_regular_small_toml_file_is_one_clear_error(tmp_path):
+    """The sweep file is read by the same TOML-file reader as scene files: a device or a pipe is refused
+    before it is read (``/dev/zero`` would be read without end, a FIFO would block), and so is deep
+    nesting, which would exhaust Python's recursion in the parser."""
+    import os
+
+    from brdfkit.sweep import load_spec
+
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    deep = tmp_path / "deep.toml"
+    deep.write_text("x = " + "[" * 3000 + "]" * 3000 + "\n")
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(b'name = "caf\xe9"\n')
+    for path, needle in (("/dev/zero", "not a regular file"), (fifo, "not a regular file"),
+                         (tmp_path, "is a folder, not a sweep file"), (tmp_path / "none.toml", "no such sweep file"),
+                         (deep, "nested more than"), (latin, "not UTF-8 text")):
+        with pytest.raises(UserError, match=needle) as err:
+            load_spec(path)
+        assert str(path) in str(err.value)
