@@ -3,7 +3,8 @@
 Examples:
 
     brdfkit plot blinn-phong --exponent 50 --compare ggx:alpha=0.2 --out lobes.png
-    brdfkit plot phong exponent=20 form=classic --kind all --log --out phong.pdf
+    brdfkit plot ggx --alpha 0.05 --compare ggx:alpha=0.2 --compare ggx:alpha=0.5 --out sweep.png
+    brdfkit plot phong exponent=20 form=classic --kind all --radius log --out phong.pdf
     brdfkit plot lambert --albedo 0.8,0.5,0.2 --kind albedo --channel R --out albedo.svg
 
 The model's parameters are given as options (``--exponent 50``), as
@@ -11,11 +12,24 @@ The model's parameters are given as options (``--exponent 50``), as
 (``ggx:alpha=0.2``); ``--compare`` takes the last form and may be repeated.
 A parameter that is a table is given by dotted keys (``fresnel.type=schlick``)
 or as a list of pairs (``--fresnel type=schlick,f0=0.04``).
+
+Like with like (--inherit shared, the default): {rule}  In the first example the GGX lobe is
+drawn with kd=0.5 and Fresnel schlick(f0=0.3), Blinn-Phong's defaults kd=0.5, ks=0.3.  Every
+parameter is printed on the plot: what the models share in the title, what differs in the legend.
+
+Directions: the polar and 3-D plots fix the viewer v at --theta-view and draw f over the light
+direction l; the lit sphere's light is at --theta-light from the view axis.  --theta-in, the older
+name of --theta-view, still works and says so.
+
+Radius (polar, lobe3d): auto is linear while the curves' peaks are within {log_ratio:g}x of each
+other, log up to {norm_ratio:g}x, normalised (each curve over its own peak, peaks in the legend)
+beyond; a log radius and the slice's colours go down to f_floor = 10^-{decades:g} x the peak.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 
 from ..params import parse_float
 from ..errors import UserError
@@ -23,32 +37,51 @@ from . import data as D
 from . import spec as S
 
 #: The plot options; a model parameter of the same name can only be given as key=value.
-_OWN_OPTIONS = {"kind", "theta_in", "log", "cos", "channel", "exposure", "out", "compare",
-                "model", "params"}
+_OWN_OPTIONS = {"kind", "theta_in", "theta_view", "theta_light", "radius", "log", "cos", "channel", "exposure",
+                "out", "compare", "inherit", "model", "params"}
+
+#: Default angles of the fixed directions, degrees.
+THETA_VIEW_DEG, THETA_LIGHT_DEG = 45.0, 45.0
 
 _PARAM_PREFIX = "param_"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
-    parser.epilog = __doc__.split("\n\n", 1)[1]
+    parser.epilog = __doc__.split("\n\n", 1)[1].format(
+        rule=S.INHERIT_RULE, log_ratio=D.AUTO_LOG_RATIO, norm_ratio=D.AUTO_NORMALISED_RATIO,
+        decades=D.LOG_DECADES)
     parser.add_argument("model", metavar="MODEL",
                         help=f"model name or alias ({', '.join(S.known_names())}), optionally "
                              f"MODEL:key=value,...")
     parser.add_argument("params", nargs="*", metavar="key=value", help="parameters of MODEL")
     parser.add_argument("--compare", action="append", default=[], metavar="MODEL[:key=value,...]",
-                        help="another model to overlay (repeatable), e.g. ggx:alpha=0.2")
+                        help="another model to overlay (repeatable), e.g. ggx:alpha=0.2; it takes "
+                             "MODEL's parameters as --inherit says")
+    parser.add_argument("--inherit", default="shared", choices=("shared", "none"),
+                        help="shared (default): a --compare model takes what it does not set from MODEL "
+                             "(all of it for the same model, else the diffuse and specular weights; see "
+                             "below); none: its own defaults")
     parser.add_argument("--kind", default="polar", choices=("polar", "lobe3d", "slice", "sphere", "albedo", "all"),
                         help="which plot (default: polar)")
-    parser.add_argument("--theta-in", type=str, default="45", metavar="DEG",
-                        help=f"angle of the fixed direction v from the normal, degrees in [0, {D.MAX_THETA_DEG:g}] "
-                             f"(default 45)")
-    parser.add_argument("--log", action="store_true", help="logarithmic radius (polar, lobe3d)")
+    parser.add_argument("--theta-view", type=str, default=None, metavar="DEG",
+                        help=f"polar, lobe3d: angle of the fixed view direction v from the normal, degrees "
+                             f"in [0, {D.MAX_THETA_DEG:g}] (default {THETA_VIEW_DEG:g}); f is drawn over l")
+    parser.add_argument("--theta-in", type=str, default=None, metavar="DEG",
+                        help="deprecated: the older name of --theta-view (it sets the view direction)")
+    parser.add_argument("--theta-light", type=str, default=None, metavar="DEG",
+                        help=f"sphere: angle of the light from the view axis, degrees in [0, 180] "
+                             f"(default {THETA_LIGHT_DEG:g})")
+    parser.add_argument("--radius", default="auto", metavar="SCALE",
+                        help=f"polar, lobe3d: {', '.join(D.RADII)} (default auto: linear, or log or "
+                             f"normalised when the peaks differ by more than {D.AUTO_LOG_RATIO:g}x; see below)")
+    parser.add_argument("--log", action="store_true", help="the same as --radius log")
     parser.add_argument("--cos", action="store_true", help="plot f·cosθ_l instead of f (polar, lobe3d)")
     parser.add_argument("--channel", default="luminance", metavar="CH",
                         help=f"{', '.join(D.CHANNELS)} (default luminance, Rec.709 weights)")
-    parser.add_argument("--exposure", type=str, default="0", metavar="STOPS",
-                        help="exposure of the lit sphere, in stops (default 0)")
+    parser.add_argument("--exposure", type=str, default="auto", metavar="STOPS",
+                        help="exposure of the lit sphere in stops, or auto (default: the brightest pixel "
+                             "at 1, so nothing clips); the plot states it and the share of clipped pixels")
     parser.add_argument("-o", "--out", default=None, metavar="FILE",
                         help="output file; .png, .svg or .pdf (default plot-KIND.png)")
     group = parser.add_argument_group("model parameters (each applies to MODEL only)")
@@ -85,22 +118,52 @@ def _number(option: str, text: str, lo: float, hi: float) -> float:
         raise UserError(str(err)) from None
 
 
+def _theta_view(args: argparse.Namespace) -> float:
+    """--theta-view, or its deprecated older name --theta-in (with a one-line note); not both."""
+    if args.theta_in is not None:
+        if args.theta_view is not None:
+            raise UserError("--theta-in: deprecated name of --theta-view; give only --theta-view")
+        value = _number("--theta-in", args.theta_in, 0.0, D.MAX_THETA_DEG)
+        print("brdfkit plot: note: --theta-in is deprecated: it sets the view direction; use --theta-view",
+              file=sys.stderr)
+        return value
+    if args.theta_view is None:
+        return THETA_VIEW_DEG
+    return _number("--theta-view", args.theta_view, 0.0, D.MAX_THETA_DEG)
+
+
+def _exposure(text: str):
+    """--exposure: ``auto`` or a number of stops in the display transform's range."""
+    if text.strip().lower() == "auto":
+        return "auto"
+    from ..display import check_exposure  # the display transform's own range
+
+    try:
+        return check_exposure(text, name="--exposure")
+    except UserError:
+        raise UserError(f"--exposure={text!r}: expected auto or a number of stops (e.g. 0, -1.5, 2)") from None
+
+
 def run(args: argparse.Namespace) -> int:
     from . import figures as F  # matplotlib only when plotting
 
     # Every check up front: nothing is computed or written for a bad call.
     out = F.check_out_path(args.out or f"plot-{args.kind}.png", name="-o/--out")
-    theta_in = _number("--theta-in", args.theta_in, 0.0, D.MAX_THETA_DEG)
-    exposure = 0.0
-    if args.kind in ("sphere", "all"):
-        from ..display import check_exposure  # the display transform's own range
-
-        exposure = check_exposure(args.exposure, name="--exposure")
+    theta_view = _theta_view(args)
+    theta_light = (THETA_LIGHT_DEG if args.theta_light is None
+                   else _number("--theta-light", args.theta_light, 0.0, 180.0))
+    radius = D.check_radius(args.radius, name="--radius")
+    if args.log and radius not in ("auto", "log"):
+        raise UserError(f"--log: the same as --radius log, but --radius is {args.radius!r}; give one of the two")
+    radius = "log" if args.log else radius
+    exposure = _exposure(args.exposure)
     channel = D.check_channel(args.channel, name="--channel")
-    models = [_primary_model(args)] + [S.parse_spec(text, where="--compare") for text in args.compare]
+    primary = _primary_model(args)
+    like = primary if args.inherit == "shared" else None
+    models = [primary] + [S.parse_spec(text, where="--compare", like=like) for text in args.compare]
 
-    fig = F.plot(models, args.kind, theta_in_deg=theta_in, log=args.log, cos=args.cos, channel=channel,
-                 exposure=exposure)
+    fig = F.plot(models, args.kind, theta_view_deg=theta_view, radius=radius, cos=args.cos, channel=channel,
+                 exposure=exposure, theta_light_deg=theta_light)
     F.save_figure(fig, out)
     print(out)
     return 0

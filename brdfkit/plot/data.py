@@ -7,10 +7,10 @@ them out.
 
 Geometry (DESIGN.md conventions): local frame, normal +z; ``l`` toward the
 light, ``v`` toward the viewer.  Every plot that fixes one direction fixes
-the viewer ``v`` and varies ``l``, so the plotted lobe r(ω) = f(l=ω, v) is
-the integrand of the directional albedo (with ``cos=True``).  ``v`` lies in
-the x–z plane at the *signed* angle −θ_in from the normal, so the mirror
-direction of ``v`` sits at +θ_in.  For the physically based (reciprocal)
+the viewer ``v`` (``theta_view_deg``) and varies ``l``, so the plotted lobe
+r(ω) = f(l=ω, v) is the integrand of the directional albedo (with ``cos=True``).
+``v`` lies in the x–z plane at the *signed* angle −θ_view from the normal, so
+the mirror direction of ``v`` sits at +θ_view.  For the physically based (reciprocal)
 models the roles of ``l`` and ``v`` can be swapped; the classic forms are
 what they are.
 
@@ -85,10 +85,73 @@ def channel_values(rgb: np.ndarray, channel: str) -> np.ndarray:
     return rgb[..., "RGB".index(channel)]
 
 
-def view_direction(theta_in_deg: float) -> np.ndarray:
-    """The fixed viewer ``v`` of the slice and lobe plots: signed angle −θ_in in the x–z plane."""
-    theta = math.radians(check_range("theta_in_deg", theta_in_deg, 0.0, MAX_THETA_DEG))
+def view_direction(theta_view_deg: float) -> np.ndarray:
+    """The fixed viewer ``v`` of the slice and lobe plots: signed angle −θ_view in the x–z plane."""
+    theta = math.radians(check_range("theta_view_deg", theta_view_deg, 0.0, MAX_THETA_DEG))
     return np.array([-math.sin(theta), 0.0, math.cos(theta)])
+
+
+# --- log floor and radius scale -------------------------------------------------------------------
+
+#: Decades a log scale shows below the largest value: a floor is needed since log(0) = −∞, and four
+#: decades show a Phong lobe's tail without letting round-off noise fill the plot.
+LOG_DECADES: float = 4.0
+
+#: Log floor for a model that is 0 everywhere (black): any positive number keeps the log axis valid.
+BLACK_LOG_FLOOR: float = 1e-300
+
+
+#: Decades of the θh/θd slice's colour scale: its peak is at grazing θd, where Fresnel and
+#: 1/(cosθl·cosθv) lift f about two decades above the lobe seen at normal incidence, so six decades keep
+#: the lobe's fall-off in θh in view.
+SLICE_LOG_DECADES: float = 6.0
+
+
+def log_floor(peak: float, decades: float = LOG_DECADES) -> float:
+    """f_floor, the smallest value a log scale shows: ``decades`` (:data:`LOG_DECADES`) below ``peak``
+    (the largest value plotted); smaller values, 0 included, are left out or masked."""
+    return peak * 10.0 ** (-decades) if peak > 0 else BLACK_LOG_FLOOR
+
+
+#: The radius scales of the polar and 3-D lobe plots; ``auto`` resolves to one of the others.
+RADII: tuple[str, ...] = ("auto", "linear", "log", "normalised")
+
+#: ``auto`` radius: above this ratio between the largest and the smallest peak of the curves, the
+#: smaller lobes are hard to see on a linear radius (a tenth of the plot's size), so it turns to log...
+AUTO_LOG_RATIO: float = 10.0
+#: ... and above this one the smallest lobe would sit within a decade of f_floor on a log radius
+#: (LOG_DECADES − 3 decades of its shape left), so each curve is normalised to its own peak instead.
+AUTO_NORMALISED_RATIO: float = 1000.0
+
+
+def check_radius(radius: str, *, name: str = "radius") -> str:
+    """A radius scale name of :data:`RADII` (``normalized`` is accepted for ``normalised``)."""
+    key = str(radius).strip().lower().replace("normalized", "normalised")
+    if key not in RADII:
+        raise UserError(f"{name}: expected one of {', '.join(RADII)}, got {radius!r}")
+    return key
+
+
+def choose_radius(peaks, radius: str = "auto") -> str:
+    """The radius scale for curves with these peak values: ``radius`` itself unless it is ``auto``,
+    which picks linear when the positive peaks are within :data:`AUTO_LOG_RATIO` of each other, log
+    up to :data:`AUTO_NORMALISED_RATIO`, normalised beyond (a black curve, peak 0, is left out)."""
+    radius = check_radius(radius)
+    if radius != "auto":
+        return radius
+    positive = [float(p) for p in peaks if p > 0]
+    if len(positive) < 2:
+        return "linear"
+    ratio = max(positive) / min(positive)
+    if ratio <= AUTO_LOG_RATIO:
+        return "linear"
+    return "log" if ratio <= AUTO_NORMALISED_RATIO else "normalised"
+
+
+def peak_ratio(peaks) -> float:
+    """Largest over smallest positive peak (1 for fewer than two)."""
+    positive = [float(p) for p in peaks if p > 0]
+    return max(positive) / min(positive) if len(positive) > 1 else 1.0
 
 
 # --- polar in-plane slice -------------------------------------------------------------------------
@@ -106,11 +169,11 @@ class PolarSlice:
     v: np.ndarray
 
 
-def polar_slice_data(model: BRDF, *, theta_in_deg: float = 45.0, cos: bool = False,
+def polar_slice_data(model: BRDF, *, theta_view_deg: float = 45.0, cos: bool = False,
                      channel: str = "luminance", n: int = 361) -> PolarSlice:
     """Sample ``model`` on ``n`` directions l from −:data:`MAX_THETA_DEG` to +:data:`MAX_THETA_DEG`
     in the plane of ``v``."""
-    v = view_direction(theta_in_deg)
+    v = view_direction(theta_view_deg)
     theta_max = math.radians(MAX_THETA_DEG)
     theta = np.linspace(-theta_max, theta_max, int(n))
     l = np.stack([np.sin(theta), np.zeros_like(theta), np.cos(theta)], axis=-1)
@@ -142,11 +205,11 @@ class Lobe3D:
         return self.omega * r[..., None]
 
 
-def lobe_3d_data(model: BRDF, *, theta_in_deg: float = 45.0, cos: bool = False,
+def lobe_3d_data(model: BRDF, *, theta_view_deg: float = 45.0, cos: bool = False,
                  channel: str = "luminance", n_theta: int = 31, n_phi: int = 61) -> Lobe3D:
     """Sample r(ω) = f(l=ω, v) (× cosθ_l with ``cos``) on a θ–φ grid of the upper hemisphere
     (θ up to :data:`MAX_THETA_DEG`)."""
-    v = view_direction(theta_in_deg)
+    v = view_direction(theta_view_deg)
     theta, phi = np.meshgrid(np.linspace(0.0, math.radians(MAX_THETA_DEG), int(n_theta)),
                              np.linspace(0.0, 2.0 * math.pi, int(n_phi)), indexing="ij")
     omega = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], axis=-1)
@@ -172,6 +235,36 @@ class HalfDiffSlice:
     values: np.ndarray
     l: np.ndarray
     v: np.ndarray
+
+    @property
+    def below_horizon(self) -> np.ndarray:
+        """Pixels where ``l`` or ``v`` is at or below the horizon (f is 0 there by definition)."""
+        return (self.l[..., 2] <= 0.0) | (self.v[..., 2] <= 0.0)
+
+
+#: Codes of :func:`half_diff_mask`.
+SHOWN, BELOW_FLOOR, BELOW_HORIZON = 0, 1, 2
+
+
+def half_diff_mask(s: HalfDiffSlice, floor: float) -> np.ndarray:
+    """What each pixel of a θh/θd slice shows on a log colour scale from ``floor`` (f_floor):
+    :data:`SHOWN`, :data:`BELOW_FLOOR` (f < f_floor, 0 included: a log scale has no colour for it)
+    or :data:`BELOW_HORIZON` (``l`` or ``v`` below the horizon, where f is 0 by definition)."""
+    codes = np.where(s.values < floor, BELOW_FLOOR, SHOWN)
+    return np.where(s.below_horizon, BELOW_HORIZON, codes)
+
+
+def masked_from_theta_h(s: HalfDiffSlice, codes: np.ndarray) -> float | None:
+    """The smallest θh (degrees, pixel edge) beyond which every pixel is below f_floor, or None.
+    With ``codes`` a boolean array instead, beyond which every pixel is True."""
+    full = np.all(codes == BELOW_FLOOR if codes.dtype != bool else codes, axis=0)  # columns are θh
+    if not full[-1]:
+        return None
+    j = len(full) - 1
+    while j > 0 and full[j - 1]:
+        j -= 1
+    step = s.theta_h_deg[1] - s.theta_h_deg[0] if len(s.theta_h_deg) > 1 else 90.0
+    return float(s.theta_h_deg[j] - 0.5 * step)
 
 
 def half_diff_directions(theta_h: np.ndarray, theta_d: np.ndarray, phi_d: float) -> tuple[np.ndarray, np.ndarray]:
@@ -273,3 +366,17 @@ def lit_sphere_data(model: BRDF, *, light_theta_deg: float = 45.0, light_phi_deg
     radiance[mask] = classic_illumination(n, np.array([0.0, 0.0, 1.0]), [(light, SPHERE_IRRADIANCE)],
                                           ka=0.0, ia=0.0, model=model)
     return LitSphere(radiance=radiance.astype(np.float32), mask=mask, light=light)
+
+
+def auto_exposure(spheres: Sequence[LitSphere]) -> float:
+    """The ``auto`` exposure of the lit spheres, in stops: the one that maps the largest channel of
+    the brightest pixel of them all to 1, so no pixel clips (one exposure for all, so the spheres
+    compare); 0 when every sphere is black.  Kept within the display transform's range."""
+    from ..display import MAX_ABS_EXPOSURE
+
+    peak = max(float(np.max(s.radiance)) for s in spheres)
+    if not peak > 0:
+        return 0.0
+    # Rounded down to 1/100 stop for the label, so the rounding never pushes the peak over 1.
+    stops = math.floor(-math.log2(peak) * 100.0) / 100.0
+    return float(min(max(stops, -MAX_ABS_EXPOSURE), MAX_ABS_EXPOSURE))

@@ -131,10 +131,85 @@ def build_model(name: str, params: dict[str, Any], *, where: str, param_where: s
         raise UserError(str(err)) from None
 
 
-def parse_spec(text: str, *, where: str = "--compare") -> BRDF:
-    """A model from one ``name[:key=value,...]`` string (the ``--compare`` form)."""
+def parse_spec(text: str, *, where: str = "--compare", like: BRDF | None = None) -> BRDF:
+    """A model from one ``name[:key=value,...]`` string (the ``--compare`` form).
+
+    With ``like`` (the plot's first model), the parameters the string does not set are taken from it
+    by :func:`inherited_params`, so that a comparison compares like with like.
+    """
     name, pairs = split_spec(text)
     if not name:
         raise UserError(f"{where}: expected MODEL[:key=value,...], got {text!r}")
-    return build_model(name, parse_pairs(pairs, where=f"{where} {text}"), where=where,
-                       param_where=f"{where} {name}")
+    params = parse_pairs(pairs, where=f"{where} {text}")
+    if like is not None:
+        params = {**inherited_params(like, name, params), **params}
+    return build_model(name, params, where=where, param_where=f"{where} {name}")
+
+
+#: The inheritance rule of ``brdfkit plot --compare`` in one sentence (``--help`` and the docs quote it).
+INHERIT_RULE = (
+    "A --compare model takes from MODEL every parameter it does not set itself when it is the same "
+    "model (ggx and beckmann are both microfacet), so a sweep differs only in what it names; a "
+    "different model takes the weights the two share: the diffuse weight (kd, Lambert's albedo) and "
+    "the specular weight (ks of Phong/Blinn-Phong as a microfacet model's Schlick F0, and a microfacet "
+    "model's Fresnel reflectance at normal incidence as ks). Classic-form weights are the lecture's "
+    "coefficients, not reflectances, and are not carried across models. --inherit none turns this off.")
+
+
+def _resolve(name: str) -> dict[str, Any] | None:
+    """The alias's preset, or ``{"model": name}``; None for an unknown name (build_model reports it)."""
+    key = name.strip().lower()
+    if key in ALIASES and ALIASES[key]["model"] in MODELS:
+        return dict(ALIASES[key])
+    return {"model": key} if key in MODELS else None
+
+
+def _diffuse_weight(params: dict[str, Any], model: str) -> tuple[str, Any] | None:
+    """The (key, value) of the diffuse weight a model's parameters give, as a reflectance."""
+    if model == "lambert":
+        return "albedo", params.get("albedo")
+    if model == "microfacet":
+        return "kd", params.get("kd")
+    if "kd" in params and params.get("form") != "classic":
+        return "kd", params["kd"]
+    return None
+
+
+def inherited_params(like: BRDF, name: str, given: dict[str, Any]) -> dict[str, Any]:
+    """The parameters a ``--compare`` model ``name`` takes from ``like``, by :data:`INHERIT_RULE`.
+
+    ``given`` are the parameters the spec sets itself (never overridden).  Returns only the inherited
+    ones; an unknown ``name`` inherits nothing (:func:`build_model` names the error).
+    """
+    base = _resolve(name)
+    if base is None:
+        return {}
+    target = base["model"]
+    accepted = set(inspect.signature(MODELS[target].__init__).parameters) - {"self"}
+    source = like.params()
+    out: dict[str, Any] = {}
+    if like.model == target:
+        for key, value in source.items():
+            if key in given or key in base or key not in accepted:
+                continue
+            if key == "smith" and source.get("distribution") != base.get("distribution", source.get("distribution")):
+                continue  # Beckmann's Smith form means nothing to GGX
+            if key == "alpha" and "roughness" in given:
+                continue  # the spec gives the width its own way
+            out[key] = value
+        if "ka" in out and given.get("form", out.get("form")) != "classic":
+            out.pop("ka")  # ka belongs to the classic form only
+        return out
+    # Different models: the weights they share, as reflectances.
+    target_form = given.get("form", "normalized")
+    diffuse = _diffuse_weight(source, like.model)
+    if diffuse is not None and diffuse[1] is not None:
+        key = {"lambert": "albedo", "microfacet": "kd"}.get(target, "kd")
+        if key in accepted and key not in given and target_form != "classic":
+            out[key] = diffuse[1]
+    if target == "microfacet" and "ks" in source and source.get("form") != "classic" and "fresnel" not in given:
+        out["fresnel"] = {"type": "schlick", "f0": source["ks"]}
+    if like.model == "microfacet" and "ks" in accepted and "ks" not in given and target_form != "classic":
+        f0 = [float(x) for x in like.fresnel.eval(1.0)]
+        out["ks"] = f0[0] if all(x == f0[0] for x in f0) else f0
+    return out

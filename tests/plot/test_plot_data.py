@@ -71,7 +71,7 @@ def test_bad_channel_names_the_choices(channel):
 @pytest.mark.parametrize("model", MODELS, ids=IDS)
 @pytest.mark.parametrize("cos", [False, True])
 def test_polar_slice_is_eval_in_the_plane(model, cos):
-    s = D.polar_slice_data(model, theta_in_deg=30.0, cos=cos, channel="R", n=73)
+    s = D.polar_slice_data(model, theta_view_deg=30.0, cos=cos, channel="R", n=73)
     v = _dir(-math.radians(30.0))
     expected = model.eval(l=_dir(s.theta), v=v)[:, 0] * (np.cos(s.theta) if cos else 1.0)
     assert s.values == pytest.approx(expected, rel=1e-12, abs=0.0)
@@ -81,9 +81,9 @@ def test_polar_slice_is_eval_in_the_plane(model, cos):
 
 def test_lambert_polar_slice_is_a_circle_of_radius_albedo_over_pi():
     for channel, rho in zip("RGB", ALBEDO):
-        s = D.polar_slice_data(Lambert(ALBEDO), theta_in_deg=60.0, channel=channel)
+        s = D.polar_slice_data(Lambert(ALBEDO), theta_view_deg=60.0, channel=channel)
         assert s.values == pytest.approx(np.full_like(s.values, rho / math.pi), rel=1e-14)
-    s = D.polar_slice_data(Lambert(ALBEDO), theta_in_deg=60.0, channel="luminance", cos=True)
+    s = D.polar_slice_data(Lambert(ALBEDO), theta_view_deg=60.0, channel="luminance", cos=True)
     assert s.values == pytest.approx(NP.luminance(ALBEDO) / math.pi * np.cos(s.theta), rel=1e-12)
 
 
@@ -91,13 +91,13 @@ def test_lambert_polar_slice_is_a_circle_of_radius_albedo_over_pi():
 def test_specular_peak_is_at_the_mirror_direction(model):
     # v sits at -θ_in, so the mirror direction (the peak of these lobes at moderate θ) is +θ_in.
     # (Microfacet lobes peak off-specular, toward grazing, so they are not used here.)
-    s = D.polar_slice_data(model, theta_in_deg=35.0, n=1431)  # 0.125° steps
+    s = D.polar_slice_data(model, theta_view_deg=35.0, n=1431)  # 0.125° steps
     assert math.degrees(s.theta[np.argmax(s.values)]) == pytest.approx(35.0, abs=0.7)
 
 
 @pytest.mark.parametrize("model", MODELS, ids=IDS)
 def test_lobe_3d_radius_is_eval_and_points_lie_on_it(model):
-    lb = D.lobe_3d_data(model, theta_in_deg=50.0, channel="luminance", n_theta=7, n_phi=13)
+    lb = D.lobe_3d_data(model, theta_view_deg=50.0, channel="luminance", n_theta=7, n_phi=13)
     assert np.linalg.norm(lb.omega, axis=-1) == pytest.approx(np.ones(lb.omega.shape[:-1]))
     assert lb.omega[..., 2].min() >= 0.0
     expected = D.channel_values(model.eval(l=lb.omega, v=_dir(-math.radians(50.0))), "luminance")
@@ -192,7 +192,7 @@ def test_albedo_rejects_bad_angles():
 
 def test_view_direction_rejects_grazing_and_negative_angles():
     for bad in (-1.0, 90.0, float("nan"), "x"):
-        with pytest.raises(UserError, match=r"theta_in_deg: expected a number in \[0, 89.5\]"):
+        with pytest.raises(UserError, match=r"theta_view_deg: expected a number in \[0, 89.5\]"):
             D.view_direction(bad)
 
 

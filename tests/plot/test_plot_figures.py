@@ -30,8 +30,9 @@ def _curves(fig: Figure) -> list:
 
 
 def test_polar_figure_draws_eval_along_the_plane():
-    fig = F.polar_slice([LAMBERT, PHONG], theta_in_deg=30.0, channel="G")
+    fig = F.polar_slice([LAMBERT, PHONG], theta_view_deg=30.0, channel="G", radius="linear")
     lines = _curves(fig)
+    # Lambert and Phong share no parameter: each label is the model's whole label.
     assert [ln.get_label() for ln in lines] == [F.model_label(LAMBERT), F.model_label(PHONG)]
     for ln, model in zip(lines, (LAMBERT, PHONG)):
         theta = np.asarray(ln.get_xdata())
@@ -44,11 +45,11 @@ def test_polar_figure_draws_eval_along_the_plane():
 
 
 def test_polar_log_scale_and_cosine():
-    fig = F.polar_slice(PHONG, theta_in_deg=20.0, log=True, cos=True)
+    fig = F.polar_slice(PHONG, theta_view_deg=20.0, log=True, cos=True)
     ax = fig.axes[0]
     assert ax.get_yscale() == "log"
     (line,) = _curves(fig)
-    s = D.polar_slice_data(PHONG, theta_in_deg=20.0, cos=True)
+    s = D.polar_slice_data(PHONG, theta_view_deg=20.0, cos=True)
     assert np.asarray(line.get_ydata()) == pytest.approx(s.values, rel=1e-12)
     lo, hi = ax.get_ylim()
     assert lo == pytest.approx(s.values.max() * 10 ** -F.LOG_DECADES) and hi > s.values.max()
@@ -65,13 +66,14 @@ def test_model_label_names_model_and_parameters():
 
 
 def test_lobe_3d_figure_has_3d_axes_and_log_radius():
-    fig = F.lobe_3d([LAMBERT, GGX], theta_in_deg=40.0)
+    fig = F.lobe_3d([LAMBERT, GGX], theta_view_deg=40.0)
     assert fig.axes[0].name == "3d"
     assert "1/sr" in fig.axes[0].get_xlabel()
     r = np.array([1e-6, 1e-3, 1.0, 10.0])
     # log10(r / floor) with the floor LOG_DECADES below the peak; values under the floor sit at 0.
     assert F.lobe_radius(r, log=True, peak=10.0) == pytest.approx([0.0, 0.0, 3.0, 4.0])  # floor 1e-3
     assert F.lobe_radius(r, log=False, peak=10.0) is r
+    assert F.lobe_radius(r, scale="normalised", peak=10.0) == pytest.approx(r / 10.0)
 
 
 def test_slice_figure_images_are_the_data_on_a_shared_log_scale():
