@@ -38,7 +38,7 @@ from . import spec as S
 
 #: The plot options; a model parameter of the same name can only be given as key=value.
 _OWN_OPTIONS = {"kind", "theta_in", "theta_view", "theta_light", "radius", "log", "cos", "channel", "exposure",
-                "out", "compare", "inherit", "model", "params"}
+                "out", "dpi", "compare", "inherit", "model", "params"}
 
 #: Default angles of the fixed directions, degrees.
 THETA_VIEW_DEG, THETA_LIGHT_DEG = 45.0, 45.0
@@ -82,6 +82,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--exposure", type=str, default="auto", metavar="STOPS",
                         help="exposure of the lit sphere in stops, or auto (default: the brightest pixel "
                              "at 1, so nothing clips); the plot states it and the share of clipped pixels")
+    parser.add_argument("--dpi", default=None, metavar="N",
+                        help=f"PNG resolution, dots per inch in [{D.MIN_DPI}, {D.MAX_DPI}] (default {D.PNG_DPI}); "
+                             f"SVG and PDF are vector")
     parser.add_argument("-o", "--out", default=None, metavar="FILE",
                         help="output file; .png, .svg or .pdf (default plot-KIND.png)")
     group = parser.add_argument_group("model parameters (each applies to MODEL only)")
@@ -157,6 +160,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--log: the same as --radius log, but --radius is {args.radius!r}; give one of the two")
     radius = "log" if args.log else radius
     exposure = _exposure(args.exposure)
+    dpi = D.PNG_DPI if args.dpi is None else _number("--dpi", args.dpi, D.MIN_DPI, D.MAX_DPI)
     channel = D.check_channel(args.channel, name="--channel")
     primary = _primary_model(args)
     like = primary if args.inherit == "shared" else None
@@ -164,6 +168,6 @@ def run(args: argparse.Namespace) -> int:
 
     fig = F.plot(models, args.kind, theta_view_deg=theta_view, radius=radius, cos=args.cos, channel=channel,
                  exposure=exposure, theta_light_deg=theta_light)
-    F.save_figure(fig, out)
+    F.save_figure(fig, out, dpi=dpi)
     print(out)
     return 0

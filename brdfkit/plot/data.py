@@ -43,6 +43,11 @@ MAX_THETA_DEG: float = 89.5
 #: Default view angles of the albedo curve: every 5°, then 89° (just short of grazing, see MAX_THETA_DEG).
 ALBEDO_THETAS_DEG: np.ndarray = np.append(np.arange(0.0, 90.0, 5.0), 89.0)
 
+#: Raster resolution of PNG output, dots per inch, and the range ``brdfkit plot --dpi`` accepts (below 20
+#: no label is legible; above 600 the all-in-one page is over 100 MB).  Here, not in figures.py, so the
+#: command's help can state them without loading matplotlib.
+PNG_DPI, MIN_DPI, MAX_DPI = 150, 20, 600
+
 #: Irradiance of the lit sphere's directional light, W/m²: π makes a white Lambertian surface facing it radiance 1.
 SPHERE_IRRADIANCE: float = math.pi
 
@@ -169,8 +174,12 @@ class PolarSlice:
     v: np.ndarray
 
 
+#: Directions of the polar slice: 0.125° apart, so an exponent-2000 lobe (about 3° wide) is a curve.
+POLAR_SAMPLES: int = 1433
+
+
 def polar_slice_data(model: BRDF, *, theta_view_deg: float = 45.0, cos: bool = False,
-                     channel: str = "luminance", n: int = 361) -> PolarSlice:
+                     channel: str = "luminance", n: int = POLAR_SAMPLES) -> PolarSlice:
     """Sample ``model`` on ``n`` directions l from −:data:`MAX_THETA_DEG` to +:data:`MAX_THETA_DEG`
     in the plane of ``v``."""
     v = view_direction(theta_view_deg)

@@ -40,14 +40,14 @@ BLACK_LOG_FLOOR: float = D.BLACK_LOG_FLOOR
 #: label's worth more, so the curve's tip is not on the frame).
 HEADROOM, LOG_HEADROOM = 1.1, 1.65
 
-#: Raster resolution for PNG output, dots per inch.
-PNG_DPI: int = 150
+#: Raster resolution for PNG output, dots per inch (defined in :mod:`brdfkit.plot.data`).
+PNG_DPI: int = D.PNG_DPI
 
 #: Characters per line of a model's label in a legend or a panel title.
 LABEL_WIDTH: int = 64
 
 #: Characters of a medium-size title per inch of figure width (DejaVu Sans at 10 pt, with margins).
-TITLE_CHARS_PER_INCH: float = 10.0
+TITLE_CHARS_PER_INCH: float = 11.0
 
 #: Characters of a small legend label per inch (DejaVu Sans at 8 pt), and the room of its line sample.
 LEGEND_CHARS_PER_INCH, LEGEND_HANDLE_INCHES = 14.0, 0.8
@@ -64,6 +64,9 @@ AXES_HEIGHT_IN: dict[str, float] = {"polar": 2.9, "lobe3d": 3.6, "slice": 2.9, "
 
 #: Colours of the θh/θd slice's masked pixels (stated in its legend).
 BELOW_FLOOR_COLOUR, BELOW_HORIZON_COLOUR = "0.72", "white"
+
+#: Margin round the edge of a figure and between its parts, inches (matplotlib's default is 1/24).
+FIGURE_PAD_IN: float = 0.1
 
 #: Fewest ticks an axis is thinned to when its tick labels would overlap.
 MIN_TICKS: int = 2
@@ -151,6 +154,7 @@ def _new_figure(fig: Figure | SubFigure | None, size: tuple[float, float]) -> tu
     if fig is not None:
         return fig, False
     fig = Figure(figsize=size, layout="constrained")
+    fig.get_layout_engine().set(w_pad=FIGURE_PAD_IN, h_pad=FIGURE_PAD_IN)
     FigureCanvasAgg(fig)
     return fig, True
 
@@ -439,7 +443,8 @@ def lobe_3d(models, *, theta_view_deg: float = 45.0, radius: str = "auto", log: 
     ax.set_xlim(-extent, extent)
     ax.set_ylim(-extent, extent)
     ax.set_zlim(0.0, extent)
-    ax.set_box_aspect((2.0, 2.0, 1.0), zoom=LOBE_ZOOM)
+    # Zoomed only in a figure of its own: in a page the zoomed axes would reach into the next panel.
+    ax.set_box_aspect((2.0, 2.0, 1.0), zoom=LOBE_ZOOM if ours else 1.0)
     quantity = "f·cos θ_l" if cos else "f"
     unit = {"log": f"log10({quantity} / f_floor)", "normalised": f"{quantity} / peak"}.get(scale, f"{quantity} (1/sr)")
     ax.set_xlabel(f"x, {unit}", fontsize="small")
@@ -540,7 +545,7 @@ def sphere_exposure(spheres: list, exposure="auto") -> tuple[float, str]:
     from ..display import check_exposure
 
     if exposure is None or (isinstance(exposure, str) and exposure.strip().lower() == "auto"):
-        return D.auto_exposure(spheres), "auto: the brightest pixel at 1"
+        return D.auto_exposure(spheres), "auto: brightest pixel at 1"
     return check_exposure(exposure), "given"
 
 

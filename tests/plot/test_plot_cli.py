@@ -104,6 +104,7 @@ def test_each_kind_writes_its_file(tmp_path, argv, name, check):
      r"--exposure='lots': expected auto or a number of stops"),
     (["lambert", "--kind", "sphere", "--exposure", "1e9"],
      r"--exposure='1e9': expected auto or a number of stops"),
+    (["lambert", "--dpi", "5"], r"--dpi: expected a number in \[20, 600\], got 5"),
     (["lambert", "--radius", "sqrt"], r"--radius: expected one of auto, linear, log, normalised, got 'sqrt'"),
     (["lambert", "--radius", "linear", "--log"],
      r"--log: the same as --radius log, but --radius is 'linear'; give one of the two"),
@@ -129,3 +130,15 @@ def test_a_user_error_has_no_traceback_from_the_installed_command(tmp_path):
     assert "Traceback" not in proc.stderr
     assert proc.stderr.startswith("brdfkit plot: error: ggx.alpha: expected")
     assert not list(tmp_path.iterdir())
+
+
+def test_dpi_sets_the_png_resolution(tmp_path):
+    import struct
+
+    sizes = []
+    for dpi in ("50", "100"):
+        out = tmp_path / f"p{dpi}.png"
+        assert main(["plot", "lambert", "--kind", "albedo", "--dpi", dpi, "--out", str(out)]) == 0
+        data = out.read_bytes()
+        sizes.append(struct.unpack(">II", data[16:24]))  # the IHDR chunk's width and height
+    assert sizes[1][0] == pytest.approx(2 * sizes[0][0], abs=2) and sizes[1][1] == pytest.approx(2 * sizes[0][1], abs=2)

@@ -206,7 +206,7 @@ def test_weights_cross_models_as_reflectances_and_not_from_classic_forms():
 
 def test_the_cli_inherits_by_default_and_not_with_inherit_none(tmp_path, monkeypatch):
     seen = []
-    monkeypatch.setattr(F, "save_figure", lambda fig, out: seen.append(fig) or out)
+    monkeypatch.setattr(F, "save_figure", lambda fig, out, **kw: seen.append(fig) or out)
     assert main(["plot", "blinn-phong", "--exponent", "50", "--compare", "ggx:alpha=0.2",
                  "--out", str(tmp_path / "a.png")]) == 0
     assert main(["plot", "blinn-phong", "--exponent", "50", "--compare", "ggx:alpha=0.2", "--inherit", "none",
