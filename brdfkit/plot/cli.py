@@ -13,9 +13,8 @@ The model's parameters are given as options (``--exponent 50``), as
 A parameter that is a table is given by dotted keys (``fresnel.type=schlick``)
 or as a list of pairs (``--fresnel type=schlick,f0=0.04``).
 
-Like with like (--inherit shared, the default): {rule}  In the first example the GGX lobe is
-drawn with kd=0.5 and Fresnel schlick(f0=0.3), Blinn-Phong's defaults kd=0.5, ks=0.3.  Every
-parameter is printed on the plot: what the models share in the title, what differs in the legend.
+Like with like (--inherit shared, the default):
+{rule}
 
 Directions: the polar and 3-D plots fix the viewer v at --theta-view and draw f over the light
 direction l; the lit sphere's light is at --theta-light from the view axis.  --theta-in, the older
@@ -23,13 +22,16 @@ name of --theta-view, still works and says so.
 
 Radius (polar, lobe3d): auto is linear while the curves' peaks are within {log_ratio:g}x of each
 other, log up to {norm_ratio:g}x, normalised (each curve over its own peak, peaks in the legend)
-beyond; a log radius and the slice's colours go down to f_floor = 10^-{decades:g} x the peak.
+beyond.  A log radius goes down to f_floor = 10^-{decades:g} x the peak, the θh/θd slice's colours
+to 10^-{slice_decades:g} x the peak; the slice masks what lies below f_floor (grey) or below the
+horizon (white).  The lit sphere's --exposure auto maps the brightest pixel to 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 
 from ..params import parse_float
 from ..errors import UserError
@@ -48,9 +50,12 @@ _PARAM_PREFIX = "param_"
 
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    rule = (S.INHERIT_RULE + " In the first example the GGX lobe is drawn with kd=0.5 and Fresnel "
+            "schlick(f0=0.3), from Blinn-Phong's defaults kd=0.5, ks=0.3. Every parameter is printed on the "
+            "plot: what the models share in the title, what differs in the legend.")
     parser.epilog = __doc__.split("\n\n", 1)[1].format(
-        rule=S.INHERIT_RULE, log_ratio=D.AUTO_LOG_RATIO, norm_ratio=D.AUTO_NORMALISED_RATIO,
-        decades=D.LOG_DECADES)
+        rule=textwrap.fill(rule, 96), log_ratio=D.AUTO_LOG_RATIO, norm_ratio=D.AUTO_NORMALISED_RATIO,
+        decades=D.LOG_DECADES, slice_decades=D.SLICE_LOG_DECADES)
     parser.add_argument("model", metavar="MODEL",
                         help=f"model name or alias ({', '.join(S.known_names())}), optionally "
                              f"MODEL:key=value,...")

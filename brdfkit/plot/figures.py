@@ -13,6 +13,7 @@ The data come from :mod:`brdfkit.plot.data`; see there for the geometry
 
 from __future__ import annotations
 
+import functools
 import math
 import textwrap
 from pathlib import Path
@@ -376,6 +377,17 @@ POLAR_WIDTH_IN, POLAR_RADIUS_IN = 7.4, 2.7
 POLAR_BELOW_IN, POLAR_ABOVE_IN, POLAR_MARGIN_IN = 0.45, 0.5, 0.08
 
 
+def _drawn_polar_bbox(ax, renderer=None, *args, **kwargs):
+    """What a polar half disc draws, in display units: the disc, its tick labels, its texts."""
+    from matplotlib.transforms import Bbox
+
+    renderer = renderer or ax.figure.canvas.get_renderer()
+    boxes = [ax.patch.get_window_extent(renderer)]
+    boxes += [b for b in (axis.get_tightbbox(renderer) for axis in (ax.xaxis, ax.yaxis)) if b is not None]
+    boxes += [t.get_window_extent(renderer) for t in ax.texts if t.get_visible() and t.get_text()]
+    return Bbox.union(boxes)
+
+
 def _place_polar(fig: Figure, ax) -> None:
     """Lay out a polar half disc of :data:`POLAR_RADIUS_IN` by hand: the title above, the legend below,
     the figure as tall as they need, so neither ever shrinks the disc."""
@@ -391,6 +403,9 @@ def _place_polar(fig: Figure, ax) -> None:
     fig.set_size_inches(w, h)
     # Matplotlib centres the half disc (r tall) in the square axes box (2r): its base is r/2 above the box's.
     ax.set_position([(w / 2 - r) / w, (base - r / 2) / h, 2 * r / w, 2 * r / h])
+    # The square axes box reaches past the figure (only its middle half holds the disc): a tight bounding
+    # box (savefig(bbox_inches="tight"), as the report saves) takes the disc and its labels instead.
+    ax.get_tightbbox = functools.partial(_drawn_polar_bbox, ax)
     if title is not None:
         title.set_y(1.0 - POLAR_MARGIN_IN / h)
         title.set_va("top")
@@ -678,7 +693,7 @@ def all_plots(models, *, theta_view_deg: float = 45.0, radius: str = "auto", log
     fig.suptitle(_wrap(f"BRDF plots: {shared}" if shared else "BRDF plots", 180), fontsize="large")
     figure = fig.figure if isinstance(fig, SubFigure) else fig
     if len(models) > 1:
-        legend = figure.legend([Line2D([], [], color=c, lw=2) for c in _colors(len(models))], labels,
+        legend = fig.legend([Line2D([], [], color=c, lw=2) for c in _colors(len(models))], labels,
                                loc="lower center", ncols=min(len(models), 4), fontsize="medium")
         if ours:
             # The page grows by the legend's height, kept clear of the panels by a bottom margin.

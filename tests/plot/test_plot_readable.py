@@ -307,3 +307,16 @@ def test_the_slice_figure_masks_those_pixels_and_says_what_they_are():
     (text,) = [" ".join(t.get_text().split()) for t in fig.legends[0].get_texts()]
     assert f"f < f_floor = 10⁻⁶ × peak = {floor:.3g} 1/sr" in text
     assert "f = 0 in float64 beyond θh ≈ 83°" in text
+
+
+def test_a_tight_save_of_the_polar_slice_adds_no_blank_band(tmp_path):
+    # The report saves with bbox_inches="tight"; the polar axes' square box (twice the half disc's
+    # height) must not count, or a blank band appears above the title.
+    import struct
+
+    fig = F.polar_slice(MIXED, theta_in_deg=45.0)  # the report's call
+    path = tmp_path / "p.png"
+    fig.savefig(path, dpi=100, bbox_inches="tight", pad_inches=0.0)
+    width, height = struct.unpack(">II", path.read_bytes()[16:24])
+    assert height <= round(fig.get_figheight() * 100) + 1 and width <= round(fig.get_figwidth() * 100) + 1
+    assert height >= 0.9 * fig.get_figheight() * 100  # ... nor is anything cut off
