@@ -92,7 +92,10 @@ def _fmt(value) -> str:
 
 
 def _wrap(text: str, width: int | None) -> str:
-    return "\n".join(textwrap.wrap(text, width, subsequent_indent="  ")) if width else text
+    """``text`` with each of its lines wrapped to ``width`` characters (continuations indented)."""
+    if not width:
+        return text
+    return "\n".join("\n".join(textwrap.wrap(line, width, subsequent_indent="  ")) for line in text.splitlines())
 
 
 def model_label(model: BRDF, *, width: int | None = None) -> str:
@@ -177,9 +180,10 @@ def floor_text(decades: float = D.LOG_DECADES) -> str:
     return f"10{f'{-decades:g}'.translate(_SUPERSCRIPTS)} × peak"
 
 
-def _legend(fig: Figure | SubFigure, labels: list[str], handles=None, *, extra=()) -> None:
+def _legend(fig: Figure | SubFigure, labels: list[str], handles=None, *, extra=(), grow: bool = False) -> None:
     """A legend below the plot, in as many columns as the figure's width holds; ``extra`` are
-    ``(handle, label)`` pairs after the models'.  Nothing for a single model and no extra."""
+    ``(handle, label)`` pairs after the models'.  Nothing for a single model and no extra.  ``grow``
+    (a figure brdfkit made) adds the legend's height to the figure."""
     entries = [] if len(labels) < 2 else list(zip(handles or [Line2D([], [], color=c) for c in _colors(len(labels))],
                                                   labels))
     entries += list(extra)
@@ -189,24 +193,23 @@ def _legend(fig: Figure | SubFigure, labels: list[str], handles=None, *, extra=(
     longest = max(max(len(line) for line in lab.splitlines() or [""]) for _, lab in entries)
     column_in = longest / LEGEND_CHARS_PER_INCH + LEGEND_HANDLE_INCHES
     ncols = max(1, min(len(entries), int(width_in // column_in)))
-    fig.legend([h for h, _ in entries], [lab for _, lab in entries], loc="outside lower center",
-               fontsize="small", ncols=ncols)
+    legend = fig.legend([h for h, _ in entries], [lab for _, lab in entries], loc="outside lower center",
+                        fontsize="small", ncols=ncols)
+    if grow:  # make room for it before the first layout pass, which then rarely has to grow the figure
+        extent = legend.get_window_extent(fig.canvas.get_renderer())
+        fig.set_figheight(fig.get_figheight() + extent.height / fig.dpi + FIGURE_PAD_IN)
 
 
-def _keep_axes_height(fig: Figure, axes: list, height_in: float, *, rounds: int = 4) -> None:
-    """Grow ``fig`` (one brdfkit made) until the smallest of ``axes`` is ``height_in`` tall as drawn,
-    so a long legend or title adds to the figure instead of shrinking the plot."""
-    for _ in range(rounds):
-        fig.canvas.draw()
-        drawn = min(ax.get_position().height for ax in axes) * fig.get_figheight()
-        deficit = height_in - drawn
-        if deficit <= 0.01 * height_in:
-            return
-        before = drawn
+def _keep_axes_height(fig: Figure, axes: list, height_in: float) -> None:
+    """Grow ``fig`` (one brdfkit made) so that the smallest of ``axes`` is about ``height_in`` tall as
+    laid out, so a long legend or title adds to the figure instead of shrinking the plot.  One layout
+    pass to measure and, if the axes are short, one more after growing by the shortfall (constrained
+    layout gives the added height to the axes; a fixed aspect may keep some of it for the margins)."""
+    fig.draw_without_rendering()
+    deficit = height_in - min(ax.get_position().height for ax in axes) * fig.get_figheight()
+    if deficit > 0.01 * height_in:
         fig.set_figheight(fig.get_figheight() + 1.05 * deficit)
-        fig.canvas.draw()
-        if min(ax.get_position().height for ax in axes) * fig.get_figheight() <= before + 1e-3:
-            return  # the axes are held by their width (a fixed aspect): more height does not help
+        fig.draw_without_rendering()
 
 
 def _shown_tick_labels(axis) -> list:
@@ -240,14 +243,17 @@ def tick_label_overlaps(fig: Figure, ax, renderer=None) -> list[tuple]:
     return pairs
 
 
-def _thin_overlapping_ticks(fig: Figure | SubFigure, axes: list, *, rounds: int = 6) -> None:
+def _thin_overlapping_ticks(fig: Figure | SubFigure, axes: list, *, rounds: int = 6,
+                            laid_out: bool = False) -> None:
     """Fewer ticks on any axis whose tick labels overlap (each other or another axis's), down to
-    :data:`MIN_TICKS`, until none do."""
+    :data:`MIN_TICKS`, until none do.  ``laid_out``: the figure's last layout pass is current, so the
+    first check needs none."""
     from matplotlib.ticker import LogLocator, MaxNLocator, NullFormatter
 
     figure = fig.figure if isinstance(fig, SubFigure) else fig
-    for _ in range(rounds):
-        figure.canvas.draw()
+    for i in range(rounds):
+        if i > 0 or not laid_out:
+            figure.draw_without_rendering()
         renderer = figure.canvas.get_renderer()
         changed = False
         for ax in axes:
@@ -390,8 +396,8 @@ def _drawn_polar_bbox(ax, renderer=None, *args, **kwargs):
 
 def _place_polar(fig: Figure, ax) -> None:
     """Lay out a polar half disc of :data:`POLAR_RADIUS_IN` by hand: the title above, the legend below,
-    the figure as tall as they need, so neither ever shrinks the disc."""
-    fig.canvas.draw()
+    the figure as tall as they need, so neither ever shrinks the disc.  (Text extents need no layout
+    pass: there is no layout engine here.)"""
     renderer = fig.canvas.get_renderer()
     title = fig._suptitle
     t = title.get_window_extent(renderer).height / fig.dpi if title is not None else 0.0
@@ -472,17 +478,19 @@ def lobe_3d(models, *, theta_view_deg: float = 45.0, radius: str = "auto", log: 
            models, name_models=name_models)
     if legend:
         _legend(fig, _peak_labels(labels, models, peaks, scale),
-                [Line2D([], [], color=c, lw=6, alpha=0.6) for c in _colors(len(models))])
+                [Line2D([], [], color=c, lw=6, alpha=0.6) for c in _colors(len(models))], grow=ours)
     if ours:
         _keep_axes_height(fig, [ax], AXES_HEIGHT_IN["lobe3d"])
-        _thin_overlapping_ticks(fig, [ax])
+        _thin_overlapping_ticks(fig, [ax], laid_out=True)
     return fig
 
 
 # --- θh/θd slice ----------------------------------------------------------------------------------
 
-def _mask_legend(slices: list, codes: list[np.ndarray], floor: float, labels: list[str]) -> list[tuple]:
-    """The legend entries that say what the masked colours of the θh/θd slices are, and where."""
+def _mask_legend(slices: list, codes: list[np.ndarray], floor: float, labels: list[str], *,
+                 width: int) -> list[tuple]:
+    """The legend entries that say what the masked colours of the θh/θd slices are, and where,
+    wrapped to ``width`` characters."""
     from matplotlib.patches import Patch
 
     entries = []
@@ -501,10 +509,10 @@ def _mask_legend(slices: list, codes: list[np.ndarray], floor: float, labels: li
                 f"no colour on a log scale")
         if where:
             text += "\n" + "; ".join(where) + " (the specular lobe's fall-off in θh)"
-        entries.append((Patch(facecolor=BELOW_FLOOR_COLOUR, edgecolor="0.4"), _wrap(text, LABEL_WIDTH + 16)))
+        entries.append((Patch(facecolor=BELOW_FLOOR_COLOUR, edgecolor="0.4"), _wrap(text, width)))
     if any((c == D.BELOW_HORIZON).any() for c in codes):
         entries.append((Patch(facecolor=BELOW_HORIZON_COLOUR, edgecolor="0.4"),
-                        "l or v below the horizon (f = 0 there by definition)"))
+                        _wrap("l or v below the horizon (f = 0 there by definition)", width)))
     return entries
 
 
@@ -545,10 +553,11 @@ def half_diff_slice(models, *, phi_d_deg: float = 90.0, channel: str = "luminanc
     _title(fig, f"θh/θd slice at φd = {phi_d_deg:g}°, log colour scale from f_floor to the peak", models,
            name_models=name_models)
     if legend:
-        _legend(fig, [], extra=_mask_legend(slices, codes, floor, labels))
+        width = int((fig.bbox.width / fig.dpi - LEGEND_HANDLE_INCHES) * LEGEND_CHARS_PER_INCH) - 2
+        _legend(fig, [], extra=_mask_legend(slices, codes, floor, labels, width=max(30, width)), grow=ours)
     if ours:
         _keep_axes_height(fig, list(axes), AXES_HEIGHT_IN["slice"])
-        _thin_overlapping_ticks(fig, list(axes))
+        _thin_overlapping_ticks(fig, list(axes), laid_out=True)
     return fig
 
 
@@ -557,11 +566,15 @@ def half_diff_slice(models, *, phi_d_deg: float = 90.0, channel: str = "luminanc
 def sphere_exposure(spheres: list, exposure="auto") -> tuple[float, str]:
     """The exposure in stops the lit spheres are shown at, and how it was chosen: ``"auto"`` (or
     None) is :func:`brdfkit.plot.data.auto_exposure`, a number is checked by the display transform."""
-    from ..display import check_exposure
+    from ..display import MAX_ABS_EXPOSURE, check_exposure
 
     if exposure is None or (isinstance(exposure, str) and exposure.strip().lower() == "auto"):
         return D.auto_exposure(spheres), "auto: brightest pixel at 1"
-    return check_exposure(exposure), "given"
+    try:
+        return check_exposure(exposure), "given"
+    except UserError:
+        raise UserError(f"exposure={exposure!r}: expected 'auto' or a finite number of stops in "
+                        f"[-{MAX_ABS_EXPOSURE:g}, {MAX_ABS_EXPOSURE:g}]") from None
 
 
 def clipped_fraction(spheres: list, exposure: float) -> float:
@@ -633,10 +646,10 @@ def albedo_curve(models, *, channel: str = "luminance", theta_deg=None,
     ax.grid(True, alpha=0.3)
     _title(fig, "Directional albedo", models, name_models=name_models)
     if legend:
-        _legend(fig, labels, extra=[(one, ENERGY_LABEL)])
+        _legend(fig, labels, extra=[(one, ENERGY_LABEL)], grow=ours)
     if ours:
         _keep_axes_height(fig, [ax], AXES_HEIGHT_IN["albedo"])
-        _thin_overlapping_ticks(fig, [ax])
+        _thin_overlapping_ticks(fig, [ax], laid_out=True)
     return fig
 
 
@@ -697,7 +710,7 @@ def all_plots(models, *, theta_view_deg: float = 45.0, radius: str = "auto", log
                                loc="lower center", ncols=min(len(models), 4), fontsize="medium")
         if ours:
             # The page grows by the legend's height, kept clear of the panels by a bottom margin.
-            figure.canvas.draw()
+            figure.draw_without_rendering()
             extra = legend.get_window_extent().height / figure.dpi + 0.15
             h = figure.get_figheight()
             figure.set_figheight(h + extra)

@@ -320,3 +320,15 @@ def test_a_tight_save_of_the_polar_slice_adds_no_blank_band(tmp_path):
     width, height = struct.unpack(">II", path.read_bytes()[16:24])
     assert height <= round(fig.get_figheight() * 100) + 1 and width <= round(fig.get_figwidth() * 100) + 1
     assert height >= 0.9 * fig.get_figheight() * 100  # ... nor is anything cut off
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: F.lit_sphere(Lambert(0.5), exposure="bright"), r"exposure='bright': expected 'auto' or a finite number"),
+    (lambda: F.lit_sphere(Lambert(0.5), exposure=1e9), r"exposure=1000000000.0: expected 'auto' or a finite"),
+    (lambda: F.polar_slice(Lambert(0.5), radius="cube"), r"radius: expected one of auto, linear, log, normalised"),
+    (lambda: F.lobe_3d(Lambert(0.5), theta_view_deg=95.0), r"theta_view_deg: expected a number in \[0, 89.5\]"),
+    (lambda: F.plot(Lambert(0.5), "sphere", theta_light_deg=181.0), r"light_theta_deg: expected a number in \[0, 180\]"),
+])
+def test_bad_values_of_the_new_arguments_name_them(call, message):
+    with pytest.raises(UserError, match=message):
+        call()
