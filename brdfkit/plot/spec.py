@@ -152,7 +152,8 @@ INHERIT_RULE = (
     "model (ggx and beckmann are both microfacet), so a sweep differs only in what it names; a "
     "different model takes the weights the two share: the diffuse weight (kd, Lambert's albedo) and "
     "the specular weight (ks of Phong/Blinn-Phong as a microfacet model's Schlick F0, and a microfacet "
-    "model's Fresnel reflectance at normal incidence as ks). Classic-form weights are the lecture's "
+    "model's Fresnel reflectance at normal incidence as ks); a Lambert model does not take a diffuse "
+    "weight of 0 (it would be black). Classic-form weights are the lecture's "
     "coefficients, not reflectances, and are not carried across models. --inherit none turns this off.")
 
 
@@ -205,7 +206,11 @@ def inherited_params(like: BRDF, name: str, given: dict[str, Any]) -> dict[str, 
     diffuse = _diffuse_weight(source, like.model)
     if diffuse is not None and diffuse[1] is not None:
         key = {"lambert": "albedo", "microfacet": "kd"}.get(target, "kd")
-        if key in accepted and key not in given and target_form != "classic":
+        black = isinstance(diffuse[1], list | tuple | int | float) and not any(
+            v for v in (diffuse[1] if isinstance(diffuse[1], list | tuple) else [diffuse[1]]))
+        # A Lambert surface is its diffuse weight alone: a 0 from a model without a diffuse lobe would
+        # leave nothing to see, so it keeps its own default.
+        if key in accepted and key not in given and target_form != "classic" and not (black and target == "lambert"):
             out[key] = diffuse[1]
     if target == "microfacet" and "ks" in source and source.get("form") != "classic" and "fresnel" not in given:
         out["fresnel"] = {"type": "schlick", "f0": source["ks"]}

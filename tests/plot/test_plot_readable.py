@@ -197,6 +197,8 @@ def test_weights_cross_models_as_reflectances_and_not_from_classic_forms():
     bp = S.parse_spec("blinn-phong:exponent=80", like=ggx)
     assert bp.kd == (0.25,) * 3 and bp.ks == pytest.approx((0.04,) * 3)
     assert S.parse_spec("lambert", like=ggx).albedo == (0.25,) * 3
+    # A bare lobe (kd 0) would make the Lambert compare black: it keeps its own albedo.
+    assert S.parse_spec("lambert", like=Microfacet(distribution="ggx")) == Lambert()
     classic = Phong(kd=0.2, ks=0.5, exponent=10.0, form="classic")
     assert S.parse_spec("ggx", like=classic) == Microfacet(distribution="ggx")
     # What the spec sets wins.
