@@ -8,7 +8,7 @@ global figure state is touched.  :func:`save_figure` writes PNG, SVG or PDF
 atomically.
 
 The data come from :mod:`brdfkit.plot.data`; see there for the geometry
-(``v`` fixed at −θ_in in the x–z plane, the lobe is over ``l``).
+(``v`` fixed at −θ_view in the x–z plane, the lobe is over ``l``; f_floor; the radius rule).
 """
 
 from __future__ import annotations
