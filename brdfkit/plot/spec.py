@@ -154,7 +154,8 @@ INHERIT_RULE = (
     "the specular weight (ks of Phong/Blinn-Phong as a microfacet model's Schlick F0, and a microfacet "
     "model's Fresnel reflectance at normal incidence as ks); a Lambert model does not take a diffuse "
     "weight of 0 (it would be black). Classic-form weights are the lecture's "
-    "coefficients, not reflectances, and are not carried across models. --inherit none turns this off.")
+    "coefficients, not reflectances, and are not carried across models or between forms. --inherit none "
+    "turns this off.")
 
 
 def _resolve(name: str) -> dict[str, Any] | None:
@@ -200,6 +201,9 @@ def inherited_params(like: BRDF, name: str, given: dict[str, Any]) -> dict[str, 
             out[key] = value
         if "ka" in out and given.get("form", out.get("form")) != "classic":
             out.pop("ka")  # ka belongs to the classic form only
+        if "form" in given and (given["form"] == "classic") != (source.get("form") == "classic"):
+            for key in ("kd", "ks"):  # coefficients in one form are not reflectances in the other
+                out.pop(key, None)
         return out
     # Different models: the weights they share, as reflectances.
     target_form = given.get("form", "normalized")

@@ -190,6 +190,9 @@ def test_a_same_model_compare_inherits_all_it_does_not_set():
     assert S.parse_spec("ggx:roughness=0.5", like=primary) == Microfacet(
         distribution="ggx", alpha=0.25, kd=0.2, fresnel=Schlick(0.9))
     assert S.parse_spec("phong:exponent=5", like=Phong(kd=0.1, ks=0.6, exponent=40.0)) == Phong(0.1, 0.6, 5.0)
+    # Between the classic and the physical form the weights mean different things: not carried.
+    assert S.parse_spec("phong:form=classic", like=Phong(kd=0.1, ks=0.6, exponent=40.0)) == Phong(
+        exponent=40.0, form="classic")
 
 
 def test_weights_cross_models_as_reflectances_and_not_from_classic_forms():
