@@ -163,13 +163,13 @@ def _new_figure(fig: Figure | SubFigure | None, size: tuple[float, float]) -> tu
     return fig, True
 
 
-def _title(fig: Figure | SubFigure, what: str, models: list[BRDF], *, name_models: bool = True) -> None:
+def _title(fig: Figure | SubFigure, what: str, models: list[BRDF], *, name_models: bool = True):
     """A figure title naming the plot and, with ``name_models``, what the models share (all the
     parameters of a single model); what differs goes to the legend or the panel titles."""
     width = max(30, int(fig.bbox.width / fig.dpi * TITLE_CHARS_PER_INCH))  # wrap to the figure's width
     shared = split_labels(models)[0] if name_models else ""
     lines = what.splitlines() + ([shared] if shared else [])
-    fig.suptitle("\n".join(_wrap(line, width) for line in lines), fontsize="medium")
+    return fig.suptitle("\n".join(_wrap(line, width) for line in lines), fontsize="medium")
 
 
 _SUPERSCRIPTS = str.maketrans("-0123456789.", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹·")
@@ -366,13 +366,13 @@ def polar_slice(models, *, theta_view_deg: float = 45.0, radius: str = "auto", l
     ax.plot([theta_v, theta_v], [bottom, top], color="0.4", ls="--", lw=1.0)
     ax.annotate("v", (theta_v, top), color="0.3", ha="center", va="bottom")
     quantity = "f·cos θ_l" if cos else "f"
-    _title(fig, f"In-plane slice, v fixed at θ_view = {theta_view_deg:g}°; angle: l from the normal (deg)\n"
-                f"{_radius_text(requested, scale, quantity, peaks)}; {_channel_label(channel)}",
-           models, name_models=name_models)
+    title = _title(fig, f"In-plane slice, v fixed at θ_view = {theta_view_deg:g}°; angle: l from the normal "
+                        f"(deg)\n{_radius_text(requested, scale, quantity, peaks)}; {_channel_label(channel)}",
+                   models, name_models=name_models)
     if legend:
         _legend(fig, labels)
     if ours:
-        _place_polar(fig, ax)
+        _place_polar(fig, ax, title)
         _thin_overlapping_ticks(fig, [ax])
     return fig
 
@@ -394,13 +394,12 @@ def _drawn_polar_bbox(ax, renderer=None, *args, **kwargs):
     return Bbox.union(boxes)
 
 
-def _place_polar(fig: Figure, ax) -> None:
+def _place_polar(fig: Figure, ax, title) -> None:
     """Lay out a polar half disc of :data:`POLAR_RADIUS_IN` by hand: the title above, the legend below,
     the figure as tall as they need, so neither ever shrinks the disc.  (Text extents need no layout
     pass: there is no layout engine here.)"""
     renderer = fig.canvas.get_renderer()
-    title = fig._suptitle
-    t = title.get_window_extent(renderer).height / fig.dpi if title is not None else 0.0
+    t = title.get_window_extent(renderer).height / fig.dpi
     leg = fig.legends[0] if fig.legends else None
     l = leg.get_window_extent(renderer).height / fig.dpi + POLAR_MARGIN_IN if leg is not None else 0.0
     r, w = POLAR_RADIUS_IN, POLAR_WIDTH_IN
@@ -412,9 +411,8 @@ def _place_polar(fig: Figure, ax) -> None:
     # The square axes box reaches past the figure (only its middle half holds the disc): a tight bounding
     # box (savefig(bbox_inches="tight"), as the report saves) takes the disc and its labels instead.
     ax.get_tightbbox = functools.partial(_drawn_polar_bbox, ax)
-    if title is not None:
-        title.set_y(1.0 - POLAR_MARGIN_IN / h)
-        title.set_va("top")
+    title.set_y(1.0 - POLAR_MARGIN_IN / h)
+    title.set_va("top")
     if leg is not None:
         leg.set_loc("lower center")
         leg.set_bbox_to_anchor((0.5, POLAR_MARGIN_IN / h), transform=fig.transFigure)
