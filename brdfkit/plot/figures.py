@@ -366,13 +366,15 @@ def polar_slice(models, *, theta_view_deg: float = 45.0, radius: str = "auto", l
     ax.plot([theta_v, theta_v], [bottom, top], color="0.4", ls="--", lw=1.0)
     ax.annotate("v", (theta_v, top), color="0.3", ha="center", va="bottom")
     quantity = "f·cos θ_l" if cos else "f"
+    # The radius's name, put under its tick labels by _place_polar (the radius grows leftward there).
+    axis_name = {"normalised": f"{quantity} / peak", "log": f"{quantity} (1/sr, log)"}.get(scale, f"{quantity} (1/sr)")
     title = _title(fig, f"In-plane slice, v fixed at θ_view = {theta_view_deg:g}°; angle: l from the normal "
                         f"(deg)\n{_radius_text(requested, scale, quantity, peaks)}; {_channel_label(channel)}",
                    models, name_models=name_models)
     if legend:
         _legend(fig, labels)
     if ours:
-        _place_polar(fig, ax, title)
+        _place_polar(fig, ax, title, f"← radius: {axis_name}")
         _thin_overlapping_ticks(fig, [ax])
     return fig
 
@@ -380,7 +382,9 @@ def polar_slice(models, *, theta_view_deg: float = 45.0, radius: str = "auto", l
 #: Width of a polar slice figure and the radius of its half disc, inches; room for the tick labels
 #: below the base (r) and around the rim (θ), and the margin at the top and bottom.
 POLAR_WIDTH_IN, POLAR_RADIUS_IN = 7.4, 2.7
-POLAR_BELOW_IN, POLAR_ABOVE_IN, POLAR_MARGIN_IN = 0.45, 0.5, 0.08
+POLAR_BELOW_IN, POLAR_ABOVE_IN, POLAR_MARGIN_IN = 0.62, 0.5, 0.08
+#: Depth of the radius's name below the base, inches (under the r tick labels).
+POLAR_AXIS_NAME_IN = 0.33
 
 
 def _drawn_polar_bbox(ax, renderer=None, *args, **kwargs):
@@ -394,7 +398,7 @@ def _drawn_polar_bbox(ax, renderer=None, *args, **kwargs):
     return Bbox.union(boxes)
 
 
-def _place_polar(fig: Figure, ax, title) -> None:
+def _place_polar(fig: Figure, ax, title, axis_name: str) -> None:
     """Lay out a polar half disc of :data:`POLAR_RADIUS_IN` by hand: the title above, the legend below,
     the figure as tall as they need, so neither ever shrinks the disc.  (Text extents need no layout
     pass: there is no layout engine here.)"""
@@ -411,6 +415,8 @@ def _place_polar(fig: Figure, ax, title) -> None:
     # The square axes box reaches past the figure (only its middle half holds the disc): a tight bounding
     # box (savefig(bbox_inches="tight"), as the report saves) takes the disc and its labels instead.
     ax.get_tightbbox = functools.partial(_drawn_polar_bbox, ax)
+    fig.text((w / 2 - r / 2) / w, (base - POLAR_AXIS_NAME_IN) / h, axis_name, ha="center", va="top",
+             fontsize="small", color="0.25")
     title.set_y(1.0 - POLAR_MARGIN_IN / h)
     title.set_va("top")
     if leg is not None:
