@@ -72,7 +72,7 @@ def test_the_call_a_user_expects(tmp_path, capsys):
 @pytest.mark.parametrize("argv, name, check", [
     (["lambert", "albedo=0.8,0.5,0.2", "--kind", "albedo", "--channel", "r"], "a.svg",
      lambda b: ET.fromstring(b).tag.endswith("svg")),
-    (["phong:exponent=20,form=classic", "--kind", "lobe3d", "--log", "--cos", "--theta-in", "60"], "l.pdf",
+    (["phong:exponent=20,form=classic", "--kind", "lobe3d", "--log", "--cos", "--theta-view", "60"], "l.pdf",
      lambda b: b.startswith(b"%PDF-")),
     (["beckmann", "--alpha", "0.3", "--fresnel", "type=conductor,eta=0.2,k=3", "--kind", "slice"], "s.png",
      lambda b: b.startswith(PNG_SIGNATURE)),
@@ -93,9 +93,23 @@ def test_each_kind_writes_its_file(tmp_path, argv, name, check):
     (["lambert", "--out", "x.jpg"],
      r"-o/--out x\.jpg: expected a file name ending in \.png or \.svg or \.pdf, got '\.jpg'"),
     (["lambert", "--channel", "alpha"], r"--channel: expected one of luminance, R, G, B, got 'alpha'"),
+    (["lambert", "--theta-view", "90"], r"--theta-view: expected a number in \[0, 89\.5\], got 90"),
+    (["lambert", "--theta-view", "steep"], r"--theta-view: expected a number in \[0, 89\.5\], got 'steep'"),
     (["lambert", "--theta-in", "90"], r"--theta-in: expected a number in \[0, 89\.5\], got 90"),
-    (["lambert", "--theta-in", "steep"], r"--theta-in: expected a number in \[0, 89\.5\], got 'steep'"),
-    (["lambert", "--kind", "sphere", "--exposure", "lots"], r"--exposure='lots': expected a number of stops"),
+    (["lambert", "--theta-in", "30", "--theta-view", "30"],
+     r"--theta-in: deprecated name of --theta-view; give only --theta-view"),
+    (["lambert", "--kind", "sphere", "--theta-light", "200"],
+     r"--theta-light: expected a number in \[0, 180\], got 200"),
+    (["lambert", "--kind", "sphere", "--exposure", "lots"],
+     r"--exposure='lots': expected auto or a number of stops"),
+    (["lambert", "--kind", "sphere", "--exposure", "1e9"],
+     r"--exposure='1e9': expected auto or a number of stops"),
+    (["lambert", "--dpi", "5"], r"--dpi: expected a number in \[20, 600\], got 5"),
+    (["lambert", "--radius", "sqrt"], r"--radius: expected one of auto, linear, log, normalised, got 'sqrt'"),
+    (["lambert", "--radius", "linear", "--log"],
+     r"--log: the same as --radius log, but --radius is 'linear'; give one of the two"),
+    (["lambert", "--compare", "ggx", "--inherit", "some"],
+     r"argument --inherit: invalid choice: 'some' \(choose from '?shared'?, '?none'?\)"),
     (["lambert", "--compare", "ggx:alpha=oops"], r"--compare ggx\.alpha: expected .*got 'oops'"),
 ])
 def test_bad_calls_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv, message):
@@ -116,3 +130,15 @@ def test_a_user_error_has_no_traceback_from_the_installed_command(tmp_path):
     assert "Traceback" not in proc.stderr
     assert proc.stderr.startswith("brdfkit plot: error: ggx.alpha: expected")
     assert not list(tmp_path.iterdir())
+
+
+def test_dpi_sets_the_png_resolution(tmp_path):
+    import struct
+
+    sizes = []
+    for dpi in ("50", "100"):
+        out = tmp_path / f"p{dpi}.png"
+        assert main(["plot", "lambert", "--kind", "albedo", "--dpi", dpi, "--out", str(out)]) == 0
+        data = out.read_bytes()
+        sizes.append(struct.unpack(">II", data[16:24]))  # the IHDR chunk's width and height
+    assert sizes[1][0] == pytest.approx(2 * sizes[0][0], abs=2) and sizes[1][1] == pytest.approx(2 * sizes[0][1], abs=2)
