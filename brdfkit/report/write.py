@@ -13,6 +13,7 @@ from brdfkit.io import atomic_write, write_text
 from . import html as H
 from .figures import accuracy_vs_time
 from .pareto import time_to_reach
+from .sections import report_sections, section_links
 from .suite import AUTO_EXPOSURE_MEDIAN, BASE_SPP, LOCAL_VARIANT_SPP, REPORT_METRICS, SLOW_METRICS, SceneResult
 
 #: Quality targets of the "time to reach" table.
@@ -235,6 +236,7 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
     out_dir.mkdir(parents=True, exist_ok=True)
     df = metrics_table(results)
     summary = summary_table(results, df)
+    extra = report_sections(results)  # planner, lecture artefacts, energy compensation: sections.py
 
     with atomic_write(out_dir / "metrics.csv") as tmp:
         df.to_csv(tmp, index=False)
@@ -251,6 +253,7 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
                            + [f"{m}_floor" for m in SHOWN[:2]] + ["significant_fraction"]]), ""]
     for r in local_only:
         md += [f"## {r.scene.name}", "", r.scene.description, "", f"No metrics: {r.why}.", ""]
+    md += [s.markdown for s in extra]  # sections.py
     md += ["## Environment", "", _markdown(pd.DataFrame([env])), ""]
     write_text(out_dir / "report.md", "\n".join(md))
 
@@ -274,8 +277,10 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
         body.append("<p>Without a GI counterpart (non-photorealistic; shown without metrics): "
                     + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
                                 for r in local_only) + ".</p>")
+    body.append(section_links(extra))  # sections.py
     body += [_scene_section(r, df) for r in results]
     body += [_local_only_section(r) for r in local_only]
+    body += [s.html for s in extra]  # sections.py
     body += ['<h2 id="environment">Environment</h2>',
              H.table(["what", "value"], list(env.items()), left=2)]
     index = out_dir / "index.html"

@@ -23,9 +23,10 @@ def test_every_package_under_brdfkit_is_listed_in_pyproject():
     root = REPO / "brdfkit"
     found = {".".join(("brdfkit",) + d.relative_to(root).parts) for d in [root, *root.rglob("*")]
              if d.is_dir() and "__pycache__" not in d.parts}
-    assert found | {"brdfkit.references"} == listed, \
+    mapped = {"brdfkit.references", "brdfkit.lecture.figures"}  # package-dir: references/, docs/lecture/
+    assert found | mapped == listed, \
         "pyproject.toml [tool.setuptools] packages must list every package (the list is explicit because " \
-        f"references/ is mapped in): add {sorted(found - listed)}, drop {sorted(listed - found - {'brdfkit.references'})}"
+        f"references/ and docs/lecture/ are mapped in): add {sorted(found - listed)}, drop {sorted(listed - found - mapped)}"
 
 
 def _files(folder: Path) -> dict[str, tuple[int, int]]:
@@ -54,6 +55,11 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
     (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")  # numpy, mitsuba, pytest, ...
     shipped = site / "brdfkit" / "references"
     assert len(list(shipped.glob("*.json"))) >= 2 and (shipped / "README.md").is_file()
+    # What the report's suite-wide sections read (brdfkit/report/sections.py): the lecture's artefact figures
+    # and the committed proof-by-ablation result.
+    figures = site / "brdfkit" / "lecture" / "figures"
+    assert (figures / "artefacts.json").is_file() and len(list(figures.glob("*.png"))) >= 6
+    assert (site / "brdfkit" / "report" / "data" / "planner-ablation.json").is_file()
 
     user = tmp_path / "project"
     user.mkdir()

@@ -1,0 +1,165 @@
+"""The report's suite-wide sections (brdfkit/report/sections.py): the planner's predictions beside the
+contributions measured from the report's own renders, the committed proof by ablation, the lecture's
+shading artefacts, and the rough spheres' energy with and without multiple-scattering compensation."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from brdfkit.report import sections as S
+from scenes import tiny_scene_toml
+
+NAME = "tiny<script>alert(1)</script>|*x*"
+
+
+def test_markdown_escape_shows_names_as_written():
+    out = S.md_escape(NAME)
+    assert "<script>" not in out and "&lt;script&gt;" in out
+    assert re.search(r"(?<!\\)[|*]", out) is None  # every pipe and asterisk escaped: no table cell breaks
+    table = S._md_table(["a", "b"], [[NAME, 1.5]])
+    assert table.splitlines()[2].count("|") - table.splitlines()[2].count("\\|") == 3
+
+
+# --- the lecture's artefacts ----------------------------------------------------------------------------
+
+
+def test_artefacts_section_shows_every_committed_artefact_with_figure_sentence_and_number():
+    from brdfkit.lecture.artefacts import ARTEFACTS
+
+    folder = S.artefact_folder()
+    assert folder is not None, "docs/lecture/artefacts.json is committed"
+    items = json.loads((folder / "artefacts.json").read_text())
+    assert [a["name"] for a in items] == list(ARTEFACTS), "the committed figures are every artefact, in order"
+    sec = S.artefacts_section()
+    assert sec.html.count("data:image/png;base64,") == len(items)
+    import html
+
+    for a in items:
+        assert html.escape(a["explanation"]) in sec.html and S.md_escape(a["explanation"]) in sec.markdown
+        assert not S.headline(a["name"], a["numbers"]).startswith("no scalar")
+    # The measured figure is the committed number, not a sentence fragment.
+    mach = next(a for a in items if a["name"] == "mach-bands")["numbers"]
+    assert f"Gouraud {mach['max_abs_jump_gouraud']:.3f}, Phong {mach['max_abs_jump_phong']:.3f}" in sec.html
+    assert "brdfkit lecture artefacts -o docs/lecture" in sec.html  # how to regenerate them
+
+
+def test_artefacts_section_says_when_the_figures_are_absent(tmp_path):
+    sec = S.artefacts_section(folder=tmp_path)
+    assert "absent" in sec.html and "data:image" not in sec.html and "absent" in sec.markdown
+
+
+# --- the committed proof by ablation ---------------------------------------------------------------------
+
+
+def test_committed_ablation_is_consistent_and_says_where_it_comes_from():
+    data = S.load_ablation()
+    assert data is not None, f"{S.ABLATION_FILE} is committed"
+    about, summary, rows = data["about"], data["summary"], data["rows"]
+    assert about["command"].startswith("brdfkit bench planner") and about["date"] and about["commit"]
+    measured = [r for r in rows if r["evidence"] != "proof"]
+    assert summary["effects_measured"] == len(measured)
+    assert summary["agreeing"] == sum(r["agrees"] for r in measured)
+    assert summary["misses"] == sum(r["miss"] for r in rows)
+    html, md = S._ablation_parts()
+    text = "\n".join(html)
+    assert about["command"] in text and about["date"] in text and "Not computed by this report" in text
+    assert "\n".join(md).count("\n|") >= len([r for r in rows if not (r["evidence"] == "proof" and r["measured"] == 0)])
+
+
+def test_ablation_part_says_when_the_result_is_absent(tmp_path):
+    html, md = S._ablation_parts(tmp_path / "none.json")
+    assert "absent" in html[0] and "brdfkit bench planner --json" in md[1]
+
+
+# --- the planner against the report's own renders (a small suite run) -------------------------------------
+
+SCENE = tiny_scene_toml(name=NAME, width=32, height=24, material='{ model = "lambert", albedo = 0.6 }',
+                        ground='{ model = "lambert", albedo = 0.5 }')
+
+
+@pytest.fixture(scope="module")
+def suite_result(tmp_path_factory):
+    from brdfkit.report.suite import QUICK_LADDER, SuiteOptions, run_scene
+    from brdfkit.scene import load_scene
+
+    root = tmp_path_factory.mktemp("sections")
+    (root / "tiny.toml").write_text(SCENE)
+    scene = load_scene(root / "tiny.toml")
+    return run_scene(scene, SuiteOptions(ladder=QUICK_LADDER, reference_spp=64, store=root / "refs", progress=False))
+
+
+@pytest.mark.slow
+def test_planner_section_puts_measured_beside_predicted(suite_result):
+    from brdfkit.compare import compare
+    from brdfkit.plan.decide import DEFAULT_TARGET, make_plan
+
+    r = suite_result
+    sp = make_plan(r.scene)
+    rows = {row[0]: row for row in S.plan_rows(r, sp)}
+    metric = DEFAULT_TARGET[0]
+    # Shadows: the measured value is the metric between the report's two local renders, recomputed here.
+    on = next(c for c in r.candidates if c.method == "local phong" and c.spp == 64)
+    off = next(c for c in r.candidates if c.method == "local no shadows")
+    want = compare(on.image, off.image, metrics=[metric], exposure=r.exposure, mask=r.mask)[metric].value
+    shadows = rows["shadows"]
+    assert shadows[5] == pytest.approx(want, rel=1e-9) and shadows[5] > 0
+    assert "local renderer with and without shadow rays" in shadows[6]
+    # Interreflection: depth 2 against depth ∞ of the report's own Mitsuba ladder, on the same row as the pilot's.
+    bounce = rows["bounces beyond depth 2"]
+    assert bounce[3] == "pilot" and bounce[5] is not None and bounce[5] > 0
+    full = max((c for c in r.candidates if c.method == "mitsuba depth ∞"), key=lambda c: c.spp)
+    cut = next(c for c in r.candidates if c.method == "mitsuba depth 2" and c.spp == full.spp)
+    assert bounce[5] == pytest.approx(compare(full.image, cut.image, metrics=[metric], exposure=r.exposure,
+                                              mask=r.mask)[metric].value, rel=1e-9)
+    # Effects the report has no pair for say so instead of showing a number.
+    assert rows["spectral"][5] is None and "no RGB / spectral pair" in rows["spectral"][6]
+
+    sec = S.planner_section([r])
+    tr = next(t for t in re.findall(r"<tr>.*?</tr>", sec.html) if "<td class=\"l\">shadows</td>" in t)
+    cells = re.findall(r"<td[^>]*>(.*?)</td>", tr)
+    from brdfkit.report.html import format_cell
+
+    assert sp.decisions[0].prediction.effect == "shadows"
+    assert cells[2].startswith(format_cell(sp.decisions[0].prediction.value[metric]) + " ± ")
+    assert cells[5] == format_cell(want)
+    # Escaping: the scene's name, with HTML and Markdown in it, is text in both.
+    assert "<script>" not in sec.html and "&lt;script&gt;alert(1)&lt;/script&gt;" in sec.html
+    assert "<script>" not in sec.markdown and S.md_escape(NAME) in sec.markdown
+
+
+# --- multiple scattering ------------------------------------------------------------------------------
+
+
+ROUGH = tiny_scene_toml(name="rough", width=32, height=24,
+                        material='{ model = "microfacet", distribution = "ggx", alpha = 0.8, fresnel = { type = "one" } }')
+
+
+@pytest.mark.slow
+def test_energy_of_a_rough_sphere_with_and_without_compensation(tmp_path):
+    from brdfkit.scene import load_scene
+
+    (tmp_path / "rough.toml").write_text(ROUGH)
+    e = S.measure_energy(load_scene(tmp_path / "rough.toml"), store=tmp_path / "refs", reference_spp=256,
+                         local_spp=256)
+    truth = e.energy[f"path traced, {S.MS_TRUTH} (truth)"][0]
+    sigma = e.truth_sigma[0]
+    assert e.masks[0].sum() > 50 and sigma > 0
+    # With F = 1 at alpha 0.8 single scattering keeps well under 90 % of the light; path tracing does not
+    # bring it back (the loss is inside the BRDF), and the local renderer loses the same.
+    assert e.energy["path traced, none"][0] < truth - 10 * sigma
+    assert e.energy["local, none"][0] < 0.9 * truth
+    # One convex sphere under a point light: path tracing is direct light only, so the local renderer with
+    # the same compensation estimates the same pixel integrals. At equal spp both means carry about the
+    # same pixel-sampling noise (a point light: no other randomness), so their difference's σ is √2·σ.
+    assert abs(e.energy["local, kulla-conty"][0] - truth) < 5 * math.sqrt(2) * sigma
+    assert e.metrics["local, kulla-conty"]["flip_ldr"] < e.metrics["local, none"]["flip_ldr"]
+    html, md = S.energy_parts(e, "rough<b>")
+    text = "\n".join(html)
+    assert "rough&lt;b&gt;" in text and "<b>" not in text and text.count("data:image/png") == len(e.images)
+    for label in e.images:
+        assert label in text and S.md_escape(label) in "\n".join(md)
