@@ -43,6 +43,10 @@ MS_TRUTH = "kulla-conty"
 MS_REFERENCE_SPP = 1024
 #: Samples per pixel of its local renders (the report's local variants' count).
 MS_LOCAL_SPP = 64
+#: The folder of the shipped store (``references/`` of the checkout) that holds the committed path-traced
+#: renders of this module's sections — apart from the suite's own references, which ``brdfkit references``
+#: checks one by one (``python -m brdfkit.report.sections references`` renders these).
+SECTION_STORE = "sections"
 
 
 @dataclass
@@ -116,7 +120,8 @@ def measured_contribution(r, decision, metric: str) -> tuple[float | None, str]:
         if cut is None or cut.spp != full.spp:
             return None, f"the report renders no depth {depth}"
         return (_metric(metric, full.image, cut.image, r.mask, r.exposure),
-                f"Mitsuba depth {depth} against depth ∞, {full.spp} spp, the same seed")
+                f"Mitsuba depth {depth} against depth ∞, {full.spp} spp, the same seed (the extra bounces' noise "
+                "included)")
     pairs = {"shadows": ("local no shadows", "the local renderer with and without shadow rays"),
              "ambient": ("local no ambient", "the local renderer with and without ambient light"),
              "shading": ("local gouraud", "the local renderer, Gouraud against Phong shading")}
@@ -133,7 +138,7 @@ def measured_contribution(r, decision, metric: str) -> tuple[float | None, str]:
             return None, "no area light"
         test = local(f"local area×{n}") if n != 16 else local("local phong")  # 16: the renderer's default
         if test is None or n >= 64:
-            return None, f"the report renders 4, 16 and 64 samples; the plan's {n} is not below its most"
+            return None, f"the report renders 4, 16 and 64 area-light samples: no pair for the plan's {n} against more"
         return (_metric(metric, most.image, test.image, r.mask, r.exposure),
                 f"{n} against 64 area-light samples (the report's most; the planner's reference is 256)")
     if name == "spectral":
@@ -188,9 +193,10 @@ def planner_section(results) -> Section:
     md = [f"Per scene, what the planner (`brdfkit plan SCENE --json`) decides at its default target, "
           f"{md_escape(heading(metric))} ≤ {target:g}, with the contribution measured from this report's own renders "
           "beside each prediction where the report has both sides."]
+    plans = {}
     for r in results:
         t = time.perf_counter()
-        sp = make_plan(r.scene)
+        sp = plans[r.scene.name] = make_plan(r.scene)
         planner_seconds = time.perf_counter() - t
         rows = plan_rows(r, sp)
         headers = list(PLAN_HEADERS)
@@ -205,7 +211,7 @@ def planner_section(results) -> Section:
                  f"{H.escape(cost)}.</p>"]
         md += [f"### {md_escape(name)}", _md_table(headers, rows),
                f"Reference chosen: {md_escape(reference)}. Local renderer: {md_escape(local)}. {md_escape(cost)}."]
-    html_ab, md_ab = _ablation_parts()
+    html_ab, md_ab = _ablation_parts(current=plans)
     return _section("planner", "What each scene calls for", html + html_ab, md + md_ab, t0)
 
 
@@ -220,7 +226,15 @@ def load_ablation(path: Path = ABLATION_FILE) -> dict | None:
 ABLATION_HEADERS = ("scene", "effect", "plan", "predicted ± σ", "measured", "noise floor", "agrees", "evidence")
 
 
-def _ablation_parts(path: Path = ABLATION_FILE) -> tuple[list[str], list[str]]:
+def _same_decisions(committed: dict, current) -> bool:
+    """Whether a committed plan (``ScenePlan.to_json``) keeps and leaves out the effects this run's does."""
+    return ({e["effect"]: e["kept"] for e in committed.get("effects", [])}
+            == {d.prediction.effect: d.kept for d in current.decisions})
+
+
+def _ablation_parts(path: Path = ABLATION_FILE, *, current: dict | None = None) -> tuple[list[str], list[str]]:
+    """The proof-by-ablation table from the committed result; ``current`` (scene name → ScenePlan of this
+    run) is checked against the committed plans, and the page says for how many scenes they agree."""
     data = load_ablation(path)
     title = "Proof by ablation"
     if data is None:
@@ -232,8 +246,15 @@ def _ablation_parts(path: Path = ABLATION_FILE) -> tuple[list[str], list[str]]:
     target = s["target"]
     why = (f"Not computed by this report: it renders every scene with and without each effect at reference quality "
            f"({about['seconds']:.0f} s on {about['machine']}), beyond the report's budget. Shown from the committed "
-           f"result of \"{about['command']}\", made {about['date']} at brdfkit commit {about['commit']}; rerun that "
-           "command to refresh it.")
+           f"result of \"{about['command']}\", made {about['date']} at brdfkit commit {about['commit']}; "
+           "python -m brdfkit.report.sections ablation reruns it and records this provenance.")
+    both = [n for n in (current or {}) if n in data.get("plans", {})]
+    if both:
+        same = [n for n in both if _same_decisions(data["plans"][n], current[n])]
+        differ = [n for n in both if n not in same]
+        why += (f" Its plans keep and leave out the same effects as this run's for {len(same)} of {len(both)} scenes"
+                + (f" (not for {', '.join(differ)}: the committed table describes an older planner there)." if differ
+                   else "."))
     goals = (f"Misses (effects left out whose measured contribution exceeds {target['metric']} {target['value']:g}): "
              f"{s['misses']} (goal 0). Predicted within ×2 of measured, or both below noise: {s['agreeing']}/"
              f"{s['effects_measured']} = {100 * s['agreement_share']:.0f} % (goal ≥ 90 %). Planned / unplanned "
@@ -404,7 +425,6 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
     from brdfkit.display import auto_exposure
     from brdfkit.plan import plan
     from brdfkit.render.local import LocalRenderer
-    from brdfkit.render.references import get_reference
 
     scenes = {m: rough_spheres(scene, m) for m in MS_METHODS}
     if scenes[MS_TRUTH] is None:
@@ -414,8 +434,7 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
     refs = {}
     for label, m, seed in ((f"path traced, {MS_TRUTH} (truth)", MS_TRUTH, 0), ("floor", MS_TRUTH, 1),
                            ("path traced, none", "none", 0)):
-        refs[label] = get_reference(scenes[m], spp=reference_spp, max_depth=-1, seed=seed, store=store,
-                                    progress=False)
+        refs[label] = section_reference(scenes[m], spp=reference_spp, seed=seed, store=store)
     seconds["path tracing (stored after the first run)"] = time.perf_counter() - t
     truth_label = f"path traced, {MS_TRUTH} (truth)"
     t = time.perf_counter()
@@ -449,6 +468,31 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
                         energy, sigma, metrics, floor, exposure, seconds)
 
 
+def section_store() -> Path | None:
+    """The shipped folder of this module's committed path-traced renders, or None."""
+    from brdfkit.render.references import package_store
+
+    shipped = package_store()
+    folder = None if shipped is None else shipped / SECTION_STORE
+    return folder if folder is not None and folder.is_dir() else None
+
+
+def section_reference(scene, *, spp: int, seed: int, store: Path | None = None):
+    """A full-depth path-traced render of ``scene`` through the reference store: with ``store`` None, the
+    committed one (:func:`section_store`) when it is current, else the default stores (rendered once,
+    then read); otherwise ``store`` (read and written)."""
+    from brdfkit.errors import UserError
+    from brdfkit.render.references import get_reference
+
+    if store is None and section_store() is not None:
+        try:
+            return get_reference(scene, spp=spp, max_depth=-1, seed=seed, store=section_store(),
+                                 render_if_missing=False, progress=False)
+        except UserError:
+            pass  # missing or stale (the code changed since it was committed): the user's store renders it
+    return get_reference(scene, spp=spp, max_depth=-1, seed=seed, store=store, progress=False)
+
+
 def _lum_weights():
     from brdfkit.colour import REC709_LUMINANCE
 
@@ -473,7 +517,8 @@ def _store_of(results) -> Path | None:
 def multiple_scattering_section(results, *, store: Path | None = None) -> Section:
     t0 = time.perf_counter()
     title = "Energy the microfacet model loses: multiple-scattering compensation"
-    scene = next((r.scene for r in results if r.scene.name == MS_SCENE), None)
+    result = next((r for r in results if r.scene.name == MS_SCENE), None)
+    scene = None if result is None else result.scene
     if scene is None:
         msg = f"{MS_SCENE} is not in this run (--scenes): this section renders its rough microfacet spheres."
         return _section("energy", title, [f"<p>{H.escape(msg)}</p>"], [md_escape(msg)], t0)
@@ -481,12 +526,25 @@ def multiple_scattering_section(results, *, store: Path | None = None) -> Sectio
     if e is None:
         msg = f"{MS_SCENE} has no microfacet sphere the compensation tables cover (alpha ≤ 1, exact Smith Λ)."
         return _section("energy", title, [f"<p>{H.escape(msg)}</p>"], [md_escape(msg)], t0)
-    html, md = energy_parts(e, MS_SCENE)
+    html, md = energy_parts(e, MS_SCENE, interreflected=interreflected_share(result, e))
     return _section("energy", title, html, md, t0)
 
 
-def energy_parts(e: EnergyResult, scene_name: str) -> tuple[list[str], list[str]]:
-    """The HTML and Markdown parts of the energy-compensation section for a measured :class:`EnergyResult`."""
+def interreflected_share(r, e: EnergyResult) -> tuple[float, int] | None:
+    """(the share of the spheres' light, in the report's own renders of the whole scene, that arrives after
+    more than one bounce: Mitsuba depth ∞ against depth 2 over the spheres' pixels; its spp), or None where
+    the report has no such pair.  What removing the scene's other shapes leaves out, at most."""
+    full, direct = _candidate(r, "mitsuba depth ∞"), _candidate(r, "mitsuba depth 2")
+    if full is None or direct is None or full.spp != direct.spp:
+        return None
+    union = np.any(e.masks, axis=0)
+    total = float(_luminance(full.image)[union].mean())
+    return (total - float(_luminance(direct.image)[union].mean())) / total if total > 0 else None, full.spp
+
+
+def energy_parts(e: EnergyResult, scene_name: str, *, interreflected=None) -> tuple[list[str], list[str]]:
+    """The HTML and Markdown parts of the energy-compensation section for a measured :class:`EnergyResult`;
+    ``interreflected``: :func:`interreflected_share` of the whole scene, stated beside the removal."""
     from brdfkit.display import display_u8
 
     truth_label = f"path traced, {MS_TRUTH} (truth)"
@@ -506,6 +564,10 @@ def energy_parts(e: EnergyResult, scene_name: str) -> tuple[list[str], list[str]
              "luminance over each sphere's pixels (those that show that sphere only, from the local render's shape "
              f"index: {', '.join(map(str, n_px))} pixels), relative to the truth's; ± is the truth's standard error "
              "from its variance image (an upper bound: its colour channels taken as fully correlated).")
+    if interreflected is not None and interreflected[0] is not None:
+        intro += (f" In the whole scene, light reflected more than once is {100 * interreflected[0]:.1f} % of these "
+                  f"spheres' light (the report's Mitsuba depth ∞ against depth 2, {interreflected[1]} spp): at most that "
+                  "is left out by removing the other shapes.")
     headers = ["render"] + [f"α {a:g}" for a in e.alphas] + ["LDR-FLIP", "ΔE2000"]
     rows = [[truth_label] + [f"{v:.4g} ± {s:.1g}" for v, s in zip(e.energy[truth_label], e.truth_sigma)]
             + [e.floor["flip_ldr"], e.floor["delta_e2000"]]]
@@ -568,9 +630,34 @@ def write_ablation(path: Path = ABLATION_FILE) -> Path:
     return path
 
 
+def write_section_references() -> list[Path]:
+    """Render the energy section's path-traced renders of the built-in scene into the checkout's
+    ``references/sections/`` (to be committed), removing the stale ones they replace."""
+    from brdfkit.errors import UserError
+    from brdfkit.render.references import REPO_STORE, get_reference, remove_reference, stored_references
+    from brdfkit.scene import load_scene
+
+    if not REPO_STORE.is_dir():
+        raise UserError("no checkout: the committed references are written into its references/ folder")
+    folder = REPO_STORE / SECTION_STORE
+    folder.mkdir(exist_ok=True)
+    scene = load_scene(MS_SCENE)
+    keep = []
+    for m, seed in ((MS_TRUTH, 0), (MS_TRUTH, 1), ("none", 0)):
+        ref = get_reference(rough_spheres(scene, m), spp=MS_REFERENCE_SPP, max_depth=-1, seed=seed, store=folder,
+                            progress=False)
+        keep.append(ref.path)
+    for sidecar in stored_references(folder):
+        if sidecar not in keep:
+            remove_reference(sidecar)
+    return keep
+
+
 if __name__ == "__main__":
     import sys
 
-    if sys.argv[1:] != ["ablation"]:
-        sys.exit("usage: python -m brdfkit.report.sections ablation   (reruns brdfkit bench planner, minutes)")
-    print(write_ablation())
+    jobs = {"ablation": write_ablation, "references": write_section_references}
+    if len(sys.argv) != 2 or sys.argv[1] not in jobs:
+        sys.exit("usage: python -m brdfkit.report.sections ablation|references   (ablation reruns brdfkit bench "
+                 "planner: minutes; references renders the energy section's path-traced renders)")
+    print(jobs[sys.argv[1]]())
