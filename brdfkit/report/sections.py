@@ -622,7 +622,10 @@ def write_ablation(path: Path = ABLATION_FILE) -> Path:
                                 text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = "unknown"
-    data["about"] = {"command": " ".join(command[:4]), "date": datetime.datetime.now(datetime.timezone.utc)
+    from brdfkit.scene import load_scene, scene_hash
+
+    data["about"] = {"scene_hashes": {n: scene_hash(load_scene(n)) for n in data.get("plans", {})},
+                     "command": " ".join(command[:4]), "date": datetime.datetime.now(datetime.timezone.utc)
                      .strftime("%Y-%m-%d %H:%M UTC"), "commit": commit, "seconds": round(seconds, 1),
                      "machine": f"{os.cpu_count()} cores, {platform.machine()}, {platform.python_implementation()} "
                                 f"{platform.python_version()}"}

@@ -71,6 +71,38 @@ def test_committed_ablation_is_consistent_and_says_where_it_comes_from():
     assert "\n".join(md).count("\n|") >= len([r for r in rows if not (r["evidence"] == "proof" and r["measured"] == 0)])
 
 
+def test_the_page_says_where_committed_plans_differ_from_this_runs():
+    from brdfkit.plan.decide import Decision, ScenePlan
+    from brdfkit.plan.predict import Prediction
+
+    data = S.load_ablation()
+    name, committed = next(iter(data["plans"].items()))
+    decisions = [Decision(Prediction(e["effect"], e["renderer"], e["value"], e["sigma"], e["evidence"], e["reason"]),
+                          e["kept"], e["why"]) for e in committed["effects"]]
+    same = ScenePlan(name, ("flip_ldr", 0.02), decisions, {}, {}, {}, {})
+    assert S._same_decisions(committed, same)
+    html, _ = S._ablation_parts(current={name: same})
+    assert "for 1 of 1 scenes." in html[1]
+    decisions[0].kept = not decisions[0].kept
+    html, _ = S._ablation_parts(current={name: same})
+    assert "for 0 of 1 scenes" in html[1] and f"not for {name}" in html[1]
+
+
+def test_committed_section_references_are_current():
+    """The energy section's committed path-traced renders still match the scene, the BRDF code and the
+    Mitsuba conversion (re-render: python -m brdfkit.report.sections references)."""
+    from brdfkit.render.references import get_reference
+    from brdfkit.scene import load_scene
+
+    folder = S.section_store()
+    assert folder is not None
+    scene = load_scene(S.MS_SCENE)
+    for m, seed in ((S.MS_TRUTH, 0), (S.MS_TRUTH, 1), ("none", 0)):
+        ref = get_reference(S.rough_spheres(scene, m), spp=S.MS_REFERENCE_SPP, max_depth=-1, seed=seed, store=folder,
+                            render_if_missing=False, progress=False)
+        assert ref.path.parent == folder
+
+
 def test_ablation_part_says_when_the_result_is_absent(tmp_path):
     html, md = S._ablation_parts(tmp_path / "none.json")
     assert "absent" in html[0] and "brdfkit bench planner --json" in md[1]
