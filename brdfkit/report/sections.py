@@ -178,40 +178,72 @@ def plan_rows(r, sp) -> list[list]:
     return rows
 
 
+def plan_from_json(data: dict):
+    """A :class:`~brdfkit.plan.decide.ScenePlan` back from its ``to_json()``."""
+    from brdfkit.plan.decide import Decision, ScenePlan
+    from brdfkit.plan.predict import Prediction
+
+    decisions = [Decision(Prediction(e["effect"], e["renderer"], e["value"], e["sigma"], e["evidence"], e["reason"],
+                                     e.get("seconds_saved", 0.0), e.get("setting", {})), e["kept"], e["why"])
+                 for e in data["effects"]]
+    return ScenePlan(data["scene"], (data["target"]["metric"], data["target"]["value"]), decisions, data["reference"],
+                     data["local"], data["unplanned"], data["seconds"], data.get("noise", {}))
+
+
+def scene_plan(scene, committed: dict | None):
+    """(the planner's decision for ``scene``, where it comes from): the committed run's
+    (:data:`ABLATION_FILE`) when it planned this very scene (same content hash), else :func:`make_plan`
+    here — its pilots cost seconds per scene, a minute and a half for the default suite cold, which is why
+    the report reads the committed plans where it can."""
+    from brdfkit.plan.decide import make_plan
+    from brdfkit.scene import scene_hash
+
+    if committed is not None:
+        name = scene.name
+        if name in committed.get("plans", {}) and committed["about"].get("scene_hashes", {}).get(name) == scene_hash(scene):
+            sp = plan_from_json(committed["plans"][name])
+            return sp, (f"planned by the committed run ({committed['about']['date']}, commit "
+                        f"{committed['about']['commit']}; {sp.seconds['planner']:.2f} s warm there)")
+    t = time.perf_counter()
+    sp = make_plan(scene)
+    return sp, (f"planned in this run, {time.perf_counter() - t:.2f} s ({sp.seconds['pilots']:.2f} s of Mitsuba "
+                f"pilots, {sp.seconds['local_renders']:.2f} s of local renders)")
+
+
 def planner_section(results) -> Section:
     from brdfkit.compare.metrics import heading
-    from brdfkit.plan.decide import DEFAULT_TARGET, make_plan
+    from brdfkit.plan.decide import DEFAULT_TARGET
 
     t0 = time.perf_counter()
     metric, target = DEFAULT_TARGET
-    html = [f"<p>Per scene, what the planner (<code>brdfkit plan SCENE --json</code>) decides at its default "
-            f"target, {H.escape(heading(metric))} ≤ {target:g} over the covered pixels: each effect kept or left "
-            "out, its predicted contribution ± σ, the evidence, and the time leaving it out saves. Beside each "
-            f"prediction, the contribution measured from this report's own renders where it has both sides, in "
-            f"the same metric ({H.escape(heading(metric))}, at the scene's display exposure, over its covered "
-            "pixels). The planner runs here, on this machine; its time per scene is stated.</p>"]
-    md = [f"Per scene, what the planner (`brdfkit plan SCENE --json`) decides at its default target, "
-          f"{md_escape(heading(metric))} ≤ {target:g}, with the contribution measured from this report's own renders "
-          "beside each prediction where the report has both sides."]
-    plans = {}
+    committed = load_ablation()
+    intro = (f"Per scene, what the planner (brdfkit plan SCENE --json) decides at its default target, {heading(metric)} "
+             f"≤ {target:g} over the covered pixels: each effect kept or left out, its predicted contribution ± σ, the "
+             "evidence, and the time leaving it out saves. Beside each prediction, the contribution measured from this "
+             f"report's own renders where it has both sides, in the same metric ({heading(metric)}, at the scene's "
+             "display exposure, over its covered pixels). Planning runs pilot renders (about 1.5 minutes for the "
+             "default suite, cold), so for a built-in scene unchanged since the committed planner run "
+             f"({ABLATION_FILE.name}, below) the report shows that run's plan and says so; any other scene is planned "
+             "in this run, its time stated.")
+    html = [f"<p>{H.escape(intro)}</p>"]
+    md = [md_escape(intro)]
+    live = {}
     for r in results:
-        t = time.perf_counter()
-        sp = plans[r.scene.name] = make_plan(r.scene)
-        planner_seconds = time.perf_counter() - t
+        sp, source = scene_plan(r.scene, committed)
+        if source.startswith("planned in this run"):
+            live[r.scene.name] = sp
         rows = plan_rows(r, sp)
         headers = list(PLAN_HEADERS)
         headers[2] = f"predicted {heading(metric)} ± σ"
         headers[5] = f"measured {heading(metric)}"
         reference, local = _configuration(sp)
-        cost = (f"planned in {planner_seconds:.2f} s here ({sp.seconds['pilots']:.2f} s of Mitsuba pilots, "
-                f"{sp.seconds['local_renders']:.2f} s of local renders)")
         name = r.scene.name
         html += [f"<h3>{H.escape(name)}</h3>", H.table(headers, rows, left=2),
                  f'<p class="note">Reference chosen: {H.escape(reference)}. Local renderer: {H.escape(local)}. '
-                 f"{H.escape(cost)}.</p>"]
+                 f"Plan: {H.escape(source)}.</p>"]
         md += [f"### {md_escape(name)}", _md_table(headers, rows),
-               f"Reference chosen: {md_escape(reference)}. Local renderer: {md_escape(local)}. {md_escape(cost)}."]
-    html_ab, md_ab = _ablation_parts(current=plans)
+               f"Reference chosen: {md_escape(reference)}. Local renderer: {md_escape(local)}. Plan: {md_escape(source)}."]
+    html_ab, md_ab = _ablation_parts(current=live)
     return _section("planner", "What each scene calls for", html + html_ab, md + md_ab, t0)
 
 
@@ -275,17 +307,16 @@ def _ablation_parts(path: Path = ABLATION_FILE, *, current: dict | None = None) 
 
 
 def artefact_folder() -> Path | None:
-    """Where the committed artefact figures and ``artefacts.json`` are: the package ``brdfkit.lecture.figures``
-    (the repository's ``docs/lecture/``, mapped in when a wheel is built), else the checkout's
-    ``docs/lecture/``; None when neither has ``artefacts.json``."""
+    """Where the committed artefact figures and ``artefacts.json`` are: the checkout's ``docs/lecture/``, else
+    the package ``brdfkit.lecture.figures`` (that folder, mapped in when a wheel is built); None when neither
+    has ``artefacts.json``."""
     from importlib import resources
 
-    candidates = []
+    candidates = [Path(__file__).resolve().parents[2] / "docs" / "lecture"]  # this checkout's, first
     try:
         candidates.append(Path(str(resources.files("brdfkit.lecture.figures"))))
     except (ModuleNotFoundError, TypeError):
         pass
-    candidates.append(Path(__file__).resolve().parents[2] / "docs" / "lecture")
     return next((c for c in candidates if (c / "artefacts.json").is_file()), None)
 
 
@@ -469,12 +500,14 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
 
 
 def section_store() -> Path | None:
-    """The shipped folder of this module's committed path-traced renders, or None."""
-    from brdfkit.render.references import package_store
+    """The folder of this module's committed path-traced renders: in this checkout's ``references/``, else in
+    the shipped store (a wheel); None where neither has it."""
+    from brdfkit.render.references import REPO_STORE, package_store
 
-    shipped = package_store()
-    folder = None if shipped is None else shipped / SECTION_STORE
-    return folder if folder is not None and folder.is_dir() else None
+    for base in (REPO_STORE, package_store()):
+        if base is not None and (base / SECTION_STORE).is_dir():
+            return base / SECTION_STORE
+    return None
 
 
 def section_reference(scene, *, spp: int, seed: int, store: Path | None = None):

@@ -103,6 +103,22 @@ def test_committed_section_references_are_current():
         assert ref.path.parent == folder
 
 
+def test_a_builtin_scene_unchanged_since_the_committed_run_shows_its_plan_and_says_so():
+    from dataclasses import replace
+
+    from brdfkit.scene import load_scene
+
+    committed = S.load_ablation()
+    scene = load_scene("sphere-point")
+    sp, source = S.scene_plan(scene, committed)
+    assert source.startswith("planned by the committed run") and committed["about"]["date"] in source
+    assert sp.to_json()["effects"] == committed["plans"]["sphere-point"]["effects"]
+    # The same name with other content (a smaller image) is planned here, and the page says so.
+    smaller = replace(scene, camera=replace(scene.camera, width=32, height=32))
+    sp, source = S.scene_plan(smaller, committed)
+    assert source.startswith("planned in this run") and sp.scene == "sphere-point"
+
+
 def test_ablation_part_says_when_the_result_is_absent(tmp_path):
     html, md = S._ablation_parts(tmp_path / "none.json")
     assert "absent" in html[0] and "brdfkit bench planner --json" in md[1]
