@@ -111,6 +111,8 @@ def measured_contribution(r, decision, metric: str) -> tuple[float | None, str]:
 
     p = decision.prediction
     name = p.effect
+    if p.evidence == "proof":
+        return None, "proof: exactly 0, nothing to measure"
     local = lambda method: _candidate(r, method, LOCAL_VARIANT_SPP)  # noqa: E731 - local renders share seed 7
     if name.startswith("bounces beyond depth"):
         depth = p.setting["max_depth"]
@@ -597,6 +599,12 @@ def energy_parts(e: EnergyResult, scene_name: str, *, interreflected=None) -> tu
              "luminance over each sphere's pixels (those that show that sphere only, from the local render's shape "
              f"index: {', '.join(map(str, n_px))} pixels), relative to the truth's; ± is the truth's standard error "
              "from its variance image (an upper bound: its colour channels taken as fully correlated).")
+    sharpest = int(np.argmin(e.alphas))
+    pt_none = e.energy["path traced, none"][sharpest] / e.energy[truth_label][sharpest]
+    local_kc = e.energy[f"local, {MS_TRUTH}"][sharpest] / e.energy[truth_label][sharpest]
+    intro += (f" The local renderer draws direct light only: on the sharpest sphere (α {e.alphas[sharpest]:g}), where "
+              f"compensation changes little (path traced without it: {100 * pt_none:.1f} % of the truth's), local "
+              f"{MS_TRUTH} has {100 * local_kc:.1f} % — the rest is light the spheres reflect onto each other.")
     if interreflected is not None and interreflected[0] is not None:
         intro += (f" In the whole scene, light reflected more than once is {100 * interreflected[0]:.1f} % of these "
                   f"spheres' light (the report's Mitsuba depth ∞ against depth 2, {interreflected[1]} spp): at most that "
@@ -611,8 +619,8 @@ def energy_parts(e: EnergyResult, scene_name: str, *, interreflected=None) -> tu
             f"metrics against another seed at {MS_REFERENCE_SPP} spp); the other rows give each sphere's energy as a "
             "share of the truth's and the metrics against the truth over the spheres' pixels.")
     union = np.any(e.masks, axis=0)
-    figs = [H.figure(H.data_uri_png(display_u8(_crop(img, union), exposure=e.exposure)), [label], alt=label)
-            for label, img in e.images.items()]
+    figs = [H.figure(H.data_uri_png(display_u8(_crop(img, union), exposure=e.exposure)), [label], alt=label,
+                     wide=True) for label, img in e.images.items()]
     cost = "; ".join(f"{k} {v:.1f} s" for k, v in e.seconds.items())
     html = [f"<p>{H.escape(intro)}</p>", H.table(headers, rows), f'<p class="note">{H.escape(note)} Display exposure '
             f"{e.exposure:+.2f} stops. Cost: {H.escape(cost)}.</p>", '<div class="grid">' + "".join(figs) + "</div>"]

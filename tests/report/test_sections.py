@@ -164,8 +164,10 @@ def test_planner_section_puts_measured_beside_predicted(suite_result):
     cut = next(c for c in r.candidates if c.method == "mitsuba depth 2" and c.spp == full.spp)
     assert bounce[5] == pytest.approx(compare(full.image, cut.image, metrics=[metric], exposure=r.exposure,
                                               mask=r.mask)[metric].value, rel=1e-9)
-    # Effects the report has no pair for say so instead of showing a number.
-    assert rows["spectral"][5] is None and "no RGB / spectral pair" in rows["spectral"][6]
+    # Effects the report has no pair for say so instead of showing a number; proofs are not measured.
+    assert rows["bounces beyond depth 4"][3] == "pilot"
+    assert rows["bounces beyond depth 4"][5] is None and "no depth 4" in rows["bounces beyond depth 4"][6]
+    assert rows["spectral"][3] == "proof" and rows["spectral"][5] is None and "proof" in rows["spectral"][6]
 
     sec = S.planner_section([r])
     tr = next(t for t in re.findall(r"<tr>.*?</tr>", sec.html) if "<td class=\"l\">shadows</td>" in t)
