@@ -195,7 +195,7 @@ def plan_from_json(data: dict):
 def scene_plan(scene, committed: dict | None):
     """(the planner's decision for ``scene``, where it comes from): the committed run's
     (:data:`ABLATION_FILE`) when it planned this very scene (same content hash), else :func:`make_plan`
-    here — its pilots cost seconds per scene, a minute and a half for the default suite cold, which is why
+    here — its pilots cost seconds per scene (86 s for the default suite, cold, on 2 cores), which is why
     the report reads the committed plans where it can."""
     from brdfkit.plan.decide import make_plan
     from brdfkit.scene import scene_hash
@@ -223,8 +223,8 @@ def planner_section(results) -> Section:
              f"≤ {target:g} over the covered pixels: each effect kept or left out, its predicted contribution ± σ, the "
              "evidence, and the time leaving it out saves. Beside each prediction, the contribution measured from this "
              f"report's own renders where it has both sides, in the same metric ({heading(metric)}, at the scene's "
-             "display exposure, over its covered pixels). Planning runs pilot renders (about 1.5 minutes for the "
-             "default suite, cold), so for a built-in scene unchanged since the committed planner run "
+             "display exposure, over its covered pixels). Planning runs pilot renders (86 s for the default suite, "
+             "cold, on 2 cores, measured 2026-12-19: beyond the report's budget), so for a built-in scene unchanged since the committed planner run "
              f"({ABLATION_FILE.name}, below) the report shows that run's plan and says so; any other scene is planned "
              "in this run, its time stated.")
     html = [f"<p>{H.escape(intro)}</p>"]
