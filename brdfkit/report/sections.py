@@ -282,6 +282,8 @@ def _ablation_parts(path: Path = ABLATION_FILE, *, current: dict | None = None) 
            f"({about['seconds']:.0f} s on {about['machine']}), beyond the report's budget. Shown from the committed "
            f"result of \"{about['command']}\", made {about['date']} at brdfkit commit {about['commit']}; "
            "python -m brdfkit.report.sections ablation reruns it and records this provenance.")
+    if about.get("note"):
+        why += f" Note: {about['note']}."
     both = [n for n in (current or {}) if n in data.get("plans", {})]
     if both:
         same = [n for n in both if _same_decisions(data["plans"][n], current[n])]
