@@ -314,13 +314,10 @@ def artefact_folder() -> Path | None:
     """Where the committed artefact figures and ``artefacts.json`` are: the checkout's ``docs/lecture/``, else
     the package ``brdfkit.lecture.figures`` (that folder, mapped in when a wheel is built); None when neither
     has ``artefacts.json``."""
-    from importlib import resources
-
-    candidates = [Path(__file__).resolve().parents[2] / "docs" / "lecture"]  # this checkout's, first
-    try:
-        candidates.append(Path(str(resources.files("brdfkit.lecture.figures"))))
-    except (ModuleNotFoundError, TypeError):
-        pass
+    here = Path(__file__).resolve()
+    # This checkout's docs/lecture/, then the installed package's brdfkit/lecture/figures/ (a folder of data,
+    # found beside the code: importlib.resources does not give a path for a package without __init__.py).
+    candidates = [here.parents[2] / "docs" / "lecture", here.parents[1] / "lecture" / "figures"]
     return next((c for c in candidates if (c / "artefacts.json").is_file()), None)
 
 
