@@ -651,17 +651,18 @@ def write_ablation(path: Path = ABLATION_FILE) -> Path:
     from brdfkit.io import write_text
 
     command = ["brdfkit", "bench", "planner", "--json", "--no-progress"]
-    t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", *command[1:]], capture_output=True, text=True,
-                          check=True)
-    seconds = time.perf_counter() - t0
-    data = json.loads(proc.stdout)
     repo = Path(__file__).resolve().parents[2]
-    try:
+    try:  # the commit whose code runs: read before the run, which takes minutes
         commit = subprocess.run(["git", "-C", str(repo), "rev-parse", "--short", "HEAD"], capture_output=True,
                                 text=True, check=True).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         commit = "unknown"
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", *command[1:]], capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.exit(f"{' '.join(command)} failed (exit {proc.returncode}):\n{proc.stderr[-3000:]}")
+    seconds = time.perf_counter() - t0
+    data = json.loads(proc.stdout)
     from brdfkit.scene import load_scene, scene_hash
 
     data["about"] = {"scene_hashes": {n: scene_hash(load_scene(n)) for n in data.get("plans", {})},
