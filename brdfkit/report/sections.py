@@ -467,7 +467,7 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
     for label, m, seed in ((f"path traced, {MS_TRUTH} (truth)", MS_TRUTH, 0), ("floor", MS_TRUTH, 1),
                            ("path traced, none", "none", 0)):
         refs[label] = section_reference(scenes[m], spp=reference_spp, seed=seed, store=store)
-    seconds["path tracing (stored after the first run)"] = time.perf_counter() - t
+    seconds["path-traced renders (from the store; rendered only when missing)"] = time.perf_counter() - t
     truth_label = f"path traced, {MS_TRUTH} (truth)"
     t = time.perf_counter()
     images = {truth_label: refs[truth_label].image, "path traced, none": refs["path traced, none"].image}
