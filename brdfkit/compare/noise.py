@@ -18,6 +18,15 @@ is small per pixel but present everywhere may not be marked — it shows up inst
 above its noise floor. ``correction="per-pixel"`` tests each pixel at α (α/3 per channel), so on
 pure noise the marked fraction is at most α; compare :attr:`ZTest.fraction` with
 :attr:`ZTest.null_fraction` for a whole-image check that is sensitive to small, widespread bias.
+
+The verdict. :func:`noise_verdict` is THE decision "do two images agree within their noise?" that
+the report, ``brdfkit compare`` and :mod:`brdfkit.testing` share: every pixel-channel's z (above,
+with both images' own variances) is tested two-sided at the Šidák-corrected level
+``1 − (1 − α)^(1/N)`` over the N tested pixels — against Student's t with the Welch–Satterthwaite
+degrees of freedom where the sample counts behind the variances are known — and the images agree
+when at least ``pass_fraction`` (99.75 %) of the pixel-channels pass: Mitsuba 3's render-test rule
+(``src/render/tests/test_renders.py``).  Its calibration on the built-in scenes is measured by
+``brdfkit bench calibration`` (:mod:`brdfkit.bench.calibration`).
 """
 
 from __future__ import annotations
@@ -43,6 +52,13 @@ CORRECTIONS = ("bonferroni", "per-pixel")
 
 #: Channels tested per pixel (RGB).
 _CHANNELS = 3
+
+#: Family-wise level of the verdict's per-pixel test (Mitsuba's render tests use 0.01).
+VERDICT_ALPHA = 0.01
+#: Fraction of pixel-channels that must pass the verdict's per-pixel test (Mitsuba's render tests: 99.75 %).
+VERDICT_PASS_FRACTION = 0.9975
+#: What a verdict says, passed or not.
+AGREES, DIFFERS = "agrees within noise", "differs"
 
 
 @dataclass(frozen=True)
@@ -185,3 +201,135 @@ def summary(results: dict[str, MetricResult], floors: dict[str, MetricResult] | 
             row["below_noise"] = is_below_noise(name, res.value, floors[name].value)
         rows[name] = row
     return rows
+
+
+def sidak_level(alpha: float, tests: int) -> float:
+    """The per-test level ``1 − (1 − α)^(1/tests)`` (computed without cancellation)."""
+    return -math.expm1(math.log1p(-alpha) / tests)
+
+
+def sidak_threshold(alpha: float, tests: int) -> float:
+    """The two-sided ``|z|`` threshold of one test at :func:`sidak_level` (standard normal)."""
+    from scipy.stats import norm
+
+    return float(norm.isf(sidak_level(alpha, tests) / 2.0))
+
+
+def _spp(name: str, n) -> int | None:
+    if n is None:
+        return None
+    try:
+        v = int(n)
+    except (TypeError, ValueError):
+        v = 0
+    if isinstance(n, bool) or v != n or v < 2:
+        raise UserError(f"{name}={n!r}: a variance estimate needs an integer count of at least 2 samples per pixel")
+    return v
+
+
+def welch_dof(reference_variance, test_variance, reference_spp: int | None, test_spp: int | None):
+    """Welch–Satterthwaite degrees of freedom of ``(t − r) / sqrt(vr + vt)`` per pixel-channel, from the
+    sample counts behind each variance (``None`` count: that variance taken as exact; ``None`` variance:
+    that image is deterministic).  Returns None where no count is known (the normal threshold applies)."""
+    terms = []
+    for v, n in ((reference_variance, reference_spp), (test_variance, test_spp)):
+        if v is not None:
+            terms.append((v, n))
+    if not any(n is not None for _, n in terms):
+        return None
+    total = sum(v for v, _ in terms)
+    denom = sum(v * v / (n - 1) for v, n in terms if n is not None)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(denom > 0, total * total / np.where(denom > 0, denom, 1.0), np.inf)
+
+
+@dataclass(frozen=True)
+class NoiseVerdict:
+    """Result of :func:`noise_verdict`.
+
+    ``z`` and ``failing`` are ``(H, W, 3)`` (the z-score; which pixel-channels are beyond ``limit``, a
+    number or a per-pixel-channel array of Student-t quantiles); ``threshold`` is the normal quantile at
+    the Šidák level; ``failed`` of ``tested`` pixel-channels failed and at most ``allowed`` may.
+    """
+
+    passed: bool
+    z: np.ndarray
+    failing: np.ndarray
+    limit: object
+    threshold: float
+    failed: int
+    tested: int
+    allowed: int
+    alpha: float
+    pass_fraction: float
+    pixels: int
+    dof_min: float | None
+
+    @property
+    def text(self) -> str:
+        """``"agrees within noise"`` or ``"differs"``."""
+        return AGREES if self.passed else DIFFERS
+
+    @property
+    def failed_fraction(self) -> float:
+        """Fraction of the tested pixel-channels beyond the threshold."""
+        return self.failed / self.tested
+
+
+def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance: np.ndarray | None = None,
+                  test_variance: np.ndarray | None = None, reference_spp: int | None = None,
+                  test_spp: int | None = None, alpha: float = VERDICT_ALPHA,
+                  pass_fraction: float = VERDICT_PASS_FRACTION, mask: np.ndarray | None = None) -> NoiseVerdict:
+    """Do ``test`` and ``reference`` agree within their noise?  (The rule: the module docstring.)
+
+    Parameters
+    ----------
+    reference, test
+        Linear RGB radiance ``(H, W, 3)``.
+    reference_variance, test_variance
+        Each image's own variance of its pixel mean (None: that image is deterministic); at least one.
+    reference_spp, test_spp
+        Samples behind each variance estimate (per-sample moments: the spp; independent passes: the
+        number of passes); None takes that variance as exact (the normal threshold).
+    alpha, pass_fraction
+        The family-wise level (Šidák over the pixels) and the fraction of pixel-channels that must pass.
+    mask
+        Optional ``(H, W)`` boolean array of the pixels tested.
+    """
+    from scipy.stats import t as student
+
+    if reference_variance is None and test_variance is None:
+        raise UserError("noise_verdict: needs the variance of at least one image (reference_variance or "
+                        "test_variance); without one, compare deterministic images with a tolerance")
+    try:
+        a, pf = float(alpha), float(pass_fraction)
+    except (TypeError, ValueError):
+        a = pf = math.nan
+    if not 0.0 < a < 1.0:
+        raise UserError(f"alpha={alpha!r}: expected a significance level strictly between 0 and 1 (e.g. 0.01)")
+    if not 0.0 <= pf <= 1.0:
+        raise UserError(f"pass_fraction={pass_fraction!r}: expected a fraction in [0, 1] (e.g. 0.9975)")
+    n_ref, n_test = _spp("reference_spp", reference_spp), _spp("test_spp", test_spp)
+    zt = z_test(reference, test, reference_variance=(np.zeros(np.shape(reference)) if reference_variance is None
+                                                     else reference_variance),
+                test_variance=test_variance, alpha=a, correction="per-pixel", mask=mask)
+    m = check_mask(mask, zt.z.shape)
+    sel = np.ones(zt.z.shape[:2], bool) if m is None else m
+    n_pixels = int(sel.sum())
+    threshold = sidak_threshold(a, n_pixels)
+    vr = None if reference_variance is None else np.asarray(reference_variance, np.float64)
+    vt = None if test_variance is None else np.asarray(test_variance, np.float64)
+    dof = welch_dof(vr, vt, n_ref if vr is not None else None, n_test if vt is not None else None)
+    if dof is None:
+        limit, dof_min = threshold, None
+    else:
+        finite = np.isfinite(dof)
+        limit = np.where(finite, student.isf(sidak_level(a, n_pixels) / 2, np.where(finite, dof, 1.0)), threshold)
+        dof_min = float(np.min(dof[sel]))
+    failing = (np.abs(zt.z) > limit) & sel[..., None]
+    tested = _CHANNELS * n_pixels
+    failed = int(failing.sum())
+    # Counted in whole pixel-channels (Mitsuba: passing/3 ≥ 0.9975·pixels), free of float round-off.
+    allowed = math.floor((1.0 - pf) * tested + 1e-9)
+    return NoiseVerdict(failed <= allowed, zt.z, failing, limit, threshold, failed, tested, allowed, a, pf,
+                        n_pixels, dof_min)

@@ -2,7 +2,8 @@
 
 Three kinds of criteria, each one line when it fails:
 
-- **noise-aware z-test** (whenever either image has a per-pixel variance of its mean): every
+- **noise-aware z-test** (whenever either image has a per-pixel variance of its mean; the one
+  estimator the report and ``brdfkit compare`` use too, :func:`brdfkit.compare.noise.noise_verdict`): every
   pixel-channel's ``z = (obtained − reference) / sqrt(var_ref + var_obt + rounding²)``
   (:func:`brdfkit.compare.z_test`) is tested two-sided at the Šidák-corrected level
   ``α_s = 1 − (1 − α)^(1/N)`` over the N tested pixels, and the check passes when at least
@@ -32,12 +33,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from brdfkit.compare.noise import (VERDICT_ALPHA, VERDICT_PASS_FRACTION, sidak_level,  # noqa: F401 - public here too
+                                   sidak_threshold)
 from brdfkit.errors import UserError
 
-#: Family-wise significance level of the per-pixel test (Mitsuba's render tests use 0.01).
-DEFAULT_ALPHA = 0.01
+#: Family-wise significance level of the per-pixel test (Mitsuba's render tests use 0.01; one home:
+#: brdfkit.compare.noise, whose verdict the report and ``brdfkit compare`` use).
+DEFAULT_ALPHA = VERDICT_ALPHA
 #: Fraction of pixel-channels that must pass the per-pixel test (Mitsuba's render tests: 99.75 %).
-DEFAULT_PASS_FRACTION = 0.9975
+DEFAULT_PASS_FRACTION = VERDICT_PASS_FRACTION
 #: Plain tolerance for deterministic images: relative, and absolute (radiance) for near-black pixels.
 #: float32 renders of the same scene on two machines (LLVM vs CUDA, another CPU) differ by ~1e-6 relative.
 DEFAULT_RTOL = 1e-4
@@ -47,18 +51,6 @@ DEFAULT_MEAN_RTOL = 0.01
 #: Names the bounds and ``brdfkit compare --fail-on`` accept besides the registry's own.
 METRIC_ALIASES = {"flip": "flip_ldr", "deltae": "delta_e2000", "delta_e": "delta_e2000", "de2000": "delta_e2000"}
 CHANNELS = 3
-
-
-def sidak_level(alpha: float, tests: int) -> float:
-    """The per-test level ``1 − (1 − α)^(1/tests)`` (computed without cancellation)."""
-    return -math.expm1(math.log1p(-alpha) / tests)
-
-
-def sidak_threshold(alpha: float, tests: int) -> float:
-    """The two-sided ``|z|`` threshold of one test at :func:`sidak_level` (standard normal)."""
-    from scipy.stats import norm
-
-    return float(norm.isf(sidak_level(alpha, tests) / 2.0))
 
 
 def metric_name(name: str) -> str:
@@ -129,29 +121,6 @@ def _pct(x: float) -> str:
     return f"{100 * x:.4g} %"
 
 
-def _welch_dof(vr, vt, reference_spp, test_spp):
-    """Welch–Satterthwaite degrees of freedom of ``(t − r) / sqrt(vr + vt)`` per pixel-channel, from the
-    sample counts behind each variance (None where no count is known: the normal threshold)."""
-    terms = []
-    for v, n in ((vr, reference_spp), (vt, test_spp)):
-        if v is None:
-            continue
-        if n is None:
-            terms.append((v, None))
-            continue
-        n = int(n)
-        if n < 2:
-            raise UserError(f"spp={n}: a variance estimate needs at least 2 samples per pixel")
-        terms.append((v, n))
-    if not any(n is not None for _, n in terms):
-        return None
-    total = sum(v for v, _ in terms)
-    denom = sum(v * v / (n - 1) for v, n in terms if n is not None)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dof = np.where(denom > 0, total * total / np.where(denom > 0, denom, 1.0), np.inf)
-    return dof
-
-
 def match_reference(image, reference=None, *, variance=None, test_variance=None, alpha: float = DEFAULT_ALPHA,
                     pass_fraction: float = DEFAULT_PASS_FRACTION, rtol: float = DEFAULT_RTOL,
                     atol: float = DEFAULT_ATOL, metrics: dict[str, float] | None = None,
@@ -207,41 +176,32 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
     rule, rule_text = "bounds", "bounds only"
 
     if r is not None and (vr is not None or vt is not None):
-        from brdfkit.compare import z_test
+        from brdfkit.compare.noise import noise_verdict
 
         rule = "z-test"
-        zt = z_test(r, t, reference_variance=np.zeros_like(r) if vr is None else vr, test_variance=vt,
-                    alpha=a, correction="per-pixel", mask=m)
-        z = zt.z
-        threshold = sidak_threshold(a, n_pixels)
+        nv = noise_verdict(r, t, reference_variance=vr, test_variance=vt,
+                           reference_spp=reference_spp if vr is not None else None,
+                           test_spp=test_spp if vt is not None else None, alpha=a, pass_fraction=pf, mask=m)
+        z, failing, threshold = nv.z, nv.failing, nv.threshold
         extra["threshold"] = threshold
-        dof = _welch_dof(vr, vt, reference_spp, test_spp)
-        if dof is None:
-            limit = threshold
+        extra["noise_verdict"] = nv
+        if nv.dof_min is None:
             how = "|z| >"
         else:
-            from scipy.stats import t as student
-
-            limit = np.where(np.isfinite(dof), student.isf(sidak_level(a, n_pixels) / 2, np.where(
-                np.isfinite(dof), dof, 1.0)), threshold)
             how = f"|z| > the Student-t quantile (Welch dof from {reference_spp or '∞'} and {test_spp or '∞'} spp; ≥"
-            extra["dof_min"] = float(np.min(dof))
-        failing = (np.abs(z) > limit) & sel[..., None]
-        total = CHANNELS * n_pixels
-        frac_fail = float(failing.sum()) / total
-        # Counted in whole pixel-channels (Mitsuba: passing/3 ≥ 0.9975·pixels), free of float round-off.
-        allowed = math.floor((1.0 - pf) * total + 1e-9)
+            extra["dof_min"] = nv.dof_min
         noise = {(True, True): "both images' variances", (True, False): "the reference's variance (image "
                  "taken as noise-free)", (False, True): "the image's variance (reference taken as noise-free)"}
-        beyond = f"|z| > {threshold:.3g}" if dof is None else f"{how} {threshold:.3g})"
+        beyond = f"|z| > {threshold:.3g}" if nv.dof_min is None else f"{how} {threshold:.3g})"
         rule_text = (f"noise-aware z-test against {noise[(vr is not None, vt is not None)]}: Šidák α = {a:g} over "
                      f"{n_pixels} pixels, {beyond} per pixel-channel, pass when ≥ {_pct(pf)} of "
                      "pixel-channels pass")
         worst = np.unravel_index(int(np.argmax(np.where(sel[..., None], np.abs(z), 0))), z.shape)
         criteria.append(Criterion(
-            "z-test", 1.0 - frac_fail, pf, int(failing.sum()) <= allowed,
-            f"z-test: {_pct(frac_fail)} of pixel-channels ({int(failing.sum())} of {CHANNELS * n_pixels}) beyond "
-            f"{'|z| > ' + format(threshold, '.3g') if dof is None else 'the t threshold'}, allowed ≤ {_pct(1 - pf)} ({allowed}); largest |z| = {abs(float(z[worst])):.3g} at pixel "
+            "z-test", 1.0 - nv.failed_fraction, pf, nv.passed,
+            f"z-test: {_pct(nv.failed_fraction)} of pixel-channels ({nv.failed} of {nv.tested}) beyond "
+            f"{'|z| > ' + format(threshold, '.3g') if nv.dof_min is None else 'the t threshold'}, allowed ≤ "
+            f"{_pct(1 - pf)} ({nv.allowed}); largest |z| = {abs(float(z[worst])):.3g} at pixel "
             f"(x={worst[1]}, y={worst[0]}) channel {'RGB'[worst[2]]}; mean z = {float(z[sel].mean()):+.3g}"))
     elif r is not None:
         rt = _number("rtol", rtol, 0.0, math.inf, open_lo=False)
