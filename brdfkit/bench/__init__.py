@@ -12,6 +12,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "planner": ("brdfkit.bench.planner", "the planner's predictions against ablation, planned vs unplanned time"),
     "spectral": ("brdfkit.bench.spectral", "Mitsuba spectral vs RGB transport: time per render and cost at equal noise"),
     "renderer": ("brdfkit.bench.renderer", "local renderer vs Mitsuba's direct integrator on built-in scene 3"),
+    "calibration": ("brdfkit.bench.calibration", "the verdict's false-positive rate on unbiased renders and "
+                    "its detection of one bounce too few, per scene and spp"),
     "sweep": ("brdfkit.bench.sweep", "a 16-point sweep through Dask vs one plain process; layouts; N-machine estimate"),
 }
 

@@ -4,7 +4,12 @@ Prints a table (or JSON with ``--json``) of every metric; with ``--floor-referen
 independent reference) each metric's noise floor and whether the difference is below it.  The
 per-pixel z-test runs whenever a variance of the pixel mean is known: the ``variance`` layer of a
 multi-layer EXR (``brdfkit render --renderer mitsuba -o X.exr`` writes one), read from both the
-reference and the test automatically, or ``--variance`` / ``--test-variance`` files.
+reference and the test automatically, or ``--variance`` / ``--test-variance`` files (EXRs of each image's
+variance of its pixel mean, e.g. the reference store's ``<name>-var.exr``).  With a variance the
+command gives a **verdict**, "agrees within noise" or "differs", by the estimator the report and
+:mod:`brdfkit.testing` use (:func:`brdfkit.compare.noise.noise_verdict`: both variances, Šidák α over
+the pixels, Student's t with Welch's degrees of freedom when ``--reference-spp``/``--test-spp`` say
+how many samples each variance was estimated from, pass when ≥ 99.75 % of pixel-channels pass).
 ``-o/--out DIR`` writes the error maps (PNG for viewing, EXR for numbers) and ``metrics.json``,
 each file atomically.
 
@@ -12,7 +17,8 @@ each file atomically.
 comparison fails, e.g. ``--fail-on 'significant>0.0025' --fail-on 'flip>0.05'``: NAME is
 ``significant`` (the fraction of pixel-channels beyond the z-test threshold, so
 ``significant>0.0025`` is Mitsuba's render-test rule with the default Šidák correction) or a
-metric (``brdfkit compare --help`` lists them; ``flip`` is LDR-FLIP).  Exit status: 0 when every
+metric (``brdfkit compare --help`` lists them; ``flip`` is LDR-FLIP); ``--fail-on verdict`` alone fails
+when the verdict is "differs".  Exit status: 0 when every
 criterion passes (or none is given), 1 when one fails, 2 on bad input (one line naming it).
 """
 
@@ -31,13 +37,14 @@ from .checks import check_image, check_variance
 from ..display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
 from .metrics import METRICS, check_metric_names, compare
 from .noise import CORRECTIONS, noise_floor, summary, z_test
-from ..testing.decision import METRIC_ALIASES, metric_name, sidak_threshold
+from .noise import noise_verdict, sidak_threshold
+from ..testing.decision import METRIC_ALIASES, metric_name
 
 #: The z-test corrections this command offers: Šidák (the regression tests' and Mitsuba's) and noise.py's.
 CLI_CORRECTIONS = ("sidak",) + tuple(CORRECTIONS)
 #: A --fail-on criterion: NAME OP VALUE.
 _CRITERION = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(>=|<=|>|<)\s*([^\s]+)\s*$")
-_OPS = {">": lambda a, b: a > b, ">=": lambda a, b: a >= b, "<": lambda a, b: a < b, "<=": lambda a, b: a <= b}
+_OPS = {"==": lambda a, b: a == b, ">": lambda a, b: a > b, ">=": lambda a, b: a >= b, "<": lambda a, b: a < b, "<=": lambda a, b: a <= b}
 
 #: ΔE00 at which the ΔE PNG saturates: ~10 just-noticeable differences, a fixed scale so maps
 #: from different runs can be compared by eye.
@@ -59,15 +66,22 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="the reference's per-pixel variance of the mean (default: the reference's own "
                              "'variance' layer, if it has one; the reference store writes <name>-var.exr)")
     parser.add_argument("--test-variance", metavar="VAR.exr",
-                        help="the test's per-pixel variance of the mean (default: the test's own 'variance' "
-                             "layer, if it has one; none: the test is taken as noise-free)")
+                        help="the test's per-pixel variance of the mean, an EXR like the reference's (default: the "
+                             "test's own 'variance' layer, if it has one; none: the test is taken as noise-free)")
+    parser.add_argument("--reference-spp", metavar="N",
+                        help="samples per pixel the reference's variance was estimated from (gives the verdict's "
+                             "t-test its degrees of freedom; default: the variance taken as exact)")
+    parser.add_argument("--test-spp", metavar="N",
+                        help="the same for the test's variance (per-sample moments: its spp; independent passes: "
+                             "their number)")
     parser.add_argument("--alpha", type=float, default=0.01,
                         help="z-test significance level (default 0.01)")
     parser.add_argument("--correction", choices=CLI_CORRECTIONS, default="sidak",
                         help="z-test threshold per pixel-channel: sidak (default; 1-(1-alpha)^(1/pixels), "
                              "Mitsuba's render tests), bonferroni (alpha/(3 pixels)) or per-pixel (alpha/3)")
     parser.add_argument("--fail-on", action="append", default=[], metavar="CRITERION",
-                        help="fail (exit 1) when this holds, e.g. 'significant>0.0025' or 'flip>0.05'; "
+                        help="fail (exit 1) when this holds, e.g. 'significant>0.0025' or 'flip>0.05', or 'verdict' "
+                             "alone (fail when the verdict is 'differs'); "
                              f"names: significant, {', '.join(list(METRICS) + sorted(METRIC_ALIASES))}; repeatable")
     parser.add_argument("--floor-reference", metavar="REF_B.exr",
                         help="a second reference rendered with another seed: report noise floors")
@@ -98,12 +112,36 @@ def _load_rgb(path: str, what: str) -> np.ndarray:
     return _load_layers(path, what)[0]
 
 
+def _load_variance(option: str, path: str, shape: tuple[int, ...]) -> np.ndarray:
+    """A variance-of-the-mean EXR given by ``option``: RGB, finite, ≥ 0 and of the images' shape, or one
+    line naming the option, the file and what is wrong."""
+    try:
+        return check_variance(str(path), _load_rgb(path, "variance"), shape)
+    except UserError as err:
+        raise UserError(f"{option} {err}") from None
+
+
+def _spp_option(option: str, text) -> int | None:
+    """``--reference-spp``/``--test-spp``: None, or an integer ≥ 2 (a variance needs two samples)."""
+    if text is None:
+        return None
+    from ..params import parse_int
+
+    try:
+        return parse_int(option, text, 2)
+    except ValueError as err:
+        raise UserError(f"{err} (a variance is estimated from at least 2 samples)") from None
+
+
 def parse_criterion(text: str) -> tuple[str, str, float]:
-    """``'flip>0.05'`` → ("flip_ldr", ">", 0.05); a UserError naming the option otherwise."""
+    """``'flip>0.05'`` → ("flip_ldr", ">", 0.05); ``'verdict'`` → ("verdict", "==", 0) (fails when the
+    verdict is "differs"); a UserError naming the option otherwise."""
+    if str(text).strip().lower() == "verdict":
+        return "verdict", "==", 0.0
     m = _CRITERION.match(str(text))
     if not m:
         raise UserError(f"--fail-on {text!r}: expected NAME OP VALUE with OP one of >, >=, <, <= "
-                        "(e.g. 'significant>0.0025' or 'flip>0.05')")
+                        "(e.g. 'significant>0.0025' or 'flip>0.05'), or 'verdict'")
     name, op, value = m.groups()
     try:
         limit = float(value)
@@ -185,9 +223,11 @@ def run(args: argparse.Namespace) -> int:
         if out.exists() and not out.is_dir():
             raise UserError(f"-o/--out {out}: exists and is not a folder")
         check_output_dir(out, name=f"-o/--out {out}")
+    reference_spp = _spp_option("--reference-spp", args.reference_spp)
+    test_spp = _spp_option("--test-spp", args.test_spp)
     names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()])
     criteria = [(text, *parse_criterion(text)) for text in args.fail_on]
-    names += [name for _, name, _, _ in criteria if name != "significant" and name not in names]
+    names += [name for _, name, _, _ in criteria if name not in ("significant", "verdict") and name not in names]
     ref, ref_layer = _load_layers(args.reference, "reference")
     test, test_layer = _load_layers(args.test, "test")
     if ref.shape != test.shape:
@@ -195,15 +235,15 @@ def run(args: argparse.Namespace) -> int:
                         f"{args.reference} ({ref.shape[1]}×{ref.shape[0]})")
     variance, variance_from = ref_layer, (f"{args.reference} (variance layer)" if ref_layer is not None else None)
     if args.variance:
-        variance, variance_from = _load_rgb(args.variance, "variance"), str(args.variance)
-        check_variance(args.variance, variance, ref.shape)
+        variance, variance_from = _load_variance("--variance", args.variance, ref.shape), str(args.variance)
     test_variance, test_variance_from = test_layer, (f"{args.test} (variance layer)" if test_layer is not None else None)
     if args.test_variance:
-        test_variance, test_variance_from = _load_rgb(args.test_variance, "variance"), str(args.test_variance)
-        check_variance(args.test_variance, test_variance, ref.shape)
-    if any(name == "significant" for _, name, _, _ in criteria) and variance is None and test_variance is None:
-        raise UserError("--fail-on significant: needs a variance of the pixel mean (a 'variance' layer in the "
-                        "reference or test EXR, --variance or --test-variance)")
+        test_variance = _load_variance("--test-variance", args.test_variance, ref.shape)
+        test_variance_from = str(args.test_variance)
+    for name in ("significant", "verdict"):
+        if any(n == name for _, n, _, _ in criteria) and variance is None and test_variance is None:
+            raise UserError(f"--fail-on {name}: needs a variance of the pixel mean (a 'variance' layer in the "
+                            "reference or test EXR, --variance or --test-variance)")
     ref_b = None
     if args.floor_reference:
         ref_b = _load_rgb(args.floor_reference, "reference")
@@ -213,9 +253,13 @@ def run(args: argparse.Namespace) -> int:
 
     results = compare(ref, test, metrics=names, exposure=exposure)
     floors = noise_floor(ref, ref_b, metrics=names, exposure=exposure) if ref_b is not None else None
-    ztest = None
+    ztest = verdict = None
     if variance is not None or test_variance is not None:
-        ztest = _z_test(ref, test, variance, test_variance, alpha=args.alpha, correction=args.correction)
+        verdict = noise_verdict(ref, test, reference_variance=variance, test_variance=test_variance,
+                                reference_spp=reference_spp if variance is not None else None,
+                                test_spp=test_spp if test_variance is not None else None, alpha=args.alpha)
+        ztest = _z_test(ref, test, variance, test_variance, alpha=args.alpha, correction=args.correction,
+                        verdict=verdict)
 
     data: dict = {"reference": str(args.reference), "test": str(args.test),
                   "height": int(ref.shape[0]), "width": int(ref.shape[1]), "exposure": exposure,
@@ -233,9 +277,21 @@ def run(args: argparse.Namespace) -> int:
                           "significant_fraction": ztest.fraction,
                           "significant_channel_fraction": ztest.channel_fraction,
                           "null_fraction_bound": ztest.null_fraction}
+        data["verdict"] = {"verdict": verdict.text, "passed": verdict.passed,
+                           "failed_fraction": verdict.failed_fraction,
+                           "allowed_fraction": verdict.allowed / verdict.tested,
+                           "failed": verdict.failed, "allowed": verdict.allowed, "alpha": verdict.alpha,
+                           "pass_fraction": verdict.pass_fraction, "threshold_abs_z": verdict.threshold,
+                           "reference_spp": reference_spp, "test_spp": test_spp,
+                           "min_dof": _number(verdict.dof_min) if verdict.dof_min is not None else None}
     if criteria:
         rows = []
         for text, name, op, limit in criteria:
+            if name == "verdict":
+                value = 0.0 if verdict.passed else 1.0  # fails (== 0 is false) when it differs
+                rows.append({"criterion": "verdict", "name": name, "op": op, "limit": limit, "value": verdict.text,
+                             "failed": not verdict.passed})
+                continue
             value = ztest.channel_fraction if name == "significant" else float(results[name].value)
             rows.append({"criterion": text.strip(), "name": name, "op": op, "limit": limit, "value": _number(value),
                          "failed": bool(_OPS[op](value, limit))})
@@ -265,17 +321,21 @@ class _CliZTest:
         self.threshold, self.null_fraction = threshold, null_fraction
 
 
-def _z_test(ref, test, variance, test_variance, *, alpha: float, correction: str) -> _CliZTest:
-    """z from :func:`brdfkit.compare.z_test` (both variances), thresholded by ``correction``."""
+def _z_test(ref, test, variance, test_variance, *, alpha: float, correction: str, verdict) -> _CliZTest:
+    """z from :func:`brdfkit.compare.z_test` (both variances), thresholded by ``correction``; with the
+    default ``sidak``, the pixel-channels beyond it are the verdict's own (Student's t where spp are given)."""
     from scipy.stats import norm
 
-    zt = z_test(ref, test, reference_variance=np.zeros_like(ref) if variance is None else variance,
-                test_variance=test_variance, alpha=alpha, correction="per-pixel")
     n = int(ref.shape[0] * ref.shape[1])
     if correction == "sidak":
         threshold = sidak_threshold(alpha, n)
         null = 3 * float(norm.sf(threshold)) * 2  # per pixel: three channels, two-sided
-    elif correction == "bonferroni":
+        beyond = verdict.failing
+        return _CliZTest(verdict.z, beyond.any(axis=2), float(beyond.any(axis=2).mean()), float(beyond.mean()),
+                         float(alpha), correction, threshold, min(1.0, null))
+    zt = z_test(ref, test, reference_variance=np.zeros_like(ref) if variance is None else variance,
+                test_variance=test_variance, alpha=alpha, correction="per-pixel")
+    if correction == "bonferroni":
         threshold, null = float(norm.isf(alpha / (3 * n) / 2)), alpha / n
     else:
         threshold, null = float(norm.isf(alpha / 3 / 2)), alpha
@@ -312,6 +372,12 @@ def _print_table(data: dict) -> None:
         print(f"z-test ({z['correction']}, alpha={z['alpha']:g}, |z| > {z['threshold_abs_z']:.3g}; {against}): "
               f"{100 * z['significant_fraction']:.3g}% of pixels, {100 * z['significant_channel_fraction']:.3g}% "
               f"of pixel-channels differ significantly (noise alone: <= {100 * z['null_fraction_bound']:.3g}% of pixels)")
+    if "verdict" in data:
+        v = data["verdict"]
+        t_text = (f", Student's t from {v['reference_spp'] or '∞'} and {v['test_spp'] or '∞'} spp"
+                  if v["min_dof"] is not None else "")
+        print(f"verdict: {v['verdict']} ({100 * v['failed_fraction']:.3g}% of pixel-channels beyond the Šidák "
+              f"threshold{t_text}, allowed {100 * v['allowed_fraction']:.3g}%)")
     for row in data.get("criteria", []):
         print(f"{'FAIL' if row['failed'] else 'pass'}  {row['criterion']}: {row['name']} = {_fmt(row['value'])}")
     print(data["display_transform"])

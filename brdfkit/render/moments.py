@@ -201,3 +201,81 @@ def emission_scale(scene) -> float:
     """The scale of a scene's radiance for :func:`render_moments`: its brightest light's emitted
     quantity (intensity, irradiance or radiance), 1 for a scene no brighter than that."""
     return max([1.0] + [light.emission() for light in scene.lights])
+
+
+@dataclass
+class PassMoments:
+    """One render split into passes of equal sample counts, each pass's per-pixel moments kept apart
+    (:func:`render_passes`): the two ways of measuring a render's own variance, from the same samples.
+
+    - :meth:`moments` — per-sample moments over the first ``k`` passes' samples (``N − 1`` degrees of
+      freedom for N samples per pixel): exactly :func:`render_moments` with ``passes = k``;
+    - :meth:`independent_passes` — the spread of the ``k`` pass means, ``Σ(μ_j − μ̄)² / (k − 1) / k``
+      (``k − 1`` degrees of freedom), as a test that renders independent images estimates it.
+    """
+
+    spp_per_pass: int
+    m1: np.ndarray  # float64 (K, H, W, 3): each pass's mean of x
+    m2: np.ndarray  # float64 (K, H, W, 3): each pass's mean of x²
+    seconds: float
+    #: spectral transport: a mean outside the sRGB gamut is clipped at 0, as :func:`render_moments` does
+    clip: bool = False
+
+    @property
+    def passes(self) -> int:
+        return int(self.m1.shape[0])
+
+    def _k(self, k: int | None, least: int) -> int:
+        k = self.passes if k is None else int(k)
+        if not least <= k <= self.passes:
+            raise UserError(f"passes: expected an integer in [{least}, {self.passes}], got {k}")
+        return k
+
+    def moments(self, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, variance of the mean) from the per-sample moments of the first ``k`` passes (all: None)."""
+        k = self._k(k, 1)
+        n = k * self.spp_per_pass
+        if n < MIN_SPP:
+            raise UserError(f"passes={k}: {n} sample(s) per pixel; a variance needs at least {MIN_SPP}")
+        mean = self.m1[:k].mean(axis=0)
+        var = np.maximum(self.m2[:k].mean(axis=0) - mean**2, 0.0) / (n - 1)
+        return self._image(mean), var.astype(np.float32)
+
+    def _image(self, mean: np.ndarray) -> np.ndarray:
+        return (np.maximum(mean, 0.0) if self.clip else mean).astype(np.float32)
+
+    def independent_passes(self, k: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, variance of the mean) from the spread of the first ``k`` ≥ 2 pass means."""
+        k = self._k(k, 2)
+        means = self.m1[:k]
+        return self._image(means.mean(axis=0)), (means.var(axis=0, ddof=1) / k).astype(np.float32)
+
+
+def render_passes(mi_scene, *, integrator=None, spp_per_pass: int, passes: int, seed: int = 0,
+                  scale: float = 1.0) -> PassMoments:
+    """Render ``passes`` passes of ``spp_per_pass`` samples with the moment estimator, keeping each
+    pass's moments (:class:`PassMoments`).  Pass k uses Mitsuba seed ``seed·passes + k``, so
+    ``moments()`` over all passes is :func:`render_moments` with ``spp = passes·spp_per_pass`` and the
+    same ``passes`` and seed (the float32 film aside)."""
+    from brdfkit.backend import mitsuba
+
+    mi = mitsuba()
+    film = mi_scene.sensors()[0].film()
+    width, height = (int(x) for x in film.crop_size())
+    spp, seed, passes = check_settings(spp_per_pass * passes, seed, passes, width * height)
+    if not (isinstance(scale, (int, float)) and 0 < scale < float("inf")):
+        raise UserError(f"scale: expected a finite number > 0, got {scale!r}")
+    wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
+    m1 = np.empty((passes, height, width, 3))
+    m2 = np.empty((passes, height, width, 3))
+    t0 = time.perf_counter()
+    for k, pass_seed in enumerate(pass_seeds(seed, passes)):
+        out = np.array(mi.render(mi_scene, integrator=wrapped, spp=int(spp_per_pass), seed=pass_seed),
+                       dtype=np.float64)
+        if k == 0:
+            names = [f.name for f in film.bitmap().struct_()]
+            i1 = [names.index(f"m1.{c}") for c in "RGB"]
+            i2 = [names.index(f"m2.{c}") for c in "RGB"]
+        m1[k] = out[..., i1] * scale
+        m2[k] = out[..., i2] * (scale * scale)
+    return PassMoments(int(spp_per_pass), m1, m2, time.perf_counter() - t0, clip=bool(mi.is_spectral))

@@ -76,6 +76,13 @@ class Candidate:
     metrics: dict[str, float] = field(default_factory=dict)
     maps: dict[str, np.ndarray] = field(default_factory=dict)
     significant_fraction: float = float("nan")
+    #: the render's own variance of its pixel mean, (H, W, 3); None where it is not measured (1 spp)
+    variance: np.ndarray | None = None
+    #: against the reference, by brdfkit.compare.noise.noise_verdict (both renders' own variances):
+    #: "agrees within noise" or "differs"; None without a variance
+    verdict: str | None = None
+    #: the share of covered pixel-channels beyond the verdict's threshold (it allows 0.25 %)
+    verdict_failed_fraction: float = float("nan")
 
 
 @dataclass
@@ -103,17 +110,32 @@ class SuiteOptions:
 
 
 def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[Candidate]:
+    """The Mitsuba ladders, each render with its own variance of the mean from per-sample moments
+    (:func:`brdfkit.render.moments.render_moments`; timed with the render, the moments included).
+
+    Per-sample moments rather than independent passes: at equal spp both are unbiased, but passes
+    leave the t-test few degrees of freedom and so little power (``brdfkit bench calibration
+    --estimator both`` measures the two on the same samples).  A 1-spp rung has no variance estimate
+    (one sample per pixel) and so no verdict."""
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+    from brdfkit.render.moments import MIN_SPP, emission_scale, render_moments
 
     out = []
+    scale = emission_scale(scene)
     for depth in p.mitsuba_depths(DEPTHS):
         mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1, effects=Effects(spectral=scene.has_spectra()))
         name = "∞" if depth == -1 else str(depth)
         for spp in opts.ladder:
-            t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
+            if spp >= MIN_SPP:
+                t = timed(lambda: render_moments(mi_scene, spp=spp, seed=1000 + spp, progress=False, scale=scale))
+                image, variance = t.value.image, t.value.variance
+            else:
+                t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
+                image, variance = t.value, None
             out.append(Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
                                  renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
-                                 image=t.value, seconds=t.seconds, compile_seconds=t.compile_seconds))
+                                 image=image, seconds=t.seconds, compile_seconds=t.compile_seconds,
+                                 variance=variance))
             bar.update(1)
     return out
 
@@ -192,7 +214,7 @@ def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
 
 def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     from brdfkit.compare import compare
-    from brdfkit.compare.noise import noise_floor, z_test
+    from brdfkit.compare.noise import noise_floor, noise_verdict, z_test
     from brdfkit.render.references import get_reference
 
     p = plan(scene)
@@ -228,16 +250,19 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
             c.maps = {k: r.map for k, r in results.items() if r.map is not None}
         if c is base:
             # The local render integrates each pixel with BASE_SPP samples: its own variance counts.
-            zt = z_test(ref.image, base_variance[0], reference_variance=ref.variance,
-                        test_variance=base_variance[1], mask=mask)
-            c.maps["significant"] = zt.significant
+            c.variance = base_variance[1]
+            tested = base_variance[0]
+        else:
+            tested = c.image
+        if c.variance is not None:
+            # Every variance is the render's own (per-sample moments), never one borrowed from the reference.
+            zt = z_test(ref.image, tested, reference_variance=ref.variance, test_variance=c.variance, mask=mask)
+            if c is base:
+                c.maps["significant"] = zt.significant
             c.significant_fraction = zt.fraction
-        elif c.renderer == "mitsuba":
-            # A Mitsuba render's variance of the mean is estimated as the reference's scaled by the
-            # spp ratio (same estimator and scene; exact at the reference's depth).
-            zt = z_test(ref.image, c.image, reference_variance=ref.variance,
-                        test_variance=ref.variance * (opts.reference_spp / c.spp), mask=mask)
-            c.significant_fraction = zt.fraction
+            nv = noise_verdict(ref.image, tested, reference_variance=ref.variance, test_variance=c.variance,
+                               reference_spp=ref.meta.get("spp"), test_spp=c.spp, mask=mask)
+            c.verdict, c.verdict_failed_fraction = nv.text, nv.failed_fraction
     skipped = {k: v for k, v in p.reasons.items()}
     return SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
                        mask=mask, exposure=exposure, candidates=candidates, skipped=skipped)

@@ -48,6 +48,7 @@ def metrics_table(results: list[SceneResult]) -> pd.DataFrame:
                 row[f"{m}_below_noise"] = (is_below_noise(m, c.metrics[m], r.floors[m])
                                            if c.metrics[m] == c.metrics[m] else None)
             row["significant_fraction"] = c.significant_fraction
+            row["verdict"] = c.verdict  # noise_verdict with both renders' own variances; None without one
             row["reference_spp"] = r.reference.meta.get("spp")
             rows.append(row)
     return pd.DataFrame(rows)
