@@ -226,3 +226,67 @@ def test_png_is_refused_as_radiance(ci_files, tmp_path, capsys):
     png.write_bytes((tmp_path / "x.png").read_bytes())
     assert main(["compare", ci_files["ref"], str(png), "--fail-on", "flip>0.05"]) == 2
     assert "is a PNG image (8-bit display values), not OpenEXR radiance" in capsys.readouterr().err
+
+
+# --- the verdict: the estimator of the report and brdfkit.testing ------------------------------------
+
+
+def test_verdict_is_noise_verdict_of_both_variances(ci_files, capsys):
+    """The CLI's verdict is brdfkit.compare.noise.noise_verdict on the same arrays (one estimator)."""
+    from brdfkit.compare.noise import noise_verdict
+    from brdfkit.io import read_exr_layers
+
+    for name, expected in (("same", "agrees within noise"), ("bright", "differs")):
+        assert main(["compare", ci_files["ref"], ci_files[name], "--json", "--metrics", "rmse",
+                     "--reference-spp", "64", "--test-spp", "16"]) == 0
+        v = _strict_json(capsys.readouterr().out)["verdict"]
+        r, t = read_exr_layers(ci_files["ref"]), read_exr_layers(ci_files[name])
+        direct = noise_verdict(r[""], t[""], reference_variance=r["variance"], test_variance=t["variance"],
+                               reference_spp=64, test_spp=16)
+        assert v["verdict"] == expected == direct.text
+        assert v["failed"] == direct.failed and v["min_dof"] == pytest.approx(direct.dof_min)
+
+
+def test_fail_on_verdict_and_the_test_variance_file(ci_files, capsys):
+    """The 10 % brightening: hidden by the test's own large variance layer, caught with the right
+    variance given as --test-variance; --fail-on verdict turns that into the exit status."""
+    assert main(["compare", ci_files["ref"], ci_files["bright_small_var"], "--fail-on", "verdict"]) == 0
+    assert "verdict: agrees within noise" in capsys.readouterr().out
+    assert main(["compare", ci_files["ref"], ci_files["bright_small_var"], "--fail-on", "verdict",
+                 "--test-variance", ci_files["var"]]) == 1
+    out = capsys.readouterr().out
+    assert "verdict: differs" in out and "FAIL  verdict: verdict = differs" in out
+
+
+@pytest.mark.parametrize("which,message", [
+    ("missing", r"--test-variance \S*missing.exr: no such file"),
+    ("small", r"--test-variance \S*small.exr: shape \(12, 32, 3\) does not match the image shape \(24, 32, 3\)"),
+    ("negative", r"--test-variance \S*negative.exr: contains negative variance .* variance must be >= 0"),
+    ("nan", r"--test-variance \S*nan.exr: contains NaN or Inf .* variance must be finite"),
+])
+def test_bad_test_variance_is_one_line(ci_files, tmp_path, capsys, which, message):
+    from brdfkit.io import write_exr
+
+    good = np.full((H, W, 3), SIGMA**2)
+    bad = {"small": good[: H // 2], "negative": -good, "nan": np.where(np.arange(W)[:, None] == 3, np.nan, good)}
+    path = tmp_path / f"{which}.exr"
+    if which in bad:
+        write_exr(path, bad[which])
+    assert main(["compare", ci_files["ref"], ci_files["same"], "--test-variance", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err and re.search(message, err), err
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--test-spp", "1"], r"--test-spp: expected an integer ≥ 2, got 1 \(a variance is estimated"),
+    (["--reference-spp", "many"], "--reference-spp: expected an integer ≥ 2"),
+])
+def test_bad_spp_is_one_line(ci_files, capsys, args, message):
+    assert main(["compare", ci_files["ref"], ci_files["same"], *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(message, err), err
+
+
+def test_fail_on_verdict_needs_a_variance(ci_files, capsys):
+    assert main(["compare", ci_files["plain_same"], ci_files["plain_same"], "--fail-on", "verdict"]) == 2
+    assert "--fail-on verdict: needs a variance" in capsys.readouterr().err
