@@ -178,13 +178,17 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
     return out
 
 
-def _local_variance(scene: Scene, mi_scene, effects) -> tuple[np.ndarray, np.ndarray]:
-    """(image, variance of the mean) of the base local render, from per-sample moments (untimed)."""
-    from brdfkit.render.local import LocalRenderer
+def _local_variance(scene: Scene, mi_scene, effects, spp: int = BASE_SPP) -> tuple[np.ndarray, np.ndarray]:
+    """(image, variance of the mean) of a local render at ``spp`` and seed 7, from per-sample moments
+    (untimed).  The passes and their seeds are the local renderer's own (:meth:`LocalRenderer.render`),
+    so the image is that render's and the variance is its own."""
+    from brdfkit.render.local import MAX_SAMPLES_PER_PASS, LocalRenderer
     from brdfkit.render.moments import render_moments
 
     renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
-    m = render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=BASE_SPP, seed=7, progress=False)
+    passes = max(1, -(-spp * int(scene.camera.width) * int(scene.camera.height) // MAX_SAMPLES_PER_PASS))
+    m = render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=7, passes=passes,
+                       progress=False)
     return m.image, m.variance
 
 
@@ -215,6 +219,8 @@ def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
 def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     from brdfkit.compare import compare
     from brdfkit.compare.noise import noise_floor, noise_verdict, z_test
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    from brdfkit.render.moments import MIN_SPP
     from brdfkit.render.references import get_reference
 
     p = plan(scene)
@@ -242,18 +248,23 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     every = REPORT_METRICS + SLOW_METRICS
     floors = {k: r.value for k, r in noise_floor(ref.image, refs[1][0].image, metrics=every,
                                                  exposure=exposure, mask=mask).items()}
+    local_scenes: dict[str, tuple] = {}  # method → (mi.Scene, Effects) of the local variants' variances
     for c in candidates:
         names = every if (opts.all_metrics or c.renderer == "local") else REPORT_METRICS
         results = compare(ref.image, c.image, metrics=names, exposure=exposure, mask=mask)
         c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
         if c is base:
             c.maps = {k: r.map for k, r in results.items() if r.map is not None}
+        tested = c.image
         if c is base:
             # The local render integrates each pixel with BASE_SPP samples: its own variance counts.
-            c.variance = base_variance[1]
-            tested = base_variance[0]
-        else:
-            tested = c.image
+            tested, c.variance = base_variance
+        elif c.renderer == "local" and c.spp >= MIN_SPP:
+            if c.method not in local_scenes:
+                effects = p.local_effects(**c.settings)
+                local_scenes[c.method] = (build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1,
+                                                              effects=effects), effects)
+            tested, c.variance = _local_variance(scene, *local_scenes[c.method], spp=c.spp)
         if c.variance is not None:
             # Every variance is the render's own (per-sample moments), never one borrowed from the reference.
             zt = z_test(ref.image, tested, reference_variance=ref.variance, test_variance=c.variance, mask=mask)
