@@ -264,15 +264,15 @@ def _print(result: dict) -> None:
         rows = [r for r in result["rows"] if r["estimator"] == e]
         how = "per-sample moments" if e == "moments" else f"{result['passes']} independent passes"
         print(f"\ntest variance from {how}")
-        print("false positives (full depth; share judged 'agrees within noise', goal ≥ "
-              f"{100 * GOAL_AGREE:.0f} %):")
-        print(f"  {'scene':17}" + "".join(f" {f'{s} spp':>10}" for s in spps) + "   worst failed share")
+        print("false-positive rate (full depth, unbiased: share of trials judged 'differs'; goal ≤ "
+              f"{100 * (1 - GOAL_AGREE):.0f} %):")
+        print(f"  {'scene':17}" + "".join(f" {f'{s} spp':>10}" for s in spps) + "   largest failed share")
         for name in dict.fromkeys(r["scene"] for r in rows):
             fp = {r["spp"]: r for r in rows if r["scene"] == name and r["kind"] == "unbiased"}
-            print(f"  {name:17}" + "".join(f" {100 * fp[s]['agree_rate']:9.0f}%" for s in spps)
+            print(f"  {name:17}" + "".join(f" {100 * (1 - fp[s]['agree_rate']):9.0f}%" for s in spps)
                   + f"   {100 * max(r['max_failed_fraction'] for r in fp.values()):.3f} % (allowed "
                   f"{100 * next(iter(fp.values()))['allowed_fraction']:.2f} %)")
-        print("detection (one bounce too few; share judged 'differs', goal 100 %):")
+        print("detection rate (one bounce too few: share of trials judged 'differs'; goal 100 %):")
         for name in dict.fromkeys(r["scene"] for r in rows):
             for depth in dict.fromkeys(r["max_depth"] for r in rows if r["scene"] == name and r["kind"] != "unbiased"):
                 det = {r["spp"]: r for r in rows if r["scene"] == name and r["max_depth"] == depth
@@ -280,6 +280,8 @@ def _print(result: dict) -> None:
                 print(f"  {name + f' depth {depth}':17}" + "".join(
                     f" {100 * (1 - det[s]['agree_rate']):9.0f}%" for s in spps)
                       + f"   least failed share {100 * min(r['min_failed_fraction'] for r in det.values()):.3f} %")
+        if not any(r["kind"] != "unbiased" for r in rows):
+            print("  (no scene chosen interreflects)")
         s = result["summary"][e]
         print(f"  false-positive rate {100 * s['false_positive_rate']:.2f} % (worst: {100 * s['worst_agree_rate']:.0f} % "
               f"agree, {s['worst']}; goal {'met' if s['goal_met'] else 'NOT met'}); detection rate "

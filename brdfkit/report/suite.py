@@ -131,7 +131,9 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[
                 image, variance = t.value.image, t.value.variance
             else:
                 t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
-                image, variance = t.value, None
+                # A spectral render's colours outside the sRGB gamut have negative components: clipped
+                # at 0, as render_moments clips its mean (and the display transform every colour).
+                image, variance = np.maximum(t.value, 0.0), None
             out.append(Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
                                  renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
                                  image=image, seconds=t.seconds, compile_seconds=t.compile_seconds,
