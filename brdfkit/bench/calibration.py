@@ -79,7 +79,7 @@ def _needed_depth(scene) -> int | None:
     return None if depth == -1 else depth
 
 
-def _judge(ref, window, passes, spp: int, estimator: str):
+def _judge(ref, window, passes, spp: int, estimator: str, pool_radius: int):
     from brdfkit.compare.noise import noise_verdict
 
     x0, y0, w, h = window
@@ -92,7 +92,7 @@ def _judge(ref, window, passes, spp: int, estimator: str):
         image, var = passes.independent_passes()
         n = passes.passes
     return noise_verdict(r, image, reference_variance=vr, test_variance=var,
-                         reference_spp=int(ref.meta.get("spp")), test_spp=n)
+                         reference_spp=int(ref.meta.get("spp")), test_spp=n, pool_radius=pool_radius)
 
 
 def _cases(scene, planner: bool) -> list[tuple[str, int]]:
@@ -109,7 +109,7 @@ def _cases(scene, planner: bool) -> list[tuple[str, int]]:
 
 
 def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int, estimators: tuple[str, ...],
-              planner: bool = True, progress: bool | None = None) -> dict:
+              planner: bool = True, progress: bool | None = None, pool_radius: int | None = None) -> dict:
     """Run the trials (see the module docstring); one row per scene × render kind × depth × spp × estimator."""
     from brdfkit.effects import Effects
     from brdfkit.progress import progress as progress_bar
@@ -117,8 +117,10 @@ def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int,
     from brdfkit.render.references import get_reference
     from brdfkit.scene import load_scene
 
+    from brdfkit.compare.noise import VERDICT_POOL_RADIUS
     from brdfkit.errors import UserError
 
+    pool_radius = VERDICT_POOL_RADIUS if pool_radius is None else pool_radius
     k = PASSES if "passes" in estimators else 1
     if any(spp % k for spp in spps):
         raise UserError(f"spp: the passes estimator splits each render into {k} passes; expected multiples of {k}")
@@ -144,7 +146,7 @@ def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int,
                         passes = render_passes(mi_scene, spp_per_pass=spp // k, passes=k, seed=seed, scale=scale)
                         seconds += passes.seconds
                         for e in estimators:
-                            results[e].append(_judge(ref, window, passes, spp, e))
+                            results[e].append(_judge(ref, window, passes, spp, e, pool_radius))
                         bar.update(1)
                     for e, verdicts in results.items():
                         agreed = sum(v.passed for v in verdicts)
@@ -158,7 +160,7 @@ def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int,
                                      "allowed_fraction": verdicts[0].allowed / verdicts[0].tested,
                                      "width": window[2], "height": window[3], "render_seconds": seconds})
     return {"rows": rows, "size": size, "spp": list(spps), "seeds": seeds, "estimators": list(estimators),
-            "passes": k, "planner_seconds": planner_seconds, "seconds": time.perf_counter() - t0,
+            "passes": k, "pool_radius": pool_radius, "planner_seconds": planner_seconds, "seconds": time.perf_counter() - t0,
             "goal_agree_rate": GOAL_AGREE}
 
 
@@ -197,6 +199,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--estimator", default="moments", choices=("moments", "passes", "both"),
                         help="the test render's own variance: per-sample moments (default; the report's), "
                              f"{PASSES} independent passes, or both from the same samples")
+    parser.add_argument("--pool-radius", default=None,
+                        help="the verdict's variance pooling radius in pixels (default: the verdict's own, "
+                             "brdfkit.compare.noise.VERDICT_POOL_RADIUS; 0: each pixel's variance alone)")
     parser.add_argument("--no-planner", dest="planner", action="store_false",
                         help="skip the planner's depth minus one (the planner runs pilots: seconds per scene)")
     add_json(parser)
@@ -212,6 +217,7 @@ def _parse(args) -> dict:
     try:
         size = parse_int("--size", args.size, 1)
         seeds = parse_int("--seeds", args.seeds, 1)
+        pool = None if args.pool_radius is None else parse_int("--pool-radius", args.pool_radius, 0)
         items = [s.strip() for s in str(args.spp).split(",") if s.strip()]
         if not items:
             raise ValueError(f"--spp: expected comma-separated integers ≥ {MIN_SPP}, got {args.spp!r}")
@@ -235,7 +241,7 @@ def _parse(args) -> dict:
             if s % PASSES:
                 raise UserError(f"--spp: {s} is not a multiple of {PASSES}, the passes the passes estimator splits "
                                 "a render into")
-    return {"names": names, "size": size, "seeds": seeds, "spps": spps, "estimators": estimators}
+    return {"names": names, "size": size, "seeds": seeds, "spps": spps, "estimators": estimators, "pool_radius": pool}
 
 
 def run(args) -> int:
@@ -244,7 +250,7 @@ def run(args) -> int:
 
     o = _parse(args)
     result = calibrate(o["names"], size=o["size"], spps=o["spps"], seeds=o["seeds"], estimators=o["estimators"],
-                       planner=args.planner, progress=args.progress)
+                       planner=args.planner, progress=args.progress, pool_radius=o["pool_radius"])
     mitsuba(spectral=False)
     result["summary"] = summarise(result)
     result["backend"] = {k: v for k, v in info().items() if k != "why"}
@@ -259,7 +265,8 @@ def _print(result: dict) -> None:
     spps = result["spp"]
     print(f"Verdict calibration: Mitsuba path tracing judged against the committed references (4096 spp) with "
           f"both renders' own variances; central window ≤ {result['size']}×{result['size']} px, "
-          f"{result['seeds']} seeds per scene and spp, {result['seconds']:.0f} s")
+          f"{result['seeds']} seeds per scene and spp, variances pooled over a "
+          f"{2 * result['pool_radius'] + 1}×{2 * result['pool_radius'] + 1} window, {result['seconds']:.0f} s")
     for e in result["estimators"]:
         rows = [r for r in result["rows"] if r["estimator"] == e]
         how = "per-sample moments" if e == "moments" else f"{result['passes']} independent passes"

@@ -57,6 +57,15 @@ _CHANNELS = 3
 VERDICT_ALPHA = 0.01
 #: Fraction of pixel-channels that must pass the verdict's per-pixel test (Mitsuba's render tests: 99.75 %).
 VERDICT_PASS_FRACTION = 0.9975
+#: Radius (pixels) of the neighbourhood over which the verdict pools each image's own variance: every
+#: pixel-channel's variance of the mean is taken as the larger of its own and the mean over the
+#: (2r+1)² window around it.  Why: a render of few samples that missed a pixel's rare bright paths has
+#: a low mean *and* a low sample variance, so its own variance alone calls it significantly dark
+#: (measured: ``brdfkit bench calibration`` on material-row, cornell-box, ground-shadows and lowpoly
+#: at 16 spp failed every trial with r = 0, every failing pixel-channel below the reference with an own
+#: variance under a tenth of the reference's per-sample one); the neighbours' samples see those paths.
+#: The pooled variance is still the image's own (its samples, not the reference's).
+VERDICT_POOL_RADIUS = 1
 #: What a verdict says, passed or not.
 AGREES, DIFFERS = "agrees within noise", "differs"
 
@@ -279,7 +288,8 @@ class NoiseVerdict:
 def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance: np.ndarray | None = None,
                   test_variance: np.ndarray | None = None, reference_spp: int | None = None,
                   test_spp: int | None = None, alpha: float = VERDICT_ALPHA,
-                  pass_fraction: float = VERDICT_PASS_FRACTION, mask: np.ndarray | None = None) -> NoiseVerdict:
+                  pass_fraction: float = VERDICT_PASS_FRACTION, mask: np.ndarray | None = None,
+                  pool_radius: int = VERDICT_POOL_RADIUS) -> NoiseVerdict:
     """Do ``test`` and ``reference`` agree within their noise?  (The rule: the module docstring.)
 
     Parameters
@@ -295,6 +305,9 @@ def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance
         The family-wise level (Šidák over the pixels) and the fraction of pixel-channels that must pass.
     mask
         Optional ``(H, W)`` boolean array of the pixels tested.
+    pool_radius
+        Each variance is pooled over the ``(2r+1)²`` neighbourhood (:data:`VERDICT_POOL_RADIUS`,
+        :func:`pooled_variance`); 0 uses every pixel's variance alone.
     """
     from scipy.stats import t as student
 
@@ -310,6 +323,15 @@ def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance
     if not 0.0 <= pf <= 1.0:
         raise UserError(f"pass_fraction={pass_fraction!r}: expected a fraction in [0, 1] (e.g. 0.9975)")
     n_ref, n_test = _spp("reference_spp", reference_spp), _spp("test_spp", test_spp)
+    if isinstance(pool_radius, bool) or not isinstance(pool_radius, int) or pool_radius < 0:
+        raise UserError(f"pool_radius={pool_radius!r}: expected an integer ≥ 0 (pixels)")
+    if pool_radius:
+        shape = np.shape(test)
+        if reference_variance is not None:
+            reference_variance = pooled_variance(check_variance("reference_variance", reference_variance, shape),
+                                                 pool_radius)
+        if test_variance is not None:
+            test_variance = pooled_variance(check_variance("test_variance", test_variance, shape), pool_radius)
     zt = z_test(reference, test, reference_variance=(np.zeros(np.shape(reference)) if reference_variance is None
                                                      else reference_variance),
                 test_variance=test_variance, alpha=a, correction="per-pixel", mask=mask)
@@ -333,3 +355,15 @@ def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance
     allowed = math.floor((1.0 - pf) * tested + 1e-9)
     return NoiseVerdict(failed <= allowed, zt.z, failing, limit, threshold, failed, tested, allowed, a, pf,
                         n_pixels, dof_min)
+
+
+def pooled_variance(variance: np.ndarray, radius: int = VERDICT_POOL_RADIUS) -> np.ndarray:
+    """Each pixel-channel's variance, or the mean over the ``(2·radius+1)²`` window around it where that
+    is larger (edges: the window's pixels inside the image); see :data:`VERDICT_POOL_RADIUS`."""
+    from scipy.ndimage import uniform_filter
+
+    v = np.asarray(variance, dtype=np.float64)
+    if radius == 0:
+        return v
+    size = (2 * int(radius) + 1, 2 * int(radius) + 1, 1)
+    return np.maximum(v, uniform_filter(v, size=size, mode="nearest"))

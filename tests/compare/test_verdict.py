@@ -44,7 +44,8 @@ def test_gaussian_false_positive_rate_is_its_level():
     for _ in range(trials):
         r, vr = _gaussian_estimate(rng, mu, sigma, N_REF)
         t, vt = _gaussian_estimate(rng, mu, sigma, n)
-        common = dict(reference_variance=vr, test_variance=vt, alpha=alpha, pass_fraction=1.0)
+        # pool_radius=0: each pixel's own variance, so the statistic's distribution is Student's t.
+        common = dict(reference_variance=vr, test_variance=vt, alpha=alpha, pass_fraction=1.0, pool_radius=0)
         with_t += not noise_verdict(r, t, reference_spp=N_REF, test_spp=n, **common).passed
         normal += not noise_verdict(r, t, **common).passed
     se = np.sqrt(expected * (1 - expected) / trials)
