@@ -113,10 +113,13 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[
     """The Mitsuba ladders, each render with its own variance of the mean from per-sample moments
     (:func:`brdfkit.render.moments.render_moments`; timed with the render, the moments included).
 
-    Per-sample moments rather than independent passes: at equal spp both are unbiased, but passes
-    leave the t-test few degrees of freedom and so little power (``brdfkit bench calibration
-    --estimator both`` measures the two on the same samples).  A 1-spp rung has no variance estimate
-    (one sample per pixel) and so no verdict."""
+    Per-sample moments rather than independent passes, by measurement on the same samples (``brdfkit
+    bench calibration --scenes cornell-box,ground-shadows,material-row,lowpoly --estimator both``, 64-px
+    central windows, 20 seeds at 16, 64 and 256 spp): with each pixel's variance alone both fail the
+    heavy-tailed scenes at 16 spp (false positives over the 12 scene × spp cells: moments 42.5 %,
+    8 passes 41.7 %); with the verdict's 3×3 pooling both give 0 %, and moments catch depth 2 in
+    240 of 240 trials where 8 passes (7 degrees of freedom) miss lowpoly at 16 spp in 19 of 20.
+    A 1-spp rung has no variance estimate (one sample per pixel) and so no verdict."""
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
     from brdfkit.render.moments import MIN_SPP, emission_scale, render_moments
 

@@ -101,9 +101,44 @@ def test_heavy_tails_own_variance_holds_borrowed_fails(n):
         own += noise_verdict(r, t, reference_variance=vr, test_variance=vt, reference_spp=N_REF,
                              test_spp=n).passed
         borrowed += noise_verdict(r, t, reference_variance=vr, test_variance=vr * (N_REF / n),
-                                  reference_spp=N_REF).passed
+                                  reference_spp=N_REF, pool_radius=0).passed
     assert own == trials
     assert borrowed <= 0.9 * trials, borrowed
+
+
+def _rare(rng, mu, n, p):
+    """n samples per pixel-channel of a tight part (±2 %) plus a rare path: 5·μ with probability p."""
+    x = mu * (0.98 + 0.04 * rng.random((n,) + mu.shape)) + 5 * mu * (rng.random((n,) + mu.shape) < p)
+    mean = x.mean(axis=0)
+    return mean, np.maximum((x * x).mean(axis=0) - mean**2, 0.0) / (n - 1)
+
+
+def test_rare_paths_missed_by_a_pixel_are_seen_by_its_neighbours():
+    """A 16-sample render misses a rare path (p = 1/16) in about a third of its pixels: their mean is
+    low and their own variance tiny, so each pixel's variance alone calls two unbiased estimates
+    different in every trial (what bench calibration measured on the built-in scenes at 16 spp).
+    Pooled over the 3×3 neighbourhood (the verdict's default) the neighbours' samples see the path,
+    and the two agree in every trial."""
+    rng = np.random.default_rng(12)
+    mu, n, p = _mu(), 16, 1 / 16
+    alone = pooled = 0
+    for _ in range(20):
+        r, vr = _rare(rng, mu, N_REF, p)
+        t, vt = _rare(rng, mu, n, p)
+        kw = dict(reference_variance=vr, test_variance=vt, reference_spp=N_REF, test_spp=n)
+        alone += noise_verdict(r, t, pool_radius=0, **kw).passed
+        pooled += noise_verdict(r, t, **kw).passed
+    assert alone == 0 and pooled == 20
+
+
+def test_pooled_variance_is_the_larger_of_own_and_window_mean():
+    from brdfkit.compare.noise import pooled_variance
+
+    v = np.zeros((5, 5, 3))
+    v[2, 2] = 9.0
+    out = pooled_variance(v, 1)
+    assert out[2, 2, 0] == 9.0 and out[1, 1, 0] == pytest.approx(1.0) and out[0, 0, 0] == 0.0
+    np.testing.assert_array_equal(pooled_variance(v, 0), v)
 
 
 def test_heavy_tails_a_one_percent_bias_is_caught():
@@ -142,6 +177,7 @@ def test_counts_and_mask():
     ({"reference_variance": 1, "pass_fraction": 1.5}, "pass_fraction=1.5"),
     ({"reference_variance": 1, "reference_spp": 1}, "reference_spp=1"),
     ({"reference_variance": 1, "test_spp": 2.5}, "test_spp=2.5"),
+    ({"reference_variance": 1, "pool_radius": -1}, "pool_radius=-1"),
 ])
 def test_bad_arguments_name_themselves(kwargs, message):
     mu = _mu()
