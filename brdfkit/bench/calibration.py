@@ -18,10 +18,26 @@ its variance is its own, measured two ways from the same samples (:class:`brdfki
 PassMoments`): per-sample moments (spp − 1 degrees of freedom, what the report uses) and, with
 ``--estimator both``, the spread of :data:`PASSES` independent passes (PASSES − 1 degrees of freedom).
 
+Measured (``brdfkit bench calibration``, the defaults: 64-px windows, 20 seeds at 16, 64 and 256
+spp, per-sample moments, the verdict's 3×3 pooling; 255 s wall in all, 27 s of it the planner, on a shared
+2-core machine under a load of ~6):
+
+- false positives: 0 of 660 trials (11 scenes × 3 spp × 20 seeds); the largest share of failing
+  pixel-channels in any trial 0.024 % (material-row, lowpoly), against the 0.24 % allowed.  Without
+  pooling (``--pool-radius 0``) every 16-spp trial failed on cornell-box, ground-shadows, material-row
+  and lowpoly, and material-row's 64-spp ones too (up to 3.8 % of pixel-channels, all below the
+  reference);
+- detection: depth 2 caught in every trial on material-row, ground-shadows, cornell-box, lowpoly and
+  conductors, and the planner's depth minus one (depth 3) on ground-shadows and conductors; material-row
+  at depth 3 (the planner keeps 4 bounces) is caught in 0 of 20 trials at 16 spp, 9 of 20 at 64 and 20
+  of 20 at 256 — the fourth bounce there is smaller than a 16-spp render's noise.  On coloured-lights,
+  colorchecker-a and colorchecker-f2 (which the planner's structure marks as able to interreflect)
+  no pixel-channel of the window fails at depth 2 in any trial (0.000 %): not caught.
+
 Usage::
 
     brdfkit bench calibration [--size 64] [--spp 16,64,256] [--seeds 20] [--scenes a,b]
-                              [--estimator moments|passes|both] [--no-planner] [--json]
+                              [--estimator moments|passes|both] [--pool-radius R] [--no-planner] [--json]
 """
 
 from __future__ import annotations
@@ -39,8 +55,9 @@ DEFAULT_SPP = (16, 64, 256)
 #: Trials per scene and spp.
 DEFAULT_SEEDS = 20
 #: Side of the central window rendered (pixels; the scene's own size where smaller).  Chosen by
-#: measurement so the default run stays near 10 minutes on 2 cores (see the closing figures in
-#: the module's commit message and docs).
+#: measurement: at 64 px one seed of every scene at 16 + 64 + 256 spp (full depth and depth 2) renders in
+#: 10.6 s on 2 shared cores, so the default run takes about 4.5 minutes (255 s wall, 27 s of it planning),
+#: leaving room under 10 minutes on a busier machine; 96 px would take about 2.25× as long.
 DEFAULT_SIZE = 64
 #: Goal: an unbiased render is judged "agrees within noise" in at least this share of trials.
 GOAL_AGREE = 0.99
