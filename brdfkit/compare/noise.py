@@ -257,7 +257,8 @@ class NoiseVerdict:
     """Result of :func:`noise_verdict`.
 
     ``z`` and ``failing`` are ``(H, W, 3)`` (the z-score; which pixel-channels are beyond ``limit``, a
-    number or a per-pixel-channel array of Student-t quantiles); ``threshold`` is the normal quantile at
+    number or a per-pixel-channel array: the Student-t quantile where ``|z|`` exceeds the normal one,
+    the normal one elsewhere); ``threshold`` is the normal quantile at
     the Šidák level; ``failed`` of ``tested`` pixel-channels failed and at most ``allowed`` may.
     """
 
@@ -345,8 +346,12 @@ def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance
     if dof is None:
         limit, dof_min = threshold, None
     else:
-        finite = np.isfinite(dof)
-        limit = np.where(finite, student.isf(sidak_level(a, n_pixels) / 2, np.where(finite, dof, 1.0)), threshold)
+        # Student's quantile is never below the normal's, so only pixel-channels beyond the normal
+        # threshold can fail: their quantile alone is computed (scipy's t.isf is slow per element).
+        limit = np.full(zt.z.shape, threshold)
+        candidates = (np.abs(zt.z) > threshold) & np.isfinite(dof)
+        if candidates.any():
+            limit[candidates] = student.isf(sidak_level(a, n_pixels) / 2, dof[candidates])
         dof_min = float(np.min(dof[sel]))
     failing = (np.abs(zt.z) > limit) & sel[..., None]
     tested = _CHANNELS * n_pixels

@@ -121,16 +121,20 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[
     240 of 240 trials where 8 passes (7 degrees of freedom) miss lowpoly at 16 spp in 19 of 20.
     A 1-spp rung has no variance estimate (one sample per pixel) and so no verdict."""
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
-    from brdfkit.render.moments import MIN_SPP, emission_scale, render_moments
+    from brdfkit.render.moments import MAX_SAMPLES_PER_PASS, MIN_SPP, emission_scale, render_moments
 
     out = []
     scale = emission_scale(scene)
+    pixels = int(scene.camera.width) * int(scene.camera.height)
     for depth in p.mitsuba_depths(DEPTHS):
         mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1, effects=Effects(spectral=scene.has_spectra()))
         name = "∞" if depth == -1 else str(depth)
         for spp in opts.ladder:
             if spp >= MIN_SPP:
-                t = timed(lambda: render_moments(mi_scene, spp=spp, seed=1000 + spp, progress=False, scale=scale))
+                # Passes only as memory needs them (each pass re-launches the integrator: ~50 ms).
+                passes = max(1, -(-spp * pixels // MAX_SAMPLES_PER_PASS))
+                t = timed(lambda: render_moments(mi_scene, spp=spp, seed=1000 + spp, passes=passes, progress=False,
+                                                 scale=scale))
                 image, variance = t.value.image, t.value.variance
             else:
                 t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
