@@ -21,7 +21,8 @@ pure noise the marked fraction is at most α; compare :attr:`ZTest.fraction` wit
 
 The verdict. :func:`noise_verdict` is THE decision "do two images agree within their noise?" that
 the report, ``brdfkit compare`` and :mod:`brdfkit.testing` share: every pixel-channel's z (above,
-with both images' own variances) is tested two-sided at the Šidák-corrected level
+with both images' own variances, each pooled over the pixel's 3×3 neighbourhood:
+:data:`VERDICT_POOL_RADIUS`) is tested two-sided at the Šidák-corrected level
 ``1 − (1 − α)^(1/N)`` over the N tested pixels — against Student's t with the Welch–Satterthwaite
 degrees of freedom where the sample counts behind the variances are known — and the images agree
 when at least ``pass_fraction`` (99.75 %) of the pixel-channels pass: Mitsuba 3's render-test rule
