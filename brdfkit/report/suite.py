@@ -227,7 +227,7 @@ def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
 
 def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     from brdfkit.compare import compare
-    from brdfkit.compare.noise import noise_floor, noise_verdict, z_test
+    from brdfkit.compare.noise import noise_floor, noise_verdict, pooled_variance, z_test
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
     from brdfkit.render.moments import MIN_SPP
     from brdfkit.render.references import get_reference
@@ -275,8 +275,10 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
                                                               effects=effects), effects)
             tested, c.variance = _local_variance(scene, *local_scenes[c.method], spp=c.spp)
         if c.variance is not None:
-            # Every variance is the render's own (per-sample moments), never one borrowed from the reference.
-            zt = z_test(ref.image, tested, reference_variance=ref.variance, test_variance=c.variance, mask=mask)
+            # Every variance is the render's own (per-sample moments), never one borrowed from the reference;
+            # the map is drawn with the verdict's pooled variances, so it marks what the verdict counts.
+            zt = z_test(ref.image, tested, reference_variance=pooled_variance(ref.variance),
+                        test_variance=pooled_variance(c.variance), mask=mask)
             if c is base:
                 c.maps["significant"] = zt.significant
             c.significant_fraction = zt.fraction
