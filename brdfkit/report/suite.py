@@ -76,6 +76,13 @@ class Candidate:
     metrics: dict[str, float] = field(default_factory=dict)
     maps: dict[str, np.ndarray] = field(default_factory=dict)
     significant_fraction: float = float("nan")
+    #: the render's own variance of its pixel mean, (H, W, 3); None where it is not measured (1 spp)
+    variance: np.ndarray | None = None
+    #: against the reference, by brdfkit.compare.noise.noise_verdict (both renders' own variances):
+    #: "agrees within noise" or "differs"; None without a variance
+    verdict: str | None = None
+    #: the share of covered pixel-channels beyond the verdict's threshold (it allows 0.25 %)
+    verdict_failed_fraction: float = float("nan")
 
 
 @dataclass
@@ -103,17 +110,41 @@ class SuiteOptions:
 
 
 def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[Candidate]:
+    """The Mitsuba ladders, each render with its own variance of the mean from per-sample moments
+    (:func:`brdfkit.render.moments.render_moments`; timed with the render, the moments included).
+
+    Per-sample moments rather than independent passes, by measurement on the same samples (``brdfkit
+    bench calibration --scenes cornell-box,ground-shadows,material-row,lowpoly --estimator both``, 64-px
+    central windows, 20 seeds at 16, 64 and 256 spp): with each pixel's variance alone both fail the
+    heavy-tailed scenes at 16 spp (false positives over the 12 scene × spp cells: moments 42.5 %,
+    8 passes 41.7 %); with the verdict's 3×3 pooling both give 0 %, and moments catch depth 2 in
+    240 of 240 trials where 8 passes (7 degrees of freedom) miss lowpoly at 16 spp in 19 of 20.
+    A 1-spp rung has no variance estimate (one sample per pixel) and so no verdict."""
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+    from brdfkit.render.moments import MAX_SAMPLES_PER_PASS, MIN_SPP, emission_scale, render_moments
 
     out = []
+    scale = emission_scale(scene)
+    pixels = int(scene.camera.width) * int(scene.camera.height)
     for depth in p.mitsuba_depths(DEPTHS):
         mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1, effects=Effects(spectral=scene.has_spectra()))
         name = "∞" if depth == -1 else str(depth)
         for spp in opts.ladder:
-            t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
+            if spp >= MIN_SPP:
+                # Passes only as memory needs them (each pass re-launches the integrator: ~50 ms).
+                passes = max(1, -(-spp * pixels // MAX_SAMPLES_PER_PASS))
+                t = timed(lambda: render_moments(mi_scene, spp=spp, seed=1000 + spp, passes=passes, progress=False,
+                                                 scale=scale))
+                image, variance = t.value.image, t.value.variance
+            else:
+                t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
+                # A spectral render's colours outside the sRGB gamut have negative components: clipped
+                # at 0, as render_moments clips its mean (and the display transform every colour).
+                image, variance = np.maximum(t.value, 0.0), None
             out.append(Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
                                  renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
-                                 image=t.value, seconds=t.seconds, compile_seconds=t.compile_seconds))
+                                 image=image, seconds=t.seconds, compile_seconds=t.compile_seconds,
+                                 variance=variance))
             bar.update(1)
     return out
 
@@ -156,13 +187,17 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
     return out
 
 
-def _local_variance(scene: Scene, mi_scene, effects) -> tuple[np.ndarray, np.ndarray]:
-    """(image, variance of the mean) of the base local render, from per-sample moments (untimed)."""
-    from brdfkit.render.local import LocalRenderer
+def _local_variance(scene: Scene, mi_scene, effects, spp: int = BASE_SPP) -> tuple[np.ndarray, np.ndarray]:
+    """(image, variance of the mean) of a local render at ``spp`` and seed 7, from per-sample moments
+    (untimed).  The passes and their seeds are the local renderer's own (:meth:`LocalRenderer.render`),
+    so the image is that render's and the variance is its own."""
+    from brdfkit.render.local import MAX_SAMPLES_PER_PASS, LocalRenderer
     from brdfkit.render.moments import render_moments
 
     renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
-    m = render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=BASE_SPP, seed=7, progress=False)
+    passes = max(1, -(-spp * int(scene.camera.width) * int(scene.camera.height) // MAX_SAMPLES_PER_PASS))
+    m = render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=7, passes=passes,
+                       progress=False)
     return m.image, m.variance
 
 
@@ -192,7 +227,9 @@ def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
 
 def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     from brdfkit.compare import compare
-    from brdfkit.compare.noise import noise_floor, z_test
+    from brdfkit.compare.noise import noise_floor, noise_verdict, pooled_variance, z_test
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    from brdfkit.render.moments import MIN_SPP
     from brdfkit.render.references import get_reference
 
     p = plan(scene)
@@ -220,24 +257,34 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
     every = REPORT_METRICS + SLOW_METRICS
     floors = {k: r.value for k, r in noise_floor(ref.image, refs[1][0].image, metrics=every,
                                                  exposure=exposure, mask=mask).items()}
+    local_scenes: dict[str, tuple] = {}  # method → (mi.Scene, Effects) of the local variants' variances
     for c in candidates:
         names = every if (opts.all_metrics or c.renderer == "local") else REPORT_METRICS
         results = compare(ref.image, c.image, metrics=names, exposure=exposure, mask=mask)
         c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
         if c is base:
             c.maps = {k: r.map for k, r in results.items() if r.map is not None}
+        tested = c.image
         if c is base:
             # The local render integrates each pixel with BASE_SPP samples: its own variance counts.
-            zt = z_test(ref.image, base_variance[0], reference_variance=ref.variance,
-                        test_variance=base_variance[1], mask=mask)
-            c.maps["significant"] = zt.significant
+            tested, c.variance = base_variance
+        elif c.renderer == "local" and c.spp >= MIN_SPP:
+            if c.method not in local_scenes:
+                effects = p.local_effects(**c.settings)
+                local_scenes[c.method] = (build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1,
+                                                              effects=effects), effects)
+            tested, c.variance = _local_variance(scene, *local_scenes[c.method], spp=c.spp)
+        if c.variance is not None:
+            # Every variance is the render's own (per-sample moments), never one borrowed from the reference;
+            # the map is drawn with the verdict's pooled variances, so it marks what the verdict counts.
+            zt = z_test(ref.image, tested, reference_variance=pooled_variance(ref.variance),
+                        test_variance=pooled_variance(c.variance), mask=mask)
+            if c is base:
+                c.maps["significant"] = zt.significant
             c.significant_fraction = zt.fraction
-        elif c.renderer == "mitsuba":
-            # A Mitsuba render's variance of the mean is estimated as the reference's scaled by the
-            # spp ratio (same estimator and scene; exact at the reference's depth).
-            zt = z_test(ref.image, c.image, reference_variance=ref.variance,
-                        test_variance=ref.variance * (opts.reference_spp / c.spp), mask=mask)
-            c.significant_fraction = zt.fraction
+            nv = noise_verdict(ref.image, tested, reference_variance=ref.variance, test_variance=c.variance,
+                               reference_spp=ref.meta.get("spp"), test_spp=c.spp, mask=mask)
+            c.verdict, c.verdict_failed_fraction = nv.text, nv.failed_fraction
     skipped = {k: v for k, v in p.reasons.items()}
     return SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
                        mask=mask, exposure=exposure, candidates=candidates, skipped=skipped)
