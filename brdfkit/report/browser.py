@@ -18,8 +18,52 @@ CHROMIUM_FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-
 
 #: counts images whose decode finished with a real size (a broken data URI gives naturalWidth 0)
 _IMAGES_JS = """
-const imgs = Array.from(document.images);
+const imgs = Array.from(document.images).filter(i => !i.closest('#zoom'));  // the zoom overlay is empty until used
 return [imgs.length, imgs.filter(i => i.complete && i.naturalWidth > 0).length];
+"""
+
+
+#: the smallest computed font size of any visible text, and the smallest on-page scale of a chart
+#: (shown width / natural width: a chart drawn with 12.5 px text shown at scale s has 12.5·s px text)
+_SIZES_JS = """
+let least = 1e9;
+const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+while (walker.nextNode()) {
+  const el = walker.currentNode.parentElement;
+  if (!el || !walker.currentNode.textContent.trim() || el.offsetParent === null) continue;
+  least = Math.min(least, parseFloat(getComputedStyle(el).fontSize));
+}
+const charts = Array.from(document.querySelectorAll('figure.wide img')).filter(i => i.naturalWidth > 0);
+const scale = charts.length ? Math.min(...charts.map(i => i.clientWidth / i.naturalWidth)) : 1;
+return [least, scale];
+"""
+
+#: clicks the first figure's image, reads the zoom overlay, closes it with Escape; in the first flip
+#: view, clicks its second button and "side by side", and counts the images shown each time
+_INTERACT_JS = """
+const out = {};
+const img = document.querySelector('.grid figure img');
+img.click();
+const zoom = document.getElementById('zoom');
+out.zoom_open = zoom.classList.contains('on') && zoom.querySelector('img').src === img.src;
+out.zoom_width = zoom.querySelector('img').getBoundingClientRect().width;
+out.thumb_width = img.getBoundingClientRect().width;
+document.dispatchEvent(new KeyboardEvent('keydown', {key: 'Escape'}));
+out.zoom_closed = !zoom.classList.contains('on');
+const box = document.querySelector('.flip');
+out.flip_views = box ? box.querySelectorAll('.views img').length : 0;
+if (box) {
+  const visible = () => Array.from(box.querySelectorAll('.views img')).filter(i => i.offsetParent !== null);
+  out.shown_first = visible().map(i => i.alt);
+  box.querySelectorAll('button[data-i]')[1].click();
+  out.shown_second = visible().map(i => i.alt);
+  box.querySelector('button.flip-next').click();
+  out.shown_after_flip = visible().map(i => i.alt);
+  box.querySelector('button.side-by-side').click();
+  out.shown_side = visible().length;
+  out.side_loaded = visible().every(i => i.complete && i.naturalWidth > 0);
+}
+return out;
 """
 
 
@@ -28,6 +72,12 @@ class PageCheck:
     images: int
     loaded: int
     console_errors: list[str]
+    #: the smallest font size (px) of visible text
+    min_font_px: float = 0.0
+    #: the smallest shown/natural width ratio of a chart image
+    min_chart_scale: float = 0.0
+    #: what the zoom and the flip view did when clicked (see _INTERACT_JS)
+    interactions: dict | None = None
 
 
 def find_chromium() -> tuple[str, str] | None:
@@ -59,13 +109,16 @@ def check_page(path: Path, *, width: int = 1280, height: int = 900) -> PageCheck
     try:
         drv.get(Path(path).resolve().as_uri())
         images, loaded = drv.execute_script(_IMAGES_JS)
+        least, scale = drv.execute_script(_SIZES_JS)
+        interactions = drv.execute_script(_INTERACT_JS)
         errors = [e["message"] for e in drv.get_log("browser") if e.get("level") in ("SEVERE", "ERROR")]
-        return PageCheck(images=int(images), loaded=int(loaded), console_errors=errors)
+        return PageCheck(images=int(images), loaded=int(loaded), console_errors=errors, min_font_px=float(least),
+                         min_chart_scale=float(scale), interactions=interactions)
     finally:
         drv.quit()
 
 
-def screenshot(path: Path, out_png: Path, *, width: int = 1280, height: int = 1600) -> None:
+def screenshot(path: Path, out_png: Path, *, width: int = 1400, height: int = 900) -> None:
     """A PNG of the top of the page (what a reader sees first)."""
     from brdfkit.io import atomic_write
 

@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
                 local_only.append(run_local_only(scene, opts))
             bar.update(1)
     index = write_report(results, out, env=environment(),
-                         total_seconds=time.perf_counter() - t0, local_only=local_only)
+                         total_seconds=time.perf_counter() - t0, local_only=local_only, ladder=opts.ladder)
     print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")
     print(index.resolve())
     return 0

@@ -15,12 +15,8 @@ LOG_FLOOR = 1e-6
 
 def accuracy_vs_time(rows: pd.DataFrame, *, title: str):
     """One panel per error axis; one series per method (its spp ladder joined), the front in black."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, len(ERROR_AXES), figsize=(11, 4.2))
+    plt = _plt()
+    fig, axes = plt.subplots(1, len(ERROR_AXES), figsize=(10.8, 4.6))
     for ax, (col, label, to_error) in zip(axes, ERROR_AXES):
         times = [max(float(t), LOG_FLOOR) for t in rows["seconds"]]
         errors = [max(float(to_error(v)), LOG_FLOOR) for v in rows[col]]
@@ -41,7 +37,131 @@ def accuracy_vs_time(rows: pd.DataFrame, *, title: str):
         ax.set_xlabel("run time [s] (kernel compilation excluded)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.25)
-    axes[0].legend(fontsize=7, loc="best")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
     fig.suptitle(title)
+    rows = -(-len(labels) // 4)
+    fig.tight_layout(rect=(0, 0.06 * rows + 0.02, 1, 1))
+    return fig
+
+
+#: Font size (points) of the overview charts: at their 100 dpi, 9 pt is 12.5 px on the page (shown at
+#: natural size, never shrunk: figure.wide keeps max-width only).
+CHART_FONT_PT = 9
+CHART_DPI = 100
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": CHART_FONT_PT, "axes.titlesize": CHART_FONT_PT,
+                         "legend.fontsize": CHART_FONT_PT - 0.5, "xtick.labelsize": CHART_FONT_PT - 0.5,
+                         "ytick.labelsize": CHART_FONT_PT - 0.5})
+    return plt
+
+
+def correctness_chart(summary: pd.DataFrame, *, max_significant: float):
+    """Per (scene, model): the share of pixels where local and Mitsuba's direct-only render differ
+    beyond their noise, against the verdict's threshold (bars red above it)."""
+    plt = _plt()
+    s = summary[summary.scored].reset_index(drop=True)
+    labels = [f"{a} · {b}" for a, b in zip(s.scene, s.model)]
+    vals = [100.0 * v if v == v else 0.0 for v in s.correct_significant_fraction]
+    fig, ax = plt.subplots(figsize=(4.4, 0.24 * len(s) + 1.1))
+    colours = ["#2a9d3a" if v <= 100 * max_significant else "#c0392b" for v in vals]
+    y = list(range(len(s)))[::-1]
+    ax.barh(y, [max(v, 0.02) for v in vals], color=colours, height=0.7)
+    ax.axvline(100 * max_significant, color="k", ls="--", lw=1)
+    ax.set_yticks(y, labels)
+    ax.set_xscale("log")
+    ax.set_xlim(0.01, max(100.0, max(vals + [1.0]) * 1.5))
+    ax.set_xlabel("pixels that differ beyond noise [%] (log)")
+    ax.set_title(f"Correctness: local vs Mitsuba direct-only (depth 2)\ndashed: {100 * max_significant:g} % "
+                 "allowed; bars at 0.02 % are 0", loc="left")
+    ax.grid(True, axis="x", alpha=0.25)
     fig.tight_layout()
+    return fig
+
+
+def approximation_chart(summary: pd.DataFrame, effects: list[str]):
+    """Per (scene, model): the local render's gap to full transport (LDR-FLIP, grey bar) and each
+    effect's own size (the metric of its step in the chain, one marker per effect), beside the noise
+    floor (black tick)."""
+    plt = _plt()
+    s = summary[summary.scored].reset_index(drop=True)
+    labels = [f"{a} · {b}" for a, b in zip(s.scene, s.model)]
+    fig, ax = plt.subplots(figsize=(6.2, 0.24 * len(s) + 1.5))
+    y = list(range(len(s)))[::-1]
+    ax.barh(y, [max(float(v), 1e-4) for v in s.gap_flip], color="#c9c9c9", height=0.7, label="gap to full transport")
+    styles = {"interreflection": ("o", "#e07b39"), "ambient occlusion": ("s", "#3b75af"),
+              "spectral transport": ("D", "#8e44ad"), "classic form (normalisation)": ("^", "#2a9d8f")}
+    for k, e in enumerate(effects):
+        vals = s.get(f"effect_flip[{e}]")
+        if vals is None:
+            continue
+        marker, colour = styles.get(e, ("v", "#b5a000"))
+        pts = [(float(v), yy) for v, yy in zip(vals, y) if v == v and v > 0]
+        if pts:
+            ax.scatter([p[0] for p in pts], [p[1] for p in pts], marker=marker, s=34, color=colour, zorder=4,
+                       label=e)
+    ax.scatter(s.flip_floor, y, marker="|", s=140, color="k", zorder=5, label="noise floor")
+    ax.set_yticks(y, labels)
+    ax.set_xscale("log")
+    ax.set_xlim(1e-3, 1.0)
+    ax.set_xlabel("LDR-FLIP (log): the gap, and each effect's own size")
+    ax.set_title("Approximation: how far from full transport, and which effect", loc="left")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14 - 0.6 / (0.24 * len(s) + 1.5)), ncol=3,
+              fontsize=CHART_FONT_PT - 0.5, frameon=False)
+    ax.grid(True, axis="x", alpha=0.25)
+    fig.tight_layout()
+    return fig
+
+
+def cost_grid(panels: list[dict], *, cols: int = 5):
+    """Small multiples, one per (scene, model): error against run time of the local Phong-shading
+    ladder and each path-tracing depth's ladder; knees ringed, noise floor dashed.
+
+    ``panels``: ``{"title", "floor", "ladders": {method: [Rung]}, "knees": [Rung]}``."""
+    plt = _plt()
+    import math
+
+    rows = max(1, math.ceil(len(panels) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(2.36 * cols, 2.05 * rows), squeeze=False)
+    colours = {}
+    palette = ["#111111", "#d4a017", "#e07b39", "#3b75af", "#8e44ad", "#2a9d8f"]
+    for ax, panel in zip(axes.flat, panels):
+        for method, rungs in panel["ladders"].items():
+            pts = [(r.seconds, r.error) for r in rungs if r.error == r.error]
+            if not pts:
+                continue
+            c = colours.setdefault(method, palette[len(colours) % len(palette)])
+            marker = "s" if method.startswith("local") else "o"
+            ax.plot([max(t, LOG_FLOOR) for t, _ in pts], [max(e, LOG_FLOOR) for _, e in pts], marker=marker,
+                    ms=3, lw=1, color=c, label=method)
+        for r in panel["knees"]:
+            ax.plot([max(r.seconds, LOG_FLOOR)], [max(r.error, LOG_FLOOR)], marker="o", ms=9, mfc="none",
+                    mec=colours.get(r.method, "k"), mew=1.5)
+        ax.axhline(max(panel["floor"], LOG_FLOOR), color="grey", ls="--", lw=1)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(panel["title"], fontsize=CHART_FONT_PT - 0.5)
+        ax.grid(True, which="major", alpha=0.25)
+    for ax in list(axes.flat)[len(panels):]:
+        ax.axis("off")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("LDR-FLIP")
+    for ax in axes[-1, :]:
+        ax.set_xlabel("run time [s]")
+    handles, labels = [], []
+    for ax in axes.flat:
+        for hnd, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(hnd)
+                labels.append(lab)
+    fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 6), frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / (2.05 * rows)))
     return fig

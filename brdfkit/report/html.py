@@ -10,19 +10,78 @@ from html import escape
 import numpy as np
 
 CSS = """
-body { font: 14px/1.45 system-ui, sans-serif; margin: 1.5em auto; max-width: 1200px; padding: 0 1em; color: #222; }
+body { font: 14px/1.45 system-ui, sans-serif; margin: 1em auto; max-width: 1360px; padding: 0 1em; color: #222; }
 h1 { font-size: 1.6em; } h2 { margin-top: 2em; border-bottom: 1px solid #ccc; } h3 { margin-top: 1.4em; }
 table { border-collapse: collapse; margin: .6em 0; font-size: 12.5px; }
 th, td { border: 1px solid #ddd; padding: 3px 7px; text-align: right; } th { background: #f3f3f3; }
 td.l, th.l { text-align: left; }
 .grid { display: flex; flex-wrap: wrap; gap: 10px; }
-figure { margin: 0; width: 210px; break-inside: avoid; }
-figure img { width: 100%; image-rendering: pixelated; border: 1px solid #ccc; }
-figure.wide { width: 560px; } figure.wide img { image-rendering: auto; border: none; }
-figcaption { font-size: 11.5px; color: #444; }
+figure { margin: 0; width: 256px; break-inside: avoid; }
+figure img { width: 100%; image-rendering: pixelated; border: 1px solid #ccc; cursor: zoom-in; }
+figure.wide { width: auto; max-width: 100%; } figure.wide img { width: auto; max-width: 100%; image-rendering: auto; border: none; }
+figcaption { font-size: 12px; color: #444; }
 .note { color: #555; font-size: 12.5px; }
 .fail { color: #b00; font-weight: 600; } .below { color: #777; }
-@media print { body { max-width: none; } figure { width: 23%; } figure.wide { width: 48%; } h2 { break-before: page; } }
+td.good { background: #d9f2d9; } td.ok { background: #eef7d6; } td.warn { background: #fdf0c8; }
+td.bad { background: #f9d2cc; } td.na { color: #666; font-style: italic; }
+table.summary { font-size: 12.5px; } table.summary td { vertical-align: top; }
+.cbar { height: 10px; border: 1px solid #bbb; margin-top: 3px; }
+.cbar-labels { display: flex; justify-content: space-between; font-size: 11px; color: #333; }
+.flip { margin: .8em 0; } .flip .views { display: flex; gap: 8px; flex-wrap: wrap; }
+.flip .views img { width: 480px; max-width: 100%; image-rendering: pixelated; border: 1px solid #ccc; cursor: zoom-in; }
+.flip:not(.side) .views img:not(.on) { display: none; }
+.flip button { font: inherit; font-size: 12.5px; margin: 0 4px 4px 0; padding: 2px 8px; cursor: pointer; }
+.flip button.on { background: #333; color: #fff; }
+#zoom { position: fixed; inset: 0; background: rgba(0, 0, 0, .85); display: none; align-items: center;
+        justify-content: center; z-index: 10; cursor: zoom-out; }
+#zoom.on { display: flex; } #zoom img { max-width: 96vw; max-height: 92vh; image-rendering: pixelated;
+        min-width: min(80vw, 80vh); object-fit: contain; background: #000; }
+#zoom .cap { position: fixed; bottom: 8px; left: 0; right: 0; text-align: center; color: #eee; font-size: 13px; }
+.overview { display: flex; flex-wrap: wrap; gap: 14px; align-items: flex-start; }
+@media print { body { max-width: none; } figure { width: 23%; } figure.wide { width: 48%; } h2 { break-before: page; }
+               #zoom { display: none; } }
+"""
+
+#: The page's only script: click any image to enlarge it (Escape or a click closes it); the flip views
+#: show one image at a time (buttons, or the f key over the view to step) or all side by side.  Images
+#: of a flip view copy their data URI from the figure they name (``data-from``), so no image is
+#: embedded twice.
+JS = """
+(function () {
+  function ready(fn) { if (document.readyState !== 'loading') fn(); else document.addEventListener('DOMContentLoaded', fn); }
+  ready(function () {
+    document.querySelectorAll('img[data-from]').forEach(function (img) {
+      var src = document.getElementById(img.getAttribute('data-from'));
+      if (src) img.src = src.src;
+    });
+    var zoom = document.createElement('div'); zoom.id = 'zoom';
+    var big = document.createElement('img'); big.alt = 'enlarged image';
+    var cap = document.createElement('div'); cap.className = 'cap';
+    zoom.appendChild(big); zoom.appendChild(cap); document.body.appendChild(zoom);
+    function close() { zoom.classList.remove('on'); big.removeAttribute('src'); }
+    zoom.addEventListener('click', close);
+    document.addEventListener('keydown', function (e) { if (e.key === 'Escape') close(); });
+    document.querySelectorAll('figure img, .flip .views img').forEach(function (img) {
+      img.addEventListener('click', function () {
+        big.src = img.src; cap.textContent = img.alt; zoom.classList.add('on');
+      });
+    });
+    document.querySelectorAll('.flip').forEach(function (box) {
+      var imgs = box.querySelectorAll('.views img'), btns = box.querySelectorAll('button[data-i]');
+      function show(i) {
+        imgs.forEach(function (im, k) { im.classList.toggle('on', k === i); });
+        btns.forEach(function (b, k) { b.classList.toggle('on', k === i); });
+        box.setAttribute('data-shown', String(i));
+      }
+      btns.forEach(function (b) { b.addEventListener('click', function () { box.classList.remove('side'); show(+b.getAttribute('data-i')); }); });
+      var side = box.querySelector('button.side-by-side');
+      if (side) side.addEventListener('click', function () { box.classList.toggle('side'); side.classList.toggle('on'); });
+      var flip = box.querySelector('button.flip-next');
+      if (flip) flip.addEventListener('click', function () { box.classList.remove('side'); show(((+box.getAttribute('data-shown')) + 1) % imgs.length); });
+      show(0);
+    });
+  });
+})();
 """
 
 
@@ -45,14 +104,40 @@ def data_uri_figure(fig, *, dpi: int = 110) -> str:
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def figure(uri: str, caption_lines: Sequence[str], *, alt: str, wide: bool = False) -> str:
+def figure(uri: str, caption_lines: Sequence[str], *, alt: str, wide: bool = False, id: str | None = None,
+           extra: str = "") -> str:
+    """A figure with an escaped caption; ``extra`` is HTML placed under the image (a colour bar)."""
     cls = ' class="wide"' if wide else ""
+    ident = f' id="{escape(id)}"' if id else ""
     caption = "<br>".join(escape(line) for line in caption_lines)
-    return f'<figure{cls}><img src="{uri}" alt="{escape(alt)}"><figcaption>{caption}</figcaption></figure>'
+    return (f'<figure{cls}><img{ident} src="{uri}" alt="{escape(alt)}">{extra}'
+            f'<figcaption>{caption}</figcaption></figure>')
+
+
+def colour_bar(cmap: str, vmin: float, vmax: float, *, unit: str = "", stops: int = 11) -> str:
+    """A colour bar for an error map drawn with ``cmap`` over [vmin, vmax] (CSS gradient and labels)."""
+    import matplotlib
+
+    cm = matplotlib.colormaps[cmap]
+    colours = ", ".join("#%02x%02x%02x" % tuple(int(round(255 * c)) for c in cm(k / (stops - 1))[:3])
+                        for k in range(stops))
+    mid = (vmin + vmax) / 2.0
+    u = f" {escape(unit)}" if unit else ""
+    return (f'<div class="cbar" style="background: linear-gradient(to right, {colours})"></div>'
+            f'<div class="cbar-labels"><span>{format_cell(float(vmin))}{u}</span><span>{format_cell(float(mid))}</span>'
+            f'<span>{format_cell(float(vmax))}{u}</span></div>')
+
+
+def flip_view(views: Sequence[tuple[str, str]], *, title: str) -> str:
+    """A flip / side-by-side view of images already on the page: ``views`` are (label, image id)."""
+    buttons = "".join(f'<button data-i="{i}">{escape(label)}</button>' for i, (label, _) in enumerate(views))
+    imgs = "".join(f'<img data-from="{escape(ident)}" alt="{escape(title)}: {escape(label)}">' for label, ident in views)
+    return (f'<div class="flip"><div>{escape(title)}: {buttons}<button class="flip-next">flip ▸</button>'
+            f'<button class="side-by-side">side by side</button></div><div class="views">{imgs}</div></div>')
 
 
 def table(headers: Sequence[str], rows: Iterable[Sequence[object]], *, left: int = 1,
-          classes: Sequence[Sequence[str]] | None = None) -> str:
+          classes: Sequence[Sequence[str]] | None = None, css: str = "") -> str:
     """An HTML table; the first ``left`` columns are left-aligned text; every cell is escaped."""
     head = "".join(f'<th class="l">{escape(str(h))}</th>' if i < left else f"<th>{escape(str(h))}</th>"
                    for i, h in enumerate(headers))
@@ -66,7 +151,8 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[object]], *, left: int
             attr = f' class="{" ".join(cls)}"' if cls else ""
             cells.append(f"<td{attr}>{escape(format_cell(cell))}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
+    attr = f' class="{escape(css)}"' if css else ""
+    return f"<table{attr}><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>"
 
 
 def format_cell(value: object) -> str:
@@ -86,4 +172,4 @@ def page(title: str, body_parts: Sequence[str]) -> str:
     return ("<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
             f"<title>{escape(title)}</title><style>{CSS}</style></head>\n<body>\n"
-            + "\n".join(body_parts) + "\n</body></html>\n")
+            + "\n".join(body_parts) + f"\n<script>{JS}</script>\n</body></html>\n")

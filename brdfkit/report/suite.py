@@ -28,6 +28,8 @@ from brdfkit.plan import Plan, plan
 from brdfkit.progress import progress
 from brdfkit.scene.model import Scene
 
+from .objects import model_groups, pool_all, regions, scene_objects
+from .questions import ask
 from .timing import timed
 
 #: Mitsuba spp ladder of the full study (powers of 4 from 1 to 1024).
@@ -47,12 +49,16 @@ LOCAL_VARIANT_SPP = 64
 #: The base variant's rung shown in the image grid and the summary: the top of the ladder, where the
 #: local render's own pixel-integration noise is smallest.
 BASE_SPP = LOCAL_SPP[-1]
+#: The base variant's method name: the *shading* mode is named as such, never as a bare "phong" that
+#: reads as the Phong BRDF (the *model*).
+BASE_METHOD = "local (Phong shading)"
 #: Area-light samples per pixel sample for the local variants that vary them (16 is the default).
 AREA_SAMPLE_LADDER = (4, 64)
 #: The metrics computed for every comparison (all of brdfkit.compare's but HDR-FLIP).
 REPORT_METRICS = ("flip_ldr", "ssim", "psnr", "delta_e2000", "rmse", "relmse")
 #: HDR-FLIP costs about a second per image (it sweeps up to 25 exposures on dark backgrounds), so by
-#: default it is computed for the local renders only; ``all_metrics`` computes it everywhere.
+#: default it is computed for the base local render only (the one the summary states); ``all_metrics``
+#: computes it everywhere.
 SLOW_METRICS = ("flip_hdr",)
 #: Pixels that count: those a camera ray hits geometry in, by the local render's coverage.
 COVERAGE_MIN = 0.5
@@ -64,7 +70,7 @@ COVERAGE_MIN = 0.5
 class Candidate:
     """One render compared with the reference."""
 
-    method: str  # the series in the plot: "local phong", "mitsuba depth 2", ...
+    method: str  # the series in the plot: "local (Phong shading)", "mitsuba depth 2", ...
     label: str  # what the image grid and tables call it
     renderer: str  # "local" | "mitsuba"
     spp: int
@@ -76,6 +82,10 @@ class Candidate:
     metrics: dict[str, float] = field(default_factory=dict)
     maps: dict[str, np.ndarray] = field(default_factory=dict)
     significant_fraction: float = float("nan")
+    #: region key (:func:`brdfkit.report.objects.regions`) → metric → value over that region's pixels
+    by_region: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: machine-independent work (:mod:`brdfkit.render.work`), None where it is not counted
+    work: object | None = None
 
 
 @dataclass
@@ -89,6 +99,13 @@ class SceneResult:
     exposure: float
     candidates: list[Candidate]
     skipped: dict[str, str]
+    #: the scene's objects and model groups with their own pixels (:mod:`brdfkit.report.objects`)
+    objects: list = field(default_factory=list)
+    groups: list = field(default_factory=list)
+    #: region key → metric → noise floor over that region (the two references)
+    region_floors: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: correctness and approximation (:mod:`brdfkit.report.questions`)
+    questions: object | None = None
 
 
 @dataclass(frozen=True)
@@ -120,24 +137,25 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[
 
 def local_variants(p: Plan) -> list[tuple[str, str, dict, tuple[int, ...]]]:
     """(method, label, Effects changes, spp ladder) for every local variant the plan calls for."""
-    variants = [("local phong", "local, Phong shading", {}, LOCAL_SPP)]
+    variants = [(BASE_METHOD, "local, Phong shading", {}, LOCAL_SPP)]
     if p.meshes:
-        variants += [("local gouraud", "local, Gouraud shading", {"shading": "gouraud"}, (LOCAL_VARIANT_SPP,)),
-                     ("local flat", "local, flat shading", {"shading": "flat"}, (LOCAL_VARIANT_SPP,))]
+        variants += [("local (Gouraud shading)", "local, Gouraud shading", {"shading": "gouraud"}, (LOCAL_VARIANT_SPP,)),
+                     ("local (flat shading)", "local, flat shading", {"shading": "flat"}, (LOCAL_VARIANT_SPP,))]
     if p.shadows:
-        variants.append(("local no shadows", "local, no shadows", {"shadows": False}, (LOCAL_VARIANT_SPP,)))
+        variants.append(("local (no shadows)", "local, no shadows", {"shadows": False}, (LOCAL_VARIANT_SPP,)))
     if p.ambient:
-        variants.append(("local no ambient", "local, no ambient", {"ambient": False}, (LOCAL_VARIANT_SPP,)))
+        variants.append(("local (no ambient)", "local, no ambient", {"ambient": False}, (LOCAL_VARIANT_SPP,)))
     if p.area_lights:
         for n in AREA_SAMPLE_LADDER:
-            variants.append((f"local area×{n}", f"local, {n} area-light samples", {"area_samples": n},
-                             (LOCAL_VARIANT_SPP,)))
+            variants.append((f"local ({n} area-light samples)", f"local, {n} area-light samples",
+                             {"area_samples": n}, (LOCAL_VARIANT_SPP,)))
     return variants
 
 
 def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
     from brdfkit.render.local import LocalRenderer
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    from brdfkit.render.work import local_work
 
     out = []
     for method, label, changes, ladder in local_variants(p):
@@ -145,13 +163,25 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
         mi_scene = build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1, effects=effects)
         for spp in ladder:
             # The Gouraud/flat pre-pass is shading work, so construction is timed with the render.
-            t = timed(lambda: LocalRenderer(scene, effects=effects, mi_scene=mi_scene).render(spp=spp, seed=7))
+            def render_once(spp=spp):
+                renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
+                return renderer, renderer.render(spp=spp, seed=7)
+
+            t = timed(render_once)
+            renderer, rendered = t.value
             out.append(Candidate(method=method, label=f"{label}, {spp} spp", renderer="local", spp=spp,
-                                 max_depth=None, settings=dict(changes), image=t.value.image,
+                                 max_depth=None, settings=dict(changes), image=rendered.image,
                                  seconds=t.seconds, compile_seconds=t.compile_seconds))
-            if method == "local phong" and spp == BASE_SPP:
-                out[-1].settings["coverage"] = t.value.mask
+            if method == BASE_METHOD:
+                # Work is counted for the Phong-shading ladder (every hit shaded per pixel); the
+                # Gouraud/flat variants light vertices or faces in a pre-pass instead.
+                pixels = rendered.image.shape[0] * rendered.image.shape[1]
+                out[-1].work = local_work(spp=spp, pixels=pixels, covered_fraction=float(np.mean(rendered.mask)),
+                                          light_samples=renderer.n_samples, shadows=effects.shadows)
+            if method == BASE_METHOD and spp == BASE_SPP:
+                out[-1].settings["coverage"] = rendered.mask
                 out[-1].settings["renderer"] = (mi_scene, effects)
+                out[-1].settings["local_render"] = rendered
             bar.update(1)
     return out
 
@@ -210,20 +240,33 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
             bar.update(1)
         ref = refs[0][0]
         candidates = _local_candidates(scene, p, bar) + _mitsuba_candidates(scene, p, opts, bar)
+    if scene.has_spectra():
+        # A spectral render's colours outside the sRGB gamut have negative components: clipped at 0, as
+        # the moment estimator clips a reference's mean (brdfkit.render.moments) and the display does.
+        for c in candidates:
+            if c.renderer == "mitsuba":
+                c.image = np.maximum(c.image, 0.0)
 
-    base = next(c for c in candidates if c.method == "local phong" and c.spp == BASE_SPP)
+    base = next(c for c in candidates if c.method == BASE_METHOD and c.spp == BASE_SPP)
     mask = np.asarray(base.settings.pop("coverage")) >= COVERAGE_MIN
+    base_render = base.settings.pop("local_render")
     base_variance = _local_variance(scene, *base.settings.pop("renderer"))
     if not mask.any():
         mask = np.ones(mask.shape, dtype=bool)
     exposure = auto_exposure(ref.image, mask) if opts.exposure is None else opts.exposure
+    objects = scene_objects(scene, base_render, mask)
+    groups = model_groups(objects)
+    regs = regions(objects, groups)
+    _path_work(scene, p, candidates)
     every = REPORT_METRICS + SLOW_METRICS
-    floors = {k: r.value for k, r in noise_floor(ref.image, refs[1][0].image, metrics=every,
-                                                 exposure=exposure, mask=mask).items()}
+    floor_results = noise_floor(ref.image, refs[1][0].image, metrics=every, exposure=exposure, mask=mask)
+    floors = {k: r.value for k, r in floor_results.items()}
+    region_floors = pool_all(floor_results, regs, reference=ref.image, test=refs[1][0].image, exposure=exposure)
     for c in candidates:
-        names = every if (opts.all_metrics or c.renderer == "local") else REPORT_METRICS
+        names = every if (opts.all_metrics or c is base) else REPORT_METRICS
         results = compare(ref.image, c.image, metrics=names, exposure=exposure, mask=mask)
         c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
+        c.by_region = pool_all(results, regs, reference=ref.image, test=c.image, exposure=exposure)
         if c is base:
             c.maps = {k: r.map for k, r in results.items() if r.map is not None}
         if c is base:
@@ -238,6 +281,22 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
             zt = z_test(ref.image, c.image, reference_variance=ref.variance,
                         test_variance=ref.variance * (opts.reference_spp / c.spp), mask=mask)
             c.significant_fraction = zt.fraction
+    questions = ask(scene, p, reference=ref.image, base=base, candidates=candidates, covered=mask, regions=regs,
+                    exposure=exposure)
     skipped = {k: v for k, v in p.reasons.items()}
     return SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
-                       mask=mask, exposure=exposure, candidates=candidates, skipped=skipped)
+                       mask=mask, exposure=exposure, candidates=candidates, skipped=skipped, objects=objects,
+                       groups=groups, region_floors=region_floors, questions=questions)
+
+
+def _path_work(scene: Scene, p: Plan, candidates: list[Candidate]) -> None:
+    """Each Mitsuba rung's work (:func:`brdfkit.render.work.path_work`): one probe per depth, scaled per spp."""
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    from brdfkit.render.work import path_work
+
+    for depth in sorted({c.max_depth for c in candidates if c.renderer == "mitsuba"}):
+        mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1, effects=Effects(spectral=scene.has_spectra()))
+        per_spp = path_work(mi_scene, max_depth=depth, spp=1)
+        for c in candidates:
+            if c.renderer == "mitsuba" and c.max_depth == depth:
+                c.work = per_spp.scaled(c.spp)

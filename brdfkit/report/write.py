@@ -11,25 +11,27 @@ from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.io import atomic_write, write_text
 
 from . import html as H
-from .figures import accuracy_vs_time
+from .cost import FLIP_TARGETS, SUMMARY_TARGET, knee, to_match
+from .figures import CHART_DPI, accuracy_vs_time, approximation_chart, correctness_chart, cost_grid
+from .objects import MIN_OBJECT_PIXELS
+from .overview import deepest_method, method_ladders, summary_rows
 from .pareto import time_to_reach
-from .suite import AUTO_EXPOSURE_MEDIAN, BASE_SPP, LOCAL_VARIANT_SPP, REPORT_METRICS, SLOW_METRICS, SceneResult
+from .questions import CORRECTNESS_SPP, MAX_SIGNIFICANT
+from .suite import (AUTO_EXPOSURE_MEDIAN, BASE_METHOD, BASE_SPP, LOCAL_VARIANT_SPP, REPORT_METRICS, SLOW_METRICS,
+                    SceneResult)
 
 #: Quality targets of the "time to reach" table.
 FLIP_TARGET = 0.05
 SSIM_TARGET = 0.95
 #: The metric columns the tables show (headings from the metric registry).
 SHOWN = ("flip_ldr", "ssim", "delta_e2000", "psnr", "relmse")
-#: The summary's verdict: the base local render "agrees within noise" when at most this fraction of
-#: covered pixels differ significantly from the reference (per-pixel z-test with both renders'
-#: variances, Bonferroni-corrected; a few silhouette pixels may differ by how a sphere is hit).
-VERDICT_MAX_SIGNIFICANT = 0.01
 #: Signed-difference images are scaled to this percentile of |difference| (so one hot pixel does not wash them out).
 DIFF_PERCENTILE = 99.0
 
 
 def metrics_table(results: list[SceneResult]) -> pd.DataFrame:
-    """One row per comparison: settings, times, every metric with its noise floor and verdict."""
+    """One row per comparison over every covered pixel: settings, times, work, every metric with its
+    noise floor and whether it is below it."""
     from brdfkit.compare.noise import is_below_noise
 
     rows = []
@@ -49,7 +51,35 @@ def metrics_table(results: list[SceneResult]) -> pd.DataFrame:
                                            if c.metrics[m] == c.metrics[m] else None)
             row["significant_fraction"] = c.significant_fraction
             row["reference_spp"] = r.reference.meta.get("spp")
+            row.update(_work_columns(c.work))
             rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _work_columns(work) -> dict:
+    if work is None:
+        return {"work_camera_samples": None, "work_rays": None, "work_shadow_rays": None,
+                "work_brdf_evaluations": None, "work_path_vertices": None, "work_total_rays": None, "work_how": None}
+    return work.as_dict()
+
+
+def region_table(results: list[SceneResult]) -> pd.DataFrame:
+    """One row per comparison per region (each model group and each object large enough to score):
+    the per-model and per-object metrics (``objects.csv``)."""
+    rows = []
+    for r in results:
+        names = {f"object:{o.index}": (o.name, o.model, o.pixels) for o in r.objects}
+        names.update({g.key: ("(all " + g.model + " objects)", g.model, g.pixels) for g in r.groups})
+        for c in r.candidates:
+            for key, vals in c.by_region.items():
+                obj, model, pixels = names[key]
+                row = {"scene": r.scene.name, "region": "model" if key.startswith("model:") else "object",
+                       "object": obj, "model": model, "pixels": pixels, "method": c.method, "spp": c.spp,
+                       "max_depth": c.max_depth, "seconds": c.seconds}
+                for m, v in vals.items():
+                    row[m] = v
+                    row[f"{m}_floor"] = r.region_floors.get(key, {}).get(m)
+                rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -65,31 +95,23 @@ def time_to_reach_table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def summary_table(results: list[SceneResult], df: pd.DataFrame) -> pd.DataFrame:
-    """Per scene: the base local render against the reference, and what path tracing needs to match it."""
-    rows = []
-    for r in results:
-        g = df[df.scene == r.scene.name]
-        base = g[(g.method == "local phong") & (g.spp == BASE_SPP)].iloc[0]
-        pt = g[g.renderer == "mitsuba"]
-        deepest = pt[pt.max_depth == -1] if (pt.max_depth == -1).any() else pt[pt.max_depth == pt.max_depth.max()]
-        reach = time_to_reach(deepest["seconds"].tolist(), deepest["flip_ldr"].tolist(), float(base.flip_ldr))
-        rows.append({"scene": r.scene.name, "local FLIP": base.flip_ldr, "FLIP floor": r.floors["flip_ldr"],
-                     "local SSIM": base.ssim, "local ΔE00": base.delta_e2000,
-                     "local time [s]": base.seconds,
-                     "path tracing time to match local FLIP [s]": reach,
-                     "significant pixels (fraction)": base.significant_fraction,
-                     "reference spp": r.reference.meta.get("spp"),
-                     "verdict": ("agrees within noise" if base.significant_fraction <= VERDICT_MAX_SIGNIFICANT
-                                 else "differs from GI")})
-    return pd.DataFrame(rows)
+def md_escape(text: object) -> str:
+    """Text for report.md: HTML escaped as in the page (a scene name with HTML in it shows as text, in any
+    Markdown renderer), and the table separator ``|`` escaped."""
+    return H.escape(str(text)).replace("|", "\\|").replace("\n", " ")
 
 
 def _markdown(df: pd.DataFrame) -> str:
     cols = list(df.columns)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    lines = ["| " + " | ".join(md_escape(c) for c in cols) + " |", "|" + "---|" * len(cols)]
     for _, row in df.iterrows():
-        lines.append("| " + " | ".join(H.format_cell(row[c]) for c in cols) + " |")
+        lines.append("| " + " | ".join(md_escape(H.format_cell(row[c])) for c in cols) + " |")
+    return "\n".join(lines)
+
+
+def _markdown_rows(headers, rows) -> str:
+    lines = ["| " + " | ".join(md_escape(h) for h in headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(md_escape(H.format_cell(c)) for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
 
@@ -115,64 +137,276 @@ def _caption(c, floors) -> list[str]:
             f"(+{c.compile_seconds * 1e3:.0f} ms compile)"]
 
 
-def _scene_section(r: SceneResult, df: pd.DataFrame) -> str:
+def _slug(text: str) -> str:
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_-]+", "-", text).strip("-") or "x"
+
+
+# --- what the page says about its method (one home for the prose) --------------------------------------
+
+def method_notes(ladder: tuple[int, ...]) -> list[str]:
+    """The paragraphs that state how every number of the overview was obtained."""
+    from .objects import MIN_OBJECT_PIXELS as MIN_PX
+    from .cost import FLIP_TARGETS as T
+
+    lo, hi = min(ladder), max(ladder)
+    return [
+        "Rows are (scene, model): the pixels of every object with that BRDF model, told apart by the shape "
+        "index Mitsuba reports for each camera ray (same camera, same box filter); a pixel counts only when "
+        f"every sample of it hit that object, so silhouettes count for none. A group or object under {MIN_PX} px "
+        "is named but not scored. Model means the BRDF (Lambert, Phong, Blinn-Phong, GGX, Beckmann); shading "
+        "means flat, Gouraud or Phong shading (interpolation), a separate setting of the local renderer.",
+        f"1 · Correctness: the local renderer (physical form, Phong shading) against Mitsuba's path tracer at "
+        f"depth 2 (direct light only) in RGB, both at {CORRECTNESS_SPP} spp with the same seed (the same pixel "
+        "sample positions), each with its own per-sample variance; a per-pixel z-test (α = 0.01, Bonferroni over "
+        f"the region) marks the pixels that differ; the two agree when at most {MAX_SIGNIFICANT:.0%} do. Sharing "
+        "pixel positions correlates the renders, so the test is conservative. Where ambient light can be "
+        "occluded the pair leaves it out (the local ambient term is unoccluded by design).",
+        "2 · Approximation: the gap is LDR-FLIP of the local render (the scene's form, Phong shading, "
+        f"{BASE_SPP} spp) against the full-transport reference over the group's pixels, beside the noise floor "
+        "(the same metric between two independent references). Each effect the local renderer leaves out is "
+        "one step of a chain of renders — local (scene's form) → [classic form: normalisation] → local, "
+        "physical form → [ambient occlusion] → Mitsuba depth 2, RGB → [spectral transport] → Mitsuba depth 2 → "
+        "[interreflection] → reference — and its size is the metric between the two renders of its step. "
+        "A step the planner proves absent is 0 without a render. FLIP does not add up, so the steps are each "
+        "effect's own size; the largest accounts for most of the gap.",
+        f"3 · Fair cost: each method (local, Phong shading, over its spp ladder; Mitsuba path at each depth over "
+        f"{lo}–{hi} spp) at its knee, the cheapest rung whose error is within noise of its own converged error "
+        "(error ≤ error at the top of its ladder + the noise floor). Path tracing to match local: the cheapest "
+        "full-transport rung whose error is at most local's at its knee. The cheapest method for a FLIP "
+        f"target is the fastest rung of any method reaching it (targets {', '.join(map(str, T))} per scene below).",
+        "Times: wall-clock seconds on this machine with Dr.Jit's kernel compilation excluded (shown apart as "
+        "compile time). The local renderer is itself a Mitsuba integrator (a Python SamplingIntegrator run by "
+        "mi.render on the very scene the path tracer renders: the same ray tracer, film and sampler), so its "
+        "times and path tracing's compare like with like. Work, which does not depend on the machine: camera "
+        "samples (exact), rays, shadow rays, BRDF evaluations and path vertices. Local: counted from its loop "
+        "(BRDF evaluations = hits × light samples; shadow rays at most that). Path tracing: measured by a probe "
+        "that follows the path integrator's loop (depth limit, Russian roulette from depth 5) at a few spp, "
+        "scaled to each rung.",
+        "A dash (–) in a table means: a metric not computed for that render (HDR-FLIP costs about a second "
+        "per image and is computed for the base local render only, unless --all-metrics), work not counted (the Gouraud/flat and other local variants, which "
+        "light vertices or faces in a pre-pass), a z-test not run (local variants), or a region too small to "
+        "score. \"Not reached\" means no rung of the ladder got there.",
+    ]
+
+
+# --- the overview (first screen) ----------------------------------------------------------------------
+
+def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...]) -> tuple[list[str], list[str]]:
+    """(HTML parts, Markdown lines) of the overview: the summary table, the charts, the method notes."""
+    from .overview import SUMMARY_HEADERS, summary_cells
+
+    span = (min(ladder), max(ladder))
+    cells = [summary_cells(row, span) for row in summary.itertuples(index=False)]
+    html = [H.table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells], left=len(SUMMARY_HEADERS),
+                    classes=[[c for _, c in row] for row in cells], css="summary")]
+    html.append('<p class="note">Cell colours: green within noise / agrees / local is cheapest; light green '
+                "gap FLIP &lt; 0.05; yellow &lt; 0.15 (or not reached); red above (or local ≠ direct-only). "
+                "How each column is measured: <a href=\"#method\">method</a>.</p>")
+    md = ["## Summary per model", "", _markdown_rows(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
+
+    effects = list(dict.fromkeys(s.effect for r in results for s in r.questions.steps if not s.proof))
+    charts = []
+    if summary.scored.any():
+        charts.append(H.figure(H.data_uri_figure(correctness_chart(summary, max_significant=MAX_SIGNIFICANT),
+                                                 dpi=CHART_DPI),
+                               ["Question 1, correctness, per model: red bars flag local ≠ Mitsuba direct-only."],
+                               alt="correctness per model", wide=True, id="chart-correctness"))
+        charts.append(H.figure(H.data_uri_figure(approximation_chart(summary, effects), dpi=CHART_DPI),
+                               ["Question 2, approximation, per model: the gap (grey bar), each effect's own size (markers), the noise floor (tick)."],
+                               alt="approximation per model", wide=True, id="chart-approximation"))
+    html.append('<div class="overview">' + "".join(charts) + "</div>")
+    panels = []
+    for r in results:
+        deep = deepest_method(r.candidates)
+        for g in r.groups:
+            if not g.scored:
+                continue
+            floor = r.region_floors[g.key]["flip_ldr"]
+            ladders = method_ladders(r.candidates, g.key)
+            knees = [k.rung for k in (knee(v, floor) for v in ladders.values()) if k is not None]
+            panels.append({"title": f"{r.scene.name} · {g.model}", "floor": floor, "ladders": ladders, "knees": knees})
+    if panels:
+        html.append(H.figure(H.data_uri_figure(cost_grid(panels), dpi=CHART_DPI),
+                             ["Question 3, cost, per model: LDR-FLIP against the full-transport reference over run time, "
+                              "for the local ladder (squares) and path tracing at each depth (circles); rings: each "
+                              "method's knee; dashed: the noise floor."], alt="error against cost per model",
+                             wide=True, id="chart-cost"))
+    notes = method_notes(ladder)
+    html.append('<h2 id="method">How the overview is measured</h2>' + "".join(f"<p class=\"note\">{H.escape(n)}</p>"
+                                                                            for n in notes))
+    md += ["## How the overview is measured", ""] + [md_escape(n) + "\n" for n in notes]
+    return html, md
+
+
+# --- one scene -----------------------------------------------------------------------------------------
+
+def _objects_rows(r: SceneResult):
+    base = next(c for c in r.candidates if c.method == BASE_METHOD and c.spp == BASE_SPP)
+    q = r.questions
+    rows, classes = [], []
+    for o in r.objects:
+        key = f"object:{o.index}"
+        if not o.scored:
+            rows.append([o.name, o.model, o.detail, o.pixels, f"not scored (< {MIN_OBJECT_PIXELS} px)", None, None, None])
+            classes.append(["", "", "", "", "na", "na", "na", "na"])
+            continue
+        big = q.largest(key)
+        sig = q.check.significant.get(key)
+        agrees = q.check.agrees(key)
+        rows.append([o.name, o.model, o.detail, o.pixels, base.by_region[key]["flip_ldr"],
+                     base.by_region[key]["delta_e2000"],
+                     None if sig is None else f"{'yes' if agrees else 'NO'} ({100 * sig:.2g} %)",
+                     f"{big.effect} (FLIP {big.value(key):.2g})" if big else "none (0 by proof)"])
+        classes.append(["", "", "", "", "", "", "good" if agrees else "bad", ""])
+    return rows, classes
+
+
+OBJECT_HEADERS = ["object", "model", "parameters", "pixels", "gap FLIP", "gap ΔE00",
+                  "correct? (px that differ)", "largest effect"]
+
+
+def _chain_rows(r: SceneResult):
+    keys = [(g.key, g.model) for g in r.groups if g.scored]
+    headers = ["effect", "how it is measured"] + [f"FLIP · {m}" for _, m in keys] + ["FLIP · all pixels"]
+    rows = []
+    for s in r.questions.steps:
+        rows.append([s.effect, s.method or f"0 by proof: {s.proof}"] + [s.value(k) for k, _ in keys]
+                    + [s.value("all")])
+    sim = []
+    for s in r.questions.simulated:
+        sim.append([s.effect, s.method] + [s.value(k) for k, _ in keys] + [s.value("all")])
+    return headers, rows, sim
+
+
+def _cost_rows(r: SceneResult):
+    headers = ["model", "method", "knee spp", "knee time", "knee rays", "knee BRDF evals", "knee FLIP",
+               "converged FLIP (top rung)"] + [f"spp to FLIP ≤ {t}" for t in FLIP_TARGETS]
+    rows = []
+    for g in r.groups:
+        if not g.scored:
+            continue
+        floor = r.region_floors[g.key]["flip_ldr"]
+        for method, rungs in method_ladders(r.candidates, g.key).items():
+            k = knee(rungs, floor)
+            if k is None:
+                continue
+            reach = [to_match(rungs, t) for t in FLIP_TARGETS]
+            w = k.rung.work
+            rows.append([g.model, method, k.rung.spp, _fmt_s(k.rung.seconds),
+                         _fmt_n(w.total_rays) if w else None, _fmt_n(w.brdf_evaluations) if w else None,
+                         k.rung.error, k.converged.error]
+                        + [x.spp if x is not None else "not reached" for x in reach])
+    return headers, rows
+
+
+def _fmt_s(s):
+    from .overview import fmt_seconds
+
+    return fmt_seconds(s)
+
+
+def _fmt_n(n):
+    from .overview import fmt_count
+
+    return fmt_count(n)
+
+
+def _scene_section(r: SceneResult, df: pd.DataFrame) -> tuple[str, list[str]]:
     from brdfkit.display import colormap_u8
 
     exposure = r.exposure
     name = r.scene.name
+    slug = _slug(name)
+    md = [f"## {md_escape(name)}", "", md_escape(r.scene.description), ""]
     parts = [f'<h2 id="{H.escape(name)}">{H.escape(name)}</h2>',
              f"<p>{H.escape(r.scene.description)}</p>"]
     simulated = r.plan.simulated()
     parts.append('<p class="note">Effects this scene calls for: ' + H.escape(", ".join(simulated) or "none")
                  + ". Skipped: " + H.escape("; ".join(f"{k} ({v})" for k, v in r.skipped.items()) or "nothing")
                  + f". Display exposure {exposure:+.2f} stops.</p>")
+
+    rows, classes = _objects_rows(r)
+    parts += ["<h3>Objects</h3>", H.table(OBJECT_HEADERS, rows, left=3, classes=classes)]
+    md += ["### Objects", "", _markdown_rows(OBJECT_HEADERS, rows), ""]
+    q = r.questions
+    sig_all = q.check.significant.get("all")
+    verdict = "agrees within noise" if q.check.agrees("all") else "DIFFERS beyond noise"
+    check_text = (f"Correctness over all covered pixels: local {verdict} with Mitsuba direct-only "
+                  f"({100 * sig_all:.2g} % of px differ; FLIP {q.check.metrics['all']['flip_ldr']:.3g}); "
+                  f"{q.check.note}; the pair took {q.check.seconds:.2f} s (untimed in the tables).")
+    parts.append(f'<p class="{"note" if q.check.agrees("all") else "fail"}">{H.escape(check_text)}</p>')
+    md += [md_escape(check_text), ""]
+    headers, chain, sim = _chain_rows(r)
+    parts += ["<h3>Approximation: the gap by effect</h3>", H.table(headers, chain, left=2)]
+    md += ["### Approximation: the gap by effect", "", _markdown_rows(headers, chain), ""]
+    if sim:
+        parts += ['<p class="note">Effects the local renderer simulates — what leaving each out would cost '
+                  "(not part of the gap):</p>", H.table(headers, sim, left=2)]
+        md += ["Effects the local renderer simulates (not part of the gap):", "", _markdown_rows(headers, sim), ""]
+    headers, cost = _cost_rows(r)
+    parts += ["<h3>Fair cost: each method at its knee</h3>", H.table(headers, cost, left=2)]
+    md += ["### Fair cost: each method at its knee", "", _markdown_rows(headers, cost), ""]
+
     ref_meta = r.reference.meta
+    ref_id = f"img-{slug}-reference"
     figs = [H.figure(H.data_uri_png(_u8(r.reference.image, exposure)),
                      [f"reference: Mitsuba path, depth ∞, {ref_meta.get('spp')} spp",
-                      f"rendered in {r.reference_seconds:.1f} s (kept in the reference store)"], alt=f"{name} reference")]
+                      f"rendered in {r.reference_seconds:.1f} s (kept in the reference store)"],
+                     alt=f"{name} reference", id=ref_id)]
+    views = [("reference", ref_id)]
     shown_local = [c for c in r.candidates if c.renderer == "local"
-                   and c.spp == (BASE_SPP if c.method == "local phong" else LOCAL_VARIANT_SPP)]
-    for c in shown_local:
-        figs.append(H.figure(H.data_uri_png(_u8(c.image, exposure)), _caption(c, r.floors), alt=c.label))
+                   and c.spp == (BASE_SPP if c.method == BASE_METHOD else LOCAL_VARIANT_SPP)]
     same_spp = [c for c in r.candidates if c.renderer == "mitsuba" and c.max_depth == 2 and c.spp == LOCAL_VARIANT_SPP]
-    for c in same_spp:
-        figs.append(H.figure(H.data_uri_png(_u8(c.image, exposure)), _caption(c, r.floors), alt=c.label))
-    base = next(c for c in shown_local if c.method == "local phong")
+    for k, c in enumerate(shown_local + same_spp):
+        ident = f"img-{slug}-{k}"
+        figs.append(H.figure(H.data_uri_png(_u8(c.image, exposure)), _caption(c, r.floors), alt=c.label, id=ident))
+        views.append((c.label, ident))
+    base = next(c for c in shown_local if c.method == BASE_METHOD)
     if "flip_ldr" in base.maps:
         figs.append(H.figure(H.data_uri_png(colormap_u8(base.maps["flip_ldr"], vmin=0.0, vmax=1.0)),
-                             ["LDR-FLIP map of local, Phong shading", "0 (black) … 1 (yellow)"],
-                             alt=f"{name} FLIP map"))
+                             ["LDR-FLIP map of local, Phong shading"], alt=f"{name} FLIP map",
+                             extra=H.colour_bar("magma", 0.0, 1.0, unit="FLIP")))
     diff, scale = _signed_difference_u8(r.reference.image, base.image)
-    figs.append(H.figure(H.data_uri_png(diff), ["signed difference local − reference (luminance)",
-                                                f"blue −{scale:.3g} … red +{scale:.3g} W/(m²·sr)"],
-                         alt=f"{name} signed difference"))
+    figs.append(H.figure(H.data_uri_png(diff), ["signed difference local − reference (luminance, W/(m²·sr))",
+                                                "blue: local darker · red: local brighter"],
+                         alt=f"{name} signed difference", extra=H.colour_bar("RdBu_r", -scale, scale)))
     if "significant" in base.maps:
         sig = base.maps["significant"].astype(np.float64)
         figs.append(H.figure(H.data_uri_png(colormap_u8(sig, vmin=0.0, vmax=1.0, cmap="gray")),
-                             ["pixels that differ beyond the reference's noise",
+                             ["pixels where local differs from the full-transport reference beyond noise",
                               f"(z-test; {100 * base.significant_fraction:.1f} % of covered pixels)"],
-                             alt=f"{name} significant pixels"))
-    parts.append('<div class="grid">' + "".join(figs) + "</div>")
+                             alt=f"{name} significant pixels", extra=H.colour_bar("gray", 0.0, 1.0)))
+    parts.append("<h3>Images</h3>" + H.flip_view(views, title="flip or side by side") +
+                 '<div class="grid">' + "".join(figs) + "</div>")
 
     g = df[df.scene == name]
-    fig = accuracy_vs_time(g.reset_index(drop=True), title=f"{name}: error against run time")
-    parts.append(H.figure(H.data_uri_figure(fig), ["Error against run time; the Pareto front in grey; "
-                                                   "dashed: the noise floor (two independent references)."],
-                          alt=f"{name} accuracy vs time", wide=True))
-    parts.append("<h3>Time to reach a quality target</h3>")
+    fig = accuracy_vs_time(g.reset_index(drop=True), title=f"{name}: error against run time (all covered pixels)")
+    parts.append(H.figure(H.data_uri_figure(fig, dpi=CHART_DPI),
+                          ["Error against run time; the Pareto front in grey; dashed: the noise floor (two "
+                           "independent references)."], alt=f"{name} accuracy vs time", wide=True))
     ttr = time_to_reach_table(g)
-    parts.append(H.table(list(ttr.columns), ttr.itertuples(index=False, name=None)))
-    parts.append("<h3>Every comparison</h3>")
+    parts += ["<h3>Time to reach a quality target (all covered pixels)</h3>",
+              H.table(list(ttr.columns), ttr.itertuples(index=False, name=None)),
+              '<p class="note">–: no rung of that method reaches the target.</p>']
+    md += ["### Time to reach a quality target (all covered pixels)", "", _markdown(ttr), "",
+           "–: no rung of that method reaches the target.", ""]
+    parts.append("<h3>Every comparison (all covered pixels)</h3>")
     parts.append(_comparison_table(g))
+    md += ["### Every comparison (all covered pixels)", "",
+           _markdown(g[["method", "spp", "seconds", "compile_seconds"] + list(SHOWN)
+                       + [f"{m}_floor" for m in SHOWN[:2]] + ["significant_fraction", "work_total_rays"]]), ""]
     models = list({s.material: None for s in r.scene.shapes})
     parts.append(_brdf_plots(name, models))
-    return '<section class="scene">' + "\n".join(parts) + "</section>"
+    return '<section class="scene">' + "\n".join(parts) + "</section>", md
 
 
 def _comparison_table(g: pd.DataFrame) -> str:
     from brdfkit.compare.metrics import heading
 
-    headers = ["method", "spp", "time [s]", "compile [s]"] + [heading(m) for m in SHOWN] + ["signif. px"]
+    headers = (["method", "spp", "time [s]", "compile [s]"] + [heading(m) for m in SHOWN]
+               + ["signif. px", "rays", "BRDF evals"])
     rows, classes = [], []
     for _, row in g.iterrows():
         cells = [row.method, int(row.spp), row.seconds, row.compile_seconds]
@@ -180,12 +414,18 @@ def _comparison_table(g: pd.DataFrame) -> str:
         for m in SHOWN:
             cells.append(row[m])
             cls.append("below" if row[f"{m}_below_noise"] else "")
-        cells.append(row.significant_fraction)
-        cls.append("")
+        cells += [row.significant_fraction, _fmt_n(row.work_total_rays) if row.work_total_rays == row.work_total_rays
+                  and row.work_total_rays is not None else None,
+                  _fmt_n(row.work_brdf_evaluations) if row.work_brdf_evaluations == row.work_brdf_evaluations
+                  and row.work_brdf_evaluations is not None else None]
+        cls += ["", "", ""]
         rows.append(cells)
         classes.append(cls)
     note = ('<p class="note">Grey values are at or below the metric\'s noise floor (the same metric '
-            "between two independent references): there the difference is noise, not model error.</p>")
+            "between two independent references): there the difference is noise, not model error. "
+            "signif. px: share of pixels differing from the reference beyond noise (–: not tested for the "
+            "local variants). rays / BRDF evals: – where work is not counted (local variants other than "
+            "Phong shading).</p>")
     return H.table(headers, rows, classes=classes) + note
 
 
@@ -226,58 +466,58 @@ def _local_only_section(r) -> str:
 
 
 def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_seconds: float,
-                 local_only=()) -> Path:
+                 local_only=(), ladder: tuple[int, ...] | None = None) -> Path:
     """The report of ``results``; ``local_only`` (:class:`~brdfkit.report.suite.LocalOnlyResult`) are scenes
-    with no GI counterpart (NPR), shown after the compared ones without metrics, saying so."""
+    with no GI counterpart (NPR), shown after the compared ones without metrics, saying so.  ``ladder``: the
+    Mitsuba spp ladder the suite ran (for the page's wording; read from the results when None)."""
     from brdfkit.display import DISPLAY_TRANSFORM_TEXT
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     df = metrics_table(results)
-    summary = summary_table(results, df)
+    if ladder is None:
+        ladder = tuple(sorted({c.spp for r in results for c in r.candidates if c.renderer == "mitsuba"})) or (1,)
+    summary = summary_rows(results) if results else pd.DataFrame()
 
     with atomic_write(out_dir / "metrics.csv") as tmp:
         df.to_csv(tmp, index=False)
+    with atomic_write(out_dir / "objects.csv") as tmp:
+        region_table(results).to_csv(tmp, index=False)
+    with atomic_write(out_dir / "summary.csv") as tmp:
+        summary.to_csv(tmp, index=False)
 
-    md = ["# brdfkit accuracy report", "",
-          f"Local shading against Mitsuba 3 global illumination; {len(results)} scenes, "
-          f"{len(df)} comparisons, {total_seconds:.0f} s in all.", "", DISPLAY_TRANSFORM_TEXT, "",
-          "## Summary", "", _markdown(summary), ""]
-    for r in results:
-        g = df[df.scene == r.scene.name]
-        md += [f"## {r.scene.name}", "", r.scene.description, "", "### Time to reach a quality target", "",
-               _markdown(time_to_reach_table(g)), "", "### Every comparison", "",
-               _markdown(g[["method", "spp", "seconds", "compile_seconds"] + list(SHOWN)
-                           + [f"{m}_floor" for m in SHOWN[:2]] + ["significant_fraction"]]), ""]
-    for r in local_only:
-        md += [f"## {r.scene.name}", "", r.scene.description, "", f"No metrics: {r.why}.", ""]
-    md += ["## Environment", "", _markdown(pd.DataFrame([env])), ""]
-    write_text(out_dir / "report.md", "\n".join(md))
-
-    body = ["<h1>brdfkit accuracy report</h1>",
-            f"<p>How far local shading is from Mitsuba 3 global illumination, and what accuracy costs in "
-            f"time: {len(results)} scenes, {len(df)} comparisons, {total_seconds:.0f} s in all. "
-            "Metrics are computed over the pixels that see geometry; each is shown with its noise floor. "
-            f"The summary's verdict comes from a per-pixel z-test of the local render (Phong shading, "
-            f"{BASE_SPP} spp) against the reference, with both renders' own variances: it agrees within "
-            f"noise when at most {VERDICT_MAX_SIGNIFICANT:.0%} of the pixels differ significantly.</p>",
-            f'<p class="note">{H.escape(DISPLAY_TRANSFORM_TEXT)} FLIP, SSIM, ΔE2000 and PSNR use it; '
-            "RMSE, relMSE and HDR-FLIP use linear radiance. The exposure is chosen per scene unless "
-            "--exposure is given: 0 stops, or darker where the median covered reference pixel is brighter "
-            f"than {AUTO_EXPOSURE_MEDIAN} (so the typical pixel is not clipped). Times exclude kernel "
-            "compilation (reported apart).</p>",
-            "<h2>Summary</h2>",
-            H.table(list(summary.columns), summary.itertuples(index=False, name=None)),
-            "<p>Scenes: " + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
+    intro = (f"Per model: is the local renderer right (1), how far is it from full light transport and which "
+             f"effect is that (2), and what does each method cost at a fair setting (3). {len(results)} scenes, "
+             f"{len(df)} comparisons, {total_seconds:.0f} s in all.")
+    md = ["# brdfkit accuracy report", "", md_escape(intro), ""]
+    body = ["<h1>brdfkit accuracy report</h1>", f"<p>{H.escape(intro)}</p>"]
+    if len(summary):
+        over_html, over_md = _overview(results, summary, ladder)
+        body += over_html
+        md += over_md
+    body += [f'<p class="note">{H.escape(DISPLAY_TRANSFORM_TEXT)} FLIP, SSIM, ΔE2000 and PSNR use it; '
+             "RMSE, relMSE and HDR-FLIP use linear radiance. The exposure is chosen per scene unless "
+             "--exposure is given: 0 stops, or darker where the median covered reference pixel is brighter "
+             f"than {AUTO_EXPOSURE_MEDIAN} (so the typical pixel is not clipped).</p>",
+             "<p>Scenes: " + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
                                        for r in results) + ".</p>"]
+    md += [md_escape(DISPLAY_TRANSFORM_TEXT), ""]
     if local_only:
         body.append("<p>Without a GI counterpart (non-photorealistic; shown without metrics): "
                     + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
                                 for r in local_only) + ".</p>")
-    body += [_scene_section(r, df) for r in results]
+    for r in results:
+        html, scene_md = _scene_section(r, df)
+        body.append(html)
+        md += scene_md
     body += [_local_only_section(r) for r in local_only]
+    for r in local_only:
+        md += [f"## {md_escape(r.scene.name)}", "", md_escape(r.scene.description), "",
+               f"No metrics: {md_escape(r.why)}.", ""]
     body += ['<h2 id="environment">Environment</h2>',
              H.table(["what", "value"], list(env.items()), left=2)]
+    md += ["## Environment", "", _markdown(pd.DataFrame([env])), ""]
+    write_text(out_dir / "report.md", "\n".join(md))
     index = out_dir / "index.html"
     write_text(index, H.page("brdfkit accuracy report", body))
     return index

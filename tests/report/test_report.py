@@ -41,11 +41,40 @@ def test_report_writes_html_markdown_and_csv(report):
                 "rmse", "flip_hdr", "seconds", "compile_seconds", "significant_fraction"):
         assert col in df.columns
     methods = set(df.method)
-    assert {"local phong", "local no shadows", "mitsuba depth 2", "mitsuba depth ∞"} <= methods
+    assert {"local (Phong shading)", "local (no shadows)", "mitsuba depth 2", "mitsuba depth ∞"} <= methods
+    assert not any(m in methods for m in ("local phong", "local gouraud", "local flat"))
     assert (df.seconds > 0).all()
-    assert df[df.renderer == "local"].flip_hdr.notna().all()
+    # HDR-FLIP (about a second per image) for the base local render only, unless --all-metrics
+    is_base = (df.method == "local (Phong shading)") & (df.spp == df[df.renderer == "local"].spp.max())
+    assert df[is_base].flip_hdr.notna().all() and df[~is_base].flip_hdr.isna().all()
+    # work is counted for the Phong-shading ladder and every path-traced rung, more of it at more spp
+    counted = df[(df.method == "local (Phong shading)") | (df.renderer == "mitsuba")]
+    assert counted.work_total_rays.notna().all()
+    deep = df[df.method == "mitsuba depth ∞"].sort_values("spp")
+    assert deep.work_total_rays.is_monotonic_increasing
     md = (out / "report.md").read_text()
-    assert "## Summary" in md and "Time to reach" in md
+    assert "## Summary per model" in md and "Time to reach" in md
+
+
+@pytest.mark.slow
+def test_summary_has_one_row_per_model_and_answers_the_three_questions(report):
+    """The tiny scene has a Lambert sphere on a Phong ground: two rows, each with its own gap, its largest
+    effect, the correctness check and the knees; the per-object table has both objects."""
+    out, _ = report
+    summary = pd.read_csv(out / "summary.csv")
+    assert list(summary.model) == ["Lambert", "Phong"]
+    assert summary.scored.all()
+    # the two models are scored on their own pixels: different gaps
+    assert summary.gap_flip.nunique() == 2
+    # light bounces between sphere and ground, nothing else is left out: interreflection is the largest
+    assert set(summary.largest_effect) == {"interreflection"}
+    # the local renderer is right: it agrees with Mitsuba's direct-only render within noise
+    assert summary.correct.all()
+    assert (summary.correct_significant_fraction <= 0.01).all()
+    assert summary.local_knee_spp.notna().all() and summary.path_knee_spp.notna().all()
+    objects = pd.read_csv(out / "objects.csv")
+    assert set(objects.region) == {"model", "object"}
+    assert len(set(objects[objects.region == "object"].object)) == 2
 
 
 @pytest.mark.slow
@@ -71,7 +100,7 @@ def test_report_numbers_are_the_metrics_of_the_renders_they_name(report):
     want = compare(refs[0].image, local.image, metrics=["flip_ldr", "ssim", "relmse"], exposure=exposure, mask=mask)
     floor = compare(refs[0].image, refs[1].image, metrics=["flip_ldr"], exposure=exposure, mask=mask)
     df = pd.read_csv(out / "metrics.csv")
-    row = df[(df.method == "local phong") & (df.spp == BASE_SPP)].iloc[0]
+    row = df[(df.method == "local (Phong shading)") & (df.spp == BASE_SPP)].iloc[0]
     for name in ("flip_ldr", "ssim", "relmse"):
         assert row[name] == pytest.approx(want[name].value, rel=1e-6), name
     assert row["flip_ldr_floor"] == pytest.approx(floor["flip_ldr"].value, rel=1e-6)
@@ -80,10 +109,11 @@ def test_report_numbers_are_the_metrics_of_the_renders_they_name(report):
 @pytest.mark.slow
 def test_names_from_scene_files_are_escaped(report):
     out, _ = report
-    text = (out / "index.html").read_text()
-    assert "<script>alert(1)</script>" not in text
-    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text
-    assert "<b>bold</b>" not in text and "&lt;b&gt;bold&lt;/b&gt; &amp; risky" in text
+    for name in ("index.html", "report.md"):
+        text = (out / name).read_text()
+        assert "<script>alert(1)</script>" not in text, name
+        assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text, name
+        assert "<b>bold</b>" not in text and "&lt;b&gt;bold&lt;/b&gt; &amp; risky" in text, name
 
 
 #: CI sets this so that a missing browser fails the browser tests instead of skipping them.
@@ -107,6 +137,17 @@ def test_page_loads_every_image_without_console_errors(report):
     assert check.images >= 8
     assert check.loaded == check.images
     assert check.console_errors == []
+    assert check.min_font_px >= 11
+    # charts are drawn with 12.5 px text; shown at ≥ 0.88 of their width that stays ≥ 11 px
+    assert check.min_chart_scale >= 0.88
+    act = check.interactions
+    assert act["zoom_open"] and act["zoom_closed"]
+    assert act["zoom_width"] > 2 * act["thumb_width"]
+    # the flip view shows one image at a time, steps with its buttons, and all of them side by side
+    assert act["flip_views"] >= 3
+    assert len(act["shown_first"]) == 1 and len(act["shown_second"]) == 1
+    assert act["shown_first"] != act["shown_second"] != act["shown_after_flip"]
+    assert act["shown_side"] == act["flip_views"] and act["side_loaded"]
 
 
 def test_bad_options_are_one_line_errors(tmp_path):

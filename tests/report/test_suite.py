@@ -15,8 +15,10 @@ def test_auto_exposure_darkens_only_scenes_whose_typical_pixel_would_clip():
 
 def test_local_variants_follow_the_plan():
     bare = Plan(shadows=False, interreflection=False, ambient=False, area_lights=False, meshes=False, specular=True)
-    assert [v[0] for v in local_variants(bare)] == ["local phong"]
+    assert [v[0] for v in local_variants(bare)] == ["local (Phong shading)"]
     full = Plan(shadows=True, interreflection=True, ambient=True, area_lights=True, meshes=True, specular=True)
     names = [v[0] for v in local_variants(full)]
-    assert {"local gouraud", "local flat", "local no shadows", "local no ambient"} <= set(names)
-    assert any(n.startswith("local area") for n in names)
+    assert {"local (Gouraud shading)", "local (flat shading)", "local (no shadows)", "local (no ambient)"} <= set(names)
+    assert any(n.endswith("area-light samples)") for n in names)
+    # "shading" names the shading mode; no method reads as a bare BRDF name ("local phong")
+    assert all(n.startswith("local (") and n.endswith(")") for n in names)

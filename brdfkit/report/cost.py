@@ -1,0 +1,73 @@
+"""Fair cost: each method at the knee of its own error curve, and what path tracing needs to match local.
+
+A *method* is one renderer setting whose samples per pixel are varied: the local renderer (Phong
+shading, its spp ladder) and Mitsuba's path tracer at each depth (its spp ladder).  Its *converged
+error* is the error at the top of its ladder; its *knee* is the cheapest rung whose error is within
+noise of that: ``error ≤ converged + floor``, where the floor is the same metric between two
+independent references over the same pixels (what noise alone gives).  Beyond the knee, more samples
+buy nothing the metric can see, so the knee is the fair price of the method's answer.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+#: Quality targets (LDR-FLIP) of the "cheapest method to reach" columns.
+FLIP_TARGETS = (0.02, 0.05, 0.1)
+#: The target the first screen's summary states.
+SUMMARY_TARGET = 0.05
+
+
+@dataclass(frozen=True)
+class Rung:
+    method: str
+    spp: int
+    seconds: float
+    error: float
+    work: object | None = None  # brdfkit.render.work.Work
+
+    @property
+    def rays(self) -> float:
+        return self.work.total_rays if self.work is not None else float("nan")
+
+
+@dataclass(frozen=True)
+class Knee:
+    method: str
+    rung: Rung  # the cheapest rung within noise of the converged error
+    converged: Rung  # the top of the ladder
+    floor: float
+
+
+def ladder(candidates, method: str, key: str, metric: str = "flip_ldr") -> list[Rung]:
+    """The rungs of ``method`` in region ``key`` (``"all"`` for every covered pixel), by spp."""
+    out = []
+    for c in candidates:
+        if c.method != method:
+            continue
+        err = c.metrics.get(metric, math.nan) if key == "all" else c.by_region.get(key, {}).get(metric, math.nan)
+        out.append(Rung(method, c.spp, c.seconds, err, c.work))
+    return sorted(out, key=lambda r: r.spp)
+
+
+def knee(rungs: list[Rung], floor: float) -> Knee | None:
+    """The cheapest rung with error ≤ converged + floor (None for an empty or unscored ladder)."""
+    rungs = [r for r in rungs if r.error == r.error]
+    if not rungs:
+        return None
+    top = rungs[-1]
+    ok = [r for r in rungs if r.error <= top.error + floor]
+    return Knee(top.method, min(ok, key=lambda r: (r.seconds, r.spp)), top, floor)
+
+
+def to_match(rungs: list[Rung], target: float) -> Rung | None:
+    """The cheapest rung whose error is ≤ ``target`` (None: no rung of the ladder reaches it)."""
+    ok = [r for r in rungs if r.error == r.error and r.error <= target]
+    return min(ok, key=lambda r: (r.seconds, r.spp)) if ok else None
+
+
+def cheapest(ladders: dict[str, list[Rung]], target: float) -> Rung | None:
+    """The cheapest rung of any method reaching ``target`` (by time)."""
+    best = [r for r in (to_match(rs, target) for rs in ladders.values()) if r is not None]
+    return min(best, key=lambda r: r.seconds) if best else None

@@ -1,0 +1,173 @@
+"""The first screen: one row per (scene, model) answering the report's questions, and its charts.
+
+For each model group of each scene (:mod:`brdfkit.report.objects`):
+
+- **correct?** the local renderer against Mitsuba's direct-only render on the same samples
+  (:mod:`brdfkit.report.questions`);
+- **how far** from full transport: LDR-FLIP (and ΔE2000) of the local render against the reference,
+  beside the noise floor;
+- **which effect** accounts for most of that: the largest step of the approximation chain;
+- **what it costs**: the local renderer at its knee, path tracing (full depth) at its knee and at
+  the cheapest rung that matches local's error, and the cheapest method of all for a FLIP target
+  (:mod:`brdfkit.report.cost`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from .cost import SUMMARY_TARGET, cheapest, knee, ladder, to_match
+from .objects import MIN_OBJECT_PIXELS
+from .suite import BASE_METHOD
+
+
+def method_ladders(candidates, key: str) -> dict:
+    """Every method's ladder in region ``key``: the local Phong-shading ladder and each path depth."""
+    methods = [BASE_METHOD] + list(dict.fromkeys(c.method for c in candidates if c.renderer == "mitsuba"))
+    return {m: ladder(candidates, m, key) for m in methods}
+
+
+def deepest_method(candidates) -> str | None:
+    """The Mitsuba method with the largest depth (−1, unbounded, counts as deepest)."""
+    depths = {c.max_depth: c.method for c in candidates if c.renderer == "mitsuba"}
+    if not depths:
+        return None
+    return depths[-1] if -1 in depths else depths[max(depths)]
+
+
+def ladder_text(method: str, spp: int) -> str:
+    return f"{method}, {spp} spp"
+
+
+def summary_rows(results) -> pd.DataFrame:
+    """One row per (scene, model group): the numbers of the first screen (CSV: summary.csv)."""
+    rows = []
+    for r in results:
+        q = r.questions
+        deep = deepest_method(r.candidates)
+        base = next(c for c in r.candidates if c.method == BASE_METHOD and c.spp == max(
+            cc.spp for cc in r.candidates if cc.method == BASE_METHOD))
+        for g in r.groups:
+            row = {"scene": r.scene.name, "model": g.model, "objects": len(g.objects), "pixels": g.pixels,
+                   "scored": g.scored}
+            if not g.scored:
+                rows.append(row)
+                continue
+            key = g.key
+            floor = r.region_floors[key]["flip_ldr"]
+            row.update({"correct_significant_fraction": q.check.significant.get(key, math.nan),
+                        "correct": q.check.agrees(key),
+                        "correct_flip": q.check.metrics.get(key, {}).get("flip_ldr", math.nan),
+                        "gap_flip": base.by_region[key]["flip_ldr"], "flip_floor": floor,
+                        "gap_delta_e2000": base.by_region[key]["delta_e2000"]})
+            big = q.largest(key)
+            row["largest_effect"] = big.effect if big is not None else None
+            row["largest_effect_flip"] = big.value(key) if big is not None else math.nan
+            for s in q.steps:
+                row[f"effect_flip[{s.effect}]"] = s.value(key)
+            ladders = method_ladders(r.candidates, key)
+            k_local = knee(ladders[BASE_METHOD], floor)
+            row.update(_rung("local_knee", k_local.rung if k_local else None))
+            if deep is not None:
+                k_path = knee(ladders[deep], floor)
+                row["path_method"] = deep
+                row.update(_rung("path_knee", k_path.rung if k_path else None))
+                row.update(_rung("path_match_local", to_match(ladders[deep], k_local.rung.error) if k_local else None))
+            best = cheapest(ladders, SUMMARY_TARGET)
+            row["cheapest_method"] = best.method if best else None
+            row.update(_rung("cheapest", best))
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _rung(prefix: str, rung) -> dict:
+    if rung is None:
+        return {f"{prefix}_spp": None, f"{prefix}_seconds": math.nan, f"{prefix}_rays": math.nan,
+                f"{prefix}_flip": math.nan}
+    return {f"{prefix}_spp": rung.spp, f"{prefix}_seconds": rung.seconds, f"{prefix}_rays": rung.rays,
+            f"{prefix}_flip": rung.error}
+
+
+# --- the first screen as text ------------------------------------------------------------------------
+
+#: Colour bands of the gap to full transport (LDR-FLIP): within noise (≤ 1.5 × the floor), small, visible, large.
+GAP_BANDS = (("ok", 0.05), ("warn", 0.15))
+
+
+def fmt_seconds(s: float) -> str:
+    if s != s:
+        return "–"
+    return f"{s * 1e3:.3g} ms" if s < 1.0 else f"{s:.3g} s"
+
+
+def fmt_count(n: float) -> str:
+    if n != n:
+        return "–"
+    for div, unit in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if n >= div:
+            return f"{n / div:.3g} {unit}"
+    return f"{n:.3g}"
+
+
+def _rung_text(row, prefix: str) -> str:
+    def get(name):
+        return getattr(row, f"{prefix}_{name}")
+
+    return f"{int(get('spp'))} spp · {fmt_seconds(get('seconds'))} · {fmt_count(get('rays'))} rays"
+
+
+def _given(v) -> bool:
+    return v is not None and v == v
+
+
+def summary_cells(row, ladder_spp: tuple[int, int]) -> list[tuple[str, str]]:
+    """(text, css class) per column of the summary table for one summary row."""
+    scene_model = [(row.scene, ""), (f"{row.model} ({int(row.objects)} object{'s' if row.objects != 1 else ''}, "
+                                     f"{int(row.pixels)} px)", "")]
+    if not row.scored:
+        why = f"not scored: {int(row.pixels)} px < {MIN_PIXELS_TEXT}"
+        return scene_model + [(why, "na")] * 6
+    if not isinstance(row.correct, (bool, np.bool_)):
+        correct = ("not checked", "na")
+    elif row.correct:
+        correct = (f"yes: {100 * row.correct_significant_fraction:.2g} % of px differ", "good")
+    else:
+        correct = (f"NO: {100 * row.correct_significant_fraction:.2g} % of px differ — local ≠ direct-only", "bad")
+    gap, floor = row.gap_flip, row.flip_floor
+    cls = "good" if gap <= 1.5 * floor else next((c for c, t in GAP_BANDS if gap < t), "bad")
+    gap_text = f"FLIP {gap:.3g} (noise {floor:.2g}) · ΔE00 {row.gap_delta_e2000:.2g}"
+    if not isinstance(row.largest_effect, str):
+        largest = ("none: every effect local leaves out is 0 by proof (what remains is noise and pixel sampling)",
+                   "good")
+    else:
+        v = row.largest_effect_flip
+        largest = (f"{row.largest_effect} (FLIP {v:.2g}{', ≈ noise' if v <= floor else ''})",
+                   "good" if v <= floor else "")
+    local = (_rung_text(row, "local_knee"), "") if _given(row.local_knee_spp) else ("no knee: no scored rung", "na")
+    lo, hi = ladder_spp
+    if not isinstance(getattr(row, "path_method", None), str):
+        match = ("no path ladder", "na")
+    elif not _given(row.path_match_local_spp):
+        match = (f"not reached within {lo}–{hi} spp (local FLIP {row.local_knee_flip:.2g})", "warn")
+    else:
+        match = (f"{str(row.path_method).removeprefix('mitsuba ')}: {_rung_text(row, 'path_match_local')}", "")
+    if not isinstance(row.cheapest_method, str):
+        best = (f"none within the ladders", "na")
+    else:
+        best = (f"{row.cheapest_method}, {int(row.cheapest_spp)} spp · {fmt_seconds(row.cheapest_seconds)}",
+                "good" if str(row.cheapest_method).startswith("local") else "")
+    return scene_model + [correct, (gap_text, cls), largest, local, match, best]
+
+
+MIN_PIXELS_TEXT = f"{MIN_OBJECT_PIXELS} px"
+
+SUMMARY_HEADERS = ("scene", "model (objects, pixels)",
+                   "1 · correct? local = Mitsuba direct-only within noise",
+                   "2 · how far from full transport (gap)",
+                   "2 · effect accounting for most of the gap",
+                   "3 · local at its knee (spp · time · rays)",
+                   "3 · path tracing (full transport) to match local",
+                   f"3 · cheapest method to FLIP ≤ {SUMMARY_TARGET}")

@@ -1,0 +1,191 @@
+"""The report's two questions, kept apart, per model.
+
+**Correctness** — is the local renderer right?  The local renderer in the physical form with Phong
+shading simulates exactly what Mitsuba's ``path`` integrator at ``max_depth = 2`` (direct light only)
+estimates, so the two must agree within noise.  Both are rendered at :data:`CORRECTNESS_SPP` with the
+same seed and passes (the same pixel sample positions) through the per-sample moment estimator, so
+each carries its own measured variance of the mean; a per-pixel z-test (Bonferroni over the region)
+marks the pixels that differ.  Sharing pixel positions correlates the two renders positively, so the
+sum of their variances over-states the variance of their difference: the test is conservative.  Where
+the scene has ambient light that something can occlude, the pair is rendered without it (the local
+ambient term is unoccluded by design; that gap is the *ambient occlusion* effect below).
+
+**Approximation** — how far is local shading from full light transport, and which effect is that?
+A chain of renders from the local render to the reference, each step adding one effect the local
+renderer leaves out, with the metric of each step (the render with the effect against the one
+without):
+
+    local (scene's form) ─[classic form: normalisation]─► local, physical form
+      ─[ambient occlusion]─► Mitsuba depth 2, RGB ─[spectral transport]─► Mitsuba depth 2
+      ─[interreflection]─► reference (depth ∞)
+
+A step a scene cannot have (by the planner's proofs) is 0 without a render.  FLIP is not additive, so
+the steps are each effect's own size; the largest is the one that accounts for most of the gap.  The
+effects the local renderer simulates (shadows, the shading mode, area-light samples) are listed with
+what leaving them out would cost.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from brdfkit.effects import Effects
+
+from .objects import pool_all
+
+#: Samples per pixel of the correctness pair (both renderers, same seed and passes).
+CORRECTNESS_SPP = 256
+CORRECTNESS_SEED = 11
+#: A region agrees within noise when at most this fraction of its pixels differ significantly
+#: (z-test, α = 0.01 Bonferroni-corrected over the region).
+MAX_SIGNIFICANT = 0.01
+#: The metrics every step and check is stated in.
+STEP_METRICS = ("flip_ldr", "delta_e2000", "relmse")
+
+
+@dataclass
+class Check:
+    """The correctness pair: local against Mitsuba's direct-only render on the same samples."""
+
+    spp: int
+    ambient: bool  # whether ambient light is in the pair
+    significant: dict[str, float]  # region key → fraction of its pixels that differ significantly
+    metrics: dict[str, dict[str, float]]  # region key → metric → value
+    seconds: float
+    note: str
+
+    def agrees(self, key: str) -> bool | None:
+        f = self.significant.get(key)
+        return None if f is None else f <= MAX_SIGNIFICANT
+
+
+@dataclass
+class Step:
+    """One effect of the approximation chain (or one the local renderer simulates)."""
+
+    effect: str
+    method: str  # how it was measured, in words
+    metrics: dict[str, dict[str, float]]  # region key → metric → value ({} for a proof)
+    simulated_by_local: bool = False
+    proof: str = ""  # why it is 0 without a render
+
+    def value(self, key: str, metric: str = "flip_ldr") -> float:
+        if self.proof:
+            return 0.0
+        return self.metrics.get(key, {}).get(metric, float("nan"))
+
+
+@dataclass
+class Questions:
+    check: Check
+    steps: list[Step] = field(default_factory=list)  # the chain: effects local leaves out
+    simulated: list[Step] = field(default_factory=list)  # effects local simulates
+
+    def largest(self, key: str, metric: str = "flip_ldr") -> Step | None:
+        """The chain step with the largest error in region ``key`` (None if every step is 0)."""
+        vals = [(s.value(key, metric), s) for s in self.steps]
+        vals = [(v, s) for v, s in vals if v == v and v > 0]
+        return max(vals, key=lambda x: x[0])[1] if vals else None
+
+
+def _pair(scene, p, fx: Effects, *, spp: int, seed: int):
+    """(local moments, Mitsuba depth-2 RGB moments, seconds) on the same pixel samples."""
+    import time
+
+    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    from brdfkit.render.moments import default_passes, emission_scale, render_moments
+
+    t0 = time.perf_counter()
+    pixels = int(scene.camera.width) * int(scene.camera.height)
+    passes = default_passes(spp, pixels)
+    scale = emission_scale(scene)
+    renderer = LocalRenderer(scene, effects=fx)
+    local = render_moments(renderer.mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=seed,
+                           passes=passes, scale=scale, progress=False)
+    mi_scene = build_mitsuba_scene(scene, max_depth=2, spp=1, effects=Effects(ambient=fx.ambient))
+    path = render_moments(mi_scene, spp=spp, seed=seed, passes=passes, scale=scale, progress=False)
+    return local, path, time.perf_counter() - t0
+
+
+def _metrics(reference, test, covered, regions, exposure):
+    from brdfkit.compare import compare
+
+    results = compare(reference, test, metrics=STEP_METRICS, exposure=exposure, mask=covered)
+    out = pool_all(results, regions, reference=reference, test=test, exposure=exposure)
+    out["all"] = {k: r.value for k, r in results.items()}
+    return out
+
+
+def _significant(reference, ref_var, test, test_var, regions, covered) -> dict[str, float]:
+    from brdfkit.compare.noise import z_test
+
+    out = {}
+    for key, mask in {"all": covered, **regions}.items():
+        if mask.any():
+            out[key] = z_test(reference, test, reference_variance=ref_var, test_variance=test_var,
+                              mask=mask).fraction
+    return out
+
+
+def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarray,
+        regions: dict[str, np.ndarray], exposure: float) -> Questions:
+    """Both questions for one scene: ``base`` is the local render as the scene asks for it (the top of
+    its ladder), ``candidates`` every render of the suite (the local variants and Mitsuba's ladders)."""
+    fx = p.local_effects(form="physical", shading="phong", interpolation="perspective")
+    occluded_ambient = p.ambient and p.shadows
+    local1, path1, seconds = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=CORRECTNESS_SEED)
+    if occluded_ambient:  # the correctness pair without the (by design unoccluded) ambient term
+        local_c, path_c, extra = _pair(scene, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=CORRECTNESS_SEED)
+        seconds += extra
+        note = ("ambient light left out of this pair: the local ambient term is unoccluded by design "
+                "(measured as the ambient-occlusion effect)")
+    else:
+        local_c, path_c = local1, path1
+        note = "every light of the scene"
+    check = Check(spp=CORRECTNESS_SPP, ambient=not occluded_ambient,
+                  significant=_significant(path_c.image, path_c.variance, local_c.image, local_c.variance,
+                                           regions, covered),
+                  metrics=_metrics(path_c.image, local_c.image, covered, regions, exposure),
+                  seconds=seconds, note=note)
+
+    steps = []
+    if fx.form != p.local_effects().form:
+        steps.append(Step("classic form (normalisation)",
+                          "local in the scene's classic form (ka·Ia ambient, the lecture's attenuation) against "
+                          "local in the physical form",
+                          _metrics(local1.image, base.image, covered, regions, exposure)))
+    if occluded_ambient:
+        steps.append(Step("ambient occlusion",
+                          f"local (unoccluded ambient term) against Mitsuba depth 2 in RGB, {CORRECTNESS_SPP} spp",
+                          _metrics(path1.image, local1.image, covered, regions, exposure)))
+    elif p.ambient:
+        steps.append(Step("ambient occlusion", "", {}, proof="nothing in the scene can occlude the ambient light"))
+    pt = [c for c in candidates if c.renderer == "mitsuba" and c.max_depth == 2]
+    direct = max(pt, key=lambda c: c.spp) if pt else None
+    if scene.has_spectra():
+        if direct is not None:
+            steps.append(Step("spectral transport",
+                              f"Mitsuba depth 2 in RGB ({CORRECTNESS_SPP} spp) against spectral ({direct.spp} spp)",
+                              _metrics(direct.image, path1.image, covered, regions, exposure)))
+    else:
+        steps.append(Step("spectral transport", "", {}, proof="no spectra in the scene: RGB transport is exact"))
+    if p.interreflection and direct is not None:
+        steps.append(Step("interreflection",
+                          f"Mitsuba depth 2 ({direct.spp} spp) against the reference (depth ∞)",
+                          _metrics(reference, direct.image, covered, regions, exposure)))
+    else:
+        steps.append(Step("interreflection", "", {},
+                          proof=p.reasons.get("interreflection", "light cannot reach a surface twice")))
+
+    simulated = []
+    by_method = {c.method: c for c in candidates if c.renderer == "local"}
+    for c in candidates:
+        if c.renderer != "local" or c.method == base.method or by_method.get(c.method) is not c:
+            continue
+        what = c.method.removeprefix("local ").strip("()")
+        simulated.append(Step(what, f"{c.label} against the local render as the scene asks for it",
+                              _metrics(base.image, c.image, covered, regions, exposure), simulated_by_local=True))
+    return Questions(check=check, steps=steps, simulated=simulated)

@@ -1,0 +1,37 @@
+"""The knee of a method's error curve, matching a target, and the cheapest method (report/cost.py)."""
+
+import math
+
+from brdfkit.report.cost import Rung, cheapest, knee, to_match
+
+
+def _ladder(method, errors, t0=0.01):
+    return [Rung(method, 4 ** k, t0 * 4 ** k, e) for k, e in enumerate(errors)]
+
+
+def test_knee_is_the_cheapest_rung_within_noise_of_the_converged_error():
+    rungs = _ladder("path", [0.30, 0.20, 0.105, 0.101, 0.100])
+    k = knee(rungs, floor=0.01)
+    assert k.rung.spp == 16 and k.converged.spp == 256
+    # a smaller floor moves the knee up the ladder
+    assert knee(rungs, floor=0.002).rung.spp == 64
+
+
+def test_a_flat_curve_has_its_knee_at_the_first_rung():
+    # local shading far from the reference: antialiasing changes nothing the metric can see
+    assert knee(_ladder("local", [0.171, 0.166, 0.164, 0.163, 0.162]), floor=0.014).rung.spp == 1
+
+
+def test_unscored_rungs_are_ignored_and_an_empty_ladder_has_no_knee():
+    assert knee(_ladder("x", [math.nan, math.nan]), floor=0.01) is None
+    assert knee(_ladder("x", [math.nan, 0.2, 0.1]), floor=0.0).rung.spp == 16
+
+
+def test_to_match_and_cheapest():
+    local = _ladder("local", [0.16, 0.16], t0=0.001)
+    path = _ladder("path", [0.5, 0.2, 0.1, 0.05], t0=0.02)
+    assert to_match(path, 0.16).spp == 16
+    assert to_match(path, 0.01) is None
+    assert cheapest({"local": local, "path": path}, 0.16).method == "local"
+    assert cheapest({"local": local, "path": path}, 0.06).method == "path"
+    assert cheapest({"local": local, "path": path}, 0.01) is None
