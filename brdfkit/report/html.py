@@ -94,14 +94,25 @@ def data_uri_png(image_u8: np.ndarray) -> str:
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
+#: Colours a plot's PNG is reduced to: line art and text keep their look, and the file shrinks about
+#: threefold (the page stays near 5 MB for the default suite).
+PLOT_COLOURS = 256
+
+
 def data_uri_figure(fig, *, dpi: int = 110) -> str:
-    """A matplotlib figure as a PNG data URI (the figure is closed)."""
+    """A matplotlib figure as a PNG data URI (the figure is closed), reduced to a palette of
+    :data:`PLOT_COLOURS` colours."""
     import matplotlib.pyplot as plt
+    from PIL import Image
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", facecolor="white")
     plt.close(fig)
-    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+    buf.seek(0)
+    img = Image.open(buf).convert("RGB").quantize(colors=PLOT_COLOURS, method=Image.Quantize.FASTOCTREE)
+    out = io.BytesIO()
+    img.save(out, format="PNG", optimize=True)
+    return "data:image/png;base64," + base64.b64encode(out.getvalue()).decode("ascii")
 
 
 def figure(uri: str, caption_lines: Sequence[str], *, alt: str, wide: bool = False, id: str | None = None,
