@@ -63,59 +63,49 @@ def _plt():
     return plt
 
 
-def correctness_chart(summary: pd.DataFrame, *, max_significant: float):
-    """Per (scene, model): the share of pixels where local and Mitsuba's direct-only render differ
-    beyond their noise, against the verdict's threshold (bars red above it)."""
+def questions_chart(summary: pd.DataFrame, effects: list[str], *, max_significant: float):
+    """The first two questions per (scene, model), one panel each, rows shared:
+
+    1. correctness — the share of pixels where local and Mitsuba's direct-only render differ beyond
+       their noise, against the verdict's threshold (red above it);
+    2. approximation — the gap to full transport (LDR-FLIP, grey bar), each effect's own size (the
+       metric of its step in the chain, one marker per effect) and the noise floor (black tick)."""
     plt = _plt()
     s = summary[summary.scored].reset_index(drop=True)
     labels = [f"{a} · {b}" for a, b in zip(s.scene, s.model)]
+    y = list(range(len(s)))[::-1]
+    fig, (a1, a2) = plt.subplots(1, 2, sharey=True, figsize=(11.6, 0.155 * len(s) + 1.2),
+                                 gridspec_kw={"width_ratios": [1.0, 1.5]})
     vals = [100.0 * v if v == v else 0.0 for v in s.correct_significant_fraction]
-    fig, ax = plt.subplots(figsize=(4.4, 0.24 * len(s) + 1.1))
     colours = ["#2a9d3a" if v <= 100 * max_significant else "#c0392b" for v in vals]
-    y = list(range(len(s)))[::-1]
-    ax.barh(y, [max(v, 0.02) for v in vals], color=colours, height=0.7)
-    ax.axvline(100 * max_significant, color="k", ls="--", lw=1)
-    ax.set_yticks(y, labels)
-    ax.set_xscale("log")
-    ax.set_xlim(0.01, max(100.0, max(vals + [1.0]) * 1.5))
-    ax.set_xlabel("pixels that differ beyond noise [%] (log)")
-    ax.set_title(f"Correctness: local vs Mitsuba direct-only (depth 2)\ndashed: {100 * max_significant:g} % "
-                 "allowed; bars at 0.02 % are 0", loc="left")
-    ax.grid(True, axis="x", alpha=0.25)
-    fig.tight_layout()
-    return fig
+    a1.barh(y, [max(v, 0.02) for v in vals], color=colours, height=0.75)
+    a1.axvline(100 * max_significant, color="k", ls="--", lw=1)
+    a1.set_yticks(y, labels)
+    a1.set_xscale("log")
+    a1.set_xlim(0.01, max(10.0, max(vals + [1.0]) * 1.5))
+    a1.set_xlabel(f"px where local ≠ Mitsuba direct-only [%]\n(0 drawn at 0.02; dashed: {100 * max_significant:g} % allowed)")
+    a1.set_title("1 · Correctness", loc="left")
+    a1.grid(True, axis="x", alpha=0.25)
 
-
-def approximation_chart(summary: pd.DataFrame, effects: list[str]):
-    """Per (scene, model): the local render's gap to full transport (LDR-FLIP, grey bar) and each
-    effect's own size (the metric of its step in the chain, one marker per effect), beside the noise
-    floor (black tick)."""
-    plt = _plt()
-    s = summary[summary.scored].reset_index(drop=True)
-    labels = [f"{a} · {b}" for a, b in zip(s.scene, s.model)]
-    fig, ax = plt.subplots(figsize=(6.2, 0.24 * len(s) + 1.5))
-    y = list(range(len(s)))[::-1]
-    ax.barh(y, [max(float(v), 1e-4) for v in s.gap_flip], color="#c9c9c9", height=0.7, label="gap to full transport")
+    a2.barh(y, [max(float(v), 1e-4) for v in s.gap_flip], color="#c9c9c9", height=0.75, label="gap to full transport")
     styles = {"interreflection": ("o", "#e07b39"), "ambient occlusion": ("s", "#3b75af"),
               "spectral transport": ("D", "#8e44ad"), "classic form (normalisation)": ("^", "#2a9d8f")}
-    for k, e in enumerate(effects):
-        vals = s.get(f"effect_flip[{e}]")
-        if vals is None:
+    for e in effects:
+        col = s.get(f"effect_flip[{e}]")
+        if col is None:
             continue
         marker, colour = styles.get(e, ("v", "#b5a000"))
-        pts = [(float(v), yy) for v, yy in zip(vals, y) if v == v and v > 0]
+        pts = [(float(v), yy) for v, yy in zip(col, y) if v == v and v > 0]
         if pts:
-            ax.scatter([p[0] for p in pts], [p[1] for p in pts], marker=marker, s=34, color=colour, zorder=4,
+            a2.scatter([p[0] for p in pts], [p[1] for p in pts], marker=marker, s=34, color=colour, zorder=4,
                        label=e)
-    ax.scatter(s.flip_floor, y, marker="|", s=140, color="k", zorder=5, label="noise floor")
-    ax.set_yticks(y, labels)
-    ax.set_xscale("log")
-    ax.set_xlim(1e-3, 1.0)
-    ax.set_xlabel("LDR-FLIP (log): the gap, and each effect's own size")
-    ax.set_title("Approximation: how far from full transport, and which effect", loc="left")
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14 - 0.6 / (0.24 * len(s) + 1.5)), ncol=3,
-              fontsize=CHART_FONT_PT - 0.5, frameon=False)
-    ax.grid(True, axis="x", alpha=0.25)
+    a2.scatter(s.flip_floor, y, marker="|", s=140, color="k", zorder=5, label="noise floor")
+    a2.set_xscale("log")
+    a2.set_xlim(1e-3, 1.0)
+    a2.set_xlabel("LDR-FLIP (log): the gap, and each effect's own size")
+    a2.set_title("2 · Approximation: gap to full transport, by effect", loc="left")
+    a2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=CHART_FONT_PT - 0.5, frameon=False)
+    a2.grid(True, axis="x", alpha=0.25)
     fig.tight_layout()
     return fig
 

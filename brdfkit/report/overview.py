@@ -97,26 +97,43 @@ def _rung(prefix: str, rung) -> dict:
 GAP_BANDS = (("ok", 0.05), ("warn", 0.15))
 
 
-def fmt_seconds(s: float) -> str:
+def _sig(x: float, digits: int) -> str:
+    """``x`` to about ``digits`` significant digits, never in exponent form (x < 10^6)."""
+    if x >= 10 ** (digits - 1):
+        return f"{x:.0f}"
+    return f"{x:.{digits}g}"
+
+
+def fmt_seconds(s: float, digits: int = 3) -> str:
     if s != s:
         return "–"
-    return f"{s * 1e3:.3g} ms" if s < 1.0 else f"{s:.3g} s"
+    return f"{_sig(s * 1e3, digits)} ms" if s < 1.0 else f"{_sig(s, digits)} s"
 
 
-def fmt_count(n: float) -> str:
+def fmt_count(n: float, digits: int = 3) -> str:
     if n != n:
         return "–"
     for div, unit in ((1e9, "G"), (1e6, "M"), (1e3, "k")):
         if n >= div:
-            return f"{n / div:.3g} {unit}"
-    return f"{n:.3g}"
+            return f"{_sig(n / div, digits)} {unit}"
+    return _sig(n, digits)
 
 
 def _rung_text(row, prefix: str) -> str:
     def get(name):
         return getattr(row, f"{prefix}_{name}")
 
-    return f"{int(get('spp'))} spp · {fmt_seconds(get('seconds'))} · {fmt_count(get('rays'))} rays"
+    return f"{int(get('spp'))} spp · {fmt_seconds(get('seconds'), 2)} · {fmt_count(get('rays'), 2)}"
+
+
+#: Short effect names for the summary (the scene sections use the full ones).
+SHORT_EFFECT = {"classic form (normalisation)": "classic form", "spectral transport": "spectral",
+                "ambient occlusion": "ambient occl."}
+
+
+def _short_method(method: str) -> str:
+    """``mitsuba depth ∞`` → ``path ∞``; ``local (Phong shading)`` → ``local``."""
+    return "local" if method.startswith("local") else method.replace("mitsuba depth ", "path ")
 
 
 def _given(v) -> bool:
@@ -125,49 +142,49 @@ def _given(v) -> bool:
 
 def summary_cells(row, ladder_spp: tuple[int, int]) -> list[tuple[str, str]]:
     """(text, css class) per column of the summary table for one summary row."""
-    scene_model = [(row.scene, ""), (f"{row.model} ({int(row.objects)} object{'s' if row.objects != 1 else ''}, "
-                                     f"{int(row.pixels)} px)", "")]
+    scene_model = [(row.scene, ""), (f"{row.model} ({int(row.objects)})", "")]
     if not row.scored:
         why = f"not scored: {int(row.pixels)} px < {MIN_PIXELS_TEXT}"
+        scene_model[1] = (f"{row.model} ({int(row.objects)})", "")
         return scene_model + [(why, "na")] * 6
     if not isinstance(row.correct, (bool, np.bool_)):
         correct = ("not checked", "na")
     elif row.correct:
-        correct = (f"yes: {100 * row.correct_significant_fraction:.2g} % of px differ", "good")
+        correct = (f"yes · {100 * row.correct_significant_fraction:.2g} %", "good")
     else:
-        correct = (f"NO: {100 * row.correct_significant_fraction:.2g} % of px differ — local ≠ direct-only", "bad")
+        correct = (f"NO · {100 * row.correct_significant_fraction:.2g} %", "bad")
     gap, floor = row.gap_flip, row.flip_floor
     cls = "good" if gap <= 1.5 * floor else next((c for c, t in GAP_BANDS if gap < t), "bad")
-    gap_text = f"FLIP {gap:.3g} (noise {floor:.2g}) · ΔE00 {row.gap_delta_e2000:.2g}"
+    gap_text = f"{gap:.3g} (noise {floor:.2g})"
     if not isinstance(row.largest_effect, str):
-        largest = ("none: every effect local leaves out is 0 by proof (what remains is noise and pixel sampling)",
-                   "good")
+        largest = ("none (all 0 by proof)", "good")
     else:
         v = row.largest_effect_flip
-        largest = (f"{row.largest_effect} (FLIP {v:.2g}{', ≈ noise' if v <= floor else ''})",
+        name = SHORT_EFFECT.get(row.largest_effect, row.largest_effect)
+        largest = (f"{name} {v:.2g}{' (≈ noise)' if v <= floor else ''}",
                    "good" if v <= floor else "")
     local = (_rung_text(row, "local_knee"), "") if _given(row.local_knee_spp) else ("no knee: no scored rung", "na")
     lo, hi = ladder_spp
     if not isinstance(getattr(row, "path_method", None), str):
         match = ("no path ladder", "na")
     elif not _given(row.path_match_local_spp):
-        match = (f"not reached within {lo}–{hi} spp (local FLIP {row.local_knee_flip:.2g})", "warn")
+        match = (f"not reached ≤ {hi} spp", "warn")
     else:
-        match = (f"{str(row.path_method).removeprefix('mitsuba ')}: {_rung_text(row, 'path_match_local')}", "")
+        match = (f"{_short_method(row.path_method)}: {_rung_text(row, 'path_match_local')}", "")
     if not isinstance(row.cheapest_method, str):
-        best = (f"none within the ladders", "na")
+        best = ("none reaches it", "na")
     else:
-        best = (f"{row.cheapest_method}, {int(row.cheapest_spp)} spp · {fmt_seconds(row.cheapest_seconds)}",
+        best = (f"{_short_method(row.cheapest_method)} {int(row.cheapest_spp)} spp · {fmt_seconds(row.cheapest_seconds, 2)}",
                 "good" if str(row.cheapest_method).startswith("local") else "")
     return scene_model + [correct, (gap_text, cls), largest, local, match, best]
 
 
 MIN_PIXELS_TEXT = f"{MIN_OBJECT_PIXELS} px"
 
-SUMMARY_HEADERS = ("scene", "model (objects, pixels)",
-                   "1 · correct? local = Mitsuba direct-only within noise",
-                   "2 · how far from full transport (gap)",
-                   "2 · effect accounting for most of the gap",
-                   "3 · local at its knee (spp · time · rays)",
-                   "3 · path tracing (full transport) to match local",
-                   f"3 · cheapest method to FLIP ≤ {SUMMARY_TARGET}")
+SUMMARY_HEADERS = ("scene", "model (objects)",
+                   "1 · correct? px ≠ direct-only",
+                   "2 · gap to full transport: FLIP",
+                   "2 · largest effect: FLIP",
+                   "3 · local knee: spp · s · rays",
+                   "3 · path tracing to match local",
+                   f"3 · cheapest to FLIP ≤ {SUMMARY_TARGET}")

@@ -161,6 +161,10 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
     for method, label, changes, ladder in local_variants(p):
         effects = p.local_effects(**changes)  # simulate only what the scene calls for
         mi_scene = build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1, effects=effects)
+        # Untimed warm-up: the first renderer of a scene builds the per-model albedo tables (cached for
+        # every later one) and traces the integrator once; without it the first rung of each ladder
+        # alone pays that (up to 0.1 s), and its knee would move for a reason that is not its spp.
+        LocalRenderer(scene, effects=effects, mi_scene=mi_scene).render(spp=1, seed=7, aovs=False)
         for spp in ladder:
             # The Gouraud/flat pre-pass is shading work, so construction is timed with the render.
             def render_once(spp=spp):

@@ -12,7 +12,7 @@ from brdfkit.io import atomic_write, write_text
 
 from . import html as H
 from .cost import FLIP_TARGETS, SUMMARY_TARGET, knee, to_match
-from .figures import CHART_DPI, accuracy_vs_time, approximation_chart, correctness_chart, cost_grid
+from .figures import CHART_DPI, accuracy_vs_time, cost_grid, questions_chart
 from .objects import MIN_OBJECT_PIXELS
 from .overview import deepest_method, method_ladders, summary_rows
 from .pareto import time_to_reach
@@ -179,7 +179,9 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         "Times: wall-clock seconds on this machine with Dr.Jit's kernel compilation excluded (shown apart as "
         "compile time). The local renderer is itself a Mitsuba integrator (a Python SamplingIntegrator run by "
         "mi.render on the very scene the path tracer renders: the same ray tracer, film and sampler), so its "
-        "times and path tracing's compare like with like. Work, which does not depend on the machine: camera "
+        "times and path tracing's compare like with like; they include tracing the Python integrator, which "
+        "every render does (each local variant is rendered once untimed first, so the albedo tables every "
+        "later render reuses are not charged to one rung). Work, which does not depend on the machine: camera "
         "samples (exact), rays, shadow rays, BRDF evaluations and path vertices. Local: counted from its loop "
         "(BRDF evaluations = hits × light samples; shadow rays at most that). Path tracing: measured by a probe "
         "that follows the path integrator's loop (depth limit, Russian roulette from depth 5) at a few spp, "
@@ -199,23 +201,26 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...]) -> tuple[
 
     span = (min(ladder), max(ladder))
     cells = [summary_cells(row, span) for row in summary.itertuples(index=False)]
+    for k in range(1, len(cells)):  # a scene's later rows: its name in grey
+        if cells[k][0][0] == cells[k - 1][0][0]:
+            cells[k][0] = (cells[k][0][0], "cont")
     html = [H.table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells], left=len(SUMMARY_HEADERS),
                     classes=[[c for _, c in row] for row in cells], css="summary")]
-    html.append('<p class="note">Cell colours: green within noise / agrees / local is cheapest; light green '
-                "gap FLIP &lt; 0.05; yellow &lt; 0.15 (or not reached); red above (or local ≠ direct-only). "
-                "How each column is measured: <a href=\"#method\">method</a>.</p>")
+    html.append('<p class="note">Green: within noise, agrees, local is cheapest; light green: gap FLIP &lt; 0.05; '
+                "yellow: &lt; 0.15 or not reached; red: above, or local ≠ Mitsuba direct-only. Knee: the cheapest spp "
+                "within noise of the method's own converged error (spp · seconds · rays); path ∞ = Mitsuba path "
+                "tracing, unbounded depth (path 2 where nothing interreflects). How each column is measured: "
+                "<a href=\"#method\">below</a>.</p>")
     md = ["## Summary per model", "", _markdown_rows(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
 
     effects = list(dict.fromkeys(s.effect for r in results for s in r.questions.steps if not s.proof))
     charts = []
     if summary.scored.any():
-        charts.append(H.figure(H.data_uri_figure(correctness_chart(summary, max_significant=MAX_SIGNIFICANT),
+        charts.append(H.figure(H.data_uri_figure(questions_chart(summary, effects, max_significant=MAX_SIGNIFICANT),
                                                  dpi=CHART_DPI),
-                               ["Question 1, correctness, per model: red bars flag local ≠ Mitsuba direct-only."],
-                               alt="correctness per model", wide=True, id="chart-correctness"))
-        charts.append(H.figure(H.data_uri_figure(approximation_chart(summary, effects), dpi=CHART_DPI),
-                               ["Question 2, approximation, per model: the gap (grey bar), each effect's own size (markers), the noise floor (tick)."],
-                               alt="approximation per model", wide=True, id="chart-approximation"))
+                               ["Per model — 1: red bars flag local ≠ Mitsuba direct-only; 2: the gap (grey bar), "
+                                "each effect's own size (markers) and the noise floor (tick)."],
+                               alt="correctness and approximation per model", wide=True, id="chart-questions"))
     html.append('<div class="overview">' + "".join(charts) + "</div>")
     panels = []
     for r in results:
@@ -486,8 +491,8 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
     with atomic_write(out_dir / "summary.csv") as tmp:
         summary.to_csv(tmp, index=False)
 
-    intro = (f"Per model: is the local renderer right (1), how far is it from full light transport and which "
-             f"effect is that (2), and what does each method cost at a fair setting (3). {len(results)} scenes, "
+    intro = (f"Per model: (1) is the local renderer right, (2) how far is it from full light transport and which "
+             f"effect is that, (3) what does each method cost at a fair setting. {len(results)} scenes, "
              f"{len(df)} comparisons, {total_seconds:.0f} s in all.")
     md = ["# brdfkit accuracy report", "", md_escape(intro), ""]
     body = ["<h1>brdfkit accuracy report</h1>", f"<p>{H.escape(intro)}</p>"]
