@@ -118,6 +118,8 @@ def cost_grid(panels: list[dict], *, cols: int = 5):
     plt = _plt()
     import math
 
+    from matplotlib.ticker import NullFormatter
+
     rows = max(1, math.ceil(len(panels) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(2.36 * cols, 2.05 * rows), squeeze=False)
     colours = {}
@@ -137,6 +139,8 @@ def cost_grid(panels: list[dict], *, cols: int = 5):
         ax.axhline(max(panel["floor"], LOG_FLOOR), color="grey", ls="--", lw=1)
         ax.set_xscale("log")
         ax.set_yscale("log")
+        # decade labels only: minor-tick labels (4×10⁻¹, 3×10⁻¹, …) crowd a small panel
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.set_title(panel["title"], fontsize=CHART_FONT_PT - 0.5)
         ax.grid(True, which="major", alpha=0.25)
     for ax in list(axes.flat)[len(panels):]:

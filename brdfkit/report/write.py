@@ -438,9 +438,22 @@ def _comparison_table(g: pd.DataFrame) -> str:
 MAX_MODELS_PER_PLOT = 6
 
 
-def _brdf_plots(name: str, models) -> str:
+#: The BRDF plots already drawn, by the models they show (scenes that share materials, such as the two
+#: ColorChecker scenes, draw them once).
+_PLOT_CACHE: dict[tuple, tuple[str, str]] = {}
+
+
+def _plot_pair(chunk) -> tuple[str, str]:
     from brdfkit.plot import albedo_curve, polar_slice
 
+    key = tuple((m.model, repr(m.params())) for m in chunk)
+    if key not in _PLOT_CACHE:
+        _PLOT_CACHE[key] = (H.data_uri_figure(polar_slice(chunk, theta_in_deg=45.0)),
+                            H.data_uri_figure(albedo_curve(chunk)))
+    return _PLOT_CACHE[key]
+
+
+def _brdf_plots(name: str, models) -> str:
     if not models:
         return ""
     groups = [models] if len(models) <= MAX_MODELS_PER_PLOT else \
@@ -449,10 +462,9 @@ def _brdf_plots(name: str, models) -> str:
     for group in groups:
         for k in range(0, len(group), MAX_MODELS_PER_PLOT):
             chunk = group[k:k + MAX_MODELS_PER_PLOT]
-            figs += [H.figure(H.data_uri_figure(polar_slice(chunk, theta_in_deg=45.0)),
-                              ["in-plane slice, view at 45°"], alt=f"{name} BRDF slice", wide=True),
-                     H.figure(H.data_uri_figure(albedo_curve(chunk)), ["directional albedo"],
-                              alt=f"{name} albedo", wide=True)]
+            slice_uri, albedo_uri = _plot_pair(chunk)
+            figs += [H.figure(slice_uri, ["in-plane slice, view at 45°"], alt=f"{name} BRDF slice", wide=True),
+                     H.figure(albedo_uri, ["directional albedo"], alt=f"{name} albedo", wide=True)]
     return "<h3>The scene's BRDFs</h3><div class=\"grid\">" + "".join(figs) + "</div>"
 
 
