@@ -38,10 +38,6 @@ def deepest_method(candidates) -> str | None:
     return depths[-1] if -1 in depths else depths[max(depths)]
 
 
-def ladder_text(method: str, spp: int) -> str:
-    return f"{method}, {spp} spp"
-
-
 def summary_rows(results) -> pd.DataFrame:
     """One row per (scene, model group): the numbers of the first screen (CSV: summary.csv)."""
     rows = []

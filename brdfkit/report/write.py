@@ -11,10 +11,10 @@ from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.io import atomic_write, write_text
 
 from . import html as H
-from .cost import FLIP_TARGETS, SUMMARY_TARGET, knee, to_match
+from .cost import FLIP_TARGETS, knee, to_match
 from .figures import CHART_DPI, accuracy_vs_time, cost_grid, questions_chart
 from .objects import MIN_OBJECT_PIXELS
-from .overview import deepest_method, method_ladders, summary_rows
+from .overview import method_ladders, summary_rows
 from .pareto import time_to_reach
 from .questions import CORRECTNESS_SPP, MAX_SIGNIFICANT
 from .suite import (AUTO_EXPOSURE_MEDIAN, BASE_METHOD, BASE_SPP, LOCAL_VARIANT_SPP, REPORT_METRICS, SLOW_METRICS,
@@ -204,14 +204,20 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...]) -> tuple[
     for k in range(1, len(cells)):  # a scene's later rows: its name in grey
         if cells[k][0][0] == cells[k - 1][0][0]:
             cells[k][0] = (cells[k][0][0], "cont")
-    html = [H.table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells], left=len(SUMMARY_HEADERS),
+    failed = [f"{r.scene} · {r.model}" for r in summary.itertuples(index=False)
+              if isinstance(r.correct, (bool, np.bool_)) and not r.correct]
+    banner = (f"Correctness check FAILED — the local renderer differs from Mitsuba's direct-only render beyond "
+              f"noise for: {', '.join(failed)}." if failed else "")
+    html = [f'<p class="fail">{H.escape(banner)}</p>'] if banner else []
+    html += [H.table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells], left=len(SUMMARY_HEADERS),
                     classes=[[c for _, c in row] for row in cells], css="summary")]
     html.append('<p class="note">Green: within noise, agrees, local is cheapest; light green: gap FLIP &lt; 0.05; '
                 "yellow: &lt; 0.15 or not reached; red: above, or local ≠ Mitsuba direct-only. Knee: the cheapest spp "
                 "within noise of the method's own converged error (spp · seconds · rays); path ∞ = Mitsuba path "
                 "tracing, unbounded depth (path 2 where nothing interreflects). How each column is measured: "
                 "<a href=\"#method\">below</a>.</p>")
-    md = ["## Summary per model", "", _markdown_rows(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
+    md = ["## Summary per model", ""] + ([f"**{md_escape(banner)}**", ""] if banner else []) + [
+        _markdown_rows(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
 
     effects = list(dict.fromkeys(s.effect for r in results for s in r.questions.steps if not s.proof))
     charts = []
@@ -224,7 +230,6 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...]) -> tuple[
     html.append('<div class="overview">' + "".join(charts) + "</div>")
     panels = []
     for r in results:
-        deep = deepest_method(r.candidates)
         for g in r.groups:
             if not g.scored:
                 continue

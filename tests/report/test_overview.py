@@ -1,0 +1,51 @@
+"""The first screen's cells: a failed correctness check is red and says NO, a small group says it is not
+scored, a ladder that never matches local says so instead of a dash."""
+
+import math
+
+import pandas as pd
+
+from brdfkit.report.overview import SUMMARY_HEADERS, summary_cells
+
+ROW = {"scene": "s", "model": "GGX", "objects": 2, "pixels": 5000, "scored": True,
+       "correct_significant_fraction": 0.0, "correct": True, "gap_flip": 0.15, "flip_floor": 0.01,
+       "largest_effect": "spectral transport", "largest_effect_flip": 0.11,
+       "local_knee_spp": 4, "local_knee_seconds": 0.021, "local_knee_rays": 55000.0, "local_knee_flip": 0.15,
+       "path_method": "mitsuba depth ∞", "path_match_local_spp": 4, "path_match_local_seconds": 0.055,
+       "path_match_local_rays": 81000.0, "cheapest_method": "mitsuba depth 5", "cheapest_spp": 64,
+       "cheapest_seconds": 0.146}
+
+
+def _cells(**changes):
+    row = next(pd.DataFrame([{**ROW, **changes}]).itertuples(index=False))
+    cells = summary_cells(row, (1, 1024))
+    assert len(cells) == len(SUMMARY_HEADERS)
+    return cells
+
+
+def test_a_row_that_agrees_and_is_far_from_full_transport():
+    cells = _cells()
+    assert cells[2] == ("yes · 0 %", "good")
+    assert cells[3][1] == "bad" and cells[3][0].startswith("0.15 (noise 0.01)")
+    assert cells[4][0] == "spectral 0.11"
+    assert cells[5][0] == "4 spp · 21 ms · 55 k"
+    assert cells[6][0] == "path ∞: 4 spp · 55 ms · 81 k"
+    assert cells[7][0] == "path 5 64 spp · 146 ms"
+
+
+def test_a_failed_correctness_check_is_red():
+    assert _cells(correct=False, correct_significant_fraction=0.12)[2] == ("NO · 12 %", "bad")
+
+
+def test_within_noise_and_not_reached_are_said_in_words():
+    cells = _cells(gap_flip=0.012, path_match_local_spp=math.nan, largest_effect=math.nan,
+                   largest_effect_flip=math.nan)
+    assert cells[3][1] == "good"
+    assert cells[4] == ("none (all 0 by proof)", "good")
+    assert cells[6] == ("not reached ≤ 1024 spp", "warn")
+
+
+def test_a_small_group_is_named_but_not_scored():
+    cells = _cells(scored=False, pixels=40)
+    assert cells[1][0] == "GGX (2)"
+    assert all(c == ("not scored: 40 px < 100 px", "na") for c in cells[2:])
