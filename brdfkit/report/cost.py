@@ -4,8 +4,9 @@ A *method* is one renderer setting whose samples per pixel are varied: the local
 shading, its spp ladder) and Mitsuba's path tracer at each depth (its spp ladder).  Its *converged
 error* is the error at the top of its ladder; its *knee* is the cheapest rung whose error is within
 noise of that: ``error ≤ converged + floor``, where the floor is the same metric between two
-independent references over the same pixels (what noise alone gives).  Beyond the knee, more samples
-buy nothing the metric can see, so the knee is the fair price of the method's answer.
+independent references over the same pixels (what noise alone gives); within a method the fewest spp
+is the cheapest (its work grows with spp).  Beyond the knee, more samples buy nothing the metric can
+see, so the knee is the fair price of its answer.
 """
 
 from __future__ import annotations
@@ -58,16 +59,19 @@ def knee(rungs: list[Rung], floor: float) -> Knee | None:
         return None
     top = rungs[-1]
     ok = [r for r in rungs if r.error <= top.error + floor]
-    return Knee(top.method, min(ok, key=lambda r: (r.seconds, r.spp)), top, floor)
+    # Within one method work grows with spp, so the fewest spp is the cheapest; seconds of rungs a few
+    # milliseconds apart would let timing noise pick.
+    return Knee(top.method, min(ok, key=lambda r: r.spp), top, floor)
 
 
 def to_match(rungs: list[Rung], target: float) -> Rung | None:
-    """The cheapest rung whose error is ≤ ``target`` (None: no rung of the ladder reaches it)."""
+    """The fewest-spp rung whose error is ≤ ``target`` (None: no rung of the ladder reaches it)."""
     ok = [r for r in rungs if r.error == r.error and r.error <= target]
-    return min(ok, key=lambda r: (r.seconds, r.spp)) if ok else None
+    return min(ok, key=lambda r: r.spp) if ok else None
 
 
 def cheapest(ladders: dict[str, list[Rung]], target: float) -> Rung | None:
-    """The cheapest rung of any method reaching ``target`` (by time)."""
+    """The cheapest rung of any method reaching ``target``: each method's fewest spp that reaches it,
+    then the fastest of those (methods differ in what a sample costs, so time decides between them)."""
     best = [r for r in (to_match(rs, target) for rs in ladders.values()) if r is not None]
     return min(best, key=lambda r: r.seconds) if best else None

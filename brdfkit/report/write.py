@@ -172,10 +172,11 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         "A step the planner proves absent is 0 without a render. FLIP does not add up, so the steps are each "
         "effect's own size; the largest accounts for most of the gap.",
         f"3 · Fair cost: each method (local, Phong shading, over its spp ladder; Mitsuba path at each depth over "
-        f"{lo}–{hi} spp) at its knee, the cheapest rung whose error is within noise of its own converged error "
-        "(error ≤ error at the top of its ladder + the noise floor). Path tracing to match local: the cheapest "
-        "full-transport rung whose error is at most local's at its knee. The cheapest method for a FLIP "
-        f"target is the fastest rung of any method reaching it (targets {', '.join(map(str, T))} per scene below).",
+        f"{lo}–{hi} spp) at its knee, the fewest spp whose error is within noise of its own converged error "
+        "(error ≤ error at the top of its ladder + the noise floor; within a method work grows with spp, so the "
+        "fewest spp is the cheapest). Path tracing to match local: the fewest-spp full-transport rung whose "
+        "error is at most local's at its knee. The cheapest method for a FLIP target: of each method's "
+        f"fewest-spp rung reaching it, the fastest (targets {', '.join(map(str, T))} per scene below).",
         "Times: wall-clock seconds on this machine with Dr.Jit's kernel compilation excluded (shown apart as "
         "compile time). The local renderer is itself a Mitsuba integrator (a Python SamplingIntegrator run by "
         "mi.render on the very scene the path tracer renders: the same ray tracer, film and sampler), so its "

@@ -35,3 +35,9 @@ def test_to_match_and_cheapest():
     assert cheapest({"local": local, "path": path}, 0.16).method == "local"
     assert cheapest({"local": local, "path": path}, 0.06).method == "path"
     assert cheapest({"local": local, "path": path}, 0.01) is None
+
+
+def test_the_knee_is_chosen_by_spp_not_by_noisy_seconds():
+    # 1 and 4 spp cost about the same; a timing blip must not move the knee
+    rungs = [Rung("local", 1, 0.030, 0.171), Rung("local", 4, 0.028, 0.166), Rung("local", 16, 0.05, 0.164)]
+    assert knee(rungs, floor=0.014).rung.spp == 1
