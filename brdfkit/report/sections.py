@@ -107,7 +107,7 @@ def _candidate(r, method: str, spp: int | None = None):
 def measured_contribution(r, decision, metric: str) -> tuple[float | None, str]:
     """(the contribution of ``decision``'s effect measured from the report's renders of scene result ``r``,
     or None; how it was measured, or why it was not)."""
-    from .suite import LOCAL_VARIANT_SPP
+    from .suite import BASE_METHOD, LOCAL_VARIANT_SPP
 
     p = decision.prediction
     name = p.effect
@@ -124,21 +124,21 @@ def measured_contribution(r, decision, metric: str) -> tuple[float | None, str]:
         return (_metric(metric, full.image, cut.image, r.mask, r.exposure),
                 f"Mitsuba depth {depth} against depth ∞, {full.spp} spp, the same seed (the extra bounces' noise "
                 "included)")
-    pairs = {"shadows": ("local no shadows", "the local renderer with and without shadow rays"),
-             "ambient": ("local no ambient", "the local renderer with and without ambient light"),
-             "shading": ("local gouraud", "the local renderer, Gouraud against Phong shading")}
+    pairs = {"shadows": ("local (no shadows)", "the local renderer with and without shadow rays"),
+             "ambient": ("local (no ambient)", "the local renderer with and without ambient light"),
+             "shading": ("local (Gouraud shading)", "the local renderer, Gouraud against Phong shading")}
     if name in pairs:
         method, how = pairs[name]
-        on, off = local("local phong"), local(method)
+        on, off = local(BASE_METHOD), local(method)
         if on is None or off is None:
             return None, "the report renders no such pair here"
         return _metric(metric, on.image, off.image, r.mask, r.exposure), f"{how}, {LOCAL_VARIANT_SPP} spp"
     if name == "area-light samples":
         n = p.setting.get("area_samples")
-        most = local("local area×64")
+        most = local("local (64 area-light samples)")
         if most is None:
             return None, "no area light"
-        test = local(f"local area×{n}") if n != 16 else local("local phong")  # 16: the renderer's default
+        test = local(f"local ({n} area-light samples)") if n != 16 else local(BASE_METHOD)  # 16: the renderer's default
         if test is None or n >= 64:
             return None, f"the report renders 4, 16 and 64 area-light samples: no pair for the plan's {n} against more"
         return (_metric(metric, most.image, test.image, r.mask, r.exposure),

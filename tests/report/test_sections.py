@@ -151,8 +151,8 @@ def test_planner_section_puts_measured_beside_predicted(suite_result):
     rows = {row[0]: row for row in S.plan_rows(r, sp)}
     metric = DEFAULT_TARGET[0]
     # Shadows: the measured value is the metric between the report's two local renders, recomputed here.
-    on = next(c for c in r.candidates if c.method == "local phong" and c.spp == 64)
-    off = next(c for c in r.candidates if c.method == "local no shadows")
+    on = next(c for c in r.candidates if c.method == "local (Phong shading)" and c.spp == 64)
+    off = next(c for c in r.candidates if c.method == "local (no shadows)")
     want = compare(on.image, off.image, metrics=[metric], exposure=r.exposure, mask=r.mask)[metric].value
     shadows = rows["shadows"]
     assert shadows[5] == pytest.approx(want, rel=1e-9) and shadows[5] > 0
