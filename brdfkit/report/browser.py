@@ -23,8 +23,8 @@ return [imgs.length, imgs.filter(i => i.complete && i.naturalWidth > 0).length];
 """
 
 
-#: the smallest computed font size of any visible text, and the smallest on-page scale of a chart
-#: (shown width / natural width: a chart drawn with 12.5 px text shown at scale s has 12.5·s px text)
+#: the smallest computed font size of any visible text, and the smallest shown text of a chart or drawn
+#: figure: its smallest text at natural size (the figure's data-text-px) × shown width / natural width
 _SIZES_JS = """
 let least = 1e9;
 const walker = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
@@ -34,8 +34,9 @@ while (walker.nextNode()) {
   least = Math.min(least, parseFloat(getComputedStyle(el).fontSize));
 }
 const charts = Array.from(document.querySelectorAll('figure.wide img')).filter(i => i.naturalWidth > 0);
-const scale = charts.length ? Math.min(...charts.map(i => i.clientWidth / i.naturalWidth)) : 1;
-return [least, scale];
+const text = charts.length ? Math.min(...charts.map(i => parseFloat(i.closest('figure').dataset.textPx)
+                                                         * i.clientWidth / i.naturalWidth)) : 1e9;
+return [least, text];
 """
 
 #: clicks the first figure's image, reads the zoom overlay, closes it with Escape; in the first flip
@@ -75,7 +76,7 @@ class PageCheck:
     #: the smallest font size (px) of visible text
     min_font_px: float = 0.0
     #: the smallest shown/natural width ratio of a chart image
-    min_chart_scale: float = 0.0
+    min_chart_text_px: float = 0.0
     #: what the zoom and the flip view did when clicked (see _INTERACT_JS)
     interactions: dict | None = None
 
@@ -113,7 +114,7 @@ def check_page(path: Path, *, width: int = 1280, height: int = 900) -> PageCheck
         interactions = drv.execute_script(_INTERACT_JS)
         errors = [e["message"] for e in drv.get_log("browser") if e.get("level") in ("SEVERE", "ERROR")]
         return PageCheck(images=int(images), loaded=int(loaded), console_errors=errors, min_font_px=float(least),
-                         min_chart_scale=float(scale), interactions=interactions)
+                         min_chart_text_px=float(scale), interactions=interactions)
     finally:
         drv.quit()
 

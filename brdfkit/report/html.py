@@ -116,10 +116,18 @@ def data_uri_figure(fig, *, dpi: int = 110) -> str:
     return "data:image/png;base64," + base64.b64encode(out.getvalue()).decode("ascii")
 
 
+#: Pixel height of the smallest text in a chart the report draws (figures.CHART_FONT_PT at CHART_DPI:
+#: 9 pt at 100 dpi), at the chart's natural size.
+CHART_TEXT_PX = 12.5
+
+
 def figure(uri: str, caption_lines: Sequence[str], *, alt: str, wide: bool = False, id: str | None = None,
-           extra: str = "") -> str:
-    """A figure with an escaped caption; ``extra`` is HTML placed under the image (a colour bar)."""
-    cls = ' class="wide"' if wide else ""
+           extra: str = "", text_px: float = CHART_TEXT_PX) -> str:
+    """A figure with an escaped caption; ``extra`` is HTML placed under the image (a colour bar).
+
+    A wide figure is a chart or a drawn figure: ``text_px`` is the height of its smallest text at its
+    natural size, so the page check can tell the text's shown size (:mod:`brdfkit.report.browser`)."""
+    cls = f' class="wide" data-text-px="{float(text_px):g}"' if wide else ""
     ident = f' id="{escape(id)}"' if id else ""
     caption = "<br>".join(escape(line) for line in caption_lines)
     return (f'<figure{cls}><img{ident} src="{uri}" alt="{escape(alt)}">{extra}'

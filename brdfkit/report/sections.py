@@ -328,6 +328,11 @@ def _get(numbers, path: str):
     return x
 
 
+#: Height (px) of the smallest text in the committed artefact figures at their natural size: their
+#: smallest font, 7 pt (brdfkit/lecture/artefacts.py), at the dpi they are saved with (plot.figures.PNG_DPI).
+ARTEFACT_FONT_PT = 7
+#: The dpi the artefact figures are saved with (``brdfkit lecture artefacts``: plot.figures.save_figure's default).
+ARTEFACT_DPI = 150
 #: The measured figure each artefact is summed up by (keys of its numbers in artefacts.json).
 HEADLINES = {
     "mach-bands": lambda n: (f"largest jump of d(luminance)/dx at an edge: Gouraud {n['max_abs_jump_gouraud']:.3f}, "
@@ -383,7 +388,7 @@ def artefacts_section(folder: Path | None = None) -> Section:
         lines = [a["title"], a["explanation"], f"Measured: {measured}.", f"Command: {a.get('command', regen)}"]
         if png.is_file() and png.suffix == ".png":
             uri = "data:image/png;base64," + base64.b64encode(png.read_bytes()).decode("ascii")
-            html.append(H.figure(uri, lines, alt=a["title"], wide=True))
+            html.append(H.figure(uri, lines, alt=a["title"], wide=True, text_px=ARTEFACT_FONT_PT * ARTEFACT_DPI / 72))
             md.append(f"### {md_escape(a['title'])}\n\n{md_escape(a['explanation'])}\n\nMeasured: {md_escape(measured)}. "
                       f"Figure: {md_escape(png.name)} (inline in index.html).")
         else:

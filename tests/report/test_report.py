@@ -138,8 +138,8 @@ def test_page_loads_every_image_without_console_errors(report):
     assert check.loaded == check.images
     assert check.console_errors == []
     assert check.min_font_px >= 11
-    # charts are drawn with 12.5 px text; shown at ≥ 0.88 of their width that stays ≥ 11 px
-    assert check.min_chart_scale >= 0.88
+    # every chart's and drawn figure's smallest text, at the size it is shown, is at least 11 px
+    assert check.min_chart_text_px >= 11
     act = check.interactions
     assert act["zoom_open"] and act["zoom_closed"]
     assert act["zoom_width"] > 2 * act["thumb_width"]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -213,3 +214,18 @@ def test_energy_of_a_rough_sphere_with_and_without_compensation(tmp_path):
     assert "rough&lt;b&gt;" in text and "<b>" not in text and text.count("data:image/png") == len(e.images)
     for label in e.images:
         assert label in text and S.md_escape(label) in "\n".join(md)
+
+
+def test_the_artefact_figures_dpi_and_smallest_font_are_what_the_section_assumes():
+    """The page check computes each figure's shown text size from ARTEFACT_FONT_PT at ARTEFACT_DPI."""
+    import re
+
+    from brdfkit.plot.data import PNG_DPI
+    from brdfkit.report.sections import ARTEFACT_DPI, ARTEFACT_FONT_PT
+
+    assert ARTEFACT_DPI == PNG_DPI
+    import brdfkit.lecture.artefacts as artefacts
+
+    source = Path(artefacts.__file__).read_text()
+    sizes = [float(x) for x in re.findall(r"fontsize=(\d+(?:\.\d+)?)", source)]
+    assert sizes and min(sizes) == ARTEFACT_FONT_PT
