@@ -515,7 +515,7 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
 
     intro = (f"Per model: (1) is the local renderer right, (2) how far is it from full light transport and which "
              f"effect is that, (3) what does each method cost at a fair setting. {len(results)} scenes, "
-             f"{len(df)} comparisons, {total_seconds:.0f} s in all.")
+             f"{len(df)} comparisons, {total_seconds:.0f} s to render and compare (writing this page is not included).")
     md = ["# brdfkit accuracy report", "", md_escape(intro), ""]
     body = ["<h1>brdfkit accuracy report</h1>", f"<p>{H.escape(intro)}</p>"]
     if len(summary):
