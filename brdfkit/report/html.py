@@ -22,7 +22,7 @@ figure.wide { width: auto; max-width: 100%; } figure.wide img { width: auto; max
 figcaption { font-size: 12px; color: #444; }
 .note { color: #555; font-size: 12.5px; }
 .fail { color: #b00; font-weight: 600; } .below { color: #777; }
-td.good { background: #d9f2d9; } td.ok { background: #eef7d6; } td.warn { background: #fdf0c8; }
+td.good { background: #d9f2d9; } td.ok { background: #f4f8e4; border-left: 3px solid #b5cf6b; } td.warn { background: #fdf0c8; }
 td.bad { background: #f9d2cc; } td.na { color: #666; font-style: italic; }
 table.summary { font-size: 12.5px; } table.summary td { white-space: nowrap; padding: 2px 6px; }
 table.summary td.cont { color: #999; }
