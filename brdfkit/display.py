@@ -16,6 +16,8 @@ defined on the displayed colour (ΔE2000: display → linear sRGB → XYZ → La
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 
 from .errors import UserError
@@ -44,6 +46,42 @@ def check_exposure(exposure: float, *, name: str = "exposure") -> float:
     return e
 
 
+#: The active caches of :func:`reuse_displays` (outermost first); empty: nothing is cached.
+_CACHES: list[dict] = []
+
+
+@contextlib.contextmanager
+def reuse_displays():
+    """Within this block each array object's display image at one exposure (and its L*a*b*, for
+    ΔE2000) is computed once and shared, read-only: comparing many renders with one reference computes
+    the reference's once, if the same array object is passed each time.  Nested blocks share the
+    outermost one's cache."""
+    if _CACHES:
+        yield
+        return
+    _CACHES.append({})
+    try:
+        yield
+    finally:
+        _CACHES.pop()
+
+
+def memo(kind: str, source, key, compute):
+    """``compute()``, or what it gave for the same ``kind``, ``source`` object and ``key`` inside the
+    current :func:`reuse_displays` block (the value is made read-only, since it is shared)."""
+    if not _CACHES or not isinstance(source, np.ndarray):
+        return compute()
+    cache = _CACHES[-1]
+    k = (kind, id(source), key)
+    hit = cache.get(k)
+    if hit is not None and hit[0] is source:  # the same object, not a later one at a reused address
+        return hit[1]
+    value = compute()
+    value.setflags(write=False)
+    cache[k] = (source, value)
+    return value
+
+
 def display(radiance: np.ndarray, *, exposure: float = 0.0) -> np.ndarray:
     """Apply the display transform to linear radiance.
 
@@ -61,9 +99,13 @@ def display(radiance: np.ndarray, *, exposure: float = 0.0) -> np.ndarray:
     np.ndarray
         float32 sRGB-encoded values in [0, 1], same shape as ``radiance``.
     """
+    e = check_exposure(exposure)
+    return memo("display", radiance, e, lambda: _display(radiance, e))
+
+
+def _display(radiance, e: float) -> np.ndarray:
     import colour
 
-    e = check_exposure(exposure)
     lin = np.asarray(radiance, dtype=np.float64)
     if lin.ndim < 1 or lin.shape[-1] != 3:
         raise UserError(f"radiance: expected shape (..., 3) linear RGB, got shape {lin.shape}")

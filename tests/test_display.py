@@ -78,3 +78,18 @@ def test_the_luminance_weights_are_the_y_row_of_the_srgb_matrix_delta_e_uses():
     y_row = colour.RGB_COLOURSPACES["sRGB"].matrix_RGB_to_XYZ[1]
     np.testing.assert_allclose(REC709_LUMINANCE, y_row, rtol=0, atol=1e-12)
     assert sum(REC709_LUMINANCE) == pytest.approx(1.0, abs=1e-12)  # white has luminance 1
+
+
+def test_reuse_displays_computes_each_array_once_and_shares_it_read_only():
+    from brdfkit.display import reuse_displays
+
+    a, b = np.full((2, 2, 3), 0.2), np.full((2, 2, 3), 0.2)
+    assert display(a) is not display(a)  # no block: computed each time
+    with reuse_displays():
+        first = display(a)
+        assert display(a) is first and not first.flags.writeable
+        assert display(b) is not first and np.array_equal(display(b), first)  # another object: its own
+        assert display(a, exposure=1.0) is not first  # another exposure
+        with reuse_displays():  # nested: the same cache
+            assert display(a) is first
+    assert display(a) is not first and display(a).flags.writeable

@@ -14,6 +14,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "renderer": ("brdfkit.bench.renderer", "local renderer vs Mitsuba's direct integrator on built-in scene 3"),
     "calibration": ("brdfkit.bench.calibration", "the verdict's false-positive rate on unbiased renders and "
                     "its detection of one bounce too few, per scene and spp"),
+    "background": ("brdfkit.bench.background", "the report's timed renders, quiet vs with its niced background "
+                   "work busy beside them"),
     "sweep": ("brdfkit.bench.sweep", "a 16-point sweep through Dask vs one plain process; layouts; N-machine estimate"),
 }
 

@@ -11,12 +11,17 @@ from __future__ import annotations
 import numpy as np
 
 from .checks import check_mask, check_pair
-from ..display import check_exposure, decode_display, display
+from ..display import check_exposure, decode_display, display, memo
 from .result import MetricResult, masked_mean
 
 
 def display_to_lab(display_image: np.ndarray) -> np.ndarray:
-    """CIE L*a*b* (D65; L* in [0, 100]) of an sRGB-encoded display image in [0, 1], float64."""
+    """CIE L*a*b* (D65; L* in [0, 100]) of an sRGB-encoded display image in [0, 1], float64 (computed
+    once per image inside :func:`brdfkit.display.reuse_displays`)."""
+    return memo("lab", display_image, None, lambda: _display_to_lab(display_image))
+
+
+def _display_to_lab(display_image: np.ndarray) -> np.ndarray:
     import colour
 
     srgb = colour.RGB_COLOURSPACES["sRGB"]

@@ -65,8 +65,9 @@ def _evaluate(reference: np.ndarray, test: np.ndarray, dynamic_range: str, ppd: 
     """Call flip_evaluator on checked float32 arrays; return the (H, W) error map."""
     import flip_evaluator
 
-    ref = np.ascontiguousarray(reference, dtype=np.float32)
-    tst = np.ascontiguousarray(test, dtype=np.float32)
+    # flip_evaluator takes writable C-contiguous float32 arrays only (a shared display image is read-only)
+    ref = np.require(reference, dtype=np.float32, requirements=["C", "W"])
+    tst = np.require(test, dtype=np.float32, requirements=["C", "W"])
     fmap, _mean, _params = flip_evaluator.evaluate(ref, tst, dynamic_range, inputsRGB=True, applyMagma=False,
                                                    computeMeanError=True, parameters={"ppd": ppd})
     return np.asarray(fmap, dtype=np.float32).reshape(ref.shape[:2])

@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import UserError
 from .checks import check_mask, check_pair
 from .delta_e import delta_e2000
-from ..display import check_exposure
+from ..display import check_exposure, reuse_displays
 from .flip import flip_hdr, flip_ldr
 from .pixel import psnr, relmse, rmse, ssim
 from .result import MetricResult
@@ -110,10 +110,11 @@ def compare(reference: np.ndarray, test: np.ndarray, *, metrics: Iterable[str] |
     m = check_mask(mask, r.shape)
     e = check_exposure(exposure)
     out: dict[str, MetricResult] = {}
-    for name in names:
-        fn = METRICS[name].function
-        kwargs = {"mask": m}
-        if "exposure" in inspect.signature(fn).parameters:
-            kwargs["exposure"] = e
-        out[name] = fn(r, t, **kwargs)
+    with reuse_displays():  # each image's display transform once for all the LDR metrics
+        for name in names:
+            fn = METRICS[name].function
+            kwargs = {"mask": m}
+            if "exposure" in inspect.signature(fn).parameters:
+                kwargs["exposure"] = e
+            out[name] = fn(r, t, **kwargs)
     return out

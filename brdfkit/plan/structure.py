@@ -25,6 +25,8 @@ CONVEXITY_BLOCK = 1024
 #: Face-plane × vertex tests the slow path does at most (about a second); beyond it a mesh whose
 #: faces are not exactly its hull's facets is treated as not proven convex.
 CONVEXITY_MAX_WORK = 2e8
+#: Relative tolerance of the coplanarity test: vertices may lie this far (× scene size) off the plane.
+COPLANAR_TOL = 1e-9
 
 
 #: The plan's effect fields, in the order reports list them.
@@ -112,6 +114,24 @@ def mesh_is_convex(mesh) -> bool:
     return True
 
 
+def coplanar(shapes) -> bool:
+    """Every shape is flat (no analytic sphere) and all of them lie in one plane.
+
+    Light leaving a point of that plane toward another point of it travels in the plane, where
+    cos θ = 0 at both ends: it carries nothing, so no surface can light another (no interreflection);
+    and the segment from a surface point to a light off the plane meets the plane at that point only,
+    so nothing can block a light (no shadows).  A ColorChecker chart is such a scene."""
+    from brdfkit.scene.meshes import triangulate
+
+    if not shapes or any(SHAPES[s.kind].analytic for s in shapes):
+        return False
+    v = np.concatenate([triangulate(s, vertex_normals=False).vertices for s in shapes])
+    centred = v - v.mean(axis=0)
+    size = float(np.ptp(v, axis=0).max()) or 1.0
+    normal = np.linalg.svd(centred, full_matrices=False)[2][-1]  # the direction of least extent
+    return bool(np.max(np.abs(centred @ normal)) <= COPLANAR_TOL * size)
+
+
 def _faces_face_outward(mesh, hull) -> bool:
     """The mesh's faces are the hull's facets; convex as a *surface* only if each faces outward."""
     centre = mesh.vertices[hull.vertices].mean(axis=0)
@@ -129,11 +149,15 @@ def plan(scene: Scene) -> Plan:
 
     # Emitters are black (they reflect nothing), so only the lit shapes matter.
     single_convex = len(shapes) == 1 and _is_convex(shapes[0])
-    shadows = interreflection = not single_convex
-    if not shadows:
+    flat = not single_convex and coplanar(shapes)
+    shadows = interreflection = not (single_convex or flat)
+    if single_convex:
         reasons["shadows"] = "a single convex object: nothing can block a light"
-    if not interreflection:
         reasons["interreflection"] = "a single convex object: light cannot bounce back onto it"
+    elif flat:
+        reasons["shadows"] = "every object lies in one plane: nothing off it can block a light"
+        reasons["interreflection"] = ("every object lies in one plane: light between two of its points travels "
+                                      "along it (cos θ = 0 at both), so it cannot bounce onto another")
     if not ambient:
         reasons["ambient"] = "no ambient light in the scene"
     if not area:

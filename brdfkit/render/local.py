@@ -500,8 +500,7 @@ class LocalRenderer:
 
         if isinstance(spp, bool) or not isinstance(spp, int) or not 1 <= spp <= MAX_SPP:
             raise UserError(f"spp: expected an integer in [1, {MAX_SPP}], got {spp!r}")
-        pixels = int(self.scene.camera.width) * int(self.scene.camera.height)
-        passes = max(1, -(-spp * pixels // MAX_SAMPLES_PER_PASS))
+        passes = local_passes(spp, int(self.scene.camera.width) * int(self.scene.camera.height))
         t0 = time.perf_counter()
         total = None
         with progress_bar(total=passes, desc=f"local {self.scene.name}", unit="pass", enabled=progress) as bar:
@@ -525,6 +524,12 @@ class LocalRenderer:
     def integrator(self, *, aovs: bool = True):
         """The Mitsuba integrator object (for ``mi.render`` with this renderer's ``mi_scene``)."""
         return self._integrators[bool(aovs)]
+
+
+def local_passes(spp: int, pixels: int) -> int:
+    """Passes of a local render of ``spp`` samples on ``pixels`` pixels: as few as
+    :data:`MAX_SAMPLES_PER_PASS` allows (pass k uses seed seed·passes + k)."""
+    return max(1, -(-spp * pixels // MAX_SAMPLES_PER_PASS))
 
 
 def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, seed: int = 0) -> LocalRender:

@@ -131,13 +131,47 @@ def moment_integrator(nested, scale: float = 1.0):
 
 @dataclass
 class MomentRender:
-    """The output of :func:`render_moments`."""
+    """The output of :func:`render_moments` (or of :func:`combine`)."""
 
     image: np.ndarray  # float32 (H, W, 3): the mean over all samples
     variance: np.ndarray  # float32 (H, W, 3): variance of that mean
     seconds: float  # wall time of all passes (the first includes any kernel compilation)
     first_pass_seconds: float
     passes: int
+    spp: int = 0
+    #: float64 (H, W, 3) per-pixel means of x and of x² over the samples (x itself, not x/scale; the mean
+    #: unclipped): what :func:`combine` adds another render's samples to
+    m1: np.ndarray | None = None
+    m2: np.ndarray | None = None
+    #: spectral transport: the image is the mean clipped at 0 (colours outside the sRGB gamut)
+    clip: bool = False
+
+
+def _from_moments(m1: np.ndarray, m2: np.ndarray, spp: int, clip: bool, seconds: float, first: float,
+                  passes: int) -> MomentRender:
+    """The image (mean, clipped at 0 for spectral transport) and the variance of the mean, N − 1 dof."""
+    # float32 moments can give m2 − m1² slightly below 0 where a pixel hardly varies: clamp at 0.
+    var = np.maximum(m2 - m1**2, 0.0) / (spp - 1)
+    # A colour outside the sRGB gamut has negative components: the mean is clipped at 0, as the display
+    # transform clips it (brdfkit's images are non-negative radiance); its variance is the estimator's,
+    # from the unclipped mean.
+    mean = np.maximum(m1, 0.0) if clip else m1
+    with np.errstate(over="ignore"):  # beyond float32: inf, which the callers refuse by name
+        return MomentRender(mean.astype(np.float32), var.astype(np.float32), seconds, first, passes, spp, m1, m2, clip)
+
+
+def combine(a: MomentRender, b: MomentRender) -> MomentRender:
+    """The moments of ``a``'s and ``b``'s samples together: two renders of one scene with disjoint seeds
+    are one render of ``a.spp + b.spp`` samples per pixel (each pixel's samples are independent), so a
+    1024-spp estimate is a 256-spp one plus 768 more samples.  Seconds and passes add up."""
+    if a.m1 is None or b.m1 is None:
+        raise ValueError("combine: both renders need their moments (render_moments keeps them)")
+    if a.m1.shape != b.m1.shape or a.clip != b.clip:
+        raise ValueError(f"combine: renders of different films ({a.m1.shape} vs {b.m1.shape}) or transports")
+    n = a.spp + b.spp
+    m1 = (a.spp * a.m1 + b.spp * b.m1) / n
+    m2 = (a.spp * a.m2 + b.spp * b.m2) / n
+    return _from_moments(m1, m2, n, a.clip, a.seconds + b.seconds, a.first_pass_seconds, a.passes + b.passes)
 
 
 def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes: int | None = None,
@@ -184,17 +218,8 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
             if on_pass is not None:
                 on_pass(k)
     seconds = time.perf_counter() - t0
-    mean = s1 / spp
-    # float32 moments can give m2 − m1² slightly below 0 where a pixel hardly varies: clamp at 0.
-    var = np.maximum(s2 / spp - mean**2, 0.0) / (spp - 1)
-    if mi.is_spectral:
-        # A colour outside the sRGB gamut has negative components: the mean is clipped at 0, as the
-        # display transform clips it (brdfkit's images are non-negative radiance); its variance is
-        # the estimator's, from the unclipped mean.
-        mean = np.maximum(mean, 0.0)
-    with np.errstate(over="ignore"):  # beyond float32: inf, which the callers refuse by name
-        return MomentRender((mean * scale).astype(np.float32), (var * scale * scale).astype(np.float32),
-                            seconds, first, passes)
+    return _from_moments(s1 / spp * scale, s2 / spp * (scale * scale), spp, bool(mi.is_spectral), seconds, first,
+                         passes)
 
 
 def emission_scale(scene) -> float:

@@ -33,7 +33,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--reference-spp", default=None,
                         help="spp of the global-illumination references (default: the suite's, 4096)")
     parser.add_argument("--all-metrics", action="store_true",
-                        help="compute HDR-FLIP for the Mitsuba renders too (about 1 s per image)")
+                        help="compute HDR-FLIP too, for every render (about 1 s per image; the page shows LDR-FLIP)")
     parser.add_argument("--exposure", default=None,
                         help="display exposure in stops for every scene (default: per scene, 0 unless the "
                              "typical pixel would be clipped)")
@@ -69,21 +69,31 @@ def run(args: argparse.Namespace) -> int:
                         store=store, exposure=exposure, progress=args.progress, all_metrics=args.all_metrics)
     from brdfkit.progress import progress
 
+    from .background import Background
+    from .suite import score_scene
+    from .write import Figures
+
     t0 = time.perf_counter()
     results, local_only = [], []
-    with progress(total=len(scenes), desc="report", unit="scene", enabled=args.progress) as bar:
-        for i, scene in enumerate(scenes):
-            bar.set_postfix_str(scene.name)
-            if scene.gi_counterpart:
-                print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
-                results.append(run_scene(scene, opts))
-            else:  # NPR: nothing in light transport to compare with
-                print(f"[{i + 1}/{len(scenes)}] {scene.name} (no GI counterpart: local render only, no metrics)",
-                      flush=True)
-                local_only.append(run_local_only(scene, opts))
-            bar.update(1)
-    index = write_report(results, out, env=environment(),
-                         total_seconds=time.perf_counter() - t0, local_only=local_only, ladder=opts.ladder)
+    # Scoring and figures run beside the renders, in niced worker processes (background.py).
+    with Background() as background:
+        figures = Figures(background)
+        figures.prefetch([s for s in scenes if s.gi_counterpart])
+        with progress(total=len(scenes), desc="report", unit="scene", enabled=args.progress) as bar:
+            for i, scene in enumerate(scenes):
+                bar.set_postfix_str(scene.name)
+                if scene.gi_counterpart:
+                    print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
+                    results.append(background.submit(score_scene, run_scene(scene, opts, score=False),
+                                                      opts.all_metrics))
+                else:  # NPR: nothing in light transport to compare with
+                    print(f"[{i + 1}/{len(scenes)}] {scene.name} (no GI counterpart: local render only, no metrics)",
+                          flush=True)
+                    local_only.append(run_local_only(scene, opts))
+                bar.update(1)
+        results = [f.result() for f in results]
+        index = write_report(results, out, env=environment(), total_seconds=time.perf_counter() - t0,
+                             local_only=local_only, ladder=opts.ladder, figures=figures)
     print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")
     print(index.resolve())
     return 0

@@ -38,11 +38,21 @@ def accuracy_vs_time(rows: pd.DataFrame, *, title: str):
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.25)
     handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False)
+    fig.legend(handles, labels, loc="lower center", ncol=LEGEND_COLUMNS, frameon=False)
     fig.suptitle(title)
-    rows = -(-len(labels) // 4)
-    fig.tight_layout(rect=(0, 0.06 * rows + 0.02, 1, 1))
+    # Laid out by fixed margins (inches) rather than tight_layout, which draws the figure once more to
+    # measure it (0.7 s a chart): room for the tick labels and axis labels at CHART_FONT_PT, the title
+    # above, the legend's rows below.
+    w, h = fig.get_size_inches()
+    rows = -(-len(labels) // LEGEND_COLUMNS)
+    fig.subplots_adjust(left=0.8 / w, right=1 - 0.2 / w, top=1 - 0.45 / h,
+                        bottom=(0.62 + LEGEND_ROW_IN * rows) / h, wspace=0.26)
     return fig
+
+
+#: The accuracy-vs-time chart's legend: columns, and the height of one row (inches, at CHART_FONT_PT).
+LEGEND_COLUMNS = 4
+LEGEND_ROW_IN = 0.2
 
 
 #: Font size (points) of the overview charts: at their 100 dpi, 9 pt is 12.5 px on the page (shown at

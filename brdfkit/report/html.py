@@ -100,20 +100,50 @@ def data_uri_png(image_u8: np.ndarray) -> str:
 PLOT_COLOURS = 256
 
 
-def data_uri_figure(fig, *, dpi: int = 110) -> str:
+def data_uri_figure(fig, *, dpi: int = 110, tight: bool | str = True) -> str:
     """A matplotlib figure as a PNG data URI (the figure is closed), reduced to a palette of
-    :data:`PLOT_COLOURS` colours."""
+    :data:`PLOT_COLOURS` colours.
+
+    ``tight``: True crops the figure to what it draws, by matplotlib's tight bounding box (which costs
+    one more drawing of the figure, and takes in artists placed outside it, such as a legend beside the
+    axes); ``"crop"`` draws once and crops the white border of the pixels (:data:`CROP_PAD_IN` left
+    round), for figures that keep everything inside; False keeps the whole figure."""
     import matplotlib.pyplot as plt
     from PIL import Image
 
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight", facecolor="white")
-    plt.close(fig)
-    buf.seek(0)
-    img = Image.open(buf).convert("RGB").quantize(colors=PLOT_COLOURS, method=Image.Quantize.FASTOCTREE)
+    if tight == "crop":
+        fig.patch.set_facecolor("white")
+        fig.set_dpi(dpi)
+        fig.canvas.draw()
+        rgb = np.asarray(fig.canvas.buffer_rgba())[..., :3]
+        plt.close(fig)
+        img = Image.fromarray(_crop_white(rgb, pad=int(round(CROP_PAD_IN * dpi))))
+    else:
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight" if tight else None, facecolor="white")
+        plt.close(fig)
+        buf.seek(0)
+        img = Image.open(buf).convert("RGB")
+    img = img.quantize(colors=PLOT_COLOURS, method=Image.Quantize.FASTOCTREE)
     out = io.BytesIO()
     img.save(out, format="PNG", optimize=True)
     return "data:image/png;base64," + base64.b64encode(out.getvalue()).decode("ascii")
+
+
+#: The white margin (inches) ``data_uri_figure(tight="crop")`` leaves round what a figure draws, as
+#: matplotlib's tight bounding box does (``savefig.pad_inches``).
+CROP_PAD_IN = 0.1
+
+
+def _crop_white(rgb: np.ndarray, *, pad: int) -> np.ndarray:
+    """``rgb`` (H, W, 3) uint8 without its white border, ``pad`` pixels of it kept (an all-white image whole)."""
+    ink = np.any(rgb < 255, axis=2)
+    rows, cols = np.flatnonzero(ink.any(axis=1)), np.flatnonzero(ink.any(axis=0))
+    if rows.size == 0:
+        return np.ascontiguousarray(rgb)
+    top, bottom = max(0, rows[0] - pad), min(rgb.shape[0], rows[-1] + 1 + pad)
+    left, right = max(0, cols[0] - pad), min(rgb.shape[1], cols[-1] + 1 + pad)
+    return np.ascontiguousarray(rgb[top:bottom, left:right])
 
 
 #: Pixel height of the smallest text in a chart the report draws (figures.CHART_FONT_PT at CHART_DPI:

@@ -38,7 +38,6 @@ from .objects import pool_all
 
 #: Samples per pixel of the correctness pair (both renderers, same seed and passes).
 CORRECTNESS_SPP = 256
-CORRECTNESS_SEED = 11
 #: A region agrees within noise when brdfkit.compare.noise.noise_verdict says so — the one verdict of
 #: brdfkit (the report, ``brdfkit compare``, brdfkit.testing): at most this fraction of its pixel-channels
 #: beyond the Šidák threshold, with both renders' own variances pooled over 3×3 pixels.
@@ -92,22 +91,27 @@ class Questions:
         return max(vals, key=lambda x: x[0])[1] if vals else None
 
 
-def _pair(scene, p, fx: Effects, *, spp: int, seed: int):
-    """(local moments, Mitsuba depth-2 RGB moments, seconds) on the same pixel samples."""
+def _pair(scene, p, fx: Effects, *, spp: int, seed: int, local=None, builds=None):
+    """(local moments, Mitsuba depth-2 RGB moments, seconds) on the same pixel samples: the local
+    renderer's passes and seeds (:func:`brdfkit.render.local.local_passes`), so ``local`` — the suite's
+    own moments of the local render with effects ``fx`` at ``spp`` and ``seed`` — stands for the local
+    half instead of a second render of it."""
     import time
 
-    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.local import LocalRenderer, local_passes
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
-    from brdfkit.render.moments import default_passes, emission_scale, render_moments
+    from brdfkit.render.moments import emission_scale, render_moments
 
     t0 = time.perf_counter()
-    pixels = int(scene.camera.width) * int(scene.camera.height)
-    passes = default_passes(spp, pixels)
+    passes = local_passes(spp, int(scene.camera.width) * int(scene.camera.height))
     scale = emission_scale(scene)
-    renderer = LocalRenderer(scene, effects=fx)
-    local = render_moments(renderer.mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=seed,
-                           passes=passes, scale=scale, progress=False)
-    mi_scene = build_mitsuba_scene(scene, max_depth=2, spp=1, effects=Effects(ambient=fx.ambient))
+    if local is None:
+        renderer = LocalRenderer(scene, effects=fx, mi_scene=builds.local(fx) if builds is not None else None)
+        local = render_moments(renderer.mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=seed,
+                               passes=passes, scale=scale, progress=False)
+    rgb = Effects(ambient=fx.ambient)
+    mi_scene = (builds.get(max_depth=2, effects=rgb) if builds is not None
+                else build_mitsuba_scene(scene, max_depth=2, spp=1, effects=rgb))
     path = render_moments(mi_scene, spp=spp, seed=seed, passes=passes, scale=scale, progress=False)
     return local, path, time.perf_counter() - t0
 
@@ -135,14 +139,21 @@ def _verdicts(reference, ref_var, test, test_var, spp: int, regions, covered) ->
 
 
 def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarray,
-        regions: dict[str, np.ndarray], exposure: float) -> Questions:
+        regions: dict[str, np.ndarray], exposure: float, base_moments=None, base_seed: int = 7,
+        builds=None) -> Questions:
     """Both questions for one scene: ``base`` is the local render as the scene asks for it (the top of
-    its ladder), ``candidates`` every render of the suite (the local variants and Mitsuba's ladders)."""
+    its ladder), ``candidates`` every render of the suite (the local variants and Mitsuba's ladders);
+    ``base_moments`` the moments of ``base``'s own samples (seed ``base_seed``), which the correctness pair
+    shares where the scene asks for the physical form with Phong shading at :data:`CORRECTNESS_SPP`;
+    ``builds`` (:class:`brdfkit.report.suite.SceneBuilds`) the suite's loaded Mitsuba scenes."""
     fx = p.local_effects(form="physical", shading="phong", interpolation="perspective")
     occluded_ambient = p.ambient and p.shadows
-    local1, path1, seconds = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=CORRECTNESS_SEED)
+    shared = base_moments if (base_moments is not None and fx == p.local_effects()
+                              and base.spp == CORRECTNESS_SPP) else None
+    local1, path1, seconds = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=base_seed, local=shared, builds=builds)
     if occluded_ambient:  # the correctness pair without the (by design unoccluded) ambient term
-        local_c, path_c, extra = _pair(scene, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=CORRECTNESS_SEED)
+        local_c, path_c, extra = _pair(scene, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=base_seed,
+                                       builds=builds)
         seconds += extra
         note = ("ambient light left out of this pair: the local ambient term is unoccluded by design "
                 "(measured as the ambient-occlusion effect)")

@@ -44,6 +44,8 @@ REFERENCE_SEEDS = (0, 1)
 #: Local renderer supersampling ladder of the base variant: local renders cost milliseconds, so the
 #: ladder goes far enough that pixel integration (antialiasing) stops hiding the shading error.
 LOCAL_SPP = (1, 4, 16, 64, 256)
+#: Sampler seed of every local render (its pixel sample positions; the correctness pair shares them).
+LOCAL_SEED = 7
 #: spp of the other local variants.
 LOCAL_VARIANT_SPP = 64
 #: The base variant's rung shown in the image grid and the summary: the top of the ladder, where the
@@ -56,12 +58,27 @@ BASE_METHOD = "local (Phong shading)"
 AREA_SAMPLE_LADDER = (4, 64)
 #: The metrics computed for every comparison (all of brdfkit.compare's but HDR-FLIP).
 REPORT_METRICS = ("flip_ldr", "ssim", "psnr", "delta_e2000", "rmse", "relmse")
-#: HDR-FLIP costs about a second per image (it sweeps up to 25 exposures on dark backgrounds), so by
-#: default it is computed for the base local render only (the one the summary states); ``all_metrics``
-#: computes it everywhere.
+#: HDR-FLIP costs about a second per image (it sweeps up to 25 exposures on dark backgrounds) and the
+#: page shows none of it, so it is computed only with ``all_metrics`` (``--all-metrics``), for every
+#: render and the noise floor; its metrics.csv column is empty otherwise.
 SLOW_METRICS = ("flip_hdr",)
 #: Pixels that count: those a camera ray hits geometry in, by the local render's coverage.
 COVERAGE_MIN = 0.5
+#: Mitsuba rungs up to this spp are renders of their own; each rung above adds samples to the one below
+#: it (:func:`ladder_steps`).  Below it a rung costs milliseconds, most of it launching the render, which
+#: a chained rung would pay twice; above it the samples dominate.
+CHAIN_FROM_SPP = 64
+#: A Mitsuba rung above this spp is rendered only while the ladder still moves: where the two rungs
+#: below it differ by more than the noise floor in LDR-FLIP, over all covered pixels or any scored
+#: region.  A converging estimate's error falls like c/√spp, so each 4× step changes it by half the step
+#: before; once a step changes it by less than the floor, all further steps together cannot change it
+#: by more than that again: the ladder is within noise of converged, and its knee (:mod:`.cost`) is
+#: decided.  A ladder stopped so is stated on the page.
+ADAPTIVE_ABOVE_SPP = 256
+#: Samples (spp × pixels) per pass of the report's Mitsuba renders: one pass per rung for the built-in
+#: scenes up to 256 spp.  Larger passes than the reference store's (render/moments.py) are about 10 %
+#: faster here (fewer launches) and stayed well inside memory (peak RSS 170 MB at 1024 spp, 40,960 px).
+LADDER_SAMPLES_PER_PASS = 1 << 23
 
 
 
@@ -93,6 +110,9 @@ class Candidate:
     by_region: dict[str, dict[str, float]] = field(default_factory=dict)
     #: machine-independent work (:mod:`brdfkit.render.work`), None where it is not counted
     work: object | None = None
+    #: the image the verdict tests against the reference: for a local render, the mean of the moment
+    #: render of its very samples (:func:`_local_variance`); None: ``image`` itself
+    tested: np.ndarray | None = None
 
 
 @dataclass
@@ -113,6 +133,11 @@ class SceneResult:
     region_floors: dict[str, dict[str, float]] = field(default_factory=dict)
     #: correctness and approximation (:mod:`brdfkit.report.questions`)
     questions: object | None = None
+    #: Mitsuba method → the top spp of its ladder, for each ladder that stopped below the suite's top
+    #: because it had converged (:data:`ADAPTIVE_ABOVE_SPP`)
+    stopped: dict[str, int] = field(default_factory=dict)
+    #: the second reference's image until :func:`score_scene` has computed every metric's floor from it
+    floor_image: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -126,9 +151,57 @@ class SuiteOptions:
     all_metrics: bool = False
 
 
-def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[Candidate]:
+class SceneBuilds:
+    """The Mitsuba scenes of one suite scene, each loaded once (``mi.load_dict`` costs tens of ms) for every
+    render that needs it: key (max_depth, integrator, Effects).  A local renderer's scene carries the
+    vertex or face attributes its shading pre-pass writes, which depend on the Effects only."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self._loaded: dict[tuple, object] = {}
+
+    def get(self, *, max_depth: int = -1, integrator: str = "path", effects: Effects | None = None):
+        from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+
+        effects = effects if effects is not None else Effects()
+        key = (max_depth if integrator == "path" else None, integrator, effects)
+        if key not in self._loaded:
+            self._loaded[key] = build_mitsuba_scene(self.scene, max_depth=max_depth, integrator=integrator, spp=1,
+                                                    effects=effects)
+        return self._loaded[key]
+
+    def path(self, depth: int):
+        """The path tracer's scene at ``depth``, in the transport the scene calls for (spectral where it has spectra)."""
+        return self.get(max_depth=depth, effects=Effects(spectral=self.scene.has_spectra()))
+
+    def local(self, effects: Effects):
+        return self.get(integrator="brdfkit_local", effects=effects)
+
+
+def ladder_steps(ladder: tuple[int, ...], pixels: int) -> list[tuple[int, int, int, int]]:
+    """How each rung of a Mitsuba spp ladder is rendered: ``(spp, samples, seed, passes)``.
+
+    Rungs up to :data:`CHAIN_FROM_SPP` are renders of their own; each rung above adds ``samples`` =
+    spp − (the rung below) with its own seed to the rung below (:func:`brdfkit.render.moments.combine`),
+    so the top of a powers-of-4 ladder costs 1024 spp of samples, not 1365.  Passes only as memory
+    needs them (:data:`LADDER_SAMPLES_PER_PASS`); pass k uses Mitsuba seed seed·passes + k, and the
+    seeds of one ladder are disjoint (tested)."""
+    out, below = [], 0
+    for spp in ladder:
+        samples = spp - below if below >= CHAIN_FROM_SPP else spp
+        out.append((spp, samples, 1000 + spp, max(1, -(-samples * pixels // LADDER_SAMPLES_PER_PASS))))
+        below = spp
+    return out
+
+
+def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar, still_moving,
+                        builds: SceneBuilds) -> tuple[list[Candidate], dict[str, int]]:
     """The Mitsuba ladders, each render with its own variance of the mean from per-sample moments
     (:func:`brdfkit.render.moments.render_moments`; timed with the render, the moments included).
+
+    A rung above :data:`ADAPTIVE_ABOVE_SPP` is rendered only where ``still_moving(lower, upper)`` says the
+    two rungs below it differ by more than noise (see :data:`ADAPTIVE_ABOVE_SPP`).  Returns the rungs and, for
+    each ladder stopped so, its top spp (:attr:`SceneResult.stopped`).
 
     Per-sample moments rather than independent passes, by measurement on the same samples (``brdfkit
     bench calibration --scenes cornell-box,ground-shadows,material-row,lowpoly --estimator both``, 64-px
@@ -137,33 +210,48 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar) -> list[
     8 passes 41.7 %); with the verdict's 3×3 pooling both give 0 %, and moments catch depth 2 in
     240 of 240 trials where 8 passes (7 degrees of freedom) miss lowpoly at 16 spp in 19 of 20.
     A 1-spp rung has no variance estimate (one sample per pixel) and so no verdict."""
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
-    from brdfkit.render.moments import MAX_SAMPLES_PER_PASS, MIN_SPP, emission_scale, render_moments
+    from brdfkit.render.mitsuba_scene import render_mitsuba
+    from brdfkit.render.moments import MIN_SPP, combine, emission_scale, render_moments
 
-    out = []
+    out, stopped = [], {}
     scale = emission_scale(scene)
     pixels = int(scene.camera.width) * int(scene.camera.height)
     for depth in p.mitsuba_depths(DEPTHS):
-        mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1, effects=Effects(spectral=scene.has_spectra()))
+        mi_scene = builds.path(depth)
         name = "∞" if depth == -1 else str(depth)
-        for spp in opts.ladder:
-            if spp >= MIN_SPP:
-                # Passes only as memory needs them (each pass re-launches the integrator: ~50 ms).
-                passes = max(1, -(-spp * pixels // MAX_SAMPLES_PER_PASS))
-                t = timed(lambda: render_moments(mi_scene, spp=spp, seed=1000 + spp, passes=passes, progress=False,
-                                                 scale=scale))
-                image, variance = t.value.image, t.value.variance
-            else:
-                t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=1000 + spp)[..., :3])
+        rungs: list[Candidate] = []
+        below = None  # the MomentRender of the rung below, which a chained rung adds samples to
+        steps = ladder_steps(opts.ladder, pixels)
+        for i, (spp, samples, seed, passes) in enumerate(steps):
+            if spp > ADAPTIVE_ABOVE_SPP and len(rungs) >= 2 and not still_moving(rungs[-2], rungs[-1]):
+                # the two rungs below are within noise of each other: the ladder has converged
+                stopped[f"mitsuba depth {name}"] = rungs[-1].spp
+                bar.update(len(steps) - i)
+                break
+            if spp < MIN_SPP:
+                t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=seed)[..., :3])
                 # A spectral render's colours outside the sRGB gamut have negative components: clipped
                 # at 0, as render_moments clips its mean (and the display transform every colour).
-                image, variance = np.maximum(t.value, 0.0), None
-            out.append(Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
-                                 renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
-                                 image=image, seconds=t.seconds, compile_seconds=t.compile_seconds,
-                                 variance=variance))
+                image, variance, seconds, compile_s, below = np.maximum(t.value, 0.0), None, t.seconds, \
+                    t.compile_seconds, None
+            else:
+                t = timed(lambda: render_moments(mi_scene, spp=samples, seed=seed, passes=passes, progress=False,
+                                                 scale=scale))
+                seconds, compile_s = t.seconds, t.compile_seconds
+                m = t.value
+                if samples < spp:  # chained: the rung below's samples and these
+                    m = combine(below, m)
+                    seconds, compile_s = rungs[-1].seconds + seconds, rungs[-1].compile_seconds + compile_s
+                image, variance, below = m.image, m.variance, m
+            c = Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
+                          renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
+                          image=image, seconds=seconds, compile_seconds=compile_s, variance=variance)
+            if samples < spp:
+                c.settings["added_to"] = rungs[-1].spp
+            rungs.append(c)
             bar.update(1)
-    return out
+        out += rungs
+    return out, stopped
 
 
 def local_variants(p: Plan) -> list[tuple[str, str, dict, tuple[int, ...]]]:
@@ -183,24 +271,23 @@ def local_variants(p: Plan) -> list[tuple[str, str, dict, tuple[int, ...]]]:
     return variants
 
 
-def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
+def _local_candidates(scene: Scene, p: Plan, bar, builds: SceneBuilds) -> list[Candidate]:
     from brdfkit.render.local import LocalRenderer
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
     from brdfkit.render.work import local_work
 
     out = []
     for method, label, changes, ladder in local_variants(p):
         effects = p.local_effects(**changes)  # simulate only what the scene calls for
-        mi_scene = build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1, effects=effects)
+        mi_scene = builds.local(effects)
         # Untimed warm-up: the first renderer of a scene builds the per-model albedo tables (cached for
         # every later one) and traces the integrator once; without it the first rung of each ladder
         # alone pays that (up to 0.1 s), and its knee would move for a reason that is not its spp.
-        LocalRenderer(scene, effects=effects, mi_scene=mi_scene).render(spp=1, seed=7, aovs=False)
+        LocalRenderer(scene, effects=effects, mi_scene=mi_scene).render(spp=1, seed=LOCAL_SEED, aovs=False)
         for spp in ladder:
             # The Gouraud/flat pre-pass is shading work, so construction is timed with the render.
             def render_once(spp=spp):
                 renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
-                return renderer, renderer.render(spp=spp, seed=7)
+                return renderer, renderer.render(spp=spp, seed=LOCAL_SEED)
 
             t = timed(render_once)
             renderer, rendered = t.value
@@ -221,18 +308,17 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
     return out
 
 
-def _local_variance(scene: Scene, mi_scene, effects, spp: int = BASE_SPP) -> tuple[np.ndarray, np.ndarray]:
-    """(image, variance of the mean) of a local render at ``spp`` and seed 7, from per-sample moments
-    (untimed).  The passes and their seeds are the local renderer's own (:meth:`LocalRenderer.render`),
-    so the image is that render's and the variance is its own."""
-    from brdfkit.render.local import MAX_SAMPLES_PER_PASS, LocalRenderer
-    from brdfkit.render.moments import render_moments
+def _local_variance(scene: Scene, mi_scene, effects, spp: int = BASE_SPP):
+    """The :class:`~brdfkit.render.moments.MomentRender` (image, variance of the mean) of a local render at
+    ``spp`` and :data:`LOCAL_SEED` (untimed).  The passes and their seeds are the local renderer's own
+    (:meth:`LocalRenderer.render`), so the image is that render's and the variance is its own."""
+    from brdfkit.render.local import LocalRenderer, local_passes
+    from brdfkit.render.moments import emission_scale, render_moments
 
     renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
-    passes = max(1, -(-spp * int(scene.camera.width) * int(scene.camera.height) // MAX_SAMPLES_PER_PASS))
-    m = render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=7, passes=passes,
-                       progress=False)
-    return m.image, m.variance
+    passes = local_passes(spp, int(scene.camera.width) * int(scene.camera.height))
+    return render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=LOCAL_SEED,
+                          passes=passes, progress=False, scale=emission_scale(scene))
 
 
 @dataclass
@@ -254,15 +340,17 @@ def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
     from brdfkit.render.local import LocalRenderer
 
     effects = plan(scene).local_effects()
-    t = timed(lambda: LocalRenderer(scene, effects=effects).render(spp=BASE_SPP, seed=7, progress=opts.progress))
+    t = timed(lambda: LocalRenderer(scene, effects=effects).render(spp=BASE_SPP, seed=LOCAL_SEED, progress=opts.progress))
     return LocalOnlyResult(scene=scene, effects=effects, image=t.value.image, seconds=t.seconds,
                            compile_seconds=t.compile_seconds)
 
 
-def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
-    from brdfkit.compare import compare
-    from brdfkit.compare.noise import noise_floor, noise_verdict, pooled_variance, z_test
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True) -> SceneResult:
+    """Render every candidate of ``scene`` and, with ``score``, compare each with the reference
+    (:func:`score_scene`); without, only what the adaptive ladders need is computed (LDR-FLIP of the
+    Mitsuba rungs that decide whether a ladder goes on), and :func:`score_scene` is left to the caller
+    (``brdfkit report`` scores each scene in the background while it renders the next)."""
+    from brdfkit.compare.noise import noise_floor
     from brdfkit.render.moments import MIN_SPP
     from brdfkit.render.references import get_reference
 
@@ -280,69 +368,148 @@ def run_scene(scene: Scene, opts: SuiteOptions) -> SceneResult:
             refs.append((t.value, float(t.value.meta.get("render_time_s", t.seconds + t.compile_seconds))))
             bar.update(1)
         ref = refs[0][0]
-        candidates = _local_candidates(scene, p, bar) + _mitsuba_candidates(scene, p, opts, bar)
+        builds = SceneBuilds(scene)
+        local = _local_candidates(scene, p, bar, builds)
 
-    base = next(c for c in candidates if c.method == BASE_METHOD and c.spp == BASE_SPP)
-    mask = np.asarray(base.settings.pop("coverage")) >= COVERAGE_MIN
-    base_render = base.settings.pop("local_render")
-    base_variance = _local_variance(scene, *base.settings.pop("renderer"))
-    if not mask.any():
-        mask = np.ones(mask.shape, dtype=bool)
-    exposure = auto_exposure(ref.image, mask) if opts.exposure is None else opts.exposure
-    objects = scene_objects(scene, base_render, mask)
-    groups = model_groups(objects)
-    regs = regions(objects, groups)
-    _path_work(scene, p, candidates)
-    every = REPORT_METRICS + SLOW_METRICS
-    floor_results = noise_floor(ref.image, refs[1][0].image, metrics=every, exposure=exposure, mask=mask)
-    floors = {k: r.value for k, r in floor_results.items()}
-    region_floors = pool_all(floor_results, regs, reference=ref.image, test=refs[1][0].image, exposure=exposure)
-    local_scenes: dict[str, tuple] = {}  # method → (mi.Scene, Effects) of the local variants' variances
-    for c in candidates:
-        names = every if (opts.all_metrics or c is base) else REPORT_METRICS
-        results = compare(ref.image, c.image, metrics=names, exposure=exposure, mask=mask)
-        c.metrics = {k: results[k].value if k in results else float("nan") for k in every}
-        c.by_region = pool_all(results, regs, reference=ref.image, test=c.image, exposure=exposure)
-        if c is base:
-            c.maps = {k: r.map for k, r in results.items() if r.map is not None}
-        tested = c.image
-        if c is base:
-            # The local render integrates each pixel with BASE_SPP samples: its own variance counts.
-            tested, c.variance = base_variance
-        elif c.renderer == "local" and c.spp >= MIN_SPP:
-            if c.method not in local_scenes:
-                effects = p.local_effects(**c.settings)
-                local_scenes[c.method] = (build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1,
-                                                              effects=effects), effects)
-            tested, c.variance = _local_variance(scene, *local_scenes[c.method], spp=c.spp)
-        if c.variance is not None:
-            # Every variance is the render's own (per-sample moments), never one borrowed from the reference;
-            # the map is drawn with the verdict's pooled variances, so it marks what the verdict counts.
-            zt = z_test(ref.image, tested, reference_variance=pooled_variance(ref.variance),
-                        test_variance=pooled_variance(c.variance), mask=mask)
-            if c is base:
-                c.maps["significant"] = zt.significant
-            c.significant_fraction = zt.fraction
-            nv = noise_verdict(ref.image, tested, reference_variance=ref.variance, test_variance=c.variance,
-                               reference_spp=ref.meta.get("spp"), test_spp=c.spp, mask=mask)
-            c.verdict, c.verdict_failed_fraction = nv.text, nv.failed_fraction
+        # What every comparison needs, from the local render as the scene asks for it (its coverage and
+        # objects) and the two references (the exposure and the noise floors).
+        base = next(c for c in local if c.method == BASE_METHOD and c.spp == BASE_SPP)
+        mask = np.asarray(base.settings.pop("coverage")) >= COVERAGE_MIN
+        base_render = base.settings.pop("local_render")
+        base_moments = _local_variance(scene, *base.settings.pop("renderer"))
+        if not mask.any():
+            mask = np.ones(mask.shape, dtype=bool)
+        exposure = auto_exposure(ref.image, mask) if opts.exposure is None else opts.exposure
+        objects = scene_objects(scene, base_render, mask)
+        groups = model_groups(objects)
+        regs = regions(objects, groups)
+        # The floor the adaptive ladders need now; every metric's floor is computed with the scores.
+        floor_results = noise_floor(ref.image, refs[1][0].image, metrics=(ADAPTIVE_METRIC,), exposure=exposure,
+                                    mask=mask)
+        floors = {k: r.value for k, r in floor_results.items()}
+        region_floors = pool_all(floor_results, regs, reference=ref.image, test=refs[1][0].image,
+                                 exposure=exposure)
+
+        # The local renders' own variances (per-sample moments of the same samples, untimed): the
+        # verdict tests the moment render's mean, the image of those very samples.
+        base.tested, base.variance = base_moments.image, base_moments.variance
+        for c in local:
+            if c is base or c.spp < MIN_SPP:
+                continue
+            effects = p.local_effects(**c.settings)
+            m = _local_variance(scene, builds.local(effects), effects, spp=c.spp)
+            c.tested, c.variance = m.image, m.variance
+
+        def moving(lower: Candidate, upper: Candidate) -> bool:
+            for c in (lower, upper):
+                if ADAPTIVE_METRIC not in c.metrics:
+                    c.metrics, c.by_region = _adaptive_metric(c, ref.image, mask, exposure, regs)
+            return _still_moving(lower, upper, floors, region_floors)
+
+        mitsuba, stopped = _mitsuba_candidates(scene, p, opts, bar, moving, builds)
+    candidates = local + mitsuba
+    _path_work(p, candidates, builds)
 
     questions = ask(scene, p, reference=ref.image, base=base, candidates=candidates, covered=mask, regions=regs,
-                    exposure=exposure)
+                    exposure=exposure, base_moments=base_moments, base_seed=LOCAL_SEED, builds=builds)
     skipped = {k: v for k, v in p.reasons.items()}
-    return SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
-                       mask=mask, exposure=exposure, candidates=candidates, skipped=skipped, objects=objects,
-                       groups=groups, region_floors=region_floors, questions=questions)
+    result = SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
+                         mask=mask, exposure=exposure, candidates=candidates, skipped=skipped, objects=objects,
+                         groups=groups, region_floors=region_floors, questions=questions, stopped=stopped,
+                         floor_image=refs[1][0].image)
+    return score_scene(result, opts.all_metrics) if score else result
 
 
-def _path_work(scene: Scene, p: Plan, candidates: list[Candidate]) -> None:
+def _adaptive_metric(c: Candidate, reference, mask, exposure, regs) -> tuple[dict, dict]:
+    """(metrics, by_region) of ``c`` in :data:`ADAPTIVE_METRIC` alone: what a ladder's stop needs."""
+    from brdfkit.compare import compare
+
+    results = compare(reference, c.image, metrics=(ADAPTIVE_METRIC,), exposure=exposure, mask=mask)
+    return ({ADAPTIVE_METRIC: results[ADAPTIVE_METRIC].value},
+            pool_all(results, regs, reference=reference, test=c.image, exposure=exposure))
+
+
+def score_scene(r: SceneResult, all_metrics: bool = False) -> SceneResult:
+    """Every candidate of ``r`` against the reference: every metric over all covered pixels and per region,
+    and its verdict with both renders' own variances.  Pure numpy (no render), so scenes can be scored in
+    other processes (``brdfkit report`` scores each in the background, :mod:`.background`)."""
+    from brdfkit.display import reuse_displays
+
+    with reuse_displays():  # the reference's display transform (and L*a*b*) once for every candidate
+        _score(r, all_metrics)
+    return r
+
+
+def _score(r: SceneResult, all_metrics: bool) -> None:
+    from brdfkit.compare import compare
+    from brdfkit.compare.noise import noise_floor, noise_verdict, pooled_variance, z_test
+
+    ref, mask, exposure = r.reference, r.mask, r.exposure
+    # One float64 array object for every comparison, so reuse_displays recognises it.
+    reference = np.asarray(ref.image, dtype=np.float64)
+    regs = regions(r.objects, r.groups)
+    every = REPORT_METRICS + SLOW_METRICS
+    names = every if all_metrics else REPORT_METRICS
+    if r.floor_image is not None:  # every metric's noise floor: the same metric between the two references
+        floor_results = noise_floor(reference, r.floor_image, metrics=names, exposure=exposure, mask=mask)
+        r.floors = {k: floor_results[k].value if k in floor_results else float("nan") for k in every}
+        r.region_floors = pool_all(floor_results, regs, reference=reference, test=r.floor_image, exposure=exposure)
+        r.floor_image = None
+    ref_pooled = pooled_variance(ref.variance)
+    for c in r.candidates:
+        is_base = c.method == BASE_METHOD and c.spp == BASE_SPP
+        # A rung whose stop was decided already has its LDR-FLIP (all pixels and per region): kept.
+        known = dict(c.metrics) if ADAPTIVE_METRIC in c.metrics else {}
+        known_regions = c.by_region if known else {}
+        todo = [m for m in names if m not in known]
+        results = compare(reference, c.image, metrics=todo, exposure=exposure, mask=mask)
+        c.metrics = {k: results[k].value if k in results else known.get(k, float("nan")) for k in every}
+        c.by_region = pool_all(results, regs, reference=reference, test=c.image, exposure=exposure)
+        for key, values in known_regions.items():
+            c.by_region.setdefault(key, {}).update(values)
+        if is_base:
+            c.maps = {k: res.map for k, res in results.items() if res.map is not None}
+        if c.variance is None:
+            continue
+        tested = c.tested if c.tested is not None else c.image
+        # Every variance is the render's own (per-sample moments), never one borrowed from the reference;
+        # the map is drawn with the verdict's pooled variances, so it marks what the verdict counts.
+        zt = z_test(ref.image, tested, reference_variance=ref_pooled, test_variance=pooled_variance(c.variance),
+                    mask=mask)
+        if is_base:
+            c.maps["significant"] = zt.significant
+        c.significant_fraction = zt.fraction
+        nv = noise_verdict(ref.image, tested, reference_variance=ref.variance, test_variance=c.variance,
+                           reference_spp=ref.meta.get("spp"), test_spp=c.spp, mask=mask)
+        c.verdict, c.verdict_failed_fraction = nv.text, nv.failed_fraction
+
+
+#: The metric whose change decides whether a Mitsuba ladder goes on (:data:`ADAPTIVE_ABOVE_SPP`): the
+#: knees' metric (:mod:`.cost`).
+ADAPTIVE_METRIC = "flip_ldr"
+
+
+def _still_moving(lower: Candidate, upper: Candidate, floors: dict, region_floors: dict) -> bool:
+    """Whether two rungs of one ladder differ by more than the noise floor in :data:`ADAPTIVE_METRIC`,
+    over all covered pixels or in any scored region (each against its own floor)."""
+    m = ADAPTIVE_METRIC
+    pairs = [(lower.metrics.get(m), upper.metrics.get(m), floors.get(m))]
+    pairs += [(lower.by_region.get(k, {}).get(m), upper.by_region.get(k, {}).get(m), f.get(m))
+              for k, f in region_floors.items()]
+    for a, b, floor in pairs:
+        if a is None or b is None or floor is None or not (a == a and b == b and floor == floor):
+            continue  # a region too small to score
+        if abs(a - b) > floor:
+            return True
+    return False
+
+
+def _path_work(p: Plan, candidates: list[Candidate], builds: SceneBuilds) -> None:
     """Each Mitsuba rung's work (:func:`brdfkit.render.work.path_work`): one probe per depth, scaled per spp."""
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
     from brdfkit.render.work import path_work
 
     for depth in sorted({c.max_depth for c in candidates if c.renderer == "mitsuba"}):
-        mi_scene = build_mitsuba_scene(scene, max_depth=depth, spp=1, effects=Effects(spectral=scene.has_spectra()))
-        per_spp = path_work(mi_scene, max_depth=depth, spp=1)
+        per_spp = path_work(builds.path(depth), max_depth=depth, spp=1)
         for c in candidates:
             if c.renderer == "mitsuba" and c.max_depth == depth:
                 c.work = per_spp.scaled(c.spp)

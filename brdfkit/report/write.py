@@ -18,8 +18,8 @@ from .overview import method_ladders, summary_rows
 from .pareto import time_to_reach
 from .sections import report_sections, section_links
 from .questions import CORRECTNESS_SPP, MAX_SIGNIFICANT
-from .suite import (AUTO_EXPOSURE_MEDIAN, BASE_METHOD, BASE_SPP, LOCAL_VARIANT_SPP, REPORT_METRICS, SLOW_METRICS,
-                    SceneResult)
+from .suite import (ADAPTIVE_ABOVE_SPP, AUTO_EXPOSURE_MEDIAN, BASE_METHOD, BASE_SPP, CHAIN_FROM_SPP, LOCAL_VARIANT_SPP,
+                    REPORT_METRICS, SLOW_METRICS, SceneResult)
 
 #: Quality targets of the "time to reach" table.
 FLIP_TARGET = 0.05
@@ -177,7 +177,13 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         f"3 · Fair cost: each method (local, Phong shading, over its spp ladder; Mitsuba path at each depth over "
         f"{lo}–{hi} spp) at its knee, the fewest spp whose error is within noise of its own converged error "
         "(error ≤ error at the top of its ladder + the noise floor; within a method work grows with spp, so the "
-        "fewest spp is the cheapest). Path tracing to match local: the fewest-spp full-transport rung whose "
+        f"fewest spp is the cheapest). A Mitsuba rung above {CHAIN_FROM_SPP} spp is the rung below plus more "
+        "samples of its own seed (a 1024-spp rung is the 256-spp render and 768 samples more; its time is the "
+        f"sum of both), and a rung above {ADAPTIVE_ABOVE_SPP} spp is rendered only while its ladder still "
+        "moves: where the step between the two rungs below changed LDR-FLIP by more than the noise floor over "
+        "all pixels or any model (an error falling like 1/√spp halves its step with each 4× more samples, so "
+        "after a step within noise the rest of the ladder could not move it by more than that again). Path "
+        "tracing to match local: the fewest-spp full-transport rung whose "
         "error is at most local's at its knee. The cheapest method for a FLIP target: of each method's "
         f"fewest-spp rung reaching it, the fastest (targets {', '.join(map(str, T))} per scene below).",
         "Times: wall-clock seconds on this machine with Dr.Jit's kernel compilation excluded (shown apart as "
@@ -191,15 +197,16 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         "that follows the path integrator's loop (depth limit, Russian roulette from depth 5) at a few spp, "
         "scaled to each rung.",
         "A dash (–) in a table means: a metric not computed for that render (HDR-FLIP costs about a second "
-        "per image and is computed for the base local render only, unless --all-metrics), work not counted (the Gouraud/flat and other local variants, which "
-        "light vertices or faces in a pre-pass), a z-test not run (local variants), or a region too small to "
+        "per image and is computed only with --all-metrics, into metrics.csv), work not counted (the Gouraud/flat and other local variants, which "
+        "light vertices or faces in a pre-pass), a z-test not run (1-spp renders have no variance), or a region too small to "
         "score. \"Not reached\" means no rung of the ladder got there.",
     ]
 
 
 # --- the overview (first screen) ----------------------------------------------------------------------
 
-def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...]) -> tuple[list[str], list[str]]:
+def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
+              figures: Figures) -> tuple[list[str], list[str]]:
     """(HTML parts, Markdown lines) of the overview: the summary table, the charts, the method notes."""
     from .overview import SUMMARY_HEADERS, summary_cells
 
@@ -226,8 +233,8 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...]) -> tuple[
     effects = list(dict.fromkeys(s.effect for r in results for s in r.questions.steps if not s.proof))
     charts = []
     if summary.scored.any():
-        charts.append(H.figure(H.data_uri_figure(questions_chart(summary, effects, max_significant=MAX_SIGNIFICANT),
-                                                 dpi=CHART_DPI),
+        charts.append(H.figure(figures.uri(questions_chart, summary, effects, max_significant=MAX_SIGNIFICANT,
+                                           dpi=CHART_DPI),
                                ["Per model — 1: red bars flag local ≠ Mitsuba direct-only; 2: the gap (grey bar), "
                                 "each effect's own size (markers) and the noise floor (tick)."],
                                alt="correctness and approximation per model", wide=True, id="chart-questions"))
@@ -242,7 +249,7 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...]) -> tuple[
             knees = [k.rung for k in (knee(v, floor) for v in ladders.values()) if k is not None]
             panels.append({"title": f"{r.scene.name} · {g.model}", "floor": floor, "ladders": ladders, "knees": knees})
     if panels:
-        html.append(H.figure(H.data_uri_figure(cost_grid(panels), dpi=CHART_DPI),
+        html.append(H.figure(figures.uri(cost_grid, panels, dpi=CHART_DPI),
                              ["Question 3, cost, per model: LDR-FLIP against the full-transport reference over run time, "
                               "for the local ladder (squares) and path tracing at each depth (circles); rings: each "
                               "method's knee; dashed: the noise floor."], alt="error against cost per model",
@@ -327,7 +334,7 @@ def _fmt_n(n):
     return fmt_count(n)
 
 
-def _scene_section(r: SceneResult, df: pd.DataFrame) -> tuple[str, list[str]]:
+def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[str, list[str]]:
     from brdfkit.display import colormap_u8
 
     exposure = r.exposure
@@ -362,6 +369,12 @@ def _scene_section(r: SceneResult, df: pd.DataFrame) -> tuple[str, list[str]]:
     headers, cost = _cost_rows(r)
     parts += ["<h3>Fair cost: each method at its knee</h3>", H.table(headers, cost, left=2)]
     md += ["### Fair cost: each method at its knee", "", _markdown_rows(headers, cost), ""]
+    if r.stopped:
+        text = ("Converged ladders, stopped below the top rung (the step to their last rung changed LDR-FLIP by "
+                "less than the noise floor over all pixels and every model, so further rungs could not change it "
+                "by more than that): " + ", ".join(f"{m} at {spp} spp" for m, spp in r.stopped.items()) + ".")
+        parts.append(f'<p class="note">{H.escape(text)}</p>')
+        md += [md_escape(text), ""]
 
     ref_meta = r.reference.meta
     ref_id = f"img-{slug}-reference"
@@ -396,8 +409,9 @@ def _scene_section(r: SceneResult, df: pd.DataFrame) -> tuple[str, list[str]]:
                  '<div class="grid">' + "".join(figs) + "</div>")
 
     g = df[df.scene == name]
-    fig = accuracy_vs_time(g.reset_index(drop=True), title=f"{name}: error against run time (all covered pixels)")
-    parts.append(H.figure(H.data_uri_figure(fig, dpi=CHART_DPI),
+    chart = figures.uri(accuracy_vs_time, g.reset_index(drop=True),
+                        title=f"{name}: error against run time (all covered pixels)", dpi=CHART_DPI, tight="crop")
+    parts.append(H.figure(chart,
                           ["Error against run time; the Pareto front in grey; dashed: the noise floor (two "
                            "independent references)."], alt=f"{name} accuracy vs time", wide=True))
     ttr = time_to_reach_table(g)
@@ -411,8 +425,7 @@ def _scene_section(r: SceneResult, df: pd.DataFrame) -> tuple[str, list[str]]:
     md += ["### Every comparison (all covered pixels)", "",
            _markdown(g[["method", "spp", "seconds", "compile_seconds"] + list(SHOWN)
                        + [f"{m}_floor" for m in SHOWN[:2]] + ["significant_fraction", "work_total_rays"]]), ""]
-    models = list({s.material: None for s in r.scene.shapes})
-    parts.append(_brdf_plots(name, models))
+    parts.append(_brdf_plots(name, scene_models(r.scene), figures))
     return '<section class="scene">' + "\n".join(parts) + "</section>", md
 
 
@@ -437,43 +450,93 @@ def _comparison_table(g: pd.DataFrame) -> str:
         classes.append(cls)
     note = ('<p class="note">Grey values are at or below the metric\'s noise floor (the same metric '
             "between two independent references): there the difference is noise, not model error. "
-            "signif. px: share of pixels differing from the reference beyond noise (–: not tested for the "
-            "local variants). rays / BRDF evals: – where work is not counted (local variants other than "
+            "signif. px: share of pixels differing from the reference beyond noise, with both renders' own "
+            "variances (–: a 1-spp render, which has none). rays / BRDF evals: – where work is not counted (local variants other than "
             "Phong shading).</p>")
     return H.table(headers, rows, classes=classes) + note
 
 
+#: View angles of the report's albedo curves: every 10° and two toward grazing, where the curves bend
+#: (``brdfkit plot`` draws every 5°); each point is a quadrature of about 4 ms per model.
+REPORT_ALBEDO_THETAS_DEG = (0, 10, 20, 30, 40, 50, 60, 70, 80, 85, 89)
 #: More models than this in one plot crowd out its axes with legend entries: split by model family.
 MAX_MODELS_PER_PLOT = 6
 
 
-#: The BRDF plots already drawn, by the models they show (scenes that share materials, such as the two
-#: ColorChecker scenes, draw them once).
-_PLOT_CACHE: dict[tuple, tuple[str, str]] = {}
+def draw_figure(fn, args: tuple, kwargs: dict, dpi: int | None, tight: bool | str = True) -> str:
+    """``fn(*args, **kwargs)`` — a function returning a matplotlib figure — as a PNG data URI."""
+    fig = fn(*args, **kwargs)
+    return H.data_uri_figure(fig, tight=tight) if dpi is None else H.data_uri_figure(fig, dpi=dpi, tight=tight)
 
 
-def _plot_pair(chunk) -> tuple[str, str]:
-    from brdfkit.plot import albedo_curve, polar_slice
+class Figures:
+    """The page's matplotlib figures, drawn in the background (:class:`~brdfkit.report.background.Background`,
+    in parallel and beside the renders) and put where their tokens stand in the page: :meth:`uri` returns
+    a token at once, :meth:`resolve` waits for the drawings.  BRDF plots are drawn once per set of models
+    (scenes that share materials, such as the two ColorChecker scenes, share them)."""
 
-    key = tuple((m.model, repr(m.params())) for m in chunk)
-    if key not in _PLOT_CACHE:
-        _PLOT_CACHE[key] = (H.data_uri_figure(polar_slice(chunk, theta_in_deg=45.0)),
-                            H.data_uri_figure(albedo_curve(chunk)))
-    return _PLOT_CACHE[key]
+    def __init__(self, background=None):
+        from .background import Background
+
+        self.background = background if background is not None else Background(workers=0)
+        self._futures: dict[str, object] = {}
+        self._brdf: dict[tuple, tuple[str, str]] = {}
+
+    def uri(self, fn, *args, dpi: int | None = None, tight: bool | str = True, **kwargs) -> str:
+        """A token for the figure ``fn(*args, **kwargs)`` (as :func:`draw_figure` draws it)."""
+        token = f"brdfkit-figure-{len(self._futures)}-pending"
+        self._futures[token] = self.background.submit(draw_figure, fn, args, kwargs, dpi, tight)
+        return token
+
+    def brdf_pair(self, chunk) -> tuple[str, str]:
+        """(in-plane slice, directional albedo) of the models in ``chunk``."""
+        from brdfkit.plot import albedo_curve, polar_slice
+
+        key = tuple((m.model, repr(m.params())) for m in chunk)
+        if key not in self._brdf:
+            # Both keep what they draw inside the figure (the polar slice is laid out by hand, the albedo
+            # curve by constrained layout): cropped by pixels, without drawing them twice.
+            self._brdf[key] = (self.uri(polar_slice, list(chunk), theta_in_deg=45.0, tight="crop"),
+                               self.uri(albedo_curve, list(chunk), theta_deg=list(REPORT_ALBEDO_THETAS_DEG),
+                                        tight="crop"))
+        return self._brdf[key]
+
+    def prefetch(self, scenes) -> None:
+        """Start the BRDF plots of ``scenes`` now (they need no render)."""
+        for scene in scenes:
+            for chunk in brdf_chunks(scene_models(scene)):
+                self.brdf_pair(chunk)
+
+    def resolve(self, text: str) -> str:
+        for token, future in self._futures.items():
+            if token in text:
+                text = text.replace(token, future.result())
+        return text
 
 
-def _brdf_plots(name: str, models) -> str:
+def scene_models(scene) -> list:
+    """The scene's distinct materials, in the order its shapes first use them."""
+    return list({s.material: None for s in scene.shapes})
+
+
+def brdf_chunks(models) -> list[list]:
+    """The models split into plots: all in one, or by model family when there are more than
+    :data:`MAX_MODELS_PER_PLOT`, and no plot with more than that."""
     if not models:
-        return ""
+        return []
     groups = [models] if len(models) <= MAX_MODELS_PER_PLOT else \
         [[m for m in models if m.model == family] for family in dict.fromkeys(m.model for m in models)]
+    return [group[k:k + MAX_MODELS_PER_PLOT] for group in groups for k in range(0, len(group), MAX_MODELS_PER_PLOT)]
+
+
+def _brdf_plots(name: str, models, figures: Figures) -> str:
     figs = []
-    for group in groups:
-        for k in range(0, len(group), MAX_MODELS_PER_PLOT):
-            chunk = group[k:k + MAX_MODELS_PER_PLOT]
-            slice_uri, albedo_uri = _plot_pair(chunk)
-            figs += [H.figure(slice_uri, ["in-plane slice, view at 45°"], alt=f"{name} BRDF slice", wide=True),
-                     H.figure(albedo_uri, ["directional albedo"], alt=f"{name} albedo", wide=True)]
+    for chunk in brdf_chunks(models):
+        slice_uri, albedo_uri = figures.brdf_pair(chunk)
+        figs += [H.figure(slice_uri, ["in-plane slice, view at 45°"], alt=f"{name} BRDF slice", wide=True),
+                 H.figure(albedo_uri, ["directional albedo"], alt=f"{name} albedo", wide=True)]
+    if not figs:
+        return ""
     return "<h3>The scene's BRDFs</h3><div class=\"grid\">" + "".join(figs) + "</div>"
 
 
@@ -492,12 +555,14 @@ def _local_only_section(r) -> str:
 
 
 def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_seconds: float,
-                 local_only=(), ladder: tuple[int, ...] | None = None) -> Path:
+                 local_only=(), ladder: tuple[int, ...] | None = None, figures: Figures | None = None) -> Path:
     """The report of ``results``; ``local_only`` (:class:`~brdfkit.report.suite.LocalOnlyResult`) are scenes
     with no GI counterpart (NPR), shown after the compared ones without metrics, saying so.  ``ladder``: the
-    Mitsuba spp ladder the suite ran (for the page's wording; read from the results when None)."""
+    Mitsuba spp ladder the suite ran (for the page's wording; read from the results when None).  ``figures``
+    draws the charts (:class:`Figures`; default: here, one after another)."""
     from brdfkit.display import DISPLAY_TRANSFORM_TEXT
 
+    figures = figures if figures is not None else Figures()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     df = metrics_table(results)
@@ -519,7 +584,7 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
     md = ["# brdfkit accuracy report", "", md_escape(intro), ""]
     body = ["<h1>brdfkit accuracy report</h1>", f"<p>{H.escape(intro)}</p>"]
     if len(summary):
-        over_html, over_md = _overview(results, summary, ladder)
+        over_html, over_md = _overview(results, summary, ladder, figures)
         body += over_html
         md += over_md
     body += [f'<p class="note">{H.escape(DISPLAY_TRANSFORM_TEXT)} FLIP, SSIM, ΔE2000 and PSNR use it; '
@@ -535,7 +600,7 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
                                 for r in local_only) + ".</p>")
     body.append(section_links(extra))  # sections.py
     for r in results:
-        html, scene_md = _scene_section(r, df)
+        html, scene_md = _scene_section(r, df, figures)
         body.append(html)
         md += scene_md
     body += [_local_only_section(r) for r in local_only]
@@ -549,5 +614,5 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
     md += ["## Environment", "", _markdown(pd.DataFrame([env])), ""]
     write_text(out_dir / "report.md", "\n".join(md))
     index = out_dir / "index.html"
-    write_text(index, H.page("brdfkit accuracy report", body))
+    write_text(index, figures.resolve(H.page("brdfkit accuracy report", body)))
     return index

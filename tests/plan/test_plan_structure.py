@@ -74,3 +74,51 @@ def _normals(v, f):
 
     n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def _chart(tilt_deg=0.0):
+    """Two facing-up rectangles side by side; ``tilt_deg`` turns the second about its edge toward the first."""
+    from brdfkit.transform import parse_transform
+
+    return [Shape("rectangle", M, {}, to_world=parse_transform("a", {"translate": [-1.1, 0, 0]})),
+            Shape("rectangle", M, {}, to_world=parse_transform(
+                "b", {"rotate": {"axis": [0, 1, 0], "angle": -tilt_deg}, "translate": [1.1, 0, 0]}))]
+
+
+def test_objects_in_one_plane_call_for_neither_shadows_nor_interreflection():
+    light = [PointLight((0, 0, 3), (1, 1, 1))]
+    flat = plan(_scene(_chart(), light))
+    assert not flat.shadows and not flat.interreflection and flat.mitsuba_depths() == [2]
+    assert "one plane" in flat.reasons["interreflection"]
+    tilted = plan(_scene(_chart(tilt_deg=10.0), light))
+    assert tilted.shadows and tilted.interreflection
+    # a sphere is not flat, whatever it touches
+    assert plan(_scene(_chart() + [Shape("sphere", M, {"radius": 0.5})], light)).interreflection
+
+
+def test_the_coplanar_proof_holds_in_both_renderers():
+    # Nothing the proof rules out changes a pixel: local with and without shadow rays, and Mitsuba's
+    # path tracer at depth 2 and unbounded on the same samples; tilted, the bounces show.
+    import numpy as np
+
+    from brdfkit.effects import Effects
+    from brdfkit.render.local import render_local
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+
+    def scene(tilt):
+        cam = Camera(origin=(0, -4, 4), target=(0, 0, 0), up=(0, 0, 1), width=40, height=24)
+        return Scene("t", cam, _chart(tilt), [PointLight((0, -1, 2), (4, 4, 4))])
+
+    flat = scene(0.0)
+    on = render_local(flat, effects=Effects(shadows=True), spp=2).image
+    off = render_local(flat, effects=Effects(shadows=False), spp=2).image
+    assert on.max() > 0.05
+    np.testing.assert_array_equal(on, off)
+
+    def bounce_gain(sc):
+        d2, dinf = (render_mitsuba(build_mitsuba_scene(sc, max_depth=d, spp=16), spp=16, seed=3)[..., :3]
+                    for d in (2, -1))
+        return float(np.sum(dinf) / np.sum(d2) - 1.0)
+
+    assert abs(bounce_gain(flat)) < 1e-6
+    assert bounce_gain(scene(60.0)) > 1e-3

@@ -44,9 +44,8 @@ def test_report_writes_html_markdown_and_csv(report):
     assert {"local (Phong shading)", "local (no shadows)", "mitsuba depth 2", "mitsuba depth ∞"} <= methods
     assert not any(m in methods for m in ("local phong", "local gouraud", "local flat"))
     assert (df.seconds > 0).all()
-    # HDR-FLIP (about a second per image) for the base local render only, unless --all-metrics
-    is_base = (df.method == "local (Phong shading)") & (df.spp == df[df.renderer == "local"].spp.max())
-    assert df[is_base].flip_hdr.notna().all() and df[~is_base].flip_hdr.isna().all()
+    # HDR-FLIP (about a second per image, not on the page) only with --all-metrics (tests/report/test_suite.py)
+    assert df.flip_hdr.isna().all() and df.flip_hdr_floor.isna().all()
     # work is counted for the Phong-shading ladder and every path-traced rung, more of it at more spp
     counted = df[(df.method == "local (Phong shading)") | (df.renderer == "mitsuba")]
     assert counted.work_total_rays.notna().all()

@@ -1,6 +1,7 @@
 """The suite runner's own rules (the end-to-end run is in test_report.py)."""
 
 import numpy as np
+import pytest
 
 from brdfkit.plan import Plan
 from brdfkit.report.suite import auto_exposure, local_variants
@@ -51,3 +52,103 @@ def test_every_render_compared_carries_its_own_variance_and_verdict(tmp_path):
     nv = noise_verdict(r.reference.image, deep.image, reference_variance=r.reference.variance,
                        test_variance=deep.variance, reference_spp=64, test_spp=8, mask=r.mask)
     assert deep.verdict == nv.text and deep.verdict_failed_fraction == nv.failed_fraction
+    # HDR-FLIP only on request (all_metrics): then for every render and its floor
+    assert all(c.metrics["flip_hdr"] != c.metrics["flip_hdr"] for c in r.candidates)
+
+
+def test_all_metrics_adds_hdr_flip_to_every_render_and_the_floor(tmp_path):
+    from brdfkit.report.suite import SuiteOptions, run_scene
+    from brdfkit.scene import loads
+    from scenes import tiny_scene_toml
+
+    scene = loads(tiny_scene_toml(width=16, height=12))
+    r = run_scene(scene, SuiteOptions(ladder=(1, 8), reference_spp=64, store=tmp_path, progress=False,
+                                      all_metrics=True))
+    assert all(0 <= c.metrics["flip_hdr"] <= 1 for c in r.candidates)
+    assert 0 < r.floors["flip_hdr"] < 1 and r.floor_image is None
+
+
+def test_ladder_steps_chain_the_upper_rungs_and_keep_every_pass_seed_apart():
+    from brdfkit.render.moments import pass_seeds
+    from brdfkit.report.suite import CHAIN_FROM_SPP, FULL_LADDER, QUICK_LADDER, ladder_steps
+    from brdfkit.scene import load_scene
+    from brdfkit.scene.library import builtin_names
+
+    sizes = {load_scene(n).camera.width * load_scene(n).camera.height for n in builtin_names()} | {512 * 512}
+    for pixels in sizes:
+        for ladder in (FULL_LADDER, QUICK_LADDER, (2, 100, 300, 1000)):
+            steps = ladder_steps(ladder, pixels)
+            assert [s[0] for s in steps] == list(ladder)
+            below = 0
+            for spp, samples, seed, passes in steps:
+                # a rung is its own render up to CHAIN_FROM_SPP, above it the rung below plus the rest
+                assert samples == (spp - below if below >= CHAIN_FROM_SPP else spp)
+                assert 1 <= passes <= samples
+                below = spp
+            seeds = [k for _, _, seed, passes in steps for k in pass_seeds(seed, passes)]
+            assert len(seeds) == len(set(seeds)), (pixels, ladder)
+    top = ladder_steps(FULL_LADDER, 128 * 128)
+    assert sum(s[1] for s in top) == 1 + 4 + 16 + 64 + 192 + 768  # not 1365
+
+
+def test_a_chained_rung_is_one_render_of_all_its_samples():
+    # combine(two renders with disjoint seeds) = render_moments over both passes' samples
+    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    from brdfkit.render.moments import combine, render_moments
+    from brdfkit.scene import loads
+    from scenes import tiny_scene_toml
+
+    mi_scene = build_mitsuba_scene(loads(tiny_scene_toml(width=16, height=12)), max_depth=-1, spp=1)
+    whole = render_moments(mi_scene, spp=16, seed=5, passes=2, progress=False)
+    parts = [render_moments(mi_scene, spp=8, seed=10 + k, passes=1, progress=False) for k in (0, 1)]
+    both = combine(*parts)
+    assert both.spp == 16 and whole.variance.max() > 0
+    np.testing.assert_allclose(both.image, whole.image, rtol=1e-5, atol=1e-7)
+    np.testing.assert_allclose(both.variance, whole.variance, rtol=1e-4, atol=1e-9)
+    assert not np.allclose(parts[0].image, parts[1].image)  # different samples
+
+
+def test_still_moving_looks_at_every_region_against_its_own_floor():
+    from brdfkit.report.suite import Candidate, _still_moving
+
+    def rung(all_, region):
+        c = Candidate("m", "m", "mitsuba", 1, 2, {}, np.zeros((1, 1, 3)), 0.0, 0.0)
+        c.metrics, c.by_region = {"flip_ldr": all_}, {"model:ggx": {"flip_ldr": region}}
+        return c
+
+    floors, region_floors = {"flip_ldr": 0.01}, {"model:ggx": {"flip_ldr": 0.02}}
+    assert not _still_moving(rung(0.100, 0.30), rung(0.095, 0.29), floors, region_floors)
+    assert _still_moving(rung(0.100, 0.30), rung(0.085, 0.29), floors, region_floors)  # all pixels moved
+    assert _still_moving(rung(0.100, 0.30), rung(0.095, 0.27), floors, region_floors)  # one model moved
+    assert not _still_moving(rung(0.1, float("nan")), rung(0.1, 0.0), floors, region_floors)  # unscored region
+
+
+def test_a_ladder_stops_exactly_where_its_last_step_is_within_noise(tmp_path):
+    from brdfkit.report.suite import ADAPTIVE_ABOVE_SPP, FULL_LADDER, SuiteOptions, _still_moving, run_scene
+    from brdfkit.scene import loads
+    from scenes import tiny_scene_toml
+
+    scene = loads(tiny_scene_toml(width=32, height=24, ground='{ model = "lambert", albedo = 0.8 }'))
+    r = run_scene(scene, SuiteOptions(ladder=FULL_LADDER, reference_spp=4096, store=tmp_path, progress=False))
+    methods = {c.method for c in r.candidates if c.renderer == "mitsuba"}
+    assert len(methods) == 4
+    for method in methods:
+        rungs = sorted((c for c in r.candidates if c.method == method), key=lambda c: c.spp)
+        at = [c.spp for c in rungs].index(ADAPTIVE_ABOVE_SPP)
+        moving = _still_moving(rungs[at - 1], rungs[at], r.floors, r.region_floors)
+        assert (rungs[-1].spp == FULL_LADDER[-1]) == moving, method
+        assert (method in r.stopped) == (not moving) and r.stopped.get(method, ADAPTIVE_ABOVE_SPP) == ADAPTIVE_ABOVE_SPP
+    # depth 2 is biased far beyond its noise at 64 spp here: it stops; unbounded path tracing is not
+    assert "mitsuba depth 2" in r.stopped and "mitsuba depth ∞" not in r.stopped
+    # the LDR-FLIP a stop was decided on is the metric of the final scores (kept, not recomputed)
+    from brdfkit.compare import compare
+
+    for c in r.candidates:
+        if c.renderer == "mitsuba" and c.spp in (64, 256):
+            fresh = compare(r.reference.image, c.image, metrics=("flip_ldr",), exposure=r.exposure, mask=r.mask)
+            assert c.metrics["flip_ldr"] == pytest.approx(fresh["flip_ldr"].value, rel=1e-6)
+            assert set(c.by_region["all"] if "all" in c.by_region else next(iter(c.by_region.values()))) >= \
+                {"flip_ldr", "ssim", "delta_e2000"}
+    top = next(c for c in r.candidates if c.method == "mitsuba depth ∞" and c.spp == 1024)
+    below = next(c for c in r.candidates if c.method == "mitsuba depth ∞" and c.spp == 256)
+    assert top.settings["added_to"] == 256 and top.seconds > below.seconds

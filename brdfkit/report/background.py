@@ -1,0 +1,78 @@
+"""The report's CPU-only work — scoring renders, drawing figures — in other processes, beside the renders.
+
+The renders are timed, so nothing else may compete with them for the CPU; yet between kernels a
+render leaves a core idle (Python tracing, the untimed moment and correctness renders, the LDR-FLIP a
+ladder's stop needs), and scoring a scene (FLIP, ΔE2000, SSIM, verdicts) and drawing the BRDF plots
+need no render at all.  So they run in worker processes started at the lowest CPU priority (nice
+:data:`NICE`): the kernel scheduler gives them a core only while the report's own process leaves it
+idle (at nice 19 against 0 they get about 1.5 % of a busy core), and what is left when the renders are
+done runs on every core.  ``brdfkit bench background`` measures what that does to the timed renders.
+
+This is parallelism inside one report on one machine; work that outgrows a machine (sweeps, reference
+suites) runs on Dask (:mod:`brdfkit.sweep`).  Workers are spawned (not forked: OpenMP, which FLIP uses,
+does not survive a fork of a process that has used it) and ignore Ctrl-C, which the report's own
+process handles; with one core the work runs in the report's process, in order.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import Future, ProcessPoolExecutor
+from typing import Any, Callable
+
+#: Niceness of the worker processes (19: the lowest priority).
+NICE = 19
+
+
+def _init_worker() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the report's process handles Ctrl-C (and shuts us down)
+    try:
+        os.nice(NICE)
+    except OSError:  # not permitted: run at the inherited priority
+        pass
+    # Import the figure and metric code now, while waiting for work (colour-science alone takes seconds).
+    import colour  # noqa: F401
+    import brdfkit.compare  # noqa: F401
+    import brdfkit.report.write  # noqa: F401
+
+
+def default_workers() -> int:
+    """One worker per core; none (work in this process) on one core."""
+    n = os.cpu_count() or 1
+    return n if n > 1 else 0
+
+
+class Background:
+    """Runs ``submit(fn, *args)`` in niced worker processes (``workers`` ≥ 1) or at once in this one (0)."""
+
+    def __init__(self, workers: int | None = None):
+        self.workers = default_workers() if workers is None else int(workers)
+        self._pool = None
+        if self.workers > 0:
+            import multiprocessing
+
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                             initializer=_init_worker)
+
+    def submit(self, fn: Callable, *args: Any, **kwargs: Any) -> Future:
+        if self._pool is not None:
+            return self._pool.submit(fn, *args, **kwargs)
+        done: Future = Future()
+        try:
+            done.set_result(fn(*args, **kwargs))
+        except BaseException as err:  # noqa: BLE001 - raised again by .result(), as a worker's would be
+            done.set_exception(err)
+        return done
+
+    def close(self, *, cancel: bool = False) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=not cancel, cancel_futures=cancel)
+            self._pool = None
+
+    def __enter__(self) -> "Background":
+        return self
+
+    def __exit__(self, kind, err, tb) -> None:
+        self.close(cancel=err is not None)
