@@ -44,8 +44,30 @@ def default_workers() -> int:
     return n if n > 1 else 0
 
 
+class _Task:
+    """A submitted call: its worker's result, or — where the workers could not run it (they failed to
+    start, or one died) — the call made again in this process."""
+
+    def __init__(self, owner: "Background", future: Future, call: tuple):
+        self._owner, self._future, self._call = owner, future, call
+
+    def result(self, timeout: float | None = None):
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            return self._future.result(timeout)
+        except BrokenProcessPool:
+            self._owner._broken()
+            fn, args, kwargs = self._call
+            return fn(*args, **kwargs)
+
+
 class Background:
-    """Runs ``submit(fn, *args)`` in niced worker processes (``workers`` ≥ 1) or at once in this one (0)."""
+    """Runs ``submit(fn, *args)`` in niced worker processes (``workers`` ≥ 1) or at once in this one (0).
+
+    Workers are spawned: a script that calls brdfkit must keep its own work under
+    ``if __name__ == "__main__":``, as for any multiprocessing (or Dask) program.  Where they cannot start
+    or die, the work is done here instead, with one line on stderr saying so."""
 
     def __init__(self, workers: int | None = None):
         self.workers = default_workers() if workers is None else int(workers)
@@ -56,15 +78,31 @@ class Background:
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
                                              initializer=_init_worker)
 
-    def submit(self, fn: Callable, *args: Any, **kwargs: Any) -> Future:
+    def submit(self, fn: Callable, *args: Any, **kwargs: Any):
+        """A future-like task: ``.result()`` gives ``fn(*args, **kwargs)`` (or raises what it raised)."""
+        from concurrent.futures.process import BrokenProcessPool
+
         if self._pool is not None:
-            return self._pool.submit(fn, *args, **kwargs)
+            try:
+                return _Task(self, self._pool.submit(fn, *args, **kwargs), (fn, args, kwargs))
+            except BrokenProcessPool:
+                self._broken()
         done: Future = Future()
         try:
             done.set_result(fn(*args, **kwargs))
         except BaseException as err:  # noqa: BLE001 - raised again by .result(), as a worker's would be
             done.set_exception(err)
         return done
+
+    def _broken(self) -> None:
+        if self._pool is not None:
+            import sys
+
+            print("brdfkit: the background worker processes stopped (or could not start); the rest of the work "
+                  "runs in this process", file=sys.stderr)
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+            self.workers = 0
 
     def close(self, *, cancel: bool = False) -> None:
         if self._pool is not None:

@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from brdfkit.progress import progress
 
     from .background import Background
-    from .suite import score_scene
+    from .suite import apply_scores, scores
     from .write import Figures
 
     t0 = time.perf_counter()
@@ -84,14 +84,14 @@ def run(args: argparse.Namespace) -> int:
                 bar.set_postfix_str(scene.name)
                 if scene.gi_counterpart:
                     print(f"[{i + 1}/{len(scenes)}] {scene.name}", flush=True)
-                    results.append(background.submit(score_scene, run_scene(scene, opts, score=False),
-                                                      opts.all_metrics))
+                    r = run_scene(scene, opts, score=False)
+                    results.append((r, background.submit(scores, r, opts.all_metrics)))
                 else:  # NPR: nothing in light transport to compare with
                     print(f"[{i + 1}/{len(scenes)}] {scene.name} (no GI counterpart: local render only, no metrics)",
                           flush=True)
                     local_only.append(run_local_only(scene, opts))
                 bar.update(1)
-        results = [f.result() for f in results]
+        results = [apply_scores(r, task.result()) for r, task in results]
         index = write_report(results, out, env=environment(), total_seconds=time.perf_counter() - t0,
                              local_only=local_only, ladder=opts.ladder, figures=figures)
     print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")

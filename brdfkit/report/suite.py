@@ -440,6 +440,29 @@ def score_scene(r: SceneResult, all_metrics: bool = False) -> SceneResult:
     return r
 
 
+#: What :func:`score_scene` sets on a candidate (and :func:`scores` carries back from another process).
+SCORED_FIELDS = ("metrics", "by_region", "maps", "significant_fraction", "verdict", "verdict_failed_fraction")
+
+
+def scores(r: SceneResult, all_metrics: bool = False) -> dict:
+    """:func:`score_scene`'s results alone — floors and each candidate's :data:`SCORED_FIELDS` — without the
+    images: what a background worker sends back (a scene's images are tens of MB; its scores, one)."""
+    score_scene(r, all_metrics)
+    return {"floors": r.floors, "region_floors": r.region_floors,
+            "candidates": [{k: getattr(c, k) for k in SCORED_FIELDS} for c in r.candidates]}
+
+
+def apply_scores(r: SceneResult, s: dict) -> SceneResult:
+    """Put :func:`scores` (computed from a copy of ``r``) on ``r``."""
+    if len(s["candidates"]) != len(r.candidates):
+        raise ValueError(f"scores of {len(s['candidates'])} candidates for a scene of {len(r.candidates)}")
+    r.floors, r.region_floors, r.floor_image = s["floors"], s["region_floors"], None
+    for c, fields in zip(r.candidates, s["candidates"]):
+        for k, v in fields.items():
+            setattr(c, k, v)
+    return r
+
+
 def _score(r: SceneResult, all_metrics: bool) -> None:
     from brdfkit.compare import compare
     from brdfkit.compare.noise import noise_floor, noise_verdict, pooled_variance, z_test

@@ -46,3 +46,19 @@ def test_bench_background_times_both_states(capsys):
     for name, states in out["times"].items():
         assert len(states["quiet"]) == len(states["loaded"]) == 2
         assert out["ratio"][name] > 0
+
+
+def _die_in_a_worker(parent: int) -> str:
+    if os.getpid() != parent:
+        os._exit(1)  # a worker killed (out of memory, say)
+    return "done here"
+
+
+def test_work_a_dead_worker_took_is_done_in_this_process(capsys):
+    from brdfkit.report.background import Background
+
+    with Background(workers=1) as bg:
+        task = bg.submit(_die_in_a_worker, os.getpid())
+        assert task.result(timeout=120) == "done here"
+        assert bg.workers == 0 and bg.submit(os.getpid).result() == os.getpid()
+    assert "runs in this process" in capsys.readouterr().err

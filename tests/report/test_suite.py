@@ -152,3 +152,25 @@ def test_a_ladder_stops_exactly_where_its_last_step_is_within_noise(tmp_path):
     top = next(c for c in r.candidates if c.method == "mitsuba depth ∞" and c.spp == 1024)
     below = next(c for c in r.candidates if c.method == "mitsuba depth ∞" and c.spp == 256)
     assert top.settings["added_to"] == 256 and top.seconds > below.seconds
+
+
+def test_scores_computed_elsewhere_are_the_scores(tmp_path):
+    # brdfkit report scores a copy of each scene in a worker and puts the scores on its own result
+    import pickle
+
+    from brdfkit.report.suite import SCORED_FIELDS, SuiteOptions, apply_scores, run_scene, score_scene, scores
+    from brdfkit.scene import loads
+    from scenes import tiny_scene_toml
+
+    scene = loads(tiny_scene_toml(width=16, height=12))
+    r = run_scene(scene, SuiteOptions(ladder=(1, 8), reference_spp=64, store=tmp_path, progress=False), score=False)
+    here = score_scene(pickle.loads(pickle.dumps(r)))
+    sent = pickle.loads(pickle.dumps(scores(pickle.loads(pickle.dumps(r)))))
+    there = apply_scores(r, sent)
+    np.testing.assert_equal(there.floors, here.floors)  # (NaN, HDR-FLIP not asked for, equals NaN here)
+    assert there.floor_image is None
+    for a, b in zip(there.candidates, here.candidates):
+        np.testing.assert_equal([a.metrics, a.by_region, a.maps, a.verdict, a.significant_fraction],
+                                [b.metrics, b.by_region, b.maps, b.verdict, b.significant_fraction])
+    assert len(pickle.dumps(sent)) < len(pickle.dumps(r)) / 4
+    assert set(SCORED_FIELDS) <= set(vars(there.candidates[0]))
