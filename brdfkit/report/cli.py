@@ -94,6 +94,6 @@ def run(args: argparse.Namespace) -> int:
         results = [apply_scores(r, task.result()) for r, task in results]
         index = write_report(results, out, env=environment(), total_seconds=time.perf_counter() - t0,
                              local_only=local_only, ladder=opts.ladder, figures=figures)
-    print(f"wrote {index.parent / 'report.md'}, {index.parent / 'metrics.csv'}")
+    print("wrote " + ", ".join(str(index.parent / n) for n in ("report.md", "metrics.csv", "objects.csv", "summary.csv")))
     print(index.resolve())
     return 0

@@ -181,6 +181,6 @@ SUMMARY_HEADERS = ("scene", "model (objects)",
                    "1 · correct? px-channels ≠ direct-only",
                    "2 · gap to full transport: FLIP",
                    "2 · largest effect: FLIP",
-                   "3 · local knee: spp · s · rays",
+                   "3 · local knee: spp · time · rays",
                    "3 · path tracing to match local",
                    f"3 · cheapest to FLIP ≤ {SUMMARY_TARGET}")

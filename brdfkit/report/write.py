@@ -579,7 +579,8 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
         summary.to_csv(tmp, index=False)
 
     intro = (f"Per model: (1) is the local renderer right, (2) how far is it from full light transport and which "
-             f"effect is that, (3) what does each method cost at a fair setting. {len(results)} scenes, "
+             f"effect is that, (3) what does each method cost at a fair setting. {len(results)} "
+             f"scene{'' if len(results) == 1 else 's'}, "
              f"{len(df)} comparisons, {total_seconds:.0f} s to render and compare (writing this page is not included).")
     md = ["# brdfkit accuracy report", "", md_escape(intro), ""]
     body = ["<h1>brdfkit accuracy report</h1>", f"<p>{H.escape(intro)}</p>"]
