@@ -529,7 +529,9 @@ class LocalRenderer:
 def local_passes(spp: int, pixels: int) -> int:
     """Passes of a local render of ``spp`` samples on ``pixels`` pixels: as few as
     :data:`MAX_SAMPLES_PER_PASS` allows (pass k uses seed seed·passes + k)."""
-    return max(1, -(-spp * pixels // MAX_SAMPLES_PER_PASS))
+    from .moments import passes_for
+
+    return passes_for(spp, pixels, MAX_SAMPLES_PER_PASS)
 
 
 def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, seed: int = 0) -> LocalRender:

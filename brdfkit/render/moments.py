@@ -55,14 +55,19 @@ def split_passes(spp: int, passes: int) -> list[int]:
     return [spp // passes + (1 if k < spp % passes else 0) for k in range(passes)]
 
 
+def passes_for(samples: int, pixels: int, per_pass: int = MAX_SAMPLES_PER_PASS) -> int:
+    """The fewest passes that keep each under ``per_pass`` samples (spp × pixels): ``samples`` spp on
+    ``pixels`` pixels."""
+    return max(1, -(-samples * pixels // per_pass))
+
+
 def default_passes(spp: int, pixels: int) -> int:
     """Passes for ``spp`` samples on ``pixels`` pixels: one for a small render (at most
     :data:`SINGLE_PASS_SAMPLES`), else at least :data:`MIN_PASSES` (≤ spp) and enough that no
     pass exceeds :data:`MAX_SAMPLES_PER_PASS` samples."""
     if spp * pixels <= SINGLE_PASS_SAMPLES:
         return 1
-    by_memory = -(-spp * pixels // MAX_SAMPLES_PER_PASS)
-    return max(1, min(spp, max(MIN_PASSES, by_memory)))
+    return max(1, min(spp, max(MIN_PASSES, passes_for(spp, pixels))))
 
 
 def pass_seeds(seed: int, passes: int) -> list[int]:

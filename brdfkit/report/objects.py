@@ -51,8 +51,22 @@ def model_detail(brdf) -> str:
     return ", ".join(bits)
 
 
+class _Region:
+    """Pixels of the image (``mask``), scored when there are enough of them."""
+
+    mask: np.ndarray
+
+    @property
+    def pixels(self) -> int:
+        return int(self.mask.sum())
+
+    @property
+    def scored(self) -> bool:
+        return self.pixels >= MIN_OBJECT_PIXELS
+
+
 @dataclass
-class SceneObject:
+class SceneObject(_Region):
     """One shape of the scene with the pixels that are wholly its own."""
 
     index: int
@@ -61,30 +75,14 @@ class SceneObject:
     detail: str
     mask: np.ndarray  # (H, W) bool
 
-    @property
-    def pixels(self) -> int:
-        return int(self.mask.sum())
-
-    @property
-    def scored(self) -> bool:
-        return self.pixels >= MIN_OBJECT_PIXELS
-
 
 @dataclass
-class ModelGroup:
+class ModelGroup(_Region):
     """The objects of one scene that share a model: the summary's row (scene, model)."""
 
     model: str
     objects: list[SceneObject]
     mask: np.ndarray  # union of the objects' pixels
-
-    @property
-    def pixels(self) -> int:
-        return int(self.mask.sum())
-
-    @property
-    def scored(self) -> bool:
-        return self.pixels >= MIN_OBJECT_PIXELS
 
     @property
     def key(self) -> str:

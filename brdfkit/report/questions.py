@@ -91,7 +91,7 @@ class Questions:
         return max(vals, key=lambda x: x[0])[1] if vals else None
 
 
-def _pair(scene, p, fx: Effects, *, spp: int, seed: int, local=None, builds=None):
+def _pair(scene, p, fx: Effects, *, spp: int, seed: int, builds, local=None):
     """(local moments, Mitsuba depth-2 RGB moments, seconds) on the same pixel samples: the local
     renderer's passes and seeds (:func:`brdfkit.render.local.local_passes`), so ``local`` — the suite's
     own moments of the local render with effects ``fx`` at ``spp`` and ``seed`` — stands for the local
@@ -99,20 +99,17 @@ def _pair(scene, p, fx: Effects, *, spp: int, seed: int, local=None, builds=None
     import time
 
     from brdfkit.render.local import LocalRenderer, local_passes
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
     from brdfkit.render.moments import emission_scale, render_moments
 
     t0 = time.perf_counter()
     passes = local_passes(spp, int(scene.camera.width) * int(scene.camera.height))
     scale = emission_scale(scene)
     if local is None:
-        renderer = LocalRenderer(scene, effects=fx, mi_scene=builds.local(fx) if builds is not None else None)
+        renderer = LocalRenderer(scene, effects=fx, mi_scene=builds.local(fx))
         local = render_moments(renderer.mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=seed,
                                passes=passes, scale=scale, progress=False)
-    rgb = Effects(ambient=fx.ambient)
-    mi_scene = (builds.get(max_depth=2, effects=rgb) if builds is not None
-                else build_mitsuba_scene(scene, max_depth=2, spp=1, effects=rgb))
-    path = render_moments(mi_scene, spp=spp, seed=seed, passes=passes, scale=scale, progress=False)
+    path = render_moments(builds.get(max_depth=2, effects=Effects(ambient=fx.ambient)), spp=spp, seed=seed,
+                          passes=passes, scale=scale, progress=False)
     return local, path, time.perf_counter() - t0
 
 
@@ -139,8 +136,7 @@ def _verdicts(reference, ref_var, test, test_var, spp: int, regions, covered) ->
 
 
 def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarray,
-        regions: dict[str, np.ndarray], exposure: float, base_moments=None, base_seed: int = 7,
-        builds=None) -> Questions:
+        regions: dict[str, np.ndarray], exposure: float, base_moments, base_seed: int, builds) -> Questions:
     """Both questions for one scene: ``base`` is the local render as the scene asks for it (the top of
     its ladder), ``candidates`` every render of the suite (the local variants and Mitsuba's ladders);
     ``base_moments`` the moments of ``base``'s own samples (seed ``base_seed``), which the correctness pair
@@ -148,8 +144,7 @@ def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarra
     ``builds`` (:class:`brdfkit.report.suite.SceneBuilds`) the suite's loaded Mitsuba scenes."""
     fx = p.local_effects(form="physical", shading="phong", interpolation="perspective")
     occluded_ambient = p.ambient and p.shadows
-    shared = base_moments if (base_moments is not None and fx == p.local_effects()
-                              and base.spp == CORRECTNESS_SPP) else None
+    shared = base_moments if fx == p.local_effects() and base.spp == CORRECTNESS_SPP else None
     local1, path1, seconds = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=base_seed, local=shared, builds=builds)
     if occluded_ambient:  # the correctness pair without the (by design unoccluded) ambient term
         local_c, path_c, extra = _pair(scene, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=base_seed,

@@ -186,10 +186,12 @@ def ladder_steps(ladder: tuple[int, ...], pixels: int) -> list[tuple[int, int, i
     so the top of a powers-of-4 ladder costs 1024 spp of samples, not 1365.  Passes only as memory
     needs them (:data:`LADDER_SAMPLES_PER_PASS`); pass k uses Mitsuba seed seed·passes + k, and the
     seeds of one ladder are disjoint (tested)."""
+    from brdfkit.render.moments import passes_for
+
     out, below = [], 0
     for spp in ladder:
         samples = spp - below if below >= CHAIN_FROM_SPP else spp
-        out.append((spp, samples, 1000 + spp, max(1, -(-samples * pixels // LADDER_SAMPLES_PER_PASS))))
+        out.append((spp, samples, 1000 + spp, passes_for(samples, pixels, LADDER_SAMPLES_PER_PASS)))
         below = spp
     return out
 
