@@ -4,8 +4,8 @@
 shading simulates exactly what Mitsuba's ``path`` integrator at ``max_depth = 2`` (direct light only)
 estimates, so the two must agree within noise.  Both are rendered at :data:`CORRECTNESS_SPP` with the
 same seed and passes (the same pixel sample positions) through the per-sample moment estimator, so
-each carries its own measured variance of the mean; a per-pixel z-test (Bonferroni over the region)
-marks the pixels that differ.  Sharing pixel positions correlates the two renders positively, so the
+each carries its own measured variance of the mean; brdfkit's one verdict (a per-pixel-channel
+z-test, Šidák over the region, :data:`MAX_SIGNIFICANT` of the pixel-channels allowed beyond it) decides.  Sharing pixel positions correlates the two renders positively, so the
 sum of their variances over-states the variance of their difference: the test is conservative.  Where
 the scene has ambient light that something can occlude, the pair is rendered without it (the local
 ambient term is unoccluded by design; that gap is the *ambient occlusion* effect below).

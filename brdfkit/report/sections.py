@@ -29,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from . import html as H
+from .markdown import escape as md_escape
+from .markdown import table as _md_table
 
 #: The committed proof-by-ablation result (``brdfkit bench planner --json``, with how and when it was made).
 ABLATION_FILE = Path(__file__).with_name("data") / "planner-ablation.json"
@@ -58,21 +60,6 @@ class Section:
     html: str
     markdown: str
     seconds: float
-
-
-def md_escape(text: object) -> str:
-    """Text for Markdown: HTML's special characters as entities, Markdown's own (table pipes, emphasis,
-    links, code) backslash-escaped, so a name from a scene file shows as written."""
-    s = H.escape(str(text), quote=False)
-    for ch in "\\`*_[]|#":
-        s = s.replace(ch, "\\" + ch)
-    return s.replace("\n", " ")
-
-
-def _md_table(headers, rows) -> str:
-    lines = ["| " + " | ".join(md_escape(h) for h in headers) + " |", "|" + "---|" * len(headers)]
-    lines += ["| " + " | ".join(md_escape(H.format_cell(c)) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
 
 
 def _section(id_: str, title: str, html_parts: list[str], md_parts: list[str], t0: float) -> Section:

@@ -11,6 +11,8 @@ from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.io import atomic_write, write_text
 
 from . import html as H
+from .markdown import escape as md_escape
+from .markdown import table as md_table
 from .cost import FLIP_TARGETS, knee, to_match
 from .figures import CHART_DPI, accuracy_vs_time, cost_grid, questions_chart
 from .objects import MIN_OBJECT_PIXELS
@@ -97,24 +99,8 @@ def time_to_reach_table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out)
 
 
-def md_escape(text: object) -> str:
-    """Text for report.md: HTML escaped as in the page (a scene name with HTML in it shows as text, in any
-    Markdown renderer), and the table separator ``|`` escaped."""
-    return H.escape(str(text)).replace("|", "\\|").replace("\n", " ")
-
-
 def _markdown(df: pd.DataFrame) -> str:
-    cols = list(df.columns)
-    lines = ["| " + " | ".join(md_escape(c) for c in cols) + " |", "|" + "---|" * len(cols)]
-    for _, row in df.iterrows():
-        lines.append("| " + " | ".join(md_escape(H.format_cell(row[c])) for c in cols) + " |")
-    return "\n".join(lines)
-
-
-def _markdown_rows(headers, rows) -> str:
-    lines = ["| " + " | ".join(md_escape(h) for h in headers) + " |", "|" + "---|" * len(headers)]
-    lines += ["| " + " | ".join(md_escape(H.format_cell(c)) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
+    return md_table(list(df.columns), [[row[c] for c in df.columns] for _, row in df.iterrows()])
 
 
 def _u8(radiance: np.ndarray, exposure: float) -> np.ndarray:
@@ -228,7 +214,7 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
                 "tracing, unbounded depth (path 2 where nothing interreflects). How each column is measured: "
                 "<a href=\"#method\">below</a>.</p>")
     md = ["## Summary per model", ""] + ([f"**{md_escape(banner)}**", ""] if banner else []) + [
-        _markdown_rows(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
+        md_table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
 
     effects = list(dict.fromkeys(s.effect for r in results for s in r.questions.steps if not s.proof))
     charts = []
@@ -350,7 +336,7 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
 
     rows, classes = _objects_rows(r)
     parts += ["<h3>Objects</h3>", H.table(OBJECT_HEADERS, rows, left=3, classes=classes)]
-    md += ["### Objects", "", _markdown_rows(OBJECT_HEADERS, rows), ""]
+    md += ["### Objects", "", md_table(OBJECT_HEADERS, rows), ""]
     q = r.questions
     sig_all = q.check.significant.get("all")
     verdict = "agrees within noise" if q.check.agrees("all") else "DIFFERS beyond noise"
@@ -361,14 +347,14 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
     md += [md_escape(check_text), ""]
     headers, chain, sim = _chain_rows(r)
     parts += ["<h3>Approximation: the gap by effect</h3>", H.table(headers, chain, left=2)]
-    md += ["### Approximation: the gap by effect", "", _markdown_rows(headers, chain), ""]
+    md += ["### Approximation: the gap by effect", "", md_table(headers, chain), ""]
     if sim:
         parts += ['<p class="note">Effects the local renderer simulates — what leaving each out would cost '
                   "(not part of the gap):</p>", H.table(headers, sim, left=2)]
-        md += ["Effects the local renderer simulates (not part of the gap):", "", _markdown_rows(headers, sim), ""]
+        md += ["Effects the local renderer simulates (not part of the gap):", "", md_table(headers, sim), ""]
     headers, cost = _cost_rows(r)
     parts += ["<h3>Fair cost: each method at its knee</h3>", H.table(headers, cost, left=2)]
-    md += ["### Fair cost: each method at its knee", "", _markdown_rows(headers, cost), ""]
+    md += ["### Fair cost: each method at its knee", "", md_table(headers, cost), ""]
     if r.stopped:
         text = ("Converged ladders, stopped below the top rung (the step to their last rung changed LDR-FLIP by "
                 "less than the noise floor over all pixels and every model, so further rungs could not change it "

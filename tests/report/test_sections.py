@@ -18,14 +18,6 @@ from scenes import tiny_scene_toml
 NAME = "tiny<script>alert(1)</script>|*x*"
 
 
-def test_markdown_escape_shows_names_as_written():
-    out = S.md_escape(NAME)
-    assert "<script>" not in out and "&lt;script&gt;" in out
-    assert re.search(r"(?<!\\)[|*]", out) is None  # every pipe and asterisk escaped: no table cell breaks
-    table = S._md_table(["a", "b"], [[NAME, 1.5]])
-    assert table.splitlines()[2].count("|") - table.splitlines()[2].count("\\|") == 3
-
-
 # --- the lecture's artefacts ----------------------------------------------------------------------------
 
 
