@@ -38,6 +38,20 @@ def deepest_method(candidates) -> str | None:
     return depths[-1] if -1 in depths else depths[max(depths)]
 
 
+def group_correct(check, group) -> tuple[bool | None, str]:
+    """Whether the local renderer is right on a (scene, model) row, and the objects it is wrong on.
+
+    A row is correct only when its pooled region *and* each of its scored objects agree: a few wrong
+    pixels along one object's edge are diluted in the union of all the model's objects. ``None`` where
+    the pair was not checked."""
+    agrees = check.agrees(group.key)
+    if agrees is None:
+        return None, ""
+    wrong = [o for o in group.objects if o.scored and check.agrees(f"object:{o.index}") is False]
+    text = "; ".join(f"{o.name} {100 * check.significant[f'object:{o.index}']:.2g} %" for o in wrong)
+    return bool(agrees) and not wrong, text
+
+
 def summary_rows(results) -> pd.DataFrame:
     """One row per (scene, model group): the numbers of the first screen (CSV: summary.csv)."""
     rows = []
@@ -54,8 +68,9 @@ def summary_rows(results) -> pd.DataFrame:
                 continue
             key = g.key
             floor = r.region_floors[key]["flip_ldr"]
+            correct, wrong = group_correct(q.check, g)
             row.update({"correct_significant_fraction": q.check.significant.get(key, math.nan),
-                        "correct": q.check.agrees(key),
+                        "correct": correct, "correct_wrong_objects": wrong,
                         "correct_flip": q.check.metrics.get(key, {}).get("flip_ldr", math.nan),
                         "gap_flip": base.by_region[key]["flip_ldr"], "flip_floor": floor,
                         "gap_delta_e2000": base.by_region[key]["delta_e2000"]})
@@ -147,6 +162,8 @@ def summary_cells(row, ladder_spp: tuple[int, int]) -> list[tuple[str, str]]:
         correct = ("not checked", "na")
     elif row.correct:
         correct = (f"yes · {100 * row.correct_significant_fraction:.2g} %", "good")
+    elif getattr(row, "correct_wrong_objects", ""):
+        correct = (f"NO · {row.correct_wrong_objects}", "bad")
     else:
         correct = (f"NO · {100 * row.correct_significant_fraction:.2g} %", "bad")
     gap, floor = row.gap_flip, row.flip_floor

@@ -49,3 +49,24 @@ def test_a_small_group_is_named_but_not_scored():
     cells = _cells(scored=False, pixels=40)
     assert cells[1][0] == "GGX (2)"
     assert all(c == ("not scored: 40 px < 100 px", "na") for c in cells[2:])
+
+
+def test_a_row_is_correct_only_when_each_of_its_objects_is():
+    # yard-bp: the pooled row agreed ("yes · 0.084 %") while its barrel object did not ("NO (0.34 %)").
+    import numpy as np
+
+    from brdfkit.report.objects import ModelGroup, SceneObject
+    from brdfkit.report.overview import group_correct
+    from brdfkit.report.questions import Check
+
+    big = np.ones((40, 40), bool)
+    objs = [SceneObject(index=i, name=n, model="Blinn-Phong", detail="", mask=big) for i, n in enumerate(("ground", "barrel"))]
+    group = ModelGroup(model="Blinn-Phong", objects=objs, mask=big)
+    check = Check(spp=256, ambient=False, significant={group.key: 0.00084, "object:0": 0.0, "object:1": 0.0034},
+                  metrics={}, seconds=0.0, note="", passed={group.key: True, "object:0": True, "object:1": False})
+    assert group_correct(check, group) == (False, "barrel 0.34 %")
+    check.passed["object:1"] = True
+    assert group_correct(check, group) == (True, "")
+    check.passed = {}
+    assert group_correct(check, group) == (None, "")
+    assert _cells(correct=False, correct_wrong_objects="barrel 0.34 %")[2] == ("NO · barrel 0.34 %", "bad")
