@@ -12,6 +12,26 @@ ERROR_AXES = (("flip_ldr", "LDR-FLIP (mean)", lambda x: x),
 #: A floor for log axes: metrics of identical images are exactly 0.
 LOG_FLOOR = 1e-6
 
+#: One colour per method on every chart of the report (the overview's and each scene's): the local
+#: renderer's variants in dark and warm tones, path tracing's depths from light to deep blue.
+METHOD_COLOURS = {
+    "local (Phong shading)": "#111111", "local (Gouraud shading)": "#7f7f7f", "local (flat shading)": "#bcbd22",
+    "local (no shadows)": "#d62728", "local (no ambient)": "#e377c2",
+    "mitsuba depth 2": "#d4a017", "mitsuba depth 3": "#e07b39", "mitsuba depth 5": "#3b75af",
+    "mitsuba depth ∞": "#2a9d8f",
+}
+#: Colours for methods outside the table (area-light sample counts, other depths), in order of a stable hash.
+OTHER_COLOURS = ("#8e44ad", "#8c564b", "#17becf", "#9467bd", "#ff7f0e")
+
+
+def method_colour(method: str) -> str:
+    """The colour of ``method`` on every chart (the same wherever it is drawn)."""
+    import zlib
+
+    if method in METHOD_COLOURS:
+        return METHOD_COLOURS[method]
+    return OTHER_COLOURS[zlib.crc32(method.encode()) % len(OTHER_COLOURS)]
+
 
 def accuracy_vs_time(rows: pd.DataFrame, *, title: str):
     """One panel per error axis; one series per method (its spp ladder joined), the front in black."""
@@ -24,7 +44,7 @@ def accuracy_vs_time(rows: pd.DataFrame, *, title: str):
             idx = [rows.index.get_loc(i) for i in group.index]
             ts, es = [times[i] for i in idx], [errors[i] for i in idx]
             marker = "s" if str(method).startswith("local") else "o"
-            ax.plot(ts, es, marker=marker, ms=4, lw=1, label=str(method))
+            ax.plot(ts, es, marker=marker, ms=4, lw=1, label=str(method), color=method_colour(str(method)))
         front = pareto_front(times, errors)
         ax.plot([times[i] for i in front], [errors[i] for i in front], color="k", lw=2.2, alpha=0.35,
                 drawstyle="steps-post", label="Pareto front")
@@ -132,20 +152,18 @@ def cost_grid(panels: list[dict], *, cols: int = 5):
 
     rows = max(1, math.ceil(len(panels) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(2.36 * cols, 2.05 * rows), squeeze=False)
-    colours = {}
-    palette = ["#111111", "#d4a017", "#e07b39", "#3b75af", "#8e44ad", "#2a9d8f"]
     for ax, panel in zip(axes.flat, panels):
         for method, rungs in panel["ladders"].items():
             pts = [(r.seconds, r.error) for r in rungs if r.error == r.error]
             if not pts:
                 continue
-            c = colours.setdefault(method, palette[len(colours) % len(palette)])
+            c = method_colour(method)
             marker = "s" if method.startswith("local") else "o"
             ax.plot([max(t, LOG_FLOOR) for t, _ in pts], [max(e, LOG_FLOOR) for _, e in pts], marker=marker,
                     ms=3, lw=1, color=c, label=method)
         for r in panel["knees"]:
             ax.plot([max(r.seconds, LOG_FLOOR)], [max(r.error, LOG_FLOOR)], marker="o", ms=9, mfc="none",
-                    mec=colours.get(r.method, "k"), mew=1.5)
+                    mec=method_colour(r.method), mew=1.5)
         ax.axhline(max(panel["floor"], LOG_FLOOR), color="grey", ls="--", lw=1)
         ax.set_xscale("log")
         ax.set_yscale("log")
