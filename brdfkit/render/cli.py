@@ -217,6 +217,7 @@ def run(args: argparse.Namespace) -> int:
                       lines=effects.lines, gi_counterpart=effects.gi_counterpart)
     result["seconds"] = round(time.perf_counter() - t0, 3)
     _check_finite(image, variance, scene)
+    result.update(radiance_summary(image))
     if out is not None:
         result["out"] = str(_write(out, image, variance, exposure))
     if args.json:
@@ -241,7 +242,25 @@ def run(args: argparse.Namespace) -> int:
         layers = " (radiance and variance)" if variance is not None and out.suffix.lower() == ".exr" else ""
         print(f"wrote {out}{layers} ({renderer}{depth}, {image.shape[1]}x{image.shape[0]}, {spp} spp, "
               f"{result['seconds']:.2f} s)")
+    rgb = "(" + ", ".join(f"{x:.3f}" for x in result["radiance"]) + ")"
+    print(f"every pixel: {rgb}" if result["uniform"] else f"mean radiance: {rgb} (linear RGB)")
     return 0
+
+
+#: Pixels within this relative spread of each other count as one value (float32 rounding of a uniform image).
+UNIFORM_RTOL = 1e-4
+
+
+def radiance_summary(image) -> dict:
+    """The image's mean linear RGB radiance, and whether every pixel has that value (a scene whose
+    every pixel sees the same n, l and v, such as classic-equation: the printed value is its I)."""
+    import numpy as np
+
+    flat = np.asarray(image, dtype=np.float64).reshape(-1, 3)
+    mean = flat.mean(axis=0)
+    spread = np.abs(flat - mean).max(axis=0)
+    uniform = bool(np.all(spread <= UNIFORM_RTOL * np.maximum(np.abs(mean), 1e-12)))
+    return {"radiance": [float(x) for x in mean], "uniform": uniform}
 
 
 def _reference_effects(scene, chosen):

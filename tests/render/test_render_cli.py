@@ -111,3 +111,25 @@ def test_command_line_error_has_no_traceback(tmp_path):
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip() == f"brdfkit render: error: {tmp_path / 'missing.toml'}: no such scene file"
+
+
+def test_classic_equation_prints_the_lectures_value(tmp_path, capsys, monkeypatch):
+    # The lecture's worked example, by hand in brdfkit/scenes/classic-equation.toml: I = (0.552, 0.460, 0.328)
+    # at every pixel. The README says `brdfkit render classic-equation` gives it: it must print it, not
+    # only write it.
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", "classic-equation"]) == 0
+    out = capsys.readouterr().out
+    assert "every pixel: (0.552, 0.460, 0.328)" in out
+    image = read_exr(tmp_path / "classic-equation-local.exr")
+    assert np.allclose(image.reshape(-1, 3).mean(axis=0), (0.552, 0.460, 0.328), atol=5e-4)
+
+
+def test_a_varying_image_prints_its_mean_not_a_uniform_value(scene_file, tmp_path, capsys):
+    assert main(["render", str(scene_file), "--renderer", "local", "-o", str(tmp_path / "a.exr"), "--json"]) == 0
+    import json
+
+    result = json.loads(capsys.readouterr().out)
+    assert result["uniform"] is False and len(result["radiance"]) == 3
+    assert main(["render", str(scene_file), "--renderer", "local", "-o", str(tmp_path / "a.exr")]) == 0
+    assert "mean radiance: (" in capsys.readouterr().out
