@@ -103,11 +103,15 @@ def measured_contribution(r, decision, metric: str) -> tuple[float | None, str]:
     local = lambda method: _candidate(r, method, LOCAL_VARIANT_SPP)  # noqa: E731 - local renders share seed 7
     if name.startswith("bounces beyond depth"):
         depth = p.setting["max_depth"]
-        full, cut = _candidate(r, "mitsuba depth ∞"), _candidate(r, f"mitsuba depth {depth}")
-        if full is None:
+        if _candidate(r, "mitsuba depth ∞") is None:
             return None, "the report renders depth 2 only here (nothing interreflects)"
-        if cut is None or cut.spp != full.spp:
+        # The ladders of the two depths stop at different spp (a rung above 256 spp is rendered only while
+        # its ladder still moves): compare them at the most samples both have.
+        both = ({c.spp for c in r.candidates if c.method == "mitsuba depth ∞"}
+                & {c.spp for c in r.candidates if c.method == f"mitsuba depth {depth}"})
+        if not both:
             return None, f"the report renders no depth {depth}"
+        full, cut = _candidate(r, "mitsuba depth ∞", max(both)), _candidate(r, f"mitsuba depth {depth}", max(both))
         return (_metric(metric, full.image, cut.image, r.mask, r.exposure),
                 f"Mitsuba depth {depth} against depth ∞, {full.spp} spp, the same seed (the extra bounces' noise "
                 "included)")

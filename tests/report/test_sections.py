@@ -221,3 +221,22 @@ def test_the_artefact_figures_dpi_and_smallest_font_are_what_the_section_assumes
     source = Path(artefacts.__file__).read_text()
     sizes = [float(x) for x in re.findall(r"fontsize=(\d+(?:\.\d+)?)", source)]
     assert sizes and min(sizes) == ARTEFACT_FONT_PT
+
+
+def test_planner_depth_contribution_is_measured_where_the_ladders_stop_at_different_spp():
+    # The report's path-tracing ladders stop where they no longer move (depth 2 at 256 spp, depth ∞ at
+    # 1024): the planner section said "the report renders no depth 2" on every scene although it does.
+    from types import SimpleNamespace as NS
+
+    rng = np.random.default_rng(1)
+    full = {s: rng.uniform(0.2, 0.8, (24, 24, 3)).astype(np.float32) for s in (64, 256, 1024)}
+    cut = {s: 0.5 * full[s] for s in (64, 256)}
+    cands = ([NS(method="mitsuba depth ∞", spp=s, image=im) for s, im in full.items()]
+             + [NS(method="mitsuba depth 2", spp=s, image=im) for s, im in cut.items()])
+    r = NS(candidates=cands, mask=np.ones((24, 24), bool), exposure=0.0)
+    decision = NS(prediction=NS(effect="bounces beyond depth 2", evidence="pilot", setting={"max_depth": 2}))
+    value, how = S.measured_contribution(r, decision, "flip_ldr")
+    assert value is not None and value > 0.05 and "256 spp" in how
+    assert value == pytest.approx(S._metric("flip_ldr", full[256], cut[256], r.mask, 0.0))
+    r.candidates = [c for c in cands if c.method != "mitsuba depth 2"]
+    assert S.measured_contribution(r, decision, "flip_ldr") == (None, "the report renders no depth 2")
