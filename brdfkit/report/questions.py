@@ -195,7 +195,12 @@ def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarra
     for c in candidates:
         if c.renderer != "local" or c.method == base.method or by_method.get(c.method) is not c:
             continue
+        # Against the base ladder's rung of the same spp (and seed): the variant's own difference, not
+        # its noise against a render of more samples (material-row's "no shadows" read 0.0066 where the
+        # two renders are identical).
+        same = next((b for b in candidates if b.method == base.method and b.spp == c.spp), base)
         what = c.method.removeprefix("local ").strip("()")
-        simulated.append(Step(what, f"{c.label} against the local render as the scene asks for it",
-                              _metrics(base.image, c.image, covered, regions, exposure), simulated_by_local=True))
+        simulated.append(Step(what, f"{c.label} against the local render as the scene asks for it at {same.spp} spp "
+                                    "(the same seed)",
+                              _metrics(same.image, c.image, covered, regions, exposure), simulated_by_local=True))
     return Questions(check=check, steps=steps, simulated=simulated)

@@ -25,19 +25,27 @@ def test_local_variants_follow_the_plan():
     assert all(n.startswith("local (") and n.endswith(")") for n in names)
 
 
-def test_every_render_compared_carries_its_own_variance_and_verdict(tmp_path):
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """The suite on a small sphere-over-ground scene (shadows, interreflection), once for this module."""
+    from brdfkit.report.suite import SuiteOptions, run_scene
+    from brdfkit.scene import loads
+    from scenes import tiny_scene_toml
+
+    scene = loads(tiny_scene_toml(width=16, height=12, ground='{ model = "lambert", albedo = 0.5 }'))
+    return scene, run_scene(scene, SuiteOptions(ladder=(1, 8), reference_spp=64,
+                                                store=tmp_path_factory.mktemp("store"), progress=False))
+
+
+def test_every_render_compared_carries_its_own_variance_and_verdict(tiny_run):
     """Each candidate of ≥ 2 spp has a variance of its own (no 1-spp render has one) and the verdict
     of noise_verdict on it; a Mitsuba render's variance is the per-sample moments of that very render
     (render_moments, same seed), not the reference's scaled by the spp ratio."""
     from brdfkit.compare.noise import AGREES, DIFFERS, noise_verdict
     from brdfkit.render.mitsuba_scene import build_mitsuba_scene
     from brdfkit.render.moments import emission_scale, render_moments
-    from brdfkit.report.suite import SuiteOptions, run_scene
-    from brdfkit.scene import loads
-    from scenes import tiny_scene_toml
 
-    scene = loads(tiny_scene_toml(width=16, height=12, ground='{ model = "lambert", albedo = 0.5 }'))
-    r = run_scene(scene, SuiteOptions(ladder=(1, 8), reference_spp=64, store=tmp_path, progress=False))
+    scene, r = tiny_run
     for c in r.candidates:
         if c.spp >= 2:
             assert c.variance is not None and c.variance.shape == c.image.shape, c.label
@@ -174,3 +182,20 @@ def test_scores_computed_elsewhere_are_the_scores(tmp_path):
                                 [b.metrics, b.by_region, b.maps, b.verdict, b.significant_fraction])
     assert len(pickle.dumps(sent)) < len(pickle.dumps(r)) / 4
     assert set(SCORED_FIELDS) <= set(vars(there.candidates[0]))
+
+
+def test_an_effect_local_simulates_is_measured_at_the_same_spp_and_seed(tiny_run):
+    """A local variant (no shadows, 64 spp) against the base ladder's 64-spp rung of the same seed, so
+    the step is the effect alone (material-row's "no shadows 0.0066" was 64-spp noise against the
+    256-spp base, beside the planner's measured 0)."""
+    from brdfkit.compare import compare
+    from brdfkit.report.suite import BASE_METHOD, LOCAL_VARIANT_SPP
+
+    _, r = tiny_run
+    step = next(s for s in r.questions.simulated if s.effect == "no shadows")
+    base = next(c for c in r.candidates if c.method == BASE_METHOD and c.spp == LOCAL_VARIANT_SPP)
+    variant = next(c for c in r.candidates if c.method == "local (no shadows)")
+    assert variant.spp == LOCAL_VARIANT_SPP and f"at {LOCAL_VARIANT_SPP} spp" in step.method
+    expected = compare(base.image, variant.image, metrics=["flip_ldr"], exposure=r.exposure, mask=r.mask)
+    assert step.value("all") == pytest.approx(expected["flip_ldr"].value, rel=1e-6)
+    assert step.value("all") > 0  # the sphere shadows the ground: a real effect, not 0
