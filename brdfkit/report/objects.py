@@ -46,9 +46,32 @@ def model_detail(brdf) -> str:
     for key in ("exponent", "alpha", "kd", "ks", "albedo"):
         if key in p:
             v = p[key]
-            v = v if not isinstance(v, (list, tuple)) else "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
-            bits.append(f"{key} {v:.3g}" if isinstance(v, float) else f"{key} {v}")
+            bits.append(f"{key} {_number_text(v)}")
+    fresnel = getattr(brdf, "fresnel", None)
+    if fresnel is not None:
+        bits.append(fresnel_detail(fresnel))
     return ", ".join(bits)
+
+
+def fresnel_detail(fresnel) -> str:
+    """A Fresnel term in a few words, with its reflectance at normal incidence (what tells a copper GGX
+    from a grey dielectric one): ``Fresnel conductor (Cu), F0 [0.955, 0.638, 0.538]``."""
+    import numpy as np
+
+    f0 = np.asarray(fresnel.eval(1.0), dtype=float).reshape(-1)[:3]
+    kind = fresnel.type or type(fresnel).__name__.lower()
+    name = f" ({fresnel.material})" if getattr(fresnel, "material", None) else ""
+    return f"Fresnel {kind}{name}, F0 {_number_text(f0.tolist())}"
+
+
+def _number_text(v) -> str:
+    """A parameter's value in 3 digits: one number for a grey colour, else ``[r, g, b]``."""
+    if isinstance(v, (list, tuple)):
+        if len(set(v)) == 1:
+            v = v[0]
+        else:
+            return "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
 
 
 class _Region:

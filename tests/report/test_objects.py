@@ -72,3 +72,20 @@ def test_groups_join_objects_of_one_model_and_small_ones_are_not_scored():
     assert not objs[1].scored and objs[0].scored
     keys = regions(objs, groups)
     assert set(keys) == {"model:Phong", "model:GGX", "object:0", "object:2"}
+
+
+def test_parameter_column_names_the_fresnel_term():
+    # A copper GGX read "alpha 0.16, kd 0" — the same as a grey dielectric GGX of that width.
+    from brdfkit.brdf import from_spec
+    from brdfkit.report.objects import model_detail
+
+    copper = {"type": "conductor", "eta": [0.200, 0.924, 1.102], "k": [3.912, 2.452, 2.142]}
+    cu = model_detail(from_spec({"model": "microfacet", "alpha": 0.16, "fresnel": copper}))
+    grey = model_detail(from_spec({"model": "microfacet", "alpha": 0.16}))
+    assert cu != grey
+    f0 = from_spec({"model": "microfacet", "alpha": 0.16, "fresnel": copper}).fresnel.eval(1.0)
+    assert "Fresnel conductor" in cu and f"{f0[0]:.3g}" in cu and f"{f0[2]:.3g}" in cu
+    assert "Fresnel dielectric, F0 0.04" in grey
+    gold = model_detail(from_spec({"model": "microfacet", "alpha": 0.16, "fresnel": {"type": "conductor", "material": "Au"}}))
+    assert "(Au)" in gold
+    assert "Fresnel" not in model_detail(from_spec({"model": "phong", "kd": 0.4, "ks": 0.3, "exponent": 20}))
