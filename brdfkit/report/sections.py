@@ -69,9 +69,39 @@ def _section(id_: str, title: str, html_parts: list[str], md_parts: list[str], t
 
 
 def report_sections(results, *, store: Path | None = None) -> list[Section]:
-    """The three sections for ``results`` (:class:`~brdfkit.report.suite.SceneResult`); ``store`` is where
-    the energy-compensation renders are kept (None: the default stores)."""
+    """The sections after the scenes for ``results`` (:class:`~brdfkit.report.suite.SceneResult`); ``store``
+    is where the energy-compensation renders are kept (None: the default stores).
+
+    The planner's section is about the run's own scenes. The committed proof by ablation, the lecture's
+    artefacts and the energy section belong to the built-in suite: a run of a user's scenes only
+    (``--scenes FILE``) leaves them out and says so in one line."""
+    if not any(is_builtin(r.scene) for r in results):
+        return [planner_section(results, suite=False), _suite_only_note()]
     return [planner_section(results), artefacts_section(), multiple_scattering_section(results, store=store)]
+
+
+def is_builtin(scene) -> bool:
+    """Whether ``scene`` is one of the built-in suite's, unchanged (the same content hash)."""
+    from brdfkit.scene import builtin_names, load_scene, scene_hash
+
+    return scene.name in builtin_names() and scene_hash(scene) == scene_hash(load_scene(scene.name))
+
+
+def _suite_only_note() -> Section:
+    msg = ("The built-in suite's own sections — the planner's proof by ablation, the lecture's shading artefacts "
+           "and the energy multiple-scattering compensation recovers — are left out: this run has none of the "
+           "built-in scenes (brdfkit report without --scenes shows them).")
+    return _section("suite", "The built-in suite's sections", [f'<p class="note">{H.escape(msg)}</p>'],
+                    [md_escape(msg)], time.perf_counter())
+
+
+def _common_rungs(r, a: str, b: str):
+    """The report's renders of methods ``a`` and ``b`` at the most spp both have (their ladders stop at
+    different spp: a rung above 256 spp is rendered only while its ladder still moves), or (None, None)."""
+    both = {c.spp for c in r.candidates if c.method == a} & {c.spp for c in r.candidates if c.method == b}
+    if not both:
+        return None, None
+    return _candidate(r, a, max(both)), _candidate(r, b, max(both))
 
 
 # --- 1. what each scene calls for --------------------------------------------------------------------
@@ -105,13 +135,9 @@ def measured_contribution(r, decision, metric: str) -> tuple[float | None, str]:
         depth = p.setting["max_depth"]
         if _candidate(r, "mitsuba depth ∞") is None:
             return None, "the report renders depth 2 only here (nothing interreflects)"
-        # The ladders of the two depths stop at different spp (a rung above 256 spp is rendered only while
-        # its ladder still moves): compare them at the most samples both have.
-        both = ({c.spp for c in r.candidates if c.method == "mitsuba depth ∞"}
-                & {c.spp for c in r.candidates if c.method == f"mitsuba depth {depth}"})
-        if not both:
+        full, cut = _common_rungs(r, "mitsuba depth ∞", f"mitsuba depth {depth}")
+        if full is None:
             return None, f"the report renders no depth {depth}"
-        full, cut = _candidate(r, "mitsuba depth ∞", max(both)), _candidate(r, f"mitsuba depth {depth}", max(both))
         return (_metric(metric, full.image, cut.image, r.mask, r.exposure),
                 f"Mitsuba depth {depth} against depth ∞, {full.spp} spp, the same seed (the extra bounces' noise "
                 "included)")
@@ -203,7 +229,9 @@ def scene_plan(scene, committed: dict | None):
                 f"pilots, {sp.seconds['local_renders']:.2f} s of local renders)")
 
 
-def planner_section(results) -> Section:
+def planner_section(results, *, suite: bool = True) -> Section:
+    """What the planner decides for each scene of ``results``, beside what the report measured; with
+    ``suite``, the committed proof by ablation of the built-in suite after it."""
     from brdfkit.compare.metrics import heading
     from brdfkit.plan.decide import DEFAULT_TARGET
 
@@ -236,7 +264,7 @@ def planner_section(results) -> Section:
                  f"Plan: {H.escape(source)}.</p>"]
         md += [f"### {md_escape(name)}", _md_table(headers, rows),
                f"Reference chosen: {md_escape(reference)}. Local renderer: {md_escape(local)}. Plan: {md_escape(source)}."]
-    html_ab, md_ab = _ablation_parts(current=live)
+    html_ab, md_ab = _ablation_parts(current=live) if suite else ([], [])
     return _section("planner", "What each scene calls for", html + html_ab, md + md_ab, t0)
 
 
@@ -564,8 +592,8 @@ def interreflected_share(r, e: EnergyResult) -> tuple[float, int] | None:
     """(the share of the spheres' light, in the report's own renders of the whole scene, that arrives after
     more than one bounce: Mitsuba depth ∞ against depth 2 over the spheres' pixels; its spp), or None where
     the report has no such pair.  What removing the scene's other shapes leaves out, at most."""
-    full, direct = _candidate(r, "mitsuba depth ∞"), _candidate(r, "mitsuba depth 2")
-    if full is None or direct is None or full.spp != direct.spp:
+    full, direct = _common_rungs(r, "mitsuba depth ∞", "mitsuba depth 2")
+    if full is None:
         return None
     union = np.any(e.masks, axis=0)
     total = float(_luminance(full.image)[union].mean())

@@ -240,3 +240,25 @@ def test_planner_depth_contribution_is_measured_where_the_ladders_stop_at_differ
     assert value == pytest.approx(S._metric("flip_ldr", full[256], cut[256], r.mask, 0.0))
     r.candidates = [c for c in cands if c.method != "mitsuba depth 2"]
     assert S.measured_contribution(r, decision, "flip_ldr") == (None, "the report renders no depth 2")
+
+
+def test_a_run_of_user_scenes_leaves_out_the_built_in_suites_sections(monkeypatch):
+    # `brdfkit report --scenes my.toml` appended the suite's ablation, lecture and energy sections.
+    from types import SimpleNamespace as NS
+
+    from brdfkit.scene import load_scene, loads
+
+    builtin = load_scene("sphere-point")
+    mine = loads(tiny_scene_toml(name="sphere-point"))  # a user's scene under a built-in name: not the suite's
+    assert S.is_builtin(builtin) and not S.is_builtin(mine)
+
+    calls = []
+    monkeypatch.setattr(S, "planner_section", lambda results, suite=True: calls.append(("planner", suite)) or "P")
+    monkeypatch.setattr(S, "artefacts_section", lambda: calls.append(("artefacts",)) or "A")
+    monkeypatch.setattr(S, "multiple_scattering_section", lambda results, store=None: calls.append(("energy",)) or "E")
+    user = S.report_sections([NS(scene=mine)])
+    assert calls == [("planner", False)] and user[0] == "P"
+    assert user[1].id == "suite" and "left out" in user[1].html and "left out" in user[1].markdown
+    calls.clear()
+    assert S.report_sections([NS(scene=mine), NS(scene=builtin)]) == ["P", "A", "E"]
+    assert calls == [("planner", True), ("artefacts",), ("energy",)]
