@@ -16,6 +16,21 @@ CHROMIUM_FLAGS = ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-
                   "--disable-background-networking", "--disable-component-update", "--disable-sync",
                   "--disable-dev-shm-usage"]
 
+#: the page as it opens (scenes and sections folded): the number of folds and the page's height; then an
+#: anchor to the first fold's id must open it; then every fold is opened for the checks below, and the
+#: open page's height measured
+_FOLDS_JS = """
+const folds = Array.from(document.querySelectorAll('details.fold'));
+const out = {folds: folds.length, folded: document.documentElement.scrollHeight,
+             closed: folds.every(d => !d.open)};
+if (folds.length) { location.hash = folds[0].id; window.dispatchEvent(new HashChangeEvent('hashchange')); }
+out.anchor_opens = folds.length > 0 && folds[0].open;
+folds.forEach(d => { d.open = true; });
+out.open = document.documentElement.scrollHeight;
+window.scrollTo(0, 0);
+return out;
+"""
+
 #: counts images whose decode finished with a real size (a broken data URI gives naturalWidth 0)
 _IMAGES_JS = """
 const imgs = Array.from(document.images).filter(i => !i.closest('#zoom'));  // the zoom overlay is empty until used
@@ -77,8 +92,12 @@ class PageCheck:
     min_font_px: float = 0.0
     #: the smallest shown/natural width ratio of a chart image
     min_chart_text_px: float = 0.0
-    #: what the zoom and the flip view did when clicked (see _INTERACT_JS)
+    #: what the zoom and the flip view did when clicked (see _INTERACT_JS), and whether an anchor opened its fold
     interactions: dict | None = None
+    #: folded sections (``details.fold``), and the page's height with all folded (as it opens) and all open
+    folds: int = 0
+    folded_height_px: float = 0.0
+    open_height_px: float = 0.0
 
 
 def find_chromium() -> tuple[str, str] | None:
@@ -109,12 +128,15 @@ def check_page(path: Path, *, width: int = 1280, height: int = 900) -> PageCheck
     drv = _driver(width, height)
     try:
         drv.get(Path(path).resolve().as_uri())
+        folds = drv.execute_script(_FOLDS_JS)
         images, loaded = drv.execute_script(_IMAGES_JS)
         least, scale = drv.execute_script(_SIZES_JS)
         interactions = drv.execute_script(_INTERACT_JS)
         errors = [e["message"] for e in drv.get_log("browser") if e.get("level") in ("SEVERE", "ERROR")]
+        interactions["anchor_opens"] = bool(folds["anchor_opens"]) and bool(folds["closed"])
         return PageCheck(images=int(images), loaded=int(loaded), console_errors=errors, min_font_px=float(least),
-                         min_chart_text_px=float(scale), interactions=interactions)
+                         min_chart_text_px=float(scale), interactions=interactions, folds=int(folds["folds"]),
+                         folded_height_px=float(folds["folded"]), open_height_px=float(folds["open"]))
     finally:
         drv.quit()
 

@@ -38,6 +38,10 @@ table.summary td.cont { color: #999; }
 #zoom.on { display: flex; } #zoom img { max-width: 96vw; max-height: 92vh; image-rendering: pixelated;
         min-width: min(80vw, 80vh); object-fit: contain; background: #000; }
 #zoom .cap { position: fixed; bottom: 8px; left: 0; right: 0; text-align: center; color: #eee; font-size: 13px; }
+details.fold > summary { cursor: pointer; margin-top: 1.2em; border-bottom: 1px solid #ccc; }
+details.fold > summary h2 { display: inline; margin: 0; border: none; font-size: 1.3em; }
+details.fold > summary .note { margin-left: .8em; }
+.fold-all { font: inherit; font-size: 12.5px; padding: 2px 8px; cursor: pointer; }
 .overview { display: flex; flex-wrap: wrap; gap: 14px; align-items: flex-start; }
 @media print { body { max-width: none; } figure { width: 23%; } figure.wide { width: 48%; } h2 { break-before: page; }
                #zoom { display: none; } }
@@ -67,6 +71,20 @@ JS = """
         big.src = img.src; cap.textContent = img.alt; zoom.classList.add('on');
       });
     });
+    // Scenes and sections are folded: an anchor (#scene-name, from the links at the top or a shared URL)
+    // opens the fold it points into; "open all" / "fold all" does every fold at once.
+    function openTarget() {
+      var id = decodeURIComponent(location.hash.slice(1)), el = id && document.getElementById(id);
+      for (var d = el && el.closest('details'); d; d = d.parentElement && d.parentElement.closest('details')) d.open = true;
+      if (el) el.scrollIntoView();
+    }
+    window.addEventListener('hashchange', openTarget); openTarget();
+    document.querySelectorAll('button.fold-all').forEach(function (b) {
+      b.addEventListener('click', function () {
+        var open = b.getAttribute('data-open') === '1';
+        document.querySelectorAll('details.fold').forEach(function (d) { d.open = open; });
+      });
+    });
     document.querySelectorAll('.flip').forEach(function (box) {
       var imgs = box.querySelectorAll('.views img'), btns = box.querySelectorAll('button[data-i]');
       function show(i) {
@@ -84,6 +102,20 @@ JS = """
   });
 })();
 """
+
+
+def folded(id_: str, title: str, inner: str, *, line: str = "", cls: str = "") -> str:
+    """A section folded under its heading (``<details>``): the page's first screen stays short and a
+    reader opens the scene they want; ``#id`` in the URL opens it (the page's script). ``line``: a
+    sentence shown beside the heading while folded."""
+    note = f' <span class="note">{escape(line)}</span>' if line else ""
+    return (f'<details class="fold{" " + cls if cls else ""}" id="{escape(id_)}"><summary><h2>{escape(title)}</h2>'
+            f"{note}</summary>\n{inner}</details>")
+
+
+#: Buttons that open or fold every section of the page at once.
+FOLD_BUTTONS = ('<p><button class="fold-all" data-open="1" type="button">open all sections</button> '
+                '<button class="fold-all" data-open="0" type="button">fold all</button></p>')
 
 
 def data_uri_png(image_u8: np.ndarray) -> str:

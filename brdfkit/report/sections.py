@@ -63,7 +63,7 @@ class Section:
 
 
 def _section(id_: str, title: str, html_parts: list[str], md_parts: list[str], t0: float) -> Section:
-    html = f'<section class="suite" id="{H.escape(id_)}"><h2>{H.escape(title)}</h2>' + "\n".join(html_parts) + "</section>"
+    html = H.folded(id_, title, "\n".join(html_parts), cls="suite")
     md = "\n\n".join([f"## {md_escape(title)}", *md_parts]) + "\n"
     return Section(id_, title, html, md, time.perf_counter() - t0)
 

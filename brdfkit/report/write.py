@@ -320,6 +320,17 @@ def _fmt_n(n):
     return fmt_count(n)
 
 
+def _scene_line(r: SceneResult) -> str:
+    """The sentence beside a folded scene's heading: its models and whether local is right on each."""
+    q = r.questions
+    bits = []
+    for g in r.groups:
+        if g.scored:
+            ok = q.check.agrees(g.key)
+            bits.append(f"{g.model}: {'correct' if ok else 'NOT correct' if ok is False else 'not checked'}")
+    return f"{len(r.groups)} model{'s' if len(r.groups) != 1 else ''}" + (" — " + ", ".join(bits) if bits else "")
+
+
 def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[str, list[str]]:
     from brdfkit.display import colormap_u8
 
@@ -327,8 +338,7 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
     name = r.scene.name
     slug = _slug(name)
     md = [f"## {md_escape(name)}", "", md_escape(r.scene.description), ""]
-    parts = [f'<h2 id="{H.escape(name)}">{H.escape(name)}</h2>',
-             f"<p>{H.escape(r.scene.description)}</p>"]
+    parts = [f"<p>{H.escape(r.scene.description)}</p>"]
     simulated = r.plan.simulated()
     parts.append('<p class="note">Effects this scene calls for: ' + H.escape(", ".join(simulated) or "none")
                  + ". Skipped: " + H.escape("; ".join(f"{k} ({v})" for k, v in r.skipped.items()) or "nothing")
@@ -412,7 +422,7 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
            _markdown(g[["method", "spp", "seconds", "compile_seconds"] + list(SHOWN)
                        + [f"{m}_floor" for m in SHOWN[:2]] + ["significant_fraction", "work_total_rays"]]), ""]
     parts.append(_brdf_plots(name, scene_models(r.scene), figures))
-    return '<section class="scene">' + "\n".join(parts) + "</section>", md
+    return H.folded(name, name, "\n".join(parts), line=_scene_line(r), cls="scene"), md
 
 
 def _comparison_table(g: pd.DataFrame) -> str:
@@ -535,9 +545,9 @@ def _local_only_section(r) -> str:
     fig = H.figure(H.data_uri_png(_u8(r.image, 0.0)),
                    [f"local, {how}, {BASE_SPP} spp", f"{r.seconds * 1e3:.1f} ms (+{r.compile_seconds * 1e3:.0f} ms compile)"],
                    alt=f"{name} local render")
-    return (f'<section class="scene"><h2 id="{H.escape(name)}">{H.escape(name)}</h2>'
-            f"<p>{H.escape(r.scene.description)}</p>"
-            f'<p class="note">No metrics: {H.escape(r.why)}.</p><div class="grid">{fig}</div></section>')
+    return H.folded(name, name, f"<p>{H.escape(r.scene.description)}</p>"
+                    f'<p class="note">No metrics: {H.escape(r.why)}.</p><div class="grid">{fig}</div>',
+                    line="local render only, no metrics", cls="scene")
 
 
 def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_seconds: float,
@@ -586,6 +596,7 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
                     + ", ".join(f'<a href="#{H.escape(r.scene.name)}">{H.escape(r.scene.name)}</a>'
                                 for r in local_only) + ".</p>")
     body.append(section_links(extra))  # sections.py
+    body.append(H.FOLD_BUTTONS)
     for r in results:
         html, scene_md = _scene_section(r, df, figures)
         body.append(html)

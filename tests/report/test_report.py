@@ -108,11 +108,15 @@ def test_report_numbers_are_the_metrics_of_the_renders_they_name(report):
 @pytest.mark.slow
 def test_names_from_scene_files_are_escaped(report):
     out, _ = report
-    for name in ("index.html", "report.md"):
-        text = (out / name).read_text()
-        assert "<script>alert(1)</script>" not in text, name
-        assert "&lt;script&gt;alert(1)&lt;/script&gt;" in text, name
-        assert "<b>bold</b>" not in text and "&lt;b&gt;bold&lt;/b&gt; &amp; risky" in text, name
+    html = (out / "index.html").read_text()
+    assert "<script>alert(1)</script>" not in html
+    assert "&lt;script&gt;alert(1)&lt;/script&gt;" in html
+    assert "<b>bold</b>" not in html and "&lt;b&gt;bold&lt;/b&gt; &amp; risky" in html
+    # report.md is Markdown: backslash escapes (shown as written by a Markdown renderer), no HTML entities
+    md = (out / "report.md").read_text()
+    assert "<script>alert(1)</script>" not in md and "<b>bold</b>" not in md
+    assert r"\<script\>alert(1)\</script\>" in md and r"\<b\>bold\</b\> & risky" in md
+    assert "&#x27;" not in md and "&quot;" not in md and "&amp;" not in md
 
 
 #: CI sets this so that a missing browser fails the browser tests instead of skipping them.
@@ -133,6 +137,9 @@ def test_page_loads_every_image_without_console_errors(report):
     need_browser()
     out, _ = report
     check = check_page(out / "index.html")
+    # scenes and sections are folded: the first screen, then one line per fold; an anchor opens its fold
+    assert check.folds >= 3 and check.folded_height_px < check.open_height_px / 2
+    assert check.interactions["anchor_opens"]
     assert check.images >= 8
     assert check.loaded == check.images
     assert check.console_errors == []
