@@ -322,11 +322,12 @@ def _fmt_n(n):
 
 def _scene_line(r: SceneResult) -> str:
     """The sentence beside a folded scene's heading: its models and whether local is right on each."""
-    q = r.questions
+    from .overview import group_correct
+
     bits = []
     for g in r.groups:
         if g.scored:
-            ok = q.check.agrees(g.key)
+            ok = group_correct(r.questions.check, g)[0]
             bits.append(f"{g.model}: {'correct' if ok else 'NOT correct' if ok is False else 'not checked'}")
     return f"{len(r.groups)} model{'s' if len(r.groups) != 1 else ''}" + (" — " + ", ".join(bits) if bits else "")
 
