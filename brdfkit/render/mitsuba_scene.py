@@ -156,7 +156,7 @@ def mitsuba_mesh(name: str, verts: np.ndarray, faces: np.ndarray, normals: np.nd
 
 
 def _shape_entry(i: int, shape: Shape, effects: Effects):
-    bsdf = to_mitsuba(effects.material(shape.material))
+    bsdf = to_mitsuba(effects.material(shape.reference_material))
     if SHAPES[shape.kind].analytic:  # the sphere: Mitsuba intersects it exactly
         p = shape.params
         return {"type": "sphere", "center": [float(x) for x in p["center"]], "radius": float(p["radius"]),

@@ -288,7 +288,7 @@ def brdf_fingerprint(scene) -> str:
     l, v = hemi(u[:, 0], u[:, 1]), hemi(u[:, 2], u[:, 3])
     specs: dict[str, object] = {}
     for shape in scene.shapes:
-        specs.setdefault(json.dumps(shape.material.to_spec(), sort_keys=True), shape.material)
+        specs.setdefault(json.dumps(shape.reference_material.to_spec(), sort_keys=True), shape.reference_material)
     digest = hashlib.sha256()
     for key in sorted(specs):
         values = np.ravel(specs[key].eval(l=l, v=v))
@@ -381,7 +381,9 @@ def _job(scene, *, spp, max_depth, seed, passes, effects) -> _Job:
     effects = (Effects() if effects is None else effects).with_(**fx)
     d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator="path", spp=spp, seed=seed, effects=effects)
     mi = _mitsuba()
-    expected = {"format": FORMAT_VERSION, "scene_hash": scene_hash(scene), "brdf_fingerprint": brdf_fingerprint(scene),
+    # A reference renders each shape's truth: its identity is that of the scene with every truth drawn (the
+    # same reference for every stand-in of one truth; unchanged for a scene that names no truths).
+    expected = {"format": FORMAT_VERSION, "scene_hash": scene_hash(scene.with_truths()), "brdf_fingerprint": brdf_fingerprint(scene),
                 "conversion_fingerprint": conversion_fingerprint(d), "effects": fx, "spp": spp,
                 "max_depth": max_depth, "seed": seed, "passes": passes, "mitsuba": mi.__version__}
     return _Job(scene, spp, max_depth, seed, passes, effects, d, expected)

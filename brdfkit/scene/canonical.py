@@ -47,7 +47,8 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
     """Everything in ``scene`` as plain JSON-ready data (names and description included)."""
     cam = {k.name: getattr(scene.camera, k.attribute) for k in scene.camera.KEYS}
     shapes = [{"kind": s.kind, "name": s.name, "material": s.material.to_spec(), "params": s.params,
-               "to_world": s.to_world} for s in scene.shapes]
+               "to_world": s.to_world, **({"truth": s.truth.to_spec()} if s.truth is not None else {})}
+              for s in scene.shapes]
     lights = [light.table() for light in scene.lights]
     return _plain({"name": scene.name, "description": scene.description, "camera": cam,
                    "shapes": shapes, "lights": lights, "local": scene.local})

@@ -78,7 +78,7 @@ def dumps(scene: Scene, *, base_dir: str | os.PathLike | None = None) -> str:
             put(key.name, _path(value, base_dir) if key.form == "path" else value)
         if SHAPES[s.kind].transformable:
             put("to_world", s.to_world)
-        put("material", s.material.to_spec())
+        put("material", s.material.to_spec() if s.truth is None else {**s.material.to_spec(), "truth": s.truth.to_spec()})
     for light in scene.lights:
         out += ["", "[[lights]]"]
         for key, value in light.table().items():

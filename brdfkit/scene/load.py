@@ -161,11 +161,31 @@ class _Loader:
         if not isinstance(spec, dict):
             raise self.err(where, f"expected a table like {{ model = \"lambert\", albedo = 0.5 }} or the name "
                                   f"of a [materials] entry, got {show(spec)}")
+        spec = {k: v for k, v in spec.items() if k != "truth"}  # the truth is read by truth() below
         return self.build("", lambda: from_spec(spec, where=f"{self.label}: {where}"))
+
+    def truth(self, where: str, spec, materials: dict[str, BRDF]) -> BRDF | None:
+        """A material's ``truth`` (what the path tracer renders for it; None: the material itself): the
+        name of a [materials] entry or a table of its own, itself without a truth."""
+        if not isinstance(spec, dict) or "truth" not in spec:
+            return None
+        t, at = spec["truth"], _join(where, "truth")
+        if isinstance(t, str):
+            if t not in materials:
+                known = ", ".join(map(repr, materials)) or "none defined"
+                raise self.err(at, f"no material named {t!r} in [materials]; defined: {known}")
+            if isinstance(self._raw_materials.get(t), dict) and "truth" in self._raw_materials[t]:
+                raise self.err(at, f"{t!r} has a truth of its own; a truth is what the path tracer renders, "
+                                   "so it names no further truth")
+            return materials[t]
+        if isinstance(t, dict) and "truth" in t:
+            raise self.err(_join(at, "truth"), "a truth names no further truth")
+        return self.material(at, t)
 
     def materials(self, x) -> dict[str, BRDF]:
         if not isinstance(x, dict):
             raise self.err("materials", f"expected a table of named materials ([materials.NAME]), got {show(x)}")
+        self._raw_materials = x
         return {name: self.material(f"materials.{name}", spec) for name, spec in x.items()}
 
     def shape(self, where: str, x, materials: dict[str, BRDF]) -> Shape:
@@ -186,14 +206,16 @@ class _Loader:
                 raise self.err(_join(where, "material"), f"no material named {mat!r} in [materials]; "
                                                          f"defined: {known}")
             material = materials[mat]
+            truth = self.truth(f"materials.{mat}", self._raw_materials[mat], materials)
         else:
             material = self.material(_join(where, "material"), mat)
+            truth = self.truth(_join(where, "material"), mat, materials)
         params = self.keyed(where, x, t.keys)
         to_world = (self.build(where, lambda: parse_transform("to_world", x["to_world"]))
                     if "to_world" in x else None)
         name = x.get("name", f"{kind}{where[len('shapes'):]}")
         return self.build(where, lambda: Shape(kind=kind, material=material, params=params, to_world=to_world,
-                                               name=name))
+                                               name=name, truth=truth))
 
     def light(self, where: str, x):
         if not isinstance(x, dict):

@@ -106,6 +106,10 @@ class Shape:
     ``kind`` names a shape type of :data:`brdfkit.scene.shapes.SHAPES` (``sphere``,
     ``rectangle``, ``cube``, ``mesh``, ``icosphere``, ``torus``) and ``params`` holds its keys
     (checked, defaults filled in); ``to_world`` places every kind but the sphere.
+
+    ``material`` is what the local renderer draws; ``truth`` what the path tracer renders for it (the
+    physically based model the material stands in for), None where that is the material itself.
+    :attr:`reference_material` is the one every path-traced render reads.
     """
 
     kind: str
@@ -113,11 +117,19 @@ class Shape:
     params: dict = field(default_factory=dict)
     to_world: np.ndarray = field(default_factory=lambda: np.eye(4))
     name: str = ""
+    truth: BRDF | None = None
+
+    @property
+    def reference_material(self) -> BRDF:
+        """What the path tracer renders for this shape: its truth, or its material where it names none."""
+        return self.material if self.truth is None else self.truth
 
     def __post_init__(self):
         self.kind = check_choice("type", self.kind, tuple(SHAPES))
         if not isinstance(self.material, BRDF):
             raise ValueError(f"material: expected a brdfkit BRDF, got {show(self.material)}")
+        if self.truth is not None and not isinstance(self.truth, BRDF):
+            raise ValueError(f"truth: expected a brdfkit BRDF (or None: the material itself), got {show(self.truth)}")
         if not isinstance(self.params, dict):
             raise ValueError(f"params: expected a table of the {self.kind}'s keys, got {show(self.params)}")
         self.params = check_params(self.kind, self.params)
@@ -168,11 +180,23 @@ class Scene:
             if any(isinstance(getattr(light, k.attribute), Spectrum) for k in light.KEYS):
                 return True
         for shape in self.shapes:
-            m = shape.material
+            m = shape.reference_material
             for obj in (m, getattr(m, "fresnel", None)):
                 if obj is not None and any(isinstance(v, Spectrum) for v in vars(obj).values()):
                     return True
         return False
+
+    @property
+    def has_truths(self) -> bool:
+        """Whether any material names a truth other than itself (the report then measures the model step)."""
+        return any(s.truth is not None for s in self.shapes)
+
+    def with_truths(self) -> "Scene":
+        """This scene with every shape drawing its truth (what the local renderer renders to measure the
+        model step, and the correctness pair against Mitsuba's direct-only render of the same truth)."""
+        from dataclasses import replace
+
+        return replace(self, shapes=[replace(s, material=s.reference_material, truth=None) for s in self.shapes])
 
     def __post_init__(self):
         from brdfkit.effects import check_local
