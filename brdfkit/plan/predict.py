@@ -342,7 +342,7 @@ def predict_spectral(ctx: Context) -> Prediction:
                      "renders them as given (a spectral render would render upsampled spectra, another scene)",
                      setting={"spectral": False})
     fx = structural_plan(scene).local_effects()
-    colours = [(s.material, c) for s in scene.shapes for c in _lobe_colours(s.material) if c is not None]
+    colours = [(s.reference_material, c) for s in scene.shapes for c in _lobe_colours(s.reference_material) if c is not None]
     prefetch([("reflectance", _rgb(c)) for _, c in colours if not isinstance(c, Spectrum)]
              + [("emission", _rgb(getattr(li, k.attribute))) for li in scene.lights for k in li.KEYS
                 if k.check is check_emission and not isinstance(getattr(li, k.attribute), Spectrum)])
@@ -362,18 +362,18 @@ def predict_spectral(ctx: Context) -> Prediction:
         for lobe in (0, 1):
             shapes = []
             for s in scene.shapes:
-                w = _white(s.material)[lobe]
+                w = _white(s.reference_material)[lobe]
                 shapes.append(Shape(s.kind, w if w is not None else _black(), dict(s.params), s.to_world, s.name))
             t0 = time.perf_counter()
             geometry = LocalRenderer(replace(scene, shapes=shapes, lights=[lone]), effects=fx).render(
                 spp=LOCAL_SPP, seed=7).image[..., 1] / lum
             ctx.local_seconds += time.perf_counter() - t0
             for k, s in enumerate(scene.shapes):
-                colour = _lobe_colours(s.material)[lobe]
+                colour = _lobe_colours(s.reference_material)[lobe]
                 if colour is None:
                     continue
                 spectral, _ = bounce_colours(emission, [colour])
-                product = np.asarray(_rgb(emission), dtype=np.float64) * _rgb_transport_colour(s.material, lobe, colour)
+                product = np.asarray(_rgb(emission), dtype=np.float64) * _rgb_transport_colour(s.reference_material, lobe, colour)
                 here = owner == k
                 correction[here] += geometry[here, None] * (spectral - product)
     base = ctx.base.image.astype(np.float64)
@@ -407,7 +407,7 @@ def _two_bounce_factor(scene) -> np.ndarray:
     spectral colour over the RGB product (per channel)."""
     from .spectral import bounce_colours
 
-    colours = [c for s in scene.shapes for c in [_lobe_colours(s.material)[0]] if c is not None and max(_rgb(c)) > 0]
+    colours = [c for s in scene.shapes for c in [_lobe_colours(s.reference_material)[0]] if c is not None and max(_rgb(c)) > 0]
     from brdfkit.lights.base import check_emission
 
     lights = [getattr(li, k.attribute) for li in scene.lights for k in li.KEYS if k.check is check_emission]

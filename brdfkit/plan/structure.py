@@ -145,7 +145,7 @@ def plan(scene: Scene) -> Plan:
     area = any(li.role == "area" for li in scene.lights)
     ambient = any(li.role == "ambient" for li in scene.lights)
     meshes = any(not SHAPES[s.kind].analytic for s in shapes)
-    specular = any("glossy" in s.material.lobes for s in shapes)
+    specular = any("glossy" in m.lobes for s in shapes for m in (s.material, s.reference_material))
 
     # Emitters are black (they reflect nothing), so only the lit shapes matter.
     single_convex = len(shapes) == 1 and _is_convex(shapes[0])

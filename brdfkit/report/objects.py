@@ -97,6 +97,8 @@ class SceneObject(_Region):
     model: str
     detail: str
     mask: np.ndarray  # (H, W) bool
+    #: what the path tracer renders for it, in words ("" where that is the material itself)
+    truth: str = ""
 
 
 @dataclass
@@ -117,9 +119,11 @@ def scene_objects(scene, local_render, covered: np.ndarray) -> list[SceneObject]
     out = []
     for i, shape in enumerate(scene.shapes):
         name = shape.name or f"{shape.kind} {i + 1}"
+        truth = shape.truth
         out.append(SceneObject(index=i, name=name, model=model_name(shape.material),
                                detail=model_detail(shape.material),
-                               mask=local_render.object_mask(i) & covered))
+                               mask=local_render.object_mask(i) & covered,
+                               truth="" if truth is None else f"{model_name(truth)}: {model_detail(truth)}"))
     return out
 
 

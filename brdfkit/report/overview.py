@@ -21,6 +21,7 @@ import pandas as pd
 
 from .cost import SUMMARY_TARGET, cheapest, knee, ladder, to_match
 from .objects import MIN_OBJECT_PIXELS
+from .questions import MODEL_STEP
 from .suite import BASE_METHOD
 
 
@@ -139,7 +140,7 @@ def _rung_text(row, prefix: str) -> str:
 
 #: Short effect names for the summary (the scene sections use the full ones).
 SHORT_EFFECT = {"classic form (normalisation)": "classic form", "spectral transport": "spectral",
-                "ambient occlusion": "ambient occl."}
+                "ambient occlusion": "ambient occl.", MODEL_STEP: "model"}
 
 
 def _short_method(method: str) -> str:
@@ -201,3 +202,44 @@ SUMMARY_HEADERS = ("scene", "model (objects)",
                    "3 · local knee: spp · time · rays",
                    "3 · path tracing to match local",
                    f"3 · cheapest to FLIP ≤ {SUMMARY_TARGET}")
+
+
+# --- stand-ins on one truth --------------------------------------------------------------------------
+
+STAND_IN_HEADERS = ("scene", "truth (what the path tracer renders)", "stand-in: model step FLIP · gap to full transport",
+                    "closest stand-in", "largest transport step: FLIP")
+
+
+def stand_in_rows(results) -> list[list[tuple[str, str]]]:
+    """For every truth that stand-ins draw (scenes whose materials name truths): each stand-in's model step
+    (the stand-in against its truth, both local) and its gap to full transport, over the object's own
+    pixels; the closest stand-in (the smallest model step, "within noise" when the runner-up is within
+    the noise floor of it); and the largest transport step beside them. Cells as (text, css class)."""
+    rows = []
+    for r in results:
+        q = r.questions
+        model = next((s for s in q.steps if s.effect == MODEL_STEP), None)
+        if model is None:
+            continue
+        base = next(c for c in r.candidates if c.method == BASE_METHOD and c.spp == max(
+            cc.spp for cc in r.candidates if cc.method == BASE_METHOD))
+        by_truth: dict[str, list] = {}
+        for g in r.groups:
+            for o in g.objects:
+                if o.truth and o.scored:
+                    by_truth.setdefault(o.truth, []).append(o)
+        for truth, objs in by_truth.items():
+            keys = [f"object:{o.index}" for o in objs]
+            steps = [(o.model, model.value(k), base.by_region[k]["flip_ldr"], r.region_floors[k]["flip_ldr"])
+                     for o, k in zip(objs, keys)]
+            steps.sort(key=lambda x: x[1])
+            cell = "; ".join(f"{m} {v:.3g} · {gap:.3g}" for m, v, gap, _ in steps)
+            best, floor = steps[0], steps[0][3]
+            ties = [m for m, v, _, _ in steps[1:] if v - best[1] <= floor]
+            closest = (f"{best[0]} ({best[1]:.3g})" + (f", within noise of {', '.join(ties)}" if ties else ""), "good")
+            transport = [(s.value(k), s.effect) for s in q.steps if s.effect != MODEL_STEP for k in keys]
+            transport = [t for t in transport if t[0] == t[0]]
+            big = max(transport) if transport else None
+            t_cell = (f"{SHORT_EFFECT.get(big[1], big[1])} {big[0]:.2g}", "") if big and big[0] > 0 else ("none", "good")
+            rows.append([(r.scene.name, ""), (truth, ""), (cell, ""), closest, t_cell])
+    return rows

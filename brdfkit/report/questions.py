@@ -16,8 +16,12 @@ renderer leaves out, with the metric of each step (the render with the effect ag
 without):
 
     local (scene's form) ─[classic form: normalisation]─► local, physical form
+      ─[model: stand-in → truth]─► local, the truths drawn
       ─[ambient occlusion]─► Mitsuba depth 2, RGB ─[spectral transport]─► Mitsuba depth 2
       ─[interreflection]─► reference (depth ∞)
+
+The model step is there where the scene's materials name truths (docs/scene-format.md): what the
+local renderer draws stands in for what the path tracer renders.
 
 A step a scene cannot have (by the planner's proofs) is 0 without a render.  FLIP is not additive, so
 the steps are each effect's own size; the largest is the one that accounts for most of the gap.  The
@@ -42,6 +46,8 @@ CORRECTNESS_SPP = 256
 #: brdfkit (the report, ``brdfkit compare``, brdfkit.testing): at most this fraction of its pixel-channels
 #: beyond the Šidák threshold, with both renders' own variances pooled over 3×3 pixels.
 MAX_SIGNIFICANT = 1.0 - VERDICT_PASS_FRACTION
+#: The step from each stand-in to its truth (scenes whose materials name truths, docs/scene-format.md).
+MODEL_STEP = "model (stand-in → truth)"
 #: The metrics every step and check is stated in.
 STEP_METRICS = ("flip_ldr", "delta_e2000", "relmse")
 
@@ -91,7 +97,7 @@ class Questions:
         return max(vals, key=lambda x: x[0])[1] if vals else None
 
 
-def _pair(scene, p, fx: Effects, *, spp: int, seed: int, builds, local=None):
+def _pair(scene, p, fx: Effects, *, spp: int, seed: int, builds, local=None, local_only: bool = False):
     """(local moments, Mitsuba depth-2 RGB moments, seconds) on the same pixel samples: the local
     renderer's passes and seeds (:func:`brdfkit.render.local.local_passes`), so ``local`` — the suite's
     own moments of the local render with effects ``fx`` at ``spp`` and ``seed`` — stands for the local
@@ -108,6 +114,8 @@ def _pair(scene, p, fx: Effects, *, spp: int, seed: int, builds, local=None):
         renderer = LocalRenderer(scene, effects=fx, mi_scene=builds.local(fx))
         local = render_moments(renderer.mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=seed,
                                passes=passes, scale=scale, progress=False)
+    if local_only:  # the stand-ins' half of the model step: no path-traced half
+        return local, None, time.perf_counter() - t0
     path = render_moments(builds.get(max_depth=2, effects=Effects(ambient=fx.ambient)), spp=spp, seed=seed,
                           passes=passes, scale=scale, progress=False)
     return local, path, time.perf_counter() - t0
@@ -145,9 +153,19 @@ def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarra
     fx = p.local_effects(form="physical", shading="phong", interpolation="perspective")
     occluded_ambient = p.ambient and p.shadows
     shared = base_moments if fx == p.local_effects() and base.spp == CORRECTNESS_SPP else None
-    local1, path1, seconds = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=base_seed, local=shared, builds=builds)
+    # The path tracer renders each material's truth; so does the local half of the correctness pair (it
+    # checks the renderer, not the model). Where the scene's materials are stand-ins for truths, the
+    # stand-ins drawn the same way are the other side of the model step.
+    truths = scene.with_truths() if scene.has_truths else scene
+    local1, path1, seconds = _pair(truths, p, fx, spp=CORRECTNESS_SPP, seed=base_seed,
+                                   local=None if scene.has_truths else shared, builds=builds)
+    stand_in = local1
+    if scene.has_truths:
+        stand_in, _, extra = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=base_seed, local=shared, builds=builds,
+                                   local_only=True)
+        seconds += extra
     if occluded_ambient:  # the correctness pair without the (by design unoccluded) ambient term
-        local_c, path_c, extra = _pair(scene, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=base_seed,
+        local_c, path_c, extra = _pair(truths, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=base_seed,
                                        builds=builds)
         seconds += extra
         note = ("ambient light left out of this pair: the local ambient term is unoccluded by design "
@@ -162,11 +180,16 @@ def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarra
                   seconds=seconds, note=note)
 
     steps = []
+    if scene.has_truths:
+        steps.append(Step(MODEL_STEP,
+                          f"each stand-in against its truth, both drawn by the local renderer (physical form, Phong "
+                          f"shading, {CORRECTNESS_SPP} spp, the same seed)",
+                          _metrics(local1.image, stand_in.image, covered, regions, exposure)))
     if fx.form != p.local_effects().form:
         steps.append(Step("classic form (normalisation)",
                           "local in the scene's classic form (ka·Ia ambient, the lecture's attenuation) against "
                           "local in the physical form",
-                          _metrics(local1.image, base.image, covered, regions, exposure)))
+                          _metrics(stand_in.image, base.image, covered, regions, exposure)))
     if occluded_ambient:
         steps.append(Step("ambient occlusion",
                           f"local (unoccluded ambient term) against Mitsuba depth 2 in RGB, {CORRECTNESS_SPP} spp",

@@ -156,7 +156,8 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         f"{BASE_SPP} spp) against the full-transport reference over the group's pixels, beside the noise floor "
         "(the same metric between two independent references). Each effect the local renderer leaves out is "
         "one step of a chain of renders — local (scene's form) → [classic form: normalisation] → local, "
-        "physical form → [ambient occlusion] → Mitsuba depth 2, RGB → [spectral transport] → Mitsuba depth 2 → "
+        "physical form → [model: each stand-in against its truth, where the scene's materials name truths] → "
+        "local, the truths drawn → [ambient occlusion] → Mitsuba depth 2, RGB → [spectral transport] → Mitsuba depth 2 → "
         "[interreflection] → reference — and its size is the metric between the two renders of its step. "
         "A step the planner proves absent is 0 without a render. FLIP does not add up, so the steps are each "
         "effect's own size; the largest accounts for most of the gap.",
@@ -194,7 +195,7 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
 def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
               figures: Figures) -> tuple[list[str], list[str]]:
     """(HTML parts, Markdown lines) of the overview: the summary table, the charts, the method notes."""
-    from .overview import SUMMARY_HEADERS, summary_cells
+    from .overview import STAND_IN_HEADERS, SUMMARY_HEADERS, stand_in_rows, summary_cells
 
     span = (min(ladder), max(ladder))
     cells = [summary_cells(row, span) for row in summary.itertuples(index=False)]
@@ -215,6 +216,18 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
                 "<a href=\"#method\">below</a>.</p>")
     md = ["## Summary per model", ""] + ([f"**{md_escape(banner)}**", ""] if banner else []) + [
         md_table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
+    stand_ins = stand_in_rows(results)
+    if stand_ins:
+        intro = ("Which model, for one material: where a scene's materials are stand-ins for a truth (each column of "
+                 "material-row: one truth drawn by a Phong, a Blinn-Phong and a single-scattering GGX stand-in fitted "
+                 "to it), each stand-in's model step — the stand-in against its truth, both drawn by the local "
+                 "renderer on the same samples — beside its gap to full transport and the largest transport step, "
+                 "over each object's own pixels.")
+        html += [f'<h3 id="stand-ins">Stand-ins against one truth</h3><p class="note">{H.escape(intro)}</p>',
+                 H.table(STAND_IN_HEADERS, [[t for t, _ in row] for row in stand_ins], left=3,
+                         classes=[[c for _, c in row] for row in stand_ins], css="summary")]
+        md += ["### Stand-ins against one truth", "", md_escape(intro), "",
+               md_table(STAND_IN_HEADERS, [[t for t, _ in row] for row in stand_ins]), ""]
 
     effects = list(dict.fromkeys(s.effect for r in results for s in r.questions.steps if not s.proof))
     charts = []
@@ -255,14 +268,15 @@ def _objects_rows(r: SceneResult):
     rows, classes = [], []
     for o in r.objects:
         key = f"object:{o.index}"
+        detail = o.detail + (f"; truth {o.truth}" if o.truth else "")
         if not o.scored:
-            rows.append([o.name, o.model, o.detail, o.pixels, f"not scored (< {MIN_OBJECT_PIXELS} px)", None, None, None])
+            rows.append([o.name, o.model, detail, o.pixels, f"not scored (< {MIN_OBJECT_PIXELS} px)", None, None, None])
             classes.append(["", "", "", "", "na", "na", "na", "na"])
             continue
         big = q.largest(key)
         sig = q.check.significant.get(key)
         agrees = q.check.agrees(key)
-        rows.append([o.name, o.model, o.detail, o.pixels, base.by_region[key]["flip_ldr"],
+        rows.append([o.name, o.model, detail, o.pixels, base.by_region[key]["flip_ldr"],
                      base.by_region[key]["delta_e2000"],
                      None if sig is None else f"{'yes' if agrees else 'NO'} ({100 * sig:.2g} % of px-channels)",
                      f"{big.effect} (FLIP {big.value(key):.2g})" if big else "none (0 by proof)"])
@@ -270,7 +284,7 @@ def _objects_rows(r: SceneResult):
     return rows, classes
 
 
-OBJECT_HEADERS = ["object", "model", "parameters", "pixels", "gap FLIP", "gap ΔE00",
+OBJECT_HEADERS = ["object", "model", "parameters (and truth, where it names one)", "pixels", "gap FLIP", "gap ΔE00",
                   "correct? (px-channels that differ)", "largest effect"]
 
 
