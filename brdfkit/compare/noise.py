@@ -180,6 +180,25 @@ def noise_floor(reference_a: np.ndarray, reference_b: np.ndarray, *, metrics: It
     return compare(a, b, metrics=metrics, exposure=exposure, mask=mask)
 
 
+def noise_free_floor(reference_a: np.ndarray, reference_b: np.ndarray, *, metrics: Iterable[str] | None = None,
+                     exposure: float = 0.0, mask: np.ndarray | None = None) -> dict[str, MetricResult]:
+    """The floor that applies to a *noise-free* (deterministic) test image: what a test equal to the truth
+    scores against a reference of ``reference_a``'s noise.
+
+    :func:`noise_floor` compares two references, whose difference carries the noise of both (variance
+    2σ² per pixel); a noise-free test differs from a reference by that reference's noise alone (σ²).
+    ``reference_a + (reference_b − reference_a)/√2`` differs from ``reference_a`` by exactly one
+    reference's noise (variance σ², with the noise's own distribution and spatial structure), so every
+    metric between the two is measured for the deterministic case rather than scaled by a rule that
+    holds only for squared errors."""
+    a, b = check_pair(reference_a, reference_b)
+    if np.array_equal(a, b):
+        raise UserError("reference_b: identical to reference_a; the noise floor needs two independent "
+                        "renders (different seeds)")
+    one = (a + (b - a) / np.sqrt(2.0)).astype(a.dtype)
+    return compare(a, one, metrics=metrics, exposure=exposure, mask=mask)
+
+
 def is_below_noise(metric: str, value: float, floor: float) -> bool:
     """True when ``value`` is no worse than the metric's noise ``floor`` (respecting its direction).
 

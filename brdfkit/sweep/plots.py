@@ -180,13 +180,27 @@ def best_table(df: pd.DataFrame, axes: list[str], metric: str, higher_is_better:
             if g.empty:
                 continue
             i = g[metric].astype(float).idxmax() if higher_is_better else g[metric].astype(float).idxmin()
-            row = {"best over": x, "for": _label(others, gval) if others else "(all)", x: g.loc[i, x],
-                   metric: float(g.loc[i, metric])}
-            if f"{metric}_floor" in g:
-                row["floor"] = g.loc[i, f"{metric}_floor"]
-            rows.append({"best over": row["best over"], "for": row["for"], "best value": row[x],
-                         metric: row[metric], "floor": row.get("floor", float("nan"))})
+            floor = float(g.loc[i, f"{metric}_floor"]) if f"{metric}_floor" in g else float("nan")
+            free_col = f"{metric}_floor_noise_free"
+            free = float(g.loc[i, free_col]) if free_col in g else float("nan")
+            rows.append({"best over": x, "for": _label(others, gval) if others else "(all)", "best value": g.loc[i, x],
+                         metric: float(g.loc[i, metric]), "floor": floor, "floor (noise-free test)": free,
+                         "within noise": _within_noise(g, x, metric, free, higher_is_better)})
     return pd.DataFrame(rows)
+
+
+def _within_noise(g: pd.DataFrame, x: str, metric: str, floor: float, higher_is_better: bool) -> str:
+    """"" where the best value stands out; else the values whose metric is within the noise-free floor
+    (a test that equals the truth scores about that against the reference): the sweep cannot rank them,
+    so its "best" among them is a tie, not an answer."""
+    if floor != floor:
+        return ""
+    vals = g[metric].astype(float)
+    within = g[(vals >= floor) if higher_is_better else (vals <= floor)]
+    if within.empty:
+        return ""
+    ties = sorted(within[x].tolist(), key=lambda v: (isinstance(v, str), v))
+    return "tie: " + ", ".join(jsonish(v) for v in ties) if len(ties) > 1 else f"only {jsonish(ties[0])} (within noise)"
 
 
 def jsonish(v) -> str:

@@ -56,7 +56,11 @@ def render_page(plan: Plan, df: pd.DataFrame, plots: list[dict], runs: list[dict
                  + f"; {len(plan.refs)} references ({len(set(r.scene.name for r in plan.refs.values()))} scenes × "
                    f"seeds). Swept: {escape(', '.join(spec.axes) or 'nothing')}. Each point: a local render compared "
                    "with a Mitsuba path-traced reference; every metric beside its noise floor, the same metric "
-                   "between two references of different seeds (dashed in the plots).</p>")
+                   "between two references of different seeds (dashed in the plots) — the floor of a test as noisy "
+                   "as a reference. A noise-free test (a local render wherever pixel jitter does not matter) has "
+                   "a lower floor, the metric between a reference and the same reference plus one reference's "
+                   "noise (column floor_noise_free); a best value whose metric is within it is a tie with every "
+                   "other value that is, and the best-value table says so.</p>")
     if plots:
         parts.append("<h2>Metric against parameter</h2><div class=\"grid\">")
         for p in plots:
@@ -74,7 +78,7 @@ def render_page(plan: Plan, df: pd.DataFrame, plots: list[dict], runs: list[dict
         parts.append("<h2>Every point</h2><p class=\"note\">results.csv and results.parquet hold every column "
                      "(times, work, worker, key).</p>")
         params = [c for c in ["scene", *[a for a in spec.axes if a != "scenes"]] if c in df.columns]
-        cols = params + [c for m in metrics for c in (m, f"{m}_floor") if c in df.columns]
+        cols = params + [c for m in metrics for c in (m, f"{m}_floor", f"{m}_floor_noise_free") if c in df.columns]
         cols += [c for c in PAGE_COLUMNS if c in df.columns]
         shown = df[cols].copy()
         for c in shown.columns:

@@ -109,6 +109,16 @@ def point_task(job, threads: int | None, reference, floor_reference=None) -> dic
     values = adapter.compare(reference.image, render["image"], metrics=cmp["metrics"], exposure=exposure, mask=mask)
     floors = (adapter.noise_floor(reference.image, floor_reference.image, metrics=cmp["metrics"], exposure=exposure,
                                   mask=mask) if floor_reference is not None else {})
+    # The floor of a noise-free test (a local render is one wherever pixel jitter does not matter):
+    # lower than the two-reference floor, which carries two references' noise.
+    if floor_reference is not None:
+        from brdfkit.compare.noise import noise_free_floor
+
+        free = {k: float(r.value) for k, r in noise_free_floor(reference.image, floor_reference.image,
+                                                                metrics=cmp["metrics"], exposure=exposure,
+                                                                mask=mask).items()}
+    else:
+        free = {}
     compare_s = time.perf_counter() - c0
     out: dict = {}
     for m in cmp["metrics"]:
@@ -116,6 +126,7 @@ def point_task(job, threads: int | None, reference, floor_reference=None) -> dic
         f = floors.get(m, float("nan"))
         out[m] = v
         out[f"{m}_floor"] = f
+        out[f"{m}_floor_noise_free"] = free.get(m, float("nan"))
         out[f"{m}_below_noise"] = adapter.is_below_noise(m, v, f)
     out.update({
         "exposure": exposure,

@@ -178,3 +178,21 @@ def test_summary_rows():
     assert "floor" not in summary(res)["rmse"]
     with pytest.raises(UserError, match="no noise floor for metric 'psnr'"):
         summary(res, noise_floor(a, b, metrics=["rmse"]))
+
+
+def test_noise_free_floor_is_what_a_test_equal_to_the_truth_scores():
+    """A noise-free test equal to the truth scores against a reference about the noise-free floor; the
+    two-reference floor is larger (two references' noise): √2× in RMSE, 2× in relMSE-like squared terms."""
+    from brdfkit.compare import compare
+    from brdfkit.compare.noise import noise_floor, noise_free_floor
+
+    rng = np.random.default_rng(4)
+    truth = np.tile(np.linspace(0.2, 0.8, 64, dtype=np.float32)[None, :, None], (48, 1, 3))
+    refs = [truth + rng.normal(0, 0.02, truth.shape).astype(np.float32) for _ in range(2)]
+    free = noise_free_floor(refs[0], refs[1], metrics=["rmse", "flip_ldr"])
+    both = noise_floor(refs[0], refs[1], metrics=["rmse", "flip_ldr"])
+    truth_vs_ref = compare(refs[0], truth, metrics=["rmse", "flip_ldr"])
+    assert free["rmse"].value == pytest.approx(truth_vs_ref["rmse"].value, rel=0.05)
+    assert both["rmse"].value == pytest.approx(np.sqrt(2) * free["rmse"].value, rel=0.05)
+    assert free["flip_ldr"].value == pytest.approx(truth_vs_ref["flip_ldr"].value, rel=0.15)
+    assert free["flip_ldr"].value < both["flip_ldr"].value

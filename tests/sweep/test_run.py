@@ -38,6 +38,10 @@ def test_local_cluster_sweep_writes_one_row_per_point_with_metrics_floors_and_ti
         assert {True, False} >= set(df[f"{m}_below_noise"])
     # A Blinn-Phong lobe differs from GGX by far more than the references differ from each other.
     assert (df["flip_ldr"] > df["flip_ldr_floor"]).all()
+    # The floor of a noise-free test (one reference's noise) is below the two-reference floor.
+    assert (df["flip_ldr_floor_noise_free"] < df["flip_ldr_floor"]).all()
+    for m in METRICS:
+        assert df[f"{m}_floor_noise_free"].map(math.isfinite).all()
     assert (df["task_seconds"] > 0).all() and (df["local_samples"] == 24 * 24 * 2).all()
     assert df["worker"].str.startswith("tcp://127.0.0.1:").all()
     csv = pd.read_csv(out / "results.csv")
