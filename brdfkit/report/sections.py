@@ -422,17 +422,19 @@ def artefacts_section(folder: Path | None = None) -> Section:
 
 
 def rough_spheres(scene, multiple_scattering: str):
-    """The scene's microfacet spheres alone (the rows of other models removed), each with
-    ``multiple_scattering`` set; None when it has none the compensation applies to."""
+    """The scene's microfacet spheres alone (the rows of other models removed), each drawing its microfacet
+    truth (its material where it names none) with ``multiple_scattering`` set; None when it has none the
+    compensation applies to."""
     from brdfkit.brdf import from_spec
     from brdfkit.brdf.multiscatter import ALPHA_TABLE_MAX
 
     shapes = [s for s in scene.shapes if s.kind == "sphere" and s.material.model == "microfacet"
-              and s.material.alpha <= ALPHA_TABLE_MAX and s.material.smith == "exact"]
+              and s.reference_material.model == "microfacet" and s.reference_material.alpha <= ALPHA_TABLE_MAX
+              and s.reference_material.smith == "exact"]
     if not shapes:
         return None
-    shapes = [replace(s, material=from_spec({**s.material.to_spec(), "multiple_scattering": multiple_scattering}))
-              for s in shapes]
+    shapes = [replace(s, material=from_spec({**s.reference_material.to_spec(), "multiple_scattering": multiple_scattering}),
+                      truth=None) for s in shapes]
     return replace(scene, shapes=shapes, name=f"{scene.name}-rough-spheres-{multiple_scattering}", source="")
 
 

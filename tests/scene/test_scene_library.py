@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 
 import numpy as np
@@ -136,3 +137,37 @@ def test_the_documented_example_loads():
     example = doc.split("## A complete example", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
     s = loads(example, label="docs example")
     assert s.name == "example" and len(s.shapes) == 2 and len(s.lights) == 2
+
+
+def test_material_row_columns_share_one_truth_each():
+    row = load_scene("material-row")
+    columns: dict[float, list] = {}
+    for s in row.shapes:
+        assert s.truth is not None, s.name
+        columns.setdefault(float(s.params["center"][0]), []).append(s)
+    assert len(columns) == 5
+    for shapes in columns.values():
+        assert len({json.dumps(s.truth.to_spec(), sort_keys=True) for s in shapes}) == 1
+        assert [s.material.model for s in shapes] == ["phong", "blinn-phong", "microfacet"]
+        assert shapes[0].truth.multiple_scattering == "kulla-conty"
+
+
+@pytest.mark.slow
+def test_material_row_stand_ins_are_what_brdfkit_fit_gives():
+    """The committed stand-ins are the BRDF-space fits of their truths (rounded to 4 digits in the file):
+    a change of the fit (or of a truth) that moves them fails here, with the command that regenerates them
+    in the scene file's header."""
+    from brdfkit.fit import fit
+
+    model_of = {"phong": "phong", "blinn-phong": "blinn-phong", "microfacet": "ggx"}
+    for s in load_scene("material-row").shapes:
+        got = fit(model_of[s.material.model], to=s.truth).parameters
+        want = s.material.to_spec()
+        for key in ("exponent", "alpha"):
+            if key in want:
+                assert want[key] == pytest.approx(got[key], rel=2e-3), (s.name, key)
+        for key in ("kd", "ks"):
+            if key in want:
+                np.testing.assert_allclose(want[key], got[key], rtol=2e-3, atol=1e-4, err_msg=f"{s.name} {key}")
+        if "fresnel" in want:
+            np.testing.assert_allclose(want["fresnel"]["f0"], got["fresnel"]["f0"], rtol=2e-3, atol=1e-4)
