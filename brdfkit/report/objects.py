@@ -50,6 +50,8 @@ def model_detail(brdf) -> str:
     fresnel = getattr(brdf, "fresnel", None)
     if fresnel is not None:
         bits.append(fresnel_detail(fresnel))
+    if getattr(brdf, "multiple_scattering", "none") != "none":
+        bits.append(f"{brdf.multiple_scattering} multiple scattering")
     return ", ".join(bits)
 
 

@@ -88,4 +88,6 @@ def test_parameter_column_names_the_fresnel_term():
     assert "Fresnel dielectric, F0 0.04" in grey
     gold = model_detail(from_spec({"model": "microfacet", "alpha": 0.16, "fresnel": {"type": "conductor", "material": "Au"}}))
     assert "(Au)" in gold
+    ms = model_detail(from_spec({"model": "microfacet", "alpha": 0.16, "multiple_scattering": "kulla-conty"}))
+    assert ms.endswith("kulla-conty multiple scattering") and "multiple" not in grey
     assert "Fresnel" not in model_detail(from_spec({"model": "phong", "kd": 0.4, "ks": 0.3, "exponent": 20}))
