@@ -206,7 +206,8 @@ SUMMARY_HEADERS = ("scene", "model (objects)",
 
 # --- stand-ins on one truth --------------------------------------------------------------------------
 
-STAND_IN_HEADERS = ("scene", "truth (what the path tracer renders)", "stand-in: model step FLIP · gap to full transport",
+STAND_IN_HEADERS = ("scene", "truth (what the path tracer renders)",
+                    "stand-in: model step FLIP · gap to full transport · local time",
                     "closest stand-in", "largest transport step: FLIP")
 
 
@@ -233,7 +234,9 @@ def stand_in_rows(results) -> list[list[tuple[str, str]]]:
             steps = [(o.model, model.value(k), base.by_region[k]["flip_ldr"], r.region_floors[k]["flip_ldr"])
                      for o, k in zip(objs, keys)]
             steps.sort(key=lambda x: x[1])
-            cell = "; ".join(f"{m} {v:.3g} · {gap:.3g}" for m, v, gap, _ in steps)
+            costs = getattr(r, "stand_in_seconds", {}) or {}
+            cell = "; ".join(f"{m} {v:.3g} · {gap:.3g}" + (f" · {fmt_seconds(costs[m], 2)}" if m in costs else "")
+                             for m, v, gap, _ in steps)
             best, floor = steps[0], steps[0][3]
             ties = [m for m, v, _, _ in steps[1:] if v - best[1] <= floor]
             closest = (f"{best[0]} ({best[1]:.3g})" + (f", within noise of {', '.join(ties)}" if ties else ""), "good")

@@ -138,6 +138,9 @@ class SceneResult:
     stopped: dict[str, int] = field(default_factory=dict)
     #: the second reference's image until :func:`score_scene` has computed every metric's floor from it
     floor_image: np.ndarray | None = None
+    #: stand-in model → seconds of a local render with every object drawn by it (scenes whose materials
+    #: name truths; :mod:`brdfkit.report.standins`)
+    stand_in_seconds: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -415,7 +418,12 @@ def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True) -> SceneR
     questions = ask(scene, p, reference=ref.image, base=base, candidates=candidates, covered=mask, regions=regs,
                     exposure=exposure, base_moments=base_moments, base_seed=LOCAL_SEED, builds=builds)
     skipped = {k: v for k, v in p.reasons.items()}
-    result = SceneResult(scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
+    costs = {}
+    if scene.has_truths:
+        from .standins import stand_in_seconds
+
+        costs = stand_in_seconds(scene, p.local_effects(), builds, seed=LOCAL_SEED)
+    result = SceneResult(stand_in_seconds=costs, scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
                          mask=mask, exposure=exposure, candidates=candidates, skipped=skipped, objects=objects,
                          groups=groups, region_floors=region_floors, questions=questions, stopped=stopped,
                          floor_image=refs[1][0].image)

@@ -196,6 +196,7 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
               figures: Figures) -> tuple[list[str], list[str]]:
     """(HTML parts, Markdown lines) of the overview: the summary table, the charts, the method notes."""
     from .overview import STAND_IN_HEADERS, SUMMARY_HEADERS, stand_in_rows, summary_cells
+    from .standins import STAND_IN_REPEATS, STAND_IN_SPP
 
     span = (min(ladder), max(ladder))
     cells = [summary_cells(row, span) for row in summary.itertuples(index=False)]
@@ -222,7 +223,9 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
                  "material-row: one truth drawn by a Phong, a Blinn-Phong and a single-scattering GGX stand-in fitted "
                  "to it), each stand-in's model step — the stand-in against its truth, both drawn by the local "
                  "renderer on the same samples — beside its gap to full transport and the largest transport step, "
-                 "over each object's own pixels.")
+                 "over each object's own pixels; and the local renderer's time for the scene with every object "
+                 f"drawn by that model's stand-in ({STAND_IN_SPP} spp, median of {STAND_IN_REPEATS}; the BRDF "
+                 "evaluations are the same for every model, one per hit and light).")
         html += [f'<h3 id="stand-ins">Stand-ins against one truth</h3><p class="note">{H.escape(intro)}</p>',
                  H.table(STAND_IN_HEADERS, [[t for t, _ in row] for row in stand_ins], left=3,
                          classes=[[c for _, c in row] for row in stand_ins], css="summary")]
