@@ -85,11 +85,6 @@ class ScenePlan:
         return out
 
 
-def has_spectra(scene: Scene) -> bool:
-    """Whether any light or material of the scene is given as a spectrum."""
-    return scene.has_spectra()
-
-
 def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, reference_spp: int | None = None) -> ScenePlan:
     """Predict every effect of ``scene`` and decide (see the module docstring)."""
     if not scene.gi_counterpart:
@@ -102,7 +97,7 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
     metric, budget = target
     t0 = time.perf_counter()
     ctx = P.context(scene)
-    spectra = has_spectra(scene)
+    spectra = scene.has_spectra()
     shadows = P.predict_shadows(ctx)
     specular = P.predict_specular(ctx)
     ambient = P.predict_ambient(ctx)

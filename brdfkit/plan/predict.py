@@ -333,11 +333,10 @@ def predict_spectral(ctx: Context) -> Prediction:
 
     from .spectral import bounce_colours
 
-    from .decide import has_spectra
     from .spectral import prefetch
 
     scene = ctx.scene
-    if not has_spectra(scene):
+    if not scene.has_spectra():
         return _zero("spectral", "reference", "the scene gives no spectrum: its colours are RGB, and RGB transport "
                      "renders them as given (a spectral render would render upsampled spectra, another scene)",
                      setting={"spectral": False})

@@ -24,7 +24,13 @@ from typing import Any, Callable
 NICE = 19
 
 
-def _init_worker() -> None:
+#: Modules a worker imports while it waits for its first task (colour-science alone takes seconds); the
+#: caller names them (the report: its scoring and figure code), so this pool depends on none of them.
+DEFAULT_PRELOAD = ("colour",)
+
+
+def _init_worker(preload: tuple[str, ...] = DEFAULT_PRELOAD) -> None:
+    import importlib
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the report's process handles Ctrl-C (and shuts us down)
@@ -32,10 +38,8 @@ def _init_worker() -> None:
         os.nice(NICE)
     except OSError:  # not permitted: run at the inherited priority
         pass
-    # Import the figure and metric code now, while waiting for work (colour-science alone takes seconds).
-    import colour  # noqa: F401
-    import brdfkit.compare  # noqa: F401
-    import brdfkit.report.write  # noqa: F401
+    for name in preload:
+        importlib.import_module(name)
 
 
 def default_workers() -> int:
@@ -69,14 +73,14 @@ class Background:
     ``if __name__ == "__main__":``, as for any multiprocessing (or Dask) program.  Where they cannot start
     or die, the work is done here instead, with one line on stderr saying so."""
 
-    def __init__(self, workers: int | None = None):
+    def __init__(self, workers: int | None = None, *, preload: tuple[str, ...] = DEFAULT_PRELOAD):
         self.workers = default_workers() if workers is None else int(workers)
         self._pool = None
         if self.workers > 0:
             import multiprocessing
 
             self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                             initializer=_init_worker)
+                                             initializer=_init_worker, initargs=(tuple(preload),))
 
     def submit(self, fn: Callable, *args: Any, **kwargs: Any):
         """A future-like task: ``.result()`` gives ``fn(*args, **kwargs)`` (or raises what it raised)."""

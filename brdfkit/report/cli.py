@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     results, local_only = [], []
     # Scoring and figures run beside the renders, in niced worker processes (background.py).
-    with Background() as background:
+    with Background(preload=("colour", "brdfkit.compare", "brdfkit.report.write")) as background:
         figures = Figures(background)
         figures.prefetch([s for s in scenes if s.gi_counterpart])
         with progress(total=len(scenes), desc="report", unit="scene", enabled=args.progress) as bar:

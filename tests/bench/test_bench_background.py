@@ -14,6 +14,12 @@ def _nice_and_sigint():
     return os.nice(0), signal.getsignal(signal.SIGINT) == signal.SIG_IGN, os.getpid()
 
 
+def _loaded(name):
+    import sys
+
+    return name in sys.modules
+
+
 def _fail():
     raise ValueError("from a worker")
 
@@ -27,6 +33,16 @@ def test_background_workers_are_niced_separate_processes_that_leave_ctrl_c_to_th
             bg.submit(_fail).result(timeout=120)
     assert pid != os.getpid() and ignores_sigint
     assert nice >= min(19, os.nice(0) + NICE)
+
+
+def test_workers_import_what_the_caller_names_while_they_wait():
+    # The pool knows nothing of the report: the report names its scoring and figure code to preload.
+    from brdfkit.report.background import Background
+
+    with Background(workers=1, preload=("brdfkit.report.write",)) as bg:
+        assert bg.submit(_loaded, "brdfkit.report.write").result(timeout=120)
+    with Background(workers=1) as bg:
+        assert not bg.submit(_loaded, "brdfkit.report.write").result(timeout=120)
 
 
 def test_without_workers_the_work_runs_here_in_order():
