@@ -21,6 +21,7 @@ _EXPORTS = {
     "assert_matches_reference": "brdfkit.testing", "match_reference": "brdfkit.testing",
     "render_scene": "brdfkit.testing", "load_image": "brdfkit.testing",
     "UserError": "brdfkit.errors",
+    "fit": "brdfkit.fit", "stand_ins": "brdfkit.fit", "FitResult": "brdfkit.fit",
 }
 
 __all__ = ["__version__", *sorted(_EXPORTS)]
