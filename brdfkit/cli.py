@@ -30,6 +30,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "bench": ("brdfkit.bench.cli", "run a benchmark (candidate and peer timed side by side)"),
     "sweep": ("brdfkit.sweep.cli", "run a sweep over models, parameters and scenes on Dask (resumable)"),
     "lecture": ("brdfkit.lecture.cli", "the lecture's shading artefacts, rendered, measured and drawn"),
+    "fit": ("brdfkit.fit.cli", "fit a cheaper stand-in model to a truth material (BRDF or image space)"),
 }
 
 

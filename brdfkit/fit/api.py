@@ -28,6 +28,7 @@ class FitResult:
     fitted: dict[str, Any]  # the parameters the fit chose (the others were fixed by the model spec)
     folk: dict[str, Any] | None = None
     folk_residual: float | None = None
+    folk_values: dict[str, Any] | None = None  # the folk rule's values of the fitted parameters
     evaluations: int = 0  # model evaluations over the quadrature (brdf space) or renders (image space)
     renders: int = 0
     seconds: float = 0.0
@@ -36,7 +37,7 @@ class FitResult:
     def to_json(self) -> dict[str, Any]:
         """Plain JSON-able data (``brdfkit fit --json`` prints it)."""
         return {"model": self.model, "parameters": self.parameters, "residual": self.residual, "space": self.space,
-                "truth": self.truth, "fitted": self.fitted, "folk": self.folk, "folk_residual": self.folk_residual,
+                "truth": self.truth, "fitted": self.fitted, "folk": self.folk, "folk_residual": self.folk_residual, "folk_values": self.folk_values,
                 "evaluations": self.evaluations, "renders": self.renders, "seconds": self.seconds, **self.extra}
 
 
@@ -95,7 +96,7 @@ def fit(model: str, *, to: Any, space: str = "brdf", views: Sequence[float] | No
     renders = prob.evaluations if space == "image" else 0
     return FitResult(model=model, parameters=brdf.to_spec(), brdf=brdf, residual=residual, space=space,
                      truth=truth.to_spec(), fitted=values, folk=s.full_spec(rule) if rule is not None else None,
-                     folk_residual=folk_res, evaluations=prob.evaluations, renders=renders + extra.pop("truth_renders", 0),
+                     folk_residual=folk_res, folk_values=rule, evaluations=prob.evaluations, renders=renders + extra.pop("truth_renders", 0),
                      seconds=time.perf_counter() - t0, extra=extra)
 
 
