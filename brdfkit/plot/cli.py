@@ -62,7 +62,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("params", nargs="*", metavar="key=value", help="parameters of MODEL")
     parser.add_argument("--compare", action="append", default=[], metavar="MODEL[:key=value,...]",
                         help="another model to overlay (repeatable), e.g. ggx:alpha=0.2; it takes "
-                             "MODEL's parameters as --inherit says")
+                             "MODEL's parameters as --inherit says; fit:STAND-IN (e.g. fit:blinn-phong) is "
+                             "that stand-in fitted to MODEL (brdfkit fit)")
     parser.add_argument("--inherit", default="shared", choices=("shared", "none"),
                         help="shared (default): a --compare model takes what it does not set from MODEL "
                              "(all of it for the same model, else the diffuse and specular weights; see "
@@ -169,7 +170,7 @@ def run(args: argparse.Namespace) -> int:
     channel = D.check_channel(args.channel, name="--channel")
     primary = _primary_model(args)
     like = primary if args.inherit == "shared" else None
-    models = [primary] + [S.parse_spec(text, where="--compare", like=like) for text in args.compare]
+    models = [primary] + [S.parse_compare(text, first=primary, like=like) for text in args.compare]
 
     fig = F.plot(models, args.kind, theta_view_deg=theta_view, radius=radius, cos=args.cos, channel=channel,
                  exposure=exposure, theta_light_deg=theta_light)

@@ -146,6 +146,20 @@ def parse_spec(text: str, *, where: str = "--compare", like: BRDF | None = None)
     return build_model(name, params, where=where, param_where=f"{where} {name}")
 
 
+#: ``--compare fit:MODEL``: the stand-in MODEL fitted to the plot's first model (brdfkit.fit, BRDF space).
+FIT_PREFIX = "fit:"
+
+
+def parse_compare(text: str, *, first: BRDF, like: BRDF | None) -> BRDF:
+    """A ``--compare`` model: ``fit:MODEL`` is :func:`brdfkit.fit.fit` of MODEL to ``first``; anything
+    else is :func:`parse_spec` (inheriting from ``like``)."""
+    if text.strip().lower().startswith(FIT_PREFIX):
+        from ..fit import fit
+
+        return fit(text.strip()[len(FIT_PREFIX):], to=first).brdf
+    return parse_spec(text, where="--compare", like=like)
+
+
 #: The inheritance rule of ``brdfkit plot --compare`` in one sentence (``--help`` and the docs quote it).
 INHERIT_RULE = (
     "A --compare model takes from MODEL every parameter it does not set itself when it is the same "
