@@ -7,6 +7,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from ..brdf import BRDF, from_spec
 from ..errors import UserError
 from . import solve
@@ -58,12 +60,14 @@ def truth_model(to: Any) -> BRDF:
 
 
 def fit(model: str, *, to: Any, space: str = "brdf", views: Sequence[float] | None = None, scene: Any = None,
-        start: dict[str, Any] | None = None, metric: str = "mse", spp: int | None = None) -> FitResult:
+        start: dict[str, Any] | None = None, lights: str = "front", metric: str = "mse",
+        spp: int | None = None) -> FitResult:
     """Fit stand-in ``model`` to the truth ``to``.
 
     ``model``: a stand-in spec (:data:`STAND_INS`); the parameters it names are held fixed.
     ``space``: "brdf" (least squares on f·cos over the hemisphere, :mod:`brdfkit.fit.brdf_space`;
-    ``views`` are view angles in degrees, default the lit sphere's weighting) or "image" (the image
+    ``views`` are view angles in degrees, default the lit sphere's weighting; ``lights`` "front", the
+    lights on the camera's side, or "all") or "image" (the image
     error of ``scene``, default the built-in sphere-point, through the local renderer,
     :mod:`brdfkit.fit.image_space`; ``metric`` "mse" or a metric of :mod:`brdfkit.compare`).
     ``start`` is accepted for the searched parameter's interval: ``{"exponent": (lo, hi)}``.
@@ -77,11 +81,11 @@ def fit(model: str, *, to: Any, space: str = "brdf", views: Sequence[float] | No
         s = _with_bounds(s, start)
     extra: dict[str, Any] = {}
     if space == "brdf":
-        if scene is not None:
-            raise UserError("scene: only for space='image'")
+        if scene is not None or metric != "mse" or spp is not None:
+            raise UserError("scene, metric, spp: only for space='image'")
         from .brdf_space import problem
 
-        prob = problem(truth, views)
+        prob = problem(truth, views, lights)
     else:
         from .image_space import problem
 
@@ -93,6 +97,9 @@ def fit(model: str, *, to: Any, space: str = "brdf", views: Sequence[float] | No
     if prob.score is not None:
         extra["score"] = float(prob.score(prob.predict(brdf)))
         prob.evaluations -= 1
+    if s.search == "exponent" and "ks" in values and not np.any(np.asarray(values["ks"]) > 0):
+        # no specular lobe left: its exponent changes nothing, so the value found means nothing
+        extra["note"] = "ks = 0: the fitted lobe is empty and its exponent is undetermined"
     renders = prob.evaluations if space == "image" else 0
     return FitResult(model=model, parameters=brdf.to_spec(), brdf=brdf, residual=residual, space=space,
                      truth=truth.to_spec(), fitted=values, folk=s.full_spec(rule) if rule is not None else None,

@@ -36,6 +36,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--views", default=None, metavar="DEG,...",
                         help="brdf space: view angles in degrees, weighted equally (default: a lit sphere's "
                              "pixels, Gauss-Legendre in cosθv weighted by cosθv)")
+    parser.add_argument("--lights", default="front", choices=("front", "all"),
+                        help="brdf space: the light directions that count: front (default), on the camera's "
+                             "side of the surface (l·v > 0); all, the whole hemisphere (backlit rims too)")
     parser.add_argument("--table", default=None, metavar="KEY=FIRST:LAST:COUNT",
                         help="a conversion table: one fit per value of the truth's KEY (CSV and PNG)")
     parser.add_argument("-o", "--out", default=None, metavar="DIR",
@@ -48,8 +51,8 @@ def _options(args) -> dict:
 
     opts: dict = {"space": args.space}
     if args.space == "image":
-        if args.views is not None:
-            raise UserError("--views: only for --space brdf")
+        if args.views is not None or args.lights != "front":
+            raise UserError("--views, --lights: only for --space brdf")
         opts.update(scene=args.scene, metric=args.metric)
         if args.spp is not None:
             try:
@@ -62,6 +65,7 @@ def _options(args) -> dict:
                 raise UserError(f"--{name}: only for --space image")
         if args.metric != "mse":
             raise UserError("--metric: only for --space image")
+        opts["lights"] = args.lights
         if args.views is not None:
             from ..plot.spec import parse_value
 
@@ -90,6 +94,8 @@ def _print(r: FitResult) -> None:
         print("  folk rule: none applies")
     else:
         print(f"  folk rule: {_fmt(r.folk_values)}, residual {r.folk_residual:.4g}")
+    if "note" in r.extra:
+        print(f"  note: {r.extra['note']}")
     print(f"  {r.evaluations} evaluations" + (f", {r.renders} renders" if r.renders else "") + f", {r.seconds:.2f} s")
 
 

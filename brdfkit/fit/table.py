@@ -65,6 +65,7 @@ def rows(model: str, key: str, values: np.ndarray, fits: list[FitResult]) -> lis
             x = (r.folk_values or {}).get(k)
             row[f"folk.{k}"] = "" if x is None else (x if not isinstance(x, list) else ",".join(f"{c:.6g}" for c in x))
         row["folk.residual"] = "" if r.folk_residual is None else r.folk_residual
+        row["note"] = r.extra.get("note", "")
         out.append(row)
     return out
 
@@ -91,7 +92,7 @@ def write_table(rows_: list[dict[str, Any]], folder: Path, *, model: str, truth:
     searched = [k[4:] for k in rows_[0] if k.startswith("fit.") and k != "fit.residual"]
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
     for k in searched[:1]:
-        fit_v = [_first(r[f"fit.{k}"]) for r in rows_]
+        fit_v = [np.nan if r.get("note") else _first(r[f"fit.{k}"]) for r in rows_]  # undetermined: not drawn
         folk_v = [_first(r[f"folk.{k}"]) for r in rows_]
         axes[0].plot(x, fit_v, "o-", label=f"fit {k}")
         if any(v is not None for v in folk_v):

@@ -35,10 +35,10 @@ def objective(prob, s, x):
     return total, theta
 
 
-def dense_search(model: str, truth, *, points: int = 48, refine: tuple[float, ...] = (0.2, 0.02), fine: int = 21):
+def dense_search(model: str, truth, *, lights: str = "front", points: int = 48, refine: tuple[float, ...] = (0.2, 0.02), fine: int = 21):
     """The best searched parameter and linear parameters of ``model`` for ``truth`` by grid search."""
     s = stand_in(model)
-    prob = problem(truth)
+    prob = problem(truth, lights=lights)
     lo, hi = s.bounds
     grid = np.exp(np.linspace(math.log(lo), math.log(hi), points))
     best = min(grid, key=lambda x: objective(prob, s, x)[0])
@@ -50,18 +50,20 @@ def dense_search(model: str, truth, *, points: int = 48, refine: tuple[float, ..
 
 
 if __name__ == "__main__":
+    import itertools
+
     from brdfkit.fit import fit
     from brdfkit.fit.api import truth_model
 
     print("| truth | stand-in | fit | dense search | Δ parameter | fit residual | search residual |")
     print("|---|---|---|---|---|---|---|")
-    for alpha in (0.1, 0.3, 0.6):
+    for lights, alpha in itertools.product(("front", "all"), (0.1, 0.3, 0.6)):
         truth = truth_model(f"ggx:alpha={alpha},kd=0.2")
         for model in ("blinn-phong", "phong", "beckmann"):
-            r = fit(model, to=truth)
+            r = fit(model, to=truth, lights=lights)
             s = stand_in(model)
-            x, lin, res = dense_search(model, truth)
+            x, lin, res = dense_search(model, truth, lights=lights)
             fx = r.fitted[s.search]
             lin_txt = ", ".join(f"{k} {r.fitted[k]:.4f}/{v:.4f}" for k, v in lin.items())
-            print(f"| ggx α={alpha}, kd=0.2 | {model} | {s.search} {fx:.5g} | {x:.5g} | {100 * (fx / x - 1):+.3f} % "
+            print(f"| ggx α={alpha}, kd=0.2, lights {lights} | {model} | {s.search} {fx:.5g} | {x:.5g} | {100 * (fx / x - 1):+.3f} % "
                   f"({lin_txt}) | {r.residual:.5f} | {res:.5f} |")
