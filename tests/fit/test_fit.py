@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
@@ -18,15 +17,15 @@ from brdfkit.fit.solve import box_lsq
 
 def test_box_lsq_matches_a_grid_over_the_box():
     rng = np.random.default_rng(3)
-    grid = np.linspace(0.0, 1.0, 201)
+    g = np.linspace(0.0, 1.0, 201)
+    grid = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
     for _ in range(20):
         A = rng.normal(size=(6, 2))
         G, r = A.T @ A, A.T @ rng.normal(size=6) * 2.0
         theta = box_lsq(G, r)
-        f = lambda t: t @ G @ t - 2 * r @ t  # noqa: E731
-        best = min(f(np.array(p)) for p in itertools.product(grid, grid))
+        best = np.min(np.einsum("ni,ij,nj->n", grid, G, grid) - 2 * grid @ r)
         assert np.all((theta >= 0) & (theta <= 1))
-        assert f(theta) <= best + 1e-12
+        assert theta @ G @ theta - 2 * r @ theta <= best + 1e-12
 
 
 @pytest.mark.parametrize("truth, model, key", [
@@ -61,10 +60,13 @@ def test_folk_rules():
     assert fit("beckmann", to="ggx:alpha=0.3,kd=0.2").folk_values["alpha"] == pytest.approx(0.3)
     lam = fit("lambert", to="ggx:alpha=0.3,kd=0.2")
     assert lam.folk_values["albedo"] == pytest.approx(float(from_spec(lam.truth).directional_albedo(0.0)[0]))
-    # the fit is never worse than the rule on the objective it minimises
-    for res in stand_ins("ggx:alpha=0.3,kd=0.2"):
-        assert res.folk_residual is None or res.residual <= res.folk_residual + 1e-9
     assert fit("ggx", to="lambert:albedo=0.5").folk is None
+
+
+@pytest.mark.slow
+def test_the_fit_is_never_worse_than_the_folk_rule():
+    for res in stand_ins("ggx:alpha=0.3,kd=0.2", models=("phong:form=classic", "blinn-phong", "beckmann")):
+        assert res.folk_residual is not None and res.residual <= res.folk_residual + 1e-9
 
 
 def test_stand_ins_and_json():

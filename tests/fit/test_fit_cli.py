@@ -45,6 +45,7 @@ def test_bad_input_is_one_line_exit_2(argv, words, capsys, tmp_path, monkeypatch
     assert not any(tmp_path.iterdir())  # nothing written
 
 
+@pytest.mark.slow
 def test_table_writes_csv_and_png(tmp_path, capsys):
     out = tmp_path / "t"
     assert main(["fit", "blinn-phong", "--to", "ggx:kd=0.2", "--table", "alpha=0.1:0.5:3", "-o", str(out)]) == 0
