@@ -34,6 +34,12 @@ def box_lsq(G: np.ndarray, r: np.ndarray, lo: float = LINEAR_RANGE[0], hi: float
     every face (each variable free, at lo or at hi) is solved and the best feasible point kept.
     """
     k = len(r)
+    try:  # the common case: the unconstrained minimum lies inside the box
+        theta = np.linalg.solve(G, r)
+        if np.all(theta >= lo) and np.all(theta <= hi) and np.all(np.isfinite(theta)):
+            return theta
+    except np.linalg.LinAlgError:
+        pass
     best, best_val = None, math.inf
     for pattern in itertools.product((None, lo, hi), repeat=k):
         theta = np.array([lo if p is None else p for p in pattern], dtype=np.float64)
