@@ -1,7 +1,7 @@
 """The image-space objective: the error of a scene's local render with the stand-in against the truth's.
 
 The truth image is rendered once by the local renderer with every material of the scene replaced by
-the truth (default scene: the built-in ``sphere-point``).  A stand-in is rendered the same way (same
+the truth (default scene: the built-in ``sphere-point``), with the scene's own ``[local]`` table.  A stand-in is rendered the same way (same
 camera, pixels, seed and samples), and the error is the mean squared error of linear radiance over
 the covered pixels (relative: over the truth's mean square), the quantity the BRDF-space fit also
 minimises, so the two are comparable.  The local renderer's radiance is linear in f, hence affine in
@@ -37,6 +37,7 @@ def with_material(scene, model: BRDF):
 
 def problem(truth: BRDF, *, scene: Any = None, metric: str = "mse", spp: int | None = None):
     """The :class:`~brdfkit.fit.solve.Problem` of the image space, and facts for the result."""
+    from ..effects import Effects
     from ..render.local import LocalRenderer
     from ..scene import Scene, load_scene
     from .solve import Problem
@@ -53,11 +54,13 @@ def problem(truth: BRDF, *, scene: Any = None, metric: str = "mse", spp: int | N
         except ValueError as err:
             raise UserError(f"--metric: {err}") from None
 
+    effects = Effects(**base.local_effects())  # the scene's own [local] table (shading, form, …)
+
     def render(model: BRDF) -> np.ndarray:
-        r = LocalRenderer(with_material(base, model)).render(spp=spp, seed=0, aovs=False)
+        r = LocalRenderer(with_material(base, model), effects=effects).render(spp=spp, seed=0, aovs=False)
         return r.image.reshape(-1, 3).astype(np.float64)
 
-    truth_render = LocalRenderer(with_material(base, truth)).render(spp=spp, seed=0, aovs=True)
+    truth_render = LocalRenderer(with_material(base, truth), effects=effects).render(spp=spp, seed=0, aovs=True)
     shape = truth_render.image.shape
     covered = (truth_render.mask > 0).reshape(-1)
     if not covered.any():
