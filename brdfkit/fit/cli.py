@@ -126,6 +126,6 @@ def run(args) -> int:
         print_json({"rows": table, "files": [str(p) for p in paths]})
     else:
         for row in table:
-            print("  ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items()))
+            print("  ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in row.items() if v != ""))
         print(f"wrote {paths[0]} and {paths[1]}")
     return 0
