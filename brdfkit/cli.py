@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "render": ("brdfkit.render.cli", "render a scene with the local renderer or Mitsuba"),
     "compare": ("brdfkit.compare.cli", "compare a test image with a reference: metrics and error maps"),
     "plot": ("brdfkit.plot.cli", "plot BRDF lobes, slices and albedo"),
+    "explore": ("brdfkit.explore.cli", "the BRDF plots, interactive in the browser (a local web app)"),
     "report": ("brdfkit.report.cli", "run the default suite and write the accuracy report"),
     "references": ("brdfkit.render.references_cli", "render or check the built-in suite's committed references"),
     "bench": ("brdfkit.bench.cli", "run a benchmark (candidate and peer timed side by side)"),

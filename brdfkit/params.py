@@ -10,10 +10,12 @@ line and exit status 2; the models raise it as it is.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 from dataclasses import dataclass
 from numbers import Real
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -47,6 +49,55 @@ class Key:
     @property
     def required(self) -> bool:
         return self.default is REQUIRED
+
+
+@dataclass(frozen=True)
+class Check:
+    """One check as it was made: the parameter's name, its kind ("number", "integer", "colour",
+    "choice", "bool") and what it allows.  :func:`recording` collects them, so a user interface
+    (``brdfkit explore``) reads each parameter's range from the check itself, never from a copy."""
+
+    name: str
+    kind: str
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_open: bool = False
+    hi_open: bool = False
+    choices: tuple[str, ...] = ()
+
+    @property
+    def allowed(self) -> str:
+        """What the check allows, in the words of its error message."""
+        if self.kind == "choice":
+            return "one of " + ", ".join(map(repr, self.choices))
+        if self.kind == "bool":
+            return "true or false"
+        if self.kind == "colour":
+            return f"3 numbers, each {_interval(self.lo, self.hi, self.lo_open, self.hi_open)[len('a number '):]}" \
+                   " (or one, for grey)"
+        if self.kind == "integer":
+            return f"an integer in [{self.lo:g}, {self.hi:g}]" if self.hi < math.inf else f"an integer ≥ {self.lo:g}"
+        return _interval(self.lo, self.hi, self.lo_open, self.hi_open)
+
+
+_RECORDER: contextvars.ContextVar[list | None] = contextvars.ContextVar("brdfkit_checks", default=None)
+
+
+@contextlib.contextmanager
+def recording() -> Iterator[list[Check]]:
+    """Collect every :class:`Check` made inside the block (e.g. while a model is constructed)."""
+    checks: list[Check] = []
+    token = _RECORDER.set(checks)
+    try:
+        yield checks
+    finally:
+        _RECORDER.reset(token)
+
+
+def _record(name: str, kind: str, **details) -> None:
+    checks = _RECORDER.get()
+    if checks is not None:
+        checks.append(Check(name, kind, **details))
 
 
 def show(x: Any) -> str:
@@ -95,6 +146,7 @@ def _in(x: float, lo: float, hi: float, lo_open: bool, hi_open: bool) -> bool:
 def check_scalar(name: str, value, lo: float = -math.inf, hi: float = math.inf, *,
                  lo_open: bool = False, hi_open: bool = False) -> float:
     """A finite real number in the interval given (closed unless ``lo_open``/``hi_open``)."""
+    _record(name, "number", lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open)
     if isinstance(value, np.ndarray) and value.shape == () and is_number(value.item()):
         value = value.item()
     if not (is_number(value) and _in(float(value), lo, hi, lo_open, hi_open)):
@@ -104,6 +156,7 @@ def check_scalar(name: str, value, lo: float = -math.inf, hi: float = math.inf, 
 
 def check_int(name: str, value, lo: int, hi: int | None = None, *, extra: tuple[int, ...] = ()) -> int:
     """An integer (not a bool, not a float such as 2.0) in [lo, hi], or one of ``extra``."""
+    _record(name, "integer", lo=lo, hi=math.inf if hi is None else hi)
     ok = isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
     if ok and (int(value) in extra or (int(value) >= lo and (hi is None or int(value) <= hi))):
         return int(value)
@@ -136,6 +189,7 @@ def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf, *,
               lo_open: bool = False) -> tuple[float, float, float]:
     """A colour: one number (grey) or three, each finite and in [lo, hi] ((lo, hi] with ``lo_open``);
     a list, tuple or 1-D array of numbers."""
+    _record(name, "colour", lo=lo, hi=hi, lo_open=lo_open)
     each = (f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]" if hi < math.inf
             else f"{'>' if lo_open else '≥'} {lo:g}")
     allowed = f"3 numbers {each} (or one, for grey)"
@@ -185,6 +239,7 @@ def check_vec3(name: str, value) -> tuple[float, float, float]:
 
 def check_choice(name: str, value, allowed: tuple[str, ...]) -> str:
     """One of the names ``allowed`` (exactly, case included)."""
+    _record(name, "choice", choices=tuple(allowed))
     if not isinstance(value, str) or value not in allowed:
         raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {show(value)}")
     return value
@@ -192,6 +247,7 @@ def check_choice(name: str, value, allowed: tuple[str, ...]) -> str:
 
 def check_bool(name: str, value) -> bool:
     """``true`` or ``false`` (not 0, 1 or a string)."""
+    _record(name, "bool")
     if not isinstance(value, (bool, np.bool_)):
         raise ValueError(f"{name}: expected true or false, got {show(value)}")
     return bool(value)
@@ -203,6 +259,6 @@ def check_string(name: str, value) -> str:
     return value
 
 
-__all__ = ["REQUIRED", "Key", "show", "is_number", "check_scalar", "check_int", "parse_int", "parse_float", "check_rgb",
+__all__ = ["REQUIRED", "Key", "Check", "recording", "show", "is_number", "check_scalar", "check_int", "parse_int", "parse_float", "check_rgb",
            "check_colour",
            "check_vec3", "check_choice", "check_bool", "check_string"]

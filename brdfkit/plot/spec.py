@@ -222,3 +222,53 @@ def inherited_params(like: BRDF, name: str, given: dict[str, Any]) -> dict[str, 
         f0 = [float(x) for x in like.fresnel.eval(1.0)]
         out["ks"] = f0[0] if all(x == f0[0] for x in f0) else f0
     return out
+
+
+def _value_text(value: Any) -> str:
+    """A parameter value as :func:`parse_value` reads it back: a grey colour as one number."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        if value and all(v == value[0] for v in value):
+            return _value_text(value[0])
+        return ",".join(_value_text(v) for v in value)
+    if isinstance(value, float):
+        return f"{value:.10g}"
+    return str(value)
+
+
+def spec_pairs(model: BRDF, *, only_changed: bool = True) -> tuple[str, list[str]]:
+    """The name and ``key=value`` pairs that :func:`parse_spec` turns back into ``model``: the
+    inverse of :func:`split_spec` (a table as dotted keys, a grey colour as one number).
+
+    The name is an alias where one fits (``ggx`` for a GGX microfacet model); with ``only_changed``
+    a parameter at the default of that name is left out, so the text is as short as it can be.
+    """
+    spec = model.params()
+    name = model.model
+    for alias, preset in ALIASES.items():
+        if preset["model"] == name and all(spec.get(k) == v for k, v in preset.items() if k != "model"):
+            name = alias
+            break
+    base = _resolve(name) or {}
+    defaults = build_model(name, {}, where="model").params() if only_changed else {}
+
+    def flat(prefix: str, value: Any):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                yield from flat(f"{prefix}.{k}", v)
+        else:
+            yield prefix, value
+
+    pairs = []
+    for key, value in spec.items():
+        if key in base or (only_changed and defaults.get(key) == value):
+            continue
+        pairs += [f"{k}={_value_text(v)}" for k, v in flat(key, value)]
+    return name, pairs
+
+
+def spec_text(model: BRDF, *, only_changed: bool = True) -> str:
+    """``model`` as one ``name[:key=value,...]`` string (the ``--compare`` form), see :func:`spec_pairs`."""
+    name, pairs = spec_pairs(model, only_changed=only_changed)
+    return name + (":" + ",".join(pairs) if pairs else "")

@@ -1,0 +1,186 @@
+"""The explorer's web server: tornado (a dependency of dask.distributed), one process, local.
+
+Routes: ``/`` the page; ``/static/...`` its script and style; ``/plotly.min.js`` the plotly.js that
+the plotly wheel ships (nothing is fetched from the internet); ``/api/schema`` the controls;
+``/api/views?QUERY`` the views of a state (the page's own query, :mod:`.state`).  Bad input in a
+query is answered with status 400 and ``{"error": one line}``; the server keeps serving.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import socket
+import threading
+from importlib import resources
+from pathlib import Path
+
+import tornado.web
+
+from ..errors import UserError
+from . import state as X
+from . import views as V
+
+STATIC = Path(__file__).with_name("static")
+
+#: Hosts that only this machine can reach; any other --host is announced with a warning.
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def plotly_js() -> Path:
+    """plotly.min.js from the installed plotly package (its wheel ships it)."""
+    return Path(str(resources.files("plotly") / "package_data" / "plotly.min.js"))
+
+
+def _json(data) -> str:
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        raise TypeError(f"cannot write {type(x).__name__} as JSON")
+
+    return json.dumps(data, allow_nan=False, default=clean, separators=(",", ":"))
+
+
+class _Base(tornado.web.RequestHandler):
+    def set_default_headers(self):
+        # The page needs nothing from anywhere else; say so to the browser too.
+        self.set_header("Content-Security-Policy", "default-src 'self'; img-src 'self' data: blob:; "
+                        "style-src 'self' 'unsafe-inline'; script-src 'self' 'unsafe-eval'")
+        self.set_header("Cache-Control", "no-store")
+
+    def send_json(self, data, status: int = 200):
+        self.set_status(status)
+        self.set_header("Content-Type", "application/json; charset=utf-8")
+        self.finish(_json(data))
+
+    def log_exception(self, typ, value, tb):  # an unexpected error: one line per request, served as 500
+        super().log_exception(typ, value, tb)
+
+
+class Page(_Base):
+    def get(self):
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.finish((STATIC / "index.html").read_bytes())
+
+
+class PlotlyJs(_Base):
+    def set_default_headers(self):
+        self.set_header("Cache-Control", "max-age=86400")
+
+    def get(self):
+        self.set_header("Content-Type", "text/javascript; charset=utf-8")
+        self.finish(plotly_js().read_bytes())
+
+
+class Schema(_Base):
+    _cached: str | None = None
+
+    def get(self):
+        if Schema._cached is None:
+            Schema._cached = _json(X.schema())
+        self.set_header("Content-Type", "application/json; charset=utf-8")
+        self.finish(Schema._cached)
+
+
+class Views(_Base):
+    def get(self):
+        query = self.request.query
+        try:
+            state = X.parse_query(query)
+            views = V.compute(state, state.views or None)
+        except UserError as err:
+            self.send_json({"error": str(err)}, status=400)
+            return
+        self.send_json({
+            "query": state.query(),
+            "models": [X.model_state(m) for m in state.models],
+            "settings": {k: getattr(state, k) for k in ("view", "light", "light_phi", "phi_d", "radius",
+                                                        "exposure", "channel", "cos")},
+            "legend": V.legend(state),
+            "views": views,
+            "plot_command": X.plot_command(state),
+            "materials": X.material_snippet(state),
+        })
+
+
+class NotFound(_Base):
+    def prepare(self):
+        self.set_status(404)
+        self.finish("not found")
+
+
+def make_app() -> tornado.web.Application:
+    return tornado.web.Application([
+        (r"/", Page),
+        (r"/plotly.min.js", PlotlyJs),
+        (r"/api/schema", Schema),
+        (r"/api/views", Views),
+        (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),
+    ], default_handler_class=NotFound, compress_response=False)
+
+
+def bind(host: str, port: int) -> list[socket.socket]:
+    """Listening sockets on ``host``:``port`` (0: a free port); a UserError naming --host/--port when
+    the address cannot be used."""
+    from tornado.netutil import bind_sockets
+
+    try:
+        return bind_sockets(port, address=host)
+    except socket.gaierror:
+        raise UserError(f"--host: {host!r} is not an address or a host name this machine knows") from None
+    except OSError as err:
+        raise UserError(f"--port: cannot listen on {host}:{port} ({err.strerror or err}); "
+                        "give another port, or 0 for any free one") from None
+
+
+class Explorer:
+    """The server in a thread of its own (tests and the benchmark); ``url`` once started."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 0):
+        self.sockets = bind(host, port)
+        self.port = self.sockets[0].getsockname()[1]
+        self.url = f"http://{'[%s]' % host if ':' in host else host}:{self.port}/"
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._started = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="brdfkit-explore", daemon=True)
+
+    def _run(self):
+        from tornado.httpserver import HTTPServer
+
+        self._loop = asyncio.new_event_loop()
+        asyncio.set_event_loop(self._loop)
+        server = HTTPServer(make_app())
+        server.add_sockets(self.sockets)
+        self._started.set()
+        self._loop.run_forever()
+        server.stop()
+        self._loop.close()
+
+    def start(self) -> "Explorer":
+        self._thread.start()
+        self._started.wait()
+        return self
+
+    def stop(self) -> None:
+        if self._loop is not None:
+            self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(timeout=10)
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def serve(sockets: list[socket.socket]) -> None:
+    """Serve on ``sockets`` in this thread until interrupted (Ctrl-C raises KeyboardInterrupt here)."""
+    from tornado.httpserver import HTTPServer
+
+    async def main():
+        server = HTTPServer(make_app())
+        server.add_sockets(sockets)
+        await asyncio.Event().wait()
+
+    asyncio.run(main())

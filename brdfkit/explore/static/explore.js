@@ -1,0 +1,554 @@
+// brdfkit explore: the page lays out what the server computed with brdfkit's own models.
+// No BRDF is evaluated here: every number drawn comes from /api/views.
+"use strict";
+
+const explore = {
+  schema: null,          // /api/schema: each model's controls (ranges from brdfkit.params), the settings
+  models: [],            // [{name, values: {param: text}}], in the order drawn
+  settings: {},          // view, light, light_phi, phi_d, radius, exposure, channel, cos
+  last: {},              // view name -> the last response drawn for it
+  drawn: {},             // view name -> {seq, ms}: the latest change drawn and its latency
+  seq: 0,                // increases with every change of the state
+  changedAt: {},         // seq -> performance.now() of the change
+  inflight: {},          // view name -> true while its request is out
+  pending: {},           // view name -> true when a change came in meanwhile
+  error: null,
+};
+window.explore = explore;
+
+const $ = (id) => document.getElementById(id);
+const SETTING_KEYS = ["view", "light", "light_phi", "phi_d", "radius", "exposure", "channel", "cos"];
+
+function showError(message) {
+  explore.error = message;
+  const box = $("error");
+  box.textContent = message || "";
+  box.hidden = !message;
+}
+
+// --- the state as a URL query --------------------------------------------------------------------
+
+function specText(m) {
+  const controls = explore.schema.models[m.name] || [];
+  const pairs = [];
+  for (const c of controls) {
+    const text = (m.values[c.name] ?? "").trim();
+    if (text === "" || text === c.default) continue;
+    if (c.kind === "text" && text.includes("=")) {   // a table: key=value pairs become dotted keys
+      for (const piece of text.split(",")) {
+        if (piece.includes("=")) pairs.push(c.name + "." + piece.trim());
+        else if (pairs.length) pairs[pairs.length - 1] += "," + piece.trim();
+      }
+    } else {
+      pairs.push(c.name + "=" + text);
+    }
+  }
+  return m.name + (pairs.length ? ":" + pairs.join(",") : "");
+}
+
+function enc(text) {
+  return encodeURIComponent(text).replace(/%3A/g, ":").replace(/%2C/g, ",").replace(/%3D/g, "=");
+}
+
+function query() {
+  const parts = explore.models.map((m) => "m=" + enc(specText(m)));
+  const d = explore.schema.defaults;
+  for (const k of SETTING_KEYS) {
+    const v = explore.settings[k];
+    if (v === undefined || String(v) === String(d[k])) continue;
+    parts.push(k + "=" + enc(k === "cos" ? (v ? "1" : "0") : String(v)));
+  }
+  return parts.join("&");
+}
+
+// --- requests: one per view, the latest state only ------------------------------------------------
+
+function changed(keys) {
+  // keys: the settings that changed, or null when the models did (every view then)
+  explore.seq += 1;
+  explore.changedAt[explore.seq] = performance.now();
+  for (const view of explore.schema.views) {
+    if (keys === null || keys.some((k) => explore.schema.reads[view].includes(k))) request(view);
+  }
+}
+
+function request(view) {
+  if (explore.inflight[view]) { explore.pending[view] = true; return; }
+  explore.inflight[view] = true;
+  explore.pending[view] = false;
+  const seq = explore.seq;
+  const q = query();
+  fetch("/api/views?" + q + (q ? "&" : "") + "views=" + view)
+    .then((r) => r.json().then((body) => ({ok: r.ok, body})))
+    .then(({ok, body}) => {
+      if (!ok) { showError(body.error || "the server could not compute this view"); return; }
+      if (explore.error) showError(null);
+      return draw(view, body).then(() => {
+        const t0 = explore.changedAt[seq];
+        explore.drawn[view] = {seq, ms: t0 === undefined ? null : performance.now() - t0};
+        afterResponse(body);
+      });
+    })
+    .catch((err) => showError("no answer from the brdfkit explore server (" + err + "); is it still running?"))
+    .finally(() => {
+      explore.inflight[view] = false;
+      if (explore.pending[view]) request(view);
+    });
+}
+
+function afterResponse(body) {
+  history.replaceState(null, "", "?" + body.query);
+  $("plot-command").textContent = body.plot_command;
+  $("materials").textContent = body.materials;
+  $("shared").textContent = body.legend.shared ? "Shared by the models: " + body.legend.shared : "";
+  explore.legend = body.legend;
+  paintModelColours(body.legend.colours);
+}
+
+// --- the views ------------------------------------------------------------------------------------
+
+const PLOT_CONFIG = {displaylogo: false, responsive: true, modeBarButtonsToRemove: ["sendDataToCloud"]};
+
+function draw(view, body) {
+  explore.last[view] = body;
+  const data = body.views[view];
+  const leg = body.legend;
+  if (view === "polar") return drawPolar(data, leg);
+  if (view === "lobe") return drawLobe(data, leg);
+  if (view === "slice") return drawSlice(data, leg);
+  if (view === "sphere") return drawSphere(data, leg);
+  if (view === "albedo") return drawAlbedo(data, leg);
+  return Promise.resolve();
+}
+
+function drawPolar(d, leg) {
+  const traces = d.curves.map((c, i) => ({
+    type: "scatterpolar", mode: "lines", theta: c.theta_deg, r: c.r, customdata: c.f,
+    name: leg.labels[i], line: {color: leg.colours[i], width: 2},
+    hovertemplate: "θ_l %{theta:.1f}°<br>f %{customdata:.4g} 1/sr<extra></extra>",
+  }));
+  const [lo, hi] = d.range;
+  traces.push({type: "scatterpolar", mode: "lines", theta: [-d.view_deg, -d.view_deg], r: [lo, hi], name: "v",
+               line: {color: "#666", dash: "dash", width: 1}, hoverinfo: "skip"});
+  const log = d.scale === "log";
+  const layout = {
+    margin: {l: 30, r: 30, t: 10, b: 10}, showlegend: true, legend: {orientation: "h", y: 0.05},
+    polar: {sector: [0, 180],
+            angularaxis: {rotation: 90, direction: "clockwise", dtick: 30, tickvals: [-90, -60, -30, 0, 30, 60, 90],
+                          ticktext: ["-90°", "-60°", "-30°", "0°", "30°", "60°", "90°"]},
+            radialaxis: {type: log ? "log" : "linear", range: log ? [Math.log10(lo), Math.log10(hi)] : [lo, hi],
+                         angle: 90, tickangle: 90, title: {text: d.axis}}},
+    uirevision: "polar",
+  };
+  // plotly's polar sector runs counter-clockwise from +x: [0, 180] with the rotation above is the upper half
+  layout.polar.angularaxis.range = [-90, 90];
+  $("polar-note").textContent = `v at θ = ${d.view_deg}°, dashed; radius ${d.scale}` +
+    (d.requested === "auto" ? ` (auto: peaks ${d.ratio.toPrecision(3)}× apart)` : "") +
+    (log ? "; down to f_floor = 10⁻⁴ × the peak" : "");
+  return Plotly.react("polar", traces, layout, PLOT_CONFIG);
+}
+
+function drawLobe(d, leg) {
+  const many = d.surfaces.length > 1;
+  const traces = d.surfaces.map((s, i) => ({
+    type: "surface", x: s.x, y: s.y, z: s.z, customdata: s.f, name: leg.labels[i], showscale: false,
+    colorscale: [[0, leg.colours[i]], [1, leg.colours[i]]], opacity: many ? 0.55 : 0.9,
+    hovertemplate: "f %{customdata:.4g} 1/sr<extra>" + leg.labels[i].slice(0, 30) + "</extra>",
+    lighting: {ambient: 0.6, diffuse: 0.6, specular: 0.1}, showlegend: true,
+  }));
+  const e = d.extent;
+  traces.push({type: "scatter3d", mode: "lines", x: [0, d.v[0] * e], y: [0, d.v[1] * e], z: [0, d.v[2] * e],
+               name: "v", line: {color: "#444", width: 4, dash: "dash"}, hoverinfo: "skip"});
+  const layout = {
+    margin: {l: 0, r: 0, t: 0, b: 0}, showlegend: true, legend: {orientation: "h", y: 0.02},
+    scene: {xaxis: {range: [-e, e], title: {text: "x"}}, yaxis: {range: [-e, e], title: {text: "y"}},
+            zaxis: {range: [0, e], title: {text: "z (n)"}}, aspectmode: "manual",
+            aspectratio: {x: 1, y: 1, z: 0.5}, camera: {eye: {x: 0.4, y: -1.6, z: 0.9}}},
+    uirevision: "lobe",
+  };
+  $("lobe-note").textContent = `r(ω) = f(l = ω, v) over the hemisphere of l; radius ${d.scale}` +
+    (d.scale === "log" ? " (decades above f_floor)" : "");
+  return Plotly.react("lobe", traces, layout, PLOT_CONFIG);
+}
+
+function drawSlice(d, leg) {
+  const n = d.images.length;
+  const gap = 0.04;
+  const w = (1 - gap * (n - 1)) / n * 0.92;
+  const lo = Math.log10(d.floor), hi = Math.log10(d.peak > 0 ? d.peak : 1);
+  const traces = [], layout = {margin: {l: 50, r: 10, t: 30, b: 40}, annotations: [],
+                               plot_bgcolor: d.below_floor_colour, uirevision: "slice"};
+  const ticks = [];
+  for (let k = Math.ceil(lo); k <= Math.floor(hi); k++) ticks.push(k);
+  d.images.forEach((img, i) => {
+    const ax = i === 0 ? "" : String(i + 1);
+    const x0 = i * (w + gap);
+    layout["xaxis" + ax] = {domain: [x0, x0 + w], range: [0, 90], title: {text: "θh (deg)"}, anchor: "y" + ax,
+                            constrain: "domain"};
+    layout["yaxis" + ax] = {range: [0, 90], title: {text: i === 0 ? "θd (deg)" : ""}, anchor: "x" + ax,
+                            scaleanchor: "x" + ax};
+    traces.push({type: "heatmap", x: d.theta_h_deg, y: d.theta_d_deg, z: img.log10_f, xaxis: "x" + ax, yaxis: "y" + ax,
+                 zmin: lo, zmax: hi, colorscale: d.colourscale, showscale: i === n - 1, name: leg.labels[i],
+                 colorbar: {title: {text: "f (1/sr)"}, tickvals: ticks, ticktext: ticks.map((k) => "1e" + k)},
+                 hovertemplate: "θh %{x:.1f}° θd %{y:.1f}°<br>log10 f %{z:.3f}<extra></extra>"});
+    const room = Math.max(12, Math.floor(60 / n));
+    const label = leg.labels[i].length > room ? leg.labels[i].slice(0, room - 1) + "…" : leg.labels[i];
+    layout.annotations.push({text: label, x: x0 + w / 2, y: 1.0, xref: "paper", yref: "paper",
+                             yanchor: "bottom", showarrow: false, font: {size: 11, color: leg.colours[i]}});
+  });
+  const floorText = `grey: f below f_floor = 10⁻${d.decades} × the peak (${d.floor.toPrecision(3)} 1/sr)`;
+  $("slice-note").textContent = `φd = ${d.phi_d_deg}°; one log colour scale for all; ${floorText}` +
+    (d.images.some((im) => im.below_horizon) ? "; blank where l or v is below the horizon" : "");
+  return Plotly.react("slice", traces, layout, PLOT_CONFIG);
+}
+
+function drawSphere(d, leg) {
+  const box = $("sphere");
+  const loads = [];
+  while (box.children.length > d.images.length) box.lastChild.remove();
+  d.images.forEach((src, i) => {
+    let fig = box.children[i];
+    if (!fig) {
+      fig = document.createElement("figure");
+      const img = document.createElement("img");
+      img.alt = "lit sphere";
+      img.draggable = false;
+      fig.appendChild(img);
+      fig.appendChild(document.createElement("figcaption"));
+      box.appendChild(fig);
+      attachLightDrag(img);
+    }
+    const img = fig.querySelector("img");
+    loads.push(new Promise((resolve) => { img.onload = resolve; img.onerror = resolve; }));
+    img.src = src;
+    img.dataset.model = String(i);
+    const cap = fig.querySelector("figcaption");
+    cap.textContent = leg.labels[i].slice(0, 40);
+    cap.style.color = leg.colours[i];
+  });
+  $("sphere-note").textContent = `directional light ${d.irradiance.toPrecision(4)} W/m² at θ = ${explore.settings.light}°, ` +
+    `φ = ${explore.settings.light_phi}°; exposure ${d.exposure >= 0 ? "+" : ""}${d.exposure.toFixed(2)} stops ` +
+    `(${d.how}); ${(100 * d.clipped).toPrecision(2)} % of pixels clipped`;
+  return Promise.all(loads);
+}
+
+function drawAlbedo(d, leg) {
+  const traces = [];
+  d.curves.forEach((c, i) => {
+    traces.push({type: "scatter", mode: "lines+markers", x: c.theta_deg, y: c.albedo, name: leg.labels[i],
+                 line: {color: leg.colours[i]}, marker: {size: 4}});
+    traces.push({type: "scatter", mode: "lines", x: c.theta_deg, y: c.lost, name: "energy lost, 1 − albedo",
+                 line: {color: leg.colours[i], dash: "dot"}, showlegend: i === 0});
+  });
+  traces.push({type: "scatter", mode: "lines", x: [0, 90], y: [1, 1], name: "albedo 1 (energy conservation)",
+               line: {color: "#555", dash: "dash", width: 1}});
+  const top = 1.1 * Math.max(1, ...d.curves.map((c) => Math.max(...c.albedo)));
+  const layout = {margin: {l: 55, r: 10, t: 10, b: 40}, legend: {orientation: "h", y: -0.2},
+                  xaxis: {range: [0, 90], title: {text: "θ_view: v from the normal (deg)"}},
+                  yaxis: {range: [Math.min(0, ...d.curves.map((c) => Math.min(...c.lost))), top],
+                          title: {text: "directional albedo"}}, uirevision: "albedo"};
+  const lost0 = d.curves.map((c, i) => `${(100 * c.lost[0]).toFixed(1)} %`).join(", ");
+  $("albedo-note").textContent = `deterministic quadrature (the validation's); energy lost at normal view: ${lost0}`;
+  return Plotly.react("albedo", traces, layout, PLOT_CONFIG);
+}
+
+// --- PNG export ------------------------------------------------------------------------------------
+
+function download(href, name) {
+  const a = document.createElement("a");
+  a.href = href;
+  a.download = name;
+  document.body.appendChild(a);
+  a.click();
+  a.remove();
+}
+
+function spherePng() {
+  const imgs = Array.from($("sphere").querySelectorAll("img"));
+  const canvas = document.createElement("canvas");
+  canvas.width = Math.max(1, imgs.length) * 168;
+  canvas.height = 160;
+  const ctx = canvas.getContext("2d");
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, canvas.width, canvas.height);
+  imgs.forEach((img, i) => ctx.drawImage(img, i * 168, 0, 160, 160));
+  return canvas.toDataURL("image/png");
+}
+
+function exportPng(view) {
+  if (view === "sphere") return Promise.resolve(spherePng());
+  return Plotly.toImage(view, {format: "png", width: 900, height: 600});
+}
+explore.exportPng = exportPng;
+
+// --- controls -------------------------------------------------------------------------------------
+
+function numberValue(text) {
+  const x = Number(text);
+  return Number.isFinite(x) ? x : null;
+}
+
+// A slider for a control: linear over a closed range; over a range open above, logarithmic
+// from 1/1000 to 100 times the default (the text box beside it takes any value the model allows).
+function sliderMap(c) {
+  const d = numberValue((c.default || "").split(",")[0]);
+  if (c.lo !== null && c.hi !== null) {
+    return {toSlider: (x) => (x - c.lo) / (c.hi - c.lo) * 1000, fromSlider: (s) => c.lo + (c.hi - c.lo) * s / 1000};
+  }
+  const base = d && d > 0 ? d : 1;
+  const a = base / 1000, b = base * 100;
+  return {toSlider: (x) => 1000 * Math.log(Math.max(x, a) / a) / Math.log(b / a),
+          fromSlider: (s) => a * Math.pow(b / a, s / 1000)};
+}
+
+function fmt(x) {
+  return String(Number(x.toPrecision(4)));
+}
+
+function controlRow(m, c, index) {
+  const row = document.createElement("div");
+  row.className = "row";
+  const label = document.createElement("label");
+  label.textContent = c.name;
+  label.title = "allowed: " + c.allowed;
+  row.appendChild(label);
+  const id = `m${index}-${c.name}`;
+  label.htmlFor = id;
+  const value = m.values[c.name] ?? c.default;
+  const set = (text) => { m.values[c.name] = text; changed(null); };
+  if (c.kind === "choice") {
+    const sel = document.createElement("select");
+    sel.id = id;
+    for (const ch of c.choices) sel.add(new Option(ch, ch));
+    sel.value = value;
+    sel.addEventListener("change", () => set(sel.value));
+    row.appendChild(sel);
+  } else if (c.kind === "bool") {
+    const box = document.createElement("input");
+    box.type = "checkbox";
+    box.id = id;
+    box.checked = value === "true";
+    box.addEventListener("change", () => set(box.checked ? "true" : "false"));
+    row.appendChild(box);
+  } else if (c.kind === "number" || c.kind === "integer" || c.kind === "colour") {
+    const map = sliderMap(c);
+    const slider = document.createElement("input");
+    slider.type = "range";
+    slider.min = "0";
+    slider.max = "1000";
+    slider.step = "1";
+    slider.id = id + "-slider";
+    const text = document.createElement("input");
+    text.type = "text";
+    text.className = "num";
+    text.id = id;
+    text.value = value;
+    text.title = "allowed: " + c.allowed;
+    const first = numberValue(value.split(",")[0]);
+    if (first !== null) slider.value = String(map.toSlider(first));
+    slider.addEventListener("input", () => {
+      let x = map.fromSlider(Number(slider.value));
+      if (c.kind === "integer") x = Math.round(x);
+      text.value = fmt(x);
+      set(text.value);
+    });
+    text.addEventListener("change", () => {
+      const x = numberValue(text.value.split(",")[0]);
+      if (x !== null) slider.value = String(map.toSlider(x));
+      set(text.value);
+    });
+    row.appendChild(slider);
+    row.appendChild(text);
+  } else {
+    const text = document.createElement("input");
+    text.type = "text";
+    text.className = "textparam";
+    text.id = id;
+    text.value = value;
+    text.placeholder = c.default === "" ? "not given" : c.default;
+    text.title = c.allowed;
+    text.addEventListener("change", () => set(text.value));
+    row.appendChild(text);
+  }
+  return row;
+}
+
+function renderModels() {
+  const box = $("models");
+  box.innerHTML = "";
+  explore.models.forEach((m, i) => {
+    const card = document.createElement("div");
+    card.className = "model";
+    card.dataset.index = String(i);
+    const head = document.createElement("div");
+    head.className = "head";
+    const sel = document.createElement("select");
+    sel.className = "model-name";
+    sel.setAttribute("aria-label", `model ${i + 1}`);
+    for (const name of Object.keys(explore.schema.models)) sel.add(new Option(name, name));
+    sel.value = m.name;
+    sel.addEventListener("change", () => {
+      explore.models[i] = {name: sel.value, values: {}};
+      renderModels();
+      changed(null);
+    });
+    head.appendChild(sel);
+    const dup = document.createElement("button");
+    dup.type = "button";
+    dup.className = "duplicate";
+    dup.textContent = "duplicate";
+    dup.disabled = explore.models.length >= explore.schema.max_models;
+    dup.addEventListener("click", () => {
+      explore.models.splice(i + 1, 0, {name: m.name, values: {...m.values}});
+      renderModels();
+      changed(null);
+    });
+    const rm = document.createElement("button");
+    rm.type = "button";
+    rm.className = "remove";
+    rm.textContent = "remove";
+    rm.disabled = explore.models.length <= 1;
+    rm.addEventListener("click", () => {
+      explore.models.splice(i, 1);
+      renderModels();
+      changed(null);
+    });
+    head.appendChild(dup);
+    head.appendChild(rm);
+    card.appendChild(head);
+    for (const c of explore.schema.models[m.name] || []) card.appendChild(controlRow(m, c, i));
+    box.appendChild(card);
+  });
+  $("add").disabled = explore.models.length >= explore.schema.max_models;
+  if (explore.legend) paintModelColours(explore.legend.colours);
+}
+
+function paintModelColours(colours) {
+  document.querySelectorAll("#models .model").forEach((card, i) => {
+    card.style.borderLeftColor = colours[i] || "#888";
+  });
+}
+
+function settingControl(key) {
+  const s = explore.schema.settings[key];
+  const slider = $(key), text = $(key + "-text");
+  slider.min = String(s.lo);
+  slider.max = String(s.hi);
+  slider.title = text.title = "allowed: " + s.allowed;
+  slider.addEventListener("input", () => setSetting(key, Number(slider.value)));
+  text.addEventListener("change", () => setSetting(key, text.value.trim()));
+}
+
+function setSetting(key, value) {
+  explore.settings[key] = value;
+  syncSettings();
+  changed([key]);
+}
+
+function syncSettings() {
+  const st = explore.settings;
+  for (const key of ["view", "light", "light_phi", "phi_d"]) {
+    const x = numberValue(st[key]);
+    if (x !== null) $(key).value = String(x);
+    if (document.activeElement !== $(key + "-text")) $(key + "-text").value = String(st[key]);
+  }
+  $("radius").value = st.radius;
+  $("channel").value = st.channel;
+  if (document.activeElement !== $("exposure")) $("exposure").value = String(st.exposure);
+  $("cos").checked = !!st.cos;
+  const v = numberValue(st.view);
+  if (v !== null) {  // the viewer drawn at −θ, as in the plots
+    const t = -v * Math.PI / 180;
+    const x = 100 * Math.sin(t), y = -100 * Math.cos(t);
+    $("view-knob").setAttribute("cx", x);
+    $("view-knob").setAttribute("cy", y);
+    $("view-line").setAttribute("x2", x);
+    $("view-line").setAttribute("y2", y);
+  }
+}
+
+function attachViewPad() {
+  const pad = $("view-pad");
+  const hi = explore.schema.settings.view.hi;
+  const move = (ev) => {
+    const r = pad.getBoundingClientRect();
+    const x = (ev.clientX - r.left) / r.width * 220 - 110, y = (ev.clientY - r.top) / r.height * 118 - 112;
+    let deg = Math.abs(Math.atan2(x, -y) * 180 / Math.PI);
+    deg = Math.min(hi, Math.max(0, Math.round(deg * 2) / 2));
+    setSetting("view", deg);
+  };
+  pad.addEventListener("pointerdown", (ev) => { pad.setPointerCapture(ev.pointerId); move(ev); });
+  pad.addEventListener("pointermove", (ev) => { if (ev.buttons) move(ev); });
+}
+
+// Dragging on a sphere puts the light in the direction of the normal under the pointer.
+function attachLightDrag(img) {
+  const move = (ev) => {
+    const r = img.getBoundingClientRect();
+    const x = 2 * (ev.clientX - r.left) / r.width - 1, y = 1 - 2 * (ev.clientY - r.top) / r.height;
+    const rr = x * x + y * y;
+    if (rr >= 1) return;
+    const theta = Math.acos(Math.sqrt(1 - rr)) * 180 / Math.PI;
+    const phi = Math.atan2(y, x) * 180 / Math.PI;
+    explore.settings.light = Math.round(theta * 2) / 2;
+    explore.settings.light_phi = Math.round(phi);
+    syncSettings();
+    changed(["light", "light_phi"]);
+  };
+  img.addEventListener("pointerdown", (ev) => { img.setPointerCapture(ev.pointerId); move(ev); });
+  img.addEventListener("pointermove", (ev) => { if (ev.buttons) move(ev); });
+}
+
+function attachSettings() {
+  for (const key of ["view", "light", "light_phi", "phi_d"]) settingControl(key);
+  for (const r of explore.schema.radii) $("radius").add(new Option(r, r));
+  for (const c of explore.schema.channels) $("channel").add(new Option(c, c));
+  $("radius").addEventListener("change", () => setSetting("radius", $("radius").value));
+  $("channel").addEventListener("change", () => setSetting("channel", $("channel").value));
+  $("exposure").addEventListener("change", () => setSetting("exposure", $("exposure").value.trim()));
+  $("cos").addEventListener("change", () => setSetting("cos", $("cos").checked));
+  attachViewPad();
+  $("add").addEventListener("click", () => {
+    const last = explore.models[explore.models.length - 1];
+    explore.models.push(last ? {name: last.name, values: {}} : {name: "lambert", values: {}});
+    renderModels();
+    changed(null);
+  });
+  document.querySelectorAll("button[data-png]").forEach((b) => b.addEventListener("click", () =>
+    exportPng(b.dataset.png).then((url) => download(url, `brdfkit-explore-${b.dataset.png}.png`))));
+  document.querySelectorAll("button[data-copy]").forEach((b) => b.addEventListener("click", () =>
+    navigator.clipboard && navigator.clipboard.writeText($(b.dataset.copy).textContent)));
+  $("stand-ins").textContent = explore.schema.stand_ins ? "" :
+    "Fitted stand-ins (brdfkit fit) will be offered here once the fitting work is part of brdfkit.";
+}
+
+// --- start: the URL's state, checked and made canonical by the server --------------------------------
+
+function adopt(body) {
+  explore.models = body.models.map((m) => ({name: m.name, values: {...m.values}}));
+  explore.settings = {...body.settings};
+  renderModels();
+  syncSettings();
+}
+
+function start() {
+  fetch("/api/schema").then((r) => r.json()).then((schema) => {
+    explore.schema = schema;
+    explore.settings = {...schema.defaults};
+    attachSettings();
+    const q = location.search.replace(/^\?/, "");
+    return fetch("/api/views?" + q + (q ? "&" : "") + "views=polar").then((r) => r.json().then((body) => ({ok: r.ok, body})))
+      .then(({ok, body}) => {
+        if (!ok) {
+          showError(body.error + "\n(the URL asks for this; fix it, or start again at " + location.pathname + ")");
+          explore.ready = true;
+          return;
+        }
+        adopt(body);
+        changed(null);
+        explore.ready = true;
+      });
+  }).catch((err) => showError("could not start: " + err));
+}
+
+start();

@@ -1,0 +1,178 @@
+"""The numbers behind each view of the explorer, as JSON-ready dicts.
+
+Every number comes from :mod:`brdfkit.plot.data` — the models' own numpy ``eval``, the hemisphere
+quadrature, the lit sphere's illumination sum — and every rule from ``brdfkit plot``: the radius
+scale (:func:`brdfkit.plot.data.choose_radius`, :func:`brdfkit.plot.figures.lobe_radius`), f_floor
+(:func:`brdfkit.plot.data.log_floor`), the sphere's exposure (:func:`brdfkit.plot.figures.sphere_exposure`)
+through the one display transform.  The page lays the numbers out and nothing more.
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import io
+import math
+
+import numpy as np
+
+from ..plot import data as D
+from ..plot import figures as F
+from ..plot import spec as S
+from .state import State
+
+#: The views, in the order the page asks for them (the quick ones first).
+VIEWS: tuple[str, ...] = ("polar", "lobe", "slice", "sphere", "albedo")
+
+#: What each view reads besides the models: the page asks again for a view only when one of these changes.
+READS: dict[str, tuple[str, ...]] = {
+    "polar": ("view", "cos", "channel", "radius"),
+    "lobe": ("view", "cos", "channel", "radius"),
+    "slice": ("phi_d", "channel"),
+    "sphere": ("light", "light_phi", "exposure"),
+    "albedo": ("channel",),
+}
+
+#: Side of each lit sphere's image, pixels (that of ``brdfkit plot --kind sphere``).
+SPHERE_SIZE: int = 160
+
+#: Albedo curves kept (one per model and channel; the quadrature is the slowest numpy view and does
+#: not depend on any direction the page drags).
+ALBEDO_CACHE: int = 64
+
+
+def colours(n: int) -> list[str]:
+    """The models' colours, those of ``brdfkit plot`` (matplotlib's C0, C1, ...)."""
+    from matplotlib.colors import to_hex
+
+    return [to_hex(c) for c in F._colors(n)]
+
+
+def _floats(a) -> list:
+    """An array as nested lists of floats, NaN as None (JSON has no NaN)."""
+    a = np.asarray(a, dtype=np.float64)
+    return np.where(np.isfinite(a), a, None).tolist()
+
+
+def legend(state: State) -> dict:
+    shared, labels = F.split_labels(list(state.models))
+    labels = [lab or F.model_label(m) for lab, m in zip(labels, state.models)]
+    return {"shared": shared, "labels": labels, "colours": colours(len(state.models))}
+
+
+def polar(state: State) -> dict:
+    """The in-plane slice of each model: signed θ of l (degrees), f (1/sr), the drawn radius."""
+    slices = [D.polar_slice_data(m, theta_view_deg=state.view, cos=state.cos, channel=state.channel)
+              for m in state.models]
+    peaks = [float(np.max(s.values)) for s in slices]
+    scale = D.choose_radius(peaks, state.radius)
+    peak = max(peaks)
+    curves = []
+    for s, p in zip(slices, peaks):
+        r = s.values / p if scale == "normalised" and p > 0 else s.values
+        if scale == "log":  # log(0) is −∞: zeros (below the horizon) are left out of the curve
+            r = np.where(r > 0, r, np.nan)
+        curves.append({"theta_deg": _floats(np.degrees(s.theta)), "f": _floats(s.values), "r": _floats(r),
+                       "peak": p})
+    if scale == "log":
+        bottom, top = D.log_floor(peak), (F.LOG_HEADROOM * peak if peak > 0 else 1.0)
+    else:
+        bottom, top = 0.0, (F.HEADROOM * (1.0 if scale == "normalised" else peak) if peak > 0 else 1.0)
+    quantity = "f·cos θ_l" if state.cos else "f"
+    axis = {"normalised": f"{quantity} / peak", "log": f"{quantity} (1/sr, log)"}.get(scale, f"{quantity} (1/sr)")
+    return {"curves": curves, "scale": scale, "requested": state.radius, "range": [bottom, top], "axis": axis,
+            "view_deg": state.view, "ratio": D.peak_ratio(peaks)}
+
+
+def lobe(state: State) -> dict:
+    """The 3-D lobe r(ω)·ω of each model over the upper hemisphere of l, v fixed."""
+    lobes = [D.lobe_3d_data(m, theta_view_deg=state.view, cos=state.cos, channel=state.channel,
+                            n_theta=F.LOBE_N_THETA, n_phi=F.LOBE_N_PHI) for m in state.models]
+    peaks = [float(np.max(lb.radius)) for lb in lobes]
+    scale = D.choose_radius(peaks, state.radius)
+    peak = max(peaks)
+    surfaces, extent = [], 0.0
+    for lb, p in zip(lobes, peaks):
+        pts = lb.points(F.lobe_radius(lb.radius, scale=scale, peak=p if scale == "normalised" else peak))
+        extent = max(extent, float(np.max(np.abs(pts))))
+        surfaces.append({"x": _floats(pts[..., 0]), "y": _floats(pts[..., 1]), "z": _floats(pts[..., 2]),
+                         "f": _floats(lb.radius), "peak": p})
+    return {"surfaces": surfaces, "scale": scale, "extent": extent or 1.0, "v": lobes[0].v.tolist()}
+
+
+def to_hex_grey(colour: str) -> str:
+    from matplotlib.colors import to_hex
+
+    return to_hex(colour)
+
+
+def half_diff(state: State) -> dict:
+    """Burley's θh/θd slice of each model: log10 f on one colour scale from f_floor to the peak,
+    masked (None) below f_floor and below the horizon."""
+    slices = [D.half_diff_slice_data(m, phi_d_deg=state.phi_d, channel=state.channel) for m in state.models]
+    peak = max(float(np.max(s.values)) for s in slices)
+    floor = D.log_floor(peak, D.SLICE_LOG_DECADES)
+    images = []
+    for s in slices:
+        code = D.half_diff_mask(s, floor)
+        with np.errstate(divide="ignore"):
+            z = np.where(code == D.SHOWN, np.log10(np.maximum(s.values, floor)), np.nan)
+        images.append({"log10_f": _floats(z), "below_horizon": bool(s.below_horizon.any()),
+                       "masked_from_theta_h": D.masked_from_theta_h(s, code)})
+    return {"colourscale": magma(), "below_floor_colour": to_hex_grey(F.BELOW_FLOOR_COLOUR),
+            "theta_h_deg": s.theta_h_deg.tolist(), "theta_d_deg": s.theta_d_deg.tolist(), "images": images,
+            "floor": floor, "peak": peak, "decades": D.SLICE_LOG_DECADES, "phi_d_deg": state.phi_d}
+
+
+def magma(stops: int = 11) -> list:
+    """matplotlib's magma (the θh/θd slice's colour map in ``brdfkit plot``) as a plotly colour scale."""
+    import matplotlib
+    from matplotlib.colors import to_hex
+
+    cmap = matplotlib.colormaps["magma"]
+    return [[i / (stops - 1), to_hex(cmap(i / (stops - 1)))] for i in range(stops)]
+
+
+def _png(rgb_u8: np.ndarray) -> str:
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(rgb_u8).save(buf, format="PNG", compress_level=1)
+    return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def sphere(state: State) -> dict:
+    """Each model on the lit sphere of ``brdfkit plot --kind sphere`` (the same illumination sum and
+    light), shown at one exposure for all by the same rule, as PNG data URIs."""
+    from ..display import display_u8
+
+    spheres = [D.lit_sphere_data(m, light_theta_deg=state.light, light_phi_deg=state.light_phi, size=SPHERE_SIZE)
+               for m in state.models]
+    exposure, how = F.sphere_exposure(spheres, state.exposure)
+    return {"images": [_png(display_u8(s.radiance, exposure=exposure)) for s in spheres],
+            "peak": [float(np.max(s.radiance)) for s in spheres],
+            "exposure": exposure, "how": how, "clipped": F.clipped_fraction(spheres, exposure),
+            "light": spheres[0].light.tolist(), "irradiance": D.SPHERE_IRRADIANCE, "size": SPHERE_SIZE}
+
+
+@functools.lru_cache(maxsize=ALBEDO_CACHE)
+def _albedo(spec: str, channel: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    curve = D.albedo_curve_data(S.parse_spec(spec, where="model"), channel=channel)
+    return tuple(curve.theta_deg.tolist()), tuple(curve.albedo.tolist())
+
+
+def albedo(state: State) -> dict:
+    """Each model's directional albedo against the view angle and the energy lost, 1 − albedo."""
+    curves = []
+    for m in state.models:
+        theta, a = _albedo(S.spec_text(m, only_changed=False), state.channel)
+        curves.append({"theta_deg": list(theta), "albedo": list(a), "lost": [1.0 - x for x in a]})
+    return {"curves": curves}
+
+
+_COMPUTE = {"polar": polar, "lobe": lobe, "slice": half_diff, "sphere": sphere, "albedo": albedo}
+
+
+def compute(state: State, names=None) -> dict:
+    """The views ``names`` (all of :data:`VIEWS` by default) of ``state``."""
+    return {name: _COMPUTE[name](state) for name in (names or VIEWS)}
