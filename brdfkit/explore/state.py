@@ -22,6 +22,7 @@ from ..errors import UserError
 from ..params import Check, parse_float, recording
 from ..plot import data as D
 from ..plot import spec as S
+from ..plot.cli import PHI_D_DEG, PHI_LIGHT_DEG, THETA_LIGHT_DEG, THETA_VIEW_DEG
 
 #: The models a new page shows: the plot's own first example (docs/plots.md).
 DEFAULT_SPECS: tuple[str, ...] = ("blinn-phong:exponent=50", "ggx:alpha=0.2,kd=0.5,fresnel.type=schlick,fresnel.f0=0.3")
@@ -29,12 +30,9 @@ DEFAULT_SPECS: tuple[str, ...] = ("blinn-phong:exponent=50", "ggx:alpha=0.2,kd=0
 #: At most this many models overlaid (each view stays legible, and a URL stays a URL).
 MAX_MODELS = 8
 
-#: Default directions, degrees: those of ``brdfkit plot`` (its THETA_VIEW_DEG, THETA_LIGHT_DEG and
-#: the lit sphere's φ) and Burley's φd of the θh/θd slice.
-from ..plot.cli import THETA_LIGHT_DEG, THETA_VIEW_DEG  # noqa: E402
+#: Default directions, degrees: those of ``brdfkit plot`` (:mod:`brdfkit.plot.cli`).
+LIGHT_PHI_DEG = PHI_LIGHT_DEG
 
-LIGHT_PHI_DEG = inspect.signature(D.lit_sphere_data).parameters["light_phi_deg"].default
-PHI_D_DEG = inspect.signature(D.half_diff_slice_data).parameters["phi_d_deg"].default
 
 
 def _checks_of(call) -> dict[str, Check]:
@@ -279,6 +277,8 @@ def plot_command(state: State) -> str:
     words += ["--kind", "all", "--theta-view", _text(state.view), "--theta-light", _text(state.light)]
     if state.light_phi != LIGHT_PHI_DEG:
         words += ["--phi-light", _text(state.light_phi)]
+    if state.phi_d != PHI_D_DEG:
+        words += ["--phi-d", _text(state.phi_d)]
     words += ["--radius", state.radius, "--exposure", _text(state.exposure)]
     if state.channel != "luminance":
         words += ["--channel", state.channel]

@@ -30,6 +30,7 @@ horizon (white).  The lit sphere's --exposure auto maps the brightest pixel to 1
 from __future__ import annotations
 
 import argparse
+import inspect
 import sys
 import textwrap
 
@@ -39,11 +40,13 @@ from . import data as D
 from . import spec as S
 
 #: The plot options; a model parameter of the same name can only be given as key=value.
-_OWN_OPTIONS = {"kind", "theta_in", "theta_view", "theta_light", "radius", "log", "cos", "channel", "exposure",
+_OWN_OPTIONS = {"kind", "theta_in", "theta_view", "theta_light", "phi_light", "phi_d", "radius", "log", "cos", "channel", "exposure",
                 "out", "dpi", "compare", "inherit", "model", "params"}
 
-#: Default angles of the fixed directions, degrees.
+#: Default angles of the fixed directions, degrees (the light's φ and the slice's φd: their functions' defaults).
 THETA_VIEW_DEG, THETA_LIGHT_DEG = 45.0, 45.0
+PHI_LIGHT_DEG = inspect.signature(D.lit_sphere_data).parameters["light_phi_deg"].default
+PHI_D_DEG = inspect.signature(D.half_diff_slice_data).parameters["phi_d_deg"].default
 
 _PARAM_PREFIX = "param_"
 
@@ -77,6 +80,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--theta-light", type=str, default=None, metavar="DEG",
                         help=f"sphere: angle of the light from the view axis, degrees in [0, 180] "
                              f"(default {THETA_LIGHT_DEG:g})")
+    parser.add_argument("--phi-light", type=str, default=None, metavar="DEG",
+                        help=f"sphere: the light's angle about the view axis, degrees in [-360, 360], counter-"
+                             f"clockwise from image right (default {PHI_LIGHT_DEG:g}: upper left)")
+    parser.add_argument("--phi-d", type=str, default=None, metavar="DEG",
+                        help=f"slice: the difference angle φd of the θh/θd slice, degrees in [0, 360] "
+                             f"(default {PHI_D_DEG:g}, Burley's)")
     parser.add_argument("--radius", default="auto", metavar="SCALE",
                         help=f"polar, lobe3d: {', '.join(D.RADII)} (default auto: linear, or log or "
                              f"normalised when the peaks differ by more than {D.AUTO_LOG_RATIO:g}x; see below)")
@@ -160,6 +169,8 @@ def run(args: argparse.Namespace) -> int:
     theta_view = _theta_view(args)
     theta_light = (THETA_LIGHT_DEG if args.theta_light is None
                    else _number("--theta-light", args.theta_light, 0.0, 180.0))
+    phi_light = PHI_LIGHT_DEG if args.phi_light is None else _number("--phi-light", args.phi_light, -360.0, 360.0)
+    phi_d = PHI_D_DEG if args.phi_d is None else _number("--phi-d", args.phi_d, 0.0, 360.0)
     radius = D.check_radius(args.radius, name="--radius")
     if args.log and radius not in ("auto", "log"):
         raise UserError(f"--log: the same as --radius log, but --radius is {args.radius!r}; give one of the two")
@@ -172,7 +183,7 @@ def run(args: argparse.Namespace) -> int:
     models = [primary] + [S.parse_spec(text, where="--compare", like=like) for text in args.compare]
 
     fig = F.plot(models, args.kind, theta_view_deg=theta_view, radius=radius, cos=args.cos, channel=channel,
-                 exposure=exposure, theta_light_deg=theta_light)
+                 exposure=exposure, theta_light_deg=theta_light, light_phi_deg=phi_light, phi_d_deg=phi_d)
     F.save_figure(fig, out, dpi=dpi)
     print(out)
     return 0

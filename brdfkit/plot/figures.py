@@ -665,11 +665,13 @@ KINDS: tuple[str, ...] = ("polar", "lobe3d", "slice", "sphere", "albedo", "all")
 
 def plot(models, kind: str = "polar", *, theta_view_deg: float = 45.0, radius: str = "auto", log: bool = False,
          cos: bool = False, channel: str = "luminance", exposure="auto", theta_light_deg: float = 45.0,
-         fig: Figure | SubFigure | None = None, theta_in_deg: float | None = None) -> Figure | SubFigure:
+         fig: Figure | SubFigure | None = None, theta_in_deg: float | None = None, light_phi_deg: float = 135.0,
+         phi_d_deg: float = 90.0) -> Figure | SubFigure:
     """One plot by its ``kind`` name (see :data:`KINDS`), with the options that apply to it:
     ``theta_view_deg`` (the fixed viewer of polar and lobe3d; ``theta_in_deg`` is its older name),
     ``radius``/``log`` and ``cos`` (polar, lobe3d), ``channel`` (all but sphere), ``exposure`` and
-    ``theta_light_deg`` (sphere: the light's angle from the view axis)."""
+    ``theta_light_deg`` and ``light_phi_deg`` (sphere: the light's angle from the view axis and about
+    it), ``phi_d_deg`` (slice)."""
     if kind not in KINDS:
         raise UserError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
     theta_view_deg = _view_deg(theta_view_deg, theta_in_deg)
@@ -679,18 +681,21 @@ def plot(models, kind: str = "polar", *, theta_view_deg: float = 45.0, radius: s
     if kind == "lobe3d":
         return lobe_3d(models, **lobe)
     if kind == "slice":
-        return half_diff_slice(models, channel=channel, fig=fig)
+        return half_diff_slice(models, channel=channel, phi_d_deg=phi_d_deg, fig=fig)
     if kind == "sphere":
-        return lit_sphere(models, exposure=exposure, light_theta_deg=theta_light_deg, fig=fig)
+        return lit_sphere(models, exposure=exposure, light_theta_deg=theta_light_deg, light_phi_deg=light_phi_deg,
+                          fig=fig)
     if kind == "albedo":
         return albedo_curve(models, channel=channel, fig=fig)
     return all_plots(models, theta_view_deg=theta_view_deg, radius=radius, log=log, cos=cos, channel=channel,
-                     exposure=exposure, theta_light_deg=theta_light_deg, fig=fig)
+                     exposure=exposure, theta_light_deg=theta_light_deg, light_phi_deg=light_phi_deg,
+                     phi_d_deg=phi_d_deg, fig=fig)
 
 
 def all_plots(models, *, theta_view_deg: float = 45.0, radius: str = "auto", log: bool = False,
               cos: bool = False, channel: str = "luminance", exposure="auto", theta_light_deg: float = 45.0,
-              fig: Figure | SubFigure | None = None, theta_in_deg: float | None = None) -> Figure | SubFigure:
+              fig: Figure | SubFigure | None = None, theta_in_deg: float | None = None, light_phi_deg: float = 135.0,
+              phi_d_deg: float = 90.0) -> Figure | SubFigure:
     """Every plot of the models on one page: polar slice, 3-D lobe and albedo above; the θh/θd
     slices and the lit spheres below; one legend and one statement of the shared parameters for all."""
     models = D.as_models(models)
@@ -704,8 +709,9 @@ def all_plots(models, *, theta_view_deg: float = 45.0, radius: str = "auto", log
     lobe_3d(models, fig=middle, **lobe, **quiet)
     albedo_curve(models, channel=channel, fig=right, **quiet)
     slices, spheres = bottom.subfigures(1, 2, width_ratios=(1.25, 1.0))
-    half_diff_slice(models, channel=channel, fig=slices, name_models=False)
-    lit_sphere(models, exposure=exposure, light_theta_deg=theta_light_deg, fig=spheres, **quiet)
+    half_diff_slice(models, channel=channel, phi_d_deg=phi_d_deg, fig=slices, name_models=False)
+    lit_sphere(models, exposure=exposure, light_theta_deg=theta_light_deg, light_phi_deg=light_phi_deg, fig=spheres,
+               **quiet)
     shared, labels = split_labels(models)
     fig.suptitle(_wrap(f"BRDF plots: {shared}" if shared else "BRDF plots", 180), fontsize="large")
     figure = fig.figure if isinstance(fig, SubFigure) else fig
