@@ -9,9 +9,11 @@ query is answered with status 400 and ``{"error": one line}``; the server keeps 
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import json
 import math
 import socket
+import sys
 import threading
 from importlib import resources
 from pathlib import Path
@@ -54,9 +56,6 @@ class _Base(tornado.web.RequestHandler):
         self.set_header("Content-Type", "application/json; charset=utf-8")
         self.finish(_json(data))
 
-    def log_exception(self, typ, value, tb):  # an unexpected error: one line per request, served as 500
-        super().log_exception(typ, value, tb)
-
 
 class Page(_Base):
     def get(self):
@@ -83,12 +82,18 @@ class Schema(_Base):
         self.finish(Schema._cached)
 
 
+#: Threads that compute views: two, so that a slow view (the albedo quadrature) does not hold up the
+#: quick ones behind it (numpy releases the GIL in its array loops; the machine this targets has 2 cores).
+COMPUTE_THREADS = 2
+_POOL = concurrent.futures.ThreadPoolExecutor(max_workers=COMPUTE_THREADS, thread_name_prefix="brdfkit-explore-view")
+
+
 class Views(_Base):
-    def get(self):
+    async def get(self):
         query = self.request.query
         try:
             state = X.parse_query(query)
-            views = V.compute(state, state.views or None)
+            views = await asyncio.get_running_loop().run_in_executor(_POOL, V.compute, state, state.views or None)
         except UserError as err:
             self.send_json({"error": str(err)}, status=400)
             return
@@ -117,7 +122,13 @@ def make_app() -> tornado.web.Application:
         (r"/api/schema", Schema),
         (r"/api/views", Views),
         (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),
-    ], default_handler_class=NotFound, compress_response=False)
+    ], default_handler_class=NotFound, compress_response=False, log_function=_log)
+
+
+def _log(handler: tornado.web.RequestHandler) -> None:
+    """Only what went wrong on the server (a 400 is the user's mistake, shown on the page)."""
+    if handler.get_status() >= 500:
+        print(f"brdfkit explore: {handler.get_status()} {handler.request.method} {handler.request.uri}", file=sys.stderr)
 
 
 def bind(host: str, port: int) -> list[socket.socket]:

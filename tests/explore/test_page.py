@@ -9,7 +9,6 @@ import base64
 import io
 import os
 import time
-import urllib.request
 from urllib.parse import urlsplit
 
 import numpy as np
@@ -18,6 +17,9 @@ import pytest
 from brdfkit.explore import state as X
 from brdfkit.explore.server import Explorer
 from brdfkit.report.browser import find_chromium
+
+#: A browser's first load of the page (plotly.js, WebGL) takes a few seconds: the module is slow.
+pytestmark = pytest.mark.slow
 
 REQUIRE_BROWSER = os.environ.get("BRDFKIT_REQUIRE_BROWSER", "") == "1"
 
@@ -55,9 +57,15 @@ def wait(drv, script: str, what: str):
     raise AssertionError(f"timed out waiting for {what}; page error: {drv.execute_script('return explore.error')}")
 
 
-def open_page(drv, server, query: str = ""):
-    drv.get(server.url + ("?" + query if query else ""))
-    wait(drv, "return window.explore && explore.ready", "the page to start")
+def open_page(drv, server, query: str = "", *, reload: bool = False):
+    """The page at ``query``: loaded as a URL (``reload``, or the first time), else shown by the open
+    page's own ``explore.load`` (as a URL does, without reloading plotly.js each time)."""
+    here = drv.current_url.startswith(server.url) and drv.execute_script("return !!(window.explore && explore.ready)")
+    if reload or not here:
+        drv.get(server.url + ("?" + query if query else ""))
+        wait(drv, "return window.explore && explore.ready", "the page to start")
+    else:
+        drv.execute_async_script("const [q, done] = arguments; explore.load(q).then(() => done(true));", query)
     if not drv.execute_script("return explore.error"):
         wait_drawn(drv)
 
@@ -113,7 +121,7 @@ def test_moving_a_control_plots_what_eval_gives(browser, server):
 def test_the_url_round_trips_the_state(browser, server):
     query = ("m=phong:exponent=20,kd=0.2&m=beckmann:alpha=0.3&view=20&light=60&light_phi=10&phi_d=80&radius=log"
              "&exposure=-1&channel=R&cos=1")
-    open_page(browser, server, query)
+    open_page(browser, server, query, reload=True)
     assert urlsplit(browser.current_url).query == X.parse_query(query).query()
     controls = browser.execute_script(
         "return ['m0-exponent', 'm0-kd', 'm1-alpha', 'view-text', 'light-text', 'light_phi-text', 'phi_d-text', "
@@ -140,7 +148,7 @@ def test_the_url_round_trips_the_state(browser, server):
     ("m=ggx&view=4x5", "view: expected a number in [0, 89.5], got '4x5'"),
 ])
 def test_bad_input_is_one_message_on_the_page_and_the_server_keeps_serving(browser, server, query, message):
-    open_page(browser, server, query)
+    open_page(browser, server, query, reload=True)
     shown = wait(browser, "return !document.getElementById('error').hidden && "
                  "document.getElementById('error').textContent", "the error message")
     assert shown.splitlines()[0] == message
@@ -218,7 +226,7 @@ def test_the_lit_sphere_updates_with_the_light(browser, server):
 
 def test_no_request_leaves_the_machine_and_every_view_exports_a_png(browser, server):
     browser.get_log("browser")  # what earlier tests left (their 400s were meant)
-    open_page(browser, server)
+    open_page(browser, server, reload=True)
     origin = server.url.rstrip("/")
     urls = browser.execute_script("return performance.getEntriesByType('resource').map(e => e.name)")
     assert urls and all(u.startswith(origin) or u.startswith("data:") for u in urls), urls
@@ -227,12 +235,3 @@ def test_no_request_leaves_the_machine_and_every_view_exports_a_png(browser, ser
         assert png.startswith("data:image/png;base64,") and len(png) > 2000, view
     errors = [e["message"] for e in browser.get_log("browser") if e.get("level") == "SEVERE"]
     assert errors == []
-
-
-def test_the_server_answers_bad_queries_with_400_and_one_line(server):
-    with pytest.raises(urllib.error.HTTPError) as err:
-        urllib.request.urlopen(server.url + "api/views?m=ggx:alpha=0")
-    assert err.value.code == 400
-    assert err.value.read().decode() == '{"error":"model 1 (ggx).alpha: expected a number > 0, got 0.0"}'
-    with urllib.request.urlopen(server.url + "api/views?m=lambert&views=polar") as ok:
-        assert ok.status == 200

@@ -531,24 +531,29 @@ function adopt(body) {
   syncSettings();
 }
 
+// Show the state of a URL query (checked by the server; a bad one is named on the page).
+function load(q) {
+  return fetch("/api/views?" + q + (q ? "&" : "") + "views=polar")
+    .then((r) => r.json().then((body) => ({ok: r.ok, body})))
+    .then(({ok, body}) => {
+      if (!ok) {
+        showError(body.error + "\n(the URL asks for this; fix it, or start again at " + location.pathname + ")");
+        return;
+      }
+      showError(null);
+      adopt(body);
+      changed(null);
+    });
+}
+explore.load = load;
+
 function start() {
   fetch("/api/schema").then((r) => r.json()).then((schema) => {
     explore.schema = schema;
     explore.settings = {...schema.defaults};
     attachSettings();
-    const q = location.search.replace(/^\?/, "");
-    return fetch("/api/views?" + q + (q ? "&" : "") + "views=polar").then((r) => r.json().then((body) => ({ok: r.ok, body})))
-      .then(({ok, body}) => {
-        if (!ok) {
-          showError(body.error + "\n(the URL asks for this; fix it, or start again at " + location.pathname + ")");
-          explore.ready = true;
-          return;
-        }
-        adopt(body);
-        changed(null);
-        explore.ready = true;
-      });
-  }).catch((err) => showError("could not start: " + err));
+    return load(location.search.replace(/^\?/, ""));
+  }).catch((err) => showError("could not start: " + err)).finally(() => { explore.ready = true; });
 }
 
 start();

@@ -1,0 +1,89 @@
+"""The explorer's server and command, without a browser."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+from brdfkit.cli import main
+from brdfkit.explore.server import Explorer
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def server():
+    with Explorer() as ex:
+        yield ex
+
+
+def test_bad_queries_are_400_with_one_line_and_the_server_keeps_serving(server):
+    with pytest.raises(urllib.error.HTTPError) as err:
+        urllib.request.urlopen(server.url + "api/views?m=ggx:alpha=0")
+    assert err.value.code == 400
+    assert json.loads(err.value.read()) == {"error": "model 1 (ggx).alpha: expected a number > 0, got 0.0"}
+    with urllib.request.urlopen(server.url + "api/views?m=lambert&views=polar") as ok:
+        body = json.loads(ok.read())
+    assert ok.status == 200 and body["query"] == "m=lambert" and list(body["views"]) == ["polar"]
+
+
+def test_the_page_and_its_scripts_are_served_from_this_machine(server):
+    with urllib.request.urlopen(server.url) as page:
+        html = page.read().decode()
+    assert "http://" not in html and "https://" not in html
+    for src in ("/plotly.min.js", "/static/explore.js", "/static/explore.css"):
+        assert src in html
+        with urllib.request.urlopen(server.url + src.lstrip("/")) as r:
+            assert r.status == 200 and len(r.read()) > 1000
+    with pytest.raises(urllib.error.HTTPError) as err:
+        urllib.request.urlopen(server.url + "nothing-here")
+    assert err.value.code == 404
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["explore", "ggz", "--no-browser"], "brdfkit explore: error: model 1: unknown model 'ggz'; expected one of"),
+    (["explore", "ggx:alpha=-1", "--no-browser"], "brdfkit explore: error: model 1 (ggx).alpha: expected a number > 0"),
+    (["explore", "--port", "70000", "--no-browser"], "brdfkit explore: error: --port: expected an integer in [0, 65535]"),
+])
+def test_bad_arguments_are_one_line_and_exit_2(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(message) and err.count("\n") == 1
+
+
+def test_a_port_in_use_is_named(capsys, server):
+    assert main(["explore", "--port", str(server.port), "--no-browser"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"brdfkit explore: error: --port: cannot listen on 127.0.0.1:{server.port}")
+
+
+@pytest.mark.slow
+def test_ctrl_c_ends_it_with_one_line_and_a_public_host_is_warned_about():
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    proc = subprocess.Popen([sys.executable, "-m", "brdfkit", "explore", "lambert", "--no-browser", "--port", "0",
+                             "--host", "0.0.0.0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=REPO)
+    try:
+        line = proc.stdout.readline()
+        assert line.startswith("brdfkit explore: http://0.0.0.0:") and line.rstrip().endswith("(Ctrl-C stops it)")
+        url = line.split()[2].replace("0.0.0.0", "127.0.0.1")
+        with urllib.request.urlopen(url.split("?")[0] + "api/views?m=lambert&views=polar") as r:
+            assert r.status == 200
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0
+    lines = err.strip().splitlines()
+    assert lines[0].startswith("brdfkit explore: warning: listening on 0.0.0.0: anyone who can reach this machine")
+    assert lines[1:] == ["brdfkit explore: stopped"]
