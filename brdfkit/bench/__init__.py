@@ -17,6 +17,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
     "background": ("brdfkit.bench.background", "the report's timed renders, quiet vs with its niced background "
                    "work busy beside them"),
     "sweep": ("brdfkit.bench.sweep", "a 16-point sweep through Dask vs one plain process; layouts; N-machine estimate"),
+    "explore": ("brdfkit.bench.explore", "brdfkit explore in headless Chromium: control change to updated view, "
+                "median and p95 per view, against redrawing brdfkit plot's figure"),
 }
 
 

@@ -90,23 +90,28 @@ _POOL = concurrent.futures.ThreadPoolExecutor(max_workers=COMPUTE_THREADS, threa
 
 class Views(_Base):
     async def get(self):
-        query = self.request.query
         try:
-            state = X.parse_query(query)
-            views = await asyncio.get_running_loop().run_in_executor(_POOL, V.compute, state, state.views or None)
+            body = await asyncio.get_running_loop().run_in_executor(_POOL, answer, self.request.query)
         except UserError as err:
             self.send_json({"error": str(err)}, status=400)
             return
-        self.send_json({
-            "query": state.query(),
-            "models": [X.model_state(m) for m in state.models],
-            "settings": {k: getattr(state, k) for k in ("view", "light", "light_phi", "phi_d", "radius",
-                                                        "exposure", "channel", "cos")},
-            "legend": V.legend(state),
-            "views": views,
-            "plot_command": X.plot_command(state),
-            "materials": X.material_snippet(state),
-        })
+        self.set_header("Content-Type", "application/json; charset=utf-8")
+        self.finish(body)
+
+
+def answer(query: str) -> str:
+    """The JSON answer to ``/api/views?query``: the canonical state, the views asked for, the exports."""
+    state = X.parse_query(query)
+    return _json({
+        "query": state.query(),
+        "models": [X.model_state(m) for m in state.models],
+        "settings": {k: getattr(state, k) for k in ("view", "light", "light_phi", "phi_d", "radius",
+                                                    "exposure", "channel", "cos")},
+        "legend": V.legend(state),
+        "views": V.compute(state, state.views or None),
+        "plot_command": X.plot_command(state),
+        "materials": X.material_snippet(state),
+    })
 
 
 class NotFound(_Base):

@@ -11,6 +11,7 @@ prefixed with where in the URL it was.  The controls' ranges are read from the s
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 from dataclasses import dataclass, field, replace
@@ -173,6 +174,12 @@ def value_text(value: Any) -> str:
 
 
 def model_controls(name: str) -> list[dict[str, Any]]:
+    """The controls of model ``name`` (see :func:`_model_controls`; built once per name: copies)."""
+    return [dict(c) for c in _model_controls(name)]
+
+
+@functools.lru_cache(maxsize=None)
+def _model_controls(name: str) -> tuple[dict[str, Any], ...]:
     """The controls of model ``name`` (a model or an alias): one per constructor parameter the name
     leaves free, with the range, choices and wording of the check that guards it (recorded while
     the model is built with its defaults, and once per value of each choice), and its default as text.
@@ -212,7 +219,7 @@ def model_controls(name: str) -> list[dict[str, Any]]:
         else:
             control.update(kind="text", allowed="checked by the model when given")
         out.append(control)
-    return out
+    return tuple(out)
 
 
 def _finite(x: float) -> float | None:
@@ -244,7 +251,7 @@ def model_state(model: BRDF) -> dict[str, Any]:
     params = model.params()
     return {"name": name, "spec": S.spec_text(model),
             "values": {c["name"]: value_text(params[c["name"]]) if c["name"] in params else c["default"]
-                       for c in model_controls(name)}}
+                       for c in _model_controls(name)}}
 
 
 # --- the fitted stand-ins -------------------------------------------------------------------------

@@ -48,10 +48,11 @@ def colours(n: int) -> list[str]:
     return [to_hex(c) for c in F._colors(n)]
 
 
-def _floats(a) -> list:
-    """An array as nested lists of floats, NaN as None (JSON has no NaN)."""
-    a = np.asarray(a, dtype=np.float64)
-    return np.where(np.isfinite(a), a, None).tolist()
+def _array(a) -> dict:
+    """An array for the page: its float64 bytes (little-endian, base64) and its shape; NaN stays NaN.
+    Exact (the page's numbers are brdfkit's, bit for bit) and quick to write and to read."""
+    a = np.ascontiguousarray(a, dtype="<f8")
+    return {"f64": base64.b64encode(a.tobytes()).decode("ascii"), "shape": list(a.shape)}
 
 
 def legend(state: State) -> dict:
@@ -72,7 +73,7 @@ def polar(state: State) -> dict:
         r = s.values / p if scale == "normalised" and p > 0 else s.values
         if scale == "log":  # log(0) is −∞: zeros (below the horizon) are left out of the curve
             r = np.where(r > 0, r, np.nan)
-        curves.append({"theta_deg": _floats(np.degrees(s.theta)), "f": _floats(s.values), "r": _floats(r),
+        curves.append({"theta_deg": _array(np.degrees(s.theta)), "f": _array(s.values), "r": _array(r),
                        "peak": p})
     if scale == "log":
         bottom, top = D.log_floor(peak), (F.LOG_HEADROOM * peak if peak > 0 else 1.0)
@@ -95,8 +96,8 @@ def lobe(state: State) -> dict:
     for lb, p in zip(lobes, peaks):
         pts = lb.points(F.lobe_radius(lb.radius, scale=scale, peak=p if scale == "normalised" else peak))
         extent = max(extent, float(np.max(np.abs(pts))))
-        surfaces.append({"x": _floats(pts[..., 0]), "y": _floats(pts[..., 1]), "z": _floats(pts[..., 2]),
-                         "f": _floats(lb.radius), "peak": p})
+        surfaces.append({"x": _array(pts[..., 0]), "y": _array(pts[..., 1]), "z": _array(pts[..., 2]),
+                         "f": _array(lb.radius), "peak": p})
     return {"surfaces": surfaces, "scale": scale, "extent": extent or 1.0, "v": lobes[0].v.tolist()}
 
 
@@ -117,7 +118,7 @@ def half_diff(state: State) -> dict:
         code = D.half_diff_mask(s, floor)
         with np.errstate(divide="ignore"):
             z = np.where(code == D.SHOWN, np.log10(np.maximum(s.values, floor)), np.nan)
-        images.append({"log10_f": _floats(z), "below_horizon": bool(s.below_horizon.any()),
+        images.append({"log10_f": _array(z), "below_horizon": bool(s.below_horizon.any()),
                        "masked_from_theta_h": D.masked_from_theta_h(s, code)})
     return {"colourscale": magma(), "below_floor_colour": to_hex_grey(F.BELOW_FLOOR_COLOUR),
             "theta_h_deg": s.theta_h_deg.tolist(), "theta_d_deg": s.theta_d_deg.tolist(), "images": images,

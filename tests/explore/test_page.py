@@ -177,7 +177,7 @@ def test_two_models_overlaid_and_added_duplicated_removed(browser, server):
     models = X.parse_query("m=blinn-phong:exponent=50&m=ggx:alpha=0.2").models
     for c, m in zip(curves, models):
         np.testing.assert_allclose(c["f"], eval_in_plane(m, np.array(c["theta"]), 45.0), rtol=1e-12, atol=0)
-    assert browser.execute_script("return document.getElementById('lobe').data.filter(t => t.type === 'surface').length") == 2
+    assert browser.execute_script("return explore.lobeData.surfaces.length") == 2
     assert browser.execute_script("return document.querySelectorAll('#sphere img').length") == 2
     assert browser.execute_script("return document.getElementById('albedo').data.filter(t => t.mode === 'lines+markers').length") == 2
     browser.execute_script("document.querySelectorAll('#models .duplicate')[1].click()")

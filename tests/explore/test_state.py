@@ -105,14 +105,20 @@ def test_material_snippet_loads_as_the_same_models():
     assert [from_spec(table[f"explore-{i + 1}"]) for i in range(2)] == list(state.models)
 
 
+def _decoded(a: dict) -> np.ndarray:
+    import base64
+
+    return np.frombuffer(base64.b64decode(a["f64"]), dtype="<f8").reshape(a["shape"])
+
+
 def test_views_are_the_plot_data():
     from brdfkit.plot import data as D
 
     state = X.parse_query("m=ggx:alpha=0.2&m=lambert&radius=linear&view=30")
     polar = V.polar(state)
     d = D.polar_slice_data(state.models[0], theta_view_deg=30.0)
-    assert np.allclose(np.radians(polar["curves"][0]["theta_deg"]), d.theta, rtol=1e-14, atol=0)
-    assert np.array_equal(polar["curves"][0]["f"], d.values) and polar["scale"] == "linear"
+    assert np.allclose(np.radians(_decoded(polar["curves"][0]["theta_deg"])), d.theta, rtol=1e-14, atol=0)
+    assert np.array_equal(_decoded(polar["curves"][0]["f"]), d.values) and polar["scale"] == "linear"
     albedo = V.albedo(state)["curves"][1]
     assert np.allclose(albedo["albedo"], 0.5, atol=1e-6)
     assert np.allclose(albedo["lost"], 0.5, atol=1e-6)

@@ -78,14 +78,21 @@ function request(view) {
   explore.pending[view] = false;
   const seq = explore.seq;
   const q = query();
+  const t = {sent: performance.now()};  // where the time goes: sent, answered, drawn, on screen
   fetch("/api/views?" + q + (q ? "&" : "") + "views=" + view)
     .then((r) => r.json().then((body) => ({ok: r.ok, body})))
     .then(({ok, body}) => {
+      t.answered = performance.now();
       if (!ok) { showError(body.error || "the server could not compute this view"); return; }
       if (explore.error) showError(null);
-      return draw(view, body).then(() => {
+      // drawn, then on screen: the next frame after plotly (or the image decoder) is done
+      return draw(view, body).then(() => { t.drawn = performance.now(); })
+        .then(() => new Promise((r) => requestAnimationFrame(() => r()))).then(() => {
         const t0 = explore.changedAt[seq];
-        explore.drawn[view] = {seq, ms: t0 === undefined ? null : performance.now() - t0};
+        const now = performance.now();
+        explore.drawn[view] = {seq, ms: t0 === undefined ? null : now - t0,
+                               stages: {wait: t.sent - t0, server: t.answered - t.sent, draw: t.drawn - t.answered,
+                                        frame: now - t.drawn}};
         afterResponse(body);
       });
     })
@@ -105,6 +112,18 @@ function afterResponse(body) {
   paintModelColours(body.legend.colours);
 }
 
+// An array the server sent as float64 bytes: a Float64Array, or rows of one for a 2-D array.
+function arr(o) {
+  const bin = atob(o.f64);
+  const bytes = new Uint8Array(bin.length);
+  for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
+  const flat = new Float64Array(bytes.buffer);
+  if (o.shape.length === 1) return flat;
+  const [rows, cols] = o.shape;
+  return Array.from({length: rows}, (_, i) => flat.subarray(i * cols, (i + 1) * cols));
+}
+explore.arr = arr;
+
 // --- the views ------------------------------------------------------------------------------------
 
 const PLOT_CONFIG = {displaylogo: false, responsive: true, modeBarButtonsToRemove: ["sendDataToCloud"]};
@@ -123,7 +142,7 @@ function draw(view, body) {
 
 function drawPolar(d, leg) {
   const traces = d.curves.map((c, i) => ({
-    type: "scatterpolar", mode: "lines", theta: c.theta_deg, r: c.r, customdata: c.f,
+    type: "scatterpolar", mode: "lines", theta: arr(c.theta_deg), r: arr(c.r), customdata: arr(c.f),
     name: leg.labels[i], line: {color: leg.colours[i], width: 2},
     hovertemplate: "θ_l %{theta:.1f}°<br>f %{customdata:.4g} 1/sr<extra></extra>",
   }));
@@ -148,27 +167,99 @@ function drawPolar(d, leg) {
   return Plotly.react("polar", traces, layout, PLOT_CONFIG);
 }
 
+// The 3-D lobe is a wireframe on a 2-D canvas, turned by dragging: the server's surface points
+// r(ω)·ω projected, nothing else (a WebGL surface costs a software-rendered browser 100–300 ms a frame).
+const lobeCamera = {yaw: -0.35, pitch: 0.35};
+
 function drawLobe(d, leg) {
-  const many = d.surfaces.length > 1;
-  const traces = d.surfaces.map((s, i) => ({
-    type: "surface", x: s.x, y: s.y, z: s.z, customdata: s.f, name: leg.labels[i], showscale: false,
-    colorscale: [[0, leg.colours[i]], [1, leg.colours[i]]], opacity: many ? 0.55 : 0.9,
-    hovertemplate: "f %{customdata:.4g} 1/sr<extra>" + leg.labels[i].slice(0, 30) + "</extra>",
-    lighting: {ambient: 0.6, diffuse: 0.6, specular: 0.1}, showlegend: true,
-  }));
-  const e = d.extent;
-  traces.push({type: "scatter3d", mode: "lines", x: [0, d.v[0] * e], y: [0, d.v[1] * e], z: [0, d.v[2] * e],
-               name: "v", line: {color: "#444", width: 4, dash: "dash"}, hoverinfo: "skip"});
-  const layout = {
-    margin: {l: 0, r: 0, t: 0, b: 0}, showlegend: true, legend: {orientation: "h", y: 0.02},
-    scene: {xaxis: {range: [-e, e], title: {text: "x"}}, yaxis: {range: [-e, e], title: {text: "y"}},
-            zaxis: {range: [0, e], title: {text: "z (n)"}}, aspectmode: "manual",
-            aspectratio: {x: 1, y: 1, z: 0.5}, camera: {eye: {x: 0.4, y: -1.6, z: 0.9}}},
-    uirevision: "lobe",
+  explore.lobeData = {surfaces: d.surfaces.map((s) => ({x: arr(s.x), y: arr(s.y), z: arr(s.z), f: arr(s.f),
+                                                         peak: s.peak})),
+                      extent: d.extent, v: d.v, colours: leg.colours, labels: leg.labels, scale: d.scale};
+  paintLobe();
+  $("lobe-note").textContent = `r(ω) = f(l = ω, v) over the hemisphere of l, v dashed; radius ${d.scale}` +
+    (d.scale === "log" ? " (decades above f_floor)" : "") + "; drag to turn it";
+  return Promise.resolve();
+}
+
+function lobeCanvas() {
+  const box = $("lobe");
+  let canvas = box.querySelector("canvas");
+  if (canvas) return canvas;
+  canvas = document.createElement("canvas");
+  canvas.setAttribute("aria-label", "3-D lobe: drag to turn");
+  box.appendChild(canvas);
+  let last = null;
+  canvas.addEventListener("pointerdown", (ev) => { canvas.setPointerCapture(ev.pointerId); last = [ev.clientX, ev.clientY]; });
+  canvas.addEventListener("pointerup", () => { last = null; });
+  canvas.addEventListener("pointermove", (ev) => {
+    if (!last || !ev.buttons) return;
+    lobeCamera.yaw += (ev.clientX - last[0]) * 0.01;
+    lobeCamera.pitch = Math.max(-0.2, Math.min(1.5, lobeCamera.pitch + (ev.clientY - last[1]) * 0.01));
+    last = [ev.clientX, ev.clientY];
+    paintLobe();
+  });
+  return canvas;
+}
+
+function paintLobe() {
+  const L = explore.lobeData;
+  if (!L) return;
+  const canvas = lobeCanvas();
+  const box = $("lobe");
+  const w = box.clientWidth || 440, h = box.clientHeight || 360, dpr = window.devicePixelRatio || 1;
+  if (canvas.width !== Math.round(w * dpr)) { canvas.width = Math.round(w * dpr); canvas.style.width = w + "px"; }
+  if (canvas.height !== Math.round(h * dpr)) { canvas.height = Math.round(h * dpr); canvas.style.height = h + "px"; }
+  const ctx = canvas.getContext("2d");
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, w, h);
+  const e = L.extent, k = Math.min(w, 1.6 * h) * 0.4 / e, cx = w / 2, cy = h * 0.72;
+  const cy_ = Math.cos(lobeCamera.yaw), sy = Math.sin(lobeCamera.yaw);
+  const cp = Math.cos(lobeCamera.pitch), sp = Math.sin(lobeCamera.pitch);
+  const P = (x, y, z) => {
+    const x1 = x * cy_ - y * sy, y1 = x * sy + y * cy_;
+    return [cx + k * x1, cy - k * (z * cp - y1 * sp)];
   };
-  $("lobe-note").textContent = `r(ω) = f(l = ω, v) over the hemisphere of l; radius ${d.scale}` +
-    (d.scale === "log" ? " (decades above f_floor)" : "");
-  return Plotly.react("lobe", traces, layout, PLOT_CONFIG);
+  const line = (pts, style, width, dash) => {
+    ctx.beginPath();
+    ctx.setLineDash(dash || []);
+    ctx.strokeStyle = style;
+    ctx.lineWidth = width;
+    pts.forEach(([x, y, z], i) => { const [u, v] = P(x, y, z); if (i) ctx.lineTo(u, v); else ctx.moveTo(u, v); });
+    ctx.stroke();
+  };
+  // the surface's disc (z = 0) and the axes
+  const ring = Array.from({length: 73}, (_, i) => [e * Math.cos(i * Math.PI / 36), e * Math.sin(i * Math.PI / 36), 0]);
+  line(ring, "#bbb", 1, [3, 3]);
+  ctx.font = "12px sans-serif";
+  ctx.fillStyle = "#666";
+  for (const [a, name] of [[[e, 0, 0], "x"], [[0, e, 0], "y"], [[0, 0, e], "n"]]) {
+    line([[0, 0, 0], a], "#999", 1);
+    const [u, v] = P(...a);
+    ctx.fillText(name, u + 3, v - 3);
+  }
+  ctx.globalAlpha = L.surfaces.length > 1 ? 0.75 : 0.9;
+  L.surfaces.forEach((s, m) => {
+    const rows = s.x.length, cols = s.x[0].length;
+    for (let i = 0; i < rows; i++) {  // rings of constant θ
+      line(Array.from({length: cols}, (_, j) => [s.x[i][j], s.y[i][j], s.z[i][j]]), L.colours[m], 0.7);
+    }
+    for (let j = 0; j < cols; j += 2) {  // meridians of constant φ
+      line(Array.from({length: rows}, (_, i) => [s.x[i][j], s.y[i][j], s.z[i][j]]), L.colours[m], 0.7);
+    }
+  });
+  ctx.globalAlpha = 1;
+  line([[0, 0, 0], [L.v[0] * e, L.v[1] * e, L.v[2] * e]], "#333", 1.5, [5, 4]);
+  const [vu, vv] = P(L.v[0] * e, L.v[1] * e, L.v[2] * e);
+  ctx.fillStyle = "#333";
+  ctx.fillText("v", vu - 12, vv);
+  L.labels.forEach((lab, m) => {
+    ctx.fillStyle = L.colours[m];
+    ctx.fillRect(8, 8 + 16 * m, 12, 10);
+    ctx.fillStyle = "#333";
+    ctx.fillText(lab.length > 70 ? lab.slice(0, 69) + "…" : lab, 26, 17 + 16 * m);
+  });
+  ctx.setLineDash([]);
 }
 
 function drawSlice(d, leg) {
@@ -187,7 +278,7 @@ function drawSlice(d, leg) {
                             constrain: "domain"};
     layout["yaxis" + ax] = {range: [0, 90], title: {text: i === 0 ? "θd (deg)" : ""}, anchor: "x" + ax,
                             scaleanchor: "x" + ax};
-    traces.push({type: "heatmap", x: d.theta_h_deg, y: d.theta_d_deg, z: img.log10_f, xaxis: "x" + ax, yaxis: "y" + ax,
+    traces.push({type: "heatmap", x: d.theta_h_deg, y: d.theta_d_deg, z: arr(img.log10_f), xaxis: "x" + ax, yaxis: "y" + ax,
                  zmin: lo, zmax: hi, colorscale: d.colourscale, showscale: i === n - 1, name: leg.labels[i],
                  colorbar: {title: {text: "f (1/sr)"}, tickvals: ticks, ticktext: ticks.map((k) => "1e" + k)},
                  hovertemplate: "θh %{x:.1f}° θd %{y:.1f}°<br>log10 f %{z:.3f}<extra></extra>"});
@@ -277,9 +368,11 @@ function spherePng() {
 
 function exportPng(view) {
   if (view === "sphere") return Promise.resolve(spherePng());
+  if (view === "lobe") return Promise.resolve(lobeCanvas().toDataURL("image/png"));
   return Plotly.toImage(view, {format: "png", width: 900, height: 600});
 }
 explore.exportPng = exportPng;
+explore._draw = draw;
 
 // --- controls -------------------------------------------------------------------------------------
 

@@ -1,0 +1,157 @@
+"""``brdfkit bench explore``: how long the explorer takes from a control change to the updated view.
+
+In headless Chromium, on the explorer's first page (Blinn-Phong and GGX overlaid), each control is
+moved as a user drags it — one change at a time, after a few untimed ones (warm) — and the page
+records, per view, the time from the input event to the frame after the view was redrawn
+(``explore.drawn``).  Goals: ≤ 100 ms for the numpy views (polar, lobe, slice, albedo), ≤ 300 ms
+for the lit sphere.  The peer, timed in the same run: what a change cost before, redrawing that
+view's figure with ``brdfkit plot``'s own code (:func:`brdfkit.plot.figures.plot` to a PNG, in
+process and warm, so without the command's start-up).
+"""
+
+from __future__ import annotations
+
+import io
+import time
+
+import numpy as np
+
+#: Latency goals, ms: the numpy views, and the lit sphere (the issue's).
+GOAL_MS = {"polar": 100.0, "lobe": 100.0, "slice": 100.0, "albedo": 100.0, "sphere": 300.0}
+
+#: (what is moved, its element, the views it changes); slider positions are 0..1000 for a model's
+#: parameter and degrees for the settings.
+SCENARIOS = (
+    ("GGX alpha slider", "m1-alpha-slider", ("polar", "lobe", "slice", "sphere", "albedo")),
+    ("θ view slider", "view", ("polar", "lobe")),
+    ("φd slider", "phi_d", ("slice",)),
+    ("θ light slider", "light", ("sphere",)),
+)
+
+#: ``brdfkit plot --kind`` of each view (the peer).
+PLOT_KIND = {"polar": "polar", "lobe": "lobe3d", "slice": "slice", "sphere": "sphere", "albedo": "albedo"}
+
+_MOVE_JS = """
+const [id, value, views, done] = arguments;
+const s = document.getElementById(id);
+s.value = String(value);
+s.dispatchEvent(new Event('input'));
+const seq = explore.seq;
+const poll = setInterval(() => {
+  if (explore.error) { clearInterval(poll); done({error: explore.error}); return; }
+  if (views.every(v => explore.drawn[v] && explore.drawn[v].seq === seq)) {
+    clearInterval(poll);
+    done({ms: views.map(v => explore.drawn[v].ms), stages: views.map(v => explore.drawn[v].stages)});
+  }
+}, 2);
+"""
+
+
+def configure(parser) -> None:
+    from brdfkit.cli import add_json
+
+    parser.add_argument("--repeat", default="20", help="timed changes per control (default 20)")
+    parser.add_argument("--warmup", default="3", help="untimed changes before them (default 3)")
+    parser.add_argument("--peer-repeat", default="3", help="timed static redraws per view (default 3)")
+    add_json(parser)
+
+
+def _positions(element: str, n: int) -> list[float]:
+    """``n`` distinct slider positions (so no cached albedo is reused)."""
+    if element.startswith("m"):
+        return [520.0 + 7.0 * i for i in range(n)]
+    lo, hi = {"view": (5.0, 80.0), "phi_d": (30.0, 150.0), "light": (10.0, 170.0)}[element]
+    return [lo + (hi - lo) * ((0.37 * i) % 1.0) for i in range(n)]
+
+
+def measure_page(repeat: int, warmup: int) -> dict[str, dict[str, list[float]]]:
+    """control → view → the latencies (ms) of ``repeat`` changes, after ``warmup`` untimed ones."""
+    from brdfkit.errors import UserError
+    from brdfkit.explore.server import Explorer
+    from brdfkit.report.browser import _driver, find_chromium
+
+    if find_chromium() is None:
+        raise UserError("brdfkit bench explore needs headless Chromium: install Debian's chromium and chromium-driver")
+    out: dict[str, dict[str, list[float]]] = {}
+    stages: dict = {}
+    with Explorer() as server:
+        drv = _driver(1400, 1000)
+        try:
+            drv.set_script_timeout(60)
+            drv.get(server.url)
+            for _ in range(600):
+                if drv.execute_script("return window.explore && explore.ready && explore.seq > 0 && "
+                                      "['polar','lobe','slice','sphere','albedo'].every(v => explore.drawn[v])"):
+                    break
+                time.sleep(0.1)
+            for label, element, views in SCENARIOS:
+                times: dict[str, list[float]] = {v: [] for v in views}
+                for i, pos in enumerate(_positions(element, warmup + repeat)):
+                    got = drv.execute_async_script(_MOVE_JS, element, pos, list(views))
+                    if "error" in got:
+                        raise RuntimeError(f"the page reported an error during the benchmark: {got['error']}")
+                    if i >= warmup:
+                        for v, ms, st in zip(views, got["ms"], got["stages"]):
+                            times[v].append(float(ms))
+                            stages.setdefault(label, {}).setdefault(v, []).append(st)
+                out[label] = times
+        finally:
+            drv.quit()
+    return out, stages
+
+
+def measure_peer(repeat: int) -> dict[str, list[float]]:
+    """view → ms to redraw its ``brdfkit plot`` figure as a PNG for the same two models (warm)."""
+    from brdfkit.explore import state as X
+    from brdfkit.plot import figures as F
+
+    models = list(X.parse_query("").models)
+    out = {}
+    for view, kind in PLOT_KIND.items():
+        times = []
+        for i in range(repeat + 1):  # the first is the warm-up
+            t = time.perf_counter()
+            fig = F.plot(models, kind, theta_view_deg=30.0 + i)
+            fig.savefig(io.BytesIO(), format="png", dpi=F.PNG_DPI)
+            if i:
+                times.append((time.perf_counter() - t) * 1e3)
+        out[view] = times
+    return out
+
+
+def run(args) -> int:
+    from brdfkit.bench import positive_ints
+    from brdfkit.cli import print_json
+    from brdfkit.errors import UserError
+    from brdfkit.params import parse_int
+
+    n = positive_ints(args, "repeat", "peer_repeat")
+    try:
+        warmup = parse_int("--warmup", args.warmup, 0)
+    except ValueError as err:
+        raise UserError(str(err)) from None
+    page, stages = measure_page(n["repeat"], warmup)
+    peer = measure_peer(n["peer_repeat"])
+    rows = []
+    for label, views in page.items():
+        for view, times in views.items():
+            a = np.array(times)
+            parts = {k: float(np.median([st[k] for st in stages[label][view]])) for k in stages[label][view][0]}
+            rows.append({"control": label, "view": view, "median_ms": float(np.median(a)), "stages_median_ms": parts,
+                         "p95_ms": float(np.percentile(a, 95)), "goal_ms": GOAL_MS[view],
+                         "meets_goal": bool(np.percentile(a, 95) <= GOAL_MS[view]), "changes": len(times),
+                         "peer_median_ms": float(np.median(peer[view]))})
+    if args.json:
+        print_json({"rows": rows, "peer": peer, "page": page, "warmup": warmup})
+        return 0
+    print("brdfkit explore: control change → updated view, headless Chromium, warm "
+          f"({n['repeat']} changes each after {warmup} untimed); peer: the view's brdfkit plot figure as PNG")
+    print(f"{'control':18} {'view':7} {'median ms':>10} {'p95 ms':>8} {'goal ms':>8}  {'p95 ≤ goal':10} "
+          f"{'brdfkit plot ms':>16} {'ratio':>6}   median ms: queued · server · draw · frame")
+    for r in rows:
+        st = r["stages_median_ms"]
+        print(f"{r['control']:18} {r['view']:7} {r['median_ms']:10.1f} {r['p95_ms']:8.1f} {r['goal_ms']:8.0f}  "
+              f"{'yes' if r['meets_goal'] else 'NO':10} {r['peer_median_ms']:16.0f} "
+              f"{r['peer_median_ms'] / r['median_ms']:5.0f}x   "
+              f"{st['wait']:.0f} · {st['server']:.0f} · {st['draw']:.0f} · {st['frame']:.0f}")
+    return 0
