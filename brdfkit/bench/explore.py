@@ -32,10 +32,10 @@ SCENARIOS = (
 PLOT_KIND = {"polar": "polar", "lobe": "lobe3d", "slice": "slice", "sphere": "sphere", "albedo": "albedo"}
 
 _MOVE_JS = """
-const [id, value, views, done] = arguments;
+const [id, value, views, event, done] = arguments;
 const s = document.getElementById(id);
 s.value = String(value);
-s.dispatchEvent(new Event('input'));
+s.dispatchEvent(new Event(event));
 const seq = explore.seq;
 const poll = setInterval(() => {
   if (explore.error) { clearInterval(poll); done({error: explore.error}); return; }
@@ -79,15 +79,11 @@ def measure_page(repeat: int, warmup: int) -> dict[str, dict[str, list[float]]]:
         try:
             drv.set_script_timeout(60)
             drv.get(server.url)
-            for _ in range(600):
-                if drv.execute_script("return window.explore && explore.ready && explore.seq > 0 && "
-                                      "['polar','lobe','slice','sphere','albedo'].every(v => explore.drawn[v])"):
-                    break
-                time.sleep(0.1)
+            _wait_page(drv)
             for label, element, views in SCENARIOS:
                 times: dict[str, list[float]] = {v: [] for v in views}
                 for i, pos in enumerate(_positions(element, warmup + repeat)):
-                    got = drv.execute_async_script(_MOVE_JS, element, pos, list(views))
+                    got = drv.execute_async_script(_MOVE_JS, element, pos, list(views), "input")
                     if "error" in got:
                         raise RuntimeError(f"the page reported an error during the benchmark: {got['error']}")
                     if i >= warmup:
@@ -98,6 +94,117 @@ def measure_page(repeat: int, warmup: int) -> dict[str, dict[str, list[float]]]:
         finally:
             drv.quit()
     return out, stages
+
+
+#: The library peer: the same update — one GGX model's polar slice after its alpha slider moves — in the
+#: explorer (that view alone) and in a minimal Bokeh server app (Bokeh's JavaScript ships in its wheel).
+LIBRARY_SPEC = "ggx:alpha=0.2"
+
+_BOKEH_MOVE_JS = """
+const [value, done] = arguments;
+const doc = Bokeh.documents[0];
+const src = doc.get_model_by_name('src'), slider = doc.get_model_by_name('alpha');
+const t0 = performance.now();
+const changed = () => { src.change.disconnect(changed); requestAnimationFrame(() => done(performance.now() - t0)); };
+src.change.connect(changed);
+slider.value = value;
+"""
+
+
+def _bokeh_app(doc):
+    """One slider (GGX alpha) and the polar slice as a line, recomputed by brdfkit.plot.data on change."""
+    from bokeh.layouts import column
+    from bokeh.models import ColumnDataSource, Slider
+    from bokeh.plotting import figure
+
+    from brdfkit.plot import data as D
+    from brdfkit.plot import spec as S
+
+    def xy(alpha):
+        s = D.polar_slice_data(S.parse_spec(f"ggx:alpha={alpha}"), theta_view_deg=45.0)
+        return {"x": s.values * np.sin(s.theta), "y": s.values * np.cos(s.theta)}
+
+    src = ColumnDataSource(xy(0.2), name="src")
+    fig = figure(width=500, height=320)
+    fig.line("x", "y", source=src)
+    slider = Slider(start=0.01, end=1.0, value=0.2, step=0.001, name="alpha")
+    slider.on_change("value", lambda attr, old, new: setattr(src, "data", xy(new)))
+    doc.add_root(column(slider, fig))
+
+
+def measure_library(repeat: int, warmup: int) -> dict[str, list[float] | str]:
+    """The library peer's latencies (ms) — explorer and Bokeh, the same update — or why not measured."""
+    import asyncio
+    import threading
+
+    from brdfkit.explore.server import Explorer
+    from brdfkit.report.browser import _driver
+
+    out: dict[str, list[float] | str] = {}
+    alphas = [0.3 + 0.01 * i for i in range(warmup + repeat)]
+    with Explorer() as server:
+        drv = _driver(1400, 1000)
+        try:
+            drv.set_script_timeout(60)
+            drv.get(server.url + "?m=" + LIBRARY_SPEC)
+            _wait_page(drv)
+            drv.execute_script("explore.only = ['polar']")
+            times = []
+            for i, a in enumerate(alphas):
+                got = drv.execute_async_script(_MOVE_JS, "m0-alpha", f"{a:g}", ["polar"], "change")
+                if i >= warmup:
+                    times.append(float(got["ms"][0]))
+            out["explore (tornado + plotly.js)"] = times
+        finally:
+            drv.quit()
+    try:
+        from bokeh.server.server import Server
+    except ImportError:
+        out["bokeh server"] = "not measured: bokeh is not installed (pip install 'brdfkit[bench]')"
+        return out
+    port: list[int] = []
+    loop = asyncio.new_event_loop()
+
+    def serve():
+        from tornado.ioloop import IOLoop
+
+        asyncio.set_event_loop(loop)
+        bokeh = Server({"/": _bokeh_app}, port=0, address="127.0.0.1", io_loop=IOLoop.current())
+        bokeh.start()
+        port.append(bokeh.port)
+        loop.run_forever()
+
+    threading.Thread(target=serve, daemon=True).start()
+    while not port:
+        time.sleep(0.05)
+    drv = _driver(1400, 1000)
+    try:
+        drv.set_script_timeout(60)
+        drv.get(f"http://127.0.0.1:{port[0]}/")
+        for _ in range(600):
+            if drv.execute_script("return !!(window.Bokeh && Bokeh.documents.length && "
+                                  "Bokeh.documents[0].get_model_by_name('src'))"):
+                break
+            time.sleep(0.1)
+        times = []
+        for i, a in enumerate(alphas):
+            ms = drv.execute_async_script(_BOKEH_MOVE_JS, a)
+            if i >= warmup:
+                times.append(float(ms))
+        out["bokeh server"] = times
+    finally:
+        drv.quit()
+        loop.call_soon_threadsafe(loop.stop)
+    return out
+
+
+def _wait_page(drv) -> None:
+    for _ in range(600):
+        if drv.execute_script("return window.explore && explore.ready && explore.seq > 0 && "
+                              "['polar','lobe','slice','sphere','albedo'].every(v => explore.drawn[v])"):
+            return
+        time.sleep(0.1)
+    raise RuntimeError("the explorer's page did not draw within 60 s")
 
 
 def measure_peer(repeat: int) -> dict[str, list[float]]:
@@ -132,6 +239,7 @@ def run(args) -> int:
         raise UserError(str(err)) from None
     page, stages = measure_page(n["repeat"], warmup)
     peer = measure_peer(n["peer_repeat"])
+    library = measure_library(n["repeat"], warmup)
     rows = []
     for label, views in page.items():
         for view, times in views.items():
@@ -142,7 +250,7 @@ def run(args) -> int:
                          "meets_goal": bool(np.percentile(a, 95) <= GOAL_MS[view]), "changes": len(times),
                          "peer_median_ms": float(np.median(peer[view]))})
     if args.json:
-        print_json({"rows": rows, "peer": peer, "page": page, "warmup": warmup})
+        print_json({"rows": rows, "peer": peer, "page": page, "library": library, "warmup": warmup})
         return 0
     print("brdfkit explore: control change → updated view, headless Chromium, warm "
           f"({n['repeat']} changes each after {warmup} untimed); peer: the view's brdfkit plot figure as PNG")
@@ -154,4 +262,10 @@ def run(args) -> int:
               f"{'yes' if r['meets_goal'] else 'NO':10} {r['peer_median_ms']:16.0f} "
               f"{r['peer_median_ms'] / r['median_ms']:5.0f}x   "
               f"{st['wait']:.0f} · {st['server']:.0f} · {st['draw']:.0f} · {st['frame']:.0f}")
+    print(f"\nlibrary peer: one {LIBRARY_SPEC} polar slice after its alpha changes, that view alone")
+    for name, times in library.items():
+        if isinstance(times, str):
+            print(f"  {name:32} {times}")
+        else:
+            print(f"  {name:32} median {np.median(times):6.1f} ms   p95 {np.percentile(times, 95):6.1f} ms")
     return 0

@@ -82,8 +82,8 @@ def set_text(drv, element_id: str, value: str):
 
 
 def polar_curves(drv):
-    return drv.execute_script("return document.getElementById('polar').data.filter(t => t.name !== 'v')"
-                              ".map(t => ({theta: Array.from(t.theta), r: Array.from(t.r), f: Array.from(t.customdata)}))")
+    return drv.execute_script("return explore.polarData.curves"
+                              ".map(c => ({theta: Array.from(c.theta), r: Array.from(c.r), f: Array.from(c.f)}))")
 
 
 def eval_in_plane(model, theta_deg, view_deg):
@@ -139,7 +139,7 @@ def test_the_url_round_trips_the_state(browser, server):
     wait_drawn(browser)
     assert urlsplit(browser.current_url).query == changed
     assert polar_curves(browser) == drawn
-    assert browser.execute_script("return document.getElementById('polar').layout.polar.radialaxis.type") == "log"
+    assert browser.execute_script("return explore.polarData.scale") == "log"
 
 
 @pytest.mark.parametrize("query, message", [

@@ -13,6 +13,7 @@ const explore = {
   inflight: {},          // view name -> true while its request is out
   pending: {},           // view name -> true when a change came in meanwhile
   error: null,
+  only: null,            // when set, the views still asked for (brdfkit bench explore times one alone)
 };
 window.explore = explore;
 
@@ -68,6 +69,7 @@ function changed(keys) {
   explore.seq += 1;
   explore.changedAt[explore.seq] = performance.now();
   for (const view of explore.schema.views) {
+    if (explore.only && !explore.only.includes(view)) continue;  // a benchmark timing one view alone
     if (keys === null || keys.some((k) => explore.schema.reads[view].includes(k))) request(view);
   }
 }
@@ -140,31 +142,110 @@ function draw(view, body) {
   return Promise.resolve();
 }
 
+// The polar slice on a 2-D canvas (plotly's redraw of two 1433-point polar curves took ~50 ms a
+// change here): the server's curves at their radius, the grid, v dashed at −θ_view.
 function drawPolar(d, leg) {
-  const traces = d.curves.map((c, i) => ({
-    type: "scatterpolar", mode: "lines", theta: arr(c.theta_deg), r: arr(c.r), customdata: arr(c.f),
-    name: leg.labels[i], line: {color: leg.colours[i], width: 2},
-    hovertemplate: "θ_l %{theta:.1f}°<br>f %{customdata:.4g} 1/sr<extra></extra>",
-  }));
-  const [lo, hi] = d.range;
-  traces.push({type: "scatterpolar", mode: "lines", theta: [-d.view_deg, -d.view_deg], r: [lo, hi], name: "v",
-               line: {color: "#666", dash: "dash", width: 1}, hoverinfo: "skip"});
-  const log = d.scale === "log";
-  const layout = {
-    margin: {l: 30, r: 30, t: 10, b: 10}, showlegend: true, legend: {orientation: "h", y: 0.05},
-    polar: {sector: [0, 180],
-            angularaxis: {rotation: 90, direction: "clockwise", dtick: 30, tickvals: [-90, -60, -30, 0, 30, 60, 90],
-                          ticktext: ["-90°", "-60°", "-30°", "0°", "30°", "60°", "90°"]},
-            radialaxis: {type: log ? "log" : "linear", range: log ? [Math.log10(lo), Math.log10(hi)] : [lo, hi],
-                         angle: 90, tickangle: 90, title: {text: d.axis}}},
-    uirevision: "polar",
-  };
-  // plotly's polar sector runs counter-clockwise from +x: [0, 180] with the rotation above is the upper half
-  layout.polar.angularaxis.range = [-90, 90];
+  explore.polarData = {curves: d.curves.map((c) => ({theta: arr(c.theta_deg), r: arr(c.r), f: arr(c.f), peak: c.peak})),
+                       scale: d.scale, range: d.range, axis: d.axis, view: d.view_deg,
+                       colours: leg.colours, labels: leg.labels};
+  paintPolar();
   $("polar-note").textContent = `v at θ = ${d.view_deg}°, dashed; radius ${d.scale}` +
     (d.requested === "auto" ? ` (auto: peaks ${d.ratio.toPrecision(3)}× apart)` : "") +
-    (log ? "; down to f_floor = 10⁻⁴ × the peak" : "");
-  return Plotly.react("polar", traces, layout, PLOT_CONFIG);
+    (d.scale === "log" ? "; down to f_floor = 10⁻⁴ × the peak" : "");
+  return Promise.resolve();
+}
+
+function niceTicks(top, count) {
+  const raw = top / count, mag = Math.pow(10, Math.floor(Math.log10(raw)));
+  const step = [1, 2, 5, 10].map((m) => m * mag).find((st) => st >= raw);
+  const out = [];
+  for (let t = step; t <= top * 1.0001; t += step) out.push(Number(t.toPrecision(6)));
+  return out;
+}
+
+function canvasIn(id) {
+  const box = $(id);
+  let canvas = box.querySelector("canvas");
+  if (!canvas) { canvas = document.createElement("canvas"); box.appendChild(canvas); }
+  const w = box.clientWidth || 440, h = box.clientHeight || 360, dpr = window.devicePixelRatio || 1;
+  if (canvas.width !== Math.round(w * dpr)) { canvas.width = Math.round(w * dpr); canvas.style.width = w + "px"; }
+  if (canvas.height !== Math.round(h * dpr)) { canvas.height = Math.round(h * dpr); canvas.style.height = h + "px"; }
+  const ctx = canvas.getContext("2d");
+  ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+  ctx.fillStyle = "#fff";
+  ctx.fillRect(0, 0, w, h);
+  ctx.font = "12px sans-serif";
+  return {canvas, ctx, w, h};
+}
+
+function paintPolar() {
+  const P = explore.polarData;
+  if (!P) return;
+  const {ctx, w, h} = canvasIn("polar");
+  const legendH = 16 * P.labels.length + 8;
+  const cx = w / 2, cy = h - 42, R = Math.max(40, Math.min(w / 2 - 34, cy - legendH - 16));
+  const [lo, hi] = P.range, log = P.scale === "log";
+  const rho = (r) => (log ? (Math.log10(r) - Math.log10(lo)) / (Math.log10(hi) - Math.log10(lo)) : (r - lo) / (hi - lo)) * R;
+  const at = (deg, q) => [cx + q * Math.sin(deg * Math.PI / 180), cy - q * Math.cos(deg * Math.PI / 180)];
+  // grid: rings at the radial ticks, spokes every 30°
+  const ticks = log ? Array.from({length: Math.floor(Math.log10(hi)) - Math.ceil(Math.log10(lo)) + 1},
+                                 (_, i) => Math.pow(10, Math.ceil(Math.log10(lo)) + i))
+                    : niceTicks(hi, 4);
+  ctx.strokeStyle = "#ddd";
+  ctx.lineWidth = 1;
+  ctx.fillStyle = "#555";
+  ctx.textAlign = "center";
+  for (const t of ticks) {
+    const q = rho(t);
+    if (!(q > 0 && q <= R + 0.5)) continue;
+    ctx.beginPath();
+    ctx.arc(cx, cy, q, Math.PI, 2 * Math.PI);
+    ctx.stroke();
+    ctx.fillText(log ? "1e" + Math.round(Math.log10(t)) : String(t), cx - q, cy + 14);
+  }
+  for (let deg = -90; deg <= 90; deg += 30) {
+    const [x, y] = at(deg, R);
+    ctx.beginPath();
+    ctx.moveTo(cx, cy);
+    ctx.lineTo(x, y);
+    ctx.stroke();
+    const [tx, ty] = at(deg, R + 14);
+    ctx.fillText(deg + "°", tx, ty + 4);
+  }
+  ctx.fillText("← " + P.axis, cx - R / 2, cy + 30);
+  ctx.fillText("θ_l (deg)", cx + R / 2, cy + 30);
+  // v, dashed, at −θ_view
+  ctx.setLineDash([5, 4]);
+  ctx.strokeStyle = "#555";
+  ctx.beginPath();
+  ctx.moveTo(cx, cy);
+  const [vx, vy] = at(-P.view, R);
+  ctx.lineTo(vx, vy);
+  ctx.stroke();
+  ctx.setLineDash([]);
+  ctx.fillText("v", vx - 8, vy);
+  // the curves (a gap where r is missing: below the horizon on a log radius)
+  P.curves.forEach((c, m) => {
+    ctx.strokeStyle = P.colours[m];
+    ctx.lineWidth = 1.8;
+    ctx.beginPath();
+    let pen = false;
+    for (let i = 0; i < c.theta.length; i++) {
+      const r = c.r[i];
+      if (!Number.isFinite(r) || (log && r <= 0)) { pen = false; continue; }
+      const [x, y] = at(c.theta[i], Math.min(Math.max(rho(r), 0), R * 1.02));
+      if (pen) ctx.lineTo(x, y); else ctx.moveTo(x, y);
+      pen = true;
+    }
+    ctx.stroke();
+  });
+  ctx.textAlign = "left";
+  P.labels.forEach((lab, m) => {
+    ctx.fillStyle = P.colours[m];
+    ctx.fillRect(8, 8 + 16 * m, 12, 10);
+    ctx.fillStyle = "#333";
+    ctx.fillText(lab.length > 70 ? lab.slice(0, 69) + "…" : lab, 26, 17 + 16 * m);
+  });
 }
 
 // The 3-D lobe is a wireframe on a 2-D canvas, turned by dragging: the server's surface points
@@ -368,6 +449,7 @@ function spherePng() {
 
 function exportPng(view) {
   if (view === "sphere") return Promise.resolve(spherePng());
+  if (view === "polar") return Promise.resolve($("polar").querySelector("canvas").toDataURL("image/png"));
   if (view === "lobe") return Promise.resolve(lobeCanvas().toDataURL("image/png"));
   return Plotly.toImage(view, {format: "png", width: 900, height: 600});
 }
