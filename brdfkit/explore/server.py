@@ -1,7 +1,7 @@
 """The explorer's web server: tornado (a dependency of dask.distributed), one process, local.
 
-Routes: ``/`` the page; ``/static/...`` its script and style; ``/plotly.min.js`` the plotly.js that
-the plotly wheel ships (nothing is fetched from the internet); ``/api/schema`` the controls;
+Routes: ``/`` the page; ``/static/...`` its script and style (the page draws on 2-D canvases itself:
+no plotting library, nothing fetched from the internet); ``/api/schema`` the controls;
 ``/api/views?QUERY`` the views of a state (the page's own query, :mod:`.state`).  Bad input in a
 query is answered with status 400 and ``{"error": one line}``; the server keeps serving.
 """
@@ -15,7 +15,6 @@ import math
 import socket
 import sys
 import threading
-from importlib import resources
 from pathlib import Path
 
 import tornado.web
@@ -28,11 +27,6 @@ STATIC = Path(__file__).with_name("static")
 
 #: Hosts that only this machine can reach; any other --host is announced with a warning.
 LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
-
-
-def plotly_js() -> Path:
-    """plotly.min.js from the installed plotly package (its wheel ships it)."""
-    return Path(str(resources.files("plotly") / "package_data" / "plotly.min.js"))
 
 
 def _json(data) -> str:
@@ -48,7 +42,7 @@ class _Base(tornado.web.RequestHandler):
     def set_default_headers(self):
         # The page needs nothing from anywhere else; say so to the browser too.
         self.set_header("Content-Security-Policy", "default-src 'self'; img-src 'self' data: blob:; "
-                        "style-src 'self' 'unsafe-inline'; script-src 'self' 'unsafe-eval'")
+                        "style-src 'self'; script-src 'self'")
         self.set_header("Cache-Control", "no-store")
 
     def send_json(self, data, status: int = 200):
@@ -61,15 +55,6 @@ class Page(_Base):
     def get(self):
         self.set_header("Content-Type", "text/html; charset=utf-8")
         self.finish((STATIC / "index.html").read_bytes())
-
-
-class PlotlyJs(_Base):
-    def set_default_headers(self):
-        self.set_header("Cache-Control", "max-age=86400")
-
-    def get(self):
-        self.set_header("Content-Type", "text/javascript; charset=utf-8")
-        self.finish(plotly_js().read_bytes())
 
 
 class Schema(_Base):
@@ -123,7 +108,6 @@ class NotFound(_Base):
 def make_app() -> tornado.web.Application:
     return tornado.web.Application([
         (r"/", Page),
-        (r"/plotly.min.js", PlotlyJs),
         (r"/api/schema", Schema),
         (r"/api/views", Views),
         (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),

@@ -118,9 +118,11 @@ def half_diff(state: State) -> dict:
         code = D.half_diff_mask(s, floor)
         with np.errstate(divide="ignore"):
             z = np.where(code == D.SHOWN, np.log10(np.maximum(s.values, floor)), np.nan)
-        images.append({"log10_f": _array(z), "below_horizon": bool(s.below_horizon.any()),
+        images.append({"log10_f": _array(z), "code": _array(code), "below_horizon": bool(s.below_horizon.any()),
                        "masked_from_theta_h": D.masked_from_theta_h(s, code)})
     return {"colourscale": magma(), "below_floor_colour": to_hex_grey(F.BELOW_FLOOR_COLOUR),
+            "below_horizon_colour": to_hex_grey(F.BELOW_HORIZON_COLOUR), "codes": {"shown": D.SHOWN,
+            "below_floor": D.BELOW_FLOOR, "below_horizon": D.BELOW_HORIZON},
             "theta_h_deg": s.theta_h_deg.tolist(), "theta_d_deg": s.theta_d_deg.tolist(), "images": images,
             "floor": floor, "peak": peak, "decades": D.SLICE_LOG_DECADES, "phi_d_deg": state.phi_d}
 

@@ -179,7 +179,8 @@ def test_two_models_overlaid_and_added_duplicated_removed(browser, server):
         np.testing.assert_allclose(c["f"], eval_in_plane(m, np.array(c["theta"]), 45.0), rtol=1e-12, atol=0)
     assert browser.execute_script("return explore.lobeData.surfaces.length") == 2
     assert browser.execute_script("return document.querySelectorAll('#sphere img').length") == 2
-    assert browser.execute_script("return document.getElementById('albedo').data.filter(t => t.mode === 'lines+markers').length") == 2
+    assert browser.execute_script("return explore.albedoData.curves.length") == 2
+    assert browser.execute_script("return explore.sliceData.images.length") == 2
     browser.execute_script("document.querySelectorAll('#models .duplicate')[1].click()")
     wait_drawn(browser)
     assert urlsplit(browser.current_url).query.count("m=ggx:alpha=0.2") == 2

@@ -40,7 +40,7 @@ def test_the_page_and_its_scripts_are_served_from_this_machine(server):
     with urllib.request.urlopen(server.url) as page:
         html = page.read().decode()
     assert "http://" not in html and "https://" not in html
-    for src in ("/plotly.min.js", "/static/explore.js", "/static/explore.css"):
+    for src in ("/static/explore.js", "/static/explore.css"):
         assert src in html
         with urllib.request.urlopen(server.url + src.lstrip("/")) as r:
             assert r.status == 200 and len(r.read()) > 1000

@@ -87,7 +87,7 @@ function request(view) {
       t.answered = performance.now();
       if (!ok) { showError(body.error || "the server could not compute this view"); return; }
       if (explore.error) showError(null);
-      // drawn, then on screen: the next frame after plotly (or the image decoder) is done
+      // drawn, then on screen: the next frame after the canvas (or the image decoder) is done
       return draw(view, body).then(() => { t.drawn = performance.now(); })
         .then(() => new Promise((r) => requestAnimationFrame(() => r()))).then(() => {
         const t0 = explore.changedAt[seq];
@@ -127,8 +127,6 @@ function arr(o) {
 explore.arr = arr;
 
 // --- the views ------------------------------------------------------------------------------------
-
-const PLOT_CONFIG = {displaylogo: false, responsive: true, modeBarButtonsToRemove: ["sendDataToCloud"]};
 
 function draw(view, body) {
   explore.last[view] = body;
@@ -343,35 +341,92 @@ function paintLobe() {
   ctx.setLineDash([]);
 }
 
+// A colour of the server's colour scale ([[position, "#rrggbb"], ...]) at t in [0, 1], as [r, g, b].
+function scaleColour(scale, t) {
+  const rgb = (hex) => [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+  t = Math.min(1, Math.max(0, t));
+  for (let i = 1; i < scale.length; i++) {
+    if (t <= scale[i][0]) {
+      const [p0, c0] = scale[i - 1], [p1, c1] = scale[i];
+      const u = (t - p0) / (p1 - p0 || 1), a = rgb(c0), b = rgb(c1);
+      return a.map((x, k) => Math.round(x + u * (b[k] - x)));
+    }
+  }
+  return rgb(scale[scale.length - 1][1]);
+}
+
+function hexRgb(hex) {
+  return [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
+}
+
+// The θh/θd slices on a canvas: each pixel coloured by the server's log10 f on one scale from f_floor
+// to the peak; masked pixels in the colours brdfkit plot uses.
 function drawSlice(d, leg) {
-  const n = d.images.length;
-  const gap = 0.04;
-  const w = (1 - gap * (n - 1)) / n * 0.92;
-  const lo = Math.log10(d.floor), hi = Math.log10(d.peak > 0 ? d.peak : 1);
-  const traces = [], layout = {margin: {l: 50, r: 10, t: 30, b: 40}, annotations: [],
-                               plot_bgcolor: d.below_floor_colour, uirevision: "slice"};
-  const ticks = [];
-  for (let k = Math.ceil(lo); k <= Math.floor(hi); k++) ticks.push(k);
-  d.images.forEach((img, i) => {
-    const ax = i === 0 ? "" : String(i + 1);
-    const x0 = i * (w + gap);
-    layout["xaxis" + ax] = {domain: [x0, x0 + w], range: [0, 90], title: {text: "θh (deg)"}, anchor: "y" + ax,
-                            constrain: "domain"};
-    layout["yaxis" + ax] = {range: [0, 90], title: {text: i === 0 ? "θd (deg)" : ""}, anchor: "x" + ax,
-                            scaleanchor: "x" + ax};
-    traces.push({type: "heatmap", x: d.theta_h_deg, y: d.theta_d_deg, z: arr(img.log10_f), xaxis: "x" + ax, yaxis: "y" + ax,
-                 zmin: lo, zmax: hi, colorscale: d.colourscale, showscale: i === n - 1, name: leg.labels[i],
-                 colorbar: {title: {text: "f (1/sr)"}, tickvals: ticks, ticktext: ticks.map((k) => "1e" + k)},
-                 hovertemplate: "θh %{x:.1f}° θd %{y:.1f}°<br>log10 f %{z:.3f}<extra></extra>"});
-    const room = Math.max(12, Math.floor(60 / n));
-    const label = leg.labels[i].length > room ? leg.labels[i].slice(0, room - 1) + "…" : leg.labels[i];
-    layout.annotations.push({text: label, x: x0 + w / 2, y: 1.0, xref: "paper", yref: "paper",
-                             yanchor: "bottom", showarrow: false, font: {size: 11, color: leg.colours[i]}});
+  explore.sliceData = {images: d.images.map((im) => ({log10_f: arr(im.log10_f), code: arr(im.code)})),
+                       floor: d.floor, peak: d.peak, labels: leg.labels, colours: leg.colours};
+  const {ctx, w, h} = canvasIn("slice");
+  const n = d.images.length, lo = Math.log10(d.floor), hi = Math.log10(d.peak > 0 ? d.peak : 1);
+  const barW = 70, gap = 46, left = 50, top = 28, bottom = 42;
+  const side = Math.max(60, Math.min(h - top - bottom, (w - left - barW - gap * (n - 1)) / n));
+  const floorRgb = hexRgb(d.below_floor_colour), horizonRgb = hexRgb(d.below_horizon_colour);
+  const ticks = [0, 20, 40, 60, 80];
+  explore.sliceData.images.forEach((im, m) => {
+    const rows = im.log10_f.length, cols = im.log10_f[0].length;
+    const img = ctx.createImageData(cols, rows);
+    for (let i = 0; i < rows; i++) {
+      for (let j = 0; j < cols; j++) {
+        const code = im.code[i][j], z = im.log10_f[i][j];
+        const c = code === d.codes.shown ? scaleColour(d.colourscale, (z - lo) / (hi - lo || 1))
+                : code === d.codes.below_horizon ? horizonRgb : floorRgb;
+        const o = 4 * ((rows - 1 - i) * cols + j);  // θd grows upward
+        img.data[o] = c[0]; img.data[o + 1] = c[1]; img.data[o + 2] = c[2]; img.data[o + 3] = 255;
+      }
+    }
+    const x0 = left + m * (side + gap);
+    const tmp = document.createElement("canvas");
+    tmp.width = cols;
+    tmp.height = rows;
+    tmp.getContext("2d").putImageData(img, 0, 0);
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(tmp, x0, top, side, side);
+    ctx.strokeStyle = "#888";
+    ctx.strokeRect(x0, top, side, side);
+    ctx.fillStyle = "#444";
+    ctx.textAlign = "center";
+    for (const t of ticks) {
+      ctx.fillText(String(t), x0 + side * t / 90, top + side + 14);
+      if (m === 0) { ctx.textAlign = "right"; ctx.fillText(String(t), x0 - 4, top + side * (1 - t / 90) + 4); ctx.textAlign = "center"; }
+    }
+    ctx.fillText("θh (deg)", x0 + side / 2, top + side + 30);
+    const room = Math.max(12, Math.floor(side / 6.5));
+    const lab = leg.labels[m].length > room ? leg.labels[m].slice(0, room - 1) + "…" : leg.labels[m];
+    ctx.fillStyle = leg.colours[m];
+    ctx.fillText(lab, x0 + side / 2, top - 8);
   });
+  ctx.save();
+  ctx.translate(14, top + side / 2);
+  ctx.rotate(-Math.PI / 2);
+  ctx.fillStyle = "#444";
+  ctx.textAlign = "center";
+  ctx.fillText("θd (deg)", 0, 0);
+  ctx.restore();
+  // the colour bar, with a tick at each decade
+  const bx = left + n * side + (n - 1) * gap + 18;
+  for (let y = 0; y < side; y++) {
+    const c = scaleColour(d.colourscale, 1 - y / side);
+    ctx.fillStyle = `rgb(${c[0]},${c[1]},${c[2]})`;
+    ctx.fillRect(bx, top + y, 14, 1.5);
+  }
+  ctx.fillStyle = "#444";
+  ctx.textAlign = "left";
+  for (let k = Math.ceil(lo); k <= Math.floor(hi); k++) {
+    ctx.fillText("1e" + k, bx + 18, top + side * (1 - (k - lo) / (hi - lo || 1)) + 4);
+  }
+  ctx.fillText("f (1/sr)", bx - 4, top - 8);
   const floorText = `grey: f below f_floor = 10⁻${d.decades} × the peak (${d.floor.toPrecision(3)} 1/sr)`;
   $("slice-note").textContent = `φd = ${d.phi_d_deg}°; one log colour scale for all; ${floorText}` +
-    (d.images.some((im) => im.below_horizon) ? "; blank where l or v is below the horizon" : "");
-  return Plotly.react("slice", traces, layout, PLOT_CONFIG);
+    (d.images.some((im) => im.below_horizon) ? "; white: l or v below the horizon" : "");
+  return Promise.resolve();
 }
 
 function drawSphere(d, leg) {
@@ -404,24 +459,60 @@ function drawSphere(d, leg) {
   return Promise.all(loads);
 }
 
+// Directional albedo against the view angle, the energy lost (1 − albedo, dotted) and the 1 line.
 function drawAlbedo(d, leg) {
-  const traces = [];
-  d.curves.forEach((c, i) => {
-    traces.push({type: "scatter", mode: "lines+markers", x: c.theta_deg, y: c.albedo, name: leg.labels[i],
-                 line: {color: leg.colours[i]}, marker: {size: 4}});
-    traces.push({type: "scatter", mode: "lines", x: c.theta_deg, y: c.lost, name: "energy lost, 1 − albedo",
-                 line: {color: leg.colours[i], dash: "dot"}, showlegend: i === 0});
+  explore.albedoData = d;
+  const {ctx, w, h} = canvasIn("albedo");
+  const legendH = 16 * (leg.labels.length + 1) + 8;
+  const left = 52, right = 12, top = legendH + 8, bottom = 40;
+  const pw = w - left - right, ph = Math.max(60, h - top - bottom);
+  const ymax = 1.1 * Math.max(1, ...d.curves.map((c) => Math.max(...c.albedo)));
+  const ymin = Math.min(0, ...d.curves.map((c) => Math.min(...c.lost)));
+  const X = (t) => left + pw * t / 90, Y = (a) => top + ph * (1 - (a - ymin) / (ymax - ymin));
+  ctx.strokeStyle = "#ddd";
+  ctx.fillStyle = "#444";
+  ctx.lineWidth = 1;
+  ctx.textAlign = "center";
+  for (let t = 0; t <= 90; t += 15) {
+    ctx.beginPath(); ctx.moveTo(X(t), top); ctx.lineTo(X(t), top + ph); ctx.stroke();
+    ctx.fillText(String(t), X(t), top + ph + 14);
+  }
+  ctx.fillText("θ_view: v from the normal (deg)", left + pw / 2, top + ph + 30);
+  ctx.textAlign = "right";
+  for (const a of niceTicks(ymax, 5).concat(ymin < 0 ? [0] : [0])) {
+    ctx.beginPath(); ctx.moveTo(left, Y(a)); ctx.lineTo(left + pw, Y(a)); ctx.stroke();
+    ctx.fillText(String(a), left - 4, Y(a) + 4);
+  }
+  ctx.strokeStyle = "#888";
+  ctx.strokeRect(left, top, pw, ph);
+  const curve = (xs, ys, colour, dash, width) => {
+    ctx.setLineDash(dash);
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = width;
+    ctx.beginPath();
+    xs.forEach((x, i) => (i ? ctx.lineTo(X(x), Y(ys[i])) : ctx.moveTo(X(x), Y(ys[i]))));
+    ctx.stroke();
+    ctx.setLineDash([]);
+  };
+  curve([0, 90], [1, 1], "#555", [6, 4], 1);
+  d.curves.forEach((c, m) => {
+    curve(c.theta_deg, c.albedo, leg.colours[m], [], 1.8);
+    curve(c.theta_deg, c.lost, leg.colours[m], [2, 3], 1.4);
+    ctx.fillStyle = leg.colours[m];
+    c.theta_deg.forEach((t, i) => ctx.fillRect(X(t) - 1.5, Y(c.albedo[i]) - 1.5, 3, 3));
   });
-  traces.push({type: "scatter", mode: "lines", x: [0, 90], y: [1, 1], name: "albedo 1 (energy conservation)",
-               line: {color: "#555", dash: "dash", width: 1}});
-  const top = 1.1 * Math.max(1, ...d.curves.map((c) => Math.max(...c.albedo)));
-  const layout = {margin: {l: 55, r: 10, t: 10, b: 40}, legend: {orientation: "h", y: -0.2},
-                  xaxis: {range: [0, 90], title: {text: "θ_view: v from the normal (deg)"}},
-                  yaxis: {range: [Math.min(0, ...d.curves.map((c) => Math.min(...c.lost))), top],
-                          title: {text: "directional albedo"}}, uirevision: "albedo"};
-  const lost0 = d.curves.map((c, i) => `${(100 * c.lost[0]).toFixed(1)} %`).join(", ");
+  ctx.textAlign = "left";
+  leg.labels.forEach((lab, m) => {
+    ctx.fillStyle = leg.colours[m];
+    ctx.fillRect(8, 8 + 16 * m, 12, 10);
+    ctx.fillStyle = "#333";
+    ctx.fillText(lab.length > 70 ? lab.slice(0, 69) + "…" : lab, 26, 17 + 16 * m);
+  });
+  ctx.fillStyle = "#333";
+  ctx.fillText("solid: albedo · dotted: energy lost, 1 − albedo · dashed: 1 (energy conservation)", 8, 17 + 16 * leg.labels.length);
+  const lost0 = d.curves.map((c) => `${(100 * c.lost[0]).toFixed(1)} %`).join(", ");
   $("albedo-note").textContent = `deterministic quadrature (the validation's); energy lost at normal view: ${lost0}`;
-  return Plotly.react("albedo", traces, layout, PLOT_CONFIG);
+  return Promise.resolve();
 }
 
 // --- PNG export ------------------------------------------------------------------------------------
@@ -449,9 +540,7 @@ function spherePng() {
 
 function exportPng(view) {
   if (view === "sphere") return Promise.resolve(spherePng());
-  if (view === "polar") return Promise.resolve($("polar").querySelector("canvas").toDataURL("image/png"));
-  if (view === "lobe") return Promise.resolve(lobeCanvas().toDataURL("image/png"));
-  return Plotly.toImage(view, {format: "png", width: 900, height: 600});
+  return Promise.resolve($(view).querySelector("canvas").toDataURL("image/png"));
 }
 explore.exportPng = exportPng;
 explore._draw = draw;
