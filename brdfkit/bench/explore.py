@@ -154,7 +154,7 @@ def measure_library(repeat: int, warmup: int) -> dict[str, list[float] | str]:
                 got = drv.execute_async_script(_MOVE_JS, "m0-alpha", f"{a:g}", ["polar"], "change")
                 if i >= warmup:
                     times.append(float(got["ms"][0]))
-            out["explore (tornado + plotly.js)"] = times
+            out["explore (tornado + canvas)"] = times
         finally:
             drv.quit()
     try:
