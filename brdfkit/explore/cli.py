@@ -58,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
     if args.host not in server.LOCAL_HOSTS:
         print(f"brdfkit explore: warning: listening on {args.host}: anyone who can reach this machine on port "
               f"{bound} can use the explorer (the default, 127.0.0.1, is this machine only)", file=sys.stderr)
+    server.warm_up()
     print(f"brdfkit explore: {url}  (Ctrl-C stops it)", flush=True)
     if not args.no_browser:
         import webbrowser
@@ -66,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         server.serve(sockets)
     except KeyboardInterrupt:
+        server.pool().shutdown(wait=False, cancel_futures=True)
         print("brdfkit explore: stopped", file=sys.stderr)
         return 0
     return 0

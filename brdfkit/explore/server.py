@@ -12,6 +12,7 @@ import asyncio
 import concurrent.futures
 import json
 import math
+import signal
 import socket
 import sys
 import threading
@@ -67,19 +68,49 @@ class Schema(_Base):
         self.finish(Schema._cached)
 
 
-#: Threads that compute views: two, so that a slow view (the albedo quadrature) does not hold up the
-#: quick ones behind it (numpy releases the GIL in its array loops; the machine this targets has 2 cores).
-COMPUTE_THREADS = 2
-_POOL = concurrent.futures.ThreadPoolExecutor(max_workers=COMPUTE_THREADS, thread_name_prefix="brdfkit-explore-view")
+#: Processes that compute views: two, one per core of the machine this targets, so that a slow view
+#: (the albedo quadrature, the lit sphere) neither holds up the quick ones behind it nor shares a GIL
+#: with them; the server's own thread only moves bytes.
+COMPUTE_PROCESSES = 2
+
+_POOL: concurrent.futures.ProcessPoolExecutor | None = None
+
+
+def _worker_init() -> None:
+    # Ctrl-C is the server's to handle (one line); a worker just ends with it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def pool() -> concurrent.futures.ProcessPoolExecutor:
+    """The worker processes (started once, on first use; spawned, so no thread state is inherited)."""
+    global _POOL
+    if _POOL is None:
+        import multiprocessing
+
+        _POOL = concurrent.futures.ProcessPoolExecutor(max_workers=COMPUTE_PROCESSES, initializer=_worker_init,
+                                                       mp_context=multiprocessing.get_context("spawn"))
+    return _POOL
+
+
+def warm_up() -> None:
+    """Start the workers and compute one page in each, so the first change a user makes is warm."""
+    jobs = [pool().submit(answer_or_error, "") for _ in range(COMPUTE_PROCESSES)]
+    for job in jobs:
+        job.result()
+
+
+def answer_or_error(query: str) -> tuple[int, str]:
+    """(200, the JSON answer) or (400, ``{"error": one line}``): a worker's reply to ``/api/views?query``."""
+    try:
+        return 200, answer(query)
+    except UserError as err:
+        return 400, _json({"error": str(err)})
 
 
 class Views(_Base):
     async def get(self):
-        try:
-            body = await asyncio.get_running_loop().run_in_executor(_POOL, answer, self.request.query)
-        except UserError as err:
-            self.send_json({"error": str(err)}, status=400)
-            return
+        status, body = await asyncio.wrap_future(pool().submit(answer_or_error, self.request.query))
+        self.set_status(status)
         self.set_header("Content-Type", "application/json; charset=utf-8")
         self.finish(body)
 
@@ -158,6 +189,7 @@ class Explorer:
         self._loop.close()
 
     def start(self) -> "Explorer":
+        warm_up()
         self._thread.start()
         self._started.wait()
         return self

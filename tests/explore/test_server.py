@@ -26,6 +26,7 @@ def server():
         yield ex
 
 
+@pytest.mark.slow  # the server's start: two worker processes import brdfkit
 def test_bad_queries_are_400_with_one_line_and_the_server_keeps_serving(server):
     with pytest.raises(urllib.error.HTTPError) as err:
         urllib.request.urlopen(server.url + "api/views?m=ggx:alpha=0")
@@ -36,6 +37,7 @@ def test_bad_queries_are_400_with_one_line_and_the_server_keeps_serving(server):
     assert ok.status == 200 and body["query"] == "m=lambert" and list(body["views"]) == ["polar"]
 
 
+@pytest.mark.slow
 def test_the_page_and_its_scripts_are_served_from_this_machine(server):
     with urllib.request.urlopen(server.url) as page:
         html = page.read().decode()
@@ -60,10 +62,16 @@ def test_bad_arguments_are_one_line_and_exit_2(capsys, argv, message):
     assert err.startswith(message) and err.count("\n") == 1
 
 
-def test_a_port_in_use_is_named(capsys, server):
-    assert main(["explore", "--port", str(server.port), "--no-browser"]) == 2
+def test_a_port_in_use_is_named(capsys):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        assert main(["explore", "--port", str(port), "--no-browser"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"brdfkit explore: error: --port: cannot listen on 127.0.0.1:{server.port}")
+    assert err.startswith(f"brdfkit explore: error: --port: cannot listen on 127.0.0.1:{port}")
 
 
 @pytest.mark.slow

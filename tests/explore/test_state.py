@@ -127,3 +127,16 @@ def test_views_are_the_plot_data():
 def test_no_stand_ins_until_the_fitting_work_exists():
     assert X.stand_ins_available() is False
     assert X.stand_ins(S.parse_spec("ggx")) == []
+
+
+@pytest.mark.parametrize("option, value, message", [
+    ("--phi-light", "400", "--phi-light: expected a number in [-360, 360], got 400.0"),
+    ("--phi-d", "x", "--phi-d: expected a number in [0, 360], got 'x'"),
+])
+def test_plot_takes_the_light_phi_and_phi_d_the_page_exports(capsys, tmp_path, option, value, message):
+    from brdfkit.cli import main
+
+    out = tmp_path / "x.png"
+    assert main(["plot", "lambert", option, value, "--kind", "sphere", "-o", str(out)]) == 2
+    assert capsys.readouterr().err == f"brdfkit plot: error: {message}\n"
+    assert not out.exists()
