@@ -36,9 +36,19 @@ READS: dict[str, tuple[str, ...]] = {
 #: Side of each lit sphere's image, pixels (that of ``brdfkit plot --kind sphere``).
 SPHERE_SIZE: int = 160
 
-#: Albedo curves kept (one per model and channel; the quadrature is the slowest numpy view and does
-#: not depend on any direction the page drags).
-ALBEDO_CACHE: int = 64
+#: Results of :mod:`brdfkit.plot.data` kept per worker (one per model and settings): when one model
+#: of several changes, only its numbers are computed again.
+DATA_CACHE: int = 256
+
+
+@functools.lru_cache(maxsize=DATA_CACHE)
+def _data(function: str, spec: str, options: tuple) -> object:
+    return getattr(D, function)(S.parse_spec(spec, where="model"), **dict(options))
+
+
+def data(function: str, model, **options):
+    """``brdfkit.plot.data.<function>(model, **options)``, kept for the next change (read-only)."""
+    return _data(function, S.spec_text(model, only_changed=False), tuple(sorted(options.items())))
 
 
 def colours(n: int) -> list[str]:
@@ -63,7 +73,7 @@ def legend(state: State) -> dict:
 
 def polar(state: State) -> dict:
     """The in-plane slice of each model: signed θ of l (degrees), f (1/sr), the drawn radius."""
-    slices = [D.polar_slice_data(m, theta_view_deg=state.view, cos=state.cos, channel=state.channel)
+    slices = [data("polar_slice_data", m, theta_view_deg=state.view, cos=state.cos, channel=state.channel)
               for m in state.models]
     peaks = [float(np.max(s.values)) for s in slices]
     scale = D.choose_radius(peaks, state.radius)
@@ -87,8 +97,8 @@ def polar(state: State) -> dict:
 
 def lobe(state: State) -> dict:
     """The 3-D lobe r(ω)·ω of each model over the upper hemisphere of l, v fixed."""
-    lobes = [D.lobe_3d_data(m, theta_view_deg=state.view, cos=state.cos, channel=state.channel,
-                            n_theta=F.LOBE_N_THETA, n_phi=F.LOBE_N_PHI) for m in state.models]
+    lobes = [data("lobe_3d_data", m, theta_view_deg=state.view, cos=state.cos, channel=state.channel,
+                  n_theta=F.LOBE_N_THETA, n_phi=F.LOBE_N_PHI) for m in state.models]
     peaks = [float(np.max(lb.radius)) for lb in lobes]
     scale = D.choose_radius(peaks, state.radius)
     peak = max(peaks)
@@ -110,7 +120,7 @@ def to_hex_grey(colour: str) -> str:
 def half_diff(state: State) -> dict:
     """Burley's θh/θd slice of each model: log10 f on one colour scale from f_floor to the peak,
     masked (None) below f_floor and below the horizon."""
-    slices = [D.half_diff_slice_data(m, phi_d_deg=state.phi_d, channel=state.channel) for m in state.models]
+    slices = [data("half_diff_slice_data", m, phi_d_deg=state.phi_d, channel=state.channel) for m in state.models]
     peak = max(float(np.max(s.values)) for s in slices)
     floor = D.log_floor(peak, D.SLICE_LOG_DECADES)
     images = []
@@ -149,8 +159,8 @@ def sphere(state: State) -> dict:
     light), shown at one exposure for all by the same rule, as PNG data URIs."""
     from ..display import display_u8
 
-    spheres = [D.lit_sphere_data(m, light_theta_deg=state.light, light_phi_deg=state.light_phi, size=SPHERE_SIZE)
-               for m in state.models]
+    spheres = [data("lit_sphere_data", m, light_theta_deg=state.light, light_phi_deg=state.light_phi,
+                    size=SPHERE_SIZE) for m in state.models]
     exposure, how = F.sphere_exposure(spheres, state.exposure)
     return {"images": [_png(display_u8(s.radiance, exposure=exposure)) for s in spheres],
             "peak": [float(np.max(s.radiance)) for s in spheres],
@@ -158,18 +168,13 @@ def sphere(state: State) -> dict:
             "light": spheres[0].light.tolist(), "irradiance": D.SPHERE_IRRADIANCE, "size": SPHERE_SIZE}
 
 
-@functools.lru_cache(maxsize=ALBEDO_CACHE)
-def _albedo(spec: str, channel: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    curve = D.albedo_curve_data(S.parse_spec(spec, where="model"), channel=channel)
-    return tuple(curve.theta_deg.tolist()), tuple(curve.albedo.tolist())
-
-
 def albedo(state: State) -> dict:
     """Each model's directional albedo against the view angle and the energy lost, 1 − albedo."""
     curves = []
     for m in state.models:
-        theta, a = _albedo(S.spec_text(m, only_changed=False), state.channel)
-        curves.append({"theta_deg": list(theta), "albedo": list(a), "lost": [1.0 - x for x in a]})
+        c = data("albedo_curve_data", m, channel=state.channel)
+        curves.append({"theta_deg": c.theta_deg.tolist(), "albedo": c.albedo.tolist(),
+                       "lost": (1.0 - c.albedo).tolist()})
     return {"curves": curves}
 
 
