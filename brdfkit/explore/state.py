@@ -228,7 +228,7 @@ def _finite(x: float) -> float | None:
 
 def schema() -> dict[str, Any]:
     """Everything the page needs to build its controls: each model's, and the settings'."""
-    from .views import READS, VIEWS
+    from .views import READS, SLOW, VIEWS
 
     settings = {k: {"lo": _finite(c.lo), "hi": _finite(c.hi), "allowed": c.allowed} for k, c in setting_checks().items()}
     defaults = State(models=())
@@ -240,7 +240,7 @@ def schema() -> dict[str, Any]:
         "defaults": {k: getattr(defaults, k) for k in ("view", "light", "light_phi", "phi_d", "radius", "exposure",
                                                        "channel", "cos")},
         "max_models": MAX_MODELS,
-        "views": list(VIEWS), "reads": READS,
+        "views": list(VIEWS), "reads": READS, "slow": list(SLOW),
         "stand_ins": stand_ins_available(),
     }
 

@@ -33,6 +33,10 @@ READS: dict[str, tuple[str, ...]] = {
     "albedo": ("channel",),
 }
 
+#: The views the page asks for only once the others of a change are answered (they would take the CPU
+#: the quick ones need): the albedo quadrature, about 200 ms of one core for a GGX lobe.
+SLOW: tuple[str, ...] = ("albedo",)
+
 #: Side of each lit sphere's image, pixels (that of ``brdfkit plot --kind sphere``).
 SPHERE_SIZE: int = 160
 

@@ -12,6 +12,7 @@ const explore = {
   changedAt: {},         // seq -> performance.now() of the change
   inflight: {},          // view name -> true while its request is out
   pending: {},           // view name -> true when a change came in meanwhile
+  deferred: new Set(),   // slow views waiting for the quick ones to be answered
   error: null,
   only: null,            // when set, the views still asked for (brdfkit bench explore times one alone)
 };
@@ -70,8 +71,20 @@ function changed(keys) {
   explore.changedAt[explore.seq] = performance.now();
   for (const view of explore.schema.views) {
     if (explore.only && !explore.only.includes(view)) continue;  // a benchmark timing one view alone
-    if (keys === null || keys.some((k) => explore.schema.reads[view].includes(k))) request(view);
+    if (keys === null || keys.some((k) => explore.schema.reads[view].includes(k))) {
+      if (explore.schema.slow.includes(view)) explore.deferred.add(view); else request(view);
+    }
   }
+  flushDeferred();
+}
+
+// A slow view (the albedo quadrature) is asked for once no quick view is waiting for the server, so
+// that it never takes the CPU the quick ones need; while a control keeps moving, it follows when it stops.
+function flushDeferred() {
+  if (explore.schema.views.some((v) => !explore.schema.slow.includes(v) && explore.inflight[v])) return;
+  const views = Array.from(explore.deferred);
+  explore.deferred.clear();
+  for (const v of views) request(v);
 }
 
 function request(view) {
@@ -102,6 +115,7 @@ function request(view) {
     .finally(() => {
       explore.inflight[view] = false;
       if (explore.pending[view]) request(view);
+      flushDeferred();
     });
 }
 
@@ -370,13 +384,14 @@ function drawSlice(d, leg) {
   const side = Math.max(60, Math.min(h - top - bottom, (w - left - barW - gap * (n - 1)) / n));
   const floorRgb = hexRgb(d.below_floor_colour), horizonRgb = hexRgb(d.below_horizon_colour);
   const ticks = [0, 20, 40, 60, 80];
+  const lut = Array.from({length: 256}, (_, i) => scaleColour(d.colourscale, i / 255));  // the scale, sampled once
   explore.sliceData.images.forEach((im, m) => {
     const rows = im.log10_f.length, cols = im.log10_f[0].length;
     const img = ctx.createImageData(cols, rows);
     for (let i = 0; i < rows; i++) {
       for (let j = 0; j < cols; j++) {
         const code = im.code[i][j], z = im.log10_f[i][j];
-        const c = code === d.codes.shown ? scaleColour(d.colourscale, (z - lo) / (hi - lo || 1))
+        const c = code === d.codes.shown ? lut[Math.max(0, Math.min(255, Math.round(255 * (z - lo) / (hi - lo || 1))))]
                 : code === d.codes.below_horizon ? horizonRgb : floorRgb;
         const o = 4 * ((rows - 1 - i) * cols + j);  // θd grows upward
         img.data[o] = c[0]; img.data[o + 1] = c[1]; img.data[o + 2] = c[2]; img.data[o + 3] = 255;
