@@ -12,7 +12,6 @@ from __future__ import annotations
 import base64
 import functools
 import io
-import math
 
 import numpy as np
 
@@ -55,11 +54,16 @@ def data(function: str, model, **options):
     return _data(function, S.spec_text(model, only_changed=False), tuple(sorted(options.items())))
 
 
-def colours(n: int) -> list[str]:
-    """The models' colours, those of ``brdfkit plot`` (matplotlib's C0, C1, ...)."""
+def hex_colour(colour) -> str:
+    """A matplotlib colour as ``#rrggbb``."""
     from matplotlib.colors import to_hex
 
-    return [to_hex(c) for c in F._colors(n)]
+    return to_hex(colour)
+
+
+def colours(n: int) -> list[str]:
+    """The models' colours, those of ``brdfkit plot`` (matplotlib's C0, C1, ...)."""
+    return [hex_colour(c) for c in F._colors(n)]
 
 
 def _array(a) -> dict:
@@ -115,12 +119,6 @@ def lobe(state: State) -> dict:
     return {"surfaces": surfaces, "scale": scale, "extent": extent or 1.0, "v": lobes[0].v.tolist()}
 
 
-def to_hex_grey(colour: str) -> str:
-    from matplotlib.colors import to_hex
-
-    return to_hex(colour)
-
-
 def half_diff(state: State) -> dict:
     """Burley's θh/θd slice of each model: log10 f on one colour scale from f_floor to the peak,
     masked (None) below f_floor and below the horizon."""
@@ -134,20 +132,20 @@ def half_diff(state: State) -> dict:
             z = np.where(code == D.SHOWN, np.log10(np.maximum(s.values, floor)), np.nan)
         images.append({"log10_f": _array(z), "code": _array(code), "below_horizon": bool(s.below_horizon.any()),
                        "masked_from_theta_h": D.masked_from_theta_h(s, code)})
-    return {"colourscale": magma(), "below_floor_colour": to_hex_grey(F.BELOW_FLOOR_COLOUR),
-            "below_horizon_colour": to_hex_grey(F.BELOW_HORIZON_COLOUR), "codes": {"shown": D.SHOWN,
+    return {"colourscale": magma(), "below_floor_colour": hex_colour(F.BELOW_FLOOR_COLOUR),
+            "below_horizon_colour": hex_colour(F.BELOW_HORIZON_COLOUR), "codes": {"shown": D.SHOWN,
             "below_floor": D.BELOW_FLOOR, "below_horizon": D.BELOW_HORIZON},
             "theta_h_deg": s.theta_h_deg.tolist(), "theta_d_deg": s.theta_d_deg.tolist(), "images": images,
             "floor": floor, "peak": peak, "decades": D.SLICE_LOG_DECADES, "phi_d_deg": state.phi_d}
 
 
-def magma(stops: int = 11) -> list:
-    """matplotlib's magma (the θh/θd slice's colour map in ``brdfkit plot``) as a plotly colour scale."""
+def magma() -> list:
+    """matplotlib's magma, the θh/θd slice's colour map in ``brdfkit plot``, as ``[[position, "#rrggbb"], ...]``
+    (all of its 256 entries)."""
     import matplotlib
-    from matplotlib.colors import to_hex
 
     cmap = matplotlib.colormaps["magma"]
-    return [[i / (stops - 1), to_hex(cmap(i / (stops - 1)))] for i in range(stops)]
+    return [[i / (cmap.N - 1), hex_colour(cmap(i))] for i in range(cmap.N)]
 
 
 def _png(rgb_u8: np.ndarray) -> str:
