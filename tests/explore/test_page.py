@@ -128,6 +128,9 @@ def test_the_url_round_trips_the_state(browser, server):
         "'radius', 'exposure', 'channel'].map(i => document.getElementById(i).value)"
         ".concat([document.getElementById('cos').checked])")
     assert controls == ["20", "0.2", "0.3", "20", "60", "10", "80", "log", "-1", "R", True]
+    state = X.parse_query(query)
+    assert browser.execute_script("return document.getElementById('plot-command').textContent") == X.plot_command(state)
+    assert browser.execute_script("return document.getElementById('materials').textContent") == X.material_snippet(state)
     # a change made on the page is in the URL, and reloading that URL gives the same page
     set_text(browser, "view-text", "35")
     wait_drawn(browser, ("polar", "lobe"))
@@ -236,3 +239,17 @@ def test_no_request_leaves_the_machine_and_every_view_exports_a_png(browser, ser
         assert png.startswith("data:image/png;base64,") and len(png) > 2000, view
     errors = [e["message"] for e in browser.get_log("browser") if e.get("level") == "SEVERE"]
     assert errors == []
+
+
+def test_dragging_v_on_the_half_disc_sets_the_view(browser, server):
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    open_page(browser, server, "m=lambert&view=45")
+    pad = browser.find_element("css selector", "#view-pad")
+    # straight up from the centre of the half disc: the normal, θ view = 0
+    w, h = pad.size["width"], pad.size["height"]
+    ActionChains(browser).move_to_element_with_offset(pad, 0, -h // 2 + 8).click_and_hold().release().perform()
+    wait(browser, "return document.getElementById('view-text').value === '0'", "the view to follow the pointer")
+    wait_drawn(browser, ("polar", "lobe"))
+    assert "view=0" in urlsplit(browser.current_url).query
+    assert browser.execute_script("return explore.polarData.view") == 0
