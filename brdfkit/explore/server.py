@@ -166,7 +166,10 @@ def bind(host: str, port: int) -> list[socket.socket]:
 
 
 class Explorer:
-    """The server in a thread of its own (tests and the benchmark); ``url`` once started."""
+    """The server in a thread of its own (tests and the benchmark); ``url`` once started.
+
+    Its worker processes are spawned, so a script that starts one needs Python's usual
+    ``if __name__ == "__main__":`` guard around it (multiprocessing's rule for spawned workers)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = 0):
         self.sockets = bind(host, port)
