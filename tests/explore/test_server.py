@@ -78,14 +78,14 @@ def test_ctrl_c_ends_it_with_one_line_and_a_public_host_is_warned_about():
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen([sys.executable, "-m", "brdfkit", "explore", "lambert", "--no-browser", "--port", "0",
                              "--host", "0.0.0.0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, cwd=REPO)
+                            env=env, cwd=REPO, start_new_session=True)
     try:
         line = proc.stdout.readline()
         assert line.startswith("brdfkit explore: http://0.0.0.0:") and line.rstrip().endswith("(Ctrl-C stops it)")
         url = line.split()[2].replace("0.0.0.0", "127.0.0.1")
         with urllib.request.urlopen(url.split("?")[0] + "api/views?m=lambert&views=polar") as r:
             assert r.status == 200
-        proc.send_signal(signal.SIGINT)
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C does: the worker processes get it too
         out, err = proc.communicate(timeout=20)
     finally:
         if proc.poll() is None:
