@@ -196,7 +196,10 @@ def _model_controls(name: str) -> tuple[dict[str, Any], ...]:
             checks.setdefault(c.name, c)
         return model
 
-    default = build({})
+    try:
+        default = build({})
+    except UserError:  # a model that needs a parameter given: its controls are text fields it checks
+        default = None
     for c in list(checks.values()):
         if c.kind == "choice":
             for choice in c.choices:
@@ -204,7 +207,7 @@ def _model_controls(name: str) -> tuple[dict[str, Any], ...]:
                     build({c.name: choice})
                 except UserError:
                     pass  # a combination the model refuses (its message says why when a user picks it)
-    params = default.params()
+    params = default.params() if default is not None else {}
     out = []
     for p, par in inspect.signature(cls.__init__).parameters.items():
         if p == "self" or p in preset:

@@ -251,7 +251,10 @@ def spec_pairs(model: BRDF, *, only_changed: bool = True) -> tuple[str, list[str
             name = alias
             break
     base = _resolve(name) or {}
-    defaults = build_model(name, {}, where="model").params() if only_changed else {}
+    try:
+        defaults = build_model(name, {}, where="model").params() if only_changed else {}
+    except UserError:  # a model with a parameter it cannot do without: every parameter is written
+        defaults = {}
 
     def flat(prefix: str, value: Any):
         if isinstance(value, dict):
