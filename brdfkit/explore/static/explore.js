@@ -558,7 +558,6 @@ function exportPng(view) {
   return Promise.resolve($(view).querySelector("canvas").toDataURL("image/png"));
 }
 explore.exportPng = exportPng;
-explore._draw = draw;
 
 // --- controls -------------------------------------------------------------------------------------
 
