@@ -1,0 +1,221 @@
+"""The explorer's web server: tornado (a dependency of dask.distributed), one process, local.
+
+Routes: ``/`` the page; ``/static/...`` its script and style (the page draws on 2-D canvases itself:
+no plotting library, nothing fetched from the internet); ``/api/schema`` the controls;
+``/api/views?QUERY`` the views of a state (the page's own query, :mod:`.state`).  Bad input in a
+query is answered with status 400 and ``{"error": one line}``; the server keeps serving.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import json
+import math
+import signal
+import socket
+import sys
+import threading
+from pathlib import Path
+
+import tornado.web
+
+from ..errors import UserError
+from . import state as X
+from . import views as V
+
+STATIC = Path(__file__).with_name("static")
+
+#: Hosts that only this machine can reach; any other --host is announced with a warning.
+LOCAL_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def _json(data) -> str:
+    def clean(x):
+        if isinstance(x, float) and not math.isfinite(x):
+            return None
+        raise TypeError(f"cannot write {type(x).__name__} as JSON")
+
+    return json.dumps(data, allow_nan=False, default=clean, separators=(",", ":"))
+
+
+class _Base(tornado.web.RequestHandler):
+    def set_default_headers(self):
+        # The page needs nothing from anywhere else; say so to the browser too.
+        self.set_header("Content-Security-Policy", "default-src 'self'; img-src 'self' data: blob:; "
+                        "style-src 'self'; script-src 'self'")
+        self.set_header("Cache-Control", "no-store")
+
+    def send_json(self, data, status: int = 200):
+        self.set_status(status)
+        self.set_header("Content-Type", "application/json; charset=utf-8")
+        self.finish(_json(data))
+
+
+class Page(_Base):
+    def get(self):
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.finish((STATIC / "index.html").read_bytes())
+
+
+class Schema(_Base):
+    _cached: str | None = None
+
+    def get(self):
+        if Schema._cached is None:
+            Schema._cached = _json(X.schema())
+        self.set_header("Content-Type", "application/json; charset=utf-8")
+        self.finish(Schema._cached)
+
+
+#: Processes that compute views: two, one per core of the machine this targets, so that a slow view
+#: (the albedo quadrature, the lit sphere) neither holds up the quick ones behind it nor shares a GIL
+#: with them; the server's own thread only moves bytes.
+COMPUTE_PROCESSES = 2
+
+_POOL: concurrent.futures.ProcessPoolExecutor | None = None
+
+
+def _worker_init() -> None:
+    # Ctrl-C is the server's to handle (one line); a worker just ends with it.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def pool() -> concurrent.futures.ProcessPoolExecutor:
+    """The worker processes (started once, on first use; spawned, so no thread state is inherited)."""
+    global _POOL
+    if _POOL is None:
+        import multiprocessing
+
+        _POOL = concurrent.futures.ProcessPoolExecutor(max_workers=COMPUTE_PROCESSES, initializer=_worker_init,
+                                                       mp_context=multiprocessing.get_context("spawn"))
+    return _POOL
+
+
+def warm_up() -> None:
+    """Start the workers and compute one page in each, so the first change a user makes is warm."""
+    jobs = [pool().submit(answer_or_error, "") for _ in range(COMPUTE_PROCESSES)]
+    for job in jobs:
+        job.result()
+
+
+def answer_or_error(query: str) -> tuple[int, str]:
+    """(200, the JSON answer) or (400, ``{"error": one line}``): a worker's reply to ``/api/views?query``."""
+    try:
+        return 200, answer(query)
+    except UserError as err:
+        return 400, _json({"error": str(err)})
+
+
+class Views(_Base):
+    async def get(self):
+        status, body = await asyncio.wrap_future(pool().submit(answer_or_error, self.request.query))
+        self.set_status(status)
+        self.set_header("Content-Type", "application/json; charset=utf-8")
+        self.finish(body)
+
+
+def answer(query: str) -> str:
+    """The JSON answer to ``/api/views?query``: the canonical state, the views asked for, the exports."""
+    state = X.parse_query(query)
+    return _json({
+        "query": state.query(),
+        "models": [X.model_state(m) for m in state.models],
+        "settings": {k: getattr(state, k) for k in ("view", "light", "light_phi", "phi_d", "radius",
+                                                    "exposure", "channel", "cos")},
+        "legend": V.legend(state),
+        "views": V.compute(state, state.views or None),
+        "plot_command": X.plot_command(state),
+        "materials": X.material_snippet(state),
+    })
+
+
+class NotFound(_Base):
+    def prepare(self):
+        self.set_status(404)
+        self.finish("not found")
+
+
+def make_app() -> tornado.web.Application:
+    return tornado.web.Application([
+        (r"/", Page),
+        (r"/api/schema", Schema),
+        (r"/api/views", Views),
+        (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),
+    ], default_handler_class=NotFound, compress_response=False, log_function=_log)
+
+
+def _log(handler: tornado.web.RequestHandler) -> None:
+    """Only what went wrong on the server (a 400 is the user's mistake, shown on the page)."""
+    if handler.get_status() >= 500:
+        print(f"brdfkit explore: {handler.get_status()} {handler.request.method} {handler.request.uri}", file=sys.stderr)
+
+
+def bind(host: str, port: int) -> list[socket.socket]:
+    """Listening sockets on ``host``:``port`` (0: a free port); a UserError naming --host/--port when
+    the address cannot be used."""
+    from tornado.netutil import bind_sockets
+
+    try:
+        return bind_sockets(port, address=host)
+    except socket.gaierror:
+        raise UserError(f"--host: {host!r} is not an address or a host name this machine knows") from None
+    except OSError as err:
+        raise UserError(f"--port: cannot listen on {host}:{port} ({err.strerror or err}); "
+                        "give another port, or 0 for any free one") from None
+
+
+class Explorer:
+    """The server in a thread of its own (tests and the benchmark); ``url`` once started.
+
+    Its worker processes are spawned, so a script that starts one needs Python's usual
+    ``if __name__ == "__main__":`` guard around it (multiprocessing's rule for spawned workers)."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 0):
+        self.sockets = bind(host, port)
+        self.port = self.sockets[0].getsockname()[1]
+        self.url = f"http://{'[%s]' % host if ':' in host else host}:{self.port}/"
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._started = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="brdfkit-explore", daemon=True)
+
+    def _run(self):
+        from tornado.httpserver import HTTPServer
+
+        self._loop = asyncio.new_event_loop()
+        asyncio.set_event_loop(self._loop)
+        server = HTTPServer(make_app())
+        server.add_sockets(self.sockets)
+        self._started.set()
+        self._loop.run_forever()
+        server.stop()
+        self._loop.close()
+
+    def start(self) -> "Explorer":
+        warm_up()
+        self._thread.start()
+        self._started.wait()
+        return self
+
+    def stop(self) -> None:
+        if self._loop is not None:
+            self._loop.call_soon_threadsafe(self._loop.stop)
+        self._thread.join(timeout=10)
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+
+
+def serve(sockets: list[socket.socket]) -> None:
+    """Serve on ``sockets`` in this thread until interrupted (Ctrl-C raises KeyboardInterrupt here)."""
+    from tornado.httpserver import HTTPServer
+
+    async def main():
+        server = HTTPServer(make_app())
+        server.add_sockets(sockets)
+        await asyncio.Event().wait()
+
+    asyncio.run(main())
