@@ -237,9 +237,16 @@ def write_exr(path, image: np.ndarray, *, half: bool = False, channels: list[str
         bmp.write(str(tmp), mi.Bitmap.FileFormat.OpenEXR)
 
 
-def write_exr_layers(path, layers: dict[str, np.ndarray]) -> None:
+#: Header attributes brdfkit writes into an EXR it renders (``brdfkit_spp``: the samples per pixel its
+#: variance layer was estimated from; ``brdfkit_pixel_sampling``: box or centre), read back by
+#: :func:`read_exr_attributes`.
+EXR_ATTRIBUTE_PREFIX = "brdfkit_"
+
+
+def write_exr_layers(path, layers: dict[str, np.ndarray], *, attributes: dict[str, object] | None = None) -> None:
     """Write several ``(H, W, 3)`` images into one float32 OpenEXR file, atomically: the first layer
-    as ``R, G, B``, each other as ``<name>.R, <name>.G, <name>.B`` (e.g. ``variance``)."""
+    as ``R, G, B``, each other as ``<name>.R, <name>.G, <name>.B`` (e.g. ``variance``).  ``attributes``:
+    header strings, stored as ``brdfkit_<name>`` (:func:`read_exr_attributes`)."""
     from .backend import mitsuba
 
     mi = mitsuba()
@@ -252,6 +259,8 @@ def write_exr_layers(path, layers: dict[str, np.ndarray]) -> None:
         parts.append(a)
     data = np.ascontiguousarray(np.concatenate(parts, axis=2))
     bmp = mi.Bitmap(data, mi.Bitmap.PixelFormat.MultiChannel, names)
+    for key, value in (attributes or {}).items():
+        bmp.metadata()[EXR_ATTRIBUTE_PREFIX + key] = str(value)
     with atomic_write(path, ".exr") as tmp:
         bmp.write(str(tmp), mi.Bitmap.FileFormat.OpenEXR)
 
@@ -289,6 +298,19 @@ def read_exr_layers(path) -> dict[str, np.ndarray]:
     except Exception as err:  # Mitsuba raises RuntimeError with its own text
         raise UserError(f"{path}: not a readable OpenEXR image ({str(err).splitlines()[0][:120]})") from None
     return out
+
+
+def read_exr_attributes(path) -> dict[str, str]:
+    """The ``brdfkit_<name>`` header attributes of an OpenEXR file brdfkit wrote, as ``{name: text}``
+    (empty for any other file)."""
+    from .backend import mitsuba
+
+    mi = mitsuba()
+    try:
+        md = mi.Bitmap(str(path)).metadata()
+        return {k[len(EXR_ATTRIBUTE_PREFIX):]: str(md[k]) for k in md.keys() if k.startswith(EXR_ATTRIBUTE_PREFIX)}
+    except Exception:  # not readable: read_exr_layers names the problem
+        return {}
 
 
 def read_exr(path) -> np.ndarray:

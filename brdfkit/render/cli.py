@@ -218,7 +218,7 @@ def run(args: argparse.Namespace) -> int:
     result["seconds"] = round(time.perf_counter() - t0, 3)
     _check_finite(image, variance, scene)
     if out is not None:
-        result["out"] = str(_write(out, image, variance, exposure))
+        result["out"] = str(_write(out, image, variance, exposure, {"spp": spp, "pixel_sampling": "box"}))
     if args.json:
         print_json(result)
         return 0
@@ -286,7 +286,7 @@ def _check_finite(image, variance, scene) -> None:
                     "bright or too close to a surface); lower the lights' intensity or move them away")
 
 
-def _write(out: Path, image, variance, exposure: float) -> Path:
+def _write(out: Path, image, variance, exposure: float, attributes: dict | None = None) -> Path:
     from brdfkit.io import write_exr, write_exr_layers, write_png
 
     try:
@@ -295,7 +295,8 @@ def _write(out: Path, image, variance, exposure: float) -> Path:
 
             write_png(out, display_u8(image, exposure=exposure))
         elif variance is not None:
-            write_exr_layers(out, {"radiance": image, "variance": variance})
+            # The spp its variance was estimated from travels in the header: a check reads it (brdfkit.testing).
+            write_exr_layers(out, {"radiance": image, "variance": variance}, attributes=attributes)
         else:
             write_exr(out, image)
     except OSError as err:

@@ -86,11 +86,13 @@ MESH_DECIMALS = 5
 MITSUBA_EFFECTS = ("ambient", "specular", "area_lights", "spectral")
 
 _FIELDS_THAT_MUST_MATCH = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects",
-                           "spp", "max_depth", "seed", "passes", "mitsuba")
+                           "spp", "max_depth", "seed", "passes", "mitsuba", "pixel_sampling")
 #: The sidecar fields the content key is a digest of: what decides the image a reference estimates
 #: (spp and seed only decide its noise, and are named in the file name beside the key).
+#: ``pixel_sampling`` is recorded only for a reference that is not the box filter's (a centre reference,
+#: :mod:`brdfkit.render.pixels`), so box references keep the key they had before it existed.
 KEY_FIELDS = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects", "max_depth",
-              "mitsuba")
+              "mitsuba", "pixel_sampling")
 #: Hex digits of the content key in file names: 64 bits, no collision among any realistic number of scenes.
 KEY_DIGITS = 16
 #: Longest scene-name label in a file name (the key, not the label, identifies the reference).
@@ -360,6 +362,7 @@ class _Job:
     effects: object
     mitsuba_dict: dict
     expected: dict
+    pixel_sampling: str = "box"
 
     @property
     def key(self) -> str:
@@ -369,12 +372,15 @@ class _Job:
         return reference_paths(store, self.scene.name, key=self.key, spp=self.spp, seed=self.seed)
 
 
-def _job(scene, *, spp, max_depth, seed, passes, effects) -> _Job:
+def _job(scene, *, spp, max_depth, seed, passes, effects, pixel_sampling="box") -> _Job:
     from brdfkit.effects import Effects
     from brdfkit.render.mitsuba_scene import mitsuba_scene_dict
     from brdfkit.scene import scene_hash
 
+    from .pixels import check_pixel_sampling
+
     pixels = int(scene.camera.width) * int(scene.camera.height)
+    pixel_sampling = check_pixel_sampling(pixel_sampling)
     max_depth = check_max_depth(max_depth)
     spp, seed, passes = check_settings(spp, seed, passes, pixels)
     fx = mitsuba_effects(effects)
@@ -384,12 +390,16 @@ def _job(scene, *, spp, max_depth, seed, passes, effects) -> _Job:
     expected = {"format": FORMAT_VERSION, "scene_hash": scene_hash(scene), "brdf_fingerprint": brdf_fingerprint(scene),
                 "conversion_fingerprint": conversion_fingerprint(d), "effects": fx, "spp": spp,
                 "max_depth": max_depth, "seed": seed, "passes": passes, "mitsuba": mi.__version__}
-    return _Job(scene, spp, max_depth, seed, passes, effects, d, expected)
+    if pixel_sampling != "box":
+        expected["pixel_sampling"] = pixel_sampling
+    return _Job(scene, spp, max_depth, seed, passes, effects, d, expected, pixel_sampling)
 
 
-def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int | None = None, effects=None) -> dict:
+def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int | None = None, effects=None,
+                  pixel_sampling: str = "box") -> dict:
     """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings."""
-    return _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects).expected
+    return _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
+                pixel_sampling=pixel_sampling).expected
 
 
 def scene_origin(scene) -> str:
@@ -418,15 +428,16 @@ def _mitsuba():
 
 def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: int | None = None,
                      effects=None, progress: bool | None = None,
-                     on_pass: Callable[[int], None] | None = None) -> Reference:
+                     on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box") -> Reference:
     """Render ``scene`` with Mitsuba's ``path`` integrator (``max_depth`` 2 = direct light only) and
     return the image, its variance and the sidecar metadata, without touching any store.
 
     ``effects``: an :class:`~brdfkit.effects.Effects` (ambient, specular and area_lights
-    apply; None = all on).
+    apply; None = all on).  ``pixel_sampling``: ``"box"`` (the pixel's average) or ``"centre"``
+    (the radiance through each pixel's centre; :mod:`brdfkit.render.pixels`).
     """
-    return _render(_job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects),
-                   progress=progress, on_pass=on_pass)
+    return _render(_job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
+                        pixel_sampling=pixel_sampling), progress=progress, on_pass=on_pass)
 
 
 def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
@@ -441,13 +452,22 @@ def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
     t0 = time.perf_counter()
     mi_scene = mi.load_dict(job.mitsuba_dict)
     build_s = time.perf_counter() - t0
-    out = render_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes, desc=f"mitsuba {scene.name}",
-                         progress=progress, scale=emission_scale(scene), on_pass=on_pass)
+    if job.pixel_sampling == "centre":
+        from .pixels import render_centre_moments
+
+        out = render_centre_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes, progress=progress,
+                                    scale=emission_scale(scene), desc=f"mitsuba {scene.name} (pixel centres)")
+    else:
+        out = render_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes,
+                             desc=f"mitsuba {scene.name}", progress=progress, scale=emission_scale(scene),
+                             on_pass=on_pass)
     meta = dict(job.expected)
     meta.update({
         "scene": scene.name, "scene_source": scene_origin(scene), "key": job.key,
         "resolution": [int(scene.camera.width), int(scene.camera.height)],
-        "integrator": "path", "pass_seeds": "seed*passes + k, k = 0..passes-1", "estimator": ESTIMATOR,
+        "integrator": "path", "pass_seeds": "seed*passes + k, k = 0..passes-1",
+        "estimator": ESTIMATOR if job.pixel_sampling == "box" else ESTIMATOR.replace(
+            "(box filter)", "(every camera ray through its pixel's centre)"),
         "variance_of": "pixel mean", "variant": mi.variant(), "drjit": dr.__version__,
         "brdfkit": brdfkit.__version__,
         "render_time_s": round(out.seconds, 3), "first_pass_s": round(out.first_pass_seconds, 3),
@@ -468,23 +488,44 @@ def _locked(path: Path, exclusive: bool) -> Iterator[None]:
     (the shipped store inside an installed package is only ever read).  Reading unlocked is safe:
     the sidecar is written last and records both images' digests, so a reader racing a writer sees
     no reference, or a whole one.
+
+    The exclusive holder removes the lock file before it lets go, so a store holds no ``.<key>….lock``
+    once its writes are done (``git add references`` adds none).  A waiter that then wakes holding the
+    lock of a removed file sees that the path no longer names its file and takes the lock anew, so two
+    writers never hold "the" lock at once.
     """
-    try:
-        if exclusive:
+    if not exclusive:
+        try:
+            fd = os.open(path, os.O_RDONLY)
+        except OSError:
+            yield  # no lock file (nobody is writing here) or a store we cannot open
+            return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH)
+            yield
+        finally:
+            os.close(fd)  # closing releases the lock
+        return
+    while True:
+        try:
             path.parent.mkdir(parents=True, exist_ok=True)
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
-        else:
-            fd = os.open(path, os.O_RDONLY)
-    except OSError as err:
-        if exclusive:
+        except OSError as err:
             raise UserError(f"{path.parent}: cannot write the reference store ({err.strerror})") from None
-        yield  # no lock file (nobody has written here through a lock) or a store we cannot open
-        return
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        try:
+            current = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            current = False
+        if current:
+            break
+        os.close(fd)  # the holder before us removed this file: lock the path's file anew
     try:
-        fcntl.flock(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
         yield
     finally:
-        os.close(fd)  # closing releases the lock
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(fd)
 
 
 def read_sidecar(path: Path) -> dict:
@@ -555,7 +596,8 @@ def _find_current(stores: list[Path], job: "_Job", *, lock: bool = True) -> tupl
 
 
 def stale_candidates(stores: list[Path], scene, *, max_depth: int, effects=None, spp: int | None = None,
-                     seed: int | None = None, key: str | None = None) -> list[tuple[Path, dict]]:
+                     seed: int | None = None, key: str | None = None,
+                     pixel_sampling: str = "box") -> list[tuple[Path, dict]]:
     """Stored references of the same scene (by :func:`scene_origin`) and settings whose content key is
     not ``key`` (the current one): what a changed scene file, BRDF formula or conversion left behind.
     (sidecar, meta) pairs, newest first."""
@@ -572,7 +614,8 @@ def stale_candidates(stores: list[Path], scene, *, max_depth: int, effects=None,
             # Effects a sidecar older than a switch does not name had that switch's default value.
             stored_fx = {**defaults, **(meta.get("effects") or {})} if isinstance(meta.get("effects"), dict) else None
             if (meta.get("scene_source") != origin or meta.get("max_depth") != max_depth
-                    or stored_fx != fx or (spp is not None and meta.get("spp") != spp)
+                    or stored_fx != fx or meta.get("pixel_sampling", "box") != pixel_sampling
+                    or (spp is not None and meta.get("spp") != spp)
                     or (seed is not None and meta.get("seed") != seed) or reference_key(meta) == key):
                 continue
             out.append((sidecar, meta))
@@ -623,7 +666,7 @@ def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
 def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
                   render_if_missing: bool = True, refresh: bool = False, passes: int | None = None,
                   effects=None, progress: bool | None = None,
-                  on_pass: Callable[[int], None] | None = None) -> Reference:
+                  on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box") -> Reference:
     """The stored reference of ``scene`` for these settings, rendered (and stored) if missing or stale.
 
     ``store``: one folder, read and written; None (the default) reads the user's store and then the
@@ -633,7 +676,8 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
     False a missing or stale reference is a :class:`UserError` saying why (for a stale one: what
     changed since it was stored).
     """
-    job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects)
+    job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
+               pixel_sampling=pixel_sampling)
     if store is None:
         read, write = default_stores()
         check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
@@ -645,7 +689,7 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
             return ref
         if not render_if_missing:
             stale = stale_candidates(read, scene, max_depth=job.max_depth, effects=job.effects, spp=job.spp,
-                                     seed=job.seed, key=job.key)
+                                     seed=job.seed, key=job.key, pixel_sampling=job.pixel_sampling)
             if stale:
                 reasons = [f"stale {stale[0][0]}: " + "; ".join(mismatches(stale[0][1], job.expected))]
             raise UserError(f"{job.paths(write).sidecar}: no usable reference for scene {scene.name!r} "
@@ -676,7 +720,8 @@ def stale_reasons(sidecar: Path, scene) -> list[str]:
 
     expected = expected_meta(scene, spp=meta.get("spp"), max_depth=meta.get("max_depth"),
                              seed=meta.get("seed"), passes=meta.get("passes"),
-                             effects=Effects().with_(**(meta.get("effects") or {})))
+                             effects=Effects().with_(**(meta.get("effects") or {})),
+                             pixel_sampling=meta.get("pixel_sampling", "box"))
     reasons = mismatches(meta, expected)
     if not reasons and not sidecar.name.endswith(f"-{reference_key(expected)}-{_suffix(meta['spp'], meta['seed'])}.json"):
         reasons = [f"file name: not named by its content key {reference_key(expected)}"]

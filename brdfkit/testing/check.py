@@ -68,6 +68,14 @@ def check_images(obtained: Rendered, reference: Rendered | None, *, name: str, r
         rule.setdefault("reference_spp", reference.meta.get("spp"))
     if obtained.variance is not None:
         rule.setdefault("test_spp", obtained.meta.get("spp"))
+    wanted = rule.get("pixel_sampling", "box")
+    stored = None if reference is None else reference.meta.get("pixel_sampling")
+    if stored is None and reference is not None and "scene_hash" in reference.meta:
+        stored = "box"  # a brdfkit reference that names no pixel sampling is the box filter's
+    if stored is not None and stored != wanted:
+        raise UserError(f"pixel_sampling={wanted!r}: the reference {reference.label} estimates {stored!r} pixels; "
+                        f"check against a reference of {wanted!r} pixels (scene=… with pixel_sampling={wanted!r} "
+                        "renders and stores one)")
     verdict = match_reference(obtained.image, None if reference is None else reference.image,
                               variance=None if reference is None else reference.variance,
                               test_variance=obtained.variance, **rule)
@@ -94,7 +102,10 @@ def assert_matches_reference(image, reference=None, *, variance=None, test_varia
     ``variance``/``test_variance``: the reference's/the image's variance of the pixel mean, when not
     carried by the inputs.  ``rule``: the options of :func:`brdfkit.testing.match_reference`
     (``alpha``, ``pass_fraction``, ``rtol``, ``atol``, ``metrics``, ``expected_mean``, ``mean_rtol``,
-    ``mask``, ``exposure``).  Returns the :class:`Verdict` when it matches.
+    ``mask``, ``exposure``, ``reference_spp``, ``test_spp``, ``pixel_sampling``, ``edges``,
+    ``edge_mask``).  The spp behind each variance is read from the inputs where they carry it
+    (brdfkit's stored references, :func:`render_scene`'s result, an EXR written by ``brdfkit render``);
+    give ``test_spp=`` for any other image with a variance.  Returns the :class:`Verdict` when it matches.
     """
     obtained = load_image(image, variance=test_variance, label="image")
     ref = None if reference is None else load_image(reference, variance=variance, label="reference")
@@ -140,12 +151,13 @@ class RegressionStore:
         return [self.folder] + ([shipped] if shipped is not None and shipped.resolve() != self.folder.resolve() else [])
 
     def scene_reference(self, scene, *, max_depth: int = -1, effects=None, spp: int | None = None,
-                        what: str = "", command: str = "mode='regen'") -> Resolved:
+                        what: str = "", command: str = "mode='regen'", pixel_sampling: str = "box") -> Resolved:
         from brdfkit.render import references as R
 
         scene = as_scene(scene)
         effects = default_effects(scene) if effects is None else effects
-        job_meta = R.expected_meta(scene, spp=2, max_depth=max_depth, seed=0, effects=effects)
+        job_meta = R.expected_meta(scene, spp=2, max_depth=max_depth, seed=0, effects=effects,
+                                   pixel_sampling=pixel_sampling)
         key = R.reference_key(job_meta)
         stores = self._read_stores()
         found = None
@@ -162,10 +174,12 @@ class RegressionStore:
                     continue
             if found is not None:
                 break
-        settings = f"max_depth {max_depth}" + (f", {spp} spp" if spp else "")
+        settings = (f"max_depth {max_depth}" + (f", {spp} spp" if spp else "")
+                    + ("" if pixel_sampling == "box" else f", pixel sampling {pixel_sampling}"))
         if found is not None and self.mode != "regen-all":
             return Resolved(Rendered(found.image, found.variance, str(found.path), found.meta), "found", found.path)
-        stale = R.stale_candidates(stores, scene, max_depth=max_depth, effects=effects, spp=spp, key=key)
+        stale = R.stale_candidates(stores, scene, max_depth=max_depth, effects=effects, spp=spp, key=key,
+                                   pixel_sampling=pixel_sampling)
         if found is None and self.mode == "check":
             if stale:
                 why = "; ".join(R.mismatches(stale[0][1], job_meta | {k: stale[0][1].get(k) for k in ("spp", "seed", "passes")}))
@@ -181,7 +195,7 @@ class RegressionStore:
         seed = next(s for s in iter(lambda: FRESH_SEED_MIN + secrets.randbelow(FRESH_SEED_LIMIT - FRESH_SEED_MIN), None)
                     if s not in used)
         ref = R.get_reference(scene, spp=new_spp, max_depth=max_depth, seed=seed, effects=effects, store=self.folder,
-                              progress=False)
+                              progress=False, pixel_sampling=pixel_sampling)
         for sidecar, _ in stale:
             if sidecar.parent.resolve() == self.folder.resolve():
                 R.remove_reference(sidecar)

@@ -32,6 +32,7 @@ failed; :func:`brdfkit.testing.assert_matches_reference` raises on failure.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -54,6 +55,18 @@ DEFAULT_MEAN_RTOL = 0.01
 #: Names the bounds and ``brdfkit compare --fail-on`` accept besides the registry's own.
 METRIC_ALIASES = {"flip": "flip_ldr", "deltae": "delta_e2000", "delta_e": "delta_e2000", "de2000": "delta_e2000"}
 CHANNELS = 3
+
+
+class UnknownSampleCount(UserWarning):
+    """A variance was given without the number of samples it was estimated from: the check then takes
+    it as exact (the normal threshold), which fails few-sample renders too often (a variance from
+    N samples is itself noisy, with N − 1 degrees of freedom).  Give ``test_spp=``/``reference_spp=``."""
+
+
+def _warn_unknown_spp(which: str, option: str) -> None:
+    warnings.warn(UnknownSampleCount(
+        f"{which}: a variance without its samples per pixel is taken as exact, which fails few-sample renders "
+        f"too often; give {option}=N (the spp it was estimated from)"), stacklevel=3)
 
 
 def metric_name(name: str) -> str:
@@ -128,7 +141,8 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
                     pass_fraction: float = DEFAULT_PASS_FRACTION, rtol: float = DEFAULT_RTOL,
                     atol: float = DEFAULT_ATOL, metrics: dict[str, float] | None = None,
                     expected_mean=None, mean_rtol: float = DEFAULT_MEAN_RTOL, mask=None,
-                    exposure: float = 0.0, reference_spp: int | None = None, test_spp: int | None = None) -> Verdict:
+                    exposure: float = 0.0, reference_spp: int | None = None, test_spp: int | None = None,
+                    pixel_sampling: str = "box", edges: str = "include", edge_mask=None) -> Verdict:
     """Decide whether ``image`` matches ``reference`` (see the module docstring for the rules).
 
     Parameters
@@ -150,13 +164,27 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
     mask
         Optional ``(H, W)`` boolean array of the pixels checked.
     reference_spp, test_spp
-        Samples per pixel behind each variance estimate (None: taken as exact); they give the
-        t-test's degrees of freedom.
+        Samples per pixel behind each variance estimate; they give the t-test's degrees of freedom.
+        A variance given without its count is taken as exact, with an :class:`UnknownSampleCount`
+        warning (one line): at a few spp that fails unbiased renders far more often than α.
+    pixel_sampling
+        What each pixel of both images estimates: ``"box"`` (the pixel's average: a path tracer's box
+        filter, a supersampled renderer) or ``"centre"`` (the radiance through the pixel centre: a
+        rasterizer).  Stated in the verdict; the reference must be of that sampling
+        (:mod:`brdfkit.render.pixels`; :func:`brdfkit.testing.assert_matches_reference` and the
+        fixture check a stored reference's).
+    edges, edge_mask
+        ``"exclude"`` leaves out the pixels of ``edge_mask`` (``(H, W)`` bool: the pixels whose
+        footprint covers more than one surface, :func:`brdfkit.render.pixels.edge_pixels`);
+        ``"include"`` (default) tests every pixel.
     exposure
         Display exposure (stops) for the display-space metrics.
     """
     from brdfkit.compare.checks import check_image, check_mask, check_variance
+    from brdfkit.render.pixels import check_edges, check_pixel_sampling
 
+    check_pixel_sampling(pixel_sampling)
+    check_edges(edges)
     t = check_image("image", image)
     r = None if reference is None else check_image("reference", reference)
     if r is not None and r.shape != t.shape:
@@ -169,10 +197,20 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
     a = _number("alpha", alpha, 0.0, 1.0)
     pf = _number("pass_fraction", pass_fraction, 0.0, 1.0, open_lo=False, open_hi=False)
     m = check_mask(mask, t.shape)
+    n_edges = 0
+    if edges == "exclude":
+        if edge_mask is None:
+            raise UserError("edges='exclude': needs the reference's coverage (edge_mask=, an (H, W) bool array of "
+                            "edge pixels; the fixture and a scene reference compute it from the scene)")
+        e = check_mask(edge_mask, t.shape)
+        n_edges = int(e.sum() if m is None else (e & m).sum())
+        m = ~e if m is None else (m & ~e)
     sel = np.ones(t.shape[:2], bool) if m is None else m
     n_pixels = int(sel.sum())
     if n_pixels == 0:
-        raise UserError("mask: selects no pixel")
+        raise UserError("mask: selects no pixel" + (" once the edge pixels are left out" if n_edges else ""))
+    sampling_text = f"; pixel sampling {pixel_sampling}" + (f", {n_edges} edge pixels left out" if edges == "exclude"
+                                                             else "")
     criteria: list[Criterion] = []
     z = failing = None
     extra: dict = {}
@@ -182,6 +220,10 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
         from brdfkit.compare.noise import noise_verdict
 
         rule = "z-test"
+        if vr is not None and reference_spp is None:
+            _warn_unknown_spp("variance (the reference's)", "reference_spp")
+        if vt is not None and test_spp is None:
+            _warn_unknown_spp("test_variance (the image's)", "test_spp")
         nv = noise_verdict(r, t, reference_variance=vr, test_variance=vt,
                            reference_spp=reference_spp if vr is not None else None,
                            test_spp=test_spp if vt is not None else None, alpha=a, pass_fraction=pf, mask=m)
@@ -259,4 +301,6 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
             rule_text = "closed-form mean" + (" and metric bounds" if metrics else "")
     elif rule == "bounds":
         rule_text = "metric bounds"
+    rule_text += sampling_text
+    extra["pixel_sampling"], extra["edges"] = pixel_sampling, edges
     return Verdict(all(c.passed for c in criteria), rule, rule_text, criteria, z, failing, extra=extra)

@@ -65,12 +65,13 @@ def load_image(x, *, variance=None, label: str = "image") -> Rendered:
     if isinstance(x, Rendered):
         img, var, label, meta = x.image, x.variance, x.label, dict(x.meta)
     elif isinstance(x, (str, Path)):
-        from brdfkit.io import read_exr_layers
+        from brdfkit.io import read_exr_attributes, read_exr_layers
 
         layers = read_exr_layers(x)
         img = layers[""]
         var = layers.get("variance")
         label = str(x)
+        meta = exr_meta(read_exr_attributes(x))
     elif hasattr(x, "image"):
         img, var = x.image, getattr(x, "variance", None)
         meta = dict(getattr(x, "meta", None) or {})
@@ -90,16 +91,31 @@ def load_image(x, *, variance=None, label: str = "image") -> Rendered:
     return Rendered(img, var, label, meta)
 
 
+def exr_meta(attributes: dict[str, str]) -> dict:
+    """What a check reads from the header of an EXR brdfkit wrote (``brdfkit render -o X.exr``): the spp
+    its variance layer was estimated from, and its pixel sampling."""
+    meta: dict = {}
+    if attributes.get("spp", "").isdigit():
+        meta["spp"] = int(attributes["spp"])
+    if attributes.get("pixel_sampling"):
+        meta["pixel_sampling"] = attributes["pixel_sampling"]
+    return meta
+
+
 def seed_for(name: str) -> int:
     """A seed for a test render, fixed per test ``name`` and apart from every reference seed."""
     return TEST_SEED_BASE + zlib.crc32(name.encode()) % (1 << 20)
 
 
 def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SPP, seed: int = 0,
-                 max_depth: int = -1, shading: str = "phong", effects=None, progress: bool | None = False) -> Rendered:
+                 max_depth: int = -1, shading: str = "phong", effects=None, progress: bool | None = False,
+                 pixel_sampling: str = "box") -> Rendered:
     """Render a brdfkit scene (a :class:`~brdfkit.scene.Scene`, a scene file or a built-in name) with
     ``"mitsuba"`` (``path``, ``max_depth``) or ``"local"`` (the plan's effects, ``shading``), returning
-    the image and its own variance of the pixel mean."""
+    the image and its own variance of the pixel mean; its ``meta`` carries the spp (a check reads it).
+    ``pixel_sampling="centre"`` (Mitsuba only): every camera ray through its pixel's centre."""
+    from brdfkit.render.pixels import check_pixel_sampling
+
     from brdfkit.params import check_choice
     from brdfkit.render.references import render_reference
 
@@ -108,9 +124,13 @@ def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SP
         renderer = check_choice("renderer", renderer, ("mitsuba", "local"))
     except ValueError as err:
         raise UserError(str(err)) from None
+    if check_pixel_sampling(pixel_sampling) != "box" and renderer != "mitsuba":
+        raise UserError(f"pixel_sampling={pixel_sampling!r}: the local renderer samples pixels as the path tracer's "
+                        "box filter does; only renderer='mitsuba' renders pixel centres")
     if renderer == "mitsuba":
         effects = default_effects(scene) if effects is None else effects
-        ref = render_reference(scene, spp=spp, max_depth=max_depth, seed=seed, effects=effects, progress=progress)
+        ref = render_reference(scene, spp=spp, max_depth=max_depth, seed=seed, effects=effects, progress=progress,
+                               pixel_sampling=pixel_sampling)
         return Rendered(ref.image, ref.variance, f"mitsuba {scene.name} ({spp} spp, seed {seed})", ref.meta)
     from brdfkit.plan import plan
     from brdfkit.render.local import LocalRenderer
@@ -121,7 +141,8 @@ def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SP
     m = render_moments(renderer_.mi_scene, integrator=renderer_.integrator(aovs=False), spp=spp, seed=seed,
                        desc=f"local {scene.name}", progress=progress)
     return Rendered(m.image, m.variance, f"local {scene.name} ({spp} spp, seed {seed})",
-                    {"renderer": "local", "spp": spp, "seed": seed, "effects": dataclasses.asdict(fx)})
+                    {"renderer": "local", "spp": spp, "seed": seed, "effects": dataclasses.asdict(fx),
+                     "pixel_sampling": "box"})
 
 
 def default_effects(scene):

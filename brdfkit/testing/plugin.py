@@ -130,21 +130,32 @@ class RenderRegression:
         return self.node_id if name is None else f"{self.node_id}[{name}]"
 
     def render(self, scene, *, renderer: str = "mitsuba", spp: int | None = None, seed: int | None = None,
-               max_depth: int = -1, shading: str = "phong", name: str | None = None):
+               max_depth: int = -1, shading: str = "phong", name: str | None = None, pixel_sampling: str = "box"):
         from .inputs import DEFAULT_TEST_SPP, render_scene, seed_for
 
         return render_scene(scene, renderer=renderer, spp=DEFAULT_TEST_SPP if spp is None else spp,
                             seed=seed_for(self._id(name)) if seed is None else seed, max_depth=max_depth,
-                            shading=shading)
+                            shading=shading, pixel_sampling=pixel_sampling)
 
     def check_render(self, scene, *, renderer: str = "mitsuba", spp: int | None = None, max_depth: int | None = None,
                      seed: int | None = None, name: str | None = None, **rule):
         """Render ``scene`` with ``renderer`` and check it against the scene's reference at ``max_depth``
-        (default: -1 for Mitsuba; 2, direct light, for the local renderer)."""
+        (default: -1 for Mitsuba; 2, direct light, for the local renderer — brdfkit ships those references
+        for the built-in scenes, so this works offline).  A local render checked against more than direct
+        light fails where the scene has interreflection, and the failure says so."""
+        from .check import ReferenceMismatch
+
         depth = max_depth if max_depth is not None else (-1 if renderer == "mitsuba" else 2)
         obtained = self.render(scene, renderer=renderer, spp=spp, seed=seed,
-                               max_depth=depth if renderer == "mitsuba" else -1, name=name)
-        return self.check(obtained, scene=scene, max_depth=depth, name=name, **rule)
+                               max_depth=depth if renderer == "mitsuba" else -1, name=name,
+                               pixel_sampling=rule.get("pixel_sampling", "box"))
+        if renderer != "local" or depth == 2:
+            return self.check(obtained, scene=scene, max_depth=depth, name=name, **rule)
+        try:
+            return self._check(obtained, scene, max_depth=depth, name=name, **rule)
+        except ReferenceMismatch as err:
+            message = f"{err}\n  {local_transport_note(scene, depth)}"
+        pytest.fail(message, pytrace=False)
 
     def check(self, image, scene=None, *, reference=None, variance=None, test_variance=None, name: str | None = None,
               max_depth: int = -1, spp: int | None = None, effects=None, **rule):
@@ -178,8 +189,15 @@ class RenderRegression:
             kind = "explicit"
         elif scene is not None:
             resolved = store.scene_reference(scene, max_depth=max_depth, effects=effects, spp=spp, what=what,
-                                             command=state.command(self.node_id))
+                                             command=state.command(self.node_id),
+                                             pixel_sampling=rule.get("pixel_sampling", "box"))
             ref, kind = resolved.reference, "scene"
+            if rule.get("edges") == "exclude" and rule.get("edge_mask") is None:
+                from brdfkit.render.pixels import scene_edge_pixels
+
+                from .inputs import as_scene
+
+                rule["edge_mask"] = scene_edge_pixels(as_scene(scene))
             context.append(f"reference: {resolved.where}")
             if resolved.status != "found":
                 state.notes.append(resolved.note)
@@ -220,6 +238,22 @@ class RenderRegression:
                 raise type(err)(f"{err}\n  the reference is current (scene, BRDFs, conversion and Mitsuba "
                                 "unchanged): the image, not the reference, differs") from None
             raise
+
+
+def local_transport_note(scene, max_depth: int) -> str:
+    """Why a local render differs from a reference of more than direct light: the local renderer lights
+    each hit from the lights alone; names interreflection where the planner finds the scene has it."""
+    from brdfkit.plan.structure import plan as structure
+
+    from .inputs import as_scene
+
+    p = structure(as_scene(scene))
+    depth = "full light transport" if max_depth == -1 else f"max_depth {max_depth}"
+    effect = ("this scene has interreflection (light bounced between its surfaces), which the reference at "
+              f"{depth} includes" if p.interreflection else
+              f"the reference at {depth} includes what the lights reach indirectly ({p.reasons['interreflection']})")
+    return (f"the local renderer is direct light only: {effect} and the local renderer leaves out; check it "
+            "against the direct-light reference (max_depth=2, the default for renderer='local')")
 
 
 @pytest.fixture
