@@ -93,6 +93,8 @@ _FIELDS_THAT_MUST_MATCH = ("format", "scene_hash", "brdf_fingerprint", "conversi
 #: :mod:`brdfkit.render.pixels`), so box references keep the key they had before it existed.
 KEY_FIELDS = ("format", "scene_hash", "brdf_fingerprint", "conversion_fingerprint", "effects", "max_depth",
               "mitsuba", "pixel_sampling")
+#: Key fields left out of the digest where a sidecar does not have them (so older keys stay valid).
+OPTIONAL_KEY_FIELDS = ("pixel_sampling",)
 #: Hex digits of the content key in file names: 64 bits, no collision among any realistic number of scenes.
 KEY_DIGITS = 16
 #: Longest scene-name label in a file name (the key, not the label, identifies the reference).
@@ -163,7 +165,8 @@ def check_max_depth(max_depth) -> int:
 
 def reference_key(meta: dict) -> str:
     """The content key of a reference: a digest of its sidecar's :data:`KEY_FIELDS`."""
-    blob = json.dumps({k: meta.get(k) for k in KEY_FIELDS}, sort_keys=True, separators=(",", ":"))
+    fields = {k: meta.get(k) for k in KEY_FIELDS if k not in OPTIONAL_KEY_FIELDS or meta.get(k) is not None}
+    blob = json.dumps(fields, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(blob.encode()).hexdigest()[:KEY_DIGITS]
 
 

@@ -145,6 +145,22 @@ def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SP
                      "pixel_sampling": "box"})
 
 
+def local_check_effects(scene, *, shading: str = "phong"):
+    """(local renderer's effects, the direct-light reference's effects) with which the local renderer is
+    checked for correctness — the report's correctness pair (:mod:`brdfkit.report.questions`): the
+    physical form (a classic or Gooch form has no path-traced counterpart), RGB transport (the local
+    renderer's), and no ambient light where something can occlude it (the local ambient term is
+    unoccluded by design).  brdfkit ships these direct-light references (max_depth 2) for its scenes."""
+    from brdfkit.effects import Effects
+    from brdfkit.plan.structure import plan
+
+    p = plan(as_scene(scene))
+    fx = p.local_effects(form="physical", shading=shading, interpolation="perspective", lines=False)
+    if p.ambient and p.shadows:
+        fx = fx.with_(ambient=False)
+    return fx, Effects(ambient=fx.ambient)
+
+
 def default_effects(scene):
     """The effects a scene's reference is rendered with when none are given: everything on, and
     spectral transport where the scene gives spectra (its truth), as the suite's references are."""

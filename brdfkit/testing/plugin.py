@@ -130,12 +130,13 @@ class RenderRegression:
         return self.node_id if name is None else f"{self.node_id}[{name}]"
 
     def render(self, scene, *, renderer: str = "mitsuba", spp: int | None = None, seed: int | None = None,
-               max_depth: int = -1, shading: str = "phong", name: str | None = None, pixel_sampling: str = "box"):
+               max_depth: int = -1, shading: str = "phong", name: str | None = None, pixel_sampling: str = "box",
+               effects=None):
         from .inputs import DEFAULT_TEST_SPP, render_scene, seed_for
 
         return render_scene(scene, renderer=renderer, spp=DEFAULT_TEST_SPP if spp is None else spp,
                             seed=seed_for(self._id(name)) if seed is None else seed, max_depth=max_depth,
-                            shading=shading, pixel_sampling=pixel_sampling)
+                            shading=shading, pixel_sampling=pixel_sampling, effects=effects)
 
     def check_render(self, scene, *, renderer: str = "mitsuba", spp: int | None = None, max_depth: int | None = None,
                      seed: int | None = None, name: str | None = None, **rule):
@@ -145,16 +146,25 @@ class RenderRegression:
         light fails where the scene has interreflection, and the failure says so."""
         from .check import ReferenceMismatch
 
+        from .inputs import local_check_effects
+
         depth = max_depth if max_depth is not None else (-1 if renderer == "mitsuba" else 2)
+        local_fx = reference_fx = None
+        if renderer == "local":
+            local_fx, reference_fx = local_check_effects(scene)
+            if depth != 2:
+                reference_fx = None  # the scene's own truth: every effect (spectral where it gives spectra)
         obtained = self.render(scene, renderer=renderer, spp=spp, seed=seed,
                                max_depth=depth if renderer == "mitsuba" else -1, name=name,
-                               pixel_sampling=rule.get("pixel_sampling", "box"))
+                               pixel_sampling=rule.get("pixel_sampling", "box"), effects=local_fx)
         if renderer != "local" or depth == 2:
-            return self.check(obtained, scene=scene, max_depth=depth, name=name, **rule)
+            return self.check(obtained, scene=scene, max_depth=depth, name=name, effects=reference_fx, **rule)
         try:
             return self._check(obtained, scene, max_depth=depth, name=name, **rule)
         except ReferenceMismatch as err:
             message = f"{err}\n  {local_transport_note(scene, depth)}"
+        except ReferenceUnavailable as err:
+            message = str(err)
         pytest.fail(message, pytrace=False)
 
     def check(self, image, scene=None, *, reference=None, variance=None, test_variance=None, name: str | None = None,
@@ -251,7 +261,8 @@ def local_transport_note(scene, max_depth: int) -> str:
     depth = "full light transport" if max_depth == -1 else f"max_depth {max_depth}"
     effect = ("this scene has interreflection (light bounced between its surfaces), which the reference at "
               f"{depth} includes" if p.interreflection else
-              f"the reference at {depth} includes what the lights reach indirectly ({p.reasons['interreflection']})")
+              f"the planner finds no interreflection here ({p.reasons['interreflection']}), so look at the other "
+              f"effects the reference at {depth} includes (spectral transport, occluded ambient light)")
     return (f"the local renderer is direct light only: {effect} and the local renderer leaves out; check it "
             "against the direct-light reference (max_depth=2, the default for renderer='local')")
 
