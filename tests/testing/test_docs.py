@@ -70,8 +70,14 @@ def test_regression_testing_walkthrough_runs(tmp_path):
             words = shlex.split(command)
             if words[0] in ("pytest", "brdfkit"):
                 words = [sys.executable, "-m", "pytest" if words[0] == "pytest" else "brdfkit.cli"] + words[1:]
+            redirect = None
+            if ">" in words:  # `command > FILE`: the page writes a file with a command's output
+                redirect, words = tmp_path / words[words.index(">") + 1], words[:words.index(">")]
             proc = subprocess.run(words, cwd=tmp_path, capture_output=True, text=True, env=env, timeout=600)
             out = proc.stdout + proc.stderr
+            if redirect is not None:
+                redirect.write_text(proc.stdout)
+                out = proc.stderr
             want = re.search(r"exit (\d+)", note)
             assert want, f"step {line!r} states no exit status"
             assert proc.returncode == int(want.group(1)), f"{line}\n{out[-3000:]}"
