@@ -16,6 +16,8 @@ BENCHMARKS: dict[str, tuple[str, str]] = {
                     "its detection of one bounce too few, per scene and spp"),
     "background": ("brdfkit.bench.background", "the report's timed renders, quiet vs with its niced background "
                    "work busy beside them"),
+    "regression": ("brdfkit.bench.regression", "a regression check's false-failure rate on unbiased 2–64 spp "
+                   "renders (local and numpy) and its detection of a 1 % bias"),
     "sweep": ("brdfkit.bench.sweep", "a 16-point sweep through Dask vs one plain process; layouts; N-machine estimate"),
 }
 

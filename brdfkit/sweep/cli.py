@@ -17,7 +17,9 @@ DEFAULT_OUT = Path("reports") / "sweeps"
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("spec", metavar="SPEC.toml", help="the sweep file (docs/sweeps.md)")
+    parser.add_argument("spec", metavar="SPEC.toml", nargs="?",
+                        help="the sweep file (docs/sweeps.md), or the name of a built-in example sweep (--list)")
+    parser.add_argument("--list", action="store_true", help="list the built-in example sweeps and exit")
     parser.add_argument("--out", metavar="DIR", help="results folder (default: reports/sweeps/<name>); a rerun resumes it")
     parser.add_argument("--store", metavar="DIR", help="reference store (default: <out>/references)")
     parser.add_argument("--scheduler", metavar="ADDRESS",
@@ -43,6 +45,14 @@ def run(args) -> int:
     from . import execute
     from .summary import write_outputs
 
+    if args.list:
+        from .spec import example_description, example_names
+
+        for name in example_names():
+            print(f"{name:<24} {example_description(name)}")
+        return 0
+    if args.spec is None:
+        raise UserError("SPEC.toml: give a sweep file or the name of a built-in example sweep (brdfkit sweep --list)")
     for name in ("processes", "threads"):
         v = getattr(args, name)
         if v is not None and v < 1:

@@ -110,8 +110,33 @@ class Spec:
 # --- reading ------------------------------------------------------------------------------------------
 
 
+def example_names() -> list[str]:
+    """The built-in example sweeps (``brdfkit/sweep/examples/*.toml``, shipped as package data), by name."""
+    from importlib import resources
+
+    folder = resources.files("brdfkit.sweep.examples")
+    return sorted(p.name[:-len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def example_path(name: str) -> Path:
+    """The file of the built-in example sweep ``name``."""
+    from importlib import resources
+
+    if name not in example_names():
+        raise UserError(f"sweep {name!r}: no such file, and not a built-in example sweep "
+                        f"({', '.join(example_names())}; brdfkit sweep --list)")
+    return Path(str(resources.files("brdfkit.sweep.examples") / f"{name}.toml"))
+
+
+def example_description(name: str) -> str:
+    """The ``description`` of a built-in example sweep (one line)."""
+    return str(parse_toml(example_path(name).read_text(), label=name, what="sweep file").get("description", ""))
+
+
 def load_spec(path: str | Path) -> Spec:
-    """Read and validate the sweep file at ``path``."""
+    """Read and validate the sweep file at ``path``, or the built-in example sweep of that name."""
+    if not Path(path).exists() and not str(path).endswith(".toml") and "/" not in str(path):
+        path = example_path(str(path))
     path = Path(path)
     label = str(path)
     text = read_toml_text(path, what="sweep file", max_bytes=MAX_SPEC_BYTES, label=label)

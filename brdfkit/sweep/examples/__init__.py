@@ -1,0 +1,1 @@
+"""Built-in example sweeps (``brdfkit sweep NAME``, ``brdfkit sweep --list``): each ``NAME.toml`` here."""
