@@ -67,6 +67,15 @@ VERDICT_PASS_FRACTION = 0.9975
 #: variance under a tenth of the reference's per-sample one); the neighbours' samples see those paths.
 #: The pooled variance is still the image's own (its samples, not the reference's).
 VERDICT_POOL_RADIUS = 1
+#: A variance estimated from fewer samples is pooled over a wider window: each image's radius is the
+#: smallest r ≥ :data:`VERDICT_POOL_RADIUS` whose (2r+1)² pixels hold at least this many of its samples
+#: (:func:`verdict_pool_radius`).  Why: at 2 spp both samples of a pixel on an edge often land on the
+#: same side, so its own variance is 0 while its mean is one side's, and a 3×3 window holds only 18
+#: samples — often all on that side too.  Measured (``brdfkit bench regression``, the local renderer
+#: on cornell-box, 100 seeds): at 2 spp 3 of 100 unbiased renders failed with r = 1, 85–98 % of
+#: their failing pixel-channels on edges; with 5×5 (50 samples) none did.  From 4 spp on, 3×3 holds
+#: ≥ 36 samples and the radius is unchanged.
+VERDICT_MIN_POOLED_SAMPLES = 32
 #: What a verdict says, passed or not.
 AGREES, DIFFERS = "agrees within noise", "differs"
 
@@ -287,6 +296,17 @@ class NoiseVerdict:
         return self.failed / self.tested
 
 
+def verdict_pool_radius(spp: int | None, least: int = VERDICT_POOL_RADIUS) -> int:
+    """The pooling radius of a variance estimated from ``spp`` samples per pixel (None: unknown):
+    at least ``least``, and wide enough to hold :data:`VERDICT_MIN_POOLED_SAMPLES` of its samples."""
+    r = int(least)
+    if spp is None or r == 0:
+        return r
+    while (2 * r + 1) ** 2 * int(spp) < VERDICT_MIN_POOLED_SAMPLES:
+        r += 1
+    return r
+
+
 def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance: np.ndarray | None = None,
                   test_variance: np.ndarray | None = None, reference_spp: int | None = None,
                   test_spp: int | None = None, alpha: float = VERDICT_ALPHA,
@@ -309,7 +329,8 @@ def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance
         Optional ``(H, W)`` boolean array of the pixels tested.
     pool_radius
         Each variance is pooled over the ``(2r+1)²`` neighbourhood (:data:`VERDICT_POOL_RADIUS`,
-        :func:`pooled_variance`); 0 uses every pixel's variance alone.
+        :func:`pooled_variance`), wider for a variance of few samples (:func:`verdict_pool_radius`);
+        0 uses every pixel's variance alone.
     """
     from scipy.stats import t as student
 
@@ -331,9 +352,10 @@ def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance
         shape = np.shape(test)
         if reference_variance is not None:
             reference_variance = pooled_variance(check_variance("reference_variance", reference_variance, shape),
-                                                 pool_radius)
+                                                 verdict_pool_radius(n_ref, pool_radius))
         if test_variance is not None:
-            test_variance = pooled_variance(check_variance("test_variance", test_variance, shape), pool_radius)
+            test_variance = pooled_variance(check_variance("test_variance", test_variance, shape),
+                                            verdict_pool_radius(n_test, pool_radius))
     zt = z_test(reference, test, reference_variance=(np.zeros(np.shape(reference)) if reference_variance is None
                                                      else reference_variance),
                 test_variance=test_variance, alpha=a, correction="per-pixel", mask=mask)

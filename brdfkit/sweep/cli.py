@@ -80,11 +80,15 @@ def run(args) -> int:
         return 0
     stats = None
     code = 0
+    log = None if args.serial else execute.route_dask_logs(out / execute.DASK_LOG)
     try:
         stats = execute.run(plan, opts)
     except SweepAborted as err:
-        print(f"brdfkit sweep: stopped: {err}", file=sys.stderr)
+        print(f"brdfkit sweep: stopped: {err}" + (f" (Dask's log: {log})" if log else ""), file=sys.stderr)
         code = 1
+    except KeyboardInterrupt:
+        execute.close_now()
+        raise
     try:
         paths = write_outputs(plan, out, stats)
     finally:

@@ -259,7 +259,7 @@ def start_local_cluster(processes: int):
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, host="127.0.0.1",
                             dashboard_address="127.0.0.1:0",  # its HTTP server runs regardless; any free port
-                            worker_dashboard_address=None, silence_logs=logging.ERROR)
+                            worker_dashboard_address=None, silence_logs=logging.CRITICAL)
 
 
 def _connect(opts: RunOptions):
@@ -322,6 +322,54 @@ def _run_dask(plan, todo, needed, results: ResultsFolder, opts: RunOptions, stat
 
 
 _closing: list[threading.Thread] = []
+
+#: The loggers of Dask and of the libraries it runs on: during a sweep their records (a lost scheduler's
+#: reconnection tracebacks, a closing cluster's warnings) go to :data:`DASK_LOG` in the results folder,
+#: not the terminal, where the sweep says what happened in one line of its own.
+DASK_LOGGERS = ("distributed", "dask", "tornado", "asyncio", "bokeh")
+DASK_LOG = "dask.log"
+
+
+def route_dask_logs(path: Path) -> Path:
+    """Send Dask's logging, uncaught exceptions of its threads and "Exception ignored" reports (an
+    atexit hook of a cluster torn down by Ctrl-C) to the file ``path`` instead of stderr."""
+    import distributed  # noqa: F401 - importing it installs Dask's own stderr handlers, replaced here
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, encoding="utf-8", delay=True)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s: %(message)s"))
+    for name in DASK_LOGGERS:
+        logger = logging.getLogger(name)
+        for old in list(logger.handlers):
+            logger.removeHandler(old)
+        logger.addHandler(handler)
+        logger.propagate = False
+    log = logging.getLogger("distributed")
+
+    def thread_hook(args):
+        log.error("uncaught exception in thread %s", getattr(args.thread, "name", "?"),
+                  exc_info=(args.exc_type, args.exc_value, args.exc_traceback))
+
+    def unraisable_hook(unraisable):
+        log.error("%s: %r", unraisable.err_msg or "Exception ignored in", unraisable.object,
+                  exc_info=(unraisable.exc_type, unraisable.exc_value, unraisable.exc_traceback))
+
+    threading.excepthook = thread_hook
+    sys.unraisablehook = unraisable_hook
+    return path
+
+
+def close_now() -> None:
+    """After an interruption: finish closing the clusters (bounded), and drop distributed's own atexit
+    hook, which would try again on a half-closed cluster at exit."""
+    import atexit
+
+    wait_closed()
+    with contextlib.suppress(Exception):
+        from distributed.deploy import spec as _spec
+
+        atexit.unregister(_spec.close_clusters)
 
 
 def _close(client, cluster) -> None:

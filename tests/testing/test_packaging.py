@@ -65,7 +65,9 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
     user.mkdir()
     (user / "test_user.py").write_text(textwrap.dedent("""
         import brdfkit
+        import pytest
         from brdfkit.render.references import package_store
+        from brdfkit.scene import builtin_names
 
         def test_installed_not_the_checkout():
             assert "/venv/" in brdfkit.__file__ and package_store() is not None
@@ -73,6 +75,24 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
 
         def test_against_a_builtin_reference(render_regression):
             render_regression.check_render("sphere-point", spp=64)
+
+        # The local renderer against the shipped direct-light references: every built-in scene, offline.
+        @pytest.mark.parametrize("name", builtin_names())
+        def test_local_renderer_on_every_builtin_scene(render_regression, name):
+            render_regression.check_render(name, renderer="local", spp=32)
+
+        def test_local_against_full_transport_names_interreflection(render_regression):
+            with pytest.raises(pytest.fail.Exception) as failed:
+                render_regression.check_render("cornell-box", renderer="local", max_depth=-1, spp=16)
+            assert "direct light only" in str(failed.value) and "interreflection" in str(failed.value)
+
+        def test_a_written_reference_leaves_no_lock_file(tmp_path):
+            from brdfkit.render.references import get_reference
+            from brdfkit.scene import load_scene
+
+            get_reference(load_scene("white-furnace"), spp=4, max_depth=2, store=tmp_path, progress=False)
+            assert len(list(tmp_path.glob("*.json"))) == 1
+            assert not list(tmp_path.glob(".*")), sorted(p.name for p in tmp_path.iterdir())
     """))
     before = _files(site)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("BRDFKIT_REFERENCES", "PYTHON"))}
@@ -88,3 +108,17 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
     after = _files(site)
     assert after == before, f"site-packages changed: {sorted(set(after) ^ set(before))}"
     assert not (tmp_path / "cache" / "brdfkit" / "references").exists()
+
+    # The built-in example sweeps, by name, from the wheel's package data.
+    listed = subprocess.run([str(python), "-m", "brdfkit.cli", "sweep", "--list"], cwd=user, capture_output=True,
+                            text=True, env=env, timeout=120)
+    assert listed.returncode == 0 and "blinn-phong-vs-ggx" in listed.stdout, listed.stdout + listed.stderr
+    checked = subprocess.run([str(python), "-m", "brdfkit.cli", "sweep", "blinn-phong-vs-ggx", "--check"], cwd=user,
+                             capture_output=True, text=True, env=env, timeout=300)
+    assert checked.returncode == 0 and "40 points" in checked.stdout, checked.stdout + checked.stderr
+    assert "/venv/" in checked.stdout  # the example file inside the installed package
+    # pip install 'brdfkit[pytest]' brings what the plugin needs.
+    requires = subprocess.run([str(python), "-c", "import importlib.metadata as m; "
+                               "print('\\n'.join(m.requires('brdfkit'))); print(m.metadata('brdfkit').get_all('Provides-Extra'))"],
+                              capture_output=True, text=True, env=env, timeout=60).stdout
+    assert any(line.startswith("pytest") and 'extra == "pytest"' in line for line in requires.splitlines()), requires
