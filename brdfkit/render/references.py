@@ -765,6 +765,33 @@ def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path | None = N
                          effects=Effects(spectral=scene.has_spectra()))
 
 
+#: The direct-light references shipped beside them, one per built-in scene (NPR ones included: their
+#: geometry is checked in the physical form): what ``render_regression.check_render(scene,
+#: renderer="local")`` checks the local renderer against (brdfkit.testing), offline.
+DIRECT_SPP = 1024
+DIRECT_MAX_DEPTH = 2
+DIRECT_SEED = 0
+
+
+def direct_effects(scene):
+    """The effects of a scene's direct-light reference: the Mitsuba side of the report's correctness pair
+    (:mod:`brdfkit.report.questions`) — RGB transport (the local renderer's), and no ambient light where
+    something can occlude it (the local ambient term is unoccluded by design)."""
+    from brdfkit.effects import Effects
+    from brdfkit.plan.structure import plan
+
+    p = plan(scene)
+    return Effects(ambient=not (p.ambient and p.shadows))
+
+
+def direct_reference(scene, *, store: Path | None = None, render_if_missing: bool = True,
+                     progress: bool | None = None) -> Reference:
+    """The committed direct-light reference of a built-in scene (rendered and stored if missing or stale);
+    ``store`` as for :func:`get_reference`."""
+    return get_reference(scene, spp=DIRECT_SPP, max_depth=DIRECT_MAX_DEPTH, seed=DIRECT_SEED, store=store,
+                         render_if_missing=render_if_missing, progress=progress, effects=direct_effects(scene))
+
+
 def check_store(store: Path | None = None) -> dict[str, list[str]]:
     """Every stored reference in ``store`` (default: the shipped one), with why it is stale (empty
     list: current); a reference of anything but a built-in scene is listed as such."""

@@ -2,7 +2,10 @@
 
 Without ``--check``, renders (and stores) every reference of the named built-in scenes (default:
 all that have a global-illumination counterpart — not the NPR ones) that is missing or stale, and removes the stale files it replaces; with it, only lists each
-stored reference as current or STALE (and why), exiting 1 when any is stale or missing.
+stored reference as current or STALE (and why), exiting 1 when any is stale or missing.  Besides the
+suite's full-transport references (4096 spp, two seeds) it keeps one direct-light reference per
+built-in scene (1024 spp, max_depth 2, NPR scenes included: :func:`~brdfkit.render.references.direct_reference`),
+which ``render_regression.check_render(scene, renderer="local")`` checks the local renderer against.
 
 The default folder is the checkout's ``references/`` (what the package ships as
 ``brdfkit.references``).  In an installed wheel there is no checkout: ``--check`` reads the
@@ -51,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     from brdfkit.effects import Effects
     from brdfkit.scene import builtin_names, load_scene, reference_names
 
-    from .references import (SUITE_MAX_DEPTH, SUITE_SEEDS, SUITE_SPP, check_store, expected_meta, find_sidecars,
+    from .references import (DIRECT_MAX_DEPTH, DIRECT_SEED, DIRECT_SPP, SUITE_MAX_DEPTH, SUITE_SEEDS, SUITE_SPP,
+                             check_store, direct_effects, direct_reference, expected_meta, find_sidecars,
                              reference_key, remove_reference, stale_candidates, suite_reference)
 
     names = args.names or reference_names()
@@ -62,6 +66,8 @@ def run(args: argparse.Namespace) -> int:
     if npr:
         raise UserError(f"{npr[0]!r}: has no global-illumination counterpart (drawn non-photorealistically), so "
                         "no reference; built-ins with references: " + ", ".join(reference_names()))
+    # The direct-light references (check_render(renderer="local")): every built-in scene, NPR ones included.
+    direct_names = args.names or builtin_names()
     store = _store(args)
     if args.check:
         state = check_store(store)
@@ -73,6 +79,12 @@ def run(args: argparse.Namespace) -> int:
                                                   effects=Effects(spectral=scene.has_spectra())))
                 if not find_sidecars(store, key, spp=SUITE_SPP, seed=seed):
                     missing.append(f"{name} seed {seed}")
+        for name in direct_names:
+            scene = load_scene(name)
+            key = reference_key(expected_meta(scene, spp=DIRECT_SPP, max_depth=DIRECT_MAX_DEPTH, seed=DIRECT_SEED,
+                                              effects=direct_effects(scene)))
+            if not find_sidecars(store, key, spp=DIRECT_SPP, seed=DIRECT_SEED):
+                missing.append(f"{name} direct light (spp {DIRECT_SPP}, max_depth {DIRECT_MAX_DEPTH})")
         ok = not any(state.values()) and not missing
         if args.json:
             from brdfkit.cli import print_json
@@ -104,6 +116,20 @@ def run(args: argparse.Namespace) -> int:
                 rendered[-1].setdefault("removed_stale", []).append(str(sidecar))
                 if not args.json:
                     print(f"removed stale {sidecar.name}", flush=True)
+    for name in direct_names:
+        scene = load_scene(name)
+        ref = direct_reference(scene, store=store)
+        rendered.append({"sidecar": str(ref.path), "render_time_s": ref.meta["render_time_s"],
+                         "passes": ref.meta["passes"]})
+        if not args.json:
+            print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render, {ref.meta['passes']} passes (direct light)",
+                  flush=True)
+        for sidecar, _ in stale_candidates([store], scene, max_depth=DIRECT_MAX_DEPTH, effects=direct_effects(scene),
+                                           spp=DIRECT_SPP, seed=DIRECT_SEED, key=ref.meta["key"]):
+            remove_reference(sidecar)
+            rendered[-1].setdefault("removed_stale", []).append(str(sidecar))
+            if not args.json:
+                print(f"removed stale {sidecar.name}", flush=True)
     if args.json:
         from brdfkit.cli import print_json
 

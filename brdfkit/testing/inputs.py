@@ -151,14 +151,14 @@ def local_check_effects(scene, *, shading: str = "phong"):
     physical form (a classic or Gooch form has no path-traced counterpart), RGB transport (the local
     renderer's), and no ambient light where something can occlude it (the local ambient term is
     unoccluded by design).  brdfkit ships these direct-light references (max_depth 2) for its scenes."""
-    from brdfkit.effects import Effects
     from brdfkit.plan.structure import plan
+    from brdfkit.render.references import direct_effects
 
-    p = plan(as_scene(scene))
-    fx = p.local_effects(form="physical", shading=shading, interpolation="perspective", lines=False)
-    if p.ambient and p.shadows:
-        fx = fx.with_(ambient=False)
-    return fx, Effects(ambient=fx.ambient)
+    scene = as_scene(scene)
+    reference = direct_effects(scene)
+    fx = plan(scene).local_effects(form="physical", shading=shading, interpolation="perspective", lines=False,
+                                   ambient=reference.ambient)
+    return fx, reference
 
 
 def default_effects(scene):

@@ -432,7 +432,7 @@ def test_the_shipped_store_is_the_checkouts_references_folder():
 def test_committed_references_are_current():
     """Every built-in scene has its committed references, and each still matches the scene, the
     BRDF code and the Mitsuba conversion (re-render stale ones: ``brdfkit references``)."""
-    from brdfkit.scene import reference_names
+    from brdfkit.scene import builtin_names, load_scene, reference_names
 
     state = R.check_store(R.REPO_STORE)
     stale = {name: reasons for name, reasons in state.items() if reasons}
@@ -440,7 +440,12 @@ def test_committed_references_are_current():
     for scene in reference_names():  # NPR scenes have no GI counterpart, so no reference
         for seed in R.SUITE_SEEDS:
             assert _suite_sidecar(R.REPO_STORE, scene, seed).name in state
-    assert len(state) == len(reference_names()) * len(R.SUITE_SEEDS), "no references but the suite's"
+    for scene in builtin_names():  # the direct-light references of check_render(renderer="local")
+        key = R.reference_key(R.expected_meta(load_scene(scene), spp=R.DIRECT_SPP, max_depth=R.DIRECT_MAX_DEPTH,
+                                              seed=R.DIRECT_SEED, effects=R.direct_effects(load_scene(scene))))
+        assert len(R.find_sidecars(R.REPO_STORE, key, spp=R.DIRECT_SPP, seed=R.DIRECT_SEED)) == 1, scene
+    assert len(state) == len(reference_names()) * len(R.SUITE_SEEDS) + len(builtin_names()), \
+        "no references but the suite's and the direct-light ones"
 
 
 def test_committed_references_are_small_and_independent():

@@ -59,7 +59,8 @@ def test_a_centre_reference_estimates_the_radiance_through_each_pixel_centre(sph
     assert not list(tmp_path.glob(".*.lock")), "no lock file once the writes are done"
     # Every sample of a pixel goes through its centre: a point light on a convex sphere is then exact.
     ys, xs = np.nonzero(centre.image[..., 0] > 0)
-    np.testing.assert_allclose(centre.image[ys, xs, 0], _centre_radiance(sphere, xs, ys), rtol=2e-4)
+    # float32 against float64: 2e-4 relative, and 1e-7 absolute near the terminator (cos → 0)
+    np.testing.assert_allclose(centre.image[ys, xs, 0], _centre_radiance(sphere, xs, ys), rtol=2e-4, atol=1e-7)
     assert float(centre.variance.max()) < 1e-6 * float(centre.image.max()) ** 2
     # The box reference averages over the pixel: it differs at the silhouette, where the centre does not.
     assert float(box.variance.max()) > 1e-4
