@@ -251,6 +251,11 @@ LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
                         "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
+#: Loaded in each worker process of the sweep's LocalCluster: Ctrl-C is the sweep's to handle (the
+#: terminal sends SIGINT to every process of its group, and each worker would print its own traceback).
+QUIET_WORKER = "brdfkit.sweep.quiet_worker"
+
+
 def start_local_cluster(processes: int):
     """A LocalCluster of ``processes`` worker processes (one task at a time each), on 127.0.0.1 only."""
     import dask
@@ -259,7 +264,8 @@ def start_local_cluster(processes: int):
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, host="127.0.0.1",
                             dashboard_address="127.0.0.1:0",  # its HTTP server runs regardless; any free port
-                            worker_dashboard_address=None, silence_logs=logging.CRITICAL)
+                            worker_dashboard_address=None, silence_logs=logging.CRITICAL,
+                            preload=[QUIET_WORKER])
 
 
 def _connect(opts: RunOptions):
@@ -339,12 +345,17 @@ def route_dask_logs(path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     handler = logging.FileHandler(path, encoding="utf-8", delay=True)
     handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s: %(message)s"))
-    for name in DASK_LOGGERS:
+    # Dask's configuration gives some of its sub-loggers handlers of their own (distributed.client, ...):
+    # those lose theirs and pass their records up to the file.
+    names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in DASK_LOGGERS]
+    for name in set(names) | set(DASK_LOGGERS):
         logger = logging.getLogger(name)
         for old in list(logger.handlers):
             logger.removeHandler(old)
-        logger.addHandler(handler)
-        logger.propagate = False
+        top = name in DASK_LOGGERS
+        if top:
+            logger.addHandler(handler)
+        logger.propagate = not top
     log = logging.getLogger("distributed")
 
     def thread_hook(args):

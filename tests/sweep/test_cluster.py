@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import glob
+import os
 import time
 from pathlib import Path
 
@@ -55,6 +56,7 @@ def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path):
             kill_group(proc)
         assert proc.returncode == 0, stderr + c.logs()
     assert "sweep t:" in stderr and "point" in stderr  # the progress bar (asked for: stderr is no terminal)
+    assert "Traceback" not in stderr and "distributed." not in stderr, stderr  # Dask's own lines: out/dask.log
     df = pd.read_parquet(out / "results.parquet")
     assert len(df) == 30 and df["key"].is_unique
     assert runs(out)[0]["points_computed"] == 30
@@ -75,6 +77,9 @@ def test_a_killed_scheduler_stops_the_sweep_with_a_clear_error_and_a_rerun_resum
             kill_group(proc)
     assert proc.returncode == 1, stderr
     assert f"lost the Dask scheduler {c.address}" in stderr and "run the same command again" in stderr
+    # brdfkit's lines only: Dask's own tracebacks and logging go to the results folder's dask.log.
+    assert "Traceback" not in stderr and "distributed." not in stderr, stderr
+    assert f"Dask's log: {out / 'dask.log'}" in stderr and (out / "dask.log").is_file()
     assert took < 60
     first = point_files(out)
     assert 3 <= len(first) < 30
@@ -140,3 +145,22 @@ def test_workers_that_crash_in_llvm_15_end_the_sweep_instead_of_hanging_it(tmp_p
     assert "workers keep dying" in res.stderr and "KilledWorker" not in res.stderr.splitlines()[-1], res.stderr
     assert took < BOUNDED_S * 2
     assert (tmp_path / "out" / "runs.jsonl").exists()
+
+
+def test_ctrl_c_of_a_sweep_ends_on_one_line(tmp_path):
+    """Ctrl-C (SIGINT to the terminal's process group: the sweep and its LocalCluster's processes)."""
+    import signal
+
+    spec = long_spec(tmp_path)
+    out = tmp_path / "out"
+    proc = start_sweep(spec, "--out", out, "--processes", "1")
+    try:
+        wait_for(lambda: len(point_files(out)) >= 1 or proc.poll() is not None, BOUNDED_S, "1 point")
+        os.killpg(proc.pid, signal.SIGINT)
+        _, stderr = proc.communicate(timeout=BOUNDED_S)
+    finally:
+        kill_group(proc)
+    assert proc.returncode == 130, stderr
+    assert stderr.strip().splitlines()[-1] == "brdfkit sweep: interrupted", stderr
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr and "distributed." not in stderr, stderr
+    assert not list(out.rglob(".*.lock")), "no lock file left"
