@@ -87,6 +87,15 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="a second reference rendered with another seed: report noise floors")
     parser.add_argument("--metrics", metavar="LIST",
                         help=f"comma-separated subset of: {', '.join(METRICS)} (default: all)")
+    parser.add_argument("--pixel-sampling", choices=("box", "centre"), default="box",
+                        help="what the test's pixels estimate: box (default: the pixel's average, a path tracer or a "
+                             "supersampled renderer) or centre (the pixel centre, a rasterizer); a reference EXR "
+                             "brdfkit wrote says its own, and must agree (docs/regression-testing.md)")
+    parser.add_argument("--edges", choices=("include", "exclude"), default="include",
+                        help="exclude: leave out the pixels whose footprint covers more than one surface, from the "
+                             "coverage of --scene")
+    parser.add_argument("--scene", metavar="SCENE",
+                        help="the scene both images show (file or built-in name): its coverage for --edges exclude")
 
 
 def _load_layers(path: str, what: str) -> tuple[np.ndarray, np.ndarray | None]:
@@ -211,6 +220,36 @@ def _write_maps(out: Path, ref: np.ndarray, test: np.ndarray, results: dict, zte
     return written
 
 
+def _pixels_and_spp(args, shape, reference_spp, test_spp):
+    """(reference_spp, test_spp, mask of the pixels tested or None): the spp an EXR brdfkit wrote records in
+    its header where the option is not given; the reference's pixel sampling checked against
+    --pixel-sampling; --edges exclude's mask from --scene's coverage."""
+    from ..io import read_exr_attributes
+
+    ref_attrs, test_attrs = read_exr_attributes(args.reference), read_exr_attributes(args.test)
+    if reference_spp is None and ref_attrs.get("spp", "").isdigit():
+        reference_spp = int(ref_attrs["spp"])
+    if test_spp is None and test_attrs.get("spp", "").isdigit():
+        test_spp = int(test_attrs["spp"])
+    stored = ref_attrs.get("pixel_sampling")
+    if stored and stored != args.pixel_sampling:
+        raise UserError(f"{args.reference}: estimates {stored!r} pixels (its header), but --pixel-sampling is "
+                        f"{args.pixel_sampling!r}; compare with a reference of {args.pixel_sampling!r} pixels "
+                        f"(brdfkit render --renderer mitsuba --pixel-sampling {args.pixel_sampling})")
+    if args.edges == "include":
+        return reference_spp, test_spp, None
+    if not args.scene:
+        raise UserError("--edges exclude: needs --scene SCENE (the coverage the edge pixels are found from)")
+    from ..render.pixels import scene_edge_pixels
+    from ..scene import load_scene
+
+    edges = scene_edge_pixels(load_scene(args.scene))
+    if edges.shape != tuple(shape[:2]):
+        raise UserError(f"--scene {args.scene}: renders {edges.shape[1]}×{edges.shape[0]} pixels, the images have "
+                        f"{shape[1]}×{shape[0]}")
+    return reference_spp, test_spp, ~edges
+
+
 def run(args: argparse.Namespace) -> int:
     exposure = check_exposure(args.exposure, name="--exposure")
     if not 0.0 < args.alpha < 1.0:
@@ -230,6 +269,7 @@ def run(args: argparse.Namespace) -> int:
     names += [name for _, name, _, _ in criteria if name not in ("significant", "verdict") and name not in names]
     ref, ref_layer = _load_layers(args.reference, "reference")
     test, test_layer = _load_layers(args.test, "test")
+    reference_spp, test_spp, mask = _pixels_and_spp(args, ref.shape, reference_spp, test_spp)
     if ref.shape != test.shape:
         raise UserError(f"{args.test}: resolution {test.shape[1]}×{test.shape[0]} does not match the reference "
                         f"{args.reference} ({ref.shape[1]}×{ref.shape[0]})")
@@ -251,13 +291,14 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"{args.floor_reference}: resolution {ref_b.shape[1]}×{ref_b.shape[0]} does not "
                             f"match the reference {args.reference} ({ref.shape[1]}×{ref.shape[0]})")
 
-    results = compare(ref, test, metrics=names, exposure=exposure)
+    results = compare(ref, test, metrics=names, exposure=exposure, mask=mask)
     floors = noise_floor(ref, ref_b, metrics=names, exposure=exposure) if ref_b is not None else None
     ztest = verdict = None
     if variance is not None or test_variance is not None:
         verdict = noise_verdict(ref, test, reference_variance=variance, test_variance=test_variance,
                                 reference_spp=reference_spp if variance is not None else None,
-                                test_spp=test_spp if test_variance is not None else None, alpha=args.alpha)
+                                test_spp=test_spp if test_variance is not None else None, alpha=args.alpha,
+                                mask=mask)
         ztest = _z_test(ref, test, variance, test_variance, alpha=args.alpha, correction=args.correction,
                         verdict=verdict)
 
@@ -283,6 +324,8 @@ def run(args: argparse.Namespace) -> int:
                            "failed": verdict.failed, "allowed": verdict.allowed, "alpha": verdict.alpha,
                            "pass_fraction": verdict.pass_fraction, "threshold_abs_z": verdict.threshold,
                            "reference_spp": reference_spp, "test_spp": test_spp,
+                           "pixel_sampling": args.pixel_sampling, "edges": args.edges,
+                           "edge_pixels_left_out": 0 if mask is None else int((~mask).sum()),
                            "min_dof": _number(verdict.dof_min) if verdict.dof_min is not None else None}
     if criteria:
         rows = []

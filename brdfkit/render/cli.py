@@ -71,6 +71,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--refresh", action="store_true", help="with --reference: render again even if current")
     parser.add_argument("--store", default=None, help="with --reference: the reference store folder (default: "
                         "the references shipped with brdfkit, and $BRDFKIT_REFERENCES or the user cache for any other)")
+    parser.add_argument("--pixel-sampling", choices=("box", "centre"), default="box",
+                        help="mitsuba: what each pixel estimates, box (default: the pixel's average) or centre (every "
+                             "camera ray through the pixel centre, what a rasterizer samples; "
+                             "docs/regression-testing.md)")
     parser.add_argument("--plan", action="store_true",
                         help="render what `brdfkit plan` chooses for the scene at --target: the reference's path "
                              "depth, spp and RGB or spectral transport, or the local renderer's switches (explicit "
@@ -202,15 +206,20 @@ def run(args: argparse.Namespace) -> int:
             ref = references.get_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
                                            store=None if args.store is None else Path(args.store),
                                            refresh=args.refresh, progress=args.progress,
-                                           on_pass=passes_done.append, effects=_reference_effects(scene, chosen))
+                                           on_pass=passes_done.append, effects=_reference_effects(scene, chosen),
+                                           pixel_sampling=args.pixel_sampling)
             result["reference"] = str(ref.path)
             result["reference_status"] = "rendered" if passes_done else "reused"
         else:
             ref = references.render_reference(scene, spp=spp, max_depth=max_depth, seed=seed,
-                                              progress=args.progress, effects=_reference_effects(scene, chosen))
+                                              progress=args.progress, effects=_reference_effects(scene, chosen),
+                                              pixel_sampling=args.pixel_sampling)
         image, variance = ref.image, ref.variance
         result["spectral"] = bool(ref.meta["effects"].get("spectral"))
     else:
+        if args.pixel_sampling != "box":
+            raise UserError("--pixel-sampling centre: only for --renderer mitsuba (the local renderer samples "
+                            "pixels as the path tracer's box filter does)")
         effects = local_effects(scene, local_changes, chosen=chosen)
         image = _render_local(scene, spp=spp, seed=seed, effects=effects, progress=args.progress)
         result.update(shading=effects.shading, form=effects.form, interpolation=effects.interpolation,
@@ -218,7 +227,7 @@ def run(args: argparse.Namespace) -> int:
     result["seconds"] = round(time.perf_counter() - t0, 3)
     _check_finite(image, variance, scene)
     if out is not None:
-        result["out"] = str(_write(out, image, variance, exposure, {"spp": spp, "pixel_sampling": "box"}))
+        result["out"] = str(_write(out, image, variance, exposure, {"spp": spp, "pixel_sampling": args.pixel_sampling}))
     if args.json:
         print_json(result)
         return 0

@@ -74,7 +74,8 @@ def _rays(mi, dr, sensor, sampler, width: int, height: int, per_pixel: int, offs
 
 
 def render_centre_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes: int | None = None,
-                          scale: float = 1.0, progress: bool | None = None, desc: str = "mitsuba centre"):
+                          scale: float = 1.0, progress: bool | None = None, desc: str = "mitsuba centre",
+                          on_pass=None):
     """Render ``mi_scene`` with every camera ray through its pixel's centre (see the module docstring);
     returns a :class:`~brdfkit.render.moments.MomentRender` (mean, variance of the mean, spp).
 
@@ -110,6 +111,8 @@ def render_centre_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0,
             if k == 0:
                 first = time.perf_counter() - t0
             bar.update(1)
+            if on_pass is not None:
+                on_pass(k)
     seconds = time.perf_counter() - t0
     m1 = (s1 / spp * scale).reshape(height, width, 3)
     m2 = (s2 / spp * (scale * scale)).reshape(height, width, 3)

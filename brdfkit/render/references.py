@@ -459,7 +459,8 @@ def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
         from .pixels import render_centre_moments
 
         out = render_centre_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes, progress=progress,
-                                    scale=emission_scale(scene), desc=f"mitsuba {scene.name} (pixel centres)")
+                                    scale=emission_scale(scene), desc=f"mitsuba {scene.name} (pixel centres)",
+                                    on_pass=on_pass)
     else:
         out = render_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes,
                              desc=f"mitsuba {scene.name}", progress=progress, scale=emission_scale(scene),

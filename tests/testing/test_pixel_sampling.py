@@ -162,3 +162,28 @@ def test_builtin_example_sweeps_by_name(capsys):
     assert "blinn-phong-vs-ggx" in capsys.readouterr().out
     assert main(["sweep", "no-such-sweep"]) == 2
     assert "brdfkit sweep --list" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_render_and_compare_state_the_pixel_sampling(tmp_path, capsys):
+    from brdfkit.cli import main
+
+    for name, seed in (("a", "1"), ("b", "2")):
+        assert main(["render", "sphere-point", "--renderer", "mitsuba", "--spp", "16", "--seed", seed,
+                     "--pixel-sampling", "centre", "-o", str(tmp_path / f"{name}.exr")]) == 0
+    a, b = str(tmp_path / "a.exr"), str(tmp_path / "b.exr")
+    capsys.readouterr()
+    # Two centre renders agree; their spp (16, from the headers) gives the t-test its degrees of freedom.
+    assert main(["compare", a, b, "--pixel-sampling", "centre", "--fail-on", "verdict"]) == 0
+    assert "Student's t from 16 and 16 spp" in capsys.readouterr().out
+    # Checked as box pixels, the reference's header refuses, in one line.
+    assert main(["compare", a, b, "--fail-on", "verdict"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "estimates 'centre' pixels" in err
+    assert main(["compare", a, b, "--pixel-sampling", "centre", "--edges", "exclude", "--scene", "sphere-point",
+                 "--json"]) == 0
+    from brdfkit.render.pixels import scene_edge_pixels
+    from brdfkit.scene import load_scene
+
+    left_out = int(scene_edge_pixels(load_scene("sphere-point")).sum())
+    assert left_out > 0 and f'"edge_pixels_left_out": {left_out}' in capsys.readouterr().out
