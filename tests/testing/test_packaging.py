@@ -102,6 +102,14 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
                PYTHONDONTWRITEBYTECODE="1",
                # offline: any attempt to reach a network would fail
                http_proxy="http://127.0.0.1:9", https_proxy="http://127.0.0.1:9", no_proxy="")
+    # The dependencies come from this environment through deps.pth; so does karellen-llvm-core's libLLVM,
+    # which sits under this environment's prefix, not the new one's: name it, as a user would
+    # (brdfkit.backend.LLVM_ENV), so Mitsuba runs vectorised there as here.
+    import glob
+
+    here = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libLLVM.so.*")), reverse=True)
+    if here and "DRJIT_LIBLLVM_PATH" not in env:
+        env["DRJIT_LIBLLVM_PATH"] = here[0]
     proc = subprocess.run([str(python), "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_user.py"], cwd=user,
                           capture_output=True, text=True, env=env, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
