@@ -3,6 +3,7 @@ outside the checkout that passes a user's test offline and writes nothing into s
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -130,3 +131,45 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
                                "print('\\n'.join(m.requires('brdfkit'))); print(m.metadata('brdfkit').get_all('Provides-Extra'))"],
                               capture_output=True, text=True, env=env, timeout=60).stdout
     assert any(line.startswith("pytest") and 'extra == "pytest"' in line for line in requires.splitlines()), requires
+
+    # Ctrl-C of a sweep on its LocalCluster (SIGINT to the terminal's process group) ends on brdfkit's line:
+    # the workers load brdfkit's preload from the wheel, Dask's own lines go to the results folder's log.
+    import signal
+    import time
+
+    (user / "t.toml").write_text(textwrap.dedent("""
+        name = "t"
+        scenes = ["sphere-point"]
+        [scene]
+        "camera.width" = 32
+        "camera.height" = 32
+        [model]
+        model = "blinn-phong"
+        [reference_model]
+        model = "ggx"
+        [local]
+        spp = 4
+        [reference]
+        spp = 256
+        max_depth = 2
+        [grid]
+        "model.exponent" = [5, 10, 20, 50, 100, 200]
+        "reference_model.roughness" = [0.2, 0.3, 0.4, 0.6, 0.8]
+    """))
+    out = user / "sweep-out"
+    sweep = subprocess.Popen([str(python), "-m", "brdfkit.cli", "sweep", "t.toml", "--out", str(out), "--processes", "1"],
+                             cwd=user, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                             start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and sweep.poll() is None and not list((out / "points").glob("*.json")):
+            time.sleep(0.1)
+        assert sweep.poll() is None, sweep.communicate()
+        os.killpg(sweep.pid, signal.SIGINT)
+        _, stderr = sweep.communicate(timeout=120)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(sweep.pid, signal.SIGKILL)
+    assert sweep.returncode == 130 and stderr.strip().splitlines()[-1] == "brdfkit sweep: interrupted", stderr
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
+    assert not list(out.rglob(".*.lock")), "no lock file left once the writes are done"
