@@ -10,6 +10,10 @@ command gives a **verdict**, "agrees within noise" or "differs", by the estimato
 :mod:`brdfkit.testing` use (:func:`brdfkit.compare.noise.noise_verdict`: both variances, Šidák α over
 the pixels, Student's t with Welch's degrees of freedom when ``--reference-spp``/``--test-spp`` say
 how many samples each variance was estimated from, pass when ≥ 99.75 % of pixel-channels pass).
+An EXR that ``brdfkit render`` wrote records in its header the spp its variance was estimated from
+(the default of ``--reference-spp``/``--test-spp``) and its pixel sampling, which must agree with
+``--pixel-sampling`` (``box``, or ``centre`` for a rasterizer); ``--edges exclude --scene SCENE``
+leaves out the pixels whose footprint covers more than one surface of that scene.
 ``-o/--out DIR`` writes the error maps (PNG for viewing, EXR for numbers) and ``metrics.json``,
 each file atomically.
 

@@ -20,12 +20,12 @@ docs/regression-testing.md walks through it; docs/api.md lists the stable names.
 from .check import (DEFAULT_REFERENCE_SPP, RegressionStore, ReferenceMismatch, ReferenceUnavailable,
                     assert_matches_reference)
 from .decision import (DEFAULT_ALPHA, DEFAULT_ATOL, DEFAULT_MEAN_RTOL, DEFAULT_PASS_FRACTION, DEFAULT_RTOL, Criterion,
-                       Verdict, match_reference, sidak_level, sidak_threshold)
+                       UnknownSampleCount, Verdict, match_reference, sidak_level, sidak_threshold)
 from .inputs import DEFAULT_TEST_SPP, Rendered, load_image, render_scene
 
 __all__ = [
     "DEFAULT_ALPHA", "DEFAULT_ATOL", "DEFAULT_MEAN_RTOL", "DEFAULT_PASS_FRACTION", "DEFAULT_REFERENCE_SPP",
     "DEFAULT_RTOL", "DEFAULT_TEST_SPP", "Criterion", "ReferenceMismatch", "ReferenceUnavailable", "RegressionStore",
     "Rendered", "Verdict", "assert_matches_reference", "load_image", "match_reference", "render_scene",
-    "sidak_level", "sidak_threshold",
+    "sidak_level", "sidak_threshold", "UnknownSampleCount",
 ]

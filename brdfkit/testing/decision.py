@@ -12,8 +12,10 @@ Three kinds of criteria, each one line when it fails:
   both variances count (Mitsuba's uses the reference's per-sample variance over the test's spp),
   so a reference with little noise and a test with much are both judged by their own noise; each
   variance is pooled over the pixel's 3×3 neighbourhood (the larger of its own and the window's mean,
-  :data:`brdfkit.compare.noise.VERDICT_POOL_RADIUS`), so a few-sample render that missed a pixel's
-  rare bright paths is not failed for it (measured: ``brdfkit bench calibration``).
+  :data:`brdfkit.compare.noise.VERDICT_POOL_RADIUS`, wider for a variance of very few samples:
+  :func:`brdfkit.compare.noise.verdict_pool_radius`), so a few-sample render that missed a pixel's
+  rare bright paths is not failed for it (measured: ``brdfkit bench calibration``, ``brdfkit bench
+  regression`` at 2–64 spp).
   Each variance is itself estimated from the render's samples; where the sample counts are known
   (``reference_spp``/``test_spp``; brdfkit's renders and stored references carry them) the
   threshold is Student's t with the Welch–Satterthwaite degrees of freedom of each pixel-channel

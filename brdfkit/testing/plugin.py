@@ -171,8 +171,11 @@ class RenderRegression:
               max_depth: int = -1, spp: int | None = None, effects=None, **rule):
         """Check ``image`` against the reference of ``scene`` (its path-traced mean and variance at
         ``max_depth``, from the store), against ``reference`` (an array or EXR, with ``variance``), or
-        with neither against this test's snapshot; ``rule`` as :func:`brdfkit.testing.match_reference`.
-        ``name`` tells several checks of one test apart."""
+        with neither against this test's snapshot; ``rule`` as :func:`brdfkit.testing.match_reference`
+        (``pixel_sampling="centre"`` checks against the scene's pixel-centre reference, for a rasterizer;
+        ``edges="exclude"`` leaves out the pixels whose footprint covers more than one surface, from the
+        scene's coverage; ``test_spp=`` the samples behind ``test_variance``, where the image does not
+        carry them).  ``name`` tells several checks of one test apart."""
         from .check import ReferenceMismatch, ReferenceUnavailable
 
         try:
