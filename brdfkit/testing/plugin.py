@@ -146,7 +146,7 @@ class RenderRegression:
         light fails where the scene has interreflection, and the failure says so."""
         from .check import ReferenceMismatch
 
-        from .inputs import local_check_effects
+        from .inputs import as_scene, local_check_effects
 
         depth = max_depth if max_depth is not None else (-1 if renderer == "mitsuba" else 2)
         local_fx = reference_fx = None
@@ -154,7 +154,13 @@ class RenderRegression:
             local_fx, reference_fx = local_check_effects(scene)
             if depth != 2:
                 reference_fx = None  # the scene's own truth: every effect (spectral where it gives spectra)
-        obtained = self.render(scene, renderer=renderer, spp=spp, seed=seed,
+        drawn = scene
+        if renderer == "local":
+            # Where a scene's materials are stand-ins for truths the path tracer renders, the local half
+            # draws the truths, as the report's correctness pair does: it checks the renderer, not the model.
+            drawn = as_scene(scene)
+            drawn = drawn.with_truths() if getattr(drawn, "has_truths", False) else drawn
+        obtained = self.render(drawn, renderer=renderer, spp=spp, seed=seed,
                                max_depth=depth if renderer == "mitsuba" else -1, name=name,
                                pixel_sampling=rule.get("pixel_sampling", "box"), effects=local_fx)
         if renderer != "local" or depth == 2:
