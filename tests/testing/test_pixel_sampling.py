@@ -64,6 +64,10 @@ def test_a_centre_reference_estimates_the_radiance_through_each_pixel_centre(sph
     assert float(centre.variance.max()) < 1e-6 * float(centre.image.max()) ** 2
     # The box reference averages over the pixel: it differs at the silhouette, where the centre does not.
     assert float(box.variance.max()) > 1e-4
+    from brdfkit.render.references import remove_reference
+
+    remove_reference(box.path)  # removing one leaves no lock file either
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
 
 
 def test_edge_pixels_are_the_pixels_the_silhouette_crosses(sphere):
