@@ -251,6 +251,11 @@ LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
                         "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
+#: Loaded in each worker process of the sweep's LocalCluster: Ctrl-C is the sweep's to handle (the
+#: terminal sends SIGINT to every process of its group, and each worker would print its own traceback).
+QUIET_WORKER = "brdfkit.sweep.quiet_worker"
+
+
 def start_local_cluster(processes: int):
     """A LocalCluster of ``processes`` worker processes (one task at a time each), on 127.0.0.1 only."""
     import dask
@@ -259,7 +264,8 @@ def start_local_cluster(processes: int):
     with dask.config.set(LOCAL_CLUSTER_CONFIG):
         return LocalCluster(n_workers=processes, threads_per_worker=1, processes=True, host="127.0.0.1",
                             dashboard_address="127.0.0.1:0",  # its HTTP server runs regardless; any free port
-                            worker_dashboard_address=None, silence_logs=logging.ERROR)
+                            worker_dashboard_address=None, silence_logs=logging.CRITICAL,
+                            preload=[QUIET_WORKER])
 
 
 def _connect(opts: RunOptions):
@@ -322,6 +328,59 @@ def _run_dask(plan, todo, needed, results: ResultsFolder, opts: RunOptions, stat
 
 
 _closing: list[threading.Thread] = []
+
+#: The loggers of Dask and of the libraries it runs on: during a sweep their records (a lost scheduler's
+#: reconnection tracebacks, a closing cluster's warnings) go to :data:`DASK_LOG` in the results folder,
+#: not the terminal, where the sweep says what happened in one line of its own.
+DASK_LOGGERS = ("distributed", "dask", "tornado", "asyncio", "bokeh")
+DASK_LOG = "dask.log"
+
+
+def route_dask_logs(path: Path) -> Path:
+    """Send Dask's logging, uncaught exceptions of its threads and "Exception ignored" reports (an
+    atexit hook of a cluster torn down by Ctrl-C) to the file ``path`` instead of stderr."""
+    import distributed  # noqa: F401 - importing it installs Dask's own stderr handlers, replaced here
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handler = logging.FileHandler(path, encoding="utf-8", delay=True)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s: %(message)s"))
+    # Dask's configuration gives some of its sub-loggers handlers of their own (distributed.client, ...):
+    # those lose theirs and pass their records up to the file.
+    names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in DASK_LOGGERS]
+    for name in set(names) | set(DASK_LOGGERS):
+        logger = logging.getLogger(name)
+        for old in list(logger.handlers):
+            logger.removeHandler(old)
+        top = name in DASK_LOGGERS
+        if top:
+            logger.addHandler(handler)
+        logger.propagate = not top
+    log = logging.getLogger("distributed")
+
+    def thread_hook(args):
+        log.error("uncaught exception in thread %s", getattr(args.thread, "name", "?"),
+                  exc_info=(args.exc_type, args.exc_value, args.exc_traceback))
+
+    def unraisable_hook(unraisable):
+        log.error("%s: %r", unraisable.err_msg or "Exception ignored in", unraisable.object,
+                  exc_info=(unraisable.exc_type, unraisable.exc_value, unraisable.exc_traceback))
+
+    threading.excepthook = thread_hook
+    sys.unraisablehook = unraisable_hook
+    return path
+
+
+def close_now() -> None:
+    """After an interruption: finish closing the clusters (bounded), and drop distributed's own atexit
+    hook, which would try again on a half-closed cluster at exit."""
+    import atexit
+
+    wait_closed()
+    with contextlib.suppress(Exception):
+        from distributed.deploy import spec as _spec
+
+        atexit.unregister(_spec.close_clusters)
 
 
 def _close(client, cluster) -> None:

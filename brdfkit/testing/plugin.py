@@ -130,28 +130,58 @@ class RenderRegression:
         return self.node_id if name is None else f"{self.node_id}[{name}]"
 
     def render(self, scene, *, renderer: str = "mitsuba", spp: int | None = None, seed: int | None = None,
-               max_depth: int = -1, shading: str = "phong", name: str | None = None):
+               max_depth: int = -1, shading: str = "phong", name: str | None = None, pixel_sampling: str = "box",
+               effects=None):
         from .inputs import DEFAULT_TEST_SPP, render_scene, seed_for
 
         return render_scene(scene, renderer=renderer, spp=DEFAULT_TEST_SPP if spp is None else spp,
                             seed=seed_for(self._id(name)) if seed is None else seed, max_depth=max_depth,
-                            shading=shading)
+                            shading=shading, pixel_sampling=pixel_sampling, effects=effects)
 
     def check_render(self, scene, *, renderer: str = "mitsuba", spp: int | None = None, max_depth: int | None = None,
                      seed: int | None = None, name: str | None = None, **rule):
         """Render ``scene`` with ``renderer`` and check it against the scene's reference at ``max_depth``
-        (default: -1 for Mitsuba; 2, direct light, for the local renderer)."""
+        (default: -1 for Mitsuba; 2, direct light, for the local renderer — brdfkit ships those references
+        for the built-in scenes, so this works offline).  A local render checked against more than direct
+        light fails where the scene has interreflection, and the failure says so."""
+        from .check import ReferenceMismatch
+
+        from .inputs import as_scene, local_check_effects
+
         depth = max_depth if max_depth is not None else (-1 if renderer == "mitsuba" else 2)
-        obtained = self.render(scene, renderer=renderer, spp=spp, seed=seed,
-                               max_depth=depth if renderer == "mitsuba" else -1, name=name)
-        return self.check(obtained, scene=scene, max_depth=depth, name=name, **rule)
+        local_fx = reference_fx = None
+        if renderer == "local":
+            local_fx, reference_fx = local_check_effects(scene)
+            if depth != 2:
+                reference_fx = None  # the scene's own truth: every effect (spectral where it gives spectra)
+        drawn = scene
+        if renderer == "local":
+            # Where a scene's materials are stand-ins for truths the path tracer renders, the local half
+            # draws the truths, as the report's correctness pair does: it checks the renderer, not the model.
+            drawn = as_scene(scene)
+            drawn = drawn.with_truths() if getattr(drawn, "has_truths", False) else drawn
+        obtained = self.render(drawn, renderer=renderer, spp=spp, seed=seed,
+                               max_depth=depth if renderer == "mitsuba" else -1, name=name,
+                               pixel_sampling=rule.get("pixel_sampling", "box"), effects=local_fx)
+        if renderer != "local" or depth == 2:
+            return self.check(obtained, scene=scene, max_depth=depth, name=name, effects=reference_fx, **rule)
+        try:
+            return self._check(obtained, scene, max_depth=depth, name=name, **rule)
+        except ReferenceMismatch as err:
+            message = f"{err}\n  {local_transport_note(scene, depth)}"
+        except ReferenceUnavailable as err:
+            message = str(err)
+        pytest.fail(message, pytrace=False)
 
     def check(self, image, scene=None, *, reference=None, variance=None, test_variance=None, name: str | None = None,
               max_depth: int = -1, spp: int | None = None, effects=None, **rule):
         """Check ``image`` against the reference of ``scene`` (its path-traced mean and variance at
         ``max_depth``, from the store), against ``reference`` (an array or EXR, with ``variance``), or
-        with neither against this test's snapshot; ``rule`` as :func:`brdfkit.testing.match_reference`.
-        ``name`` tells several checks of one test apart."""
+        with neither against this test's snapshot; ``rule`` as :func:`brdfkit.testing.match_reference`
+        (``pixel_sampling="centre"`` checks against the scene's pixel-centre reference, for a rasterizer;
+        ``edges="exclude"`` leaves out the pixels whose footprint covers more than one surface, from the
+        scene's coverage; ``test_spp=`` the samples behind ``test_variance``, where the image does not
+        carry them).  ``name`` tells several checks of one test apart."""
         from .check import ReferenceMismatch, ReferenceUnavailable
 
         try:
@@ -178,8 +208,15 @@ class RenderRegression:
             kind = "explicit"
         elif scene is not None:
             resolved = store.scene_reference(scene, max_depth=max_depth, effects=effects, spp=spp, what=what,
-                                             command=state.command(self.node_id))
+                                             command=state.command(self.node_id),
+                                             pixel_sampling=rule.get("pixel_sampling", "box"))
             ref, kind = resolved.reference, "scene"
+            if rule.get("edges") == "exclude" and rule.get("edge_mask") is None:
+                from brdfkit.render.pixels import scene_edge_pixels
+
+                from .inputs import as_scene
+
+                rule["edge_mask"] = scene_edge_pixels(as_scene(scene))
             context.append(f"reference: {resolved.where}")
             if resolved.status != "found":
                 state.notes.append(resolved.note)
@@ -220,6 +257,23 @@ class RenderRegression:
                 raise type(err)(f"{err}\n  the reference is current (scene, BRDFs, conversion and Mitsuba "
                                 "unchanged): the image, not the reference, differs") from None
             raise
+
+
+def local_transport_note(scene, max_depth: int) -> str:
+    """Why a local render differs from a reference of more than direct light: the local renderer lights
+    each hit from the lights alone; names interreflection where the planner finds the scene has it."""
+    from brdfkit.plan.structure import plan as structure
+
+    from .inputs import as_scene
+
+    p = structure(as_scene(scene))
+    depth = "full light transport" if max_depth == -1 else f"max_depth {max_depth}"
+    effect = ("this scene has interreflection (light bounced between its surfaces), which the reference at "
+              f"{depth} includes" if p.interreflection else
+              f"the planner finds no interreflection here ({p.reasons['interreflection']}), so look at the other "
+              f"effects the reference at {depth} includes (spectral transport, occluded ambient light)")
+    return (f"the local renderer is direct light only: {effect} and the local renderer leaves out; check it "
+            "against the direct-light reference (max_depth=2, the default for renderer='local')")
 
 
 @pytest.fixture

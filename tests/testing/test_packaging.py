@@ -3,6 +3,7 @@ outside the checkout that passes a user's test offline and writes nothing into s
 
 from __future__ import annotations
 
+import contextlib
 import os
 import subprocess
 import sys
@@ -65,7 +66,9 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
     user.mkdir()
     (user / "test_user.py").write_text(textwrap.dedent("""
         import brdfkit
+        import pytest
         from brdfkit.render.references import package_store
+        from brdfkit.scene import builtin_names
 
         def test_installed_not_the_checkout():
             assert "/venv/" in brdfkit.__file__ and package_store() is not None
@@ -73,6 +76,24 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
 
         def test_against_a_builtin_reference(render_regression):
             render_regression.check_render("sphere-point", spp=64)
+
+        # The local renderer against the shipped direct-light references: every built-in scene, offline.
+        @pytest.mark.parametrize("name", builtin_names())
+        def test_local_renderer_on_every_builtin_scene(render_regression, name):
+            render_regression.check_render(name, renderer="local", spp=32)
+
+        def test_local_against_full_transport_names_interreflection(render_regression):
+            with pytest.raises(pytest.fail.Exception) as failed:
+                render_regression.check_render("cornell-box", renderer="local", max_depth=-1, spp=16)
+            assert "direct light only" in str(failed.value) and "interreflection" in str(failed.value)
+
+        def test_a_written_reference_leaves_no_lock_file(tmp_path):
+            from brdfkit.render.references import get_reference
+            from brdfkit.scene import load_scene
+
+            get_reference(load_scene("white-furnace"), spp=4, max_depth=2, store=tmp_path, progress=False)
+            assert len(list(tmp_path.glob("*.json"))) == 1
+            assert not list(tmp_path.glob(".*")), sorted(p.name for p in tmp_path.iterdir())
     """))
     before = _files(site)
     env = {k: v for k, v in os.environ.items() if not k.startswith(("BRDFKIT_REFERENCES", "PYTHON"))}
@@ -82,9 +103,73 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
                PYTHONDONTWRITEBYTECODE="1",
                # offline: any attempt to reach a network would fail
                http_proxy="http://127.0.0.1:9", https_proxy="http://127.0.0.1:9", no_proxy="")
+    # The dependencies come from this environment through deps.pth; so does karellen-llvm-core's libLLVM,
+    # which sits under this environment's prefix, not the new one's: name it, as a user would
+    # (brdfkit.backend.LLVM_ENV), so Mitsuba runs vectorised there as here.
+    import glob
+
+    here = sorted(glob.glob(os.path.join(sys.prefix, "lib", "libLLVM.so.*")), reverse=True)
+    if here and "DRJIT_LIBLLVM_PATH" not in env:
+        env["DRJIT_LIBLLVM_PATH"] = here[0]
     proc = subprocess.run([str(python), "-m", "pytest", "-q", "-p", "no:cacheprovider", "test_user.py"], cwd=user,
                           capture_output=True, text=True, env=env, timeout=600)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
     after = _files(site)
     assert after == before, f"site-packages changed: {sorted(set(after) ^ set(before))}"
     assert not (tmp_path / "cache" / "brdfkit" / "references").exists()
+
+    # The built-in example sweeps, by name, from the wheel's package data.
+    listed = subprocess.run([str(python), "-m", "brdfkit.cli", "sweep", "--list"], cwd=user, capture_output=True,
+                            text=True, env=env, timeout=120)
+    assert listed.returncode == 0 and "blinn-phong-vs-ggx" in listed.stdout, listed.stdout + listed.stderr
+    checked = subprocess.run([str(python), "-m", "brdfkit.cli", "sweep", "blinn-phong-vs-ggx", "--check"], cwd=user,
+                             capture_output=True, text=True, env=env, timeout=300)
+    assert checked.returncode == 0 and "40 points" in checked.stdout, checked.stdout + checked.stderr
+    assert "/venv/" in checked.stdout  # the example file inside the installed package
+    # pip install 'brdfkit[pytest]' brings what the plugin needs.
+    requires = subprocess.run([str(python), "-c", "import importlib.metadata as m; "
+                               "print('\\n'.join(m.requires('brdfkit'))); print(m.metadata('brdfkit').get_all('Provides-Extra'))"],
+                              capture_output=True, text=True, env=env, timeout=60).stdout
+    assert any(line.startswith("pytest") and 'extra == "pytest"' in line for line in requires.splitlines()), requires
+
+    # Ctrl-C of a sweep on its LocalCluster (SIGINT to the terminal's process group) ends on brdfkit's line:
+    # the workers load brdfkit's preload from the wheel, Dask's own lines go to the results folder's log.
+    import signal
+    import time
+
+    (user / "t.toml").write_text(textwrap.dedent("""
+        name = "t"
+        scenes = ["sphere-point"]
+        [scene]
+        "camera.width" = 32
+        "camera.height" = 32
+        [model]
+        model = "blinn-phong"
+        [reference_model]
+        model = "ggx"
+        [local]
+        spp = 4
+        [reference]
+        spp = 256
+        max_depth = 2
+        [grid]
+        "model.exponent" = [5, 10, 20, 50, 100, 200]
+        "reference_model.roughness" = [0.2, 0.3, 0.4, 0.6, 0.8]
+    """))
+    out = user / "sweep-out"
+    sweep = subprocess.Popen([str(python), "-m", "brdfkit.cli", "sweep", "t.toml", "--out", str(out), "--processes", "1"],
+                             cwd=user, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                             start_new_session=True)
+    try:
+        deadline = time.monotonic() + 240
+        while time.monotonic() < deadline and sweep.poll() is None and not list((out / "points").glob("*.json")):
+            time.sleep(0.1)
+        assert sweep.poll() is None, sweep.communicate()
+        os.killpg(sweep.pid, signal.SIGINT)
+        _, stderr = sweep.communicate(timeout=120)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(sweep.pid, signal.SIGKILL)
+    assert sweep.returncode == 130 and stderr.strip().splitlines()[-1] == "brdfkit sweep: interrupted", stderr
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
+    assert not list(out.rglob(".*.lock")), "no lock file left once the writes are done"
