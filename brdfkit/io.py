@@ -14,6 +14,7 @@ together.
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import os
 import stat
@@ -24,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UserError
+from .errors import UserError, quote
 
 
 #: Deepest nesting of TOML tables and arrays accepted in an input file (a scene, a sweep): they need 5
@@ -32,27 +33,61 @@ from .errors import UserError
 MAX_TOML_NESTING = 32
 
 
+def resolve_input(path: str | os.PathLike, *, what: str = "file", label: str | None = None, given=None,
+                  hint: str = "") -> Path:
+    """The absolute path of an input file a user named (a scene file, a mesh, a spectrum, a sweep file):
+    it must be an existing, readable regular file.  Every way it can fail — an empty name, a NUL byte,
+    missing, a folder, a device, pipe or socket, a symbolic-link loop, no permission — is one
+    :class:`UserError`.  Without ``label`` the message starts with the path; with one (``scene.toml:
+    shapes[2].filename``) it starts with the label and quotes ``given`` (what the user wrote, default the
+    path).  ``what`` names the kind of file, ``hint`` what is expected (``" (.toml)"``).  The one place
+    brdfkit turns a name into a file it reads."""
+    shown = os.fspath(path) if isinstance(path, (str, os.PathLike)) else path
+    if label is None:
+        prefix, subject = (shown if isinstance(shown, str) and shown else "''"), ""
+    else:
+        prefix, subject = label, " " + quote(shown if given is None else given)
+    if not isinstance(shown, str):
+        raise UserError(f"{label or 'file name'}: expected the name of a {what}, got {quote(shown)}")
+    if not shown:
+        raise UserError(f"{label + ': ' if label is not None else ''}the file name is empty; expected a {what}{hint}")
+    if "\x00" in shown:
+        raise UserError(f"{prefix}:{subject} contains a NUL character, which no file name can; expected a {what}")
+    p = Path(shown)
+    try:
+        resolved = p.resolve()
+        st = p.stat()  # the path as named: /dev/stdin is a pipe, whatever its link's text says
+    except RuntimeError:  # Python 3.11's Path.resolve() on a loop of symbolic links
+        raise UserError(f"{prefix}:{subject} is a loop of symbolic links; expected a {what}{hint}") from None
+    except FileNotFoundError:
+        raise UserError(f"{prefix}: no such {what}{subject}" + (f" (looked for {p.absolute()})" if label is not None else ""))\
+            from None
+    except OSError as err:
+        why = "is a loop of symbolic links" if err.errno == errno.ELOOP else f"cannot be read ({err.strerror or err})"
+        raise UserError(f"{prefix}:{subject} {why}; expected a {what}{hint}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise UserError(f"{prefix}:{subject} is a folder, not a {what}{hint}")
+    if not stat.S_ISREG(st.st_mode):
+        raise UserError(f"{prefix}:{subject} is not a regular file (a device, pipe or socket); expected a {what}{hint}")
+    if not os.access(resolved, os.R_OK):
+        raise UserError(f"{prefix}:{subject} cannot be read (permission denied); expected a {what}")
+    return resolved
+
+
 def read_toml_text(path: str | os.PathLike, *, what: str, max_bytes: int, label: str | None = None,
                    too_big_hint: str = "") -> str:
     """The text of a TOML input file (``what``: "scene file", "sweep file"): a regular file of at most
-    ``max_bytes`` bytes, UTF-8.  A folder, a device, a pipe or a socket is refused before it is read
-    (``/dev/zero`` would be read without end, a FIFO would block)."""
-    path = Path(path)
-    label = label or str(path)
-    try:
-        st = path.stat()
-    except FileNotFoundError:
-        raise UserError(f"{label}: no such {what}") from None
-    except OSError as err:
-        raise UserError(f"{label}: cannot read the {what} ({err.strerror or err})") from None
-    if stat.S_ISDIR(st.st_mode):
-        raise UserError(f"{label}: is a folder, not a {what} (.toml)")
-    if not stat.S_ISREG(st.st_mode):
-        raise UserError(f"{label}: not a regular file (a device, pipe or socket); expected a {what} (.toml)")
+    ``max_bytes`` bytes, UTF-8 (:func:`resolve_input` checks it first).  A folder, a device, a pipe or a
+    socket is refused before it is read (``/dev/zero`` would be read without end, a FIFO would block)."""
+    label = label or os.fspath(path)
+    if isinstance(path, str) and not path:
+        raise UserError(f"the name of the {what} is empty; expected a {what} (.toml)")
+    resolved = _resolve_labelled(path, what=what, label=label, hint=" (.toml)")
+    st = resolved.stat()
     if st.st_size > max_bytes:
         raise UserError(f"{label}: {st.st_size} bytes; a {what} may have at most {max_bytes}{too_big_hint}")
     try:
-        data = path.read_bytes()
+        data = resolved.read_bytes()
     except OSError as err:
         raise UserError(f"{label}: cannot read the {what} ({err.strerror or err})") from None
     try:
@@ -60,6 +95,16 @@ def read_toml_text(path: str | os.PathLike, *, what: str, max_bytes: int, label:
     except UnicodeDecodeError as err:
         raise UserError(f"{label}: not UTF-8 text (byte {err.start}: {data[err.start:err.start + 1]!r}); "
                         f"{what}s are UTF-8 TOML") from None
+
+
+def _resolve_labelled(path, *, what: str, label: str, hint: str = "") -> Path:
+    """:func:`resolve_input` for a file whose own name (or ``label``, e.g. ``builtin:NAME``) leads the message."""
+    try:
+        return resolve_input(path, what=what, hint=hint)
+    except UserError as err:
+        shown = os.fspath(path)
+        text = str(err)
+        raise UserError(label + text[len(shown):] if text.startswith(shown) and label != shown else text) from None
 
 
 def _toml_nesting(text: str) -> int:
@@ -145,6 +190,8 @@ def clean_stale_temps(path) -> list[Path]:
 def check_output_file(path, *, name: str, suffixes: tuple[str, ...]) -> Path:
     """An output file path checked before any work: the right suffix, not a folder, and a folder that
     can be written (created if missing).  ``name`` is the option (``--out``) for the message."""
+    if isinstance(path, str) and not path:
+        raise UserError(f"{name}: the file name is empty; expected a file name ending in {' or '.join(suffixes)}")
     out = Path(path)
     if out.suffix.lower() not in suffixes:
         raise UserError(f"{name} {out}: expected a file name ending in {' or '.join(suffixes)}, "
@@ -168,25 +215,51 @@ def check_output_dir(folder, *, name: str) -> Path:
     return folder
 
 
+def write_failed(path, err: OSError) -> UserError:
+    """The one message for a write that failed (a folder that cannot be made, a temporary file that
+    cannot be created, a rename refused, a full disk): the path and the system's reason.  The up-front
+    checks (:func:`check_output_dir`) cannot catch everything — as root ``os.access`` says yes to
+    ``/proc`` — so every writer ends here whoever runs it."""
+    return UserError(f"{path}: cannot write ({err.strerror or err})")
+
+
+def make_dirs(folder) -> Path:
+    """Create ``folder`` and its missing parents (as ``mkdir -p``); a failure is :func:`write_failed`."""
+    folder = Path(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise write_failed(folder, err) from None
+    return folder
+
+
 @contextlib.contextmanager
 def atomic_write(path, suffix: str | None = None):
-    """Yield a temporary path beside ``path``; rename it over ``path`` if the block succeeds."""
+    """Yield a temporary path beside ``path``; rename it over ``path`` if the block succeeds.
+
+    Every ``OSError`` of the write — making the folder, the temporary file, the block writing it,
+    the rename — becomes :func:`write_failed` naming ``path``; the temporary file is removed."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    clean_stale_temps(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=suffix or path.suffix or ".tmp",
-                               dir=path.parent)
-    os.close(fd)
-    # mkstemp makes the file private (0600); give it the mode a plain open() would.
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)
+    make_dirs(path.parent)
     try:
+        clean_stale_temps(path)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=suffix or path.suffix or ".tmp",
+                                   dir=path.parent)
+    except OSError as err:
+        raise write_failed(path, err) from None
+    try:
+        os.close(fd)
+        # mkstemp makes the file private (0600); give it the mode a plain open() would.
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         yield Path(tmp)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as err:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(err, OSError) and not isinstance(err, BrokenPipeError):
+            raise write_failed(path, err) from None
         raise
 
 

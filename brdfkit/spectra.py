@@ -71,7 +71,13 @@ def conductor_names() -> list[str]:
 
 def read_spd(path, *, name: str) -> tuple[np.ndarray, np.ndarray]:
     """A ``.spd`` file: lines of ``wavelength value`` (nm), ``#`` comments; increasing wavelengths."""
-    path = Path(path)
+    from .errors import UserError
+    from .io import resolve_input
+
+    try:
+        path = resolve_input(path, what="spectrum file", label=name, hint=" (.spd)")
+    except UserError as err:
+        raise ValueError(str(err)) from None  # the scene loader puts the scene file in front
     rows = []
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
@@ -209,11 +215,15 @@ def conductor_spectra(material: str) -> tuple[Spectrum, Spectrum]:
 
 
 def resolve_files(data, base_dir: str | os.PathLike):
-    """``data`` (a parsed scene table) with every spectrum ``filename`` made absolute against ``base_dir``."""
+    """``data`` (a parsed scene table) with every spectrum ``filename`` joined to ``base_dir`` (the scene
+    file's folder); :func:`read_spd` checks it through :func:`brdfkit.io.resolve_input`."""
+    if Path(base_dir) == Path("."):
+        return data
     if isinstance(data, dict):
         out = {k: resolve_files(v, base_dir) for k, v in data.items()}
-        if out.get("type") == "spectrum" and isinstance(out.get("filename"), str):
-            out["filename"] = str((Path(base_dir) / out["filename"]).resolve())
+        name = out.get("filename")
+        if out.get("type") == "spectrum" and isinstance(name, str) and name and not os.path.isabs(name):
+            out["filename"] = os.path.join(base_dir, name)
         return out
     if isinstance(data, list):
         return [resolve_files(v, base_dir) for v in data]

@@ -30,7 +30,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from brdfkit.cli import print_json
-    from brdfkit.io import check_output_dir, write_text
+    from brdfkit.io import check_output_dir, make_dirs, write_text
     from brdfkit.params import parse_int
     from brdfkit.plot.figures import save_figure
 
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise UserError(f"-o/--out {out}: exists and is not a folder")
     check_output_dir(out, name=f"-o/--out {out}")
-    out.mkdir(parents=True, exist_ok=True)
+    make_dirs(out)
     results = render_artefacts(names, **options)
     summary = []
     for a in results:

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from brdfkit.colour import REC709_LUMINANCE
-from brdfkit.io import atomic_write, write_text
+from brdfkit.io import atomic_write, make_dirs, write_text
 
 from . import html as H
 from .cost import FLIP_TARGETS, knee, to_match
@@ -564,7 +564,7 @@ def write_report(results: list[SceneResult], out_dir: Path, *, env: dict, total_
 
     figures = figures if figures is not None else Figures()
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_dirs(out_dir)
     df = metrics_table(results)
     if ladder is None:
         ladder = tuple(sorted({c.spp for r in results for c in r.candidates if c.renderer == "mitsuba"})) or (1,)

@@ -16,13 +16,12 @@ models), so a scene built in Python meets exactly the same rules.
 from __future__ import annotations
 
 import os
-import stat
 from pathlib import Path
 from typing import Any
 
 from brdfkit.brdf import BRDF, from_spec
 from brdfkit.errors import UserError
-from brdfkit.io import parse_toml, read_toml_text
+from brdfkit.io import parse_toml, read_toml_text, resolve_input
 from brdfkit.lights import LIGHTS
 from brdfkit.params import show
 from brdfkit.transform import parse_transform
@@ -65,6 +64,9 @@ def loads(text: str, *, label: str = "<string>", base_dir: str | os.PathLike = "
 def from_dict(data: dict[str, Any], *, label: str = "<dict>", base_dir: str | os.PathLike = ".",
               default_name: str = "scene", source: str = "") -> Scene:
     """Validate an already-parsed scene table (the structure of the TOML file)."""
+    from brdfkit.spectra import resolve_files
+
+    data = resolve_files(data, base_dir)  # spectrum files, like meshes, are named relative to the scene file
     return _Loader(label, Path(base_dir)).scene(data, default_name, source)
 
 
@@ -120,22 +122,12 @@ class _Loader:
             out[key.attribute] = value
         return out
 
-    def file(self, where: str, rel) -> str:
-        """A file named relative to the scene file: it must exist and be a regular file; its absolute path."""
+    def file(self, where: str, rel, what: str = "file") -> str:
+        """A file named relative to the scene file (:func:`brdfkit.io.resolve_input`): its absolute path."""
         if not isinstance(rel, str) or not rel:
             raise self.err(where, f"expected a file name, got {show(rel)}")
-        try:
-            path = (self.base_dir / rel).resolve()
-            st = path.stat()
-        except FileNotFoundError:
-            raise self.err(where, f"no such file {rel!r} (looked for {self.base_dir / rel})") from None
-        except (OSError, ValueError) as err:
-            raise self.err(where, f"cannot use {rel!r} as a file name ({getattr(err, 'strerror', None) or err})") from None
-        if stat.S_ISDIR(st.st_mode):
-            raise self.err(where, f"{rel!r} is a folder, not a file (looked at {path})")
-        if not stat.S_ISREG(st.st_mode):
-            raise self.err(where, f"{rel!r} is not a regular file (a device, pipe or socket)")
-        return str(path)
+        path = rel if os.path.isabs(rel) else os.path.join(self.base_dir, rel)
+        return str(resolve_input(path, what=what, label=f"{self.label}: {where}", given=rel))
 
     # --- sections -------------------------------------------------------------------------------
     def scene(self, data: dict, default_name: str, source: str) -> Scene:

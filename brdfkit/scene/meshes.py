@@ -285,12 +285,11 @@ def read_mesh(filename) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     OBJ and ASCII PLY are parsed line by line (about 1 s per 10⁵ faces); binary PLY with
     triangles (or any fixed polygon size) is read in one vectorised pass — prefer it for big meshes.
     """
-    path = Path(filename)
-    try:
-        st = path.stat()
-    except OSError:
-        raise UserError(f"{path}: no such mesh file") from None
-    v, f, n = _read_cached(str(path.resolve()), st.st_mtime_ns, st.st_size)
+    from brdfkit.io import resolve_input
+
+    path = resolve_input(filename, what="mesh file")
+    st = path.stat()
+    v, f, n = _read_cached(str(path), st.st_mtime_ns, st.st_size)
     return v, f, n
 
 

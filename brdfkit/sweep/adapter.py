@@ -295,6 +295,12 @@ def atomic_write(path, suffix: str | None = None):
     return _aw(path, suffix)
 
 
+def make_dirs(folder) -> Path:
+    from brdfkit.io import make_dirs as _md
+
+    return _md(folder)
+
+
 def write_text(path, text: str) -> None:
     from brdfkit.io import write_text as _wt
 

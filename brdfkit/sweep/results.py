@@ -45,7 +45,7 @@ class ResultsFolder:
         self.errors = self.out / "errors"
 
     def prepare(self, spec_text: str) -> None:
-        self.points.mkdir(parents=True, exist_ok=True)
+        adapter.make_dirs(self.points)
         if spec_text:
             adapter.write_text(self.out / "spec.toml", spec_text)
 

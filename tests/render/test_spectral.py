@@ -81,7 +81,7 @@ SPECTRUM_ERRORS = [
     ('intensity = { type = "spectrum", value = [[500, 1]] }', "lights[0].intensity.value: expected 2 to"),
     ('intensity = { type = "spectrum", value = [[600, 1], [500, 2]] }', "wavelengths must increase"),
     ('intensity = { type = "spectrum", value = [[1000, 1], [1100, 2]] }', "miss the visible range"),
-    ('intensity = { type = "spectrum", filename = "nope.spd" }', "lights[0].intensity.filename: cannot read"),
+    ('intensity = { type = "spectrum", filename = "nope.spd" }', "lights[0].intensity.filename: no such spectrum file 'nope.spd'"),
     ('intensity = { type = "spectrum", value = [[400, 1], [700, 1]], filename = "x.spd" }', "exactly one of value"),
     ('intensity = { type = "colorchecker", name = "dark skin" }', "a ColorChecker patch is a reflectance"),
     ('intensity = { type = "illuminant", name = "A", scale = -1 }', "lights[0].intensity.scale"),
