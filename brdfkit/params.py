@@ -17,6 +17,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .errors import quote
+
 #: Marks a key with no default: the file (or the constructor call) must give it.
 REQUIRED = object()
 
@@ -50,11 +52,12 @@ class Key:
 
 
 def show(x: Any) -> str:
-    """A value as the user wrote it (TOML-ish): lists and numbers plainly, strings quoted."""
+    """A value as the user wrote it (TOML-ish): lists and numbers plainly, strings quoted and shortened
+    (:func:`brdfkit.errors.quote`)."""
     if isinstance(x, (bool, np.bool_)):
         return "true" if x else "false"
     if isinstance(x, str):
-        return repr(x) if len(x) <= 80 else repr(x[:77] + "...")
+        return quote(x)
     if isinstance(x, dict):
         inner = ", ".join(f"{k} = {show(v)}" for k, v in list(x.items())[:8])
         return "a table {" + inner + (", ..." if len(x) > 8 else "") + "}"
@@ -135,18 +138,23 @@ def parse_float(name: str, text: str, lo: float = -math.inf, hi: float = math.in
 def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf, *,
               lo_open: bool = False) -> tuple[float, float, float]:
     """A colour: one number (grey) or three, each finite and in [lo, hi] ((lo, hi] with ``lo_open``);
-    a list, tuple or 1-D array of numbers."""
+    three as a list, tuple or 1-D array of numbers.  A list of one (``[0.4]``) is neither form and is
+    refused, as the scene format documents (one number, or three)."""
     each = (f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]" if hi < math.inf
             else f"{'>' if lo_open else '≥'} {lo:g}")
     allowed = f"3 numbers {each} (or one, for grey)"
     vals = None
     if is_number(value):
         vals = [value]
-    elif isinstance(value, np.ndarray) and value.ndim <= 1 and value.dtype.kind in "iuf":
-        vals = value.reshape(-1).tolist()
+    elif isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        vals = [value.item()]
+    elif isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype.kind in "iuf":
+        vals = value.tolist() if len(value) == 3 else None
     elif isinstance(value, (list, tuple)) and all(is_number(a) for a in value):
-        vals = list(value)
-    if vals is None or len(vals) not in (1, 3) or not all(_in(float(a), lo, hi, lo_open, False) for a in vals):
+        vals = list(value) if len(value) == 3 else None
+    if vals is None or not all(_in(float(a), lo, hi, lo_open, False) for a in vals):
+        if isinstance(value, (list, tuple, np.ndarray)) and len(value) == 1:
+            allowed = f"3 numbers {each}, or one number for grey written without brackets"
         raise ValueError(f"{name}: expected {allowed}, got {show(value)}")
     vals = [float(a) for a in vals]
     return tuple(vals * 3) if len(vals) == 1 else tuple(vals)

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 
 #: A triangle whose doubled area |e1 × e2| is below this fraction of its longest squared edge is
 #: degenerate: its normal is then rounding noise (float64 has ~1e-16 relative precision).
@@ -403,6 +403,8 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
 
 def _obj_index(s: str, count: int) -> int:
     """OBJ's 1-based (or negative, relative) index as a 0-based one, checked against ``count``."""
+    if not re.fullmatch(r"[+-]?[0-9]+", s):
+        raise ValueError(f"expected an integer index, got {quote(s)}")
     i = int(s)
     j = i - 1 if i > 0 else count + i
     if i == 0 or not 0 <= j < count:
@@ -413,6 +415,9 @@ def _obj_index(s: str, count: int) -> int:
 _PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
               "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
               "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+_PLY_INT_TYPES = tuple(name for name, t in _PLY_TYPES.items() if t[0] != "f")
+#: The face element's list of vertex indices, by the names PLY writers use.
+_PLY_INDEX_LISTS = ("vertex_indices", "vertex_index")
 
 
 def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
@@ -449,6 +454,14 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
             if not elements:
                 raise UserError(f"{where}: 'property' before any 'element'")
             if len(tok) == 5 and tok[1] == "list" and tok[2] in _PLY_TYPES and tok[3] in _PLY_TYPES:
+                # A list's length is a count and a face's entries are vertex indices: both integers by the
+                # format's own declaration, so a float type is refused, never truncated.
+                if _PLY_TYPES[tok[2]][0] == "f":
+                    raise UserError(f"{where}: list property {tok[4]!r} declares its count as {tok[2]!r}; a "
+                                    f"count is an integer type ({', '.join(_PLY_INT_TYPES)})")
+                if tok[4] in _PLY_INDEX_LISTS and _PLY_TYPES[tok[3]][0] == "f":
+                    raise UserError(f"{where}: {tok[4]!r} declares its vertex indices as {tok[3]!r}; indices "
+                                    f"are an integer type ({', '.join(_PLY_INT_TYPES)})")
                 elements[-1]["props"].append((tok[4], _PLY_TYPES[tok[2]], _PLY_TYPES[tok[3]]))
             elif len(tok) == 3 and tok[1] in _PLY_TYPES:
                 elements[-1]["props"].append((tok[2], _PLY_TYPES[tok[1]], None))
@@ -463,6 +476,8 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         raise UserError(f"{path}: PLY needs 'vertex' and 'face' elements, found {names}")
     header_lines = len(header) + 1  # the body starts on the line after end_header
     values: dict[str, dict[str, object]] = {}
+    face_lines: list[int] = []  # ASCII: the line of each face, for messages
+    trailing = ""  # what follows the last declared element: a count that lies
     if fmt == "ascii":
         lines = body.decode("ascii", errors="replace").splitlines()
         cursor = 0
@@ -478,10 +493,21 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
                 rows.append((header_lines + cursor + 1, lines[cursor].split()))
                 cursor += 1
             values[e["name"]] = _ply_ascii_element(path, e, rows)
+            if e["name"] == "face":
+                face_lines = [lineno for lineno, _ in rows]
+        extra = [i for i in range(cursor, len(lines)) if lines[i].strip()]
+        if extra:
+            trailing = (f"{path}:{header_lines + extra[0] + 1}: {len(extra)} more line(s) after the last element "
+                        f"({_declared(elements)} declared); the header's "
+                        f"counts must match the file")
     else:
         offset = 0
         for e in elements:
             offset, values[e["name"]] = _ply_binary_element(path, e, body, offset)
+        if offset != len(body):
+            trailing = (f"{path}: {len(body) - offset} byte(s) after the last element "
+                        f"({_declared(elements)} declared); the header's "
+                        f"counts must match the file")
     # --- assemble -----------------------------------------------------------------------------
     vert = values["vertex"]
     for k in ("x", "y", "z"):
@@ -492,21 +518,41 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     if all(k in vert for k in ("nx", "ny", "nz")):
         normals = np.stack([np.asarray(vert[k], dtype=np.float64) for k in ("nx", "ny", "nz")], 1)
     face = values["face"]
-    key = "vertex_indices" if "vertex_indices" in face else "vertex_index" if "vertex_index" in face else None
+    key = next((k for k in _PLY_INDEX_LISTS if k in face), None)
     if key is None:
         raise UserError(f"{path}: PLY face element lacks a 'vertex_indices' list property")
+
+    def at(fi: int) -> str:
+        return f"{path}:{face_lines[fi]}: face {fi}" if fi < len(face_lines) else f"{path}: face {fi}"
+
     tris = []
     for fi, poly in enumerate(face[key]):
         poly = np.asarray(poly, dtype=np.int64)
         if len(poly) < 3:
-            raise UserError(f"{path}: face {fi} has {len(poly)} vertices; at least 3 are needed")
+            raise UserError(f"{at(fi)} has {len(poly)} vertices; at least 3 are needed")
+        bad = poly[(poly < 0) | (poly >= len(verts))]
+        if bad.size:
+            raise UserError(f"{at(fi)}: face vertex index {int(bad[0])} out of range [0, {len(verts) - 1}]")
         tris.append(np.stack([np.repeat(poly[0], len(poly) - 2), poly[1:-1], poly[2:]], 1))
     faces = np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
-    if faces.size and (faces.min() < 0 or faces.max() >= len(verts)):
-        bad = int(faces.min() if faces.min() < 0 else faces.max())
-        raise UserError(f"{path}: face vertex index {bad} out of range [0, {len(verts) - 1}]")
+    if trailing:
+        raise UserError(trailing)
     _check_arrays(path, verts, faces, normals)
     return verts, faces, normals
+
+
+def _declared(elements) -> str:
+    return ", ".join(f"{e['count']} {e['name']!r}" for e in elements)
+
+
+def _ply_int(text: str, t: str) -> int:
+    """An ASCII PLY integer of declared type ``t`` (``"u1"``, ``"i4"`` …): a ValueError if it is not an
+    integer (``2.0``) or does not fit the type (``-1`` as ``uchar``)."""
+    value = int(text)
+    info = np.iinfo(np.dtype(t))
+    if not info.min <= value <= info.max:
+        raise ValueError(f"{value} does not fit the declared type (range {info.min} to {info.max})")
+    return value
 
 
 def _ply_ascii_element(path, e, rows) -> dict:
@@ -516,16 +562,18 @@ def _ply_ascii_element(path, e, rows) -> dict:
         try:
             for name, t, item in e["props"]:
                 if item is None:
-                    out[name].append(float(tok[i]) if t.startswith("f") else int(tok[i]))
+                    out[name].append(float(tok[i]) if t.startswith("f") else _ply_int(tok[i], t))
                     i += 1
                 else:
-                    n = int(tok[i])
-                    out[name].append([int(x) for x in tok[i + 1:i + 1 + n]])
+                    n = _ply_int(tok[i], t)
+                    out[name].append([float(x) if item.startswith("f") else _ply_int(x, item)
+                                      for x in tok[i + 1:i + 1 + n]])
                     if len(out[name][-1]) != n:
                         raise IndexError
                     i += 1 + n
-        except (IndexError, ValueError):
-            raise UserError(f"{path}:{lineno}: bad {e['name']!r} line {' '.join(tok)!r}; expected "
+        except (IndexError, ValueError) as err:
+            why = f" ({err})" if "declared type" in str(err) else ""
+            raise UserError(f"{path}:{lineno}: bad {e['name']!r} line {quote(' '.join(tok))}{why}; expected "
                             f"{', '.join(p[0] for p in e['props'])}") from None
         if i != len(tok):
             raise UserError(f"{path}:{lineno}: {len(tok) - i} extra values on a {e['name']!r} line")
@@ -549,6 +597,8 @@ def _ply_binary_element(path, e, body: bytes, offset: int):
         if offset + csize > len(body):
             raise short
         n0 = int(np.frombuffer(body, dtype="<" + ct, count=1, offset=offset)[0])
+        if n0 < 0:
+            raise UserError(f"{path}: element {e['name']!r} 0: list {name!r} has a negative length {n0}")
         rec = np.dtype([("n", "<" + ct), ("i", "<" + it, (n0,))])
         if offset + rec.itemsize * count <= len(body):
             arr = np.frombuffer(body, dtype=rec, count=count, offset=offset)
@@ -568,10 +618,13 @@ def _ply_binary_element(path, e, body: bytes, offset: int):
                 if offset + csize > len(body):
                     raise short
                 n = int(np.frombuffer(body, "<" + t, 1, offset)[0])
+                if n < 0:
+                    raise UserError(f"{path}: element {e['name']!r} {len(out[name])}: list {name!r} has a "
+                                    f"negative length {n}")
                 offset += csize
                 if offset + n * isize > len(body):
                     raise short
-                out[name].append(np.frombuffer(body, "<" + item, n, offset).astype(np.int64))
+                out[name].append(np.frombuffer(body, "<" + item, n, offset).copy())
                 offset += n * isize
     return offset, out
 
