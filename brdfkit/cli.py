@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import importlib
 import signal
 import sys
 
-from .errors import UserError
+from .errors import UserError, did_you_mean, quote
 
 #: subcommand → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -88,10 +89,50 @@ def add_subcommands(parser: argparse.ArgumentParser, commands: dict[str, tuple[s
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse, but a usage mistake is one line on stderr (and exit 2), like every other error."""
+    """argparse, but a usage mistake is one line on stderr (and exit 2), like every other error; an empty
+    value (``-o ''``, ``compare '' B``) is its own error, for every option and argument of every command;
+    an unknown choice or option names the nearest known one (:func:`brdfkit.errors.did_you_mean`)."""
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def _get_values(self, action, arg_strings):
+        # What the line gave (argparse converts string defaults apart, through _get_value); a subcommand's
+        # action sees the whole rest of the line, and its own name is checked as a choice.
+        if not isinstance(action, argparse._SubParsersAction):
+            for arg_string in arg_strings:
+                if isinstance(arg_string, str) and not arg_string.strip():
+                    raise argparse.ArgumentError(action, f"the value is empty ({quote(arg_string)})")
+        return super()._get_values(action, arg_strings)
+
+    def _check_value(self, action, value):
+        if action.choices is not None and value not in action.choices:
+            choices = ", ".join(map(repr, action.choices))
+            raise argparse.ArgumentError(action, f"invalid choice: {quote(value)} (choose from {choices})"
+                                                 f"{did_you_mean(value, action.choices)}")
+
+    def parse_args(self, args=None, namespace=None):
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            self.error(f"unrecognized arguments: {' '.join(quote(a)[1:-1] if len(a) > 80 else a for a in extras)}"
+                       f"{self._suggest_option(parsed, extras)}")
+        return parsed
+
+    def _suggest_option(self, parsed, extras) -> str:
+        """"; did you mean '--alpha'?" for the first unknown option, among the options of the (sub)command
+        the line chose."""
+        parser = self
+        while True:  # down to the subcommand chosen (``brdfkit bench renderer`` is two levels)
+            sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+            chosen = getattr(parsed, sub.dest, None) if sub is not None else None
+            if chosen not in (sub.choices if sub is not None else {}):
+                break
+            parser = sub.choices[chosen]
+        options = [s for a in parser._actions for s in a.option_strings]
+        for extra in extras:
+            if extra.startswith("-"):
+                return did_you_mean(extra.split("=", 1)[0], options)
+        return ""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -146,6 +187,14 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return 0
+    except OSError as err:
+        # Files are written through brdfkit.io (a failure there is a UserError naming the path); what is
+        # left is the standard output: ``brdfkit scenes NAME > /dev/full``.
+        if err.filename is None and err.errno in _WRITE_ERRNOS:
+            _quiet_stdout()
+            print(f"{command}: error: cannot write the standard output ({err.strerror or err})", file=sys.stderr)
+            return 2
+        raise
     except Exception as err:
         # Ctrl-C inside an extension module's import (Mitsuba's set_variant) surfaces as the
         # SystemError or ImportError it caused: still an interruption, not a crash.
@@ -153,6 +202,10 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{command}: interrupted", file=sys.stderr)
             return 130
         raise
+
+
+#: The errors of a write that failed for want of room or a device (not a program's mistake).
+_WRITE_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.EROFS)
 
 
 def _caused_by_interrupt(err: BaseException) -> bool:

@@ -47,7 +47,7 @@ COMMANDS = [
     (["render", "{scene}", "--renderer", "mitsuba", "--shading", "flat"], "--shading: applies to --renderer local"),
     (["render", "{scene}", "--shading", "smooth"], "--shading: expected one of"),
     (["render", "{scene}", "--form", "lecture"], "--form: expected one of 'physical', 'classic', 'gooch'"),
-    (["render", "{scene}", "--form", ""], "--form: expected one of"),
+    (["render", "{scene}", "--form", ""], "--form: the value is empty"),
     (["render", "{scene}", "--interpolation", "linear"], "--interpolation: expected one of 'perspective', 'affine'"),
     (["render", "{scene}", "--renderer", "mitsuba", "--form", "classic"], "--form: applies to --renderer local only"),
     (["render", "{scene}", "--renderer", "mitsuba", "--interpolation", "affine"],
