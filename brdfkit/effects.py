@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from brdfkit.brdf import BRDF, from_spec
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean
 from brdfkit.npr import DEFAULT_CREASE_ANGLE_DEG, Gooch
 from brdfkit.params import Key, check_bool, check_choice, check_int, check_scalar, show
 
@@ -113,7 +113,7 @@ def _gooch_table(name, value) -> dict:
     out = {}
     for k, v in value.items():
         if k not in keys:
-            raise ValueError(f"{name}.{k}: unknown key; allowed: {', '.join(keys)}")
+            raise ValueError(f"{name}.{k}: unknown key; allowed: {', '.join(keys)}{did_you_mean(k, keys)}")
         out[k] = keys[k].check(f"{name}.{k}", v)
     return out
 
@@ -142,7 +142,7 @@ def check_local(name: str, table) -> dict[str, Any]:
     out = {}
     for k, v in table.items():
         if k not in keys:
-            raise ValueError(f"{name}.{k}: unknown key; allowed: {', '.join(keys)}")
+            raise ValueError(f"{name}.{k}: unknown key; allowed: {', '.join(keys)}{did_you_mean(k, keys)}")
         out[k] = keys[k].check(f"{name}.{k}", v)
     if "gooch" in out and out.get("form") != "gooch":
         raise ValueError(f"{name}.gooch: only with form = 'gooch' (form is {out.get('form', 'physical')!r})")

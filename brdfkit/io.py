@@ -205,13 +205,24 @@ def check_output_file(path, *, name: str, suffixes: tuple[str, ...]) -> Path:
 
 
 def check_output_dir(folder, *, name: str) -> Path:
-    """A folder outputs will be written to: it, or its nearest existing parent, must be a writable folder."""
+    """A folder outputs will be written to: it, or its nearest existing parent, must be a writable folder.
+
+    Checked by writing: a probe file is created there and removed at once, because ``os.access`` says yes
+    to root for folders nobody can write (``/proc``); a long run then never ends in a write error."""
+    if isinstance(folder, str) and not folder:
+        raise UserError(f"{name}: the folder name is empty")
     folder = Path(folder)
     existing = folder
     while not existing.exists():  # atomic_write creates missing folders; check the first that exists
         existing = existing.parent
     if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
         raise UserError(f"{name}: cannot write in {existing} (not a writable folder)")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".brdfkit-probe.{os.getpid()}-", dir=existing)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise UserError(f"{name}: cannot write in {existing} ({err.strerror or err})") from None
     return folder
 
 

@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from .errors import quote
+from .errors import did_you_mean, quote
 
 #: Marks a key with no default: the file (or the constructor call) must give it.
 REQUIRED = object()
@@ -194,7 +194,8 @@ def check_vec3(name: str, value) -> tuple[float, float, float]:
 def check_choice(name: str, value, allowed: tuple[str, ...]) -> str:
     """One of the names ``allowed`` (exactly, case included)."""
     if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {show(value)}")
+        raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {show(value)}"
+                         f"{did_you_mean(value, allowed)}")
     return value
 
 

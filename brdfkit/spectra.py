@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .colour import WAVELENGTHS, Spectrum
+from .errors import did_you_mean
 from .params import check_choice, check_scalar, check_string, show
 
 SPECTRUM_TYPES = ("blackbody", "illuminant", "spectrum", "colorchecker")
@@ -130,7 +131,8 @@ def spectrum_from_spec(name: str, table: dict, *, kind: str, lo: float = 0.0, hi
     kinds = check_choice(f"{name}.type", table.get("type"), SPECTRUM_TYPES)
     for key in table:
         if key not in _KEYS[kinds]:
-            raise ValueError(f"{name}.{key}: unknown key for a {kinds} spectrum; allowed: {', '.join(_KEYS[kinds])}")
+            raise ValueError(f"{name}.{key}: unknown key for a {kinds} spectrum; allowed: {', '.join(_KEYS[kinds])}"
+                             f"{did_you_mean(key, _KEYS[kinds])}")
     spec = {k: table[k] for k in table}
     if kinds == "blackbody":
         if kind != "emission":

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .errors import did_you_mean
 from .params import check_scalar, check_vec3, show
 
 #: The names of a transform step.
@@ -105,7 +106,8 @@ def _check_table(name: str, x) -> None:
                          f"got {show(x)}")
     for key in x:
         if key not in TRANSFORM_OPS:
-            raise ValueError(f"{name}.{key}: unknown key; allowed: {', '.join(TRANSFORM_OPS)}")
+            raise ValueError(f"{name}.{key}: unknown key; allowed: {', '.join(TRANSFORM_OPS)}"
+                             f"{did_you_mean(key, TRANSFORM_OPS)}")
 
 
 def _op(name: str, op: str, val) -> np.ndarray:
@@ -122,7 +124,7 @@ def _op(name: str, op: str, val) -> np.ndarray:
             raise ValueError(f"{name}: expected a table {{ axis = [x, y, z], angle = degrees }}, got {show(val)}")
         for key in val:
             if key not in ("axis", "angle"):
-                raise ValueError(f"{name}.{key}: unknown key; allowed: axis, angle")
+                raise ValueError(f"{name}.{key}: unknown key; allowed: axis, angle{did_you_mean(key, ('axis', 'angle'))}")
         for key in ("axis", "angle"):
             if key not in val:
                 raise ValueError(f"{name}.{key}: required key is missing")

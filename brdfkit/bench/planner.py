@@ -27,7 +27,7 @@ def run(args) -> int:
     from dataclasses import asdict
 
     from brdfkit.cli import print_json
-    from brdfkit.errors import UserError
+    from brdfkit.errors import UserError, did_you_mean, quote
     from brdfkit.plan.ablation import run_suite
     from brdfkit.plan.decide import parse_target
     from brdfkit.scene import builtin_names
@@ -39,7 +39,8 @@ def run(args) -> int:
     names = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else reference_names()
     unknown = [n for n in names if n not in builtin_names()]
     if unknown:
-        raise UserError(f"--scenes: {unknown[0]!r} is not a built-in scene; built-ins: {', '.join(builtin_names())}")
+        raise UserError(f"--scenes: {quote(unknown[0])} is not a built-in scene; built-ins: {', '.join(builtin_names())}"
+                        f"{did_you_mean(unknown[0], builtin_names())}")
     plans, rows, timings = run_suite(names, target=target, progress=args.progress)
     measured = [r for r in rows if r.evidence != "proof"]
     agree = sum(r.agrees for r in measured)

@@ -101,7 +101,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     from brdfkit.backend import info, mitsuba
     from brdfkit.cli import print_json
-    from brdfkit.errors import UserError
+    from brdfkit.errors import UserError, did_you_mean, quote
     from brdfkit.scene import builtin_names
 
     from . import positive_ints
@@ -112,7 +112,8 @@ def run(args) -> int:
         raise UserError("--scenes: expected comma-separated built-in scene names")
     for n in names:
         if n not in builtin_names():
-            raise UserError(f"--scenes: {n!r} is not a built-in scene; built-ins: {', '.join(builtin_names())}")
+            raise UserError(f"--scenes: {quote(n)} is not a built-in scene; built-ins: {', '.join(builtin_names())}"
+                            f"{did_you_mean(n, builtin_names())}")
     rows = [measure(n, o["size"], o["spp"], o["repeat"]) for n in names]
     mitsuba(spectral=False)
     rgb = sum(r["warm_median_s"]["rgb"] for r in rows)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import inspect
 from typing import Any, ClassVar
 
+from ..errors import did_you_mean
+
 
 class Specced:
     """``params()`` → constructor arguments; ``to_spec``, ``repr``, equality and hash follow from it."""
@@ -47,7 +49,7 @@ def build(registry: dict[str, type], spec: dict[str, Any], *, key: str, what: st
 
     name = spec[key]
     if not isinstance(name, str) or name not in registry:
-        raise ValueError(f"{where}.{key}: expected one of {names}, got {show(name)}")
+        raise ValueError(f"{where}.{key}: expected one of {names}, got {show(name)}{did_you_mean(name, registry)}")
     cls = registry[name]
     params = {k: v for k, v in spec.items() if k != key}
     signature = inspect.signature(cls.__init__).parameters
@@ -56,7 +58,7 @@ def build(registry: dict[str, type], spec: dict[str, Any], *, key: str, what: st
     unknown = sorted(set(params) - set(accepted))
     if unknown:
         raise ValueError(f"{where}.{unknown[0]}: unknown parameter for {what} {name!r}; "
-                         f"allowed: {', '.join(accepted) or 'none'}")
+                         f"allowed: {', '.join(accepted) or 'none'}{did_you_mean(unknown[0], accepted)}")
     missing = [p for p in accepted if signature[p].default is inspect.Parameter.empty and p not in params]
     if missing:
         raise ValueError(f"{where}.{missing[0]}: missing; {what} {name!r} needs {', '.join(missing)}")

@@ -225,7 +225,8 @@ def run(args: argparse.Namespace) -> int:
         check_output_dir(out, name=f"-o/--out {out}")
     reference_spp = _spp_option("--reference-spp", args.reference_spp)
     test_spp = _spp_option("--test-spp", args.test_spp)
-    names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()])
+    names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()],
+                               name="--metrics")
     criteria = [(text, *parse_criterion(text)) for text in args.fail_on]
     names += [name for _, name, _, _ in criteria if name not in ("significant", "verdict") and name not in names]
     ref, ref_layer = _load_layers(args.reference, "reference")
@@ -250,6 +251,9 @@ def run(args: argparse.Namespace) -> int:
         if ref_b.shape != ref.shape:
             raise UserError(f"{args.floor_reference}: resolution {ref_b.shape[1]}×{ref_b.shape[0]} does not "
                             f"match the reference {args.reference} ({ref.shape[1]}×{ref.shape[0]})")
+        if np.array_equal(ref_b, ref):
+            raise UserError(f"--floor-reference {args.floor_reference}: the same pixels as the reference "
+                            f"{args.reference}; the noise floor needs a second reference rendered with another seed")
 
     results = compare(ref, test, metrics=names, exposure=exposure)
     floors = noise_floor(ref, ref_b, metrics=names, exposure=exposure) if ref_b is not None else None

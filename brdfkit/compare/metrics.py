@@ -14,7 +14,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 from .checks import check_mask, check_pair
 from .delta_e import delta_e2000
 from ..display import check_exposure, reuse_displays
@@ -70,18 +70,19 @@ def heading(name: str) -> str:
     return f"{spec.label} {spec.unit}" if spec.unit in ("dB",) else spec.label
 
 
-def check_metric_names(metrics: Iterable[str] | None) -> list[str]:
-    """The metric names to run (all when ``None``), each checked against :data:`METRICS`."""
+def check_metric_names(metrics: Iterable[str] | None, *, name: str = "metrics") -> list[str]:
+    """The metric names to run (all when ``None``), each checked against :data:`METRICS`; ``name``
+    (the option, ``--metrics``) leads the message."""
     if metrics is None:
         return list(METRICS)
     if isinstance(metrics, str):
         metrics = [metrics]
     names = list(metrics)
     if not names:
-        raise UserError(f"metrics: the list is empty; choose from {', '.join(METRICS)}")
+        raise UserError(f"{name}: the list is empty; choose from {', '.join(METRICS)}")
     for n in names:
         if n not in METRICS:
-            raise UserError(f"metrics: unknown metric {n!r}; choose from {', '.join(METRICS)}")
+            raise UserError(f"{name}: unknown metric {quote(n)}; choose from {', '.join(METRICS)}{did_you_mean(n, METRICS)}")
     return list(dict.fromkeys(names))
 
 

@@ -38,7 +38,7 @@ from typing import Iterable
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 from .checks import check_mask, check_pair, check_variance
 from .metrics import METRICS, compare
 from .result import MetricResult
@@ -187,7 +187,8 @@ def is_below_noise(metric: str, value: float, floor: float) -> bool:
     metrics (SSIM, PSNR) ``value >= floor``. PSNR's ``inf`` compares as usual.
     """
     if metric not in METRICS:
-        raise UserError(f"metric: unknown metric {metric!r}; choose from {', '.join(METRICS)}")
+        raise UserError(f"metric: unknown metric {quote(metric)}; choose from {', '.join(METRICS)}"
+                        f"{did_you_mean(metric, METRICS)}")
     v, f = float(value), float(floor)
     if math.isnan(v) or math.isnan(f):
         raise UserError(f"{metric}: value={value!r}, floor={floor!r}: expected numbers, not NaN")

@@ -619,12 +619,12 @@ def render_artefacts(names=None, **options) -> list[Artefact]:
     ``options`` (e.g. ``spp``) go to every function that takes them."""
     import inspect
 
-    from brdfkit.errors import UserError
+    from brdfkit.errors import UserError, did_you_mean, quote
 
     names = list(ARTEFACTS) if names is None else list(names)
     for n in names:
         if n not in ARTEFACTS:
-            raise UserError(f"{n!r}: no such artefact; expected one of {', '.join(ARTEFACTS)}")
+            raise UserError(f"{quote(n)}: no such artefact; expected one of {', '.join(ARTEFACTS)}{did_you_mean(n, ARTEFACTS)}")
     out = []
     for n in names:
         fn = ARTEFACTS[n]

@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 #: Where the figures go without -o.
 DEFAULT_DIR = Path("reports") / "lecture"
@@ -43,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--only: the list is empty; expected names among {', '.join(ARTEFACTS)}")
         for n in names:
             if n not in ARTEFACTS:
-                raise UserError(f"--only: {n!r} is not an artefact; expected one of {', '.join(ARTEFACTS)}")
+                raise UserError(f"--only: {quote(n)} is not an artefact; expected one of {', '.join(ARTEFACTS)}"
+                                f"{did_you_mean(n, ARTEFACTS)}")
     options = {}
     if args.spp is not None:
         try:

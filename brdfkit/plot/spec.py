@@ -16,7 +16,7 @@ import inspect
 from typing import Any
 
 from ..brdf import BRDF, MODELS, from_spec
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 
 #: Short names for a model with one parameter preset.
 ALIASES: dict[str, dict[str, Any]] = {
@@ -119,7 +119,8 @@ def build_model(name: str, params: dict[str, Any], *, where: str, param_where: s
     elif key in MODELS:
         base = {"model": key}
     else:
-        raise UserError(f"{where}: unknown model {name!r}; expected one of {', '.join(known_names())}")
+        raise UserError(f"{where}: unknown model {quote(name)}; expected one of {', '.join(known_names())}"
+                        f"{did_you_mean(name, known_names())}")
     for k, value in params.items():
         if k in base and k != "model" and base[k] != value:
             raise UserError(f"{param_where}.{k}: {value!r} contradicts the alias {name!r} ({k}={base[k]!r})")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -57,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
     names = args.names or reference_names()
     unknown = [n for n in names if n not in builtin_names()]
     if unknown:
-        raise UserError(f"{unknown[0]!r}: not a built-in scene; built-ins: {', '.join(builtin_names())}")
+        raise UserError(f"{quote(unknown[0])}: not a built-in scene; built-ins: {', '.join(builtin_names())}"
+                        f"{did_you_mean(unknown[0], builtin_names())}")
     npr = [n for n in names if n not in reference_names()]
     if npr:
         raise UserError(f"{npr[0]!r}: has no global-illumination counterpart (drawn non-photorealistically), so "

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 from .canonical import scene_hash, scene_to_dict
 from .dump import dumps
@@ -40,7 +40,8 @@ def load_scene(path_or_builtin_name: str | os.PathLike) -> Scene:
         scene = load(path, label=f"builtin:{s}")
         scene.source = f"builtin:{s}"
         return scene
-    raise UserError(f"{s!r}: no such scene file or built-in scene; built-ins: {', '.join(builtin_names())}")
+    raise UserError(f"{quote(s)}: no such scene file or built-in scene; built-ins: {', '.join(builtin_names())}"
+                    f"{did_you_mean(s, builtin_names())}")
 
 
 __all__ = ["load_scene", "load", "loads", "builtin_names", "reference_names", "builtin_description", "builtin_path",

@@ -12,7 +12,7 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 #: The default suite, in order (see each file's description).
 SUITE: tuple[str, ...] = (
@@ -53,7 +53,7 @@ def builtin_path(name: str) -> Path:
     """The file of built-in scene ``name``; a :class:`UserError` listing the names if there is none."""
     names = builtin_names()
     if name not in names:
-        raise UserError(f"{name!r}: no such built-in scene; built-ins: {', '.join(names)}")
+        raise UserError(f"{quote(name)}: no such built-in scene; built-ins: {', '.join(names)}{did_you_mean(name, names)}")
     return _folder() / f"{name}.toml"
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from brdfkit.brdf import BRDF, from_spec
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.io import parse_toml, read_toml_text, resolve_input
 from brdfkit.lights import LIGHTS
 from brdfkit.params import show
@@ -96,7 +96,7 @@ class _Loader:
             raise self.err(where, f"expected a table, got {show(x)}")
         for key in x:
             if key not in allowed:
-                raise self.err(_join(where, key), f"unknown key; allowed: {', '.join(allowed)}")
+                raise self.err(_join(where, key), f"unknown key; allowed: {', '.join(allowed)}{did_you_mean(key, allowed)}")
         for key in required:
             if key not in x:
                 raise self.err(_join(where, key), "required key is missing")
@@ -165,7 +165,8 @@ class _Loader:
             raise self.err(where, f"expected a table, got {show(x)}")
         kind = x.get("type")
         if not isinstance(kind, str) or kind not in SHAPES:
-            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, SHAPES))}, got {show(kind)}")
+            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, SHAPES))}, got {show(kind)}"
+                                                 f"{did_you_mean(kind, SHAPES)}")
         t = SHAPES[kind]
         own = tuple(k.name for k in t.keys)
         allowed = ("type", "name", "material") + own + (("to_world",) if t.transformable else ())
@@ -175,8 +176,8 @@ class _Loader:
         if isinstance(mat, str):
             if mat not in materials:
                 known = ", ".join(map(repr, materials)) or "none defined"
-                raise self.err(_join(where, "material"), f"no material named {mat!r} in [materials]; "
-                                                         f"defined: {known}")
+                raise self.err(_join(where, "material"), f"no material named {quote(mat)} in [materials]; "
+                                                         f"defined: {known}{did_you_mean(mat, materials)}")
             material = materials[mat]
         else:
             material = self.material(_join(where, "material"), mat)
@@ -192,7 +193,8 @@ class _Loader:
             raise self.err(where, f"expected a table, got {show(x)}")
         kind = x.get("type")
         if not isinstance(kind, str) or kind not in LIGHTS:
-            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, LIGHTS))}, got {show(kind)}")
+            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, LIGHTS))}, got {show(kind)}"
+                                                 f"{did_you_mean(kind, LIGHTS)}")
         cls = LIGHTS[kind]
         self.table(where, x, ("type",) + tuple(k.name for k in cls.KEYS),
                    tuple(k.name for k in cls.KEYS if k.required))

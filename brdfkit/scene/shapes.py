@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from brdfkit.errors import did_you_mean
 from brdfkit.params import Key, check_int, check_scalar, check_string, check_vec3, show
 
 from . import meshes
@@ -59,7 +60,8 @@ def check_params(kind: str, params: dict[str, Any], *, where: str = "") -> dict[
     allowed = {k.name for k in t.keys}
     for name in params:
         if name not in allowed:
-            raise ValueError(f"{prefix}{name}: unknown key for a {kind}; allowed: {', '.join(sorted(allowed)) or 'none'}")
+            raise ValueError(f"{prefix}{name}: unknown key for a {kind}; allowed: {', '.join(sorted(allowed)) or 'none'}"
+                             f"{did_you_mean(name, allowed)}")
     out = {}
     for key in t.keys:
         if key.name in params:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 
 # --- backend --------------------------------------------------------------------------------------
@@ -80,8 +80,8 @@ def scene_source(entry: str, spec_dir: Path, *, label: str) -> tuple[dict, Path,
         path = Path(entry)
         path = path if path.is_absolute() else spec_dir / path
         if not path.exists() and not entry.endswith(".toml"):
-            raise UserError(f"{label}: {entry!r}: no such scene file or built-in scene; built-ins: "
-                            f"{', '.join(builtin_names())}")
+            raise UserError(f"{label}: {quote(entry)}: no such scene file or built-in scene; built-ins: "
+                            f"{', '.join(builtin_names())}{did_you_mean(entry, builtin_names())}")
         text = read_scene_text(path, label=f"{label}: {entry}")
         source = str(path.resolve())
     try:

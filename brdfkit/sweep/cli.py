@@ -61,6 +61,11 @@ def run(args) -> int:
             params = ", ".join(f"{a} = {job.point.value(a)}" for a in spec.axes)
             print(f"  {job.key[:12]}  {params or job.info['scene']}")
         return 0
+    from brdfkit.io import check_output_dir
+
+    check_output_dir(out, name=f"--out {out}")  # before any point runs
+    if args.store:
+        check_output_dir(args.store, name=f"--store {args.store}")
     opts = RunOptions(out=out, store=Path(args.store) if args.store else None, scheduler=args.scheduler,
                       processes=args.processes, threads=args.threads, serial=args.serial, progress=args.progress,
                       wait_workers_s=args.wait_workers)

@@ -53,11 +53,11 @@ def text(steps: tuple[Step, ...]) -> str:
     return out
 
 
-def flatten(table: dict, *, where: str, leaves_are_arrays: bool = False) -> list[tuple[str, Any, str]]:
+def flatten(table: dict, *, where: str, leaves_are_arrays: bool = False, label: str = "") -> list[tuple[str, Any, str]]:
     """(path, value, origin) for every leaf of nested tables; keys may themselves be dotted paths.
 
     ``leaves_are_arrays``: a grid, whose every leaf must be an array of values (a table is always
-    descended).  Otherwise a leaf is any non-table value.
+    descended).  Otherwise a leaf is any non-table value.  ``label`` (the sweep file) leads a message.
     """
     out: list[tuple[str, Any, str]] = []
 
@@ -74,7 +74,8 @@ def flatten(table: dict, *, where: str, leaves_are_arrays: bool = False) -> list
     if leaves_are_arrays:
         for path, v, org in out:
             if not isinstance(v, list) or not v:
-                raise UserError(f"{org}: expected an array of one or more values for the axis {path}, got "
+                raise UserError(f"{label + ': ' if label else ''}{org}: expected an array of one or more values for "
+                                f"the axis {path}, got "
                                 f"{show(v)} (a single vector is written [[x, y, z]])")
     return out
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.io import parse_toml, read_toml_text
 from brdfkit.params import show
 
@@ -135,7 +135,8 @@ def _table(label: str, where: str, x, allowed: tuple[str, ...]) -> dict:
         raise _err(label, where, f"expected a table, got {show(x)}")
     for k in x:
         if k not in allowed:
-            raise _err(label, f"{where}.{k}" if where else k, f"unknown key; allowed: {', '.join(allowed)}")
+            raise _err(label, f"{where}.{k}" if where else k, f"unknown key; allowed: {', '.join(allowed)}"
+                                                              f"{did_you_mean(k, allowed)}")
     return x
 
 
@@ -191,7 +192,7 @@ def from_dict(data: dict, *, label: str, base_dir: Path, default_name: str = "sw
         raise _err(label, "grid", f"expected a [grid] table or [[grid]] tables, got {show(grids)}")
     total = 0
     for gname, grid in zip(grid_names, grids):
-        leaves = paths.flatten(grid, where=gname, leaves_are_arrays=True)
+        leaves = paths.flatten(grid, where=gname, leaves_are_arrays=True, label=label)
         if not leaves:
             raise _err(label, gname, "expected at least one axis, e.g. \"model.exponent\" = [10, 50, 200]")
         for path, values, origin in leaves:
@@ -247,7 +248,8 @@ def _check_override_path(label: str, origin: str, path: str) -> None:
     allowed = {"local": _local_keys(), "reference": REFERENCE_KEYS, "compare": COMPARE_KEYS,
                "light_ring": LIGHT_RING_KEYS}.get(str(root))
     if allowed is not None and len(steps) > 1 and steps[1] not in allowed:
-        raise _err(label, origin, f"{path}: unknown key {steps[1]!r} of [{root}]; allowed: {', '.join(allowed)}")
+        raise _err(label, origin, f"{path}: unknown key {quote(steps[1])} of [{root}]; allowed: {', '.join(allowed)}"
+                                  f"{did_you_mean(steps[1], allowed)}")
     if root == "compare" and len(steps) > 1 and steps[1] == "metrics":
         raise _err(label, origin, "compare.metrics: the metrics are the table's columns, the same for every "
                                   "point; set them in [compare]")
@@ -358,7 +360,8 @@ def _check_compare(where: str, cmp: dict) -> dict:
         raise UserError(f"{where}: compare.metrics: expected an array of metric names, got {show(metrics)}")
     for i, m in enumerate(metrics):
         if m not in names:
-            raise UserError(f"{where}: compare.metrics[{i}]: unknown metric {m!r}; allowed: {', '.join(names)}")
+            raise UserError(f"{where}: compare.metrics[{i}]: unknown metric {quote(m)}; allowed: {', '.join(names)}"
+                            f"{did_you_mean(m, names)}")
     if len(set(metrics)) != len(metrics):
         raise UserError(f"{where}: compare.metrics: a metric is listed twice: {show(metrics)}")
     exposure = cmp["exposure"]

@@ -38,7 +38,7 @@ import numpy as np
 
 from brdfkit.compare.noise import (VERDICT_ALPHA, VERDICT_PASS_FRACTION, sidak_level,  # noqa: F401 - public here too
                                    sidak_threshold)
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 #: Family-wise significance level of the per-pixel test (Mitsuba's render tests use 0.01; one home:
 #: brdfkit.compare.noise, whose verdict the report and ``brdfkit compare`` use).
@@ -62,7 +62,8 @@ def metric_name(name: str) -> str:
 
     key = METRIC_ALIASES.get(str(name).lower(), str(name).lower())
     if key not in METRICS:
-        raise UserError(f"metric {name!r}: unknown; choose from {', '.join(list(METRICS) + list(METRIC_ALIASES))}")
+        raise UserError(f"metric {quote(name)}: unknown; choose from {', '.join(list(METRICS) + list(METRIC_ALIASES))}"
+                        f"{did_you_mean(str(name), list(METRICS) + list(METRIC_ALIASES))}")
     return key
 
 

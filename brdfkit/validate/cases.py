@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from brdfkit.brdf import BRDF, MODELS, from_spec
+from brdfkit.errors import did_you_mean, quote
 
 #: View angles (degrees) at which each sampler is tested unless a case says otherwise.
 DEFAULT_VIEWS_DEG = (0.0, 45.0, 85.0)
@@ -182,9 +183,11 @@ def select_cases(names: list[str] | None = None) -> list[Case]:
             except UserError as err:
                 raise ValueError(str(err).removeprefix("--case: ").removeprefix("--case ")) from None
         else:
-            raise ValueError(f"case {name!r}: unknown; allowed: case names "
+            known = [c.name for c in CASES] + list(DISTRIBUTION_CHECKS) + list(models)
+            raise ValueError(f"case {quote(name)}: unknown; allowed: case names "
                              f"({', '.join(c.name for c in CASES)}), {', '.join(DISTRIBUTION_CHECKS)}, "
-                             f"model names ({', '.join(sorted(models))}) or a model spec such as 'ggx:alpha=0.5'")
+                             f"model names ({', '.join(sorted(models))}) or a model spec such as 'ggx:alpha=0.5'"
+                             f"{did_you_mean(name, known)}")
         out += [c for c in picked if c not in out]
     return out
 
