@@ -15,7 +15,7 @@ import importlib
 import signal
 import sys
 
-from .errors import UserError, did_you_mean, quote
+from .errors import UserError, did_you_mean, quote, shorten_words
 
 #: subcommand → (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -94,7 +94,7 @@ class _Parser(argparse.ArgumentParser):
     an unknown choice or option names the nearest known one (:func:`brdfkit.errors.did_you_mean`)."""
 
     def error(self, message: str):
-        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(2, f"{self.prog}: error: {shorten_words(message)} (see {self.prog} --help)\n")
 
     def _get_values(self, action, arg_strings):
         # What the line gave (argparse converts string defaults apart, through _get_value); a subcommand's
@@ -154,7 +154,7 @@ def _quiet_stdout() -> None:
     interpreter's final flush does not fail again."""
     import os
 
-    with contextlib.suppress(OSError, ValueError):
+    with contextlib.suppress(OSError, ValueError, AttributeError):
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
 
@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
         command = f"brdfkit {args.command}"
         return int(importlib.import_module(args._module).run(args) or 0)
     except UserError as err:
-        print(f"{command}: error: {err}", file=sys.stderr)
+        print(f"{command}: error: {shorten_words(str(err))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{command}: interrupted", file=sys.stderr)

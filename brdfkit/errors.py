@@ -32,6 +32,32 @@ def quote(value, limit: int = QUOTE_LIMIT) -> str:
     return text[:max(limit - 3, 8)] + "..."
 
 
+#: Longest run of non-blank characters an error line keeps whole (a path is at most 4096 bytes on Linux).
+LONGEST_WORD = 300
+
+
+def shorten_words(message: str, limit: int = LONGEST_WORD) -> str:
+    """``message`` with every run of non-blank characters longer than ``limit`` cut to its start and end
+    (``xxxx…(200000 characters)…xxxx``): the last guard, in the CLI, for a value a message did not quote
+    through :func:`quote` (a path of 200,000 characters)."""
+    import re
+
+    def cut(m):
+        w = m.group(0)
+        return f"{w[:limit // 3]}...({len(w)} characters)...{w[-limit // 6:]}"
+
+    return re.sub(r"\S{%d,}" % (limit + 1), cut, message)
+
+
+def misspelt(required: str, present: Iterable) -> str | None:
+    """Of the keys ``present`` in a table that lacks the ``required`` one, the one that looks like a typo of
+    it (``tye`` for ``type``), if any: the message then names that key rather than "type is missing"."""
+    for key in present:
+        if isinstance(key, str) and key != required and did_you_mean(key, [required]):
+            return key
+    return None
+
+
 def did_you_mean(name, known: Iterable) -> str:
     """``"; did you mean 'cornell-box'?"`` when one of ``known`` is close to ``name``, else ``""``:
     appended to a message that names an unknown scene, model, key, option, metric or command."""

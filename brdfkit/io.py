@@ -193,6 +193,13 @@ def check_output_file(path, *, name: str, suffixes: tuple[str, ...]) -> Path:
     if isinstance(path, str) and not path:
         raise UserError(f"{name}: the file name is empty; expected a file name ending in {' or '.join(suffixes)}")
     out = Path(path)
+    try:
+        return _check_output_file(out, name=name, suffixes=suffixes)
+    except OSError as err:  # a name too long for the file system, and the like
+        raise UserError(f"{name} {quote(str(out))}: cannot write there ({err.strerror or err})") from None
+
+
+def _check_output_file(out: Path, *, name: str, suffixes: tuple[str, ...]) -> Path:
     if out.suffix.lower() not in suffixes:
         raise UserError(f"{name} {out}: expected a file name ending in {' or '.join(suffixes)}, "
                         f"got {out.suffix or 'no suffix'!r}")
@@ -212,6 +219,11 @@ def check_output_dir(folder, *, name: str) -> Path:
     if isinstance(folder, str) and not folder:
         raise UserError(f"{name}: the folder name is empty")
     folder = Path(folder)
+    try:
+        os.stat(folder)
+    except OSError as err:
+        if err.errno not in (errno.ENOENT, errno.ENOTDIR):  # a name too long, a loop of links
+            raise UserError(f"{name}: cannot write there ({err.strerror or err})") from None
     existing = folder
     while not existing.exists():  # atomic_write creates missing folders; check the first that exists
         existing = existing.parent
@@ -224,6 +236,15 @@ def check_output_dir(folder, *, name: str) -> Path:
     except OSError as err:
         raise UserError(f"{name}: cannot write in {existing} ({err.strerror or err})") from None
     return folder
+
+
+def check_output_folder(folder, *, name: str = "-o/--out") -> Path:
+    """A folder a command fills (compare's maps, the report, the lecture's artefacts), checked before any
+    work: not an existing file, and writable (:func:`check_output_dir`)."""
+    folder = Path(folder)
+    if os.path.exists(folder) and not os.path.isdir(folder):  # (os.path: False for a name too long)
+        raise UserError(f"{name} {folder}: exists and is not a folder")
+    return check_output_dir(folder, name=f"{name} {folder}")
 
 
 def write_failed(path, err: OSError) -> UserError:
@@ -353,8 +374,7 @@ def read_exr_layers(path) -> dict[str, np.ndarray]:
 
     mi = mitsuba()
     path = Path(path)
-    if not path.is_file():
-        raise UserError(f"{path}: no such file (expected an OpenEXR image)")
+    resolve_input(path, what="file (expected an OpenEXR image)")
     with open(path, "rb") as f:
         head = f.read(4)
     if head != EXR_MAGIC:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import inspect
 from typing import Any, ClassVar
 
-from ..errors import did_you_mean
+from ..errors import did_you_mean, misspelt
 
 
 class Specced:
@@ -44,6 +44,9 @@ def build(registry: dict[str, type], spec: dict[str, Any], *, key: str, what: st
     """``registry[spec[key]](**rest)``, every mistake a ``ValueError`` starting with ``where``."""
     names = ", ".join(map(repr, sorted(registry)))
     if key not in spec:
+        typo = misspelt(key, spec)
+        if typo is not None:
+            raise ValueError(f"{where}.{typo}: unknown key{did_you_mean(typo, [key])}")
         raise ValueError(f"{where}.{key}: missing; expected one of {names}")
     from ..params import show
 

@@ -217,12 +217,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--alpha: expected a significance level strictly between 0 and 1 (e.g. 0.01), "
                         f"got {args.alpha:g}")
     if args.out:  # checked before any work, so a long comparison never ends in a write error
-        from ..io import check_output_dir
+        from ..io import check_output_folder
 
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise UserError(f"-o/--out {out}: exists and is not a folder")
-        check_output_dir(out, name=f"-o/--out {out}")
+        check_output_folder(args.out)
     reference_spp = _spp_option("--reference-spp", args.reference_spp)
     test_spp = _spp_option("--test-spp", args.test_spp)
     names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()],
@@ -255,7 +252,10 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--floor-reference {args.floor_reference}: the same pixels as the reference "
                             f"{args.reference}; the noise floor needs a second reference rendered with another seed")
 
-    results = compare(ref, test, metrics=names, exposure=exposure)
+    try:
+        results = compare(ref, test, metrics=names, exposure=exposure)
+    except UserError as err:  # e.g. an image too small for SSIM's window: name the file, not "reference"
+        raise UserError(f"{args.reference}: {str(err).removeprefix('reference: ')}") from None
     floors = noise_floor(ref, ref_b, metrics=names, exposure=exposure) if ref_b is not None else None
     ztest = verdict = None
     if variance is not None or test_variance is not None:

@@ -30,7 +30,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from brdfkit.cli import print_json
-    from brdfkit.io import check_output_dir, make_dirs, write_text
+    from brdfkit.io import check_output_folder, make_dirs, write_text
     from brdfkit.params import parse_int
     from brdfkit.plot.figures import save_figure
 
@@ -52,9 +52,7 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as err:
             raise UserError(str(err)) from None
     out = Path(args.out) if args.out is not None else DEFAULT_DIR
-    if out.exists() and not out.is_dir():
-        raise UserError(f"-o/--out {out}: exists and is not a folder")
-    check_output_dir(out, name=f"-o/--out {out}")
+    check_output_folder(out)
     make_dirs(out)
     results = render_artefacts(names, **options)
     summary = []

@@ -48,13 +48,11 @@ def run(args: argparse.Namespace) -> int:
     from .suite import FULL_LADDER, QUICK_LADDER, REFERENCE_SPP, SuiteOptions, run_local_only, run_scene
     from .write import write_report
 
-    from brdfkit.io import check_output_dir
+    from brdfkit.io import check_output_folder
     from brdfkit.params import parse_int
 
     out = Path(args.out) if args.out is not None else REPORTS_DIR / DEFAULT_NAME
-    if out.exists() and not out.is_dir():
-        raise UserError(f"-o/--out {out}: exists and is not a folder")
-    check_output_dir(out, name=f"-o/--out {out}")
+    check_output_folder(out)
     exposure = None if args.exposure is None else check_exposure(args.exposure, name="--exposure")
     wanted = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else builtin_names()
     if not wanted:

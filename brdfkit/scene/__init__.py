@@ -33,7 +33,7 @@ def load_scene(path_or_builtin_name: str | os.PathLike) -> Scene:
     """
     p = Path(path_or_builtin_name)
     s = str(path_or_builtin_name)
-    if p.is_file() or s.endswith(".toml") or os.sep in s:
+    if os.path.isfile(s) or s.endswith(".toml") or os.sep in s:  # (isfile: False for a name too long)
         return load(p)
     if s in builtin_names():
         path = builtin_path(s)

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from brdfkit.brdf import BRDF, from_spec
-from brdfkit.errors import UserError, did_you_mean, quote
+from brdfkit.errors import UserError, did_you_mean, misspelt, quote
 from brdfkit.io import parse_toml, read_toml_text, resolve_input
 from brdfkit.lights import LIGHTS
 from brdfkit.params import show
@@ -102,6 +102,12 @@ class _Loader:
                 raise self.err(_join(where, key), "required key is missing")
         return x
 
+    def misspelt(self, where: str, x: dict, required: str) -> None:
+        """A table lacking ``required`` but holding a typo of it: the error names the typo."""
+        typo = misspelt(required, x) if required not in x else None
+        if typo is not None:
+            raise self.err(_join(where, typo), f"unknown key{did_you_mean(typo, [required])}")
+
     def array(self, where: str, x) -> list:
         if not (isinstance(x, list) and x and all(isinstance(e, dict) for e in x)):
             got = "a single table" if isinstance(x, dict) else show(x)
@@ -164,6 +170,7 @@ class _Loader:
         if not isinstance(x, dict):
             raise self.err(where, f"expected a table, got {show(x)}")
         kind = x.get("type")
+        self.misspelt(where, x, "type")
         if not isinstance(kind, str) or kind not in SHAPES:
             raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, SHAPES))}, got {show(kind)}"
                                                  f"{did_you_mean(kind, SHAPES)}")
@@ -192,6 +199,7 @@ class _Loader:
         if not isinstance(x, dict):
             raise self.err(where, f"expected a table, got {show(x)}")
         kind = x.get("type")
+        self.misspelt(where, x, "type")
         if not isinstance(kind, str) or kind not in LIGHTS:
             raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, LIGHTS))}, got {show(kind)}"
                                                  f"{did_you_mean(kind, LIGHTS)}")

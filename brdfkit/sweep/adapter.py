@@ -10,6 +10,7 @@ the libLLVM before Dr.Jit loads.
 from __future__ import annotations
 
 import copy
+import os
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -79,7 +80,7 @@ def scene_source(entry: str, spec_dir: Path, *, label: str) -> tuple[dict, Path,
     else:
         path = Path(entry)
         path = path if path.is_absolute() else spec_dir / path
-        if not path.exists() and not entry.endswith(".toml"):
+        if not os.path.lexists(path) and not entry.endswith(".toml"):
             raise UserError(f"{label}: {quote(entry)}: no such scene file or built-in scene; built-ins: "
                             f"{', '.join(builtin_names())}{did_you_mean(entry, builtin_names())}")
         text = read_scene_text(path, label=f"{label}: {entry}")

@@ -398,3 +398,22 @@ def write_cases() -> list[Case]:
              ("sweep", "{sweep}", "--out", f"{u}/s"), ("sweep", "{sweep}", "--out", "{dir}/s", "--store", f"{u}/refs"),
              ("lecture", "artefacts", "-o", f"{u}/a"), ("references", "sphere-point", "--store", f"{u}/refs")]
     return [Case("writes", " ".join(a)[:80], a, (u,)) for a in lines]
+
+
+# --- 7. names too long for the file system, and 200,000-character values -------------------------------------
+
+def long_name_cases() -> list[Case]:
+    """A file name over the file system's 255 bytes and a path over its 4096, in every place a command
+    takes a path: each is one line, and the value is shortened in it."""
+    out = []
+    for label, name in (("300 characters", "y" * 300), ("200,000 characters", HUGE)):
+        for argv in (("render", name), ("render", "{scene}", "-o", "{dir}/" + name + ".exr"),
+                     ("compare", "{dir}/" + name, "{exr}"), ("compare", "{exr}", "{exr}", "-o", "{dir}/" + name),
+                     ("plot", "lambert", "-o", "{dir}/" + name + ".png"), ("sweep", "{dir}/" + name + ".toml"),
+                     ("report", "--scenes", name, "-o", "{dir}/r"), ("plan", "{dir}/" + name + ".toml"),
+                     ("compare", "{exr}", "{exr}", "--metrics", name), ("render", "{scene}", "--spp", name),
+                     ("validate", "-o", "{dir}/" + name + ".csv"), ("render", "{scene}", "--bogus" + name)):
+            # a path is shortened from its start (the folder it is in), a name keeps its own start
+            names = ("{dir}",) if any("{dir}/" + name in a for a in argv) else (name[:50],)
+            out.append(Case("long-names", f"{label}: {' '.join(a[:12] for a in argv)}", argv, names))
+    return out

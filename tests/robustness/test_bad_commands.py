@@ -81,7 +81,7 @@ COMMANDS = [
     (["compare", "{exr}", "{pngexr}"], "is a PNG image"),
     (["compare", "{txt}", "{exr}"], "not an OpenEXR file"),
     (["compare", "{txtexr}", "{exr}"], "not an OpenEXR file"),
-    (["compare", "{dir}", "{exr}"], "no such file"),
+    (["compare", "{dir}", "{exr}"], "is a folder"),
     (["compare", "{exr}", "{exr}", "--metrics", "nope"], "unknown metric 'nope'"),
     (["compare", "{exr}", "{exr}", "--metrics", ","], "metrics"),
     (["compare", "{exr}", "{exr}", "--exposure", "x"], "--exposure"),

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mutations import (GOOD_MESHES, UNWRITABLE, mesh_cases, option_cases, path_cases, scene_cases,
+from mutations import (GOOD_MESHES, UNWRITABLE, long_name_cases, mesh_cases, option_cases, path_cases, scene_cases,
                        scene_name_cases, sweep_cases, write_cases)
 
 from brdfkit.cli import build_parser, main
@@ -30,8 +30,8 @@ EXAMPLE_SWEEP = Path(__file__).parents[2] / "brdfkit" / "sweep" / "examples" / "
 
 CASES = (scene_cases({n: builtin_text(n) for n in builtin_names()}) + mesh_cases() + path_cases()
          + sweep_cases(EXAMPLE_SWEEP.read_text()) + option_cases(build_parser())
-         + scene_name_cases(builtin_names()) + write_cases())
-KINDS = ("scene-mutations", "meshes", "paths", "sweep-mutations", "options", "writes")
+         + scene_name_cases(builtin_names()) + write_cases() + long_name_cases())
+KINDS = ("scene-mutations", "meshes", "paths", "sweep-mutations", "options", "writes", "long-names")
 
 
 def test_the_corpus_has_every_kind_and_enough_cases():
@@ -153,7 +153,7 @@ def test_a_write_the_check_let_through_is_still_one_line(argv, tmp_path, monkeyp
 
     monkeypatch.setattr(io, "check_output_dir", lambda folder, *, name: Path(folder))
     values = {"exr": str(tmp_path / "a.exr"), "scene": str(tmp_path / "s.toml")}
-    io.write_exr(tmp_path / "a.exr", np.full((8, 8, 3), 0.5, np.float32))
+    io.write_exr(tmp_path / "a.exr", np.full((16, 16, 3), 0.5, np.float32))
     from scenes import tiny_scene_toml
 
     (tmp_path / "s.toml").write_text(tiny_scene_toml(width=8, height=6))
@@ -186,6 +186,9 @@ def test_a_full_standard_output_is_one_line(monkeypatch, capsys):
 
         def flush(self):
             pass
+
+        def fileno(self):
+            return 1
 
     monkeypatch.setattr(sys, "stdout", Full())
     assert main(["scenes", "cornell-box"]) == 2
