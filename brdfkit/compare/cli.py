@@ -249,7 +249,7 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"{args.floor_reference}: resolution {ref_b.shape[1]}×{ref_b.shape[0]} does not "
                             f"match the reference {args.reference} ({ref.shape[1]}×{ref.shape[0]})")
         if np.array_equal(ref_b, ref):
-            raise UserError(f"--floor-reference {args.floor_reference}: the same pixels as the reference "
+            raise UserError(f"--floor-reference {args.floor_reference}: identical to the reference "
                             f"{args.reference}; the noise floor needs a second reference rendered with another seed")
 
     try:
