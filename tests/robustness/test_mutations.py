@@ -194,3 +194,35 @@ def test_a_full_standard_output_is_one_line(monkeypatch, capsys):
     assert main(["scenes", "cornell-box"]) == 2
     err = capsys.readouterr().err
     assert err == "brdfkit scenes: error: cannot write the standard output (No space left on device)\n", err
+
+
+# --- the rule over the first corpus too ---------------------------------------------------------------------
+
+from test_bad_commands import COMMANDS, files  # noqa: E402,F401  (the hand-written corpus and its fixture)
+
+
+def _what_the_line_may_name(argv: list[str]) -> list[str]:
+    """What the user wrote that a message can name: each option, each path, each other value, and the
+    metavar of an argument (``SCENE``) — never the command names, which every line starts with."""
+    out = []
+    commands = set(build_parser()._subparsers._group_actions[0].choices) | {"artefacts"}
+    for i, a in enumerate(argv):
+        if a.startswith("-"):
+            out.append(a.split("=", 1)[0])
+        elif a not in commands or i > 1:
+            out.append(a)
+    return [a for a in out if a] + ["SCENE", "MODEL", "REFERENCE", "TEST", "COMMAND", "BENCHMARK",
+                                                  "the following arguments are required"]
+
+
+@pytest.mark.parametrize("argv, needle", COMMANDS, ids=[" ".join(a)[:60] for a, _ in COMMANDS])
+def test_every_line_of_the_first_corpus_names_what_it_is_about(argv, needle, files, tmp_path, monkeypatch, capsys):
+    if os.geteuid() == 0 and any("{ro}" in a for a in argv):
+        argv = [a.replace("{ro}", "{scene}") for a in argv]
+    argv = [a.format(**{k: str(v) for k, v in files.items()}) for a in argv]
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err) <= MAX_LINE and err.count("\n") == 1, err
+    names = _what_the_line_may_name(argv)
+    assert any(n in err for n in names), f"the line names none of {names}: {err}"
