@@ -272,8 +272,8 @@ def atomic_write(path, suffix: str | None = None):
     Every ``OSError`` of the write — making the folder, the temporary file, the block writing it,
     the rename — becomes :func:`write_failed` naming ``path``; the temporary file is removed."""
     path = Path(path)
-    make_dirs(path.parent)
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         clean_stale_temps(path)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}-", suffix=suffix or path.suffix or ".tmp",
                                    dir=path.parent)

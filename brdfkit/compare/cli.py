@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import UserError, did_you_mean
 from .checks import check_image, check_variance
 from ..display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
 from .metrics import METRICS, check_metric_names, compare
@@ -153,8 +153,9 @@ def parse_criterion(text: str) -> tuple[str, str, float]:
         try:
             name = metric_name(name)
         except UserError:
+            known = ["significant"] + list(METRICS) + sorted(METRIC_ALIASES)
             raise UserError(f"--fail-on {text!r}: unknown name {name!r}; choose significant or one of "
-                            f"{', '.join(list(METRICS) + sorted(METRIC_ALIASES))}") from None
+                            f"{', '.join(known[1:])}{did_you_mean(name, known)}") from None
     else:
         name = "significant"
         if not 0.0 <= limit <= 1.0:

@@ -19,7 +19,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.scene.model import Scene
 
 from . import predict as P
@@ -44,7 +44,7 @@ def parse_target(text: str) -> tuple[str, float]:
     name = name.strip().lower()
     if not eq or name not in TARGET_NAMES:
         raise UserError(f"--target: expected METRIC=VALUE with METRIC one of {', '.join(sorted(set(TARGET_NAMES)))}, "
-                        f"got {text!r}")
+                        f"got {quote(text)}{did_you_mean(name, TARGET_NAMES) if eq else ''}")
     try:
         v = float(value)
     except ValueError:

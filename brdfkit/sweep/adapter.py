@@ -296,6 +296,12 @@ def atomic_write(path, suffix: str | None = None):
     return _aw(path, suffix)
 
 
+def check_rgb(name: str, value) -> tuple[float, float, float]:
+    from brdfkit.params import check_rgb as _rgb
+
+    return _rgb(name, value)
+
+
 def make_dirs(folder) -> Path:
     from brdfkit.io import make_dirs as _md
 

@@ -399,13 +399,10 @@ def _check_ring(where: str, ring) -> dict | None:
     if not (isinstance(c, list) and len(c) == 3):
         raise UserError(f"{where}: light_ring.center: expected 3 numbers, got {show(c)}")
     out["center"] = [_number(where, f"light_ring.center[{i}]", x) for i, x in enumerate(c)]
-    inten = r["intensity"]
-    vals = inten if isinstance(inten, list) else [inten]
-    if len(vals) not in (1, 3):
-        raise UserError(f"{where}: light_ring.intensity: expected one number or 3 (total W/sr, split between the "
-                        f"lights), got {show(inten)}")
-    vals = [_number(where, "light_ring.intensity", x, 0.0) for x in vals]
-    out["intensity"] = vals * 3 if len(vals) == 1 else vals
+    try:  # a colour, parsed where every colour is (brdfkit.params.check_rgb)
+        out["intensity"] = list(adapter.check_rgb("light_ring.intensity", r["intensity"]))
+    except ValueError as err:
+        raise UserError(f"{where}: {err} (total W/sr, split between the lights)") from None
     return out
 
 
