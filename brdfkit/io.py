@@ -375,8 +375,11 @@ def read_exr_layers(path) -> dict[str, np.ndarray]:
     mi = mitsuba()
     path = Path(path)
     resolve_input(path, what="file (expected an OpenEXR image)")
-    with open(path, "rb") as f:
-        head = f.read(4)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(4)
+    except OSError as err:
+        raise UserError(f"{path}: cannot read the file ({err.strerror or err}); expected an OpenEXR image") from None
     if head != EXR_MAGIC:
         kind = next((what for magic, what in _LDR_MAGIC.items() if head.startswith(magic)), None)
         if kind:

@@ -296,12 +296,15 @@ def read_mesh(filename) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
 @lru_cache(maxsize=16)
 def _read_cached(path: str, _mtime: int, _size: int):
     suffix = Path(path).suffix.lower()
-    if suffix == ".obj":
-        out = read_obj(path)
-    elif suffix == ".ply":
-        out = read_ply(path)
-    else:
-        raise UserError(f"{path}: unsupported mesh format {suffix!r}; expected '.obj' or '.ply'")
+    try:
+        if suffix == ".obj":
+            out = read_obj(path)
+        elif suffix == ".ply":
+            out = read_ply(path)
+        else:
+            raise UserError(f"{path}: unsupported mesh format {suffix!r}; expected '.obj' or '.ply'")
+    except OSError as err:  # a regular file the system will not read (an I/O error, a /proc file)
+        raise UserError(f"{path}: cannot read the mesh file ({err.strerror or err})") from None
     for a in out:
         if a is not None:
             a.setflags(write=False)  # shared by the cache: nobody may modify it
