@@ -28,7 +28,7 @@ import numpy as np
 from ..brdf import BRDF
 from ..colour import REC709_LUMINANCE
 from ..params import check_scalar
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 
 #: The channels a curve or a lobe can show.
 CHANNELS: tuple[str, ...] = ("luminance", "R", "G", "B")
@@ -77,7 +77,7 @@ def check_channel(channel: str, *, name: str = "channel") -> str:
     key = str(channel).strip().lower()
     canon = {"luminance": "luminance", "lum": "luminance", "y": "luminance", "r": "R", "g": "G", "b": "B"}
     if key not in canon:
-        raise UserError(f"{name}: expected one of {', '.join(CHANNELS)}, got {channel!r}")
+        raise UserError(f"{name}: expected one of {', '.join(CHANNELS)}, got {quote(channel)}{did_you_mean(channel, CHANNELS)}")
     return canon[key]
 
 
@@ -133,7 +133,7 @@ def check_radius(radius: str, *, name: str = "radius") -> str:
     """A radius scale name of :data:`RADII` (``normalized`` is accepted for ``normalised``)."""
     key = str(radius).strip().lower().replace("normalized", "normalised")
     if key not in RADII:
-        raise UserError(f"{name}: expected one of {', '.join(RADII)}, got {radius!r}")
+        raise UserError(f"{name}: expected one of {', '.join(RADII)}, got {quote(radius)}{did_you_mean(radius, RADII)}")
     return key
 
 

@@ -26,7 +26,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from ..brdf import BRDF
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 from ..io import atomic_write
 from . import data as D
 
@@ -671,7 +671,7 @@ def plot(models, kind: str = "polar", *, theta_view_deg: float = 45.0, radius: s
     ``radius``/``log`` and ``cos`` (polar, lobe3d), ``channel`` (all but sphere), ``exposure`` and
     ``theta_light_deg`` (sphere: the light's angle from the view axis)."""
     if kind not in KINDS:
-        raise UserError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+        raise UserError(f"kind: expected one of {', '.join(KINDS)}, got {quote(kind)}{did_you_mean(kind, KINDS)}")
     theta_view_deg = _view_deg(theta_view_deg, theta_in_deg)
     lobe = dict(theta_view_deg=theta_view_deg, radius=radius, log=log, cos=cos, channel=channel, fig=fig)
     if kind == "polar":
