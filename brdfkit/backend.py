@@ -30,6 +30,8 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from brdfkit.errors import quote
+
 VARIANT_ENV = "BRDFKIT_VARIANT"
 LLVM_ENV = "DRJIT_LIBLLVM_PATH"
 ALLOWED_VARIANTS = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb", "cuda_ad_spectral", "llvm_ad_spectral",
@@ -244,7 +246,7 @@ def mitsuba(spectral: bool | None = None):
         wanted = variant_for(bool(spectral))
     if current != wanted:
         if wanted not in mi.variants():
-            raise RuntimeError(f"{VARIANT_ENV}={choose().variant}: Mitsuba has no variant {wanted!r}; "
+            raise RuntimeError(f"{VARIANT_ENV}={choose().variant}: Mitsuba has no variant {quote(wanted)}; "
                                f"allowed: {', '.join(ALLOWED_VARIANTS)}")
         mi.set_variant(wanted)
     return mi

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+from brdfkit.errors import quote
 
 #: Rec.709 / sRGB luminance weights of linear RGB: the Y row of IEC 61966-2-1's RGB → XYZ matrix
 #: (D65), the matrix colour-science's "sRGB" colourspace uses for ΔE2000 (``tests/test_display.py``
@@ -46,7 +47,7 @@ class Spectrum:
         w = np.asarray(wavelengths, dtype=np.float64)
         v = np.asarray(values, dtype=np.float64)
         if kind not in SPECTRUM_KINDS:
-            raise ValueError(f"spectrum kind: expected one of {SPECTRUM_KINDS}, got {kind!r}")
+            raise ValueError(f"spectrum kind: expected one of {SPECTRUM_KINDS}, got {quote(kind)}")
         self.wavelengths, self.values, self.kind, self.spec = w, v, kind, dict(spec)
         self.wavelengths.setflags(write=False)
         self.values.setflags(write=False)

@@ -20,7 +20,7 @@ import contextlib
 
 import numpy as np
 
-from .errors import UserError
+from .errors import UserError, quote
 
 #: One sentence the report and ``brdfkit compare`` print to state how images were displayed.
 DISPLAY_TRANSFORM_TEXT = (
@@ -39,9 +39,9 @@ def check_exposure(exposure: float, *, name: str = "exposure") -> float:
     try:
         e = float(exposure)
     except (TypeError, ValueError):
-        raise UserError(f"{name}={exposure!r}: expected a number of stops (e.g. 0, -1.5, 2)") from None
+        raise UserError(f"{name}={quote(exposure)}: expected a number of stops (e.g. 0, -1.5, 2)") from None
     if not np.isfinite(e) or abs(e) > MAX_ABS_EXPOSURE:
-        raise UserError(f"{name}={exposure!r}: expected a finite number of stops in "
+        raise UserError(f"{name}={quote(exposure)}: expected a finite number of stops in "
                         f"[-{MAX_ABS_EXPOSURE:g}, {MAX_ABS_EXPOSURE:g}]")
     return e
 
@@ -150,7 +150,7 @@ def colormap_u8(values: np.ndarray, *, vmin: float, vmax: float, cmap: str = "ma
     import matplotlib
 
     if not (np.isfinite(vmin) and np.isfinite(vmax) and vmax > vmin):
-        raise UserError(f"colour map range vmin={vmin!r}, vmax={vmax!r}: expected finite vmin < vmax")
+        raise UserError(f"colour map range vmin={quote(vmin)}, vmax={quote(vmax)}: expected finite vmin < vmax")
     v = np.asarray(values, dtype=np.float64)
     if v.ndim != 2:
         raise UserError(f"values: expected an (H, W) map, got shape {v.shape}")

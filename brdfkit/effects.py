@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from brdfkit.brdf import BRDF, from_spec
-from brdfkit.errors import UserError, did_you_mean
+from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.npr import DEFAULT_CREASE_ANGLE_DEG, Gooch
 from brdfkit.params import Key, check_bool, check_choice, check_int, check_scalar, show
 
@@ -145,7 +145,7 @@ def check_local(name: str, table) -> dict[str, Any]:
             raise ValueError(f"{name}.{k}: unknown key; allowed: {', '.join(keys)}{did_you_mean(k, keys)}")
         out[k] = keys[k].check(f"{name}.{k}", v)
     if "gooch" in out and out.get("form") != "gooch":
-        raise ValueError(f"{name}.gooch: only with form = 'gooch' (form is {out.get('form', 'physical')!r})")
+        raise ValueError(f"{name}.gooch: only with form = 'gooch' (form is {quote(out.get('form', 'physical'))})")
     if "crease_angle" in out and not out.get("lines", False):
         raise ValueError(f"{name}.crease_angle: only with lines = true")
     return out
@@ -174,10 +174,10 @@ def diffuse_part(model: BRDF) -> BRDF:
     if method is not None:
         part = method()
         if not isinstance(part, BRDF):
-            raise TypeError(f"{type(model).__name__}.diffuse_part() returned {part!r}, not a BRDF")
+            raise TypeError(f"{type(model).__name__}.diffuse_part() returned {quote(part)}, not a BRDF")
         return part
     spec = model.to_spec()
     if "ks" in spec:
         return from_spec({**spec, "ks": 0.0}, where="effects.specular=false")
-    raise UserError(f"effects.specular=false: model {model.model!r} has no diffuse-only form "
+    raise UserError(f"effects.specular=false: model {quote(model.model)} has no diffuse-only form "
                     "(it has no ks parameter and defines no diffuse_part())")

@@ -202,7 +202,7 @@ def check_output_file(path, *, name: str, suffixes: tuple[str, ...]) -> Path:
 def _check_output_file(out: Path, *, name: str, suffixes: tuple[str, ...]) -> Path:
     if out.suffix.lower() not in suffixes:
         raise UserError(f"{name} {out}: expected a file name ending in {' or '.join(suffixes)}, "
-                        f"got {out.suffix or 'no suffix'!r}")
+                        f"got {quote(out.suffix or 'no suffix')}")
     if out.is_dir():
         raise UserError(f"{name} {out}: is a folder; give a file name ending in {' or '.join(suffixes)}")
     check_output_dir(out.parent if str(out.parent) else Path("."), name=f"{name} {out}")
@@ -352,7 +352,7 @@ def write_exr_layers(path, layers: dict[str, np.ndarray]) -> None:
     for i, (layer, img) in enumerate(layers.items()):
         a = np.asarray(img, dtype=np.float32)
         if a.ndim != 3 or a.shape[2] != 3:
-            raise ValueError(f"layer {layer!r}: expected an (H, W, 3) image, got shape {a.shape}")
+            raise ValueError(f"layer {quote(layer)}: expected an (H, W, 3) image, got shape {a.shape}")
         names += list("RGB") if i == 0 else [f"{layer}.{c}" for c in "RGB"]
         parts.append(a)
     data = np.ascontiguousarray(np.concatenate(parts, axis=2))

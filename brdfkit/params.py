@@ -121,7 +121,7 @@ def parse_int(name: str, text: str, lo: int, hi: int | None = None, *, extra: tu
         value = int(str(text).strip())
     except ValueError:
         allowed = f"an integer ≥ {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
-        raise ValueError(f"{name}: expected {allowed}, got {str(text)!r}") from None
+        raise ValueError(f"{name}: expected {allowed}, got {quote(str(text))}") from None
     return check_int(name, value, lo, hi, extra=extra)
 
 
@@ -131,7 +131,7 @@ def parse_float(name: str, text: str, lo: float = -math.inf, hi: float = math.in
     try:
         value = float(str(text).strip())
     except ValueError:
-        raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {str(text)!r}") from None
+        raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {quote(str(text))}") from None
     return check_scalar(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
 

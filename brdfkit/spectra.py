@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .colour import WAVELENGTHS, Spectrum
-from .errors import did_you_mean
+from .errors import did_you_mean, quote
 from .params import check_choice, check_scalar, check_string, show
 
 SPECTRUM_TYPES = ("blackbody", "illuminant", "spectrum", "colorchecker")
@@ -92,9 +92,9 @@ def read_spd(path, *, name: str) -> tuple[np.ndarray, np.ndarray]:
         try:
             pair = [float(p) for p in parts]
         except ValueError:
-            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {line.strip()!r}") from None
+            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {quote(line.strip())}") from None
         if len(pair) != 2:
-            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {line.strip()!r}")
+            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {quote(line.strip())}")
         rows.append(pair)
     return _pairs(name, rows)
 
@@ -188,7 +188,7 @@ def _illuminant(name: str, which: str):
     key = which if which in names else (f"FL{which[1:]}" if which.startswith("F") and f"FL{which[1:]}" in names else None)
     if key is None:
         raise ValueError(f"{name}.name: expected a CIE illuminant ({', '.join(n for n in names if len(n) <= 5)}, …), "
-                         f"got {which!r}")
+                         f"got {quote(which)}")
     return _illuminant_table(key)
 
 
@@ -197,7 +197,7 @@ def _colorchecker(name: str, which: str):
 
     patches = colour.SDS_COLOURCHECKERS[COLORCHECKER]
     if which not in patches:
-        raise ValueError(f"{name}.name: expected a ColorChecker patch ({', '.join(patches)}), got {which!r}")
+        raise ValueError(f"{name}.name: expected a ColorChecker patch ({', '.join(patches)}), got {quote(which)}")
     sd = patches[which]
     return np.asarray(sd.wavelengths, dtype=np.float64), np.asarray(sd.values, dtype=np.float64)
 
@@ -207,7 +207,7 @@ def conductor_spectra(material: str) -> tuple[Spectrum, Spectrum]:
     """(eta, k) of a conductor Mitsuba ships, as ``ior`` spectra."""
     names = conductor_names()
     if material not in names:
-        raise ValueError(f"material: expected a conductor Mitsuba ships data for ({', '.join(names)}), got {material!r}")
+        raise ValueError(f"material: expected a conductor Mitsuba ships data for ({', '.join(names)}), got {quote(material)}")
     folder = _ior_folder()
     out = []
     for part in ("eta", "k"):

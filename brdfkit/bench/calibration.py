@@ -46,6 +46,7 @@ import argparse
 import time
 
 import numpy as np
+from brdfkit.errors import quote
 
 NAME = "calibration"
 HELP = ("the verdict's false-positive rate on unbiased Mitsuba renders and its detection of one bounce "
@@ -237,7 +238,7 @@ def _parse(args) -> dict:
         pool = None if args.pool_radius is None else parse_int("--pool-radius", args.pool_radius, 0)
         items = [s.strip() for s in str(args.spp).split(",") if s.strip()]
         if not items:
-            raise ValueError(f"--spp: expected comma-separated integers ≥ {MIN_SPP}, got {args.spp!r}")
+            raise ValueError(f"--spp: expected comma-separated integers ≥ {MIN_SPP}, got {quote(args.spp)}")
         spps = tuple(parse_int("--spp", s, MIN_SPP, MAX_SPP) for s in items)
     except ValueError as err:
         raise UserError(str(err)) from None
@@ -250,7 +251,7 @@ def _parse(args) -> dict:
             raise UserError("--scenes: expected comma-separated built-in scene names")
         for n in names:
             if n not in allowed:
-                raise UserError(f"--scenes: {n!r} is not a built-in scene with a GI counterpart; choose from "
+                raise UserError(f"--scenes: {quote(n)} is not a built-in scene with a GI counterpart; choose from "
                                 f"{', '.join(allowed)}")
     estimators = ESTIMATORS if args.estimator == "both" else (args.estimator,)
     if "passes" in estimators:

@@ -37,6 +37,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from brdfkit.errors import quote
 
 NAME = "sweep"
 HELP = "a 16-point sweep through Dask vs the same points in one process (overhead, layouts, N-machine estimate)"
@@ -218,7 +219,7 @@ def _layouts(text: str) -> list[tuple[int, int]]:
         try:
             p, t = (int(x) for x in part.lower().split("x"))
         except ValueError:
-            raise UserError(f"--layouts: expected PxT pairs like 1x2,2x1, got {part!r}") from None
+            raise UserError(f"--layouts: expected PxT pairs like 1x2,2x1, got {quote(part)}") from None
         if p < 1 or t < 1:
             raise UserError(f"--layouts: {part}: processes and threads must be >= 1")
         out.append((p, t))

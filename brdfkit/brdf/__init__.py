@@ -13,6 +13,7 @@ from .lambert import Lambert
 from .microfacet import Microfacet
 from .phong import BlinnPhong, Phong
 from .spec import build
+from brdfkit.errors import quote
 
 #: model name → class (the names scene files and plugin specs use).
 MODELS: dict[str, type[BRDF]] = {cls.model: cls for cls in (Lambert, Phong, BlinnPhong, Microfacet)}
@@ -52,8 +53,8 @@ def resolve_alias(spec: dict[str, Any], *, where: str = "material") -> dict[str,
     preset = ALIASES[name]
     for key, value in preset.items():
         if key != "model" and key in spec and spec[key] != value:
-            raise ValueError(f"{where}.{key}: model {name!r} means {key} = {value!r}, got {spec[key]!r}; "
-                             f"use model = {preset['model']!r} to choose {key}")
+            raise ValueError(f"{where}.{key}: model {quote(name)} means {key} = {quote(value)}, got {quote(spec[key])}; "
+                             f"use model = {quote(preset['model'])} to choose {key}")
     return {**spec, **preset}
 
 

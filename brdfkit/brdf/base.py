@@ -36,6 +36,7 @@ import numpy as np
 from . import hemisphere
 from .ops import NP
 from .spec import Specced
+from brdfkit.errors import quote
 
 #: A numpy direction whose length differs from 1 by more than this is refused (not silently used:
 #: an unnormalised l gives a cosine power of the wrong base, e.g. 2.2e12 for |l| = 2).  float32
@@ -190,7 +191,7 @@ def _as_dirs(name: str, x) -> np.ndarray:
     try:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected an array of unit directions of shape (..., 3), got {x!r}") from None
+        raise ValueError(f"{name}: expected an array of unit directions of shape (..., 3), got {quote(x)}") from None
     if a.shape[-1:] != (3,):
         raise ValueError(f"{name}: expected shape (..., 3), got shape {a.shape}")
     if not np.all(np.isfinite(a)):
@@ -209,7 +210,7 @@ def _as_unit_square(name: str, x) -> np.ndarray:
     try:
         u = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected numbers in [0, 1) of shape (..., 2) or (..., 3), got {x!r}") from None
+        raise ValueError(f"{name}: expected numbers in [0, 1) of shape (..., 2) or (..., 3), got {quote(x)}") from None
     if u.shape[-1:] not in ((2,), (3,)):
         raise ValueError(f"{name}: expected shape (..., 2) or (..., 3) of numbers in [0, 1), got shape {u.shape}")
     if not (np.all(np.isfinite(u)) and np.all(u >= 0.0) and np.all(u <= 1.0)):

@@ -25,6 +25,7 @@ from ..params import check_rgb
 from .base import BRDF
 from .hemisphere import to_local
 from .ops import NP
+from brdfkit.errors import quote
 
 #: Shortest vector accepted as a direction: anything shorter has no meaningful orientation.
 MIN_DIRECTION_NORM = 1e-12
@@ -35,7 +36,7 @@ def _unit(name: str, x) -> np.ndarray:
     try:
         a = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a direction array of shape (..., 3), got {x!r}") from None
+        raise ValueError(f"{name}: expected a direction array of shape (..., 3), got {quote(x)}") from None
     if a.shape[-1:] != (3,):
         raise ValueError(f"{name}: expected a direction array of shape (..., 3), got shape {a.shape}")
     norm = np.linalg.norm(a, axis=-1, keepdims=True)
@@ -85,7 +86,7 @@ def classic_illumination(normal, view, lights: Sequence[tuple], *, ka, ia, model
         I (RGB, shape ``(..., 3)``): the lecture's "intensity" (radiance, W/(m²·sr), physically).
     """
     if not isinstance(model, BRDF):
-        raise ValueError(f"model: expected a brdfkit BRDF (e.g. Phong(..., form='classic')), got {model!r}")
+        raise ValueError(f"model: expected a brdfkit BRDF (e.g. Phong(..., form='classic')), got {quote(model)}")
     ka_c = np.asarray(check_rgb("ka", ka, 0.0, 1.0))
     ia_c = np.asarray(check_rgb("ia", ia, 0.0))
     n = _unit("normal", normal)
@@ -98,7 +99,7 @@ def classic_illumination(normal, view, lights: Sequence[tuple], *, ka, ia, model
         try:
             direction, intensity = item
         except (TypeError, ValueError):
-            raise ValueError(f"lights[{i}]: expected a pair (direction, intensity), got {item!r}") from None
+            raise ValueError(f"lights[{i}]: expected a pair (direction, intensity), got {quote(item)}") from None
         il = np.asarray(check_rgb(f"lights[{i}].intensity", intensity, 0.0))
         d = np.broadcast_to(_unit(f"lights[{i}].direction", direction), n.shape)
         local_lights.append((to_local(NP, n, d), il))

@@ -32,6 +32,7 @@ from ..colour import Spectrum, as_rgb, plain
 from ..params import check_choice, check_colour
 from .ops import NP
 from .spec import Specced, build
+from brdfkit.errors import quote
 
 
 class Fresnel(Specced):
@@ -224,7 +225,7 @@ def fresnel_from_spec(spec: Any, *, where: str = "fresnel") -> Fresnel:
         return spec
     if not isinstance(spec, dict):
         raise ValueError(f"{where}: expected a Fresnel object or a table with a 'type' key "
-                         f"(one of {', '.join(map(repr, FRESNELS))}), got {spec!r}")
+                         f"(one of {', '.join(map(repr, FRESNELS))}), got {quote(spec)}")
     return build(FRESNELS, spec, key="type", what="Fresnel", where=where)
 
 

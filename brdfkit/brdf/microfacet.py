@@ -55,6 +55,7 @@ from .base import BRDF, lobe_probability, pick_lobe
 from .fresnel import Dielectric, Fresnel, fresnel_from_spec
 from .hemisphere import reflect, square_to_cosine_hemisphere
 from .ops import NP
+from brdfkit.errors import quote
 
 #: Mitsuba clamps alpha to at least this (microfacet.h ``configure``); below it D's peak
 #: (1/(π alpha²) ≈ 3e7 /sr) overflows nothing but float32 loses all digits of h near n.
@@ -378,7 +379,7 @@ class Microfacet(BRDF):
         self.kd = check_colour("kd", kd, 0.0, 1.0)
         self.smith = check_choice("smith", smith, SMITH_FORMS)
         if self.distribution == "ggx" and self.smith != "exact":
-            raise ValueError(f"smith: {smith!r} applies to distribution='beckmann' only; "
+            raise ValueError(f"smith: {quote(smith)} applies to distribution='beckmann' only; "
                              f"GGX's Λ is exact in closed form (use 'exact')")
         self.dist: MicrofacetDistribution = (
             GGX(self.alpha) if self.distribution == "ggx" else Beckmann(self.alpha, smith=self.smith))
@@ -389,11 +390,11 @@ class Microfacet(BRDF):
             from .multiscatter import ALPHA_TABLE_MAX, Compensation
 
             if self.smith != "exact":
-                raise ValueError(f"multiple_scattering: {multiple_scattering!r} is tabulated for the exact Smith Λ; "
+                raise ValueError(f"multiple_scattering: {quote(multiple_scattering)} is tabulated for the exact Smith Λ; "
                                  f"use smith='exact' (walter-rational only reproduces Mitsuba's roughconductor)")
             if self.alpha > ALPHA_TABLE_MAX:
-                raise ValueError(f"multiple_scattering: {multiple_scattering!r} is tabulated for alpha ≤ "
-                                 f"{ALPHA_TABLE_MAX:g}, got alpha = {self.alpha!r}; use multiple_scattering='none'")
+                raise ValueError(f"multiple_scattering: {quote(multiple_scattering)} is tabulated for alpha ≤ "
+                                 f"{ALPHA_TABLE_MAX:g}, got alpha = {quote(self.alpha)}; use multiple_scattering='none'")
             self._ms = Compensation(self.multiple_scattering, self.distribution, self.masking,
                                     self.dist.alpha_eff, self.fresnel)
             if self.multiple_scattering == "kulla-conty":

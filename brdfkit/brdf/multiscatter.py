@@ -74,6 +74,7 @@ from .fresnel import One
 from .microfacet import ALPHA_MIN, MULTIPLE_SCATTERING, Microfacet
 from .hemisphere import directional_albedo, gauss_panels
 from .ops import NP, Table
+from brdfkit.errors import quote
 
 #: (distribution, masking) pairs that have a table.
 TABLE_KEYS = tuple((d, m) for d in ("ggx", "beckmann") for m in ("separable", "height-correlated"))
@@ -176,7 +177,7 @@ def load_tables() -> dict[str, np.ndarray]:
     with np.load(DATA_FILE, allow_pickle=False) as z:
         fmt = str(z["format"])
         if fmt != TABLE_FORMAT or float(z["alpha_max"]) != ALPHA_TABLE_MAX:
-            raise RuntimeError(f"{DATA_FILE}: format {fmt!r}, expected {TABLE_FORMAT!r}; "
+            raise RuntimeError(f"{DATA_FILE}: format {quote(fmt)}, expected {quote(TABLE_FORMAT)}; "
                                "regenerate it with `python -m brdfkit.brdf.multiscatter build`")
         out = {}
         for d, m in TABLE_KEYS:
@@ -229,7 +230,7 @@ class Compensation:
 
     def __init__(self, method: str, distribution: str, masking: str, alpha_eff: float, fresnel):
         if method not in MULTIPLE_SCATTERING[1:]:
-            raise ValueError(f"method: expected one of {MULTIPLE_SCATTERING[1:]}, got {method!r}")
+            raise ValueError(f"method: expected one of {MULTIPLE_SCATTERING[1:]}, got {quote(method)}")
         self.method = method
         self.curve, self.e_avg = energy_curve(distribution, masking, float(alpha_eff))
         self.f_avg = tuple(float(c) for c in fresnel_average(fresnel))

@@ -49,6 +49,7 @@ from .base import BRDF, lobe_probability, pick_lobe
 from .hemisphere import (cosine_power_pdf, mirror, reflect, square_to_cosine_hemisphere, square_to_cosine_power,
                          to_world)
 from .ops import NP
+from brdfkit.errors import quote
 
 
 def blinn_phong_exact_norm(exponent: float) -> float:
@@ -82,7 +83,7 @@ class _LobeModel(BRDF):
         self.exponent = check_scalar("exponent", exponent, 0.0)
         self.form = check_choice("form", form, self.forms)
         if ka is not None and self.form != "classic":
-            raise ValueError(f"ka: only for form = 'classic' (the lecture's ambient reflectance); the {self.form!r} "
+            raise ValueError(f"ka: only for form = 'classic' (the lecture's ambient reflectance); the {quote(self.form)} "
                              "form's ambient is the ambient radiance × its directional albedo")
         #: The lecture's ambient reflectance ka (classic form only; None elsewhere).  Not part of f:
         #: only the classic lighting form's ambient term ka·Ia reads it.  Default kd, the classroom

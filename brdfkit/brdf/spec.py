@@ -11,7 +11,7 @@ from __future__ import annotations
 import inspect
 from typing import Any, ClassVar
 
-from ..errors import did_you_mean, misspelt
+from ..errors import did_you_mean, misspelt, quote
 
 
 class Specced:
@@ -60,11 +60,11 @@ def build(registry: dict[str, type], spec: dict[str, Any], *, key: str, what: st
     accepted = [p for p, par in signature.items() if p != "self" and par.kind in named]
     unknown = sorted(set(params) - set(accepted))
     if unknown:
-        raise ValueError(f"{where}.{unknown[0]}: unknown parameter for {what} {name!r}; "
+        raise ValueError(f"{where}.{unknown[0]}: unknown parameter for {what} {quote(name)}; "
                          f"allowed: {', '.join(accepted) or 'none'}{did_you_mean(unknown[0], accepted)}")
     missing = [p for p in accepted if signature[p].default is inspect.Parameter.empty and p not in params]
     if missing:
-        raise ValueError(f"{where}.{missing[0]}: missing; {what} {name!r} needs {', '.join(missing)}")
+        raise ValueError(f"{where}.{missing[0]}: missing; {what} {quote(name)} needs {', '.join(missing)}")
     try:
         return cls(**params)
     except ValueError as err:

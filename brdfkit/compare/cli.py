@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError, did_you_mean
+from ..errors import UserError, did_you_mean, quote
 from .checks import check_image, check_variance
 from ..display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
 from .metrics import METRICS, check_metric_names, compare
@@ -140,7 +140,7 @@ def parse_criterion(text: str) -> tuple[str, str, float]:
         return "verdict", "==", 0.0
     m = _CRITERION.match(str(text))
     if not m:
-        raise UserError(f"--fail-on {text!r}: expected NAME OP VALUE with OP one of >, >=, <, <= "
+        raise UserError(f"--fail-on {quote(text)}: expected NAME OP VALUE with OP one of >, >=, <, <= "
                         "(e.g. 'significant>0.0025' or 'flip>0.05'), or 'verdict'")
     name, op, value = m.groups()
     try:
@@ -148,18 +148,18 @@ def parse_criterion(text: str) -> tuple[str, str, float]:
     except ValueError:
         limit = math.nan
     if not math.isfinite(limit):
-        raise UserError(f"--fail-on {text!r}: {value!r} is not a finite number")
+        raise UserError(f"--fail-on {quote(text)}: {quote(value)} is not a finite number")
     if name.lower() != "significant":
         try:
             name = metric_name(name)
         except UserError:
             known = ["significant"] + list(METRICS) + sorted(METRIC_ALIASES)
-            raise UserError(f"--fail-on {text!r}: unknown name {name!r}; choose significant or one of "
+            raise UserError(f"--fail-on {quote(text)}: unknown name {quote(name)}; choose significant or one of "
                             f"{', '.join(known[1:])}{did_you_mean(name, known)}") from None
     else:
         name = "significant"
         if not 0.0 <= limit <= 1.0:
-            raise UserError(f"--fail-on {text!r}: significant is a fraction of pixel-channels, in [0, 1]")
+            raise UserError(f"--fail-on {quote(text)}: significant is a fraction of pixel-channels, in [0, 1]")
     return name, op, limit
 
 

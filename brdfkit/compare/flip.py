@@ -26,7 +26,7 @@ import os
 import numpy as np
 
 from ..colour import REC709_LUMINANCE
-from ..errors import UserError
+from ..errors import UserError, quote
 from .checks import check_mask, check_pair
 from ..display import check_exposure, display
 from .result import MetricResult, masked_mean
@@ -55,9 +55,9 @@ def _check_ppd(ppd: float) -> float:
     try:
         p = float(ppd)
     except (TypeError, ValueError):
-        raise UserError(f"ppd={ppd!r}: expected pixels per degree of visual angle, a number > 0") from None
+        raise UserError(f"ppd={quote(ppd)}: expected pixels per degree of visual angle, a number > 0") from None
     if not (math.isfinite(p) and p > 0):
-        raise UserError(f"ppd={ppd!r}: expected pixels per degree of visual angle, a finite number > 0")
+        raise UserError(f"ppd={quote(ppd)}: expected pixels per degree of visual angle, a finite number > 0")
     return p
 
 

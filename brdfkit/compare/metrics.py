@@ -55,7 +55,7 @@ def register_metric(name: str, spec: MetricSpec) -> None:
     imported here) and a line in docs; ``tests/test_extension.py`` registers one from a test.
     """
     if not name or not callable(getattr(spec, "function", None)):
-        raise ValueError(f"register_metric: expected a name and a MetricSpec with a function, got {name!r}")
+        raise ValueError(f"register_metric: expected a name and a MetricSpec with a function, got {quote(name)}")
     METRICS[name] = spec
 
 

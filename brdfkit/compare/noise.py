@@ -135,9 +135,9 @@ def z_test(reference: np.ndarray, test: np.ndarray, *, reference_variance: np.nd
     except (TypeError, ValueError):
         a = math.nan
     if not 0.0 < a < 1.0:
-        raise UserError(f"alpha={alpha!r}: expected a significance level strictly between 0 and 1 (e.g. 0.01)")
+        raise UserError(f"alpha={quote(alpha)}: expected a significance level strictly between 0 and 1 (e.g. 0.01)")
     if correction not in CORRECTIONS:
-        raise UserError(f"correction={correction!r}: expected one of {', '.join(CORRECTIONS)}")
+        raise UserError(f"correction={quote(correction)}: expected one of {', '.join(CORRECTIONS)}")
 
     n_pixels = int(r.shape[0] * r.shape[1] if m is None else m.sum())
     if correction == "bonferroni":
@@ -191,7 +191,7 @@ def is_below_noise(metric: str, value: float, floor: float) -> bool:
                         f"{did_you_mean(metric, METRICS)}")
     v, f = float(value), float(floor)
     if math.isnan(v) or math.isnan(f):
-        raise UserError(f"{metric}: value={value!r}, floor={floor!r}: expected numbers, not NaN")
+        raise UserError(f"{metric}: value={quote(value)}, floor={quote(floor)}: expected numbers, not NaN")
     return v >= f if METRICS[metric].higher_is_better else v <= f
 
 
@@ -207,7 +207,7 @@ def summary(results: dict[str, MetricResult], floors: dict[str, MetricResult] | 
                "higher_is_better": spec.higher_is_better, "space": spec.space}
         if floors is not None:
             if name not in floors:
-                raise UserError(f"floors: no noise floor for metric {name!r}; compute the floors with the same metrics")
+                raise UserError(f"floors: no noise floor for metric {quote(name)}; compute the floors with the same metrics")
             row["floor"] = float(floors[name].value)
             row["below_noise"] = is_below_noise(name, res.value, floors[name].value)
         rows[name] = row
@@ -234,7 +234,7 @@ def _spp(name: str, n) -> int | None:
     except (TypeError, ValueError):
         v = 0
     if isinstance(n, bool) or v != n or v < 2:
-        raise UserError(f"{name}={n!r}: a variance estimate needs an integer count of at least 2 samples per pixel")
+        raise UserError(f"{name}={quote(n)}: a variance estimate needs an integer count of at least 2 samples per pixel")
     return v
 
 
@@ -322,12 +322,12 @@ def noise_verdict(reference: np.ndarray, test: np.ndarray, *, reference_variance
     except (TypeError, ValueError):
         a = pf = math.nan
     if not 0.0 < a < 1.0:
-        raise UserError(f"alpha={alpha!r}: expected a significance level strictly between 0 and 1 (e.g. 0.01)")
+        raise UserError(f"alpha={quote(alpha)}: expected a significance level strictly between 0 and 1 (e.g. 0.01)")
     if not 0.0 <= pf <= 1.0:
-        raise UserError(f"pass_fraction={pass_fraction!r}: expected a fraction in [0, 1] (e.g. 0.9975)")
+        raise UserError(f"pass_fraction={quote(pass_fraction)}: expected a fraction in [0, 1] (e.g. 0.9975)")
     n_ref, n_test = _spp("reference_spp", reference_spp), _spp("test_spp", test_spp)
     if isinstance(pool_radius, bool) or not isinstance(pool_radius, int) or pool_radius < 0:
-        raise UserError(f"pool_radius={pool_radius!r}: expected an integer ≥ 0 (pixels)")
+        raise UserError(f"pool_radius={quote(pool_radius)}: expected an integer ≥ 0 (pixels)")
     if pool_radius:
         shape = np.shape(test)
         if reference_variance is not None:

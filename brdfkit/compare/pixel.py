@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import UserError, quote
 from .checks import check_mask, check_pair
 from ..display import check_exposure, display
 from .result import MetricResult, masked_mean
@@ -53,7 +53,7 @@ def relmse(reference: np.ndarray, test: np.ndarray, *, mask: np.ndarray | None =
     r, t = check_pair(reference, test)
     m = check_mask(mask, r.shape)
     if not (math.isfinite(epsilon) and epsilon > 0):
-        raise UserError(f"epsilon={epsilon!r}: expected a finite number > 0 (squared radiance units)")
+        raise UserError(f"epsilon={quote(epsilon)}: expected a finite number > 0 (squared radiance units)")
     rel = ((t - r) ** 2 / (r ** 2 + epsilon)).mean(axis=2)
     return MetricResult("relmse", masked_mean(rel, m), rel.astype(np.float32),
                         {"space": "linear", "epsilon": epsilon})

@@ -9,6 +9,7 @@ from brdfkit.params import check_rgb, check_vec3
 from brdfkit.colour import as_rgb
 
 from .base import emission_entry, Key, Light, LocalLight, LocalSample, check_emission, register_light
+from brdfkit.errors import quote
 
 #: Distances to a point or spot light are clamped to at least this (world units): a light on the
 #: surface would give I/0² = inf; 1e-4 keeps the image finite while leaving any real scene unchanged.
@@ -20,7 +21,7 @@ def check_attenuation(name: str, value) -> tuple[float, float, float]:
     att = check_rgb(name, value, 0.0)
     if isinstance(value, (int, float)) or not any(a > 0 for a in att):
         raise ValueError(f"{name}: expected 3 non-negative numbers [constant, linear, quadratic], not all 0, "
-                         f"got {value!r}")
+                         f"got {quote(value)}")
     return att
 
 

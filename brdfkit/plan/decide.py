@@ -50,7 +50,7 @@ def parse_target(text: str) -> tuple[str, float]:
     except ValueError:
         v = math.nan
     if not (math.isfinite(v) and v > 0):
-        raise UserError(f"--target: expected a finite number > 0 after '{name}=', got {value.strip()!r}")
+        raise UserError(f"--target: expected a finite number > 0 after '{name}=', got {quote(value.strip())}")
     return TARGET_NAMES[name], v
 
 
@@ -97,7 +97,7 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
         from brdfkit.params import show
 
         raise UserError(f"{scene.source or scene.name}: drawn non-photorealistically ([local] form "
-                        f"{scene.local.get('form', 'physical')!r}, lines = {show(scene.local.get('lines', False))}): it has no "
+                        f"{quote(scene.local.get('form', 'physical'))}, lines = {show(scene.local.get('lines', False))}): it has no "
                         "global-illumination counterpart, so there is no error against one to plan for")
     metric, budget = target
     t0 = time.perf_counter()

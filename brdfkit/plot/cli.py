@@ -34,7 +34,7 @@ import sys
 import textwrap
 
 from ..params import parse_float
-from ..errors import UserError
+from ..errors import UserError, quote
 from . import data as D
 from . import spec as S
 
@@ -104,7 +104,7 @@ def _primary_model(args: argparse.Namespace):
     """MODEL with its parameters from the name, the key=value words and the options, merged."""
     name, inline = S.split_spec(args.model)
     if not name:
-        raise UserError(f"MODEL: expected a model name, got {args.model!r}")
+        raise UserError(f"MODEL: expected a model name, got {quote(args.model)}")
     params = S.parse_pairs(inline + list(args.params), where=f"MODEL {name}")
     for dest, value in vars(args).items():
         if not dest.startswith(_PARAM_PREFIX) or value is None:
@@ -112,9 +112,9 @@ def _primary_model(args: argparse.Namespace):
         key = dest[len(_PARAM_PREFIX):]
         option = f"--{key.replace('_', '-')}"
         if key in params:
-            raise UserError(f"{option}: parameter {key!r} of {name} given twice (also as {key}=...)")
+            raise UserError(f"{option}: parameter {quote(key)} of {name} given twice (also as {key}=...)")
         if not value.strip():
-            raise UserError(f"{option}: expected a value, got {value!r}")
+            raise UserError(f"{option}: expected a value, got {quote(value)}")
         params[key] = S.parse_option_value(value, where=option)
     return S.build_model(name, params, where="MODEL", param_where=name)
 
@@ -149,7 +149,7 @@ def _exposure(text: str):
     try:
         return check_exposure(text, name="--exposure")
     except UserError:
-        raise UserError(f"--exposure={text!r}: expected auto or a number of stops (e.g. 0, -1.5, 2)") from None
+        raise UserError(f"--exposure={quote(text)}: expected auto or a number of stops (e.g. 0, -1.5, 2)") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
                    else _number("--theta-light", args.theta_light, 0.0, 180.0))
     radius = D.check_radius(args.radius, name="--radius")
     if args.log and radius not in ("auto", "log"):
-        raise UserError(f"--log: the same as --radius log, but --radius is {args.radius!r}; give one of the two")
+        raise UserError(f"--log: the same as --radius log, but --radius is {quote(args.radius)}; give one of the two")
     radius = "log" if args.log else radius
     exposure = _exposure(args.exposure)
     dpi = D.PNG_DPI if args.dpi is None else _number("--dpi", args.dpi, D.MIN_DPI, D.MAX_DPI)

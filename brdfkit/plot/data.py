@@ -65,7 +65,7 @@ def as_models(models) -> list[BRDF]:
     if isinstance(models, BRDF):
         return [models]
     if not isinstance(models, Sequence) or not models:
-        raise UserError(f"models: expected a BRDF or a non-empty list of BRDFs, got {models!r}")
+        raise UserError(f"models: expected a BRDF or a non-empty list of BRDFs, got {quote(models)}")
     for i, m in enumerate(models):
         if not isinstance(m, BRDF):
             raise UserError(f"models[{i}]: expected a brdfkit BRDF, got {type(m).__name__}")
@@ -325,7 +325,7 @@ def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance"
     raw = ALBEDO_THETAS_DEG if theta_deg is None else theta_deg
     raw = raw.tolist() if isinstance(raw, np.ndarray) else raw  # Python numbers, for the messages
     if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
-        raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {theta_deg!r}")
+        raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {quote(theta_deg)}")
     thetas = np.array([check_range("theta_deg", t, 0.0, MAX_THETA_DEG) for t in raw])
     rgb = np.array([model.directional_albedo(math.radians(t)) for t in thetas])
     return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel))

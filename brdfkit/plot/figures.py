@@ -284,7 +284,7 @@ def _radius_scale(radius: str, log: bool, peaks: list[float]) -> tuple[str, str]
     requested = D.check_radius(radius)
     if log:
         if requested not in ("auto", "log"):
-            raise UserError(f"log: log=True asks for a log radius, but radius={radius!r}; give one of the two")
+            raise UserError(f"log: log=True asks for a log radius, but radius={quote(radius)}; give one of the two")
         requested = "log"
     return requested, D.choose_radius(peaks, requested)
 
@@ -577,7 +577,7 @@ def sphere_exposure(spheres: list, exposure="auto") -> tuple[float, str]:
     try:
         return check_exposure(exposure), "given"
     except UserError:
-        raise UserError(f"exposure={exposure!r}: expected 'auto' or a finite number of stops in "
+        raise UserError(f"exposure={quote(exposure)}: expected 'auto' or a finite number of stops in "
                         f"[-{MAX_ABS_EXPOSURE:g}, {MAX_ABS_EXPOSURE:g}]") from None
 
 

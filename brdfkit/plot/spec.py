@@ -65,14 +65,14 @@ def parse_pairs(pairs: list[str], *, where: str) -> dict[str, Any]:
         key = key.strip()
         path = key.split(".")
         if not eq or not all(path) or not value.strip():
-            raise UserError(f"{where}: expected key=value (or table.key=value), got {pair!r}")
+            raise UserError(f"{where}: expected key=value (or table.key=value), got {quote(pair)}")
         table = out
         for i, part in enumerate(path[:-1]):
             table = table.setdefault(part, {})
             if not isinstance(table, dict):
                 raise UserError(f"{where}: {'.'.join(path[:i + 1])!r} is given both as a value and as a table")
         if path[-1] in table:
-            raise UserError(f"{where}: parameter {key!r} given twice")
+            raise UserError(f"{where}: parameter {quote(key)} given twice")
         table[path[-1]] = parse_value(value)
     return out
 
@@ -123,7 +123,7 @@ def build_model(name: str, params: dict[str, Any], *, where: str, param_where: s
                         f"{did_you_mean(name, known_names())}")
     for k, value in params.items():
         if k in base and k != "model" and base[k] != value:
-            raise UserError(f"{param_where}.{k}: {value!r} contradicts the alias {name!r} ({k}={base[k]!r})")
+            raise UserError(f"{param_where}.{k}: {quote(value)} contradicts the alias {quote(name)} ({k}={quote(base[k])})")
         if k == "model":
             raise UserError(f"{param_where}: 'model' is not a parameter; name the model first, e.g. 'ggx:alpha=0.2'")
     try:
@@ -140,7 +140,7 @@ def parse_spec(text: str, *, where: str = "--compare", like: BRDF | None = None)
     """
     name, pairs = split_spec(text)
     if not name:
-        raise UserError(f"{where}: expected MODEL[:key=value,...], got {text!r}")
+        raise UserError(f"{where}: expected MODEL[:key=value,...], got {quote(text)}")
     params = parse_pairs(pairs, where=f"{where} {text}")
     if like is not None:
         params = {**inherited_params(like, name, params), **params}

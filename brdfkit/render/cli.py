@@ -25,7 +25,7 @@ from pathlib import Path
 
 from brdfkit.cli import add_json, add_out, add_progress, print_json
 from brdfkit.effects import INTERPOLATIONS, LIGHTING_FORMS, SHADING_MODES
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.params import check_choice, parse_int
 
 RENDERERS = ("local", "mitsuba")
@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             exposure = float(args.exposure)
         except ValueError:
-            raise UserError(f"--exposure: expected a number of stops, got {args.exposure!r}") from None
+            raise UserError(f"--exposure: expected a number of stops, got {quote(args.exposure)}") from None
 
     if args.target is not None and not args.plan:
         raise UserError("--target: only meaningful with --plan")

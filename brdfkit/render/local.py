@@ -69,7 +69,7 @@ import numpy as np
 from brdfkit.brdf.classic import illumination
 from brdfkit.colour import as_rgb
 from brdfkit.brdf.ops import drjit_ops
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.npr import gooch_tone
 from brdfkit.scene.model import Scene
 from brdfkit.scene.shapes import SHAPES
@@ -499,7 +499,7 @@ class LocalRenderer:
         from .moments import MAX_SPP, pass_seeds, split_passes
 
         if isinstance(spp, bool) or not isinstance(spp, int) or not 1 <= spp <= MAX_SPP:
-            raise UserError(f"spp: expected an integer in [1, {MAX_SPP}], got {spp!r}")
+            raise UserError(f"spp: expected an integer in [1, {MAX_SPP}], got {quote(spp)}")
         passes = local_passes(spp, int(self.scene.camera.width) * int(self.scene.camera.height))
         t0 = time.perf_counter()
         total = None

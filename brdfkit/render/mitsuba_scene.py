@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from brdfkit.brdf.mitsuba_plugin import to_mitsuba
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.scene.model import Camera, Scene, Shape
 from brdfkit.scene.shapes import SHAPES
 from brdfkit.transform import look_at
@@ -177,13 +177,13 @@ def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "
         raise UserError("effects.shadows=false: Mitsuba's path tracer always traces shadows; "
                         "switch shadows off only for the local renderer")
     if integrator not in INTEGRATORS:
-        raise UserError(f"integrator: expected one of {', '.join(map(repr, INTEGRATORS))}, got {integrator!r}")
+        raise UserError(f"integrator: expected one of {', '.join(map(repr, INTEGRATORS))}, got {quote(integrator)}")
     if isinstance(max_depth, bool) or not isinstance(max_depth, int) or (max_depth < 1 and max_depth != -1):
-        raise UserError(f"max_depth: expected -1 (unbounded) or an integer >= 1, got {max_depth!r}")
+        raise UserError(f"max_depth: expected -1 (unbounded) or an integer >= 1, got {quote(max_depth)}")
     if isinstance(spp, bool) or not isinstance(spp, int) or spp < 1:
-        raise UserError(f"spp: expected an integer >= 1, got {spp!r}")
+        raise UserError(f"spp: expected an integer >= 1, got {quote(spp)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise UserError(f"seed: expected an integer >= 0, got {seed!r}")
+        raise UserError(f"seed: expected an integer >= 0, got {quote(seed)}")
     d: dict[str, Any] = {"type": "scene", "sensor": sensor_dict(scene.camera, spp=spp)}
     if integrator == "path":
         d["integrator"] = {"type": "path", "max_depth": int(max_depth)}

@@ -25,7 +25,7 @@ from typing import Callable
 
 import numpy as np
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.params import check_int
 
 #: Samples (spp × pixels) rendered in one pass: bounds the memory of the LLVM/CUDA wavefront, which
@@ -201,7 +201,7 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
     width, height = (int(x) for x in film.crop_size())
     spp, seed, passes = check_settings(spp, seed, passes, width * height)
     if not (isinstance(scale, (int, float)) and 0 < scale < float("inf")):
-        raise UserError(f"scale: expected a finite number > 0, got {scale!r}")
+        raise UserError(f"scale: expected a finite number > 0, got {quote(scale)}")
     wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
     counts = split_passes(spp, passes)
     s1 = np.zeros((height, width, 3))
@@ -300,7 +300,7 @@ def render_passes(mi_scene, *, integrator=None, spp_per_pass: int, passes: int, 
     width, height = (int(x) for x in film.crop_size())
     spp, seed, passes = check_settings(spp_per_pass * passes, seed, passes, width * height)
     if not (isinstance(scale, (int, float)) and 0 < scale < float("inf")):
-        raise UserError(f"scale: expected a finite number > 0, got {scale!r}")
+        raise UserError(f"scale: expected a finite number > 0, got {quote(scale)}")
     wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
     m1 = np.empty((passes, height, width, 3))
     m2 = np.empty((passes, height, width, 3))

@@ -58,7 +58,7 @@ from typing import Callable, Iterator
 
 import numpy as np
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.io import file_sha256
 from brdfkit.params import check_int
 
@@ -511,10 +511,10 @@ def load_reference(sidecar: Path) -> Reference:
         entry = meta["files"].get(part) or {}
         name = str(entry.get("name", ""))
         if not name or Path(name).name != name:  # a sidecar names files beside itself, nothing else
-            raise UserError(f"{sidecar}: files.{part}.name: expected a file name in the same folder, got {name!r}")
+            raise UserError(f"{sidecar}: files.{part}.name: expected a file name in the same folder, got {quote(name)}")
         path = sidecar.parent / name
         if not path.is_file():
-            raise UserError(f"{sidecar}: files.{part}: {path.name!r} is missing")
+            raise UserError(f"{sidecar}: files.{part}: {quote(path.name)} is missing")
         if file_sha256(path, cached=False) != entry.get("sha256"):
             raise UserError(f"{sidecar}: files.{part}: {path.name} does not match the recorded sha256 "
                             "(a half-replaced or edited reference)")
@@ -648,7 +648,7 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
                                      seed=job.seed, key=job.key)
             if stale:
                 reasons = [f"stale {stale[0][0]}: " + "; ".join(mismatches(stale[0][1], job.expected))]
-            raise UserError(f"{job.paths(write).sidecar}: no usable reference for scene {scene.name!r} "
+            raise UserError(f"{job.paths(write).sidecar}: no usable reference for scene {quote(scene.name)} "
                             f"({'; '.join(reasons) or 'no stored reference'}); render it with "
                             "render_if_missing=True")
     paths = job.paths(write)

@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
                         f"{did_you_mean(unknown[0], builtin_names())}")
     npr = [n for n in names if n not in reference_names()]
     if npr:
-        raise UserError(f"{npr[0]!r}: has no global-illumination counterpart (drawn non-photorealistically), so "
+        raise UserError(f"{quote(npr[0])}: has no global-illumination counterpart (drawn non-photorealistically), so "
                         "no reference; built-ins with references: " + ", ".join(reference_names()))
     store = _store(args)
     if args.check:

@@ -19,6 +19,7 @@ import numpy as np
 from .canonical import _plain
 from .model import Camera, Scene
 from .shapes import SHAPES
+from brdfkit.errors import quote
 
 
 def toml_value(x: Any) -> str:
@@ -39,7 +40,7 @@ def toml_value(x: Any) -> str:
         return "[" + ", ".join(toml_value(a) for a in x) + "]"
     if isinstance(x, dict):
         return "{ " + ", ".join(f"{_key(k)} = {toml_value(v)}" for k, v in x.items()) + " }"
-    raise TypeError(f"cannot write {type(x).__name__} {x!r} as TOML")
+    raise TypeError(f"cannot write {type(x).__name__} {quote(x)} as TOML")
 
 
 def _key(k: str) -> str:

@@ -302,7 +302,7 @@ def _read_cached(path: str, _mtime: int, _size: int):
         elif suffix == ".ply":
             out = read_ply(path)
         else:
-            raise UserError(f"{path}: unsupported mesh format {suffix!r}; expected '.obj' or '.ply'")
+            raise UserError(f"{path}: unsupported mesh format {quote(suffix)}; expected '.obj' or '.ply'")
     except OSError as err:  # a regular file the system will not read (an I/O error, a /proc file)
         raise UserError(f"{path}: cannot read the mesh file ({err.strerror or err})") from None
     for a in out:
@@ -349,13 +349,13 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         where = f"{path}:{lineno}"
         if key in ("v", "vn"):
             if len(args) < 3 or (key == "vn" and len(args) != 3) or len(args) > 4:
-                raise UserError(f"{where}: '{key}' expects 3 numbers, got {' '.join(args)!r}")
+                raise UserError(f"{where}: '{key}' expects 3 numbers, got {quote(' '.join(args))}")
             try:
                 xyz = [float(a) for a in args[:3]]
             except ValueError:
-                raise UserError(f"{where}: '{key}' expects 3 numbers, got {' '.join(args)!r}") from None
+                raise UserError(f"{where}: '{key}' expects 3 numbers, got {quote(' '.join(args))}") from None
             if not all(math.isfinite(x) for x in xyz):
-                raise UserError(f"{where}: '{key}' expects finite numbers, got {' '.join(args)!r}")
+                raise UserError(f"{where}: '{key}' expects finite numbers, got {quote(' '.join(args))}")
             (positions if key == "v" else file_normals).append(xyz)
         elif key == "vt":
             n_tex += 1
@@ -366,19 +366,19 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
             for a in args:
                 parts = a.split("/")
                 if len(parts) > 3 or parts[0] == "":
-                    raise UserError(f"{where}: bad face vertex {a!r}; expected v, v/vt, v/vt/vn or v//vn")
+                    raise UserError(f"{where}: bad face vertex {quote(a)}; expected v, v/vt, v/vt/vn or v//vn")
                 try:
                     vi = _obj_index(parts[0], len(positions))
                     if len(parts) >= 2 and parts[1]:
                         _obj_index(parts[1], n_tex)
                     ni = _obj_index(parts[2], len(file_normals)) if len(parts) == 3 and parts[2] else -1
                 except (ValueError, IndexError) as err:
-                    raise UserError(f"{where}: bad face vertex {a!r}: {err}") from None
+                    raise UserError(f"{where}: bad face vertex {quote(a)}: {err}") from None
                 has_n = ni >= 0
                 if with_normals is None:
                     with_normals, first_face_line = has_n, lineno
                 elif with_normals != has_n:
-                    raise UserError(f"{where}: face vertex {a!r} {'has' if has_n else 'lacks'} a normal, but "
+                    raise UserError(f"{where}: face vertex {quote(a)} {'has' if has_n else 'lacks'} a normal, but "
                                     f"line {first_face_line} {'did not' if has_n else 'did'}; either every "
                                     f"face vertex names a normal or none does")
                 face.append((vi, ni))
@@ -389,7 +389,7 @@ def read_obj(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         elif key in ignored:
             continue
         else:
-            raise UserError(f"{path}:{lineno}: unsupported OBJ statement {key!r}; "
+            raise UserError(f"{path}:{lineno}: unsupported OBJ statement {quote(key)}; "
                             f"supported: v, vn, vt, f (ignored: {', '.join(sorted(ignored))})")
     if not tris:
         raise UserError(f"{path}: no faces ('f' lines)")
@@ -451,7 +451,7 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
             fmt = tok[1]
         elif tok[0] == "element":
             if len(tok) != 3 or not tok[2].isdigit():
-                raise UserError(f"{where}: expected 'element NAME COUNT', got {line.strip()!r}")
+                raise UserError(f"{where}: expected 'element NAME COUNT', got {quote(line.strip())}")
             elements.append({"name": tok[1], "count": int(tok[2]), "props": [], "line": lineno})
         elif tok[0] == "property":
             if not elements:
@@ -460,18 +460,18 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
                 # A list's length is a count and a face's entries are vertex indices: both integers by the
                 # format's own declaration, so a float type is refused, never truncated.
                 if _PLY_TYPES[tok[2]][0] == "f":
-                    raise UserError(f"{where}: list property {tok[4]!r} declares its count as {tok[2]!r}; a "
+                    raise UserError(f"{where}: list property {quote(tok[4])} declares its count as {quote(tok[2])}; a "
                                     f"count is an integer type ({', '.join(_PLY_INT_TYPES)})")
                 if tok[4] in _PLY_INDEX_LISTS and _PLY_TYPES[tok[3]][0] == "f":
-                    raise UserError(f"{where}: {tok[4]!r} declares its vertex indices as {tok[3]!r}; indices "
+                    raise UserError(f"{where}: {quote(tok[4])} declares its vertex indices as {quote(tok[3])}; indices "
                                     f"are an integer type ({', '.join(_PLY_INT_TYPES)})")
                 elements[-1]["props"].append((tok[4], _PLY_TYPES[tok[2]], _PLY_TYPES[tok[3]]))
             elif len(tok) == 3 and tok[1] in _PLY_TYPES:
                 elements[-1]["props"].append((tok[2], _PLY_TYPES[tok[1]], None))
             else:
-                raise UserError(f"{where}: bad property {line.strip()!r}; types: {', '.join(_PLY_TYPES)}")
+                raise UserError(f"{where}: bad property {quote(line.strip())}; types: {', '.join(_PLY_TYPES)}")
         else:
-            raise UserError(f"{where}: unknown PLY header keyword {tok[0]!r}")
+            raise UserError(f"{where}: unknown PLY header keyword {quote(tok[0])}")
     if fmt is None:
         raise UserError(f"{path}: PLY header has no 'format' line")
     names = [e["name"] for e in elements]
@@ -491,7 +491,7 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
                     cursor += 1
                 if cursor >= len(lines):
                     _ply_ascii_element(path, e, rows)  # a bad line before the end is the better message
-                    raise UserError(f"{path}: file ends inside element {e['name']!r} "
+                    raise UserError(f"{path}: file ends inside element {quote(e['name'])} "
                                     f"(expected {e['count']} lines)")
                 rows.append((header_lines + cursor + 1, lines[cursor].split()))
                 cursor += 1
@@ -515,7 +515,7 @@ def read_ply(path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     vert = values["vertex"]
     for k in ("x", "y", "z"):
         if k not in vert:
-            raise UserError(f"{path}: PLY vertex element lacks property {k!r}")
+            raise UserError(f"{path}: PLY vertex element lacks property {quote(k)}")
     verts = np.stack([np.asarray(vert[k], dtype=np.float64) for k in ("x", "y", "z")], 1)
     normals = None
     if all(k in vert for k in ("nx", "ny", "nz")):
@@ -576,16 +576,16 @@ def _ply_ascii_element(path, e, rows) -> dict:
                     i += 1 + n
         except (IndexError, ValueError) as err:
             why = f" ({err})" if "declared type" in str(err) else ""
-            raise UserError(f"{path}:{lineno}: bad {e['name']!r} line {quote(' '.join(tok))}{why}; expected "
+            raise UserError(f"{path}:{lineno}: bad {quote(e['name'])} line {quote(' '.join(tok))}{why}; expected "
                             f"{', '.join(p[0] for p in e['props'])}") from None
         if i != len(tok):
-            raise UserError(f"{path}:{lineno}: {len(tok) - i} extra values on a {e['name']!r} line")
+            raise UserError(f"{path}:{lineno}: {len(tok) - i} extra values on a {quote(e['name'])} line")
     return out
 
 
 def _ply_binary_element(path, e, body: bytes, offset: int):
     props, count = e["props"], e["count"]
-    short = UserError(f"{path}: file ends inside element {e['name']!r} ({count} expected)")
+    short = UserError(f"{path}: file ends inside element {quote(e['name'])} ({count} expected)")
     if all(item is None for _, _, item in props):
         # Fixed-size records: one vectorised read.
         dt = np.dtype([(name, "<" + t) for name, t, _ in props])
@@ -601,7 +601,7 @@ def _ply_binary_element(path, e, body: bytes, offset: int):
             raise short
         n0 = int(np.frombuffer(body, dtype="<" + ct, count=1, offset=offset)[0])
         if n0 < 0:
-            raise UserError(f"{path}: element {e['name']!r} 0: list {name!r} has a negative length {n0}")
+            raise UserError(f"{path}: element {quote(e['name'])} 0: list {quote(name)} has a negative length {n0}")
         rec = np.dtype([("n", "<" + ct), ("i", "<" + it, (n0,))])
         if offset + rec.itemsize * count <= len(body):
             arr = np.frombuffer(body, dtype=rec, count=count, offset=offset)
@@ -622,7 +622,7 @@ def _ply_binary_element(path, e, body: bytes, offset: int):
                     raise short
                 n = int(np.frombuffer(body, "<" + t, 1, offset)[0])
                 if n < 0:
-                    raise UserError(f"{path}: element {e['name']!r} {len(out[name])}: list {name!r} has a "
+                    raise UserError(f"{path}: element {quote(e['name'])} {len(out[name])}: list {quote(name)} has a "
                                     f"negative length {n}")
                 offset += csize
                 if offset + n * isize > len(body):

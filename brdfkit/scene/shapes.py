@@ -17,7 +17,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from brdfkit.errors import did_you_mean
+from brdfkit.errors import did_you_mean, quote
 from brdfkit.params import Key, check_int, check_scalar, check_string, check_vec3, show
 
 from . import meshes
@@ -106,7 +106,7 @@ def _mesh_file(name, value):
 
     path = Path(check_string(name, value))
     if path.suffix.lower() not in (".obj", ".ply"):
-        raise ValueError(f"{name}: expected an .obj or .ply file, got {path.name!r}")
+        raise ValueError(f"{name}: expected an .obj or .ply file, got {quote(path.name)}")
     try:
         meshes.read_mesh(path)
     except UserError as err:

@@ -12,7 +12,7 @@ import copy
 import re
 from typing import Any
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.params import show
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
@@ -33,13 +33,13 @@ def parse(path: str, *, where: str) -> tuple[Step, ...]:
     for part in path.split("."):
         m = _NAME.match(part)
         if not m:
-            raise UserError(f"{where}: {path!r}: expected a key name at {part!r} (letters, digits, _ and -)")
+            raise UserError(f"{where}: {quote(path)}: expected a key name at {quote(part)} (letters, digits, _ and -)")
         steps.append(m.group(0))
         rest = part[m.end():]
         while rest:
             m = _INDEX.match(rest)
             if not m:
-                raise UserError(f"{where}: {path!r}: expected [INDEX] after {steps[-1]!r}, got {rest!r}")
+                raise UserError(f"{where}: {quote(path)}: expected [INDEX] after {quote(steps[-1])}, got {quote(rest)}")
             steps.append(int(m.group(1)))
             rest = rest[m.end():]
     return tuple(steps)

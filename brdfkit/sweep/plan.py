@@ -19,7 +19,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 
 from . import adapter
 from .spec import Point, Spec
@@ -142,7 +142,7 @@ def _target_shapes(scene, shapes, where: str) -> list[int]:
             out.append(s)
         else:
             if s not in names:
-                raise UserError(f"{where}: model_shapes[{i}]: no shape named {s!r}; the scene's shapes: "
+                raise UserError(f"{where}: model_shapes[{i}]: no shape named {quote(s)}; the scene's shapes: "
                                 f"{', '.join(map(repr, names))}")
             out.append(names.index(s))
     return out

@@ -27,7 +27,7 @@ import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 
 from .decision import Verdict, match_reference
 from .inputs import Rendered, as_scene, default_effects, load_image
@@ -126,7 +126,7 @@ class RegressionStore:
         from brdfkit.render.references import check_writable_store
 
         if mode not in MODES:
-            raise UserError(f"mode={mode!r}: expected one of {', '.join(MODES)}")
+            raise UserError(f"mode={quote(mode)}: expected one of {', '.join(MODES)}")
         self.folder = check_writable_store(Path(folder), name="reference store")
         self.mode = mode
         self.written: list[Path] = []

@@ -117,7 +117,7 @@ def _number(name: str, x, lo: float, hi: float, *, open_lo=True, open_hi=True) -
         v = math.nan
     ok = (v > lo if open_lo else v >= lo) and (v < hi if open_hi else v <= hi)
     if not ok:
-        raise UserError(f"{name}={x!r}: expected a number in {'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}")
+        raise UserError(f"{name}={quote(x)}: expected a number in {'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}")
     return v
 
 
@@ -239,7 +239,7 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
     if expected_mean is not None:
         e = np.asarray(expected_mean, dtype=np.float64)
         if e.shape not in ((), (3,)) or not np.all(np.isfinite(e)):
-            raise UserError(f"expected_mean={expected_mean!r}: expected a finite number or one per channel (R, G, B)")
+            raise UserError(f"expected_mean={quote(expected_mean)}: expected a finite number or one per channel (R, G, B)")
         mr = _number("mean_rtol", mean_rtol, 0.0, math.inf, open_lo=False)
         means = t[sel].mean(axis=0)
         got = means if e.shape == (3,) else np.array([means.mean()])

@@ -23,6 +23,7 @@ from .mitsuba_calls import bsdf_eval_pdf, load_plugin
 from .pairs import agreement_pairs
 from .relative import rel
 from .tolerances import QUICK, Size
+from brdfkit.errors import quote
 
 #: Where f (1/sr) and the pdf exceed this, the relative error counts (as the issue states the bound).
 BUILTIN_F_MIN = 1e-6
@@ -80,7 +81,7 @@ def builtin_agreement(model: BRDF, *, size: Size = QUICK, seed: int = 0,
     """
     entry = builtin if builtin is not None else mitsuba_builtin(model)
     if entry is None:
-        raise ValueError(f"{model!r}: no Mitsuba built-in computes this model")
+        raise ValueError(f"{quote(model)}: no Mitsuba built-in computes this model")
     l, v = agreement_pairs(model, size.pairs, seed)  # ≥ 10⁴ at every size, as the issue asks
     ref, ref_pdf = bsdf_eval_pdf(mitsuba().load_dict(entry), l, v)
     plug, _ = bsdf_eval_pdf(load_plugin(model), l, v)

@@ -161,7 +161,7 @@ def select_cases(names: list[str] | None = None) -> list[Case]:
     unregistered = [c for c in CASES if c.model_name not in MODELS]
     if unregistered:
         c = unregistered[0]
-        raise LookupError(f"case {c.name!r}: model {c.model_name!r} is not registered; registered models: "
+        raise LookupError(f"case {quote(c.name)}: model {quote(c.model_name)} is not registered; registered models: "
                          f"{', '.join(sorted(MODELS))}")
     if not names:
         return list(CASES)
