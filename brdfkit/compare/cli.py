@@ -245,7 +245,10 @@ def run(args: argparse.Namespace) -> int:
                             "reference or test EXR, --variance or --test-variance)")
     ref_b = None
     if args.floor_reference:
-        ref_b = _load_rgb(args.floor_reference, "reference")
+        try:
+            ref_b = _load_rgb(args.floor_reference, "reference")
+        except UserError as err:
+            raise UserError(f"--floor-reference {err}") from None
         if ref_b.shape != ref.shape:
             raise UserError(f"{args.floor_reference}: resolution {ref_b.shape[1]}×{ref_b.shape[0]} does not "
                             f"match the reference {args.reference} ({ref.shape[1]}×{ref.shape[0]})")

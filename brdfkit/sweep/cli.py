@@ -47,7 +47,7 @@ def run(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise UserError(f"--{name}: expected an integer >= 1, got {v}")
-    if args.wait_workers <= 0:
+    if not 0 < args.wait_workers < float("inf"):  # (nan is refused too)
         raise UserError(f"--wait-workers: expected seconds > 0, got {args.wait_workers}")
     if args.serial and args.scheduler:
         raise UserError("--serial and --scheduler: choose one (--serial runs without Dask)")
