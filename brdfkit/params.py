@@ -51,7 +51,17 @@ class Key:
         return self.default is REQUIRED
 
 
+#: Longest value :func:`show` writes (a table of tables is summarised, not written out).
+SHOW_LIMIT = 200
+
+
 def show(x: Any) -> str:
+    """A value as the user wrote it (TOML-ish), at most :data:`SHOW_LIMIT` characters."""
+    text = _show(x)
+    return text if len(text) <= SHOW_LIMIT else text[:SHOW_LIMIT - 5] + " ..." + text[-1]
+
+
+def _show(x: Any) -> str:
     """A value as the user wrote it (TOML-ish): lists and numbers plainly, strings quoted and shortened
     (:func:`brdfkit.errors.quote`)."""
     if isinstance(x, (bool, np.bool_)):
@@ -59,19 +69,20 @@ def show(x: Any) -> str:
     if isinstance(x, str):
         return quote(x)
     if isinstance(x, dict):
-        inner = ", ".join(f"{k} = {show(v)}" for k, v in list(x.items())[:8])
+        inner = ", ".join(f"{k} = {_show(v)}" for k, v in list(x.items())[:8])
         return "a table {" + inner + (", ..." if len(x) > 8 else "") + "}"
     if isinstance(x, (list, tuple)):
-        inner = ", ".join(show(a) for a in list(x)[:8])
+        inner = ", ".join(_show(a) for a in list(x)[:8])
         return "[" + inner + (", ..." if len(x) > 8 else "") + "]"
     if isinstance(x, np.ndarray):
-        return show(x.tolist())
+        return _show(x.tolist())
     if x is None:
         return "nothing"
     if isinstance(x, float):
         return repr(x)
     if isinstance(x, (int, np.integer, np.floating)):
-        return repr(x.item() if hasattr(x, "item") else x)
+        text = repr(x.item() if hasattr(x, "item") else x)
+        return text if len(text) <= 40 else f"{text[:12]}... (an integer of {len(text)} digits)"
     # dates, times and anything else: the type, not a Python repr the user never wrote
     return f"a {type(x).__name__} ({x})"
 
@@ -79,6 +90,15 @@ def show(x: Any) -> str:
 def is_number(x: Any) -> bool:
     """A real number that is not a boolean (numpy scalars included)."""
     return isinstance(x, Real) and not isinstance(x, (bool, np.bool_))
+
+
+def finite_or_inf(x) -> float:
+    """``float(x)``, or ±inf for an integer too large for a float (TOML integers have no limit), so
+    the range checks refuse it rather than raise OverflowError."""
+    try:
+        return float(x)
+    except OverflowError:
+        return math.inf if x > 0 else -math.inf
 
 
 def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
@@ -100,7 +120,7 @@ def check_scalar(name: str, value, lo: float = -math.inf, hi: float = math.inf, 
     """A finite real number in the interval given (closed unless ``lo_open``/``hi_open``)."""
     if isinstance(value, np.ndarray) and value.shape == () and is_number(value.item()):
         value = value.item()
-    if not (is_number(value) and _in(float(value), lo, hi, lo_open, hi_open)):
+    if not (is_number(value) and _in(finite_or_inf(value), lo, hi, lo_open, hi_open)):
         raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {show(value)}")
     return float(value)
 
@@ -152,7 +172,7 @@ def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf, *,
         vals = value.tolist() if len(value) == 3 else None
     elif isinstance(value, (list, tuple)) and all(is_number(a) for a in value):
         vals = list(value) if len(value) == 3 else None
-    if vals is None or not all(_in(float(a), lo, hi, lo_open, False) for a in vals):
+    if vals is None or not all(_in(finite_or_inf(a), lo, hi, lo_open, False) for a in vals):
         if isinstance(value, (list, tuple, np.ndarray)) and len(value) == 1:
             allowed = f"3 numbers {each}, or one number for grey written without brackets"
         raise ValueError(f"{name}: expected {allowed}, got {show(value)}")
@@ -182,12 +202,20 @@ def check_colour(name: str, value, lo: float = 0.0, hi: float = math.inf, *, kin
     return check_rgb(name, value, lo, hi, lo_open=lo_open)
 
 
+#: The largest coordinate (world units) of a point, a vector or a translation: beyond it the
+#: renderers' float32 positions lose every digit, and squared distances overflow.
+MAX_EXTENT = 1e12
+
+
 def check_vec3(name: str, value) -> tuple[float, float, float]:
-    """Three finite numbers (a point or a vector)."""
+    """Three finite numbers (a point or a vector), each of magnitude at most :data:`MAX_EXTENT`."""
     vals = value.tolist() if isinstance(value, np.ndarray) and value.ndim == 1 else value
     if not (isinstance(vals, (list, tuple)) and len(vals) == 3
-            and all(is_number(a) and math.isfinite(float(a)) for a in vals)):
+            and all(is_number(a) and math.isfinite(finite_or_inf(a)) for a in vals)):
         raise ValueError(f"{name}: expected 3 finite numbers, got {show(value)}")
+    if max(abs(float(a)) for a in vals) > MAX_EXTENT:
+        raise ValueError(f"{name}: expected 3 numbers of magnitude at most {MAX_EXTENT:g} (float32 positions "
+                         f"lose every digit beyond), got {show(value)}")
     return tuple(float(a) for a in vals)
 
 

@@ -117,8 +117,13 @@ def _pairs(name: str, rows) -> tuple[np.ndarray, np.ndarray]:
     return w, v
 
 
+#: Largest ``scale`` of a spectrum: every quantity a spectrum gives is bounded well below it (an
+#: emission by lights.base.MAX_EMISSION = 1e15), and a larger one overflows the colour integrals.
+MAX_SCALE = 1e15
+
+
 def _scale(name: str, table: dict) -> float:
-    return check_scalar(f"{name}.scale", table.get("scale", 1.0), 0.0)
+    return check_scalar(f"{name}.scale", table.get("scale", 1.0), 0.0, MAX_SCALE)
 
 
 _KEYS = {"blackbody": ("type", "temperature", "scale"), "illuminant": ("type", "name", "scale"),

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from .errors import did_you_mean
-from .params import check_scalar, check_vec3, show
+from .params import MAX_EXTENT, check_scalar, check_vec3, show
 
 #: The names of a transform step.
 TRANSFORM_OPS = ("scale", "rotate", "translate", "matrix")
@@ -22,9 +22,9 @@ TRANSFORM_OPS = ("scale", "rotate", "translate", "matrix")
 #: shape: normals (which need the inverse) are undefined and float32 ray tests degenerate.
 SINGULAR_REL = 1e-7
 #: Singular values and translations must lie within these bounds (world units): outside them the
-#: renderers' float32 positions lose every digit (1e-9) or overflow in squared distances (1e12).
+#: renderers' float32 positions lose every digit (1e-9) or overflow in squared distances (MAX_EXTENT,
+#: stated in brdfkit.params with every point's bound).
 MIN_SCALE = 1e-9
-MAX_EXTENT = 1e12
 #: A rotation axis shorter than this cannot be normalised meaningfully.
 MIN_AXIS = 1e-9
 

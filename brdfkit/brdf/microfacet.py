@@ -45,6 +45,7 @@ silence those floating-point warnings.
 from __future__ import annotations
 
 import math
+import sys
 from typing import Any, ClassVar
 
 import numpy as np
@@ -93,9 +94,14 @@ def _alpha(name: str, value) -> float:
     return check_scalar(name, value, 0.0, lo_open=True)
 
 
+#: The largest roughness whose alpha = roughness² is still a finite float (above it squaring overflows).
+ROUGHNESS_MAX = math.sqrt(sys.float_info.max)
+
+
 def alpha_from_roughness(roughness) -> float:
     """alpha = roughness², the one statement of the perceptual mapping (DESIGN.md); roughness > 0."""
-    return _alpha("roughness", roughness) ** 2
+    r = check_scalar("roughness", roughness, 0.0, ROUGHNESS_MAX, lo_open=True)
+    return r * r
 
 
 class MicrofacetDistribution:

@@ -109,6 +109,10 @@ class _Loader:
             raise self.err(_join(where, typo), f"unknown key{did_you_mean(typo, [required])}")
 
     def array(self, where: str, x) -> list:
+        if isinstance(x, list) and any(isinstance(e, dict) for e in x):
+            for i, e in enumerate(x):  # an entry that is not a table among tables: name it, not the array
+                if not isinstance(e, dict):
+                    raise self.err(f"{where}[{i}]", f"expected a table (a [[{where}]] block), got {show(e)}")
         if not (isinstance(x, list) and x and all(isinstance(e, dict) for e in x)):
             got = "a single table" if isinstance(x, dict) else show(x)
             raise self.err(where, f"expected one or more [[{where}]] blocks (an array of tables), got {got}")

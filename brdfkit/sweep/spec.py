@@ -19,7 +19,7 @@ from typing import Any
 
 from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.io import parse_toml, read_toml_text
-from brdfkit.params import show
+from brdfkit.params import finite_or_inf, show
 
 from . import adapter, paths
 
@@ -366,7 +366,7 @@ def _check_compare(where: str, cmp: dict) -> dict:
         raise UserError(f"{where}: compare.metrics: a metric is listed twice: {show(metrics)}")
     exposure = cmp["exposure"]
     if exposure != "auto" and (isinstance(exposure, bool) or not isinstance(exposure, (int, float))
-                               or not math.isfinite(exposure)):
+                               or not math.isfinite(finite_or_inf(exposure))):
         raise UserError(f"{where}: compare.exposure: expected \"auto\" or a number of stops, got {show(exposure)}")
     if cmp["mask"] not in MASKS:
         raise UserError(f"{where}: compare.mask: expected one of {', '.join(map(repr, MASKS))}, got {show(cmp['mask'])}")
@@ -375,7 +375,8 @@ def _check_compare(where: str, cmp: dict) -> dict:
 
 
 def _number(where: str, key: str, v, lo: float = -math.inf, lo_open: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo or (lo_open and v == lo):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(finite_or_inf(v)) or v < lo \
+            or (lo_open and v == lo):
         rel = ("> " if lo_open else ">= ") + f"{lo:g}" if lo != -math.inf else "finite"
         raise UserError(f"{where}: {key}: expected a number {rel}, got {show(v)}")
     return float(v)

@@ -111,6 +111,8 @@ def _typo(word: str, rng: random.Random) -> str:
 FREE_NAMES = ("materials",)
 #: Keys holding free text (any string is allowed).
 FREE_TEXT = ("name", "description")
+#: Keys whose value is a point or a vector (3 numbers).
+POINT_KEYS = ("origin", "target", "up", "position", "center", "direction")
 #: Keys whose value is a colour (one number or three).
 COLOUR_KEYS = ("albedo", "kd", "ks", "ka", "intensity", "radiance", "irradiance", "eta", "k", "f0", "cool", "warm")
 
@@ -120,7 +122,8 @@ COLOUR_KEYS = ("albedo", "kd", "ks", "ka", "intensity", "radiance", "irradiance"
 def scene_cases(builtins: dict[str, str], *, seed: int = 22, per_scene: int = 14) -> list[Case]:
     """Mutations of each built-in scene's TOML (``builtins``: name → text): a key misspelt, a type or
     model name misspelt, a colour as a one-element list, a name 200,000 characters long, a number
-    written as a string.  Each is refused naming the scene file and the key."""
+    written as a string, an integer of 400 digits, a number of 1e308.  Each is refused naming the
+    scene file and the key."""
     rng = random.Random(seed)
     out = []
     for scene_name, text in builtins.items():
@@ -133,9 +136,13 @@ def scene_cases(builtins: dict[str, str], *, seed: int = 22, per_scene: int = 14
                    and all(isinstance(a, (int, float)) for a in v)]
         numbers = [(p, v) for p, parent, k, v in entries if isinstance(k, str) and isinstance(v, (int, float))
                    and not isinstance(v, bool)]
+        # an element of a point or a vector (where = the key holding it)
+        coordinates = [(p, v) for p, parent, k, v in entries if isinstance(k, int) and len(p) >= 2
+                       and p[-2] in POINT_KEYS and isinstance(v, (int, float)) and not isinstance(v, bool)]
         made = 0
         for kind, pool in (("key typo", keys), ("name typo", names), ("one-element colour", colours),
-                           ("huge name", names), ("number as text", numbers)):
+                           ("huge name", names), ("number as text", numbers), ("huge integer", numbers),
+                           ("coordinate 1e308", coordinates)):
             picks = rng.sample(pool, min(len(pool), max(1, per_scene // 5)))
             for p, v in picks:
                 mutated = tomllib.loads(text)
@@ -156,6 +163,12 @@ def scene_cases(builtins: dict[str, str], *, seed: int = 22, per_scene: int = 14
                 elif kind == "huge name":
                     parent[p[-1]] = HUGE
                     where = key_path(p)
+                elif kind == "huge integer":  # TOML integers have no limit; no float holds this one
+                    parent[p[-1]] = 10 ** 400
+                    where = key_path(p)
+                elif kind == "coordinate 1e308":  # finite, but its square is not
+                    parent[p[-1]] = 1e308
+                    where = key_path(p[:-1])
                 else:
                     parent[p[-1]] = str(v)
                     where = key_path(p)
