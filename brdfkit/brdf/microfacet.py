@@ -100,7 +100,10 @@ ROUGHNESS_MAX = math.sqrt(sys.float_info.max)
 
 def alpha_from_roughness(roughness) -> float:
     """alpha = roughness², the one statement of the perceptual mapping (DESIGN.md); roughness > 0."""
-    r = check_scalar("roughness", roughness, 0.0, ROUGHNESS_MAX, lo_open=True)
+    r = _alpha("roughness", roughness)
+    if r > ROUGHNESS_MAX:
+        raise ValueError(f"roughness: expected a number > 0 whose square is a finite float (at most "
+                         f"{ROUGHNESS_MAX:.4g}), got {r:g}")
     return r * r
 
 
