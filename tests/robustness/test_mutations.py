@@ -179,6 +179,14 @@ def test_every_writer_of_brdfkit_io_names_the_path(write, tmp_path):
     assert str(target.parent) in str(err.value)
 
 
+@pytest.mark.slow
+def test_the_installed_command_into_a_full_device_is_one_line():
+    proc = subprocess.run(f"{sys.executable} -m brdfkit.cli scenes cornell-box > /dev/full", shell=True,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == "brdfkit scenes: error: cannot write the standard output (No space left on device)\n"
+
+
 def test_a_full_standard_output_is_one_line(monkeypatch, capsys):
     class Full:
         def write(self, text):
