@@ -60,8 +60,8 @@ def resolve_input(path: str | os.PathLike, *, what: str = "file", label: str | N
     except RuntimeError:  # Python 3.11's Path.resolve() on a loop of symbolic links
         raise UserError(f"{prefix}:{subject} is a loop of symbolic links; expected a {what}{hint}") from None
     except FileNotFoundError:
-        raise UserError(f"{prefix}: no such {what}{subject}" + (f" (looked for {p.absolute()})" if label is not None else ""))\
-            from None
+        looked = f" (looked for {p.absolute()})" if label is not None else ""
+        raise UserError(f"{prefix}: no such {what}{subject}{looked}") from None
     except OSError as err:
         why = "is a loop of symbolic links" if err.errno == errno.ELOOP else f"cannot be read ({err.strerror or err})"
         raise UserError(f"{prefix}:{subject} {why}; expected a {what}{hint}") from None

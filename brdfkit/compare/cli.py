@@ -223,8 +223,8 @@ def run(args: argparse.Namespace) -> int:
         check_output_folder(args.out)
     reference_spp = _spp_option("--reference-spp", args.reference_spp)
     test_spp = _spp_option("--test-spp", args.test_spp)
-    names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()],
-                               name="--metrics")
+    names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",")
+                                                                  if s.strip()], name="--metrics")
     criteria = [(text, *parse_criterion(text)) for text in args.fail_on]
     names += [name for _, name, _, _ in criteria if name not in ("significant", "verdict") and name not in names]
     ref, ref_layer = _load_layers(args.reference, "reference")

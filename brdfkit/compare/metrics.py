@@ -82,7 +82,8 @@ def check_metric_names(metrics: Iterable[str] | None, *, name: str = "metrics") 
         raise UserError(f"{name}: the list is empty; choose from {', '.join(METRICS)}")
     for n in names:
         if n not in METRICS:
-            raise UserError(f"{name}: unknown metric {quote(n)}; choose from {', '.join(METRICS)}{did_you_mean(n, METRICS)}")
+            raise UserError(f"{name}: unknown metric {quote(n)}; choose from {', '.join(METRICS)}"
+                            f"{did_you_mean(n, METRICS)}")
     return list(dict.fromkeys(names))
 
 
