@@ -339,7 +339,7 @@ def write_exr(path, image: np.ndarray, *, half: bool = False, channels: list[str
     if half:
         bmp = bmp.convert(fmt, mi.Struct.Type.Float16, False)
     with atomic_write(path, ".exr") as tmp:
-        bmp.write(str(tmp), mi.Bitmap.FileFormat.OpenEXR)
+        _write_bitmap(bmp, tmp, mi)
 
 
 def write_exr_layers(path, layers: dict[str, np.ndarray]) -> None:
@@ -358,7 +358,15 @@ def write_exr_layers(path, layers: dict[str, np.ndarray]) -> None:
     data = np.ascontiguousarray(np.concatenate(parts, axis=2))
     bmp = mi.Bitmap(data, mi.Bitmap.PixelFormat.MultiChannel, names)
     with atomic_write(path, ".exr") as tmp:
+        _write_bitmap(bmp, tmp, mi)
+
+
+def _write_bitmap(bmp, tmp: Path, mi) -> None:
+    """Mitsuba's EXR writer, its failure (a full disk) as the OSError atomic_write reports."""
+    try:
         bmp.write(str(tmp), mi.Bitmap.FileFormat.OpenEXR)
+    except RuntimeError as err:
+        raise OSError(str(err).splitlines()[0][:160] if str(err) else "the OpenEXR writer failed") from None
 
 
 #: The first bytes of every OpenEXR file (its magic number, 20000630 as a little-endian int32).

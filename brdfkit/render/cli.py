@@ -289,15 +289,12 @@ def _check_finite(image, variance, scene) -> None:
 def _write(out: Path, image, variance, exposure: float) -> Path:
     from brdfkit.io import write_exr, write_exr_layers, write_png
 
-    try:
-        if out.suffix.lower() == ".png":
-            from brdfkit.display import display_u8
+    if out.suffix.lower() == ".png":  # a failed write is brdfkit.io's one line, naming the file
+        from brdfkit.display import display_u8
 
-            write_png(out, display_u8(image, exposure=exposure))
-        elif variance is not None:
-            write_exr_layers(out, {"radiance": image, "variance": variance})
-        else:
-            write_exr(out, image)
-    except OSError as err:
-        raise UserError(f"-o/--out {out}: cannot write ({err.strerror or err})") from None
+        write_png(out, display_u8(image, exposure=exposure))
+    elif variance is not None:
+        write_exr_layers(out, {"radiance": image, "variance": variance})
+    else:
+        write_exr(out, image)
     return out
