@@ -46,7 +46,7 @@ import argparse
 import time
 
 import numpy as np
-from brdfkit.errors import quote
+from brdfkit.errors import did_you_mean, quote
 
 NAME = "calibration"
 HELP = ("the verdict's false-positive rate on unbiased Mitsuba renders and its detection of one bounce "
@@ -252,7 +252,7 @@ def _parse(args) -> dict:
         for n in names:
             if n not in allowed:
                 raise UserError(f"--scenes: {quote(n)} is not a built-in scene with a GI counterpart; choose from "
-                                f"{', '.join(allowed)}")
+                                f"{', '.join(allowed)}{did_you_mean(n, allowed)}")
     estimators = ESTIMATORS if args.estimator == "both" else (args.estimator,)
     if "passes" in estimators:
         for s in spps:

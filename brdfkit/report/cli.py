@@ -57,7 +57,10 @@ def run(args: argparse.Namespace) -> int:
     wanted = [s.strip() for s in args.scenes.split(",") if s.strip()] if args.scenes else builtin_names()
     if not wanted:
         raise UserError("--scenes: the list is empty; give built-in names (brdfkit scenes) or scene files")
-    scenes = [load_scene(s) for s in wanted]  # every scene validated before any rendering
+    try:
+        scenes = [load_scene(s) for s in wanted]  # every scene validated before any rendering
+    except UserError as err:
+        raise UserError(f"--scenes: {err}") from None
     try:
         ref_spp = REFERENCE_SPP if args.reference_spp is None else parse_int("--reference-spp", args.reference_spp, 2)
     except ValueError as err:

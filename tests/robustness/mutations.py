@@ -392,7 +392,9 @@ def scene_name_cases(names: list[str], *, seed: int = 22) -> list[Case]:
     out = []
     for name in names:
         typo = _typo(name, rng)
-        for argv in (("render", typo), ("plan", typo), ("scenes", typo), ("references", typo, "--check")):
+        for argv in (("render", typo), ("plan", typo), ("scenes", typo), ("references", typo, "--check"),
+                     ("report", "--scenes", typo, "-o", "{dir}/r"), ("bench", "spectral", "--scenes", typo),
+                     ("bench", "planner", "--scenes", typo)):
             out.append(Case("options", f"{argv[0]} {typo}", argv, (typo,), suggest=name))
     return out
 
