@@ -19,6 +19,8 @@ from typing import Any, Callable, Iterator
 
 import numpy as np
 
+from .errors import did_you_mean, quote
+
 #: Marks a key with no default: the file (or the constructor call) must give it.
 REQUIRED = object()
 
@@ -100,26 +102,38 @@ def _record(name: str, kind: str, **details) -> None:
         checks.append(Check(name, kind, **details))
 
 
+#: Longest value :func:`show` writes (a table of tables is summarised, not written out).
+SHOW_LIMIT = 200
+
+
 def show(x: Any) -> str:
-    """A value as the user wrote it (TOML-ish): lists and numbers plainly, strings quoted."""
+    """A value as the user wrote it (TOML-ish), at most :data:`SHOW_LIMIT` characters."""
+    text = _show(x)
+    return text if len(text) <= SHOW_LIMIT else text[:SHOW_LIMIT - 5] + " ..." + text[-1]
+
+
+def _show(x: Any) -> str:
+    """A value as the user wrote it (TOML-ish): lists and numbers plainly, strings quoted and shortened
+    (:func:`brdfkit.errors.quote`)."""
     if isinstance(x, (bool, np.bool_)):
         return "true" if x else "false"
     if isinstance(x, str):
-        return repr(x) if len(x) <= 80 else repr(x[:77] + "...")
+        return quote(x)
     if isinstance(x, dict):
-        inner = ", ".join(f"{k} = {show(v)}" for k, v in list(x.items())[:8])
+        inner = ", ".join(f"{k} = {_show(v)}" for k, v in list(x.items())[:8])
         return "a table {" + inner + (", ..." if len(x) > 8 else "") + "}"
     if isinstance(x, (list, tuple)):
-        inner = ", ".join(show(a) for a in list(x)[:8])
+        inner = ", ".join(_show(a) for a in list(x)[:8])
         return "[" + inner + (", ..." if len(x) > 8 else "") + "]"
     if isinstance(x, np.ndarray):
-        return show(x.tolist())
+        return _show(x.tolist())
     if x is None:
         return "nothing"
     if isinstance(x, float):
         return repr(x)
     if isinstance(x, (int, np.integer, np.floating)):
-        return repr(x.item() if hasattr(x, "item") else x)
+        text = repr(x.item() if hasattr(x, "item") else x)
+        return text if len(text) <= 40 else f"{text[:12]}... (an integer of {len(text)} digits)"
     # dates, times and anything else: the type, not a Python repr the user never wrote
     return f"a {type(x).__name__} ({x})"
 
@@ -127,6 +141,15 @@ def show(x: Any) -> str:
 def is_number(x: Any) -> bool:
     """A real number that is not a boolean (numpy scalars included)."""
     return isinstance(x, Real) and not isinstance(x, (bool, np.bool_))
+
+
+def finite_or_inf(x) -> float:
+    """``float(x)``, or ±inf for an integer too large for a float (TOML integers have no limit), so
+    the range checks refuse it rather than raise OverflowError."""
+    try:
+        return float(x)
+    except OverflowError:
+        return math.inf if x > 0 else -math.inf
 
 
 def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
@@ -149,7 +172,7 @@ def check_scalar(name: str, value, lo: float = -math.inf, hi: float = math.inf, 
     _record(name, "number", lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open)
     if isinstance(value, np.ndarray) and value.shape == () and is_number(value.item()):
         value = value.item()
-    if not (is_number(value) and _in(float(value), lo, hi, lo_open, hi_open)):
+    if not (is_number(value) and _in(finite_or_inf(value), lo, hi, lo_open, hi_open)):
         raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {show(value)}")
     return float(value)
 
@@ -171,7 +194,7 @@ def parse_int(name: str, text: str, lo: int, hi: int | None = None, *, extra: tu
         value = int(str(text).strip())
     except ValueError:
         allowed = f"an integer ≥ {lo}" if hi is None else f"an integer in [{lo}, {hi}]"
-        raise ValueError(f"{name}: expected {allowed}, got {str(text)!r}") from None
+        raise ValueError(f"{name}: expected {allowed}, got {quote(str(text))}") from None
     return check_int(name, value, lo, hi, extra=extra)
 
 
@@ -181,14 +204,15 @@ def parse_float(name: str, text: str, lo: float = -math.inf, hi: float = math.in
     try:
         value = float(str(text).strip())
     except ValueError:
-        raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {str(text)!r}") from None
+        raise ValueError(f"{name}: expected {_interval(lo, hi, lo_open, hi_open)}, got {quote(str(text))}") from None
     return check_scalar(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open)
 
 
 def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf, *,
               lo_open: bool = False) -> tuple[float, float, float]:
     """A colour: one number (grey) or three, each finite and in [lo, hi] ((lo, hi] with ``lo_open``);
-    a list, tuple or 1-D array of numbers."""
+    three as a list, tuple or 1-D array of numbers.  A list of one (``[0.4]``) is neither form and is
+    refused, as the scene format documents (one number, or three)."""
     _record(name, "colour", lo=lo, hi=hi, lo_open=lo_open)
     each = (f"in {'(' if lo_open else '['}{lo:g}, {hi:g}]" if hi < math.inf
             else f"{'>' if lo_open else '≥'} {lo:g}")
@@ -196,11 +220,15 @@ def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf, *,
     vals = None
     if is_number(value):
         vals = [value]
-    elif isinstance(value, np.ndarray) and value.ndim <= 1 and value.dtype.kind in "iuf":
-        vals = value.reshape(-1).tolist()
+    elif isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        vals = [value.item()]
+    elif isinstance(value, np.ndarray) and value.ndim == 1 and value.dtype.kind in "iuf":
+        vals = value.tolist() if len(value) == 3 else None
     elif isinstance(value, (list, tuple)) and all(is_number(a) for a in value):
-        vals = list(value)
-    if vals is None or len(vals) not in (1, 3) or not all(_in(float(a), lo, hi, lo_open, False) for a in vals):
+        vals = list(value) if len(value) == 3 else None
+    if vals is None or not all(_in(finite_or_inf(a), lo, hi, lo_open, False) for a in vals):
+        if isinstance(value, (list, tuple, np.ndarray)) and len(value) == 1:
+            allowed = f"3 numbers {each}, or one number for grey written without brackets"
         raise ValueError(f"{name}: expected {allowed}, got {show(value)}")
     vals = [float(a) for a in vals]
     return tuple(vals * 3) if len(vals) == 1 else tuple(vals)
@@ -228,12 +256,20 @@ def check_colour(name: str, value, lo: float = 0.0, hi: float = math.inf, *, kin
     return check_rgb(name, value, lo, hi, lo_open=lo_open)
 
 
+#: The largest coordinate (world units) of a point, a vector or a translation: beyond it the
+#: renderers' float32 positions lose every digit, and squared distances overflow.
+MAX_EXTENT = 1e12
+
+
 def check_vec3(name: str, value) -> tuple[float, float, float]:
-    """Three finite numbers (a point or a vector)."""
+    """Three finite numbers (a point or a vector), each of magnitude at most :data:`MAX_EXTENT`."""
     vals = value.tolist() if isinstance(value, np.ndarray) and value.ndim == 1 else value
     if not (isinstance(vals, (list, tuple)) and len(vals) == 3
-            and all(is_number(a) and math.isfinite(float(a)) for a in vals)):
+            and all(is_number(a) and math.isfinite(finite_or_inf(a)) for a in vals)):
         raise ValueError(f"{name}: expected 3 finite numbers, got {show(value)}")
+    if max(abs(float(a)) for a in vals) > MAX_EXTENT:
+        raise ValueError(f"{name}: expected 3 numbers of magnitude at most {MAX_EXTENT:g} (float32 positions "
+                         f"lose every digit beyond), got {show(value)}")
     return tuple(float(a) for a in vals)
 
 
@@ -241,7 +277,8 @@ def check_choice(name: str, value, allowed: tuple[str, ...]) -> str:
     """One of the names ``allowed`` (exactly, case included)."""
     _record(name, "choice", choices=tuple(allowed))
     if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {show(value)}")
+        raise ValueError(f"{name}: expected one of {', '.join(map(repr, allowed))}, got {show(value)}"
+                         f"{did_you_mean(value, allowed)}")
     return value
 
 

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from .colour import WAVELENGTHS, Spectrum
+from .errors import did_you_mean, quote
 from .params import check_choice, check_scalar, check_string, show
 
 SPECTRUM_TYPES = ("blackbody", "illuminant", "spectrum", "colorchecker")
@@ -71,7 +72,13 @@ def conductor_names() -> list[str]:
 
 def read_spd(path, *, name: str) -> tuple[np.ndarray, np.ndarray]:
     """A ``.spd`` file: lines of ``wavelength value`` (nm), ``#`` comments; increasing wavelengths."""
-    path = Path(path)
+    from .errors import UserError
+    from .io import resolve_input
+
+    try:
+        path = resolve_input(path, what="spectrum file", label=name, hint=" (.spd)")
+    except UserError as err:
+        raise ValueError(str(err)) from None  # the scene loader puts the scene file in front
     rows = []
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
@@ -85,9 +92,9 @@ def read_spd(path, *, name: str) -> tuple[np.ndarray, np.ndarray]:
         try:
             pair = [float(p) for p in parts]
         except ValueError:
-            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {line.strip()!r}") from None
+            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {quote(line.strip())}") from None
         if len(pair) != 2:
-            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {line.strip()!r}")
+            raise ValueError(f"{name}: {path}:{i}: expected 'wavelength value', got {quote(line.strip())}")
         rows.append(pair)
     return _pairs(name, rows)
 
@@ -110,8 +117,13 @@ def _pairs(name: str, rows) -> tuple[np.ndarray, np.ndarray]:
     return w, v
 
 
+#: Largest ``scale`` of a spectrum: every quantity a spectrum gives is bounded well below it (an
+#: emission by lights.base.MAX_EMISSION = 1e15), and a larger one overflows the colour integrals.
+MAX_SCALE = 1e15
+
+
 def _scale(name: str, table: dict) -> float:
-    return check_scalar(f"{name}.scale", table.get("scale", 1.0), 0.0)
+    return check_scalar(f"{name}.scale", table.get("scale", 1.0), 0.0, MAX_SCALE)
 
 
 _KEYS = {"blackbody": ("type", "temperature", "scale"), "illuminant": ("type", "name", "scale"),
@@ -124,7 +136,8 @@ def spectrum_from_spec(name: str, table: dict, *, kind: str, lo: float = 0.0, hi
     kinds = check_choice(f"{name}.type", table.get("type"), SPECTRUM_TYPES)
     for key in table:
         if key not in _KEYS[kinds]:
-            raise ValueError(f"{name}.{key}: unknown key for a {kinds} spectrum; allowed: {', '.join(_KEYS[kinds])}")
+            raise ValueError(f"{name}.{key}: unknown key for a {kinds} spectrum; allowed: {', '.join(_KEYS[kinds])}"
+                             f"{did_you_mean(key, _KEYS[kinds])}")
     spec = {k: table[k] for k in table}
     if kinds == "blackbody":
         if kind != "emission":
@@ -180,7 +193,7 @@ def _illuminant(name: str, which: str):
     key = which if which in names else (f"FL{which[1:]}" if which.startswith("F") and f"FL{which[1:]}" in names else None)
     if key is None:
         raise ValueError(f"{name}.name: expected a CIE illuminant ({', '.join(n for n in names if len(n) <= 5)}, …), "
-                         f"got {which!r}")
+                         f"got {quote(which)}")
     return _illuminant_table(key)
 
 
@@ -189,7 +202,7 @@ def _colorchecker(name: str, which: str):
 
     patches = colour.SDS_COLOURCHECKERS[COLORCHECKER]
     if which not in patches:
-        raise ValueError(f"{name}.name: expected a ColorChecker patch ({', '.join(patches)}), got {which!r}")
+        raise ValueError(f"{name}.name: expected a ColorChecker patch ({', '.join(patches)}), got {quote(which)}")
     sd = patches[which]
     return np.asarray(sd.wavelengths, dtype=np.float64), np.asarray(sd.values, dtype=np.float64)
 
@@ -199,7 +212,7 @@ def conductor_spectra(material: str) -> tuple[Spectrum, Spectrum]:
     """(eta, k) of a conductor Mitsuba ships, as ``ior`` spectra."""
     names = conductor_names()
     if material not in names:
-        raise ValueError(f"material: expected a conductor Mitsuba ships data for ({', '.join(names)}), got {material!r}")
+        raise ValueError(f"material: expected a conductor Mitsuba ships data for ({', '.join(names)}), got {quote(material)}")
     folder = _ior_folder()
     out = []
     for part in ("eta", "k"):
@@ -209,11 +222,15 @@ def conductor_spectra(material: str) -> tuple[Spectrum, Spectrum]:
 
 
 def resolve_files(data, base_dir: str | os.PathLike):
-    """``data`` (a parsed scene table) with every spectrum ``filename`` made absolute against ``base_dir``."""
+    """``data`` (a parsed scene table) with every spectrum ``filename`` joined to ``base_dir`` (the scene
+    file's folder); :func:`read_spd` checks it through :func:`brdfkit.io.resolve_input`."""
+    if Path(base_dir) == Path("."):
+        return data
     if isinstance(data, dict):
         out = {k: resolve_files(v, base_dir) for k, v in data.items()}
-        if out.get("type") == "spectrum" and isinstance(out.get("filename"), str):
-            out["filename"] = str((Path(base_dir) / out["filename"]).resolve())
+        name = out.get("filename")
+        if out.get("type") == "spectrum" and isinstance(name, str) and name and not os.path.isabs(name):
+            out["filename"] = os.path.join(base_dir, name)
         return out
     if isinstance(data, list):
         return [resolve_files(v, base_dir) for v in data]

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .params import check_scalar, check_vec3, show
+from .errors import did_you_mean
+from .params import MAX_EXTENT, check_scalar, check_vec3, show
 
 #: The names of a transform step.
 TRANSFORM_OPS = ("scale", "rotate", "translate", "matrix")
@@ -21,9 +22,9 @@ TRANSFORM_OPS = ("scale", "rotate", "translate", "matrix")
 #: shape: normals (which need the inverse) are undefined and float32 ray tests degenerate.
 SINGULAR_REL = 1e-7
 #: Singular values and translations must lie within these bounds (world units): outside them the
-#: renderers' float32 positions lose every digit (1e-9) or overflow in squared distances (1e12).
+#: renderers' float32 positions lose every digit (1e-9) or overflow in squared distances (MAX_EXTENT,
+#: stated in brdfkit.params with every point's bound).
 MIN_SCALE = 1e-9
-MAX_EXTENT = 1e12
 #: A rotation axis shorter than this cannot be normalised meaningfully.
 MIN_AXIS = 1e-9
 
@@ -105,7 +106,8 @@ def _check_table(name: str, x) -> None:
                          f"got {show(x)}")
     for key in x:
         if key not in TRANSFORM_OPS:
-            raise ValueError(f"{name}.{key}: unknown key; allowed: {', '.join(TRANSFORM_OPS)}")
+            raise ValueError(f"{name}.{key}: unknown key; allowed: {', '.join(TRANSFORM_OPS)}"
+                             f"{did_you_mean(key, TRANSFORM_OPS)}")
 
 
 def _op(name: str, op: str, val) -> np.ndarray:
@@ -122,7 +124,7 @@ def _op(name: str, op: str, val) -> np.ndarray:
             raise ValueError(f"{name}: expected a table {{ axis = [x, y, z], angle = degrees }}, got {show(val)}")
         for key in val:
             if key not in ("axis", "angle"):
-                raise ValueError(f"{name}.{key}: unknown key; allowed: axis, angle")
+                raise ValueError(f"{name}.{key}: unknown key; allowed: axis, angle{did_you_mean(key, ('axis', 'angle'))}")
         for key in ("axis", "angle"):
             if key not in val:
                 raise ValueError(f"{name}.{key}: required key is missing")

@@ -11,6 +11,8 @@ from __future__ import annotations
 import inspect
 from typing import Any, ClassVar
 
+from ..errors import did_you_mean, misspelt, quote
+
 
 class Specced:
     """``params()`` → constructor arguments; ``to_spec``, ``repr``, equality and hash follow from it."""
@@ -42,12 +44,15 @@ def build(registry: dict[str, type], spec: dict[str, Any], *, key: str, what: st
     """``registry[spec[key]](**rest)``, every mistake a ``ValueError`` starting with ``where``."""
     names = ", ".join(map(repr, sorted(registry)))
     if key not in spec:
+        typo = misspelt(key, spec)
+        if typo is not None:
+            raise ValueError(f"{where}.{typo}: unknown key{did_you_mean(typo, [key])}")
         raise ValueError(f"{where}.{key}: missing; expected one of {names}")
     from ..params import show
 
     name = spec[key]
     if not isinstance(name, str) or name not in registry:
-        raise ValueError(f"{where}.{key}: expected one of {names}, got {show(name)}")
+        raise ValueError(f"{where}.{key}: expected one of {names}, got {show(name)}{did_you_mean(name, registry)}")
     cls = registry[name]
     params = {k: v for k, v in spec.items() if k != key}
     signature = inspect.signature(cls.__init__).parameters
@@ -55,11 +60,11 @@ def build(registry: dict[str, type], spec: dict[str, Any], *, key: str, what: st
     accepted = [p for p, par in signature.items() if p != "self" and par.kind in named]
     unknown = sorted(set(params) - set(accepted))
     if unknown:
-        raise ValueError(f"{where}.{unknown[0]}: unknown parameter for {what} {name!r}; "
-                         f"allowed: {', '.join(accepted) or 'none'}")
+        raise ValueError(f"{where}.{unknown[0]}: unknown parameter for {what} {quote(name)}; "
+                         f"allowed: {', '.join(accepted) or 'none'}{did_you_mean(unknown[0], accepted)}")
     missing = [p for p in accepted if signature[p].default is inspect.Parameter.empty and p not in params]
     if missing:
-        raise ValueError(f"{where}.{missing[0]}: missing; {what} {name!r} needs {', '.join(missing)}")
+        raise ValueError(f"{where}.{missing[0]}: missing; {what} {quote(name)} needs {', '.join(missing)}")
     try:
         return cls(**params)
     except ValueError as err:

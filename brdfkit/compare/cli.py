@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 from .checks import check_image, check_variance
 from ..display import DISPLAY_TRANSFORM_TEXT, check_exposure, colormap_u8, display_u8
 from .metrics import METRICS, check_metric_names, compare
@@ -153,7 +153,7 @@ def parse_criterion(text: str) -> tuple[str, str, float]:
         return "verdict", "==", 0.0
     m = _CRITERION.match(str(text))
     if not m:
-        raise UserError(f"--fail-on {text!r}: expected NAME OP VALUE with OP one of >, >=, <, <= "
+        raise UserError(f"--fail-on {quote(text)}: expected NAME OP VALUE with OP one of >, >=, <, <= "
                         "(e.g. 'significant>0.0025' or 'flip>0.05'), or 'verdict'")
     name, op, value = m.groups()
     try:
@@ -161,17 +161,18 @@ def parse_criterion(text: str) -> tuple[str, str, float]:
     except ValueError:
         limit = math.nan
     if not math.isfinite(limit):
-        raise UserError(f"--fail-on {text!r}: {value!r} is not a finite number")
+        raise UserError(f"--fail-on {quote(text)}: {quote(value)} is not a finite number")
     if name.lower() != "significant":
         try:
             name = metric_name(name)
         except UserError:
-            raise UserError(f"--fail-on {text!r}: unknown name {name!r}; choose significant or one of "
-                            f"{', '.join(list(METRICS) + sorted(METRIC_ALIASES))}") from None
+            known = ["significant"] + list(METRICS) + sorted(METRIC_ALIASES)
+            raise UserError(f"--fail-on {quote(text)}: unknown name {quote(name)}; choose significant or one of "
+                            f"{', '.join(known[1:])}{did_you_mean(name, known)}") from None
     else:
         name = "significant"
         if not 0.0 <= limit <= 1.0:
-            raise UserError(f"--fail-on {text!r}: significant is a fraction of pixel-channels, in [0, 1]")
+            raise UserError(f"--fail-on {quote(text)}: significant is a fraction of pixel-channels, in [0, 1]")
     return name, op, limit
 
 
@@ -260,15 +261,13 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--alpha: expected a significance level strictly between 0 and 1 (e.g. 0.01), "
                         f"got {args.alpha:g}")
     if args.out:  # checked before any work, so a long comparison never ends in a write error
-        from ..io import check_output_dir
+        from ..io import check_output_folder
 
-        out = Path(args.out)
-        if out.exists() and not out.is_dir():
-            raise UserError(f"-o/--out {out}: exists and is not a folder")
-        check_output_dir(out, name=f"-o/--out {out}")
+        check_output_folder(args.out)
     reference_spp = _spp_option("--reference-spp", args.reference_spp)
     test_spp = _spp_option("--test-spp", args.test_spp)
-    names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",") if s.strip()])
+    names = check_metric_names(None if args.metrics is None else [s.strip() for s in args.metrics.split(",")
+                                                                  if s.strip()], name="--metrics")
     criteria = [(text, *parse_criterion(text)) for text in args.fail_on]
     names += [name for _, name, _, _ in criteria if name not in ("significant", "verdict") and name not in names]
     ref, ref_layer = _load_layers(args.reference, "reference")
@@ -290,12 +289,21 @@ def run(args: argparse.Namespace) -> int:
                             "reference or test EXR, --variance or --test-variance)")
     ref_b = None
     if args.floor_reference:
-        ref_b = _load_rgb(args.floor_reference, "reference")
+        try:
+            ref_b = _load_rgb(args.floor_reference, "reference")
+        except UserError as err:
+            raise UserError(f"--floor-reference {err}") from None
         if ref_b.shape != ref.shape:
             raise UserError(f"{args.floor_reference}: resolution {ref_b.shape[1]}×{ref_b.shape[0]} does not "
                             f"match the reference {args.reference} ({ref.shape[1]}×{ref.shape[0]})")
+        if np.array_equal(ref_b, ref):
+            raise UserError(f"--floor-reference {args.floor_reference}: identical to the reference "
+                            f"{args.reference}; the noise floor needs a second reference rendered with another seed")
 
-    results = compare(ref, test, metrics=names, exposure=exposure, mask=mask)
+    try:
+        results = compare(ref, test, metrics=names, exposure=exposure, mask=mask)
+    except UserError as err:  # e.g. an image too small for SSIM's window: name the file, not "reference"
+        raise UserError(f"{args.reference}: {str(err).removeprefix('reference: ')}") from None
     floors = noise_floor(ref, ref_b, metrics=names, exposure=exposure) if ref_b is not None else None
     ztest = verdict = None
     if variance is not None or test_variance is not None:

@@ -11,7 +11,7 @@ import argparse
 import json
 from pathlib import Path
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 #: Where the figures go without -o.
 DEFAULT_DIR = Path("reports") / "lecture"
@@ -30,7 +30,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from brdfkit.cli import print_json
-    from brdfkit.io import check_output_dir, write_text
+    from brdfkit.io import check_output_folder, make_dirs, write_text
     from brdfkit.params import parse_int
     from brdfkit.plot.figures import save_figure
 
@@ -43,7 +43,8 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--only: the list is empty; expected names among {', '.join(ARTEFACTS)}")
         for n in names:
             if n not in ARTEFACTS:
-                raise UserError(f"--only: {n!r} is not an artefact; expected one of {', '.join(ARTEFACTS)}")
+                raise UserError(f"--only: {quote(n)} is not an artefact; expected one of {', '.join(ARTEFACTS)}"
+                                f"{did_you_mean(n, ARTEFACTS)}")
     options = {}
     if args.spp is not None:
         try:
@@ -51,10 +52,8 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as err:
             raise UserError(str(err)) from None
     out = Path(args.out) if args.out is not None else DEFAULT_DIR
-    if out.exists() and not out.is_dir():
-        raise UserError(f"-o/--out {out}: exists and is not a folder")
-    check_output_dir(out, name=f"-o/--out {out}")
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_folder(out)
+    make_dirs(out)
     results = render_artefacts(names, **options)
     summary = []
     for a in results:

@@ -19,7 +19,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.scene.model import Scene
 
 from . import predict as P
@@ -44,13 +44,13 @@ def parse_target(text: str) -> tuple[str, float]:
     name = name.strip().lower()
     if not eq or name not in TARGET_NAMES:
         raise UserError(f"--target: expected METRIC=VALUE with METRIC one of {', '.join(sorted(set(TARGET_NAMES)))}, "
-                        f"got {text!r}")
+                        f"got {quote(text)}{did_you_mean(name, TARGET_NAMES) if eq else ''}")
     try:
         v = float(value)
     except ValueError:
         v = math.nan
     if not (math.isfinite(v) and v > 0):
-        raise UserError(f"--target: expected a finite number > 0 after '{name}=', got {value.strip()!r}")
+        raise UserError(f"--target: expected a finite number > 0 after '{name}=', got {quote(value.strip())}")
     return TARGET_NAMES[name], v
 
 
@@ -92,7 +92,7 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
         from brdfkit.params import show
 
         raise UserError(f"{scene.source or scene.name}: drawn non-photorealistically ([local] form "
-                        f"{scene.local.get('form', 'physical')!r}, lines = {show(scene.local.get('lines', False))}): it has no "
+                        f"{quote(scene.local.get('form', 'physical'))}, lines = {show(scene.local.get('lines', False))}): it has no "
                         "global-illumination counterpart, so there is no error against one to plan for")
     metric, budget = target
     t0 = time.perf_counter()

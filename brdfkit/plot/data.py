@@ -28,7 +28,7 @@ import numpy as np
 from ..brdf import BRDF
 from ..colour import REC709_LUMINANCE
 from ..params import check_scalar
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 
 #: The channels a curve or a lobe can show.
 CHANNELS: tuple[str, ...] = ("luminance", "R", "G", "B")
@@ -65,7 +65,7 @@ def as_models(models) -> list[BRDF]:
     if isinstance(models, BRDF):
         return [models]
     if not isinstance(models, Sequence) or not models:
-        raise UserError(f"models: expected a BRDF or a non-empty list of BRDFs, got {models!r}")
+        raise UserError(f"models: expected a BRDF or a non-empty list of BRDFs, got {quote(models)}")
     for i, m in enumerate(models):
         if not isinstance(m, BRDF):
             raise UserError(f"models[{i}]: expected a brdfkit BRDF, got {type(m).__name__}")
@@ -77,7 +77,7 @@ def check_channel(channel: str, *, name: str = "channel") -> str:
     key = str(channel).strip().lower()
     canon = {"luminance": "luminance", "lum": "luminance", "y": "luminance", "r": "R", "g": "G", "b": "B"}
     if key not in canon:
-        raise UserError(f"{name}: expected one of {', '.join(CHANNELS)}, got {channel!r}")
+        raise UserError(f"{name}: expected one of {', '.join(CHANNELS)}, got {quote(channel)}{did_you_mean(channel, CHANNELS)}")
     return canon[key]
 
 
@@ -133,7 +133,7 @@ def check_radius(radius: str, *, name: str = "radius") -> str:
     """A radius scale name of :data:`RADII` (``normalized`` is accepted for ``normalised``)."""
     key = str(radius).strip().lower().replace("normalized", "normalised")
     if key not in RADII:
-        raise UserError(f"{name}: expected one of {', '.join(RADII)}, got {radius!r}")
+        raise UserError(f"{name}: expected one of {', '.join(RADII)}, got {quote(radius)}{did_you_mean(radius, RADII)}")
     return key
 
 
@@ -325,7 +325,7 @@ def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance"
     raw = ALBEDO_THETAS_DEG if theta_deg is None else theta_deg
     raw = raw.tolist() if isinstance(raw, np.ndarray) else raw  # Python numbers, for the messages
     if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
-        raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {theta_deg!r}")
+        raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {quote(theta_deg)}")
     thetas = np.array([check_range("theta_deg", t, 0.0, MAX_THETA_DEG) for t in raw])
     rgb = np.array([model.directional_albedo(math.radians(t)) for t in thetas])
     return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel))

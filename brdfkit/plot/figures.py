@@ -26,7 +26,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle
 
 from ..brdf import BRDF
-from ..errors import UserError
+from ..errors import UserError, did_you_mean, quote
 from ..io import atomic_write
 from . import data as D
 
@@ -284,7 +284,7 @@ def _radius_scale(radius: str, log: bool, peaks: list[float]) -> tuple[str, str]
     requested = D.check_radius(radius)
     if log:
         if requested not in ("auto", "log"):
-            raise UserError(f"log: log=True asks for a log radius, but radius={radius!r}; give one of the two")
+            raise UserError(f"log: log=True asks for a log radius, but radius={quote(radius)}; give one of the two")
         requested = "log"
     return requested, D.choose_radius(peaks, requested)
 
@@ -577,7 +577,7 @@ def sphere_exposure(spheres: list, exposure="auto") -> tuple[float, str]:
     try:
         return check_exposure(exposure), "given"
     except UserError:
-        raise UserError(f"exposure={exposure!r}: expected 'auto' or a finite number of stops in "
+        raise UserError(f"exposure={quote(exposure)}: expected 'auto' or a finite number of stops in "
                         f"[-{MAX_ABS_EXPOSURE:g}, {MAX_ABS_EXPOSURE:g}]") from None
 
 
@@ -673,7 +673,7 @@ def plot(models, kind: str = "polar", *, theta_view_deg: float = 45.0, radius: s
     ``theta_light_deg`` and ``light_phi_deg`` (sphere: the light's angle from the view axis and about
     it), ``phi_d_deg`` (slice)."""
     if kind not in KINDS:
-        raise UserError(f"kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+        raise UserError(f"kind: expected one of {', '.join(KINDS)}, got {quote(kind)}{did_you_mean(kind, KINDS)}")
     theta_view_deg = _view_deg(theta_view_deg, theta_in_deg)
     lobe = dict(theta_view_deg=theta_view_deg, radius=radius, log=log, cos=cos, channel=channel, fig=fig)
     if kind == "polar":

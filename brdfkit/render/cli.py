@@ -25,7 +25,7 @@ from pathlib import Path
 
 from brdfkit.cli import add_json, add_out, add_progress, print_json
 from brdfkit.effects import INTERPOLATIONS, LIGHTING_FORMS, SHADING_MODES
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.params import check_choice, parse_int
 
 RENDERERS = ("local", "mitsuba")
@@ -162,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             exposure = float(args.exposure)
         except ValueError:
-            raise UserError(f"--exposure: expected a number of stops, got {args.exposure!r}") from None
+            raise UserError(f"--exposure: expected a number of stops, got {quote(args.exposure)}") from None
 
     if args.target is not None and not args.plan:
         raise UserError("--target: only meaningful with --plan")
@@ -317,16 +317,13 @@ def _check_finite(image, variance, scene) -> None:
 def _write(out: Path, image, variance, exposure: float, attributes: dict | None = None) -> Path:
     from brdfkit.io import write_exr, write_exr_layers, write_png
 
-    try:
-        if out.suffix.lower() == ".png":
-            from brdfkit.display import display_u8
+    if out.suffix.lower() == ".png":  # a failed write is brdfkit.io's one line, naming the file
+        from brdfkit.display import display_u8
 
-            write_png(out, display_u8(image, exposure=exposure))
-        elif variance is not None:
-            # The spp its variance was estimated from travels in the header: a check reads it (brdfkit.testing).
-            write_exr_layers(out, {"radiance": image, "variance": variance}, attributes=attributes)
-        else:
-            write_exr(out, image)
-    except OSError as err:
-        raise UserError(f"-o/--out {out}: cannot write ({err.strerror or err})") from None
+        write_png(out, display_u8(image, exposure=exposure))
+    elif variance is not None:
+        # The spp its variance was estimated from travels in the header: a check reads it (brdfkit.testing).
+        write_exr_layers(out, {"radiance": image, "variance": variance}, attributes=attributes)
+    else:
+        write_exr(out, image)
     return out

@@ -14,7 +14,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 from .canonical import scene_hash, scene_to_dict
 from .dump import dumps
@@ -33,14 +33,15 @@ def load_scene(path_or_builtin_name: str | os.PathLike) -> Scene:
     """
     p = Path(path_or_builtin_name)
     s = str(path_or_builtin_name)
-    if p.is_file() or s.endswith(".toml") or os.sep in s:
+    if os.path.isfile(s) or s.endswith(".toml") or os.sep in s:  # (isfile: False for a name too long)
         return load(p)
     if s in builtin_names():
         path = builtin_path(s)
         scene = load(path, label=f"builtin:{s}")
         scene.source = f"builtin:{s}"
         return scene
-    raise UserError(f"{s!r}: no such scene file or built-in scene; built-ins: {', '.join(builtin_names())}")
+    raise UserError(f"{quote(s)}: no such scene file or built-in scene; built-ins: {', '.join(builtin_names())}"
+                    f"{did_you_mean(s, builtin_names())}")
 
 
 __all__ = ["load_scene", "load", "loads", "builtin_names", "reference_names", "builtin_description", "builtin_path",

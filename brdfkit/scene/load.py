@@ -16,13 +16,12 @@ models), so a scene built in Python meets exactly the same rules.
 from __future__ import annotations
 
 import os
-import stat
 from pathlib import Path
 from typing import Any
 
 from brdfkit.brdf import BRDF, from_spec
-from brdfkit.errors import UserError
-from brdfkit.io import parse_toml, read_toml_text
+from brdfkit.errors import UserError, did_you_mean, misspelt, quote
+from brdfkit.io import parse_toml, read_toml_text, resolve_input
 from brdfkit.lights import LIGHTS
 from brdfkit.params import show
 from brdfkit.transform import parse_transform
@@ -65,6 +64,9 @@ def loads(text: str, *, label: str = "<string>", base_dir: str | os.PathLike = "
 def from_dict(data: dict[str, Any], *, label: str = "<dict>", base_dir: str | os.PathLike = ".",
               default_name: str = "scene", source: str = "") -> Scene:
     """Validate an already-parsed scene table (the structure of the TOML file)."""
+    from brdfkit.spectra import resolve_files
+
+    data = resolve_files(data, base_dir)  # spectrum files, like meshes, are named relative to the scene file
     return _Loader(label, Path(base_dir)).scene(data, default_name, source)
 
 
@@ -94,13 +96,23 @@ class _Loader:
             raise self.err(where, f"expected a table, got {show(x)}")
         for key in x:
             if key not in allowed:
-                raise self.err(_join(where, key), f"unknown key; allowed: {', '.join(allowed)}")
+                raise self.err(_join(where, key), f"unknown key; allowed: {', '.join(allowed)}{did_you_mean(key, allowed)}")
         for key in required:
             if key not in x:
                 raise self.err(_join(where, key), "required key is missing")
         return x
 
+    def misspelt(self, where: str, x: dict, required: str) -> None:
+        """A table lacking ``required`` but holding a typo of it: the error names the typo."""
+        typo = misspelt(required, x) if required not in x else None
+        if typo is not None:
+            raise self.err(_join(where, typo), f"unknown key{did_you_mean(typo, [required])}")
+
     def array(self, where: str, x) -> list:
+        if isinstance(x, list) and any(isinstance(e, dict) for e in x):
+            for i, e in enumerate(x):  # an entry that is not a table among tables: name it, not the array
+                if not isinstance(e, dict):
+                    raise self.err(f"{where}[{i}]", f"expected a table (a [[{where}]] block), got {show(e)}")
         if not (isinstance(x, list) and x and all(isinstance(e, dict) for e in x)):
             got = "a single table" if isinstance(x, dict) else show(x)
             raise self.err(where, f"expected one or more [[{where}]] blocks (an array of tables), got {got}")
@@ -120,22 +132,12 @@ class _Loader:
             out[key.attribute] = value
         return out
 
-    def file(self, where: str, rel) -> str:
-        """A file named relative to the scene file: it must exist and be a regular file; its absolute path."""
+    def file(self, where: str, rel, what: str = "file") -> str:
+        """A file named relative to the scene file (:func:`brdfkit.io.resolve_input`): its absolute path."""
         if not isinstance(rel, str) or not rel:
             raise self.err(where, f"expected a file name, got {show(rel)}")
-        try:
-            path = (self.base_dir / rel).resolve()
-            st = path.stat()
-        except FileNotFoundError:
-            raise self.err(where, f"no such file {rel!r} (looked for {self.base_dir / rel})") from None
-        except (OSError, ValueError) as err:
-            raise self.err(where, f"cannot use {rel!r} as a file name ({getattr(err, 'strerror', None) or err})") from None
-        if stat.S_ISDIR(st.st_mode):
-            raise self.err(where, f"{rel!r} is a folder, not a file (looked at {path})")
-        if not stat.S_ISREG(st.st_mode):
-            raise self.err(where, f"{rel!r} is not a regular file (a device, pipe or socket)")
-        return str(path)
+        path = rel if os.path.isabs(rel) else os.path.join(self.base_dir, rel)
+        return str(resolve_input(path, what=what, label=f"{self.label}: {where}", given=rel))
 
     # --- sections -------------------------------------------------------------------------------
     def scene(self, data: dict, default_name: str, source: str) -> Scene:
@@ -192,8 +194,10 @@ class _Loader:
         if not isinstance(x, dict):
             raise self.err(where, f"expected a table, got {show(x)}")
         kind = x.get("type")
+        self.misspelt(where, x, "type")
         if not isinstance(kind, str) or kind not in SHAPES:
-            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, SHAPES))}, got {show(kind)}")
+            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, SHAPES))}, got {show(kind)}"
+                                                 f"{did_you_mean(kind, SHAPES)}")
         t = SHAPES[kind]
         own = tuple(k.name for k in t.keys)
         allowed = ("type", "name", "material") + own + (("to_world",) if t.transformable else ())
@@ -203,8 +207,8 @@ class _Loader:
         if isinstance(mat, str):
             if mat not in materials:
                 known = ", ".join(map(repr, materials)) or "none defined"
-                raise self.err(_join(where, "material"), f"no material named {mat!r} in [materials]; "
-                                                         f"defined: {known}")
+                raise self.err(_join(where, "material"), f"no material named {quote(mat)} in [materials]; "
+                                                         f"defined: {known}{did_you_mean(mat, materials)}")
             material = materials[mat]
             truth = self.truth(f"materials.{mat}", self._raw_materials[mat], materials)
         else:
@@ -221,8 +225,10 @@ class _Loader:
         if not isinstance(x, dict):
             raise self.err(where, f"expected a table, got {show(x)}")
         kind = x.get("type")
+        self.misspelt(where, x, "type")
         if not isinstance(kind, str) or kind not in LIGHTS:
-            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, LIGHTS))}, got {show(kind)}")
+            raise self.err(_join(where, "type"), f"expected one of {', '.join(map(repr, LIGHTS))}, got {show(kind)}"
+                                                 f"{did_you_mean(kind, LIGHTS)}")
         cls = LIGHTS[kind]
         self.table(where, x, ("type",) + tuple(k.name for k in cls.KEYS),
                    tuple(k.name for k in cls.KEYS if k.required))

@@ -10,13 +10,14 @@ the libLLVM before Dr.Jit loads.
 from __future__ import annotations
 
 import copy
+import os
 import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 
 # --- backend --------------------------------------------------------------------------------------
@@ -79,9 +80,9 @@ def scene_source(entry: str, spec_dir: Path, *, label: str) -> tuple[dict, Path,
     else:
         path = Path(entry)
         path = path if path.is_absolute() else spec_dir / path
-        if not path.exists() and not entry.endswith(".toml"):
-            raise UserError(f"{label}: {entry!r}: no such scene file or built-in scene; built-ins: "
-                            f"{', '.join(builtin_names())}")
+        if not os.path.lexists(path) and not entry.endswith(".toml"):
+            raise UserError(f"{label}: {quote(entry)}: no such scene file or built-in scene; built-ins: "
+                            f"{', '.join(builtin_names())}{did_you_mean(entry, builtin_names())}")
         text = read_scene_text(path, label=f"{label}: {entry}")
         source = str(path.resolve())
     try:
@@ -293,6 +294,18 @@ def atomic_write(path, suffix: str | None = None):
     from brdfkit.io import atomic_write as _aw
 
     return _aw(path, suffix)
+
+
+def check_rgb(name: str, value) -> tuple[float, float, float]:
+    from brdfkit.params import check_rgb as _rgb
+
+    return _rgb(name, value)
+
+
+def make_dirs(folder) -> Path:
+    from brdfkit.io import make_dirs as _md
+
+    return _md(folder)
 
 
 def write_text(path, text: str) -> None:

@@ -57,7 +57,7 @@ def run(args) -> int:
         v = getattr(args, name)
         if v is not None and v < 1:
             raise UserError(f"--{name}: expected an integer >= 1, got {v}")
-    if args.wait_workers <= 0:
+    if not 0 < args.wait_workers < float("inf"):  # (nan is refused too)
         raise UserError(f"--wait-workers: expected seconds > 0, got {args.wait_workers}")
     if args.serial and args.scheduler:
         raise UserError("--serial and --scheduler: choose one (--serial runs without Dask)")
@@ -71,6 +71,11 @@ def run(args) -> int:
             params = ", ".join(f"{a} = {job.point.value(a)}" for a in spec.axes)
             print(f"  {job.key[:12]}  {params or job.info['scene']}")
         return 0
+    from brdfkit.io import check_output_dir
+
+    check_output_dir(out, name=f"--out {out}")  # before any point runs
+    if args.store:
+        check_output_dir(args.store, name=f"--store {args.store}")
     opts = RunOptions(out=out, store=Path(args.store) if args.store else None, scheduler=args.scheduler,
                       processes=args.processes, threads=args.threads, serial=args.serial, progress=args.progress,
                       wait_workers_s=args.wait_workers)

@@ -12,7 +12,7 @@ import copy
 import re
 from typing import Any
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, quote
 from brdfkit.params import show
 
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*")
@@ -33,13 +33,13 @@ def parse(path: str, *, where: str) -> tuple[Step, ...]:
     for part in path.split("."):
         m = _NAME.match(part)
         if not m:
-            raise UserError(f"{where}: {path!r}: expected a key name at {part!r} (letters, digits, _ and -)")
+            raise UserError(f"{where}: {quote(path)}: expected a key name at {quote(part)} (letters, digits, _ and -)")
         steps.append(m.group(0))
         rest = part[m.end():]
         while rest:
             m = _INDEX.match(rest)
             if not m:
-                raise UserError(f"{where}: {path!r}: expected [INDEX] after {steps[-1]!r}, got {rest!r}")
+                raise UserError(f"{where}: {quote(path)}: expected [INDEX] after {quote(steps[-1])}, got {quote(rest)}")
             steps.append(int(m.group(1)))
             rest = rest[m.end():]
     return tuple(steps)
@@ -53,11 +53,11 @@ def text(steps: tuple[Step, ...]) -> str:
     return out
 
 
-def flatten(table: dict, *, where: str, leaves_are_arrays: bool = False) -> list[tuple[str, Any, str]]:
+def flatten(table: dict, *, where: str, leaves_are_arrays: bool = False, label: str = "") -> list[tuple[str, Any, str]]:
     """(path, value, origin) for every leaf of nested tables; keys may themselves be dotted paths.
 
     ``leaves_are_arrays``: a grid, whose every leaf must be an array of values (a table is always
-    descended).  Otherwise a leaf is any non-table value.
+    descended).  Otherwise a leaf is any non-table value.  ``label`` (the sweep file) leads a message.
     """
     out: list[tuple[str, Any, str]] = []
 
@@ -74,7 +74,8 @@ def flatten(table: dict, *, where: str, leaves_are_arrays: bool = False) -> list
     if leaves_are_arrays:
         for path, v, org in out:
             if not isinstance(v, list) or not v:
-                raise UserError(f"{org}: expected an array of one or more values for the axis {path}, got "
+                raise UserError(f"{label + ': ' if label else ''}{org}: expected an array of one or more values for "
+                                f"the axis {path}, got "
                                 f"{show(v)} (a single vector is written [[x, y, z]])")
     return out
 

@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.io import parse_toml, read_toml_text
-from brdfkit.params import show
+from brdfkit.params import finite_or_inf, show
 
 from . import adapter, paths
 
@@ -160,7 +160,8 @@ def _table(label: str, where: str, x, allowed: tuple[str, ...]) -> dict:
         raise _err(label, where, f"expected a table, got {show(x)}")
     for k in x:
         if k not in allowed:
-            raise _err(label, f"{where}.{k}" if where else k, f"unknown key; allowed: {', '.join(allowed)}")
+            raise _err(label, f"{where}.{k}" if where else k, f"unknown key; allowed: {', '.join(allowed)}"
+                                                              f"{did_you_mean(k, allowed)}")
     return x
 
 
@@ -216,7 +217,7 @@ def from_dict(data: dict, *, label: str, base_dir: Path, default_name: str = "sw
         raise _err(label, "grid", f"expected a [grid] table or [[grid]] tables, got {show(grids)}")
     total = 0
     for gname, grid in zip(grid_names, grids):
-        leaves = paths.flatten(grid, where=gname, leaves_are_arrays=True)
+        leaves = paths.flatten(grid, where=gname, leaves_are_arrays=True, label=label)
         if not leaves:
             raise _err(label, gname, "expected at least one axis, e.g. \"model.exponent\" = [10, 50, 200]")
         for path, values, origin in leaves:
@@ -272,7 +273,8 @@ def _check_override_path(label: str, origin: str, path: str) -> None:
     allowed = {"local": _local_keys(), "reference": REFERENCE_KEYS, "compare": COMPARE_KEYS,
                "light_ring": LIGHT_RING_KEYS}.get(str(root))
     if allowed is not None and len(steps) > 1 and steps[1] not in allowed:
-        raise _err(label, origin, f"{path}: unknown key {steps[1]!r} of [{root}]; allowed: {', '.join(allowed)}")
+        raise _err(label, origin, f"{path}: unknown key {quote(steps[1])} of [{root}]; allowed: {', '.join(allowed)}"
+                                  f"{did_you_mean(steps[1], allowed)}")
     if root == "compare" and len(steps) > 1 and steps[1] == "metrics":
         raise _err(label, origin, "compare.metrics: the metrics are the table's columns, the same for every "
                                   "point; set them in [compare]")
@@ -383,12 +385,13 @@ def _check_compare(where: str, cmp: dict) -> dict:
         raise UserError(f"{where}: compare.metrics: expected an array of metric names, got {show(metrics)}")
     for i, m in enumerate(metrics):
         if m not in names:
-            raise UserError(f"{where}: compare.metrics[{i}]: unknown metric {m!r}; allowed: {', '.join(names)}")
+            raise UserError(f"{where}: compare.metrics[{i}]: unknown metric {quote(m)}; allowed: {', '.join(names)}"
+                            f"{did_you_mean(m, names)}")
     if len(set(metrics)) != len(metrics):
         raise UserError(f"{where}: compare.metrics: a metric is listed twice: {show(metrics)}")
     exposure = cmp["exposure"]
     if exposure != "auto" and (isinstance(exposure, bool) or not isinstance(exposure, (int, float))
-                               or not math.isfinite(exposure)):
+                               or not math.isfinite(finite_or_inf(exposure))):
         raise UserError(f"{where}: compare.exposure: expected \"auto\" or a number of stops, got {show(exposure)}")
     if cmp["mask"] not in MASKS:
         raise UserError(f"{where}: compare.mask: expected one of {', '.join(map(repr, MASKS))}, got {show(cmp['mask'])}")
@@ -397,7 +400,8 @@ def _check_compare(where: str, cmp: dict) -> dict:
 
 
 def _number(where: str, key: str, v, lo: float = -math.inf, lo_open: bool = False) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < lo or (lo_open and v == lo):
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(finite_or_inf(v)) or v < lo \
+            or (lo_open and v == lo):
         rel = ("> " if lo_open else ">= ") + f"{lo:g}" if lo != -math.inf else "finite"
         raise UserError(f"{where}: {key}: expected a number {rel}, got {show(v)}")
     return float(v)
@@ -421,13 +425,10 @@ def _check_ring(where: str, ring) -> dict | None:
     if not (isinstance(c, list) and len(c) == 3):
         raise UserError(f"{where}: light_ring.center: expected 3 numbers, got {show(c)}")
     out["center"] = [_number(where, f"light_ring.center[{i}]", x) for i, x in enumerate(c)]
-    inten = r["intensity"]
-    vals = inten if isinstance(inten, list) else [inten]
-    if len(vals) not in (1, 3):
-        raise UserError(f"{where}: light_ring.intensity: expected one number or 3 (total W/sr, split between the "
-                        f"lights), got {show(inten)}")
-    vals = [_number(where, "light_ring.intensity", x, 0.0) for x in vals]
-    out["intensity"] = vals * 3 if len(vals) == 1 else vals
+    try:  # a colour, parsed where every colour is (brdfkit.params.check_rgb)
+        out["intensity"] = list(adapter.check_rgb("light_ring.intensity", r["intensity"]))
+    except ValueError as err:
+        raise UserError(f"{where}: {err} (total W/sr, split between the lights)") from None
     return out
 
 

@@ -41,7 +41,7 @@ import numpy as np
 
 from brdfkit.compare.noise import (VERDICT_ALPHA, VERDICT_PASS_FRACTION, sidak_level,  # noqa: F401 - public here too
                                    sidak_threshold)
-from brdfkit.errors import UserError
+from brdfkit.errors import UserError, did_you_mean, quote
 
 #: Family-wise significance level of the per-pixel test (Mitsuba's render tests use 0.01; one home:
 #: brdfkit.compare.noise, whose verdict the report and ``brdfkit compare`` use).
@@ -77,7 +77,8 @@ def metric_name(name: str) -> str:
 
     key = METRIC_ALIASES.get(str(name).lower(), str(name).lower())
     if key not in METRICS:
-        raise UserError(f"metric {name!r}: unknown; choose from {', '.join(list(METRICS) + list(METRIC_ALIASES))}")
+        raise UserError(f"metric {quote(name)}: unknown; choose from {', '.join(list(METRICS) + list(METRIC_ALIASES))}"
+                        f"{did_you_mean(str(name), list(METRICS) + list(METRIC_ALIASES))}")
     return key
 
 
@@ -131,7 +132,7 @@ def _number(name: str, x, lo: float, hi: float, *, open_lo=True, open_hi=True) -
         v = math.nan
     ok = (v > lo if open_lo else v >= lo) and (v < hi if open_hi else v <= hi)
     if not ok:
-        raise UserError(f"{name}={x!r}: expected a number in {'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}")
+        raise UserError(f"{name}={quote(x)}: expected a number in {'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}")
     return v
 
 
@@ -282,7 +283,7 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
     if expected_mean is not None:
         e = np.asarray(expected_mean, dtype=np.float64)
         if e.shape not in ((), (3,)) or not np.all(np.isfinite(e)):
-            raise UserError(f"expected_mean={expected_mean!r}: expected a finite number or one per channel (R, G, B)")
+            raise UserError(f"expected_mean={quote(expected_mean)}: expected a finite number or one per channel (R, G, B)")
         mr = _number("mean_rtol", mean_rtol, 0.0, math.inf, open_lo=False)
         means = t[sel].mean(axis=0)
         got = means if e.shape == (3,) else np.array([means.mean()])
