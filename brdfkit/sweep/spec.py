@@ -135,8 +135,14 @@ def example_description(name: str) -> str:
 
 def load_spec(path: str | Path) -> Spec:
     """Read and validate the sweep file at ``path``, or the built-in example sweep of that name."""
-    if not Path(path).exists() and not str(path).endswith(".toml") and "/" not in str(path):
-        path = example_path(str(path))
+    text = str(path)
+    if not text.endswith(".toml") and "/" not in text:  # a bare word: a file here, else an example's name
+        try:
+            here = Path(text).exists()
+        except OSError:  # a name the file system cannot hold (too long): not a file here
+            here = False
+        if not here:
+            path = example_path(text)
     path = Path(path)
     label = str(path)
     text = read_toml_text(path, what="sweep file", max_bytes=MAX_SPEC_BYTES, label=label)

@@ -71,7 +71,7 @@ def test_the_suite_has_scenes_of_each_kind():
 
 @pytest.mark.parametrize("name", DELTA_SCENES)
 def test_local_equals_mitsuba_direct(name):
-    scene = load_scene(name)
+    scene = load_scene(name).with_truths()  # the local renderer draws what the path tracer renders
     scene = replace(scene, lights=[l for l in scene.lights if not isinstance(l, AmbientLight)])
     local = LocalRenderer(scene, effects=Effects(shading="phong", shadows=True, ambient=False)).render(spp=SPP, seed=SEED)
     ref = direct_reference(scene, spp=SPP, seed=SEED)
@@ -110,7 +110,7 @@ def _z_scores(loc: np.ndarray, ref: np.ndarray, block: int = 4) -> tuple[np.ndar
 
 
 def _shrunk(name: str):
-    scene = load_scene(name)
+    scene = load_scene(name).with_truths()
     cam = scene.camera
     k = max(cam.width, cam.height) / NOISY_SIDE
     scene.camera.width, scene.camera.height = max(1, round(cam.width / k)), max(1, round(cam.height / k))

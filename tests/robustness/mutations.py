@@ -341,7 +341,7 @@ def sweep_cases(example: str, *, seed: int = 22) -> list[Case]:
 
 #: Valid positional arguments per command path, so that only the mutated value is wrong.
 POSITIONALS = {("render",): ["{scene}"], ("plan",): ["{scene}"], ("compare",): ["{exr}", "{exr}"],
-               ("plot",): ["lambert"], ("sweep",): ["{sweep}"]}
+               ("plot",): ["lambert"], ("sweep",): ["{sweep}"], ("fit",): ["blinn-phong", "--to", "ggx"]}
 
 
 def _commands(parser: argparse.ArgumentParser, path=()):

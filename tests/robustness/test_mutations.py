@@ -126,7 +126,10 @@ def test_a_mutated_input_is_one_clear_line(case, tmp_path, monkeypatch, capsys):
     assert _listing(tmp_path) == before, "a refused input must leave nothing on disk"
 
 
-SAMPLE = CASES[::37]
+#: Linux passes no single argument longer than this to a new process (MAX_ARG_STRLEN, 32 pages): no shell
+#: can hand brdfkit a 200,000-character argument, so those cases are checked in process (above) only.
+MAX_ARG_BYTES = 32 * 4096
+SAMPLE = [c for c in CASES if all(len(a.encode()) < MAX_ARG_BYTES for a in c.argv)][::37]
 
 
 @pytest.mark.slow
