@@ -31,6 +31,22 @@ DEFAULT_SPECS: tuple[str, ...] = ("blinn-phong:exponent=50", "ggx:alpha=0.2,kd=0
 #: At most this many models overlaid (each view stays legible, and a URL stays a URL).
 MAX_MODELS = 8
 
+#: The views, in the order the page asks for them (the quick ones first).
+VIEWS: tuple[str, ...] = ("polar", "lobe", "slice", "sphere", "albedo")
+
+#: What each view reads besides the models: the page asks again for a view only when one of these changes.
+READS: dict[str, tuple[str, ...]] = {
+    "polar": ("view", "cos", "channel", "radius"),
+    "lobe": ("view", "cos", "channel", "radius"),
+    "slice": ("phi_d", "channel"),
+    "sphere": ("light", "light_phi", "exposure"),
+    "albedo": ("channel",),
+}
+
+#: The views the page asks for only once the others of a change are answered (they would take the CPU
+#: the quick ones need): the albedo quadrature, about 200 ms of one core for a GGX lobe.
+SLOW: tuple[str, ...] = ("albedo",)
+
 #: Default directions, degrees: those of ``brdfkit plot`` (:mod:`brdfkit.plot.cli`).
 LIGHT_PHI_DEG = PHI_LIGHT_DEG
 
@@ -129,8 +145,6 @@ def parse_query(query: str) -> State:
             raise UserError(f"cos: expected 0 or 1, got {values['cos']!r}")
         state = replace(state, cos=values["cos"] == "1")
     if "views" in values:
-        from .views import VIEWS
-
         names = tuple(v for v in values["views"].split(",") if v)
         for v in names:
             if v not in VIEWS:
@@ -231,8 +245,6 @@ def _finite(x: float) -> float | None:
 
 def schema() -> dict[str, Any]:
     """Everything the page needs to build its controls: each model's, and the settings'."""
-    from .views import READS, SLOW, VIEWS
-
     settings = {k: {"lo": _finite(c.lo), "hi": _finite(c.hi), "allowed": c.allowed} for k, c in setting_checks().items()}
     defaults = State(models=())
     return {

@@ -18,23 +18,7 @@ import numpy as np
 from ..plot import data as D
 from ..plot import figures as F
 from ..plot import spec as S
-from .state import State
-
-#: The views, in the order the page asks for them (the quick ones first).
-VIEWS: tuple[str, ...] = ("polar", "lobe", "slice", "sphere", "albedo")
-
-#: What each view reads besides the models: the page asks again for a view only when one of these changes.
-READS: dict[str, tuple[str, ...]] = {
-    "polar": ("view", "cos", "channel", "radius"),
-    "lobe": ("view", "cos", "channel", "radius"),
-    "slice": ("phi_d", "channel"),
-    "sphere": ("light", "light_phi", "exposure"),
-    "albedo": ("channel",),
-}
-
-#: The views the page asks for only once the others of a change are answered (they would take the CPU
-#: the quick ones need): the albedo quadrature, about 200 ms of one core for a GGX lobe.
-SLOW: tuple[str, ...] = ("albedo",)
+from .state import VIEWS, State
 
 #: Side of each lit sphere's image, pixels (that of ``brdfkit plot --kind sphere``).
 SPHERE_SIZE: int = 160
