@@ -2,7 +2,8 @@
 
 Routes: ``/`` the page; ``/static/...`` its script and style (the page draws on 2-D canvases itself:
 no plotting library, nothing fetched from the internet); ``/api/schema`` the controls;
-``/api/views?QUERY`` the views of a state (the page's own query, :mod:`.state`).  Bad input in a
+``/api/views?QUERY`` the views of a state (the page's own query, :mod:`.state`);
+``/api/stand-ins?QUERY&of=N`` model N's fitted stand-ins.  Bad input in a
 query is answered with status 400 and ``{"error": one line}``; the server keeps serving.
 """
 
@@ -115,6 +116,55 @@ class Views(_Base):
         self.finish(body)
 
 
+def stand_in_plan(query: str) -> tuple[int, object]:
+    """A worker's plan for ``/api/stand-ins?QUERY&of=N``: (200, (the model's full spec text, the
+    stand-ins' names)) or (400, ``{"error": one line}``)."""
+    from urllib.parse import parse_qsl, urlencode
+
+    pairs = parse_qsl(query, keep_blank_values=True)
+    of = [v for k, v in pairs if k == "of"]
+    try:
+        if len(of) != 1:
+            raise UserError("of: expected one model number (of=1 for the first model)")
+        state = X.parse_query(urlencode([(k, v) for k, v in pairs if k != "of"], safe=":,="))
+        model, names = X.stand_in_plan(state, of[0])
+    except UserError as err:
+        return 400, _json({"error": str(err)})
+    from ..plot.spec import spec_text
+
+    return 200, (spec_text(model, only_changed=False), names)
+
+
+def stand_in_or_error(spec: str, name: str) -> tuple[int, object]:
+    """(200, :func:`brdfkit.explore.state.stand_in` of the model ``spec``) or (400, its error line)."""
+    from ..plot.spec import parse_spec
+
+    try:
+        return 200, X.stand_in(parse_spec(spec, where="model"), name)
+    except UserError as err:
+        return 400, f"stand-in {name}: {err}"
+
+
+class StandIns(_Base):
+    """``/api/stand-ins?QUERY&of=N``: model N's fitted stand-ins (``brdfkit.fit``, BRDF space), one
+    fit a job, so the two workers fit two at a time."""
+
+    async def get(self):
+        status, plan = await asyncio.wrap_future(pool().submit(stand_in_plan, self.request.query))
+        if status != 200:
+            self.set_status(status)
+            self.set_header("Content-Type", "application/json; charset=utf-8")
+            self.finish(plan)
+            return
+        spec, names = plan
+        done = await asyncio.gather(*(asyncio.wrap_future(pool().submit(stand_in_or_error, spec, n)) for n in names))
+        errors = [body for status, body in done if status != 200]
+        if errors:
+            self.send_json({"error": errors[0]}, 400)
+            return
+        self.send_json({"truth": spec, "stand_ins": [body for _, body in done]})
+
+
 def answer(query: str) -> str:
     """The JSON answer to ``/api/views?query``: the canonical state, the views asked for, the exports."""
     state = X.parse_query(query)
@@ -141,6 +191,7 @@ def make_app() -> tornado.web.Application:
         (r"/", Page),
         (r"/api/schema", Schema),
         (r"/api/views", Views),
+        (r"/api/stand-ins", StandIns),
         (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),
     ], default_handler_class=NotFound, compress_response=False, log_function=_log)
 

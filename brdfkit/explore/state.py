@@ -256,7 +256,6 @@ def schema() -> dict[str, Any]:
                                                        "channel", "cos")},
         "max_models": MAX_MODELS,
         "views": list(VIEWS), "reads": READS, "slow": list(SLOW),
-        "stand_ins": stand_ins_available(),
     }
 
 
@@ -271,16 +270,47 @@ def model_state(model: BRDF) -> dict[str, Any]:
 
 # --- the fitted stand-ins -------------------------------------------------------------------------
 
-def stand_ins_available() -> bool:
-    """Whether fitted stand-ins can be offered: the fitting work (``brdfkit fit``) is not part of
-    brdfkit yet.  When it is, :func:`stand_ins` returns each cheaper model's best fit to a model and
-    the page shows one button per stand-in that adds it as an overlay."""
-    return False
+def stand_in_names(model: BRDF) -> tuple[str, ...]:
+    """The stand-ins the page offers for ``model``: those of :data:`brdfkit.fit.STAND_INS` of another
+    kind than its own (for GGX: Lambert, the Phongs and Blinn-Phongs in both forms, not GGX or
+    Beckmann, which are microfacet models as it is)."""
+    from ..fit import STAND_INS
+
+    return tuple(n for n in STAND_INS if S.parse_spec(n, where="stand-in").model != model.model)
 
 
-def stand_ins(model: BRDF) -> list[BRDF]:
-    """The fitted stand-ins of ``model`` (none until ``brdfkit fit`` exists; see :func:`stand_ins_available`)."""
-    return []
+def stand_in_plan(state: State, of: str) -> tuple[BRDF, tuple[str, ...]]:
+    """Model ``of`` (1-based, the URL's ``of=``) of ``state`` and the names of its stand-ins; a
+    UserError when ``of`` names no model or the stand-ins would make more than :data:`MAX_MODELS`."""
+    n = len(state.models)
+    try:
+        index = int(of)
+    except ValueError:
+        index = 0
+    if not 1 <= index <= n:
+        raise UserError(f"of: expected a model number from 1 to {n}, got {of!r}")
+    model = state.models[index - 1]
+    names = stand_in_names(model)
+    if n + len(names) > MAX_MODELS:
+        raise UserError(f"model {index}: its {len(names)} stand-ins ({', '.join(names)}) would make {n + len(names)} "
+                        f"models; at most {MAX_MODELS} (remove some first)")
+    return model, names
+
+
+def stand_in(model: BRDF, name: str) -> dict[str, Any]:
+    """The stand-in ``name`` fitted to ``model`` by :func:`brdfkit.fit.fit` (BRDF space, its defaults),
+    as the page adds it: the model's state (:func:`model_state`), its fit's residual (relative RMS
+    error of f·cos θ_l) and the parameters the fit returned."""
+    from ..fit import fit
+
+    r = fit(name, to=model, space="brdf")
+    return {"stand_in": name, **model_state(r.brdf), "residual": r.residual, "parameters": r.parameters,
+            "note": r.extra.get("note")}
+
+
+def stand_ins(model: BRDF) -> list[dict[str, Any]]:
+    """Every stand-in of :func:`stand_in_names` fitted to ``model`` (the server fits them in parallel)."""
+    return [stand_in(model, name) for name in stand_in_names(model)]
 
 
 # --- exports --------------------------------------------------------------------------------------

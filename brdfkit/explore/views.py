@@ -23,6 +23,14 @@ from .state import VIEWS, State
 #: Side of each lit sphere's image, pixels (that of ``brdfkit plot --kind sphere``).
 SPHERE_SIZE: int = 160
 
+#: The albedo view's quadrature (:func:`brdfkit.brdf.hemisphere.directional_albedo` settings): 4
+#: Gauss–Legendre nodes a panel, 4 uniform panels an axis, refined toward the mirror direction down to
+#: 0.3 × the lobe width, against the full rule's 6, 8 and 0.01.  Measured at the plot's 20 view angles
+#: (``tests/explore/test_state.py``): within 2.5e-6 of the full rule's albedo for GGX α 0.01–1,
+#: Beckmann α 0.1, Blinn-Phong and Phong exponents 5–1000 and Lambert (a plot's line is ~1e-3 of its
+#: axis), at about a fifth of its CPU time (GGX α 0.2: ~35 ms against ~190 ms on one core).
+ALBEDO_QUADRATURE: tuple[tuple[str, float], ...] = (("nodes", 4), ("resolution", 0.3), ("uniform", 4))
+
 #: Results of :mod:`brdfkit.plot.data` kept per worker (one per model and settings): when one model
 #: of several changes, only its numbers are computed again.
 DATA_CACHE: int = 256
@@ -158,7 +166,7 @@ def albedo(state: State) -> dict:
     """Each model's directional albedo against the view angle and the energy lost, 1 − albedo."""
     curves = []
     for m in state.models:
-        c = data("albedo_curve_data", m, channel=state.channel)
+        c = data("albedo_curve_data", m, channel=state.channel, quadrature=ALBEDO_QUADRATURE)
         curves.append({"theta_deg": c.theta_deg.tolist(), "albedo": c.albedo.tolist(),
                        "lost": (1.0 - c.albedo).tolist()})
     return {"curves": curves}

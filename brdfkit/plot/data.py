@@ -319,15 +319,23 @@ class AlbedoCurve:
     albedo: np.ndarray
 
 
-def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance") -> AlbedoCurve:
+def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance",
+                      quadrature: tuple[tuple[str, float], ...] = ()) -> AlbedoCurve:
     """The directional albedo at each view angle, by the hemisphere toolbox's quadrature
-    (:func:`brdfkit.brdf.hemisphere.directional_albedo`, the number the renderers and checks use)."""
+    (:func:`brdfkit.brdf.hemisphere.directional_albedo`, the number the renderers and checks use).
+    ``quadrature``: that function's rule settings as ``(name, value)`` pairs (``nodes``,
+    ``resolution``, ``uniform``; its defaults when empty), for a view that needs fewer digits."""
     raw = ALBEDO_THETAS_DEG if theta_deg is None else theta_deg
     raw = raw.tolist() if isinstance(raw, np.ndarray) else raw  # Python numbers, for the messages
     if not isinstance(raw, Sequence) or isinstance(raw, str) or not raw:
         raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {theta_deg!r}")
     thetas = np.array([check_range("theta_deg", t, 0.0, MAX_THETA_DEG) for t in raw])
-    rgb = np.array([model.directional_albedo(math.radians(t)) for t in thetas])
+    if quadrature:
+        from ..brdf.hemisphere import directional_albedo
+
+        rgb = np.array([directional_albedo(model, math.radians(t), **dict(quadrature)) for t in thetas])
+    else:
+        rgb = np.array([model.directional_albedo(math.radians(t)) for t in thetas])
     return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel))
 
 

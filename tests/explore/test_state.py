@@ -124,9 +124,60 @@ def test_views_are_the_plot_data():
     assert np.allclose(albedo["lost"], 0.5, atol=1e-6)
 
 
-def test_no_stand_ins_until_the_fitting_work_exists():
-    assert X.stand_ins_available() is False
-    assert X.stand_ins(S.parse_spec("ggx")) == []
+def test_stand_ins_offered_are_those_of_another_kind():
+    from brdfkit.fit import STAND_INS
+
+    assert X.stand_in_names(S.parse_spec("ggx")) == ("lambert", "phong", "phong:form=classic", "blinn-phong",
+                                                     "blinn-phong:form=classic")
+    assert X.stand_in_names(S.parse_spec("phong:form=classic")) == ("lambert", "blinn-phong",
+                                                                    "blinn-phong:form=classic", "ggx", "beckmann")
+    assert X.stand_in_names(S.parse_spec("lambert")) == tuple(n for n in STAND_INS if n != "lambert")
+
+
+def test_a_stand_in_is_the_model_brdfkit_fit_gives():
+    from brdfkit.fit import fit
+
+    truth = X.parse_model("ggx:alpha=0.2,kd=0.5,fresnel.type=schlick,fresnel.f0=0.3", index=0)
+    got = X.stand_in(truth, "blinn-phong")
+    expected = fit("blinn-phong", to=truth)
+    assert got["residual"] == expected.residual and got["parameters"] == expected.parameters
+    # the model the page adds (from the spec it shows, 10 significant digits) is the fitted one
+    added = X.parse_model(got["spec"], index=0)
+    assert added.model == expected.brdf.model == "blinn-phong"
+    for key, value in expected.brdf.params().items():
+        if isinstance(value, str):
+            assert added.params()[key] == value, key
+        else:
+            np.testing.assert_allclose(added.params()[key], value, rtol=1e-9, atol=0, err_msg=key)
+    assert {S.parse_spec(got["name"]).model} == {"blinn-phong"}
+
+
+@pytest.mark.parametrize("query, message", [
+    ("m=ggx&of=2", "of: expected a model number from 1 to 1, got '2'"),
+    ("m=ggx&of=x", "of: expected a model number from 1 to 1, got 'x'"),
+    ("m=ggx&m=ggx&m=ggx&m=ggx&of=1", "model 1: its 5 stand-ins (lambert, phong, phong:form=classic, blinn-phong, "
+     "blinn-phong:form=classic) would make 9 models; at most 8 (remove some first)"),
+    ("m=ggx", "of: expected one model number (of=1 for the first model)"),
+])
+def test_stand_ins_of_a_bad_request_are_one_line(query, message):
+    import json
+
+    from brdfkit.explore.server import stand_in_plan
+
+    assert stand_in_plan(query) == (400, json.dumps({"error": message}, separators=(",", ":")))
+
+
+@pytest.mark.slow  # the full quadrature of four lobes: ~2 s
+def test_the_albedo_view_is_within_its_stated_accuracy_of_the_full_quadrature():
+    from brdfkit.brdf.hemisphere import directional_albedo
+    from brdfkit.plot import data as D
+
+    for spec in ("ggx:alpha=0.01", "ggx:alpha=0.2,kd=0.5", "blinn-phong:exponent=1000", "phong:exponent=5"):
+        model = S.parse_spec(spec)
+        view = V.albedo(X.parse_query(f"m={spec}&channel=R"))["curves"][0]["albedo"]
+        full = [directional_albedo(model, np.radians(t))[0] for t in D.ALBEDO_THETAS_DEG]
+        assert np.max(np.abs(np.array(view) - full)) <= 2.5e-6, spec
+        assert not np.array_equal(view, full)  # it is a cheaper rule, not the full one
 
 
 @pytest.mark.parametrize("option, value, message", [

@@ -145,7 +145,7 @@ explore.arr = arr;
 function draw(view, body) {
   explore.last[view] = body;
   const data = body.views[view];
-  const leg = body.legend;
+  const leg = fitLegend(body.legend);
   if (view === "polar") return drawPolar(data, leg);
   if (view === "lobe") return drawLobe(data, leg);
   if (view === "slice") return drawSlice(data, leg);
@@ -691,14 +691,71 @@ function renderModels() {
       renderModels();
       changed(null);
     });
+    const fits = document.createElement("button");
+    fits.type = "button";
+    fits.className = "stand-ins";
+    fits.textContent = "+ fitted stand-ins";
+    fits.title = "add the models brdfkit fit fits to this one (BRDF space), each labelled with its residual";
+    fits.addEventListener("click", () => addStandIns(i, fits));
     head.appendChild(dup);
     head.appendChild(rm);
     card.appendChild(head);
+    card.appendChild(fits);
+    if (isFit(m)) {
+      const note = document.createElement("div");
+      note.className = "note fit";
+      note.textContent = fitText(m.fit);
+      card.appendChild(note);
+    }
     for (const c of explore.schema.models[m.name] || []) card.appendChild(controlRow(m, c, i));
     box.appendChild(card);
   });
   $("add").disabled = explore.models.length >= explore.schema.max_models;
   if (explore.legend) paintModelColours(explore.legend.colours);
+}
+
+// --- fitted stand-ins: fitted by the server (brdfkit.fit), added as models ------------------------
+
+// Whether model m is (still) the stand-in the fit gave: editing one of its values makes it a model like any other.
+function isFit(m) {
+  return !!(m.fit && specText(m) === m.fit.spec);
+}
+
+function fitText(fit) {
+  return `fit (${fit.stand_in}) to ${fit.truth}: residual ${fit.residual.toPrecision(3)} (relative RMS of f·cos θl)`;
+}
+explore.fitText = fitText;
+
+function fitLegend(leg) {
+  const labels = leg.labels.map((lab, i) => {
+    const m = explore.models[i];
+    return m && isFit(m) ? `${lab} — fit, residual ${m.fit.residual.toPrecision(3)}` : lab;
+  });
+  return {...leg, labels};
+}
+
+function addStandIns(i, button) {
+  const q = query();
+  button.disabled = true;
+  button.textContent = "fitting…";
+  return fetch("/api/stand-ins?" + q + (q ? "&" : "") + "of=" + (i + 1))
+    .then((r) => r.json().then((body) => ({ok: r.ok, body})))
+    .then(({ok, body}) => {
+      if (!ok) { showError(body.error || "the server could not fit stand-ins"); return; }
+      if (explore.error) showError(null);
+      const truth = specText(explore.models[i]);
+      const added = body.stand_ins.map((f) => {
+        const m = {name: f.name, values: {...f.values}};
+        m.fit = {spec: specText(m), stand_in: f.stand_in, residual: f.residual, truth};
+        return m;
+      });
+      explore.models.splice(i + 1, 0, ...added);
+      explore.standIns = body;
+      renderModels();
+      changed(null);
+    })
+    .catch((err) => showError("no answer from the brdfkit explore server (" + err + "); is it still running?"))
+    .finally(() => { button.disabled = false; button.textContent = "+ fitted stand-ins"; });
 }
 
 function paintModelColours(colours) {
@@ -796,8 +853,8 @@ function attachSettings() {
     exportPng(b.dataset.png).then((url) => download(url, `brdfkit-explore-${b.dataset.png}.png`))));
   document.querySelectorAll("button[data-copy]").forEach((b) => b.addEventListener("click", () =>
     navigator.clipboard && navigator.clipboard.writeText($(b.dataset.copy).textContent)));
-  $("stand-ins").textContent = explore.schema.stand_ins ? "" :
-    "Fitted stand-ins (brdfkit fit) will be offered here once the fitting work is part of brdfkit.";
+  $("stand-ins").textContent = "+ fitted stand-ins: brdfkit fit's best Lambert, Phong, Blinn-Phong or microfacet " +
+    "model for that one (those of another kind than its own), in BRDF space, added as models.";
 }
 
 // --- start: the URL's state, checked and made canonical by the server --------------------------------
