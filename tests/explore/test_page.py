@@ -8,6 +8,7 @@ from __future__ import annotations
 import base64
 import io
 import os
+import re
 import time
 from urllib.parse import urlsplit
 
@@ -253,3 +254,43 @@ def test_dragging_v_on_the_half_disc_sets_the_view(browser, server):
     wait_drawn(browser, ("polar", "lobe"))
     assert "view=0" in urlsplit(browser.current_url).query
     assert browser.execute_script("return explore.polarData.view") == 0
+
+
+def test_fitted_stand_ins_one_click_away(browser, server):
+    from brdfkit.fit import fit
+    from brdfkit.plot import spec as S
+
+    truth_spec = "ggx:alpha=0.2,kd=0.5,fresnel.type=schlick,fresnel.f0=0.3"
+    open_page(browser, server, f"m={truth_spec}&radius=linear")
+    browser.execute_script("document.querySelector('#models .stand-ins').click()")
+    wait(browser, "return explore.models.length === 6", "the stand-ins to be added")
+    wait_drawn(browser)
+    truth = X.parse_model(truth_spec, index=0)
+    names = X.stand_in_names(truth)
+    curves = polar_curves(browser)
+    assert len(curves) == 1 + len(names)
+    notes = browser.execute_script("return Array.from(document.querySelectorAll('#models .fit'), e => e.textContent)")
+    labels = browser.execute_script("return explore.lastLabels")
+    query = urlsplit(browser.current_url).query
+    for i, name in enumerate(names, start=1):
+        expected = fit(name, to=truth)
+        # labelled as a fit, with its residual, on its card and in the legend
+        shown = float(f"{expected.residual:.3g}")  # three significant digits
+        note = re.fullmatch(rf"fit \({re.escape(name)}\) to (\S+): residual (\S+) \(relative RMS of f·cos θl\)",
+                            notes[i - 1])
+        assert note, notes[i - 1]
+        assert X.parse_model(note[1], index=0) == truth and float(note[2]) == shown
+        assert float(re.fullmatch(r".* — fit, residual (\S+)", labels[i])[1]) == shown
+        # plotted: eval of the fit's parameters (as the page holds them: 10 significant digits)
+        np.testing.assert_allclose(curves[i]["f"], eval_in_plane(expected.brdf, np.array(curves[i]["theta"]), 45.0),
+                                   rtol=1e-8, atol=0)
+        assert f"m={S.spec_text(X.parse_model(S.spec_text(expected.brdf), index=0))}" in query
+    # editing a stand-in's value makes it a model like any other (no longer labelled a fit)
+    set_text(browser, "m1-albedo", "0.3")
+    wait_drawn(browser)
+    assert len(browser.execute_script("return Array.from(document.querySelectorAll('#models .fit'))")) == len(names) - 1
+    # too many: one line on the page, nothing added
+    browser.execute_script("document.querySelector('#models .stand-ins').click()")
+    wait(browser, "return explore.error", "the error line")
+    assert browser.execute_script("return explore.error").startswith("model 1: its 5 stand-ins")
+    assert browser.execute_script("return explore.models.length") == 6

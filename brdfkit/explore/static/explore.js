@@ -146,6 +146,7 @@ function draw(view, body) {
   explore.last[view] = body;
   const data = body.views[view];
   const leg = fitLegend(body.legend);
+  explore.lastLabels = leg.labels;
   if (view === "polar") return drawPolar(data, leg);
   if (view === "lobe") return drawLobe(data, leg);
   if (view === "slice") return drawSlice(data, leg);
@@ -593,7 +594,15 @@ function controlRow(m, c, index) {
   const id = `m${index}-${c.name}`;
   label.htmlFor = id;
   const value = m.values[c.name] ?? c.default;
-  const set = (text) => { m.values[c.name] = text; changed(null); };
+  const set = (text) => {
+    m.values[c.name] = text;
+    if (m.fit && !isFit(m)) {  // an edited stand-in is a model like any other: no longer labelled a fit
+      delete m.fit;
+      const note = row.closest(".model") && row.closest(".model").querySelector(".fit");
+      if (note) note.remove();
+    }
+    changed(null);
+  };
   if (c.kind === "choice") {
     const sel = document.createElement("select");
     sel.id = id;
