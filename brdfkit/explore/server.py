@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import heapq
+import itertools
 import json
 import math
 import signal
@@ -93,6 +95,60 @@ def pool() -> concurrent.futures.ProcessPoolExecutor:
     return _POOL
 
 
+#: How long the server gathers requests before it hands the first to an idle worker: the page asks for
+#: the views of a change at once, one request each, and they arrive within a millisecond or two in no
+#: set order; gathered, they go to the workers in :data:`brdfkit.explore.state.VIEWS` order (the
+#: numpy views before the lit sphere), so a quick view never waits behind a slow one of the same change.
+GATHER_S = 0.002
+
+
+class Jobs:
+    """The work for the worker processes, at most :data:`COMPUTE_PROCESSES` at a time, the lowest
+    priority number first (then first come, first served).  One per server, used from its event loop."""
+
+    def __init__(self):
+        self._heap: list = []
+        self._order = itertools.count()
+        self._busy = 0
+        self._scheduled = False
+
+    def run(self, priority: int, function, *args) -> asyncio.Future:
+        """``function(*args)`` in a worker, once it is this job's turn."""
+        loop = asyncio.get_running_loop()
+        future = loop.create_future()
+        heapq.heappush(self._heap, (priority, next(self._order), function, args, future))
+        if not self._scheduled and self._busy < COMPUTE_PROCESSES:
+            self._scheduled = True
+            loop.call_later(GATHER_S if self._busy == 0 else 0.0, self._dispatch)
+        return future
+
+    def _dispatch(self) -> None:
+        self._scheduled = False
+        while self._heap and self._busy < COMPUTE_PROCESSES:
+            _, _, function, args, future = heapq.heappop(self._heap)
+            self._busy += 1
+            job = asyncio.wrap_future(pool().submit(function, *args))
+            job.add_done_callback(lambda job, future=future: self._done(job, future))
+
+    def _done(self, job: asyncio.Future, future: asyncio.Future) -> None:
+        self._busy -= 1
+        if not future.cancelled():
+            if job.exception() is not None:
+                future.set_exception(job.exception())
+            else:
+                future.set_result(job.result())
+        self._dispatch()
+
+
+def view_priority(query: str) -> int:
+    """A ``/api/views`` request's place in the queue: that of the first view it asks for in
+    :data:`brdfkit.explore.state.VIEWS` (all views, or a bad name: after them; the worker checks)."""
+    from urllib.parse import parse_qsl
+
+    names = [n for k, v in parse_qsl(query, keep_blank_values=True) if k == "views" for n in v.split(",")]
+    return min((X.VIEWS.index(n) if n in X.VIEWS else len(X.VIEWS) for n in names), default=len(X.VIEWS))
+
+
 def warm_up() -> None:
     """Start the workers and compute one page in each, so the first change a user makes is warm."""
     jobs = [pool().submit(answer_or_error, "") for _ in range(COMPUTE_PROCESSES)]
@@ -110,7 +166,8 @@ def answer_or_error(query: str) -> tuple[int, str]:
 
 class Views(_Base):
     async def get(self):
-        status, body = await asyncio.wrap_future(pool().submit(answer_or_error, self.request.query))
+        query = self.request.query
+        status, body = await self.application.settings["jobs"].run(view_priority(query), answer_or_error, query)
         self.set_status(status)
         self.set_header("Content-Type", "application/json; charset=utf-8")
         self.finish(body)
@@ -145,19 +202,24 @@ def stand_in_or_error(spec: str, name: str) -> tuple[int, object]:
         return 400, f"stand-in {name}: {err}"
 
 
+#: The stand-ins' fits (~0.2–1 s each) queue behind every view, so views keep their latency meanwhile.
+STAND_IN_PRIORITY = 100
+
+
 class StandIns(_Base):
     """``/api/stand-ins?QUERY&of=N``: model N's fitted stand-ins (``brdfkit.fit``, BRDF space), one
     fit a job, so the two workers fit two at a time."""
 
     async def get(self):
-        status, plan = await asyncio.wrap_future(pool().submit(stand_in_plan, self.request.query))
+        jobs = self.application.settings["jobs"]
+        status, plan = await jobs.run(STAND_IN_PRIORITY, stand_in_plan, self.request.query)
         if status != 200:
             self.set_status(status)
             self.set_header("Content-Type", "application/json; charset=utf-8")
             self.finish(plan)
             return
         spec, names = plan
-        done = await asyncio.gather(*(asyncio.wrap_future(pool().submit(stand_in_or_error, spec, n)) for n in names))
+        done = await asyncio.gather(*(jobs.run(STAND_IN_PRIORITY, stand_in_or_error, spec, n) for n in names))
         errors = [body for status, body in done if status != 200]
         if errors:
             self.send_json({"error": errors[0]}, 400)
@@ -193,7 +255,7 @@ def make_app() -> tornado.web.Application:
         (r"/api/views", Views),
         (r"/api/stand-ins", StandIns),
         (r"/static/(.*)", tornado.web.StaticFileHandler, {"path": str(STATIC)}),
-    ], default_handler_class=NotFound, compress_response=False, log_function=_log)
+    ], default_handler_class=NotFound, compress_response=False, log_function=_log, jobs=Jobs())
 
 
 def _log(handler: tornado.web.RequestHandler) -> None:

@@ -31,8 +31,10 @@ DEFAULT_SPECS: tuple[str, ...] = ("blinn-phong:exponent=50", "ggx:alpha=0.2,kd=0
 #: At most this many models overlaid (each view stays legible, and a URL stays a URL).
 MAX_MODELS = 8
 
-#: The views, in the order the page asks for them (the quick ones first).
-VIEWS: tuple[str, ...] = ("polar", "lobe", "slice", "sphere", "albedo")
+#: The views, in the order the page asks for them after a change: the numpy views (goal 100 ms) first,
+#: the lit sphere (goal 300 ms) last, so that with two workers (:data:`brdfkit.explore.server.COMPUTE_PROCESSES`)
+#: the albedo runs beside the slice rather than behind the sphere.
+VIEWS: tuple[str, ...] = ("polar", "lobe", "slice", "albedo", "sphere")
 
 #: What each view reads besides the models: the page asks again for a view only when one of these changes.
 READS: dict[str, tuple[str, ...]] = {
@@ -42,10 +44,6 @@ READS: dict[str, tuple[str, ...]] = {
     "sphere": ("light", "light_phi", "exposure"),
     "albedo": ("channel",),
 }
-
-#: The views the page asks for only once the others of a change are answered (they would take the CPU
-#: the quick ones need): the albedo quadrature, about 200 ms of one core for a GGX lobe.
-SLOW: tuple[str, ...] = ("albedo",)
 
 #: Default directions, degrees: those of ``brdfkit plot`` (:mod:`brdfkit.plot.cli`).
 LIGHT_PHI_DEG = PHI_LIGHT_DEG
@@ -255,7 +253,7 @@ def schema() -> dict[str, Any]:
         "defaults": {k: getattr(defaults, k) for k in ("view", "light", "light_phi", "phi_d", "radius", "exposure",
                                                        "channel", "cos")},
         "max_models": MAX_MODELS,
-        "views": list(VIEWS), "reads": READS, "slow": list(SLOW),
+        "views": list(VIEWS), "reads": READS,
     }
 
 

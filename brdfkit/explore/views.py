@@ -31,6 +31,7 @@ SPHERE_SIZE: int = 160
 #: axis), at about a fifth of its CPU time (GGX α 0.2: ~35 ms against ~190 ms on one core).
 ALBEDO_QUADRATURE: tuple[tuple[str, float], ...] = (("nodes", 4), ("resolution", 0.3), ("uniform", 4))
 
+
 #: Results of :mod:`brdfkit.plot.data` kept per worker (one per model and settings): when one model
 #: of several changes, only its numbers are computed again.
 DATA_CACHE: int = 256

@@ -12,7 +12,6 @@ const explore = {
   changedAt: {},         // seq -> performance.now() of the change
   inflight: {},          // view name -> true while its request is out
   pending: {},           // view name -> true when a change came in meanwhile
-  deferred: new Set(),   // slow views waiting for the quick ones to be answered
   error: null,
   only: null,            // when set, the views still asked for (brdfkit bench explore times one alone)
 };
@@ -72,19 +71,9 @@ function changed(keys) {
   for (const view of explore.schema.views) {
     if (explore.only && !explore.only.includes(view)) continue;  // a benchmark timing one view alone
     if (keys === null || keys.some((k) => explore.schema.reads[view].includes(k))) {
-      if (explore.schema.slow.includes(view)) explore.deferred.add(view); else request(view);
+      request(view);  // in the schema's order: the numpy views first, the lit sphere last
     }
   }
-  flushDeferred();
-}
-
-// A slow view (the albedo quadrature) is asked for once no quick view is waiting for the server, so
-// that it never takes the CPU the quick ones need; while a control keeps moving, it follows when it stops.
-function flushDeferred() {
-  if (explore.schema.views.some((v) => !explore.schema.slow.includes(v) && explore.inflight[v])) return;
-  const views = Array.from(explore.deferred);
-  explore.deferred.clear();
-  for (const v of views) request(v);
 }
 
 function request(view) {
@@ -115,7 +104,6 @@ function request(view) {
     .finally(() => {
       explore.inflight[view] = false;
       if (explore.pending[view]) request(view);
-      flushDeferred();
     });
 }
 
