@@ -94,3 +94,28 @@ def test_ctrl_c_ends_it_with_one_line_and_a_public_host_is_warned_about():
     lines = err.strip().splitlines()
     assert lines[0].startswith("brdfkit explore: warning: listening on 0.0.0.0: anyone who can reach this machine")
     assert lines[1:] == ["brdfkit explore: stopped"]
+
+
+def test_views_queue_in_the_order_of_their_goals():
+    from brdfkit.explore.server import STAND_IN_PRIORITY, view_priority
+
+    order = [view_priority(f"m=ggx&views={v}") for v in ("polar", "lobe", "slice", "albedo", "sphere")]
+    assert order == sorted(order) and len(set(order)) == 5
+    assert view_priority("m=ggx") == view_priority("m=ggx&views=nope") == 5 < STAND_IN_PRIORITY
+
+
+@pytest.mark.slow  # the server's start: two worker processes import brdfkit
+def test_the_stand_ins_endpoint_answers_the_fits_and_bad_requests_in_one_line(server):
+    from brdfkit.explore import state as X
+    from brdfkit.fit import fit
+
+    body = json.loads(urllib.request.urlopen(server.url + "api/stand-ins?m=blinn-phong:exponent=50&of=1").read())
+    truth = X.parse_model("blinn-phong:exponent=50", index=0)
+    assert [s["stand_in"] for s in body["stand_ins"]] == list(X.stand_in_names(truth))
+    for s in body["stand_ins"]:
+        assert s["parameters"] == json.loads(json.dumps(fit(s["stand_in"], to=truth).parameters))
+    with pytest.raises(urllib.error.HTTPError) as err:
+        urllib.request.urlopen(server.url + "api/stand-ins?m=blinn-phong&of=2")
+    assert err.value.code == 400
+    assert json.loads(err.value.read()) == {"error": "of: expected a model number from 1 to 1, got '2'"}
+    assert urllib.request.urlopen(server.url + "api/views?m=lambert&views=polar").status == 200
