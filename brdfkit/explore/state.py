@@ -306,11 +306,6 @@ def stand_in(model: BRDF, name: str) -> dict[str, Any]:
             "note": r.extra.get("note")}
 
 
-def stand_ins(model: BRDF) -> list[dict[str, Any]]:
-    """Every stand-in of :func:`stand_in_names` fitted to ``model`` (the server fits them in parallel)."""
-    return [stand_in(model, name) for name in stand_in_names(model)]
-
-
 # --- exports --------------------------------------------------------------------------------------
 
 def plot_command(state: State) -> str:

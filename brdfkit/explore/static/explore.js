@@ -719,7 +719,8 @@ function isFit(m) {
 }
 
 function fitText(fit) {
-  return `fit (${fit.stand_in}) to ${fit.truth}: residual ${fit.residual.toPrecision(3)} (relative RMS of f·cos θl)`;
+  return `fit (${fit.stand_in}) to ${fit.truth}: residual ${fit.residual.toPrecision(3)} (relative RMS of f·cos θl)` +
+    (fit.note ? "; " + fit.note : "");
 }
 explore.fitText = fitText;
 
@@ -743,7 +744,7 @@ function addStandIns(i, button) {
       const truth = specText(explore.models[i]);
       const added = body.stand_ins.map((f) => {
         const m = {name: f.name, values: {...f.values}};
-        m.fit = {spec: specText(m), stand_in: f.stand_in, residual: f.residual, truth};
+        m.fit = {spec: specText(m), stand_in: f.stand_in, residual: f.residual, note: f.note, truth};
         return m;
       });
       explore.models.splice(i + 1, 0, ...added);
