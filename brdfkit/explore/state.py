@@ -31,6 +31,20 @@ DEFAULT_SPECS: tuple[str, ...] = ("blinn-phong:exponent=50", "ggx:alpha=0.2,kd=0
 #: At most this many models overlaid (each view stays legible, and a URL stays a URL).
 MAX_MODELS = 8
 
+#: The views, in the order the page asks for them after a change: the numpy views (goal 100 ms) first,
+#: the lit sphere (goal 300 ms) last, so that with two workers (:data:`brdfkit.explore.server.COMPUTE_PROCESSES`)
+#: the albedo runs beside the slice rather than behind the sphere.
+VIEWS: tuple[str, ...] = ("polar", "lobe", "slice", "albedo", "sphere")
+
+#: What each view reads besides the models: the page asks again for a view only when one of these changes.
+READS: dict[str, tuple[str, ...]] = {
+    "polar": ("view", "cos", "channel", "radius"),
+    "lobe": ("view", "cos", "channel", "radius"),
+    "slice": ("phi_d", "channel"),
+    "sphere": ("light", "light_phi", "exposure"),
+    "albedo": ("channel",),
+}
+
 #: Default directions, degrees: those of ``brdfkit plot`` (:mod:`brdfkit.plot.cli`).
 LIGHT_PHI_DEG = PHI_LIGHT_DEG
 
@@ -129,8 +143,6 @@ def parse_query(query: str) -> State:
             raise UserError(f"cos: expected 0 or 1, got {values['cos']!r}")
         state = replace(state, cos=values["cos"] == "1")
     if "views" in values:
-        from .views import VIEWS
-
         names = tuple(v for v in values["views"].split(",") if v)
         for v in names:
             if v not in VIEWS:
@@ -231,8 +243,6 @@ def _finite(x: float) -> float | None:
 
 def schema() -> dict[str, Any]:
     """Everything the page needs to build its controls: each model's, and the settings'."""
-    from .views import READS, SLOW, VIEWS
-
     settings = {k: {"lo": _finite(c.lo), "hi": _finite(c.hi), "allowed": c.allowed} for k, c in setting_checks().items()}
     defaults = State(models=())
     return {
@@ -243,8 +253,7 @@ def schema() -> dict[str, Any]:
         "defaults": {k: getattr(defaults, k) for k in ("view", "light", "light_phi", "phi_d", "radius", "exposure",
                                                        "channel", "cos")},
         "max_models": MAX_MODELS,
-        "views": list(VIEWS), "reads": READS, "slow": list(SLOW),
-        "stand_ins": stand_ins_available(),
+        "views": list(VIEWS), "reads": READS,
     }
 
 
@@ -259,16 +268,42 @@ def model_state(model: BRDF) -> dict[str, Any]:
 
 # --- the fitted stand-ins -------------------------------------------------------------------------
 
-def stand_ins_available() -> bool:
-    """Whether fitted stand-ins can be offered: the fitting work (``brdfkit fit``) is not part of
-    brdfkit yet.  When it is, :func:`stand_ins` returns each cheaper model's best fit to a model and
-    the page shows one button per stand-in that adds it as an overlay."""
-    return False
+def stand_in_names(model: BRDF) -> tuple[str, ...]:
+    """The stand-ins the page offers for ``model``: those of :data:`brdfkit.fit.STAND_INS` of another
+    kind than its own (for GGX: Lambert, the Phongs and Blinn-Phongs in both forms, not GGX or
+    Beckmann, which are microfacet models as it is)."""
+    from ..fit import STAND_INS
+
+    return tuple(n for n in STAND_INS if S.parse_spec(n, where="stand-in").model != model.model)
 
 
-def stand_ins(model: BRDF) -> list[BRDF]:
-    """The fitted stand-ins of ``model`` (none until ``brdfkit fit`` exists; see :func:`stand_ins_available`)."""
-    return []
+def stand_in_plan(state: State, of: str) -> tuple[BRDF, tuple[str, ...]]:
+    """Model ``of`` (1-based, the URL's ``of=``) of ``state`` and the names of its stand-ins; a
+    UserError when ``of`` names no model or the stand-ins would make more than :data:`MAX_MODELS`."""
+    n = len(state.models)
+    try:
+        index = int(of)
+    except ValueError:
+        index = 0
+    if not 1 <= index <= n:
+        raise UserError(f"of: expected a model number from 1 to {n}, got {of!r}")
+    model = state.models[index - 1]
+    names = stand_in_names(model)
+    if n + len(names) > MAX_MODELS:
+        raise UserError(f"model {index}: its {len(names)} stand-ins ({', '.join(names)}) would make {n + len(names)} "
+                        f"models; at most {MAX_MODELS} (remove some first)")
+    return model, names
+
+
+def stand_in(model: BRDF, name: str) -> dict[str, Any]:
+    """The stand-in ``name`` fitted to ``model`` by :func:`brdfkit.fit.fit` (BRDF space, its defaults),
+    as the page adds it: the model's state (:func:`model_state`), its fit's residual (relative RMS
+    error of f·cos θ_l) and the parameters the fit returned."""
+    from ..fit import fit
+
+    r = fit(name, to=model, space="brdf")
+    return {"stand_in": name, **model_state(r.brdf), "residual": r.residual, "parameters": r.parameters,
+            "note": r.extra.get("note")}
 
 
 # --- exports --------------------------------------------------------------------------------------
