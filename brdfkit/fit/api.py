@@ -48,7 +48,7 @@ def truth_model(to: Any) -> BRDF:
     if isinstance(to, BRDF):
         return to
     if isinstance(to, str):
-        from ..plot.spec import parse_spec
+        from ..brdf.text import parse_spec
 
         return parse_spec(to, where="--to")
     if isinstance(to, dict):

@@ -67,7 +67,7 @@ def _options(args) -> dict:
             raise UserError("--metric: only for --space image")
         opts["lights"] = args.lights
         if args.views is not None:
-            from ..plot.spec import parse_value
+            from ..brdf.text import parse_value
 
             views = parse_value(args.views)
             opts["views"] = views if isinstance(views, list) else [views]

@@ -28,7 +28,7 @@ from ..brdf import BRDF
 from ..brdf.phong import blinn_phong_exact_norm
 from ..colour import as_rgb
 from ..errors import UserError
-from ..plot.spec import build_model, parse_pairs, split_spec
+from ..brdf.text import build_model, parse_pairs, split_spec
 
 #: The stand-ins :func:`brdfkit.fit.stand_ins` fits by default: every cheaper model, both Phong forms.
 STAND_INS = ("lambert", "phong", "phong:form=classic", "blinn-phong", "blinn-phong:form=classic", "ggx",

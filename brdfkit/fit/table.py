@@ -39,7 +39,7 @@ def parse_table(text: str) -> tuple[str, np.ndarray]:
 
 def truths(to: str, key: str, values: np.ndarray) -> list:
     """The truth model of ``to`` with ``key`` set to each value (every one checked before any fit)."""
-    from ..plot.spec import parse_spec
+    from ..brdf.text import parse_spec
 
     if not isinstance(to, str):
         raise UserError("--to: a table needs the truth as a spec string, e.g. ggx:kd=0.2")

@@ -132,7 +132,7 @@ def case_from_spec(text: str) -> Case:
     single-scattering microfacet model rougher than alpha 0.05 (its energy loss is measured)."""
     import numpy as np
 
-    from brdfkit.plot.spec import parse_spec
+    from brdfkit.brdf.text import parse_spec
 
     model = parse_spec(text, where="--case")
     spec = model.to_spec()
@@ -200,6 +200,6 @@ def selected_distributions(names: list[str] | None) -> tuple[str, ...]:
 
 
 def _is_model_name(name: str) -> bool:
-    from brdfkit.plot.spec import known_names
+    from brdfkit.brdf.text import known_names
 
     return name.strip().lower() in known_names()
