@@ -147,7 +147,8 @@ def test_the_url_round_trips_the_state(browser, server):
 
 
 @pytest.mark.parametrize("query, message", [
-    ("m=ggz", "model 1: unknown model 'ggz'; expected one of beckmann, blinn-phong, ggx, lambert, microfacet, phong"),
+    ("m=ggz", "model 1: unknown model 'ggz'; expected one of beckmann, blinn-phong, ggx, lambert, microfacet, phong; "
+              "did you mean 'ggx'?"),
     ("m=ggx:alpha=-1", "model 1 (ggx).alpha: expected a number > 0, got -1.0"),
     ("m=ggx&view=4x5", "view: expected a number in [0, 89.5], got '4x5'"),
 ])
