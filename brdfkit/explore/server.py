@@ -92,7 +92,18 @@ def pool() -> concurrent.futures.ProcessPoolExecutor:
 
         _POOL = concurrent.futures.ProcessPoolExecutor(max_workers=COMPUTE_PROCESSES, initializer=_worker_init,
                                                        mp_context=multiprocessing.get_context("spawn"))
+        import atexit
+
+        atexit.register(close_pool)  # before the interpreter tears its modules down under the pool's threads
     return _POOL
+
+
+def close_pool() -> None:
+    """Stop the worker processes (at exit, or when a caller is done with the explorer)."""
+    global _POOL
+    if _POOL is not None:
+        _POOL.shutdown(wait=True, cancel_futures=True)
+        _POOL = None
 
 
 #: How long the server gathers requests before it hands the first to an idle worker: the page asks for
