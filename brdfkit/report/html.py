@@ -26,6 +26,7 @@ td.good { background: #d9f2d9; } td.ok { background: #f4f8e4; border-left: 3px s
 td.bad { background: #f9d2cc; } td.na { color: #666; font-style: italic; }
 table.summary { font-size: 12.5px; } table.summary td { white-space: nowrap; padding: 2px 6px; }
 table.summary td.cont { color: #999; }
+table.standins { font-size: 12.5px; } table.standins td { padding: 2px 6px; }
 .cbar { height: 10px; border: 1px solid #bbb; margin-top: 3px; }
 .cbar-labels { display: flex; justify-content: space-between; font-size: 11px; color: #333; }
 .flip { margin: .8em 0; } .flip .views { display: flex; gap: 8px; flex-wrap: wrap; }

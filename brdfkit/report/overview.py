@@ -15,6 +15,7 @@ For each model group of each scene (:mod:`brdfkit.report.objects`):
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -206,17 +207,25 @@ SUMMARY_HEADERS = ("scene", "model (objects)",
 
 # --- stand-ins on one truth --------------------------------------------------------------------------
 
-STAND_IN_HEADERS = ("scene", "truth (what the path tracer renders)",
-                    "stand-in: model step FLIP · gap to full transport · local time",
-                    "closest stand-in", "largest transport step: FLIP")
+#: A parameter list's separator (not the commas inside an RGB list).
+_PART = re.compile(r",\s(?![^\[]*\])")
 
 
-def stand_in_rows(results) -> list[list[tuple[str, str]]]:
-    """For every truth that stand-ins draw (scenes whose materials name truths): each stand-in's model step
-    (the stand-in against its truth, both local) and its gap to full transport, over the object's own
-    pixels; the closest stand-in (the smallest model step, "within noise" when the runner-up is within
-    the noise floor of it); and the largest transport step beside them. Cells as (text, css class)."""
-    rows = []
+def _parts(truth: str) -> tuple[str, list[str]]:
+    """("GGX", ["alpha 0.81", "kd 0", ...]) from an object's truth text ("GGX: alpha 0.81, kd 0, ...")."""
+    name, _, rest = truth.partition(": ")
+    return name, [p for p in _PART.split(rest) if p]
+
+
+def stand_in_table(results) -> tuple[list[str], list[list[tuple[str, str]]], list[str]]:
+    """(headers, rows, notes) of "stand-ins against one truth": one row per truth that stand-ins draw
+    (scenes whose materials name truths), one column per stand-in model with its model step (the
+    stand-in against its truth, both local, over the object's own pixels) · its gap to full transport ·
+    the local time of the scene drawn by that model; the closest stand-in (the smallest model step; a
+    runner-up within the noise floor of it ties); the largest transport step beside them. A truth shows
+    what tells it from the scene's other truths; ``notes`` say what they share. Cells: (text, css class)."""
+    models: list[str] = []
+    rows, notes = [], []
     for r in results:
         q = r.questions
         model = next((s for s in q.steps if s.effect == MODEL_STEP), None)
@@ -229,20 +238,38 @@ def stand_in_rows(results) -> list[list[tuple[str, str]]]:
             for o in g.objects:
                 if o.truth and o.scored:
                     by_truth.setdefault(o.truth, []).append(o)
+                    models += [o.model] if o.model not in models else []
+        shared = None
+        for truth in by_truth:
+            parts = _parts(truth)
+            shared = set(parts[1]) if shared is None else shared & set(parts[1])
+        first = next(iter(by_truth), "")
+        name, parts = _parts(first)
+        if len(by_truth) > 1 and shared:
+            notes.append(f"{r.scene.name}: every truth is {name}, " + ", ".join(p for p in parts if p in shared)
+                         + "; each row names what differs.")
+        costs = getattr(r, "stand_in_seconds", {}) or {}
         for truth, objs in by_truth.items():
-            keys = [f"object:{o.index}" for o in objs]
-            steps = [(o.model, model.value(k), base.by_region[k]["flip_ldr"], r.region_floors[k]["flip_ldr"])
-                     for o, k in zip(objs, keys)]
-            steps.sort(key=lambda x: x[1])
-            costs = getattr(r, "stand_in_seconds", {}) or {}
-            cell = "; ".join(f"{m} {v:.3g} · {gap:.3g}" + (f" · {fmt_seconds(costs[m], 2)}" if m in costs else "")
-                             for m, v, gap, _ in steps)
-            best, floor = steps[0], steps[0][3]
-            ties = [m for m, v, _, _ in steps[1:] if v - best[1] <= floor]
-            closest = (f"{best[0]} ({best[1]:.3g})" + (f", within noise of {', '.join(ties)}" if ties else ""), "good")
-            transport = [(s.value(k), s.effect) for s in q.steps if s.effect != MODEL_STEP for k in keys]
+            name, parts = _parts(truth)
+            label = name + " " + ", ".join(p for p in parts if not (len(by_truth) > 1 and p in (shared or ())))
+            keys = {o.model: f"object:{o.index}" for o in objs}
+            step = {m: model.value(k) for m, k in keys.items()}
+            order = sorted(step, key=step.get)
+            best = order[0]
+            floor = r.region_floors[keys[best]]["flip_ldr"]
+            ties = [m for m in order[1:] if step[m] - step[best] <= floor]
+            cells = {}
+            for m, k in keys.items():
+                t = f" · {fmt_seconds(costs[m], 2)}" if m in costs else ""
+                cells[m] = (f"{step[m]:.3g} · {base.by_region[k]['flip_ldr']:.3g}{t}",
+                            "good" if m == best or m in ties else "")
+            closest = (f"{best} ({step[best]:.3g})" + (f", ties {', '.join(ties)} (within noise)" if ties else ""), "good")
+            transport = [(s.value(k), s.effect) for s in q.steps if s.effect != MODEL_STEP for k in keys.values()]
             transport = [t for t in transport if t[0] == t[0]]
             big = max(transport) if transport else None
             t_cell = (f"{SHORT_EFFECT.get(big[1], big[1])} {big[0]:.2g}", "") if big and big[0] > 0 else ("none", "good")
-            rows.append([(r.scene.name, ""), (truth, ""), (cell, ""), closest, t_cell])
-    return rows
+            rows.append(([(r.scene.name, ""), (label.strip(), "")], cells, [closest, t_cell]))
+    headers = ["scene", "truth (what the path tracer renders)"] + [f"{m}: model step · gap · time" for m in models] \
+        + ["closest stand-in", "largest transport step: FLIP"]
+    table = [head + [cells.get(m, ("–", "na")) for m in models] + tail for head, cells, tail in rows]
+    return headers, table, notes

@@ -195,7 +195,7 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
 def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
               figures: Figures) -> tuple[list[str], list[str]]:
     """(HTML parts, Markdown lines) of the overview: the summary table, the charts, the method notes."""
-    from .overview import STAND_IN_HEADERS, SUMMARY_HEADERS, stand_in_rows, summary_cells
+    from .overview import SUMMARY_HEADERS, stand_in_table, summary_cells
     from .standins import STAND_IN_REPEATS, STAND_IN_SPP
 
     span = (min(ladder), max(ladder))
@@ -217,20 +217,18 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
                 "<a href=\"#method\">below</a>.</p>")
     md = ["## Summary per model", ""] + ([f"**{md_escape(banner)}**", ""] if banner else []) + [
         md_table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
-    stand_ins = stand_in_rows(results)
+    headers, stand_ins, shared = stand_in_table(results)
     if stand_ins:
-        intro = ("Which model, for one material: where a scene's materials are stand-ins for a truth (each column of "
-                 "material-row: one truth drawn by a Phong, a Blinn-Phong and a single-scattering GGX stand-in fitted "
-                 "to it), each stand-in's model step — the stand-in against its truth, both drawn by the local "
-                 "renderer on the same samples — beside its gap to full transport and the largest transport step, "
-                 "over each object's own pixels; and the local renderer's time for the scene with every object "
-                 f"drawn by that model's stand-in ({STAND_IN_SPP} spp, median of {STAND_IN_REPEATS}; the BRDF "
-                 "evaluations are the same for every model, one per hit and light).")
-        html += [f'<h3 id="stand-ins">Stand-ins against one truth</h3><p class="note">{H.escape(intro)}</p>',
-                 H.table(STAND_IN_HEADERS, [[t for t, _ in row] for row in stand_ins], left=3,
-                         classes=[[c for _, c in row] for row in stand_ins], css="summary")]
-        md += ["### Stand-ins against one truth", "", md_escape(intro), "",
-               md_table(STAND_IN_HEADERS, [[t for t, _ in row] for row in stand_ins]), ""]
+        intro = ("Which model, for one material: each stand-in's model step (LDR-FLIP of the stand-in against its "
+                 "truth, both drawn by the local renderer on the same samples) · its gap to full transport · the "
+                 f"local time of the scene drawn by that model ({STAND_IN_SPP} spp, median of {STAND_IN_REPEATS}), "
+                 "over each object's own pixels; green: the closest. " + " ".join(shared))
+        html += ['<h3 id="stand-ins">Stand-ins against one truth</h3>',
+                 H.table(headers, [[t for t, _ in row] for row in stand_ins], left=2,
+                         classes=[[c for _, c in row] for row in stand_ins], css="standins"),
+                 f'<p class="note">{H.escape(intro)}</p>']
+        md += ["### Stand-ins against one truth", "", md_table(headers, [[t for t, _ in row] for row in stand_ins]),
+               "", md_escape(intro), ""]
 
     effects = list(dict.fromkeys(s.effect for r in results for s in r.questions.steps if not s.proof))
     charts = []

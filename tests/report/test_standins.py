@@ -77,17 +77,28 @@ def test_the_model_step_is_each_stand_in_against_its_truth_both_local(run):
 
 @pytest.mark.slow
 def test_first_screen_names_the_closest_stand_in_and_each_models_time(run):
-    from brdfkit.report.overview import stand_in_rows
+    from brdfkit.report.overview import stand_in_table
 
-    rows = stand_in_rows([run])
-    assert len(rows) == 1  # one truth
-    (scene, _), (truth, _), (cell, _), (closest, cls), (transport, _) = rows[0]
-    assert scene == "stand-ins" and truth.startswith("GGX: alpha 0.2")
+    headers, rows, notes = stand_in_table([run])
+    assert len(rows) == 1 and notes == []  # one truth: nothing shared to factor out
+    assert headers[2:4] == ["Blinn-Phong: model step · gap · time", "Phong: model step · gap · time"]
+    (scene, _), (truth, _), bp, ph, (closest, cls), (transport, _) = rows[0]
+    assert scene == "stand-ins" and truth.startswith("GGX alpha 0.2")
     step = next(s for s in run.questions.steps if s.effect.startswith("model"))
     values = {o.model: step.value(f"object:{o.index}") for o in run.objects}
     best = min(values, key=values.get)
     assert closest.startswith(f"{best} ({values[best]:.3g})") and cls == "good"
+    cell = {"Blinn-Phong": bp, "Phong": ph}
+    for m, (text, css) in cell.items():
+        assert text.startswith(f"{values[m]:.3g} · ") and text.endswith(" ms")
+        assert (css == "good") == (m == best or "ties" in closest)
     assert set(run.stand_in_seconds) == {"Phong", "Blinn-Phong"}
     assert all(t > 0 for t in run.stand_in_seconds.values())
-    assert cell.count(" ms") + cell.count(" s;") + cell.endswith(" s") >= 2
     assert transport.startswith("interreflection") or transport == "none"
+
+
+def test_truths_that_share_most_parameters_are_told_apart_by_the_rest():
+    from brdfkit.report.overview import _parts
+
+    name, parts = _parts("GGX: alpha 0.81, kd 0, Fresnel conductor, F0 [0.952, 0.62, 0.511]")
+    assert name == "GGX" and parts == ["alpha 0.81", "kd 0", "Fresnel conductor", "F0 [0.952, 0.62, 0.511]"]
