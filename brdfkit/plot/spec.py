@@ -1,17 +1,5 @@
-"""``brdfkit plot``'s model specs: a model written as text (:mod:`brdfkit.brdf.text`), and what a
-``--compare`` model inherits from the first.
-
-Model specs as a user types them: ``blinn-phong exponent=50`` or ``ggx:alpha=0.2``.
-
-A spec names a model of :data:`brdfkit.brdf.MODELS` or one of the
-:data:`ALIASES` (``ggx``/``beckmann`` are the microfacet model with that
-distribution), followed by ``key=value`` parameters (``table.key=value`` for a
-parameter that is itself a table, e.g. ``fresnel.type=schlick``).  Values are read as a
-number, a comma-separated list of numbers (a colour), ``true``/``false``, or
-else kept as text (a form or distribution name).  The model itself checks the
-values, through :func:`brdfkit.brdf.from_spec`; its messages are passed on as
-:class:`~brdfkit.errors.UserError`, prefixed with where the spec came from.
-"""
+"""``brdfkit plot``'s model specs: a model written as text (``ggx:alpha=0.2``, the grammar and its errors
+in :mod:`brdfkit.brdf.text`), what a ``--compare`` model inherits from the first, and ``fit:MODEL``."""
 
 from __future__ import annotations
 

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import base64
 import io
-import os
 import re
 import time
 from urllib.parse import urlsplit
@@ -17,12 +16,11 @@ import pytest
 
 from brdfkit.explore import state as X
 from brdfkit.explore.server import Explorer
-from brdfkit.report.browser import find_chromium
+from browsers import need_browser
 
 #: A browser's first load of the page (plotly.js, WebGL) takes a few seconds: the module is slow.
 pytestmark = pytest.mark.slow
 
-REQUIRE_BROWSER = os.environ.get("BRDFKIT_REQUIRE_BROWSER", "") == "1"
 
 #: Longest wait for the page to draw a change (the first load compiles plotly's WebGL lobe).
 WAIT_S = 30.0
@@ -36,11 +34,7 @@ def server():
 
 @pytest.fixture(scope="module")
 def browser():
-    if find_chromium() is None:
-        msg = "headless Chromium (Debian's chromium and chromium-driver) is not installed"
-        if REQUIRE_BROWSER:
-            pytest.fail(msg + " and BRDFKIT_REQUIRE_BROWSER=1 requires it")
-        pytest.skip(msg + "; `apt-get install chromium chromium-driver` runs this test (CI does)")
+    need_browser()
     from brdfkit.report.browser import _driver
 
     drv = _driver(1400, 1000)

@@ -1,13 +1,13 @@
 """``brdfkit report`` end to end on a tiny scene: files, tables, escaping, and the page in Chromium."""
 
-import os
 import subprocess
 import sys
 
 import pandas as pd
 import pytest
 
-from brdfkit.report.browser import check_page, find_chromium
+from brdfkit.report.browser import check_page
+from browsers import need_browser
 from scenes import tiny_scene_toml
 
 # A name and description with HTML in them: the report must show them as text.
@@ -117,19 +117,6 @@ def test_names_from_scene_files_are_escaped(report):
     assert "<script>alert(1)</script>" not in md and "<b>bold</b>" not in md
     assert r"\<script\>alert(1)\</script\>" in md and r"\<b\>bold\</b\> & risky" in md
     assert "&#x27;" not in md and "&quot;" not in md and "&amp;" not in md
-
-
-#: CI sets this so that a missing browser fails the browser tests instead of skipping them.
-REQUIRE_BROWSER = os.environ.get("BRDFKIT_REQUIRE_BROWSER", "") == "1"
-
-
-def need_browser():
-    """Skip (on a user's machine) or fail (in CI, BRDFKIT_REQUIRE_BROWSER=1) without headless Chromium."""
-    if find_chromium() is None:
-        msg = "headless Chromium (Debian's chromium and chromium-driver) is not installed"
-        if REQUIRE_BROWSER:
-            pytest.fail(msg + " and BRDFKIT_REQUIRE_BROWSER=1 requires it")
-        pytest.skip(msg + "; `apt-get install chromium chromium-driver` runs this test (CI does)")
 
 
 @pytest.mark.slow
