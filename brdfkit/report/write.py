@@ -219,7 +219,10 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
         md_table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
     headers, stand_ins, shared = stand_in_table(results)
     if stand_ins:
-        intro = ("Which model, for one material: each stand-in's model step (LDR-FLIP of the stand-in against its "
+        intro = ("Which model, for one material: the stand-ins are what the scene's materials draw for their truths "
+                 "(material-row's: brdfkit fit's best Phong, Blinn-Phong and single-scattering GGX with Schlick Fresnel "
+                 "for GGX copper with multiple-scattering compensation; the parameters are in its scene section). Each "
+                 "stand-in's model step (LDR-FLIP of the stand-in against its "
                  "truth, both drawn by the local renderer on the same samples) · its gap to full transport · the "
                  f"local time of the scene drawn by that model ({STAND_IN_SPP} spp, median of {STAND_IN_REPEATS}), "
                  "over each object's own pixels; green: the closest. " + " ".join(shared))
