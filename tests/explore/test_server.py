@@ -15,6 +15,7 @@ import pytest
 
 from brdfkit.cli import main
 from brdfkit.explore.server import Explorer
+from terminal import default_sigint
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -78,7 +79,7 @@ def test_ctrl_c_ends_it_with_one_line_and_a_public_host_is_warned_about():
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen([sys.executable, "-m", "brdfkit", "explore", "lambert", "--no-browser", "--port", "0",
                              "--host", "0.0.0.0"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, cwd=REPO, start_new_session=True)
+                            env=env, cwd=REPO, start_new_session=True, preexec_fn=default_sigint)
     try:
         line = proc.stdout.readline()
         assert line.startswith("brdfkit explore: http://0.0.0.0:") and line.rstrip().endswith("(Ctrl-C stops it)")

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from brdfkit.cli import main
+from terminal import default_sigint
 
 #: (argv, what the message must contain).  {scene}: a valid tiny scene file; {exr}/{exr2}: valid EXR
 #: images of different sizes; {png}: an 8-bit PNG; {txt}: a text file; {ro}: a folder nobody may write;
@@ -272,7 +273,7 @@ def test_interrupt_and_broken_pipe_print_no_traceback(files, tmp_path):
 
     proc = subprocess.Popen([sys.executable, "-m", "brdfkit.cli", "render", str(files["scene"]), "--renderer",
                              "mitsuba", "--spp", "2000000", "-o", str(tmp_path / "x.exr")],
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint)
     time.sleep(1.5)  # inside start-up or the render: either way one line, no traceback
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)

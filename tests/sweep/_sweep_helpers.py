@@ -11,6 +11,7 @@ import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
+from terminal import default_sigint
 
 REPO = Path(__file__).resolve().parents[2]
 DASK = str(Path(sys.executable).parent / "dask")
@@ -65,7 +66,7 @@ def start_sweep(*args, **kw) -> subprocess.Popen:
     """`brdfkit sweep ...` in its own process group (so the test can kill it with its LocalCluster)."""
     return subprocess.Popen([sys.executable, "-m", "brdfkit.cli", "sweep", *map(str, args)], cwd=REPO,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
-                            env=kw.pop("env", env()), **kw)
+                            preexec_fn=default_sigint, env=kw.pop("env", env()), **kw)
 
 
 def kill_group(proc: subprocess.Popen, sig=signal.SIGKILL, timeout: float = 30) -> None:

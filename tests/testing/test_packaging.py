@@ -12,6 +12,7 @@ import tomllib
 from pathlib import Path
 
 import pytest
+from terminal import default_sigint
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -159,7 +160,7 @@ def test_a_wheel_installed_outside_the_checkout_works_offline(tmp_path):
     out = user / "sweep-out"
     sweep = subprocess.Popen([str(python), "-m", "brdfkit.cli", "sweep", "t.toml", "--out", str(out), "--processes", "1"],
                              cwd=user, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                             start_new_session=True)
+                             start_new_session=True, preexec_fn=default_sigint)
     try:
         deadline = time.monotonic() + 240
         while time.monotonic() < deadline and sweep.poll() is None and not list((out / "points").glob("*.json")):
