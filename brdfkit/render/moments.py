@@ -200,31 +200,52 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
     film = mi_scene.sensors()[0].film()
     width, height = (int(x) for x in film.crop_size())
     spp, seed, passes = check_settings(spp, seed, passes, width * height)
+    check_scale(scale)
+    wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
+    channels = {}
+
+    def pass_sums(k: int, n: int, pass_seed: int):
+        out = np.array(mi.render(mi_scene, integrator=wrapped, spp=n, seed=pass_seed), dtype=np.float64)
+        if not channels:  # the film's channel order, by name (the film may add channels of its own)
+            names = [f.name for f in film.bitmap().struct_()]
+            channels.update(m1=[names.index(f"m1.{c}") for c in "RGB"], m2=[names.index(f"m2.{c}") for c in "RGB"])
+        return n * out[..., channels["m1"]], n * out[..., channels["m2"]]
+
+    return accumulate(pass_sums, (height, width), spp=spp, seed=seed, passes=passes, scale=scale,
+                      spectral=bool(mi.is_spectral), desc=desc, progress=progress, on_pass=on_pass)
+
+
+def check_scale(scale) -> None:
+    """``scale`` of a moment render: a finite number > 0 (see :func:`render_moments`)."""
     if not (isinstance(scale, (int, float)) and 0 < scale < float("inf")):
         raise UserError(f"scale: expected a finite number > 0, got {quote(scale)}")
-    wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
-    counts = split_passes(spp, passes)
-    s1 = np.zeros((height, width, 3))
-    s2 = np.zeros((height, width, 3))
+
+
+def accumulate(pass_sums: Callable[[int, int, int], tuple[np.ndarray, np.ndarray]], shape: tuple[int, int], *,
+               spp: int, seed: int, passes: int, scale: float, spectral: bool, desc: str,
+               progress: bool | None = None, on_pass: Callable[[int], None] | None = None) -> MomentRender:
+    """The passes of a moment render: ``pass_sums(k, n, pass_seed)`` gives pass k's sums of x/scale and
+    (x/scale)² over its ``n`` samples per pixel, each ``shape + (3,)``; they are added up in float64 and
+    turned into the mean and variance of the mean (:func:`_from_moments`). The one loop of box renders
+    (:func:`render_moments`) and pixel-centre ones (:func:`brdfkit.render.pixels.render_centre_moments`)."""
+    from brdfkit.progress import progress as progress_bar
+
+    s1 = np.zeros((*shape, 3))
+    s2 = np.zeros((*shape, 3))
     t0 = time.perf_counter()
     first = 0.0
     with progress_bar(total=passes, desc=desc, unit="pass", enabled=progress) as bar:
-        for k, (n, pass_seed) in enumerate(zip(counts, pass_seeds(seed, passes))):
-            out = np.array(mi.render(mi_scene, integrator=wrapped, spp=n, seed=pass_seed), dtype=np.float64)
-            if k == 0:  # the film's channel order, by name (the film may add channels of its own)
-                names = [f.name for f in film.bitmap().struct_()]
-                i1 = [names.index(f"m1.{c}") for c in "RGB"]
-                i2 = [names.index(f"m2.{c}") for c in "RGB"]
-            s1 += n * out[..., i1]
-            s2 += n * out[..., i2]
+        for k, (n, pass_seed) in enumerate(zip(split_passes(spp, passes), pass_seeds(seed, passes))):
+            a, b = pass_sums(k, n, pass_seed)
+            s1 += a
+            s2 += b
             if k == 0:
                 first = time.perf_counter() - t0
             bar.update(1)
             if on_pass is not None:
                 on_pass(k)
     seconds = time.perf_counter() - t0
-    return _from_moments(s1 / spp * scale, s2 / spp * (scale * scale), spp, bool(mi.is_spectral), seconds, first,
-                         passes)
+    return _from_moments(s1 / spp * scale, s2 / spp * (scale * scale), spp, spectral, seconds, first, passes)
 
 
 def emission_scale(scene) -> float:
@@ -299,8 +320,7 @@ def render_passes(mi_scene, *, integrator=None, spp_per_pass: int, passes: int, 
     film = mi_scene.sensors()[0].film()
     width, height = (int(x) for x in film.crop_size())
     spp, seed, passes = check_settings(spp_per_pass * passes, seed, passes, width * height)
-    if not (isinstance(scale, (int, float)) and 0 < scale < float("inf")):
-        raise UserError(f"scale: expected a finite number > 0, got {quote(scale)}")
+    check_scale(scale)
     wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
     m1 = np.empty((passes, height, width, 3))
     m2 = np.empty((passes, height, width, 3))

@@ -25,8 +25,6 @@ with ``edges="exclude"`` leaves them out.
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 
 from brdfkit.errors import UserError
@@ -82,41 +80,28 @@ def render_centre_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0,
     ``integrator``: as for :func:`~brdfkit.render.moments.render_moments` (default: the scene's own).
     Pass k uses the sampler seed ``seed·passes + k``, as a box render's passes do."""
     from brdfkit.backend import mitsuba
-    from brdfkit.progress import progress as progress_bar
 
-    from .moments import _from_moments, check_settings, moment_integrator, pass_seeds, split_passes
+    from .moments import accumulate, check_scale, check_settings, moment_integrator
 
     mi = mitsuba()
     import drjit as dr
 
     sensor, width, height = _film(mi_scene)
     spp, seed, passes = check_settings(spp, seed, passes, width * height)
-    if not (isinstance(scale, (int, float)) and 0 < scale < float("inf")):
-        raise UserError(f"scale: expected a finite number > 0, got {scale!r}")
+    check_scale(scale)
     wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
-    s1 = np.zeros((height * width, 3))
-    s2 = np.zeros((height * width, 3))
-    t0 = time.perf_counter()
-    first = 0.0
-    with progress_bar(total=passes, desc=desc, unit="pass", enabled=progress) as bar:
-        for k, (n, pass_seed) in enumerate(zip(split_passes(spp, passes), pass_seeds(seed, passes))):
-            sampler = mi.load_dict({"type": "independent"})
-            sampler.seed(int(pass_seed), width * height * n)
-            ray = _rays(mi, dr, sensor, sampler, width, height, n, mi.Point2f(0.5))
-            _, _, aovs = wrapped.sample(mi_scene, sampler, ray, None, True)
-            # aovs[0:3]: x/scale, aovs[3:6]: (x/scale)² of each sample (RGBMoment)
-            cols = [np.array(a, dtype=np.float64).reshape(height * width, n) for a in aovs[:6]]
-            s1 += np.stack([c.sum(axis=1) for c in cols[:3]], axis=1)
-            s2 += np.stack([c.sum(axis=1) for c in cols[3:]], axis=1)
-            if k == 0:
-                first = time.perf_counter() - t0
-            bar.update(1)
-            if on_pass is not None:
-                on_pass(k)
-    seconds = time.perf_counter() - t0
-    m1 = (s1 / spp * scale).reshape(height, width, 3)
-    m2 = (s2 / spp * (scale * scale)).reshape(height, width, 3)
-    return _from_moments(m1, m2, spp, bool(mi.is_spectral), seconds, first, passes)
+
+    def pass_sums(k: int, n: int, pass_seed: int):
+        sampler = mi.load_dict({"type": "independent"})
+        sampler.seed(int(pass_seed), width * height * n)
+        ray = _rays(mi, dr, sensor, sampler, width, height, n, mi.Point2f(0.5))
+        _, _, aovs = wrapped.sample(mi_scene, sampler, ray, None, True)
+        # aovs[0:3]: x/scale, aovs[3:6]: (x/scale)² of each sample (RGBMoment)
+        cols = [np.array(a, dtype=np.float64).reshape(height, width, n).sum(axis=2) for a in aovs[:6]]
+        return np.stack(cols[:3], axis=-1), np.stack(cols[3:], axis=-1)
+
+    return accumulate(pass_sums, (height, width), spp=spp, seed=seed, passes=passes, scale=scale,
+                      spectral=bool(mi.is_spectral), desc=desc, progress=progress, on_pass=on_pass)
 
 
 def edge_pixels(mi_scene, *, grid: int = EDGE_GRID) -> np.ndarray:
