@@ -9,6 +9,16 @@ and a later write of the same file removes those of processes no longer alive
 (a SIGKILL).  Outputs that belong together are one file (a multi-layer EXR with
 radiance and variance, :func:`write_exr_layers`), so they are whole or absent
 together.
+
+Every render brdfkit writes — ``brdfkit render`` (local and Mitsuba), the reference store, sweeps'
+references, a regression check's snapshots and failure files — has one layout, written by
+:func:`write_render` and read by :func:`read_render`: a float32 OpenEXR with the mean as ``R, G, B``,
+its variance of the pixel mean as the layer ``variance`` (``variance.R, variance.G, variance.B``)
+when the render has one, and what identifies the render in the header (:class:`RenderHeader`:
+``brdfkit_spp``, ``brdfkit_seed``, ``brdfkit_renderer``, ``brdfkit_variant``, ``brdfkit_spectral``, ...).
+:func:`read_render` also reads the reference store's older layout: mean and variance as two files
+(``<stem>.exr``, ``<stem>-var.exr``) beside a JSON sidecar ``<stem>.json`` that records their digests
+and the settings.
 """
 
 from __future__ import annotations
@@ -19,7 +29,9 @@ import hashlib
 import os
 import stat
 import tempfile
+import json
 import tomllib
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from pathlib import Path
 
@@ -342,9 +354,8 @@ def write_exr(path, image: np.ndarray, *, half: bool = False, channels: list[str
         _write_bitmap(bmp, tmp, mi)
 
 
-#: Header attributes brdfkit writes into an EXR it renders (``brdfkit_spp``: the samples per pixel its
-#: variance layer was estimated from; ``brdfkit_pixel_sampling``: box or centre), read back by
-#: :func:`read_exr_attributes`.
+#: The prefix of the header attributes brdfkit writes into an EXR (``brdfkit_spp``, ...: the fields of
+#: :class:`RenderHeader`), read back by :func:`read_exr_attributes`.
 EXR_ATTRIBUTE_PREFIX = "brdfkit_"
 
 
@@ -387,6 +398,12 @@ _LDR_MAGIC = {b"\x89PNG": "a PNG image", b"\xff\xd8\xff": "a JPEG image"}
 def read_exr_layers(path) -> dict[str, np.ndarray]:
     """An OpenEXR file's layers as float32 arrays: ``""`` the main image (``(H, W, C)``), and each
     named layer (``variance``) as ``(H, W, 3)``; a clear error if it is missing or not OpenEXR."""
+    return _read_exr(path)[0]
+
+
+def _read_exr(path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """(layers as :func:`read_exr_layers` gives them, the ``brdfkit_<name>`` header attributes), from one
+    read of the file."""
     from .backend import mitsuba
 
     mi = mitsuba()
@@ -405,6 +422,9 @@ def read_exr_layers(path) -> dict[str, np.ndarray]:
         raise UserError(f"{path}: not an OpenEXR file (it does not start with the OpenEXR magic number)")
     try:
         bmp = mi.Bitmap(str(path))
+        md = bmp.metadata()
+        attributes = {k[len(EXR_ATTRIBUTE_PREFIX):]: str(md[k]) for k in md.keys()
+                      if k.startswith(EXR_ATTRIBUTE_PREFIX)}
         out = {}
         for name, part in bmp.split():
             part = part.convert(part.pixel_format(), mi.Struct.Type.Float32, False)
@@ -412,20 +432,160 @@ def read_exr_layers(path) -> dict[str, np.ndarray]:
             out["" if name == "<root>" else name] = arr if arr.ndim == 3 else arr[..., None]
     except Exception as err:  # Mitsuba raises RuntimeError with its own text
         raise UserError(f"{path}: not a readable OpenEXR image ({str(err).splitlines()[0][:120]})") from None
-    return out
+    return out, attributes
 
 
 def read_exr_attributes(path) -> dict[str, str]:
     """The ``brdfkit_<name>`` header attributes of an OpenEXR file brdfkit wrote, as ``{name: text}``
     (empty for any other file)."""
-    from .backend import mitsuba
-
-    mi = mitsuba()
     try:
-        md = mi.Bitmap(str(path)).metadata()
-        return {k[len(EXR_ATTRIBUTE_PREFIX):]: str(md[k]) for k in md.keys() if k.startswith(EXR_ATTRIBUTE_PREFIX)}
-    except Exception:  # not readable: read_exr_layers names the problem
+        return _read_exr(path)[1]
+    except UserError:  # not readable: read_exr_layers names the problem
         return {}
+
+
+# --- the one layout of a render ---------------------------------------------------------------------
+
+#: The layer that holds a render's variance of the pixel mean, beside the mean (``R, G, B``).
+VARIANCE_LAYER = "variance"
+
+
+@dataclass(frozen=True)
+class RenderHeader:
+    """What identifies a render, stored in its EXR's header as ``brdfkit_<field>`` (None: not known,
+    not written).  The one list of these names: writers and readers of renders go through it."""
+
+    #: samples per pixel; the variance layer was estimated from them (a t-test's degrees of freedom)
+    spp: int | None = None
+    #: the sampler seed
+    seed: int | None = None
+    #: ``local`` or ``mitsuba`` (or what a user's renderer calls itself)
+    renderer: str | None = None
+    #: the Mitsuba variant that ran it (``llvm_ad_rgb``, ``llvm_ad_spectral``, ...)
+    variant: str | None = None
+    #: light transported per wavelength (True) or in RGB (False)
+    spectral: bool | None = None
+    #: Mitsuba's path length: -1 unbounded, 2 direct light only
+    max_depth: int | None = None
+    #: what each pixel estimates: ``box`` (its average) or ``centre`` (the ray through its centre)
+    pixel_sampling: str | None = None
+    #: the scene's name (a label: the content key, not the name, identifies a stored reference)
+    scene: str | None = None
+    #: a stored reference's content key (brdfkit.render.references.reference_key)
+    key: str | None = None
+
+    def attributes(self) -> dict[str, str]:
+        """The header attributes (without the ``brdfkit_`` prefix) of the known fields."""
+        out = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is not None:
+                out[f.name] = ("true" if value else "false") if isinstance(value, bool) else str(value)
+        return out
+
+    @classmethod
+    def from_attributes(cls, attributes: dict[str, str]) -> "RenderHeader":
+        """The header of a file's ``brdfkit_<name>`` attributes; a value that does not parse is not known."""
+        values: dict[str, object] = {}
+        for f in fields(cls):
+            text = attributes.get(f.name)
+            if text is None or not str(text).strip():
+                continue
+            text = str(text).strip()
+            if f.name in ("spp", "seed", "max_depth"):
+                with contextlib.suppress(ValueError):
+                    values[f.name] = int(text)
+            elif f.name == "spectral":
+                if text.lower() in ("true", "false"):
+                    values[f.name] = text.lower() == "true"
+            else:
+                values[f.name] = text
+        return cls(**values)
+
+    @classmethod
+    def from_meta(cls, meta: dict) -> "RenderHeader":
+        """The header of a render described by a metadata dictionary: a reference's sidecar (whose renderer
+        is Mitsuba's ``path`` integrator), a regression check's :class:`~brdfkit.testing.Rendered` meta."""
+        meta = meta if isinstance(meta, dict) else {}
+        effects = meta.get("effects") if isinstance(meta.get("effects"), dict) else {}
+        renderer = meta.get("renderer") or ("mitsuba" if meta.get("integrator") == "path" else None)
+        spectral = effects.get("spectral", meta.get("spectral"))
+        pixel_sampling = meta.get("pixel_sampling") or ("box" if renderer else None)
+        text = {"spp": meta.get("spp"), "seed": meta.get("seed"), "renderer": renderer,
+                "variant": meta.get("variant"), "spectral": None if spectral is None else bool(spectral),
+                "max_depth": meta.get("max_depth"), "pixel_sampling": pixel_sampling, "scene": meta.get("scene"),
+                "key": meta.get("key")}
+        return cls.from_attributes(cls(**{k: v for k, v in text.items() if v is not None}).attributes())
+
+
+@dataclass
+class RenderFile:
+    """A render read back (:func:`read_render`): the main image as stored (``(H, W, C)``, float32),
+    its variance of the pixel mean (``(H, W, 3)``, or None) and its header."""
+
+    image: np.ndarray
+    variance: np.ndarray | None
+    header: RenderHeader
+    path: Path
+    #: where the variance came from: the file's variance layer, or the old store layout's ``-var.exr``
+    variance_from: str | None = None
+
+
+def write_render(path, image: np.ndarray, variance: np.ndarray | None = None, *,
+                 header: RenderHeader | None = None) -> None:
+    """Write a render in the one layout (see the module docstring), atomically: the ``(H, W, 3)`` mean,
+    its ``variance`` layer where the render has one, and ``header`` (what identifies the render)."""
+    layers = {"radiance": image} if variance is None else {"radiance": image, VARIANCE_LAYER: variance}
+    write_exr_layers(path, layers, attributes=(header or RenderHeader()).attributes())
+
+
+def read_render(path) -> RenderFile:
+    """A render written by :func:`write_render` (or any OpenEXR: no variance, an empty header), or a
+    reference of the store's older two-file layout: then the variance and the header come from the
+    ``-var.exr`` and the sidecar beside it, both checked against the digests the sidecar records."""
+    path = Path(path)
+    layers, attributes = _read_exr(path)
+    variance = layers.get(VARIANCE_LAYER)
+    if variance is not None:
+        return RenderFile(layers[""], variance, RenderHeader.from_attributes(attributes), path,
+                          f"{path} ({VARIANCE_LAYER} layer)")
+    legacy = _two_file_parts(path)
+    if legacy is None:
+        return RenderFile(layers[""], None, RenderHeader.from_attributes(attributes), path)
+    var_path, meta = legacy
+    var = _read_exr(var_path)[0][""]
+    return RenderFile(layers[""], var[..., :3], RenderHeader.from_meta(meta), path, str(var_path))
+
+
+def _two_file_parts(image: Path) -> tuple[Path, dict] | None:
+    """(the variance file, the sidecar's fields) where ``image`` is the mean of a reference stored in the
+    older two-file layout (a sidecar ``<stem>.json`` beside it names it and a variance file), else None."""
+    sidecar = image.with_suffix(".json")
+    try:
+        meta = json.loads(sidecar.read_text())
+        files = meta["files"]
+        if files["image"].get("name") != image.name or "variance" not in files:
+            return None
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None  # no sidecar of this image beside it: an EXR like any other
+    sidecar_file(sidecar, files, "image")
+    return sidecar_file(sidecar, files, "variance"), meta
+
+
+def sidecar_file(sidecar: Path, files: dict, part: str) -> Path:
+    """The file a sidecar's ``files.<part>`` entry names, checked: a name in the sidecar's own folder, present,
+    and with the SHA-256 the entry records; else one :class:`UserError` naming the sidecar and the entry."""
+    entry = files.get(part) if isinstance(files.get(part), dict) else {}
+    name = str(entry.get("name", ""))
+    if not name or Path(name).name != name:  # a sidecar names files beside itself, nothing else
+        raise UserError(f"{sidecar}: files.{part}.name: expected a file name in the same folder, got {quote(name)}")
+    path = Path(sidecar).parent / name
+    if not path.is_file():
+        raise UserError(f"{sidecar}: files.{part}: {quote(path.name)} is missing")
+    if file_sha256(path, cached=False) != entry.get("sha256"):
+        raise UserError(f"{sidecar}: files.{part}: {path.name} does not match the recorded sha256 "
+                        "(a half-replaced or edited reference)")
+    return path
 
 
 def read_exr(path) -> np.ndarray:

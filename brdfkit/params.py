@@ -234,31 +234,12 @@ def check_rgb(name: str, value, lo: float = 0.0, hi: float = math.inf, *,
     return tuple(vals * 3) if len(vals) == 1 else tuple(vals)
 
 
-def check_colour(name: str, value, lo: float = 0.0, hi: float = math.inf, *, kind: str = "reflectance",
-                 lo_open: bool = False):
-    """A colour parameter: an RGB triple as :func:`check_rgb`, or a spectrum — a table
-    (:mod:`brdfkit.spectra`: blackbody, illuminant, spectrum, colorchecker) or a
-    :class:`brdfkit.colour.Spectrum` — of ``kind`` ("reflectance", "emission", "ior")."""
-    from .colour import Spectrum
-
-    if isinstance(value, dict):
-        from .spectra import spectrum_from_spec
-
-        value = spectrum_from_spec(name, value, kind=kind, lo=lo, hi=hi)
-    if isinstance(value, Spectrum):
-        if value.kind != kind:
-            raise ValueError(f"{name}: expected a {kind} spectrum, got a {value.kind} one")
-        bad = (value.values < lo) | (value.values > hi) | ((value.values <= lo) if lo_open else False)
-        if np.any(bad):
-            raise ValueError(f"{name}: a {kind} spectrum's values must lie in {'(' if lo_open else '['}{lo:g}, "
-                             f"{hi:g}], got {float(value.values[bad][0]):g}")
-        return value
-    return check_rgb(name, value, lo, hi, lo_open=lo_open)
-
-
 #: The largest coordinate (world units) of a point, a vector or a translation: beyond it the
 #: renderers' float32 positions lose every digit, and squared distances overflow.
 MAX_EXTENT = 1e12
+#: A vector shorter than this (world units) cannot be normalised meaningfully (user input is O(1)): a
+#: light's direction, a spot's or a camera's target minus its position, a camera's up, a rotation axis.
+MIN_VECTOR_LENGTH = 1e-9
 
 
 def check_vec3(name: str, value) -> tuple[float, float, float]:
@@ -297,5 +278,4 @@ def check_string(name: str, value) -> str:
 
 
 __all__ = ["REQUIRED", "Key", "Check", "recording", "show", "is_number", "check_scalar", "check_int", "parse_int", "parse_float", "check_rgb",
-           "check_colour",
-           "check_vec3", "check_choice", "check_bool", "check_string"]
+           "MAX_EXTENT", "MIN_VECTOR_LENGTH", "check_vec3", "check_choice", "check_bool", "check_string"]

@@ -31,7 +31,7 @@ import numpy as np
 
 from .colour import WAVELENGTHS, Spectrum
 from .errors import did_you_mean, quote
-from .params import check_choice, check_scalar, check_string, show
+from .params import check_choice, check_rgb, check_scalar, check_string, show
 
 SPECTRUM_TYPES = ("blackbody", "illuminant", "spectrum", "colorchecker")
 #: Temperatures accepted for a blackbody, K: below 500 K nothing visible is emitted (Y underflows).
@@ -170,6 +170,24 @@ def spectrum_from_spec(name: str, table: dict, *, kind: str, lo: float = 0.0, hi
             raise ValueError(f"{name}: the spectrum emits nothing visible (its luminance is 0)")
         s = Spectrum(w, v * (_scale(name, table) / y), kind, spec)
     return s
+
+
+def check_colour(name: str, value, lo: float = 0.0, hi: float = math.inf, *, kind: str = "reflectance",
+                 lo_open: bool = False):
+    """A colour parameter: an RGB triple as :func:`brdfkit.params.check_rgb`, or a spectrum — a table
+    (:func:`spectrum_from_spec`: blackbody, illuminant, spectrum, colorchecker) or a
+    :class:`brdfkit.colour.Spectrum` — of ``kind`` ("reflectance", "emission", "ior")."""
+    if isinstance(value, dict):
+        value = spectrum_from_spec(name, value, kind=kind, lo=lo, hi=hi)
+    if isinstance(value, Spectrum):
+        if value.kind != kind:
+            raise ValueError(f"{name}: expected a {kind} spectrum, got a {value.kind} one")
+        bad = (value.values < lo) | (value.values > hi) | ((value.values <= lo) if lo_open else False)
+        if np.any(bad):
+            raise ValueError(f"{name}: a {kind} spectrum's values must lie in {'(' if lo_open else '['}{lo:g}, "
+                             f"{hi:g}], got {float(value.values[bad][0]):g}")
+        return value
+    return check_rgb(name, value, lo, hi, lo_open=lo_open)
 
 
 def _planck(lam_nm: np.ndarray, t: float) -> np.ndarray:

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from .errors import did_you_mean
-from .params import MAX_EXTENT, check_scalar, check_vec3, show
+from .params import MAX_EXTENT, MIN_VECTOR_LENGTH, check_scalar, check_vec3, show
 
 #: The names of a transform step.
 TRANSFORM_OPS = ("scale", "rotate", "translate", "matrix")
@@ -25,8 +25,6 @@ SINGULAR_REL = 1e-7
 #: renderers' float32 positions lose every digit (1e-9) or overflow in squared distances (MAX_EXTENT,
 #: stated in brdfkit.params with every point's bound).
 MIN_SCALE = 1e-9
-#: A rotation axis shorter than this cannot be normalised meaningfully.
-MIN_AXIS = 1e-9
 
 
 def rotation(axis, angle_deg: float) -> np.ndarray:
@@ -129,7 +127,7 @@ def _op(name: str, op: str, val) -> np.ndarray:
             if key not in val:
                 raise ValueError(f"{name}.{key}: required key is missing")
         axis = np.array(check_vec3(f"{name}.axis", val["axis"]))
-        if np.linalg.norm(axis) < MIN_AXIS:
+        if np.linalg.norm(axis) < MIN_VECTOR_LENGTH:
             raise ValueError(f"{name}.axis: expected a non-zero vector, got {show(val['axis'])}")
         m[:3, :3] = rotation(axis, check_scalar(f"{name}.angle", val["angle"]))
     else:  # matrix

@@ -24,6 +24,7 @@ def _info(tmp_path, **env):
     return proc
 
 
+@pytest.mark.slow
 def test_user_variant_is_honoured(tmp_path):
     proc = _info(tmp_path, BRDFKIT_VARIANT="scalar_rgb")
     assert proc.returncode == 0, proc.stderr
@@ -32,6 +33,7 @@ def test_user_variant_is_honoured(tmp_path):
     assert any("BRDFKIT_VARIANT=scalar_rgb set by the user" in r for r in data["why"])
 
 
+@pytest.mark.slow
 def test_unknown_user_variant_names_the_variable_and_the_choices(tmp_path):
     proc = _info(tmp_path, BRDFKIT_VARIANT="gpu_fast")
     assert proc.returncode != 0
@@ -39,6 +41,7 @@ def test_unknown_user_variant_names_the_variable_and_the_choices(tmp_path):
     assert "scalar_rgb" in proc.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists(BAD_LLVM), reason=f"{BAD_LLVM} (Debian's LLVM 15) is not installed here")
 def test_crashing_libllvm_is_rejected(tmp_path):
     proc = _info(tmp_path, DRJIT_LIBLLVM_PATH=BAD_LLVM)
@@ -54,12 +57,14 @@ def test_crashing_libllvm_is_rejected(tmp_path):
     assert any(not v["ok"] for v in cache.values())
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not os.path.exists(BAD_LLVM), reason=f"{BAD_LLVM} (Debian's LLVM 15) is not installed here")
 def test_the_user_never_sees_llvm_error(tmp_path):
     proc = _info(tmp_path, DRJIT_LIBLLVM_PATH=BAD_LLVM)
     assert "LLVM ERROR" not in proc.stdout + proc.stderr
 
 
+@pytest.mark.slow
 def test_info_prints_variant_library_and_reasons(tmp_path):
     e = {k: v for k, v in os.environ.items() if k not in (backend.VARIANT_ENV, backend.LLVM_ENV)}
     e["XDG_CACHE_HOME"] = str(tmp_path / "cache")

@@ -16,7 +16,7 @@ import pytest
 from brdfkit.brdf import BRDF, register_model, unregister_model
 from brdfkit.brdf.hemisphere import square_to_cosine_hemisphere
 from brdfkit.compare import compare, noise_floor
-from brdfkit.compare.metrics import MetricSpec, register_metric, unregister_metric
+from brdfkit.compare.metrics import METRICS, MetricSpec, register_metric, unregister_metric
 from brdfkit.compare.result import MetricResult, masked_mean
 from brdfkit.lights import Key, Light, LocalLight, LocalSample, register_light, unregister_light
 from brdfkit.lights.base import check_emission
@@ -132,7 +132,7 @@ def test_a_registered_light_model_and_metric_go_the_whole_way(registered):
     # The metric is run by compare() and by the noise floor, with the registry's metadata.
     results = compare(direct, local, metrics=["test_mean_abs", "flip_ldr"])
     assert results["test_mean_abs"].value == pytest.approx(float(np.abs(local - direct).mean()), rel=1e-6)
-    assert results["test_mean_abs"].higher_is_better is False
+    assert METRICS[results["test_mean_abs"].name].higher_is_better is False
     other = render_mitsuba(build_mitsuba_scene(scene, max_depth=2, spp=4), spp=4, seed=4)
     assert noise_floor(direct, other + 1e-3, metrics=["test_mean_abs"])["test_mean_abs"].value > 0
 

@@ -9,7 +9,7 @@ import pytest
 from brdfkit import cli
 from brdfkit.brdf import MODELS, Lambert
 from brdfkit.validate import cases as cases_mod
-from brdfkit.validate.cli import COLUMNS
+from brdfkit.cli.validate import COLUMNS
 
 
 def test_a_passing_case_exits_0_and_writes_the_csv(tmp_path, capsys):
@@ -87,12 +87,14 @@ def test_a_case_whose_model_is_not_registered_is_an_error_not_an_omission(monkey
         cases_mod.select_cases(["lambert-grey"])  # even when the orphan is not asked for
 
 
+@pytest.mark.slow
 def test_a_case_name_runs_exactly_that_case(tmp_path):
     out = tmp_path / "v.csv"
     assert cli.main(["validate", "--case", "ggx-a0.3-white", "--no-render", "-o", str(out)]) == 0
     assert set(pd.read_csv(out)["case"]) == {"ggx-a0.3-white"}  # no distribution checks tagging along
 
 
+@pytest.mark.slow
 def test_a_model_spec_is_a_case_of_its_own(tmp_path, capsys):
     import json
 

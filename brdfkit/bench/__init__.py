@@ -1,10 +1,14 @@
 """Benchmarks: a candidate and its peer timed side by side in one run.
 
-Each benchmark is a module with ``configure(parser)`` and ``run(args) -> int``; register
-it with one line in :data:`BENCHMARKS` and ``brdfkit bench NAME`` runs it.
+Each benchmark is a command: a module with ``configure(parser)`` and ``run(args) -> int``; register
+it with one line in :data:`BENCHMARKS` and ``brdfkit bench NAME`` runs it.  The benchmarks sit above the
+command line (docs/DESIGN.md, "Layers"): they use its option helpers, and ``brdfkit bench`` is this
+package's :func:`configure` and :func:`run`.
 """
 
 from __future__ import annotations
+
+import importlib
 
 #: benchmark name → (module, one-line help)
 BENCHMARKS: dict[str, tuple[str, str]] = {
@@ -47,3 +51,14 @@ def positive_ints(args, *names: str) -> dict[str, int]:
         except ValueError as err:
             raise UserError(str(err)) from None
     return out
+
+
+def configure(parser) -> None:
+    """``brdfkit bench NAME``: one subcommand per registered benchmark."""
+    from brdfkit.cli import add_subcommands
+
+    add_subcommands(parser, BENCHMARKS, dest="benchmark", required=True)
+
+
+def run(args) -> int:
+    return int(importlib.import_module(args._module).run(args) or 0)

@@ -45,23 +45,18 @@ def busy(seconds: float) -> int:
 
 
 def _renders(scene, spp: int):
-    """(name, function) of the timed renders: what the report times."""
-    from brdfkit.effects import Effects
-    from brdfkit.plan import plan
-    from brdfkit.render.local import LocalRenderer
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
-    from brdfkit.render.moments import render_moments
+    """(name, function) of the timed renders: what the report times (through the render service, which
+    builds each scene once)."""
+    from brdfkit.render.service import Method, render
 
-    path = build_mitsuba_scene(scene, max_depth=-1, spp=1, effects=Effects(spectral=scene.has_spectra()))
-    effects = plan(scene).local_effects()
-    local = build_mitsuba_scene(scene, integrator="brdfkit_local", spp=1, effects=effects)
-    return [("mitsuba path, depth ∞, moments", lambda seed: render_moments(path, spp=spp, seed=seed, progress=False)),
-            ("local", lambda seed: LocalRenderer(scene, effects=effects, mi_scene=local).render(spp=spp, seed=seed))]
+    path, local = Method.mitsuba(aovs=False), Method.local()
+    return [("mitsuba path, depth ∞, moments", lambda seed: render(scene, path, spp=spp, seed=seed, progress=False)),
+            ("local", lambda seed: render(scene, local, spp=spp, seed=seed))]
 
 
 def measure(*, scene_name: str = "material-row", size: int = 128, spp: int = 256, reps: int = 5) -> dict:
     from brdfkit.report.background import Background, default_workers
-    from brdfkit.report.timing import timed
+    from brdfkit.render.timing import timed
     from brdfkit.scene import load_scene
 
     scene = load_scene(scene_name)

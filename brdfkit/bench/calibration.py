@@ -46,6 +46,8 @@ import argparse
 import time
 
 import numpy as np
+
+from brdfkit.compare.noise import VERDICT_ALPHA
 from brdfkit.errors import did_you_mean, quote
 
 NAME = "calibration"
@@ -60,8 +62,9 @@ DEFAULT_SEEDS = 20
 #: 10.6 s on 2 shared cores, so the default run takes about 4.5 minutes (255 s wall, 27 s of it planning),
 #: leaving room under 10 minutes on a busier machine; 96 px would take about 2.25× as long.
 DEFAULT_SIZE = 64
-#: Goal: an unbiased render is judged "agrees within noise" in at least this share of trials.
-GOAL_AGREE = 0.99
+#: Goal: an unbiased render is judged "agrees within noise" in at least this share of trials: 1 − the
+#: verdict's family-wise level.
+GOAL_AGREE = 1.0 - VERDICT_ALPHA
 #: The estimators of a render's own variance (PassMoments.moments, PassMoments.independent_passes).
 ESTIMATORS = ("moments", "passes")
 #: Independent passes per render for the "passes" estimator.
@@ -132,7 +135,7 @@ def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int,
     from brdfkit.effects import Effects
     from brdfkit.progress import progress as progress_bar
     from brdfkit.render.moments import emission_scale, render_passes
-    from brdfkit.render.references import get_reference
+    from brdfkit.render.references import SUITE_MAX_DEPTH, SUITE_SEEDS, SUITE_SPP, get_reference
     from brdfkit.scene import load_scene
 
     from brdfkit.compare.noise import VERDICT_POOL_RADIUS
@@ -150,8 +153,8 @@ def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int,
     rows = []
     with progress_bar(total=total, desc="calibration", unit="render", enabled=progress) as bar:
         for scene in scenes:
-            ref = get_reference(scene, spp=4096, max_depth=-1, seed=0, render_if_missing=False, progress=False,
-                                effects=Effects(spectral=scene.has_spectra()))
+            ref = get_reference(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=SUITE_SEEDS[0],
+                                render_if_missing=False, progress=False, effects=Effects(spectral=scene.has_spectra()))
             window = crop_window(scene.camera.width, scene.camera.height, size)
             scale = emission_scale(scene)
             for ci, (kind, depth) in enumerate(plans[scene.name]):

@@ -7,6 +7,12 @@ records, per view, the time from the input event to the frame after the view was
 for the lit sphere.  The peer, timed in the same run: what a change cost before, redrawing that
 view's figure with ``brdfkit plot``'s own code (:func:`brdfkit.plot.figures.plot` to a PNG, in
 process and warm, so without the command's start-up).
+
+Where the time goes, per view (the medians): queued in the page's script, waiting in the server's
+queue, the worker computing (both from the answer's ``Server-Timing`` header), the network stack,
+JSON.parse, drawing, the next frame; and the CPU each part of the explorer (its server thread, its
+worker processes, Chromium) and the rest of the machine used per change, with the load average: on
+a shared machine the latency follows the load.
 """
 
 from __future__ import annotations
@@ -28,22 +34,30 @@ SCENARIOS = (
     ("θ light slider", "light", ("sphere",)),
 )
 
+#: The stages of a change's latency, as the page records them (``explore.drawn[view].stages``), and
+#: their column names: the page's script until the request leaves (queued), the server's queue
+#: (wait), the worker computing the answer (compute), the browser's network stack and the server's
+#: event loop (net), JSON.parse, drawing (decoding the arrays, the canvas), the next frame.
+STAGES = {"wait": "queued", "server_wait": "wait", "compute": "compute", "network": "net", "parse": "parse",
+          "draw": "draw", "frame": "frame"}
+
 #: ``brdfkit plot --kind`` of each view (the peer).
 PLOT_KIND = {"polar": "polar", "lobe": "lobe3d", "slice": "slice", "sphere": "sphere", "albedo": "albedo"}
 
 _MOVE_JS = """
 const [id, value, views, event, done] = arguments;
 const s = document.getElementById(id);
-s.value = String(value);
-s.dispatchEvent(new Event(event));
-const seq = explore.seq;
-const poll = setInterval(() => {
-  if (explore.error) { clearInterval(poll); done({error: explore.error}); return; }
-  if (views.every(v => explore.drawn[v] && explore.drawn[v].seq === seq)) {
-    clearInterval(poll);
+let seq = null;
+explore.watch = () => {  // called by the page after each view it draws, and on an error: no polling
+  if (explore.error) { explore.watch = null; done({error: explore.error}); return; }
+  if (seq !== null && views.every(v => explore.drawn[v] && explore.drawn[v].seq === seq)) {
+    explore.watch = null;
     done({ms: views.map(v => explore.drawn[v].ms), stages: views.map(v => explore.drawn[v].stages)});
   }
-}, 2);
+};
+s.value = String(value);
+s.dispatchEvent(new Event(event));
+seq = explore.seq;
 """
 
 
@@ -64,8 +78,39 @@ def _positions(element: str, n: int) -> list[float]:
     return [lo + (hi - lo) * ((0.37 * i) % 1.0) for i in range(n)]
 
 
-def measure_page(repeat: int, warmup: int) -> dict[str, dict[str, list[float]]]:
-    """control → view → the latencies (ms) of ``repeat`` changes, after ``warmup`` untimed ones."""
+#: Who spends the CPU during a control's timed changes (:func:`cpu_seconds`).
+CPU_PARTS = ("server", "workers", "chromium", "elsewhere")
+
+
+def cpu_seconds(drv) -> dict[str, float]:
+    """CPU seconds used so far by this process (the explorer's server thread and the benchmark's
+    WebDriver client), the server's worker processes, Chromium (chromedriver and every process
+    under it) and everything else on the machine (the load the benchmark shares it with)."""
+    import psutil
+
+    from brdfkit.explore import server as SV
+
+    def used(p) -> float:
+        try:
+            t = p.cpu_times()
+            return t.user + t.system
+        except psutil.Error:  # a process that ended meanwhile
+            return 0.0
+
+    me = psutil.Process()
+    workers = [psutil.Process(pid) for pid in (SV._POOL._processes if SV._POOL is not None else {})]
+    driver = psutil.Process(drv.service.process.pid)
+    chromium = [driver] + driver.children(recursive=True)
+    total = psutil.cpu_times()
+    out = {"server": used(me), "workers": sum(map(used, workers)), "chromium": sum(map(used, chromium))}
+    out["elsewhere"] = total.user + total.system + total.nice - sum(out.values())
+    return out
+
+
+def measure_page(repeat: int, warmup: int) -> tuple[dict, dict, dict]:
+    """control → view → the latencies (ms) of ``repeat`` changes, after ``warmup`` untimed ones; the
+    stages of each (ms, the page's ``explore.drawn[view].stages``); control → CPU ms per change by
+    :data:`CPU_PARTS` during its timed changes."""
     from brdfkit.errors import UserError
     from brdfkit.explore.server import Explorer
     from brdfkit.report.browser import _driver, find_chromium
@@ -74,6 +119,7 @@ def measure_page(repeat: int, warmup: int) -> dict[str, dict[str, list[float]]]:
         raise UserError("brdfkit bench explore needs headless Chromium: install Debian's chromium and chromium-driver")
     out: dict[str, dict[str, list[float]]] = {}
     stages: dict = {}
+    cpu: dict[str, dict[str, float]] = {}
     with Explorer() as server:
         drv = _driver(1400, 1000)
         try:
@@ -83,6 +129,8 @@ def measure_page(repeat: int, warmup: int) -> dict[str, dict[str, list[float]]]:
             for label, element, views in SCENARIOS:
                 times: dict[str, list[float]] = {v: [] for v in views}
                 for i, pos in enumerate(_positions(element, warmup + repeat)):
+                    if i == warmup:
+                        before = cpu_seconds(drv)
                     got = drv.execute_async_script(_MOVE_JS, element, pos, list(views), "input")
                     if "error" in got:
                         raise RuntimeError(f"the page reported an error during the benchmark: {got['error']}")
@@ -90,10 +138,12 @@ def measure_page(repeat: int, warmup: int) -> dict[str, dict[str, list[float]]]:
                         for v, ms, st in zip(views, got["ms"], got["stages"]):
                             times[v].append(float(ms))
                             stages.setdefault(label, {}).setdefault(v, []).append(st)
+                after = cpu_seconds(drv)
+                cpu[label] = {k: 1e3 * (after[k] - before[k]) / repeat for k in CPU_PARTS}
                 out[label] = times
         finally:
             drv.quit()
-    return out, stages
+    return out, stages, cpu
 
 
 #: The library peer: the same update — one GGX model's polar slice after its alpha slider moves — in the
@@ -237,31 +287,43 @@ def run(args) -> int:
         warmup = parse_int("--warmup", args.warmup, 0)
     except ValueError as err:
         raise UserError(str(err)) from None
-    page, stages = measure_page(n["repeat"], warmup)
+    import os
+
+    load_before = os.getloadavg()
+    page, stages, cpu = measure_page(n["repeat"], warmup)
     peer = measure_peer(n["peer_repeat"])
     library = measure_library(n["repeat"], warmup)
+    load_after = os.getloadavg()
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     rows = []
     for label, views in page.items():
         for view, times in views.items():
             a = np.array(times)
-            parts = {k: float(np.median([st[k] for st in stages[label][view]])) for k in stages[label][view][0]}
+            parts = {k: float(np.median([st[k] if st.get(k) is not None else np.nan for st in stages[label][view]]))
+                     for k in STAGES}
             rows.append({"control": label, "view": view, "median_ms": float(np.median(a)), "stages_median_ms": parts,
                          "p95_ms": float(np.percentile(a, 95)), "goal_ms": GOAL_MS[view],
                          "meets_goal": bool(np.percentile(a, 95) <= GOAL_MS[view]), "changes": len(times),
                          "peer_median_ms": float(np.median(peer[view]))})
     if args.json:
-        print_json({"rows": rows, "peer": peer, "page": page, "library": library, "warmup": warmup})
+        print_json({"rows": rows, "peer": peer, "page": page, "library": library, "warmup": warmup,
+                    "cpu_ms_per_change": cpu, "load_average": {"before": load_before, "after": load_after},
+                    "cores": cores})
         return 0
     print("brdfkit explore: control change → updated view, headless Chromium, warm "
           f"({n['repeat']} changes each after {warmup} untimed); peer: the view's brdfkit plot figure as PNG")
     print(f"{'control':18} {'view':7} {'median ms':>10} {'p95 ms':>8} {'goal ms':>8}  {'p95 ≤ goal':10} "
-          f"{'brdfkit plot ms':>16} {'ratio':>6}   median ms: queued · server · draw · frame")
+          f"{'brdfkit plot ms':>16} {'ratio':>6}   median ms: {' · '.join(STAGES.values())}")
     for r in rows:
         st = r["stages_median_ms"]
         print(f"{r['control']:18} {r['view']:7} {r['median_ms']:10.1f} {r['p95_ms']:8.1f} {r['goal_ms']:8.0f}  "
               f"{'yes' if r['meets_goal'] else 'NO':10} {r['peer_median_ms']:16.0f} "
-              f"{r['peer_median_ms'] / r['median_ms']:5.0f}x   "
-              f"{st['wait']:.0f} · {st['server']:.0f} · {st['draw']:.0f} · {st['frame']:.0f}")
+              f"{r['peer_median_ms'] / r['median_ms']:5.0f}x   " + " · ".join(f"{st[k]:.0f}" for k in STAGES))
+    print(f"\nCPU ms per change: the explorer's server thread, its workers, Chromium, and elsewhere: the rest "
+          f"of the machine's work meanwhile ({cores} cores; load average {' '.join(f'{x:.2f}' for x in load_before)} "
+          f"before, {' '.join(f'{x:.2f}' for x in load_after)} after)")
+    for label, parts in cpu.items():
+        print(f"  {label:18} " + "   ".join(f"{k} {parts[k]:5.0f}" for k in CPU_PARTS))
     print(f"\nlibrary peer: one {LIBRARY_SPEC} polar slice after its alpha changes, that view alone")
     for name, times in library.items():
         if isinstance(times, str):

@@ -71,16 +71,17 @@ def scene_dict(kind: str, *, width: int, max_depth: int) -> dict:
 
 def _render_timed(mi, dr, scene, spp: int, seed: int) -> tuple[float, float, float]:
     """(wall seconds, compile seconds from Dr.Jit's kernel history, mean pixel value) for one render."""
+    from brdfkit.render.mitsuba_scene import render_mitsuba
+
     dr.kernel_history()  # drop earlier entries
     with dr.scoped_set_flag(dr.JitFlag.KernelHistory, True):
         t0 = time.perf_counter()
-        img = mi.render(scene, spp=spp, seed=seed)
-        dr.eval(img)
+        img = render_mitsuba(scene, spp=spp, seed=seed)  # evaluated: its pixels are copied out
         dr.sync_thread()
         wall = time.perf_counter() - t0
         hist = dr.kernel_history()
     compile_ms = sum(h.get("backend_time", 0.0) for h in hist)
-    return wall, compile_ms / 1000.0, float(np.mean(np.array(img)[..., :3]))
+    return wall, compile_ms / 1000.0, float(np.mean(img[..., :3]))
 
 
 def measure(*, width: int = 256, spp: int = 32, reps: int = 7, max_depth: int = 6) -> dict:

@@ -39,6 +39,8 @@ import warnings
 
 import numpy as np
 
+from brdfkit.compare.noise import VERDICT_ALPHA
+
 NAME = "regression"
 HELP = "a regression check's false-failure rate on unbiased few-sample renders, and its detection of a 1 % bias"
 DEFAULT_SPP = (2, 4, 8, 16, 64)
@@ -47,7 +49,7 @@ RENDERERS = ("local", "numpy")
 #: The bias whose detection is measured (the test image times 1 + BIAS).
 BIAS = 0.01
 #: The check's family-wise level, which the false-failure rate must not exceed.
-GOAL_FALSE_FAILURE = 0.01
+GOAL_FALSE_FAILURE = VERDICT_ALPHA
 #: Trial seeds start here (apart from every reference seed, as brdfkit.testing's test seeds are).
 SEED_BASE = 1 << 28
 #: The numpy renderer's scene: the walk-through's plane, lit by a 1 × 1 area light facing down, beside

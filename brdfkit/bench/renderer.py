@@ -1,10 +1,12 @@
 """Benchmark: the local renderer against Mitsuba's own ``direct`` integrator, timed side by side.
 
-The candidate is :class:`brdfkit.render.local.LocalRenderer` (Phong shading, shadows on, RGB
-only — also timed with its mask/normal/depth AOVs) on
-built-in scene 3 (``ground-shadows``: a sphere on a ground plane under a point and a spot
-light) at 512×512 and 4 spp; the peer is Mitsuba's ``direct`` integrator on the same
-``mi.Scene`` at the same spp (its defaults: one emitter and one BSDF sample per pixel sample).
+The candidate is the local renderer (Phong shading, shadows on, RGB only — also timed with its
+mask/normal/depth AOVs) on built-in scene 3 (``ground-shadows``: a sphere on a ground plane under a
+point and a spot light) at 512×512 and 4 spp; the peer is Mitsuba's ``direct`` integrator on the
+same scene at the same spp (its defaults: one emitter and one BSDF sample per pixel sample).  Both
+are rendered as every caller renders them, through the render service
+(:func:`brdfkit.render.service.render`: the same moment estimator of the pixel mean and its
+variance on both sides, the built scenes cached).
 The goal is a ratio local/direct ≤ 1.0.  The local renderer traces one shadow ray per light
 (noise-free lighting); ``direct`` picks one light at random per sample (one shadow ray, noisier
 with several lights), so it is also timed with ``emitter_samples`` = the number of lights
@@ -59,70 +61,63 @@ def _time(fn) -> float:
 
 
 def _first_call(fn) -> dict:
-    """Wall time of a first call and the share Dr.Jit spent generating and compiling kernels.
+    """Wall time of a first call and the share Dr.Jit spent generating and compiling kernels (the render
+    service's own measurement, from Dr.Jit's kernel history: :mod:`brdfkit.render.timing`).
 
     Kernels found in Dr.Jit's on-disk cache (``~/.drjit``) are loaded, not compiled: their count
     is reported as ``cached_kernels``.
     """
-    import drjit as dr
-
-    dr.set_flag(dr.JitFlag.KernelHistory, True)
-    try:
-        dr.kernel_history()  # clear
-        wall = _time(fn)
-        hist = dr.kernel_history()
-    finally:
-        dr.set_flag(dr.JitFlag.KernelHistory, False)
-    jit = [k for k in hist if "codegen_time" in k]
-    compile_ms = sum(k.get("codegen_time", 0.0) + k.get("backend_time", 0.0) for k in jit)
-    return {"wall_s": wall, "compile_s": compile_ms / 1000.0, "kernels": len(jit),
-            "cached_kernels": sum(1 for k in jit if k.get("cache_hit") or k.get("cache_disk"))}
-
-
-def _local(scene, spp: int, aovs: bool = False):
-    """(render callable, construction seconds) for the local renderer with Phong shading and shadows.
-
-    Without AOVs by default: the film then holds RGB only, the same output as the peer's.
-    """
-    from brdfkit.effects import Effects
-    from brdfkit.render.local import LocalRenderer
-
     t0 = time.perf_counter()
-    lr = LocalRenderer(scene, effects=Effects(shading="phong", shadows=True))
-    build = time.perf_counter() - t0
-    return (lambda: lr.render(spp=spp, seed=0, aovs=aovs)), build
+    out = fn()
+    wall = time.perf_counter() - t0
+    # The scene build (the local renderer's construction, the Mitsuba scene's loading) is stated apart.
+    build = float(out.meta["scene_build_s"])
+    return {"wall_s": max(wall - build, 0.0), "build_s": build, "compile_s": float(out.compile_seconds),
+            "kernels": int(out.meta["kernels"]), "cached_kernels": int(out.meta["cached_kernels"])}
 
 
-def _direct(scene, spp: int, emitter_samples: int | None = None):
-    """Mitsuba's ``direct`` integrator; ``emitter_samples`` overrides its default of 1."""
+def _renders(scene, spp: int, method):
+    """(render callable, its first call's timings: :func:`_first_call`) of ``method``."""
     from brdfkit.backend import mitsuba
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene
+    from brdfkit.render.service import render
 
-    mi = mitsuba()
-    t0 = time.perf_counter()
-    s = build_mitsuba_scene(scene, integrator="direct", spp=spp)
-    integrator = None
-    if emitter_samples is not None:
-        integrator = mi.load_dict({"type": "direct", "emitter_samples": int(emitter_samples)})
-    build = time.perf_counter() - t0
+    mitsuba()  # the libLLVM is chosen before Dr.Jit loads (_first_call imports it)
 
     def run():
-        # To numpy: wait for the kernel, as the local render does.
-        np.array(mi.render(s, integrator=integrator, spp=spp, seed=0))
+        return render(scene, method, spp=spp, seed=0)
 
-    return run, build
+    firsts = _first_call(run)
+    return run, firsts
+
+
+def _local(aovs: bool = False):
+    """The local renderer with Phong shading and shadows.  Without AOVs by default: the film then holds
+    RGB (and its moments) only, the same output as the peer's."""
+    from brdfkit.effects import Effects
+    from brdfkit.render.service import Method
+
+    return Method.local(Effects(shading="phong", shadows=True), aovs=aovs)
+
+
+def _direct(emitter_samples: int | None = None):
+    """Mitsuba's ``direct`` integrator; ``emitter_samples`` overrides its default of 1."""
+    from brdfkit.render.service import Method
+
+    return Method.mitsuba(integrator="direct", emitter_samples=emitter_samples, aovs=False)
 
 
 def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
     """Local vs direct on scene 3: first-call and median warm seconds, and their ratio."""
+    from brdfkit.render.service import clear_cache
+
     scene = _scene(size)
-    runs = {}
-    runs["local"], local_build = _local(scene, spp)
-    runs["local+aovs"], aov_build = _local(scene, spp, aovs=True)
-    runs["direct"], direct_build = _direct(scene, spp)
-    # Not the goal's peer, but the same number of shadow rays as the local renderer: one per light.
-    runs["direct e=L"], direct_l_build = _direct(scene, spp, emitter_samples=len(scene.lights))
-    firsts = {k: _first_call(f) for k, f in runs.items()}
+    clear_cache()  # every build is timed (local+aovs shares local's: one renderer draws both)
+    methods = {"local": _local(), "local+aovs": _local(aovs=True), "direct": _direct(),
+               # Not the goal's peer, but the same number of shadow rays as the local renderer: one per light.
+               "direct e=L": _direct(emitter_samples=len(scene.lights))}
+    runs, firsts = {}, {}
+    for k, method in methods.items():
+        runs[k], firsts[k] = _renders(scene, spp, method)
     first = {k: v["wall_s"] for k, v in firsts.items()}
     warm: dict[str, list[float]] = {k: [] for k in runs}
     for _ in range(repeat):
@@ -132,8 +127,7 @@ def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
     best = {k: min(v) for k, v in warm.items()}
     return {
         "scene": SCENE, "size": size, "spp": spp, "repeat": repeat,
-        "build_s": {"local": local_build, "local+aovs": aov_build, "direct": direct_build,
-                    "direct e=L": direct_l_build},
+        "build_s": {k: v["build_s"] for k, v in firsts.items()},
         "first_call_s": first,
         "first_call_compile_s": {k: v["compile_s"] for k, v in firsts.items()},
         "first_call_kernels": {k: [v["kernels"], v["cached_kernels"]] for k, v in firsts.items()},
@@ -147,10 +141,9 @@ def side_by_side(size: int = 512, spp: int = 4, repeat: int = 5) -> dict:
 
 
 def _warm_local(scene, spp: int, repeat: int) -> dict:
-    local, build = _local(scene, spp)
-    first = _time(local)
+    local, first = _renders(scene, spp, _local())
     warm = [_time(local) for _ in range(repeat)]
-    return {"build_s": build, "first_call_s": first, "warm_median_s": statistics.median(warm)}
+    return {"build_s": first["build_s"], "first_call_s": first["wall_s"], "warm_median_s": statistics.median(warm)}
 
 
 def scaling(size: int = 512, spp: int = 4, repeat: int = 3) -> dict:

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 
 import numpy as np
 
@@ -43,19 +42,15 @@ def _scene(name: str, size: int):
 
 
 def _side(scene, spectral: bool, spp: int):
-    """A render callable for one side: it switches to the side's variant, then times the render."""
-    from brdfkit.backend import mitsuba
-    from brdfkit.effects import Effects
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+    """A render callable for one side: (seconds, image) of a render through the render service, timed warm
+    (the first call's kernel compilation is added to its seconds: the first-call figure)."""
+    from brdfkit.render.service import Method, render
 
-    mitsuba(spectral=spectral)
-    s = build_mitsuba_scene(scene, max_depth=-1, spp=spp, effects=Effects(spectral=spectral))
+    method = Method.mitsuba(max_depth=-1, spectral=spectral, aovs=False)
 
     def run(seed: int = 0):
-        mitsuba(spectral=spectral)
-        t0 = time.perf_counter()
-        img = render_mitsuba(s, spp=spp, seed=seed)[..., :3]
-        return time.perf_counter() - t0, img
+        out = render(scene, method, spp=spp, seed=seed, timed=True)
+        return out.seconds + out.compile_seconds, out.image
 
     return run
 

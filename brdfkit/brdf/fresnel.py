@@ -29,7 +29,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..colour import Spectrum, as_rgb, plain
-from ..params import check_choice, check_colour
+from ..params import check_choice
+from ..spectra import check_colour
 from .ops import NP
 from .spec import Specced, build
 from brdfkit.errors import quote

@@ -13,6 +13,7 @@ the models, the renderers, the plots and the validation:
                                the sampling warps the models share
 :func:`hemisphere_quadrature`  deterministic nodes and weights over the upper hemisphere
 :func:`directional_albedo`     ρ(v) = ∫ f(l, v) cosθl dω, by that quadrature
+:func:`directional_albedos`    the same at several view angles, one model evaluation
 =============================  ==============================================================
 
 Conventions (DESIGN.md): the local frame has the normal at +z; directions are unit vectors
@@ -22,6 +23,7 @@ pointing away from the surface.  The ``ops`` functions are written once against
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -143,7 +145,7 @@ def hemisphere_quadrature(v: np.ndarray, *, n_theta: int = 24, n_phi: int = 256)
     top = math.pi / 2 + theta_c  # rings beyond this lie wholly below the horizon
     breaks = {0.0, top, math.pi / 2 - theta_c} | {math.pi * 2.0 ** -k for k in range(1, 17)}
     breaks = np.array(sorted(b for b in breaks if 0.0 <= b <= top))
-    gx, gw = np.polynomial.legendre.leggauss(n_theta)
+    gx, gw = gauss_legendre(n_theta)
     th, wth = [], []
     for a, b in zip(breaks[:-1], breaks[1:]):
         th.append(0.5 * (b - a) * gx + 0.5 * (a + b))
@@ -154,7 +156,7 @@ def hemisphere_quadrature(v: np.ndarray, *, n_theta: int = 24, n_phi: int = 256)
         cos_phi_max = np.where(th + theta_c <= math.pi / 2, -1.0,
                                -np.cos(th) * c[2] / (np.sin(th) * max(sin_c, POLE_EPS)))
     phi_max = np.arccos(np.clip(cos_phi_max, -1.0, 1.0))
-    px, pw = np.polynomial.legendre.leggauss(n_phi)
+    px, pw = gauss_legendre(n_phi)
     phi = phi_max[:, None] * px[None, :]
     w = (wth * np.sin(th) * phi_max)[:, None] * pw[None, :]
     st, ct = np.sin(th)[:, None, None], np.cos(th)[:, None, None]
@@ -165,9 +167,19 @@ def hemisphere_quadrature(v: np.ndarray, *, n_theta: int = 24, n_phi: int = 256)
     return l[keep], w[keep]
 
 
+@functools.lru_cache(maxsize=None)
+def gauss_legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """``n``-point Gauss–Legendre nodes and weights on [−1, 1] (numpy's ``leggauss``, computed once
+    per ``n``: it costs ~0.5 ms, as much as a small quadrature's whole model evaluation); read-only."""
+    x, w = np.polynomial.legendre.leggauss(int(n))
+    x.setflags(write=False)
+    w.setflags(write=False)
+    return x, w
+
+
 def gauss_panels(breaks, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Nodes and weights of ``n``-point Gauss–Legendre on each panel between sorted ``breaks``."""
-    x, w = np.polynomial.legendre.leggauss(n)
+    x, w = gauss_legendre(n)
     b = np.array(sorted(breaks), dtype=np.float64)
     a, c = b[:-1], b[1:]
     half = 0.5 * (c - a)
@@ -195,6 +207,27 @@ def directional_albedo(model, theta_v: float, *, nodes: int = ALBEDO_NODES, reso
     horizon is an edge of the domain and f·cosθl vanishes there continuously, so no panel
     straddles a kink.  See :data:`ALBEDO_NODES` for the measured accuracy.
     """
+    l, v, weights = _albedo_rule(model, theta_v, nodes, resolution, depth, uniform)
+    f = model.eval(l=l, v=np.broadcast_to(v, l.shape))
+    return _albedo_sum(f, weights)
+
+
+def directional_albedos(model, thetas_v, *, nodes: int = ALBEDO_NODES, resolution: float = ALBEDO_RESOLUTION,
+                        depth: tuple[int, int] = ALBEDO_DEPTH, uniform: int = ALBEDO_UNIFORM_PANELS) -> np.ndarray:
+    """:func:`directional_albedo` at each view angle of ``thetas_v`` (radians), shape ``(n, channels)``:
+    the same rule at each, the model evaluated once on all their nodes together (an albedo curve's
+    20 angles cost one ``eval`` instead of 20; the sums are the same, to the last bits of ``eval``)."""
+    rules = [_albedo_rule(model, t, nodes, resolution, depth, uniform) for t in thetas_v]
+    l = np.concatenate([r[0] for r in rules])
+    v = np.concatenate([np.broadcast_to(r[1], r[0].shape) for r in rules])
+    f = np.asarray(model.eval(l=l, v=v), dtype=np.float64)
+    ends = np.cumsum([r[0].shape[0] for r in rules])
+    return np.array([_albedo_sum(f[end - r[0].shape[0]:end], r[2]) for r, end in zip(rules, ends)])
+
+
+def _albedo_rule(model, theta_v, nodes, resolution, depth, uniform) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nodes l ``(n, 3)``, the view v ``(3,)`` and the weights (× cosθl sinθl, on the θ × φ grid)
+    of :func:`directional_albedo`'s rule at ``theta_v``."""
     theta_v = float(theta_v)
     mu = math.cos(theta_v)
     width = model.lobe_width(mu) if hasattr(model, "lobe_width") else None
@@ -208,11 +241,16 @@ def directional_albedo(model, theta_v: float, *, nodes: int = ALBEDO_NODES, reso
     T, P = np.meshgrid(th, ph, indexing="ij")
     st = np.sin(T)
     l = np.stack([st * np.cos(P), st * np.sin(P), np.cos(T)], axis=-1).reshape(-1, 3)
-    v = np.broadcast_to(np.array([math.sin(theta_v), 0.0, mu]), l.shape)
-    f = np.asarray(model.eval(l=l, v=v), dtype=np.float64).reshape(T.shape + (-1,))
-    return 2.0 * np.einsum("ijc,ij->c", f, np.cos(T) * st * np.outer(wth, wph))
+    return l, np.array([math.sin(theta_v), 0.0, mu]), np.cos(T) * st * np.outer(wth, wph)
+
+
+def _albedo_sum(f, weights: np.ndarray) -> np.ndarray:
+    """2 Σ f · weights over the θ × φ grid (the factor 2: φl over [π, 2π] mirrors [0, π])."""
+    f = np.asarray(f, dtype=np.float64).reshape(weights.shape + (-1,))
+    return 2.0 * np.einsum("ijc,ij->c", f, weights)
 
 
 __all__ = ["direction", "upper_directions", "reflect", "mirror", "to_world", "to_local",
            "square_to_cosine_hemisphere", "square_to_cosine_power", "cosine_power_pdf",
-           "hemisphere_quadrature", "gauss_panels", "breaks_toward", "directional_albedo"]
+           "hemisphere_quadrature", "gauss_legendre", "gauss_panels", "breaks_toward", "directional_albedo",
+           "directional_albedos"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..colour import plain
-from ..params import check_colour
+from ..spectra import check_colour
 from .base import BRDF
 from .hemisphere import square_to_cosine_hemisphere
 

@@ -51,10 +51,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..colour import as_rgb, plain
-from ..params import check_choice, check_colour, check_scalar
+from ..params import check_choice, check_scalar
+from ..spectra import check_colour
 from .base import BRDF, lobe_probability, pick_lobe
 from .fresnel import Dielectric, Fresnel, fresnel_from_spec
 from .hemisphere import reflect, square_to_cosine_hemisphere
+from .multiscatter import ALPHA_TABLE_MAX, MULTIPLE_SCATTERING, Compensation
 from .ops import NP
 from brdfkit.errors import quote
 
@@ -77,8 +79,6 @@ COT_AT_NORMAL = 1e10
 BECKMANN_NEWTON_STEPS = 8
 
 MASKINGS = ("separable", "height-correlated")
-#: Energy compensation for multiple scattering (:mod:`brdfkit.brdf.multiscatter`, imported when used).
-MULTIPLE_SCATTERING = ("none", "kulla-conty", "turquin")
 #: The width a Microfacet gets when neither alpha nor roughness is given.
 DEFAULT_ALPHA = 0.1
 SMITH_FORMS = ("exact", "walter-rational")
@@ -374,6 +374,8 @@ class Microfacet(BRDF):
     """
 
     model = "microfacet"
+    #: Parameters given instead of another (a form of it): ``roughness`` for ``alpha``.
+    alternatives: ClassVar[dict[str, str]] = {"roughness": "alpha"}
 
     def __init__(self, distribution: str = "ggx", alpha: float | None = None, fresnel: Any = None,
                  masking: str = "separable", kd=0.0, smith: str = "exact", roughness: float | None = None,
@@ -396,8 +398,6 @@ class Microfacet(BRDF):
         self._ms = None
         w_cos = NP.luminance(as_rgb(self.kd))
         if self.multiple_scattering != "none":
-            from .multiscatter import ALPHA_TABLE_MAX, Compensation
-
             if self.smith != "exact":
                 raise ValueError(f"multiple_scattering: {quote(multiple_scattering)} is tabulated for the exact Smith Λ; "
                                  f"use smith='exact' (walter-rational only reproduces Mitsuba's roughconductor)")

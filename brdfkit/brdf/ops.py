@@ -154,7 +154,9 @@ class NumpyOps:
 
     @staticmethod
     def dot(a, b):
-        return np.sum(a * b, axis=-1)
+        # Component by component: the same sum in the same order as np.sum(a * b, axis=-1), bit for
+        # bit, without a reduction over an axis of 3 (~7x slower: ~1 ms on 20 000 directions).
+        return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
 
     @staticmethod
     def cross(a, b):
@@ -168,9 +170,11 @@ class NumpyOps:
     @staticmethod
     def normalize(v):
         # Scale by the largest component first, so |v|² cannot underflow (or overflow); 0 stays 0.
-        m = np.max(np.abs(v), axis=-1, keepdims=True)
+        # (Component by component, as dot: the same numbers as np.max / np.sum over the last axis.)
+        a = np.abs(v)
+        m = np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])[..., None]
         w = v / np.where(m > 0, m, 1.0)
-        n = np.sqrt(np.sum(w * w, axis=-1, keepdims=True))
+        n = np.sqrt(w[..., 0] * w[..., 0] + w[..., 1] * w[..., 1] + w[..., 2] * w[..., 2])[..., None]
         return w / np.where(n > 0, n, 1.0)
 
     # Tables.

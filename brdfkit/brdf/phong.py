@@ -44,7 +44,8 @@ from collections.abc import Sequence
 from typing import Any, ClassVar
 
 from ..colour import as_rgb, plain
-from ..params import check_choice, check_colour, check_scalar
+from ..params import check_choice, check_scalar
+from ..spectra import check_colour
 from .base import BRDF, lobe_probability, pick_lobe
 from .hemisphere import (cosine_power_pdf, mirror, reflect, square_to_cosine_hemisphere, square_to_cosine_power,
                          to_world)

@@ -22,19 +22,15 @@ class MetricResult:
         where the metric has no per-pixel form (PSNR).
     details
         Options the value depends on (exposure, data range, window, ε, …), for the report.
+
+    What the metric is (label, direction, aliases) is its registry entry, ``METRICS[name]``
+    (:mod:`brdfkit.compare.metrics`), which imports this module.
     """
 
     name: str
     value: float
     map: np.ndarray | None
     details: dict = field(default_factory=dict)
-
-    @property
-    def higher_is_better(self) -> bool:
-        """True for similarity metrics (SSIM, PSNR), False for error metrics (from the registry)."""
-        from .metrics import METRICS
-
-        return METRICS[self.name].higher_is_better
 
 
 def masked_mean(values: np.ndarray, mask: np.ndarray | None) -> float:

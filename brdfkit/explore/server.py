@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import asyncio
 import concurrent.futures
+import functools
 import heapq
 import itertools
 import json
@@ -19,6 +20,8 @@ import signal
 import socket
 import sys
 import threading
+import time
+from dataclasses import replace
 from pathlib import Path
 
 import tornado.web
@@ -167,20 +170,33 @@ def warm_up() -> None:
         job.result()
 
 
-def answer_or_error(query: str) -> tuple[int, str]:
-    """(200, the JSON answer) or (400, ``{"error": one line}``): a worker's reply to ``/api/views?query``."""
+def answer_or_error(query: str) -> tuple[int, str, float, float]:
+    """A worker's reply to ``/api/views?query``: (200, the JSON answer) or (400, ``{"error": one line}``),
+    then the seconds it took to make, wall clock and this process's CPU (the page's timing breakdown)."""
+    wall, cpu = time.perf_counter(), time.process_time()
     try:
-        return 200, answer(query)
+        status, body = 200, answer(query)
     except UserError as err:
-        return 400, _json({"error": str(err)})
+        status, body = 400, _json({"error": str(err)})
+    return status, body, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def server_timing(total_s: float, compute_s: float, cpu_s: float) -> str:
+    """The ``Server-Timing`` header of a views answer (ms): ``wait`` from its arrival to a worker's
+    start on it and back (the queue, the hand-over), ``compute`` the worker's wall clock, ``cpu`` its CPU."""
+    return (f"wait;dur={1e3 * max(total_s - compute_s, 0.0):.2f}, compute;dur={1e3 * compute_s:.2f}, "
+            f"cpu;dur={1e3 * cpu_s:.2f}")
 
 
 class Views(_Base):
     async def get(self):
         query = self.request.query
-        status, body = await self.application.settings["jobs"].run(view_priority(query), answer_or_error, query)
+        arrived = time.perf_counter()
+        status, body, compute_s, cpu_s = await self.application.settings["jobs"].run(
+            view_priority(query), answer_or_error, query)
         self.set_status(status)
         self.set_header("Content-Type", "application/json; charset=utf-8")
+        self.set_header("Server-Timing", server_timing(time.perf_counter() - arrived, compute_s, cpu_s))
         self.finish(body)
 
 
@@ -240,14 +256,41 @@ class StandIns(_Base):
 
 def answer(query: str) -> str:
     """The JSON answer to ``/api/views?query``: the canonical state, the views asked for, the exports."""
+    from urllib.parse import unquote_plus
+
+    # The page asks for each view of a change alone (views=NAME): the rest of the query, the same for
+    # all of them, is parsed and answered once per worker (_common).
+    parts = query.split("&")
+    views = [p for p in parts if p.startswith("views=")]
+    state = None
+    if len(views) == 1:
+        state, common = _common("&".join(p for p in parts if not p.startswith("views=")))
+        state = None if state.views else replace(state, views=X.parse_views(unquote_plus(views[0][len("views="):])))
+    if state is None:  # no views= or more than one (the full parse names the mistake)
+        state = X.parse_query(query)
+        common = _common_of(state)
+    return '{"views":' + _json(V.compute(state, state.views or None)) + "," + common[1:]
+
+
+#: Parsed states and their common answers kept per worker (one per state the page showed lately).
+COMMON_CACHE = 32
+
+
+@functools.lru_cache(maxsize=COMMON_CACHE)
+def _common(query: str) -> tuple[X.State, str]:
     state = X.parse_query(query)
+    return state, _common_of(state)
+
+
+def _common_of(state: X.State) -> str:
+    """What every views answer of ``state`` carries, as JSON: the canonical query, the models and the
+    settings as the page holds them, the legend, the exports."""
     return _json({
         "query": state.query(),
         "models": [X.model_state(m) for m in state.models],
         "settings": {k: getattr(state, k) for k in ("view", "light", "light_phi", "phi_d", "radius",
                                                     "exposure", "channel", "cos")},
         "legend": V.legend(state),
-        "views": V.compute(state, state.views or None),
         "plot_command": X.plot_command(state),
         "materials": X.material_snippet(state),
     })

@@ -23,7 +23,7 @@ from ..errors import UserError
 from ..params import Check, parse_float, recording
 from ..plot import data as D
 from ..plot import spec as S
-from ..plot.cli import PHI_D_DEG, PHI_LIGHT_DEG, THETA_LIGHT_DEG, THETA_VIEW_DEG
+from ..plot.data import PHI_D_DEG, PHI_LIGHT_DEG, THETA_LIGHT_DEG, THETA_VIEW_DEG
 
 #: The models a new page shows: the plot's own first example (docs/plots.md).
 DEFAULT_SPECS: tuple[str, ...] = ("blinn-phong:exponent=50", "ggx:alpha=0.2,kd=0.5,fresnel.type=schlick,fresnel.f0=0.3")
@@ -45,7 +45,7 @@ READS: dict[str, tuple[str, ...]] = {
     "albedo": ("channel",),
 }
 
-#: Default directions, degrees: those of ``brdfkit plot`` (:mod:`brdfkit.plot.cli`).
+#: Default directions, degrees: those of ``brdfkit plot`` (:mod:`brdfkit.plot.data`).
 LIGHT_PHI_DEG = PHI_LIGHT_DEG
 
 
@@ -143,12 +143,17 @@ def parse_query(query: str) -> State:
             raise UserError(f"cos: expected 0 or 1, got {values['cos']!r}")
         state = replace(state, cos=values["cos"] == "1")
     if "views" in values:
-        names = tuple(v for v in values["views"].split(",") if v)
-        for v in names:
-            if v not in VIEWS:
-                raise UserError(f"views: expected names among {', '.join(VIEWS)}, got {v!r}")
-        state = replace(state, views=names)
+        state = replace(state, views=parse_views(values["views"]))
     return state
+
+
+def parse_views(text: str) -> tuple[str, ...]:
+    """The URL's ``views=polar,lobe``: names among :data:`VIEWS` (empty: all)."""
+    names = tuple(v for v in text.split(",") if v)
+    for v in names:
+        if v not in VIEWS:
+            raise UserError(f"views: expected names among {', '.join(VIEWS)}, got {v!r}")
+    return names
 
 
 def parse_exposure(text: str) -> float | str:
@@ -233,6 +238,10 @@ def _model_controls(name: str) -> tuple[dict[str, Any], ...]:
                            hi_open=c.hi_open, choices=list(c.choices), allowed=c.allowed)
         else:
             control.update(kind="text", allowed="checked by the model when given")
+        instead_of = getattr(cls, "alternatives", {}).get(p)
+        if instead_of is not None:  # typed, it is sent instead of that one (the model takes one or the other)
+            control.update(instead_of=instead_of,
+                           allowed=f"instead of {instead_of}, checked by the model when given")
         out.append(control)
     return tuple(out)
 

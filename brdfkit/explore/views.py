@@ -24,12 +24,15 @@ from .state import VIEWS, State
 SPHERE_SIZE: int = 160
 
 #: The albedo view's quadrature (:func:`brdfkit.brdf.hemisphere.directional_albedo` settings): 4
-#: Gauss–Legendre nodes a panel, 4 uniform panels an axis, refined toward the mirror direction down to
-#: 0.3 × the lobe width, against the full rule's 6, 8 and 0.01.  Measured at the plot's 20 view angles
-#: (``tests/explore/test_state.py``): within 2.5e-6 of the full rule's albedo for GGX α 0.01–1,
-#: Beckmann α 0.1, Blinn-Phong and Phong exponents 5–1000 and Lambert (a plot's line is ~1e-3 of its
-#: axis), at about a fifth of its CPU time (GGX α 0.2: ~35 ms against ~190 ms on one core).
-ALBEDO_QUADRATURE: tuple[tuple[str, float], ...] = (("nodes", 4), ("resolution", 0.3), ("uniform", 4))
+#: Gauss–Legendre nodes a panel, 2 uniform panels an axis, refined toward the mirror direction down to
+#: 0.5 × the lobe width with at least 2 levels, against the full rule's 6, 8, 0.01 and 6.  Measured at
+#: the plot's 19 view angles for GGX α 0.01–1, Beckmann α 0.02 and 0.1, Blinn-Phong and Phong exponents
+#: 5–1000, a Schlick-Fresnel GGX and Lambert (``tests/explore/test_state.py`` checks six of them): within
+#: 1e-5 of the full rule's albedo (worst 8.4e-6, Beckmann α 0.02, the same as the previous 4 × 4 × 0.3
+#: rule; a pixel of the page's plot is ~3e-3 of albedo).  GGX α 0.1, the 19 angles: 24 000 nodes
+#: against 318 000 for the full rule and 42 000 for the previous rule (~23 ms of CPU against ~41 ms).
+ALBEDO_QUADRATURE: tuple[tuple[str, object], ...] = (("depth", (2, 48)), ("nodes", 4), ("resolution", 0.5),
+                                                     ("uniform", 2))
 
 
 #: Results of :mod:`brdfkit.plot.data` kept per worker (one per model and settings): when one model
@@ -59,11 +62,18 @@ def colours(n: int) -> list[str]:
     return [hex_colour(c) for c in F._colors(n)]
 
 
-def _array(a) -> dict:
-    """An array for the page: its float64 bytes (little-endian, base64) and its shape; NaN stays NaN.
-    Exact (the page's numbers are brdfkit's, bit for bit) and quick to write and to read."""
-    a = np.ascontiguousarray(a, dtype="<f8")
-    return {"f64": base64.b64encode(a.tobytes()).decode("ascii"), "shape": list(a.shape)}
+#: How an array travels to the page (:func:`_array`): its key there, by numpy dtype.
+ARRAY_KEYS = {"<f8": "f64", "<f4": "f32", "|u1": "u8"}
+
+
+def _array(a, dtype: str = "<f8") -> dict:
+    """An array for the page: its bytes (little-endian, base64) under the key of its type
+    (:data:`ARRAY_KEYS`) and its shape; NaN stays NaN.  float64 (the default) is exact: the page's
+    numbers are brdfkit's, bit for bit (the curves the tests read back); float32 (7 digits) is for
+    what only becomes pixels (the lobe's surface, the slice's colours), half the bytes to send and
+    to decode; uint8 for codes."""
+    a = np.ascontiguousarray(a, dtype=dtype)
+    return {ARRAY_KEYS[dtype]: base64.b64encode(a.tobytes()).decode("ascii"), "shape": list(a.shape)}
 
 
 def legend(state: State) -> dict:
@@ -107,8 +117,8 @@ def lobe(state: State) -> dict:
     for lb, p in zip(lobes, peaks):
         pts = lb.points(F.lobe_radius(lb.radius, scale=scale, peak=p if scale == "normalised" else peak))
         extent = max(extent, float(np.max(np.abs(pts))))
-        surfaces.append({"x": _array(pts[..., 0]), "y": _array(pts[..., 1]), "z": _array(pts[..., 2]),
-                         "f": _array(lb.radius), "peak": p})
+        surfaces.append({"x": _array(pts[..., 0], "<f4"), "y": _array(pts[..., 1], "<f4"),
+                         "z": _array(pts[..., 2], "<f4"), "f": _array(lb.radius, "<f4"), "peak": p})
     return {"surfaces": surfaces, "scale": scale, "extent": extent or 1.0, "v": lobes[0].v.tolist()}
 
 
@@ -123,7 +133,8 @@ def half_diff(state: State) -> dict:
         code = D.half_diff_mask(s, floor)
         with np.errstate(divide="ignore"):
             z = np.where(code == D.SHOWN, np.log10(np.maximum(s.values, floor)), np.nan)
-        images.append({"log10_f": _array(z), "code": _array(code), "below_horizon": bool(s.below_horizon.any()),
+        images.append({"log10_f": _array(z, "<f4"), "code": _array(code, "|u1"),
+                       "below_horizon": bool(s.below_horizon.any()),
                        "masked_from_theta_h": D.masked_from_theta_h(s, code)})
     return {"colourscale": magma(), "below_floor_colour": hex_colour(F.BELOW_FLOOR_COLOUR),
             "below_horizon_colour": hex_colour(F.BELOW_HORIZON_COLOUR), "codes": {"shown": D.SHOWN,
@@ -132,9 +143,10 @@ def half_diff(state: State) -> dict:
             "floor": floor, "peak": peak, "decades": D.SLICE_LOG_DECADES, "phi_d_deg": state.phi_d}
 
 
+@functools.lru_cache(maxsize=1)
 def magma() -> list:
     """matplotlib's magma, the θh/θd slice's colour map in ``brdfkit plot``, as ``[[position, "#rrggbb"], ...]``
-    (all of its 256 entries)."""
+    (all of its 256 entries; made once: ~10 ms, as long as the slice's numbers; read-only)."""
     import matplotlib
 
     cmap = matplotlib.colormaps["magma"]

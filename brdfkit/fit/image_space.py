@@ -28,6 +28,8 @@ from ..errors import UserError
 DEFAULT_SCENE = "sphere-point"
 #: Samples per pixel of every render (the same pixel samples for truth and stand-in).
 DEFAULT_SPP = 4
+#: Sampler seed of every render: the truth and each stand-in share their pixel samples.
+FIT_SEED = 0
 
 
 def with_material(scene, model: BRDF):
@@ -38,7 +40,7 @@ def with_material(scene, model: BRDF):
 def problem(truth: BRDF, *, scene: Any = None, metric: str = "mse", spp: int | None = None):
     """The :class:`~brdfkit.fit.solve.Problem` of the image space, and facts for the result."""
     from ..effects import Effects
-    from ..render.local import LocalRenderer
+    from ..render.service import Method, render as render_scene
     from ..scene import Scene, load_scene
     from .solve import Problem
 
@@ -47,20 +49,17 @@ def problem(truth: BRDF, *, scene: Any = None, metric: str = "mse", spp: int | N
         raise UserError(f"--scene {base.source or base.name}: the scene has no shapes to give a material")
     spp = DEFAULT_SPP if spp is None else spp
     if metric != "mse":
-        from ..compare.metrics import check_metric_names
+        from ..compare.metrics import metric_name
 
-        try:
-            check_metric_names([metric])
-        except ValueError as err:
-            raise UserError(f"--metric: {err}") from None
+        metric = metric_name(metric, option="--metric")
 
     effects = Effects(**base.local_effects())  # the scene's own [local] table (shading, form, …)
 
     def render(model: BRDF) -> np.ndarray:
-        r = LocalRenderer(with_material(base, model), effects=effects).render(spp=spp, seed=0, aovs=False)
+        r = render_scene(with_material(base, model), Method.local(effects, aovs=False), spp=spp, seed=FIT_SEED)
         return r.image.reshape(-1, 3).astype(np.float64)
 
-    truth_render = LocalRenderer(with_material(base, truth), effects=effects).render(spp=spp, seed=0, aovs=True)
+    truth_render = render_scene(with_material(base, truth), Method.local(effects), spp=spp, seed=FIT_SEED)
     shape = truth_render.image.shape
     covered = (truth_render.mask > 0).reshape(-1)
     if not covered.any():

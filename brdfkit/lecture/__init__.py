@@ -14,7 +14,7 @@ __all__ = ["ARTEFACTS", "Artefact", "render_artefacts"]
 
 
 def __getattr__(name):
-    # Imported on first use, so `brdfkit --help` (which imports brdfkit.lecture.cli) stays quick.
+    # Imported on first use, so `brdfkit --help` (which imports brdfkit.cli.lecture) stays quick.
     if name in __all__:
         from . import artefacts
 

@@ -118,9 +118,9 @@ def _write_obj(folder: Path, name: str, vertices, faces, normals=None) -> str:
 
 
 def _render(scene: Scene, *, spp: int, seed: int = 0, **effects):
-    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.service import Method, render
 
-    return LocalRenderer(scene, effects=Effects(shadows=False, **effects)).render(spp=spp, seed=seed)
+    return render(scene, Method.local(Effects(shadows=False, **effects)), spp=spp, seed=seed)
 
 
 def _top_camera(width: int, height: int, scale: float = 1.0) -> Camera:

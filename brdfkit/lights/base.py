@@ -24,7 +24,8 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from brdfkit.colour import Spectrum, as_rgb, plain
-from brdfkit.params import REQUIRED, Key, check_colour
+from brdfkit.params import REQUIRED, Key
+from brdfkit.spectra import check_colour
 
 #: Largest intensity, irradiance or radiance accepted (W/sr, W/m², W/(m²·sr)).  A render stores its
 #: radiance and the variance of its pixel means in float32 (largest 3.4e38); the variance scales as

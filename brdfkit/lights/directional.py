@@ -6,14 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brdfkit.params import check_vec3, show
+from brdfkit.params import MIN_VECTOR_LENGTH, check_vec3, show
 
 from brdfkit.colour import as_rgb
 
 from .base import emission_entry, Key, Light, LocalLight, LocalSample, check_emission, register_light
 
-#: A direction shorter than this cannot be normalised meaningfully (user input is O(1)).
-MIN_LENGTH = 1e-9
 #: A vector whose length is within this of 1 is kept as written, so a dumped scene loads back bit for bit.
 UNIT_TOL = 1e-15
 
@@ -22,7 +20,7 @@ def check_direction(name: str, value) -> tuple[float, float, float]:
     """A non-zero vector, normalised."""
     v = np.array(check_vec3(name, value))
     n = float(np.linalg.norm(v))
-    if not n >= MIN_LENGTH:
+    if not n >= MIN_VECTOR_LENGTH:
         raise ValueError(f"{name}: expected a non-zero vector, got {show(value)}")
     return tuple(float(a) for a in (v if abs(n - 1.0) <= UNIT_TOL else v / n))
 

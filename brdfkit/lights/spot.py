@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from brdfkit.params import check_scalar, check_vec3
+from brdfkit.params import MIN_VECTOR_LENGTH, check_scalar, check_vec3
 from brdfkit.transform import look_at
 
 from brdfkit.colour import as_rgb
@@ -22,8 +22,6 @@ from .point import ATTENUATION, falloff, toward
 MIN_SPOT_TRANSITION = 1e-7
 #: Mitsuba's default beam width, as a fraction of the cutoff angle.
 BEAM_FRACTION = 0.75
-#: ``target`` closer than this to ``position`` gives the spot no axis.
-MIN_AXIS_LENGTH = 1e-9
 
 
 def _cutoff(name, value):
@@ -55,7 +53,7 @@ class SpotLight(Light):
             ATTENUATION)
 
     def derive(self):
-        if np.linalg.norm(np.subtract(self.target, self.position)) < MIN_AXIS_LENGTH:
+        if np.linalg.norm(np.subtract(self.target, self.position)) < MIN_VECTOR_LENGTH:  # target at position: no axis
             raise ValueError(f"target: must differ from position, both are {list(self.position)}")
         if self.beam_width_deg is None:
             object.__setattr__(self, "beam_width_deg", BEAM_FRACTION * self.cutoff_angle_deg)

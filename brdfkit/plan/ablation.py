@@ -24,7 +24,6 @@ measured against the scene's committed reference.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +39,8 @@ ABLATION_SPP = 256
 AGREEMENT_FACTOR = 2.0
 #: Timed runs of the planned and equal-noise configurations (alternating; the median is kept).
 TIMING_REPEAT = 3
+#: Seed of the timed renders (any fixed one: the planned and unplanned renders share it).
+TIMING_SEED = 5
 
 
 @dataclass
@@ -64,17 +65,17 @@ class Row:
         return self.left_out and self.measured > target
 
 
-def _mitsuba(scene, *, depth=-1, spp=ABLATION_SPP, seed=0, **fx):
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+def _mitsuba(scene, *, depth=-1, spp=ABLATION_SPP, seed=0, spectral=False, **fx):
+    from brdfkit.render.service import Method, render
 
-    s = build_mitsuba_scene(scene, max_depth=depth, spp=spp, effects=Effects(**fx))
-    return np.maximum(render_mitsuba(s, spp=spp, seed=seed)[..., :3], 0.0)
+    return render(scene, Method.mitsuba(max_depth=depth, effects=Effects(**fx), spectral=spectral, aovs=False),
+                  spp=spp, seed=seed).image
 
 
 def _local(scene, effects, spp=16):
-    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.service import Method, render
 
-    return LocalRenderer(scene, effects=effects).render(spp=spp, seed=7).image
+    return render(scene, Method.local(effects, aovs=False), spp=spp, seed=P.LOCAL_SEED).image
 
 
 def ablate(scene, plan: ScenePlan) -> list[Row]:
@@ -140,37 +141,27 @@ class Timing:
 def timing(scene, plan: ScenePlan, truth: np.ndarray) -> Timing:
     """Render the planned and the unplanned reference configurations and time them (see the module
     docstring); each one's error against ``truth`` (the committed full reference)."""
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
-
-    from brdfkit.backend import mitsuba
+    from brdfkit.render.service import Method, render
 
     metric, _ = plan.target
     ctx = P.context(scene)
     equal = dict(plan.unplanned, spp=plan.unplanned["spp_equal_noise"])
     configs = {"planned": plan.reference, "unplanned": plan.unplanned, "equal": equal}
     same = _render_settings(plan.reference) == _render_settings(equal)
-    scenes = {}
-    for which, cfg in configs.items():
-        if which == "equal" and same:
-            continue
-        fx = Effects(spectral=cfg["spectral"], ambient=cfg["ambient"], specular=cfg["specular"])
-        scenes[which] = build_mitsuba_scene(scene, max_depth=cfg["max_depth"], spp=cfg["spp"], effects=fx)
-        render_mitsuba(scenes[which], spp=1, seed=0)  # compiled first: every one is timed warm
-    mitsuba(spectral=False)
-    times = {k: [] for k in scenes}
+    methods = {which: Method.mitsuba(max_depth=cfg["max_depth"], spectral=cfg["spectral"], aovs=False,
+                                     effects=Effects(ambient=cfg["ambient"], specular=cfg["specular"]))
+               for which, cfg in configs.items() if not (which == "equal" and same)}
+    times = {k: [] for k in methods}
     images = {}
     # The short renders alternate, TIMING_REPEAT times, so that load on a shared machine hits them
-    # alike (median); the long 4096-spp one runs once.
+    # alike (median); the long 4096-spp one runs once.  Each is timed warm (the service's warm-up).
     for r in range(TIMING_REPEAT):
-        for which in scenes:
+        for which in methods:
             if which == "unplanned" and r > 0:
                 continue
-            mitsuba(spectral=configs[which]["spectral"])  # the variant its scene was built in (not timed)
-            t0 = time.perf_counter()
-            img = np.maximum(render_mitsuba(scenes[which], spp=configs[which]["spp"], seed=5)[..., :3], 0.0)
-            times[which].append(time.perf_counter() - t0)
-            images[which] = img
-    mitsuba(spectral=False)
+            out = render(scene, methods[which], spp=configs[which]["spp"], seed=TIMING_SEED, timed=True)
+            times[which].append(out.seconds)
+            images[which] = np.maximum(out.image, 0.0)
     if same:  # the planned reference is the unplanned one at equal noise: one render, one time
         times["equal"], images["equal"] = times["planned"], images["planned"]
     out = {k: (float(np.median(times[k])), P.metrics(truth, images[k], ctx.mask, ctx.exposure)[metric])

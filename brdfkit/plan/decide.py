@@ -3,8 +3,15 @@
 An effect may be left out when its predicted contribution, plus two σ, fits the budget: the
 target error in the target metric.  Several effects left out share the budget (their upper bounds
 add), and among the combinations that fit, the one that saves the most time is chosen.  The
-reference's sample count is then the smallest (a power of two) whose predicted noise error is at
-most half the target — noise and the effects left out are two different ways to miss it.
+reference's sample count is then the smallest (a power of two) whose predicted noise error — from the
+*measured* noise model (:func:`brdfkit.plan.predict.noise_model`: exponent and scale fitted to pilots at
+16, 32 and 64 spp), plus two σ of its fit — is at most half the target: noise and the effects left out
+are two different ways to miss it.
+
+The *choice* (``ScenePlan.choice``) is the cheapest configuration that meets the target: the local
+renderer where its whole gap to full transport (:func:`brdfkit.plan.predict.predict_local_gap`), plus
+two σ, is within the target and it is predicted cheaper, else the planned reference.  ``brdfkit render
+SCENE --target`` renders it.
 
 The *unplanned* configuration it is measured against is what brdfkit renders without a plan: every
 effect, full path depth, spectral transport wherever the scene gives a spectrum, and the committed
@@ -19,7 +26,9 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
-from brdfkit.errors import UserError, did_you_mean, quote
+from brdfkit.compare.metrics import metric_name, spellings
+from brdfkit.errors import UserError, quote
+from brdfkit.render.references import SUITE_SPP
 from brdfkit.scene.model import Scene
 
 from . import predict as P
@@ -31,27 +40,26 @@ from . import predict as P
 DEFAULT_TARGET = ("flip_ldr", 0.02)
 #: The share of the target the reference's own noise may take (the rest is for effects left out).
 NOISE_SHARE = 0.5
-#: What ``--target`` accepts, with the short names a user types.
-TARGET_NAMES = {"flip": "flip_ldr", "flip_ldr": "flip_ldr", "de": "delta_e2000", "delta_e": "delta_e2000",
-                "delta_e2000": "delta_e2000", "relmse": "relmse"}
 #: The reference's sample count when the planner is asked for none: the committed references'.
-REFERENCE_SPP = 4096
+REFERENCE_SPP = SUITE_SPP
 
 
 def parse_target(text: str) -> tuple[str, float]:
-    """``flip=0.02`` → ("flip_ldr", 0.02); a UserError naming the option otherwise."""
+    """``flip=0.02`` → ("flip_ldr", 0.02): METRIC one of the metrics the planner predicts
+    (:data:`brdfkit.plan.predict.PLAN_METRICS`), by its name or an alias from the metric registry; a
+    UserError naming the option otherwise."""
     name, eq, value = str(text).partition("=")
-    name = name.strip().lower()
-    if not eq or name not in TARGET_NAMES:
-        raise UserError(f"--target: expected METRIC=VALUE with METRIC one of {', '.join(sorted(set(TARGET_NAMES)))}, "
-                        f"got {quote(text)}{did_you_mean(name, TARGET_NAMES) if eq else ''}")
+    if not eq:
+        raise UserError(f"--target: expected METRIC=VALUE with METRIC one of {spellings(P.PLAN_METRICS)}, "
+                        f"got {quote(text)}")
+    metric = metric_name(name, option="--target", among=P.PLAN_METRICS)
     try:
         v = float(value)
     except ValueError:
         v = math.nan
     if not (math.isfinite(v) and v > 0):
-        raise UserError(f"--target: expected a finite number > 0 after '{name}=', got {quote(value.strip())}")
-    return TARGET_NAMES[name], v
+        raise UserError(f"--target: expected a finite number > 0 after '{name.strip()}=', got {quote(value.strip())}")
+    return metric, v
 
 
 @dataclass
@@ -73,11 +81,13 @@ class ScenePlan:
     unplanned: dict  # the reference configuration that keeps everything
     seconds: dict  # planner (pilots, local renders, total), reference estimates (planned, unplanned)
     noise: dict = field(default_factory=dict)
+    #: the cheapest configuration that meets the target: renderer, its settings, predicted error and seconds
+    choice: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         out = {"scene": self.scene, "target": {"metric": self.target[0], "value": self.target[1]},
                "reference": self.reference, "local": self.local, "unplanned": self.unplanned,
-               "seconds": self.seconds, "noise": self.noise, "effects": []}
+               "seconds": self.seconds, "noise": self.noise, "choice": self.choice, "effects": []}
         for d in self.decisions:
             p = asdict(d.prediction)
             p.update(kept=d.kept, why=d.why)
@@ -144,6 +154,7 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
             used += 0.0 if p.evidence == "proof" else p.upper(metric)
     local = {"shadows": shadows not in local_skips, "ambient": ambient not in local_skips,
              "specular": specular not in local_skips, "area_samples": area.setting["area_samples"], "shading": "phong"}
+    gap = P.predict_local_gap(ctx, planned_local_effects(scene, local))
 
     decisions = []
     for p in (shadows, ambient, specular, shading, area, spectral, *bounces):
@@ -168,17 +179,58 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
             kept = not (p.setting["max_depth"] >= depth != -1)
             why = f"paths stop at depth {depth}" if depth != -1 else "full path depth"
         decisions.append(Decision(p, kept, why))
-    planned_seconds = _reference_seconds(ctx, noise_spectral if sp else noise_rgb, spp, depth, bounces)
+    planned_noise = noise_spectral if sp else noise_rgb
+    planned_seconds = _reference_seconds(ctx, planned_noise, spp, depth, bounces)
     unplanned_seconds = _reference_seconds(ctx, full_noise, unplanned_spp, -1, bounces)
+    reference["noise"] = {"predicted": planned_noise.at(spp)[metric], "upper": planned_noise.upper(spp)[metric]}
+    choice = _choose(metric, budget, reference, skipped, planned_noise, planned_seconds, local, gap,
+                     ctx.base_seconds)
     total = time.perf_counter() - t0
     return ScenePlan(scene.name, (metric, budget), decisions, reference, local, unplanned,
                      {"planner": round(total, 3), "pilots": round(ctx.pilot_seconds, 3),
                       "local_renders": round(ctx.local_seconds, 3), "reference_estimate": round(planned_seconds, 3),
                       "unplanned_estimate": round(unplanned_seconds, 3)},
-                     {"rgb": {"a": noise_rgb.a, "beta": noise_rgb.beta, "seconds_per_spp": noise_rgb.seconds_per_spp},
-                      "spectral": None if noise_spectral is None else {
-                          "a": noise_spectral.a, "beta": noise_spectral.beta,
-                          "seconds_per_spp": noise_spectral.seconds_per_spp}})
+                     {"rgb": noise_rgb.to_json(), "spectral": None if noise_spectral is None else noise_spectral.to_json()},
+                     choice)
+
+
+def planned_local_effects(scene: Scene, local: dict):
+    """The local renderer's :class:`~brdfkit.effects.Effects` for a plan's ``local`` switches: the plan's,
+    then the scene's ``[local]`` table (its shading, form, ...: the planner's shading is its default)."""
+    from brdfkit.effects import Effects
+
+    loc = {k: v for k, v in local.items() if k != "shading"}
+    return Effects(**{**loc, **scene.local_effects()})
+
+
+def _choose(metric, budget, reference, skipped, noise, reference_seconds, local, gap, local_seconds) -> dict:
+    """The cheapest configuration that meets the target (see the module docstring), with its predicted
+    error: the local renderer's gap; for the reference, its noise at its spp plus the effects it leaves
+    out (central values; ``bound``: the upper values the decision compared with the budget)."""
+    spp = reference["spp"]
+    left_out = [p for p in skipped if p.evidence != "proof"]
+    ref = {"renderer": "mitsuba", "settings": {k: reference[k] for k in ("max_depth", "spp", "spectral", "ambient",
+                                                                           "specular")},
+           "predicted": noise.at(spp)[metric] + sum(p.value[metric] for p in skipped),
+           "bound": noise.upper(spp)[metric] + sum(p.upper(metric) for p in skipped),
+           "predicted_noise": noise.at(spp)[metric], "seconds": reference_seconds,
+           "why": "the planned reference: " + (", ".join(p.effect for p in left_out) + " left out"
+                                               if left_out else "no effect left out but those a proof rules out")}
+    loc = {"renderer": "local", "settings": {**local, "spp": gap.setting["spp"]}, "predicted": gap.value[metric],
+           "bound": gap.upper(metric), "predicted_noise": None, "seconds": local_seconds,
+           "why": gap.reason}
+    options = [c for c in (loc, ref) if c["bound"] <= budget]
+    if not options:  # the reference's spp ran into its cap: render it anyway, and say so
+        ref["why"] += f" (its bound {ref['bound']:.4g} exceeds the target: the spp cap was reached)"
+        options = [ref]
+    best = min(options, key=lambda c: c["seconds"])
+    other = loc if best is ref else ref
+    best = dict(best, metric=metric, target=budget,
+                alternative={k: other[k] for k in ("renderer", "predicted", "bound", "seconds")})
+    if best["renderer"] == "mitsuba" and loc["bound"] > budget:
+        best["why"] += f"; the local renderer's gap to full transport ({loc['predicted']:.4f}, bound " \
+                       f"{loc['bound']:.4f}) exceeds the target"
+    return best
 
 
 def _reference_seconds(ctx, noise: P.NoiseModel, spp: int, depth: int, bounces) -> float:

@@ -11,7 +11,9 @@ It is predicted from, in order of preference:
   simulates (direct light: shadows, the specular lobe, shading modes, ambient without occlusion);
 - a **pilot**: Mitsuba at a quarter of the resolution and a few dozen samples per pixel, with
   common random numbers across path depths, so the depth-d and depth-∞ pilots differ by the extra
-  bounces alone; and the full-resolution noise at two small sample counts for the spp model.
+  bounces alone; and the full-resolution noise at 16, 32 and 64 spp, to which the noise model's
+  exponent and scale are fitted (:func:`noise_model`); those pilots pooled are the truth the local
+  renderer's whole gap to full transport is measured against (:func:`predict_local_gap`).
 
 Every pilot's cost is measured and reported; together they stay under a tenth of the reference
 they plan (``brdfkit bench planner`` prints the share).
@@ -41,8 +43,9 @@ PILOT_MIN_SIDE = 24
 DEPTHS = (2, 3, 4, 6, 8)
 #: Samples per pixel of the local renders that predict (enough to integrate each pixel's footprint).
 LOCAL_SPP = 4
-#: Sample count of the noise pilot (full resolution, full depth, two seeds) that fixes the spp model.
-NOISE_SPP = 16
+#: Sampler seed of the local renders that predict (every pair shares its pixel samples); the area-light
+#: noise estimate renders with the next one.
+LOCAL_SEED = 7
 #: Area-light samples the local renderer is offered, and the count taken as converged.
 AREA_SAMPLE_CHOICES = (1, 4, 16, 64)
 AREA_SAMPLES_CONVERGED = 256
@@ -89,6 +92,8 @@ class Context:
     bounce_images: dict | None = None
     bounce_mask: np.ndarray | None = None
     depth_times: dict = field(default_factory=dict)
+    #: the noise pilots' moment renders by transport (True: spectral), for the local renderer's gap
+    noise_renders: dict = field(default_factory=dict)
 
 
 def metrics(reference, test, mask, exposure, *, ppd_scale: float = 1.0) -> dict[str, float]:
@@ -102,11 +107,18 @@ def metrics(reference, test, mask, exposure, *, ppd_scale: float = 1.0) -> dict[
     return {m: float(out[m]) for m in PLAN_METRICS}
 
 
-def _local(ctx: Context | None, scene: Scene, effects: Effects, *, spp: int = LOCAL_SPP, seed: int = 7):
-    from brdfkit.render.local import LocalRenderer
+def render_noise(a, b, mask, exposure, *, ppd_scale: float = 1.0) -> dict[str, float]:
+    """One render's noise in each planner metric, from two renders of independent seeds: the metric between
+    them / √2 (their difference carries both renders' noise)."""
+    return {m: v / math.sqrt(2.0) for m, v in metrics(a, b, mask, exposure, ppd_scale=ppd_scale).items()
+            if m in PLAN_METRICS}
+
+
+def _local(ctx: Context | None, scene: Scene, effects: Effects, *, spp: int = LOCAL_SPP, seed: int = LOCAL_SEED):
+    from brdfkit.render.service import Method, render
 
     t0 = time.perf_counter()
-    r = LocalRenderer(scene, effects=effects).render(spp=spp, seed=seed)
+    r = render(scene, Method.local(effects), spp=spp, seed=seed)
     if ctx is not None:
         ctx.local_seconds += time.perf_counter() - t0
     return r
@@ -193,7 +205,7 @@ def predict_area_samples(ctx: Context, budget: float, metric: str) -> Prediction
         if v[metric] <= budget:
             break
     # Noise: another seed gives another estimate; the spread is its uncertainty.
-    other = metrics(converged.image, _local(ctx, pilot, fx.with_(area_samples=chosen), seed=8).image,
+    other = metrics(converged.image, _local(ctx, pilot, fx.with_(area_samples=chosen), seed=LOCAL_SEED + 1).image,
                     mask, ctx.exposure, ppd_scale=scale)
     return Prediction("area-light samples", "local", value, {m: abs(value[m] - other[m]) for m in PLAN_METRICS},
                       "local render pair", f"{chosen} stratified samples per area light against "
@@ -208,14 +220,11 @@ def _pilot_scene(scene: Scene) -> Scene:
 
 
 def _mitsuba(scene: Scene, *, depth: int, spp: int, seed: int, spectral: bool = False) -> tuple[np.ndarray, float]:
-    from brdfkit.render.mitsuba_scene import build_mitsuba_scene, render_mitsuba
+    """A pilot's image and its run time (compiled first: the pilot's cost is its run time)."""
+    from brdfkit.render.service import Method, render
 
-    s = build_mitsuba_scene(scene, max_depth=depth, spp=spp, effects=Effects(spectral=spectral))
-    render_mitsuba(s, spp=1, seed=seed)  # compile first: the pilot's cost is its run time
-    t0 = time.perf_counter()
-    img = render_mitsuba(s, spp=spp, seed=seed)[..., :3]
-    # Out-of-gamut spectral colours clipped at 0, as render_moments and the display clip them.
-    return np.maximum(img, 0.0), time.perf_counter() - t0
+    r = render(scene, Method.mitsuba(max_depth=depth, spectral=spectral, aovs=False), spp=spp, seed=seed, timed=True)
+    return r.image, r.seconds
 
 
 def predict_bounces(ctx: Context, reference_spp: int) -> list[Prediction]:
@@ -256,6 +265,33 @@ def predict_bounces(ctx: Context, reference_spp: int) -> list[Prediction]:
                               seconds_saved=max(t_full[-1] - t_full[d], 0.0), setting={"max_depth": d}))
     ctx.bounce_images, ctx.bounce_mask = images, mask  # the spectral prediction reads the indirect light
     return out
+
+
+def predict_local_gap(ctx: Context, effects: Effects, *, spp: int = LOCAL_SPP) -> Prediction:
+    """The local renderer's whole error against full light transport: the local render (``effects``,
+    ``spp``) at full resolution against the noise pilots of the scene's own transport (spectral where
+    it gives spectra; :func:`noise_model` must have run for it), pooled: :data:`NOISE_RENDERS` ×
+    :data:`NOISE_SPP` spp at full depth.  σ: the spread against each half of the pilots.  The pilots'
+    own noise is in the measurement: it can only make the gap look larger."""
+    from brdfkit.render.moments import combine
+
+    renders = ctx.noise_renders[ctx.scene.has_spectra()]
+    half = len(renders) // 2
+
+    def pooled(rs):
+        out = rs[0]
+        for r in rs[1:]:
+            out = combine(out, r)
+        return out
+
+    local = _local(ctx, ctx.scene, effects, spp=spp).image
+    value = metrics(pooled(renders).image, local, ctx.mask, ctx.exposure)
+    halves = [metrics(pooled(rs).image, local, ctx.mask, ctx.exposure) for rs in (renders[:half], renders[half:])]
+    sigma = {m: abs(halves[0][m] - halves[1][m]) + 0.1 * value[m] for m in PLAN_METRICS}
+    truth = f"{'spectral' if ctx.scene.has_spectra() else 'RGB'} Mitsuba, depth ∞, {len(renders) * NOISE_SPP} spp"
+    return Prediction("local renderer against full transport", "local", value, sigma, "pilot",
+                      f"the local renderer ({spp} spp) against the noise pilots pooled ({truth}), full resolution",
+                      setting={"spp": spp})
 
 
 def _white(model):
@@ -328,7 +364,7 @@ def predict_spectral(ctx: Context) -> Prediction:
     the bounce pilot, where the scene has any) is corrected with the two-bounce colours."""
     from brdfkit.colour import REC709_LUMINANCE, Spectrum
     from brdfkit.lights.base import check_emission
-    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.service import Method, render
     from brdfkit.scene.model import Shape
 
     from .spectral import bounce_colours
@@ -364,8 +400,8 @@ def predict_spectral(ctx: Context) -> Prediction:
                 w = _white(s.reference_material)[lobe]
                 shapes.append(Shape(s.kind, w if w is not None else _black(), dict(s.params), s.to_world, s.name))
             t0 = time.perf_counter()
-            geometry = LocalRenderer(replace(scene, shapes=shapes, lights=[lone]), effects=fx).render(
-                spp=LOCAL_SPP, seed=7).image[..., 1] / lum
+            geometry = render(replace(scene, shapes=shapes, lights=[lone]), Method.local(fx, aovs=False),
+                              spp=LOCAL_SPP, seed=LOCAL_SEED).image[..., 1] / lum
             ctx.local_seconds += time.perf_counter() - t0
             for k, s in enumerate(scene.shapes):
                 colour = _lobe_colours(s.reference_material)[lobe]
@@ -429,37 +465,144 @@ def _upsample(img: np.ndarray, shape) -> np.ndarray:
     return img[ys][:, xs]
 
 
-#: Monte Carlo error falls as spp^(−1/2); FLIP and ΔE2000 are locally linear in a small error, relMSE
-#: is its square — the exponents of the noise model, checked by ``brdfkit bench planner``.
+#: The textbook exponents: Monte Carlo error falls as spp^(−1/2), and a metric locally linear in a small
+#: error (FLIP, ΔE2000) would follow it, relMSE (its square) as spp^(−1).  The planner does not assume
+#: them: it measures β (:func:`noise_model`); they are what it reports the measured ones against, and
+#: what a scene with no measurable noise keeps.
 NOISE_EXPONENTS = {"flip_ldr": 0.5, "delta_e2000": 0.5, "relmse": 1.0}
 
 
 @dataclass
 class NoiseModel:
-    """A render's error from noise against the converged image, A·spp^(−β) per metric (β fixed,
-    :data:`NOISE_EXPONENTS`; A measured), and its cost per sample per pixel."""
+    """A render's error from noise against the converged image, per metric: A·spp^(−β), with A and β
+    fitted in log space to measured pilots (:func:`noise_model`), their uncertainty (one σ of log A and
+    of β, and their covariance), the evidence, and the render's cost per sample per pixel."""
 
     a: dict[str, float]
     beta: dict[str, float]
     seconds_per_spp: float
+    sigma_log_a: dict[str, float] = field(default_factory=dict)
+    sigma_beta: dict[str, float] = field(default_factory=dict)
+    cov: dict[str, float] = field(default_factory=dict)  # cov(log A, β)
+    #: the fit's x̄ (mean log spp) is implied by cov; what was measured: pilot spp, seeds, values
+    evidence: dict = field(default_factory=dict)
 
     def at(self, spp: int) -> dict[str, float]:
+        """The predicted noise at ``spp``, per metric (the fit's central value)."""
         return {m: self.a[m] * spp ** (-self.beta[m]) for m in PLAN_METRICS}
 
+    def sigma_log_at(self, metric: str, spp: int) -> float:
+        """One σ of the predicted log noise at ``spp`` (the fit's, growing away from the pilots' spp)."""
+        x = math.log(spp)
+        var = (self.sigma_log_a.get(metric, 0.0) ** 2 + (x * self.sigma_beta.get(metric, 0.0)) ** 2
+               - 2.0 * x * self.cov.get(metric, 0.0))
+        return math.sqrt(max(var, 0.0))
+
+    def upper(self, spp: int) -> dict[str, float]:
+        """The predicted noise at ``spp`` plus two σ of the fit (in log space): what the spp choice meets."""
+        central = self.at(spp)
+        return {m: central[m] * math.exp(2.0 * self.sigma_log_at(m, spp)) for m in PLAN_METRICS}
+
     def spp_for(self, metric: str, value: float, *, lo: int = 2, hi: int = 1 << 16) -> int:
-        """The smallest power of two of samples whose predicted noise error is at most ``value``."""
+        """The smallest power of two of samples whose predicted noise, plus two σ, is at most ``value``."""
         spp = lo
-        while spp < hi and self.at(spp)[metric] > value:
+        while spp < hi and self.upper(spp)[metric] > value:
             spp *= 2
         return spp
 
+    def to_json(self) -> dict:
+        return {"model": "noise = a · spp^(−beta), fitted in log space", "a": self.a, "beta": self.beta,
+                "sigma_log_a": self.sigma_log_a, "sigma_beta": self.sigma_beta, "cov_log_a_beta": self.cov,
+                "textbook_beta": dict(NOISE_EXPONENTS), "seconds_per_spp": self.seconds_per_spp,
+                "evidence": self.evidence}
+
+
+#: Noise pilots: NOISE_RENDERS independent full-resolution renders of NOISE_SPP spp each (seeds
+#: NOISE_SEED, NOISE_SEED + 1, ...), full depth.  Pooled in disjoint halves they give pairs of
+#: independent estimates at NOISE_SPP · 2^k spp (k = 0, 1, 2: 4 pairs at 16, 2 at 32, 1 at 64): the
+#: metric between a pair over √2 is each one's error from the converged image.
+NOISE_SPP = 16
+NOISE_RENDERS = 8
+NOISE_SEED = 11
+#: A measured noise below this is no noise (a scene every sample of a pixel sees alike).
+NOISE_FLOOR = 1e-9
+
+
+def fit_noise(points: list[tuple[int, float]]) -> tuple[float, float, float, float, float]:
+    """(A, β, σ(log A), σ(β), cov(log A, β)) of noise = A·spp^(−β) by least squares on
+    (log spp, log noise) over ``points`` [(spp, noise), ...]: the residuals' scatter gives the
+    uncertainty (at least two spp values and three points; noise > 0)."""
+    x = np.log(np.asarray([p[0] for p in points], dtype=np.float64))
+    y = np.log(np.asarray([p[1] for p in points], dtype=np.float64))
+    n = len(x)
+    if n < 3 or np.ptp(x) == 0:
+        raise ValueError("fit_noise: needs three or more points at two or more sample counts")
+    xm = x.mean()
+    sxx = float(((x - xm) ** 2).sum())
+    slope = float(((x - xm) * (y - y.mean())).sum() / sxx)
+    intercept = float(y.mean() - slope * xm)
+    s2 = float(((y - intercept - slope * x) ** 2).sum() / (n - 2))
+    var_b = s2 / sxx
+    var_a = s2 * (1.0 / n + xm * xm / sxx)
+    cov = -xm * s2 / sxx  # cov(intercept, slope); β = −slope, so cov(log A, β) = −cov(intercept, slope)
+    return math.exp(intercept), -slope, math.sqrt(var_a), math.sqrt(var_b), -cov
+
+
+def noise_pairs(images: list, mask, exposure: float, *, ppd_scale: float = 1.0) -> dict:
+    """{spp: [metrics of one pair / √2, ...]} from independent equal-spp renders (their
+    :attr:`~brdfkit.render.service.Render.moments`), pooled in disjoint halves: 2^k renders per side."""
+    from brdfkit.render.moments import combine
+
+    out = {}
+    group = 1
+    while 2 * group <= len(images):
+        sides = []
+        for start in range(0, len(images) - group + 1, group):
+            pooled = images[start]
+            for other in images[start + 1:start + group]:
+                pooled = combine(pooled, other)
+            sides.append(pooled)
+        values = []
+        for k in range(0, len(sides) - 1, 2):
+            values.append(render_noise(sides[k].image, sides[k + 1].image, mask, exposure, ppd_scale=ppd_scale))
+        out[int(sides[0].spp)] = values
+        group *= 2
+    return out
+
+
+def model_from_pairs(pairs: dict, seconds_per_spp: float, evidence: dict) -> NoiseModel:
+    """The noise model fitted to :func:`noise_pairs`'s measurements, per metric."""
+    a, beta, sa, sb, cov = {}, {}, {}, {}, {}
+    measured = {m: {str(spp): [v[m] for v in vals] for spp, vals in pairs.items()} for m in PLAN_METRICS}
+    for m in PLAN_METRICS:
+        points = [(spp, v[m]) for spp, vals in pairs.items() for v in vals if v[m] > NOISE_FLOOR]
+        if len({p[0] for p in points}) < 2 or len(points) < 3:
+            # No measurable noise: none predicted at any spp (a scene whose pixels every sample sees alike).
+            a[m], beta[m], sa[m], sb[m], cov[m] = 0.0, NOISE_EXPONENTS[m], 0.0, 0.0, 0.0
+            continue
+        a[m], beta[m], sa[m], sb[m], cov[m] = fit_noise(points)
+    return NoiseModel(a, beta, seconds_per_spp, sa, sb, cov, dict(evidence, measured=measured))
+
 
 def noise_model(ctx: Context, *, spectral: bool = False, max_depth: int = -1) -> NoiseModel:
-    """Two independent full-resolution renders at :data:`NOISE_SPP` spp: their metric difference over
-    √2 is each one's own error from the converged image there, which fixes A."""
-    a, t = _mitsuba(ctx.scene, depth=max_depth, spp=NOISE_SPP, seed=11, spectral=spectral)
-    b, t2 = _mitsuba(ctx.scene, depth=max_depth, spp=NOISE_SPP, seed=12, spectral=spectral)
-    ctx.pilot_seconds += t + t2
-    vals = {m: v / math.sqrt(2.0) for m, v in metrics(a, b, ctx.mask, ctx.exposure).items()}
-    amp = {m: vals[m] * NOISE_SPP ** NOISE_EXPONENTS[m] for m in PLAN_METRICS}
-    return NoiseModel(amp, dict(NOISE_EXPONENTS), 0.5 * (t + t2) / NOISE_SPP)
+    """The measured noise model: :data:`NOISE_RENDERS` independent full-resolution renders at
+    :data:`NOISE_SPP` spp, paired at 16, 32 and 64 spp (:func:`noise_pairs`), A and β fitted in
+    log space with their uncertainty (:func:`fit_noise`)."""
+    from brdfkit.render.service import Method, render
+
+    method = Method.mitsuba(max_depth=max_depth, spectral=spectral, aovs=False)
+    renders, seconds = [], 0.0
+    seeds = [NOISE_SEED + k for k in range(NOISE_RENDERS)]
+    for seed in seeds:
+        r = render(ctx.scene, method, spp=NOISE_SPP, seed=seed, timed=True)
+        renders.append(r.moments)
+        seconds += r.seconds
+    ctx.pilot_seconds += seconds
+    ctx.noise_renders[spectral] = renders
+    pairs = noise_pairs(renders, ctx.mask, ctx.exposure)
+    evidence = {"pilot": f"{NOISE_RENDERS} Mitsuba renders at {NOISE_SPP} spp, full resolution, depth "
+                         f"{'∞' if max_depth == -1 else max_depth}, {'spectral' if spectral else 'RGB'}; pooled "
+                         "in disjoint halves; noise = metric between the two halves / √2",
+                "pilot_spp": sorted(pairs), "render_spp": NOISE_SPP, "seeds": seeds,
+                "seconds": round(seconds, 3)}
+    return model_from_pairs(pairs, seconds / (NOISE_RENDERS * NOISE_SPP), evidence)

@@ -63,7 +63,7 @@ class Plan:
 def _is_convex(shape: Shape) -> bool:
     if SHAPES[shape.kind].convex:
         return True  # convex by construction (affine transforms keep convexity)
-    from brdfkit.scene.meshes import triangulate
+    from brdfkit.scene.shapes import triangulate
 
     return mesh_is_convex(triangulate(shape, vertex_normals=False))
 
@@ -121,7 +121,7 @@ def coplanar(shapes) -> bool:
     cos θ = 0 at both ends: it carries nothing, so no surface can light another (no interreflection);
     and the segment from a surface point to a light off the plane meets the plane at that point only,
     so nothing can block a light (no shadows).  A ColorChecker chart is such a scene."""
-    from brdfkit.scene.meshes import triangulate
+    from brdfkit.scene.shapes import triangulate
 
     if not shapes or any(SHAPES[s.kind].analytic for s in shapes):
         return False

@@ -11,7 +11,7 @@
 
 Each returns a matplotlib figure (built headless, never through pyplot), which
 :func:`save_figure` writes as PNG, SVG or PDF atomically.  The numbers behind
-them are in :mod:`brdfkit.plot.data`; ``brdfkit plot`` is :mod:`brdfkit.plot.cli`; docs/plots.md
+them are in :mod:`brdfkit.plot.data`; ``brdfkit plot`` is :mod:`brdfkit.cli.plot`; docs/plots.md
 shows each kind.  With several models, what they share is stated once in the title and the legend
 names what differs.
 """

@@ -19,6 +19,7 @@ Angles are degrees in the public arguments (``*_deg``) and radians inside.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -331,9 +332,9 @@ def albedo_curve_data(model: BRDF, *, theta_deg=None, channel: str = "luminance"
         raise UserError(f"theta_deg: expected a non-empty list of angles in degrees, got {quote(theta_deg)}")
     thetas = np.array([check_range("theta_deg", t, 0.0, MAX_THETA_DEG) for t in raw])
     if quadrature:
-        from ..brdf.hemisphere import directional_albedo
+        from ..brdf.hemisphere import directional_albedos
 
-        rgb = np.array([directional_albedo(model, math.radians(t), **dict(quadrature)) for t in thetas])
+        rgb = directional_albedos(model, np.radians(thetas), **dict(quadrature))
     else:
         rgb = np.array([model.directional_albedo(math.radians(t)) for t in thetas])
     return AlbedoCurve(theta_deg=thetas.copy(), albedo=channel_values(rgb, channel))
@@ -397,3 +398,10 @@ def auto_exposure(spheres: Sequence[LitSphere]) -> float:
     # Rounded down to 1/100 stop for the label, so the rounding never pushes the peak over 1.
     stops = math.floor(-math.log2(peak) * 100.0) / 100.0
     return float(min(max(stops, -MAX_ABS_EXPOSURE), MAX_ABS_EXPOSURE))
+
+
+#: Default angles of the fixed directions, degrees, of ``brdfkit plot`` and ``brdfkit explore`` (the light's φ
+#: and the slice's φd: their functions' defaults).
+THETA_VIEW_DEG, THETA_LIGHT_DEG = 45.0, 45.0
+PHI_LIGHT_DEG = inspect.signature(lit_sphere_data).parameters["light_phi_deg"].default
+PHI_D_DEG = inspect.signature(half_diff_slice_data).parameters["phi_d_deg"].default

@@ -89,9 +89,6 @@ MIN_NORMAL_SQ = 0.25
 #: Vertex-attribute and face-attribute names the Gouraud and flat pre-passes write on each mesh.
 GOURAUD_ATTR = "vertex_brdfkit_gouraud"
 FLAT_ATTR = "face_brdfkit_flat"
-#: Samples (spp × pixels) rendered in one pass of the local renderer: bounds the memory of the
-#: wavefront (every sample of a pass is live at once; measured ~0.3 kB each with AOVs).
-MAX_SAMPLES_PER_PASS = 1 << 22
 #: Seed of the fixed random offsets the pre-passes use for area-light strata (they have no sampler).
 PREPASS_SEED = 0x6272646B
 
@@ -111,11 +108,17 @@ class LocalRender:
     def object_mask(self, index: int) -> np.ndarray:
         """(H, W) bool: the pixels whose every sample hit shape ``index`` of the scene (Mitsuba can tell
         which shape each camera ray hits; a pixel on a silhouette or shared by two shapes is left out)."""
-        if self.shape_moments is None:
-            raise ValueError("object_mask: this render was made without AOVs (render(aovs=True))")
-        k = float(index + 1)
-        m1, m2 = self.shape_moments[..., 0], self.shape_moments[..., 1]
-        return (np.abs(m1 - k) < PURE_PIXEL_TOL) & (np.abs(m2 - k * k) < PURE_PIXEL_TOL * k)
+        return object_mask(self.shape_moments, index)
+
+
+def object_mask(shape_moments: np.ndarray | None, index: int) -> np.ndarray:
+    """(H, W) bool: the pixels whose every sample hit shape ``index``, from a render's shape-index moments
+    (:attr:`LocalRender.shape_moments`; see :data:`PURE_PIXEL_TOL`)."""
+    if shape_moments is None:
+        raise ValueError("object_mask: this render was made without AOVs (render(aovs=True))")
+    k = float(index + 1)
+    m1, m2 = shape_moments[..., 0], shape_moments[..., 1]
+    return (np.abs(m1 - k) < PURE_PIXEL_TOL) & (np.abs(m2 - k * k) < PURE_PIXEL_TOL * k)
 
 
 @dataclass(frozen=True)
@@ -375,7 +378,7 @@ class LocalRenderer:
         """(H, W) coverage of every mesh's silhouette, crease and border edges that the eye sees
         (:mod:`brdfkit.npr`); visibility by shadow-ray queries of this very Mitsuba scene."""
         from brdfkit.npr import LINE_VISIBILITY_EPS, feature_edges, line_coverage
-        from brdfkit.scene.meshes import triangulate
+        from brdfkit.scene.shapes import triangulate
 
         mi = self.mi
         cam = self.scene.camera
@@ -490,7 +493,7 @@ class LocalRenderer:
 
         ``aovs=False`` skips the mask/normal/depth channels (``None`` in the result): the film
         then holds RGB only, like Mitsuba's own integrators, which is what the benchmark times.
-        A render of more samples than one wavefront holds (:data:`MAX_SAMPLES_PER_PASS`) runs in
+        A render of more samples than one wavefront holds (:data:`~brdfkit.render.moments.MAX_SAMPLES_PER_PASS`) runs in
         passes (pass k with seed ``seed·passes + k``, averaged by sample count); a smaller one is
         exactly ``mi.render(scene, spp, seed)``, the reference's pixel samples.
         """
@@ -528,10 +531,10 @@ class LocalRenderer:
 
 def local_passes(spp: int, pixels: int) -> int:
     """Passes of a local render of ``spp`` samples on ``pixels`` pixels: as few as
-    :data:`MAX_SAMPLES_PER_PASS` allows (pass k uses seed seed·passes + k)."""
+    :data:`~brdfkit.render.moments.MAX_SAMPLES_PER_PASS` allows (pass k uses seed seed·passes + k)."""
     from .moments import passes_for
 
-    return passes_for(spp, pixels, MAX_SAMPLES_PER_PASS)
+    return min(spp, passes_for(spp, pixels))
 
 
 def render_local(scene: Scene, *, effects: Effects | None = None, spp: int = 4, seed: int = 0) -> LocalRender:

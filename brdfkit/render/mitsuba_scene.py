@@ -18,7 +18,7 @@ Conversions, each done once here:
   (:meth:`brdfkit.effects.Effects.material`), through
   :func:`brdfkit.brdf.mitsuba_plugin.to_mitsuba`;
 - shapes: an analytic kind (the sphere) → Mitsuba ``sphere``; every other kind → an
-  ``mi.Mesh`` built from :func:`brdfkit.scene.meshes.triangulate` (world-space vertices,
+  ``mi.Mesh`` built from :func:`brdfkit.scene.shapes.triangulate` (world-space vertices,
   faces and vertex normals);
 - lights: each light's own :meth:`~brdfkit.lights.Light.mitsuba` entry (Mitsuba's names and
   units: :mod:`brdfkit.lights`).
@@ -122,7 +122,7 @@ def sensor_dict(camera: Camera, *, spp: int) -> dict:
 
 def mesh_arrays(shape: Shape) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """World-space ``(vertices (V, 3), faces (F, 3), unit vertex normals (V, 3))`` of a non-sphere shape."""
-    from brdfkit.scene.meshes import triangulate
+    from brdfkit.scene.shapes import triangulate
 
     mesh = triangulate(shape)
     return mesh.vertices, mesh.faces, mesh.normals
@@ -166,7 +166,8 @@ def _shape_entry(i: int, shape: Shape, effects: Effects):
 
 
 def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "path",
-                       spp: int = DEFAULT_SPP, seed: int = 0, effects: Effects | None = None) -> dict:
+                       spp: int = DEFAULT_SPP, seed: int = 0, effects: Effects | None = None,
+                       emitter_samples: int | None = None) -> dict:
     """The ``mi.load_dict`` dictionary behind :func:`build_mitsuba_scene` (meshes as ``mi.Mesh`` objects)."""
     effects = effects or Effects()
     if effects.spectral and integrator == "brdfkit_local":
@@ -189,6 +190,8 @@ def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "
         d["integrator"] = {"type": "path", "max_depth": int(max_depth)}
     elif integrator == "direct":
         d["integrator"] = {"type": "direct"}
+        if emitter_samples is not None:  # Mitsuba's default: one emitter sample per pixel sample
+            d["integrator"]["emitter_samples"] = int(emitter_samples)
     for i, shape in enumerate(scene.shapes):
         d[shape_id(i)] = _shape_entry(i, shape, effects)
     for i, light in enumerate(scene.lights):
@@ -199,20 +202,22 @@ def mitsuba_scene_dict(scene: Scene, *, max_depth: int = -1, integrator: str = "
 
 
 def build_mitsuba_scene(scene: Scene, *, max_depth: int = -1, integrator: str = "path",
-                        spp: int = DEFAULT_SPP, seed: int = 0, effects: Effects | None = None):
+                        spp: int = DEFAULT_SPP, seed: int = 0, effects: Effects | None = None,
+                        emitter_samples: int | None = None):
     """Load ``scene`` into Mitsuba (``mi.Scene``), ready for ``mi.render(s, seed=seed, spp=spp)``.
 
     ``max_depth`` is Mitsuba's path length (2 = direct light only, -1 = unbounded);
     ``integrator`` is ``"path"``, ``"direct"`` (Mitsuba's own direct-lighting integrator,
-    ``max_depth`` ignored) or ``"brdfkit_local"`` (no integrator entry: the local renderer
-    passes its own).
+    ``max_depth`` ignored; ``emitter_samples`` its emitter samples per pixel sample, None = Mitsuba's 1)
+    or ``"brdfkit_local"`` (no integrator entry: the local renderer passes its own).
 
     ``seed`` is checked but **not stored** in the scene: the pixel samples come from the seed
     given to ``mi.render`` (:func:`render_mitsuba`, ``LocalRenderer.render``), so that the same
     seed gives the same pixel samples in both renderers.  (A seed in the sampler would be *added*
     to the render's seed and shift one renderer's samples only.)
     """
-    d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator=integrator, spp=spp, seed=seed, effects=effects)
+    d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator=integrator, spp=spp, seed=seed, effects=effects,
+                           emitter_samples=emitter_samples)
     return _mi().load_dict(d)
 
 

@@ -28,8 +28,9 @@ import numpy as np
 from brdfkit.errors import UserError, quote
 from brdfkit.params import check_int
 
-#: Samples (spp × pixels) rendered in one pass: bounds the memory of the LLVM/CUDA wavefront, which
-#: holds every sample of a pass at once.
+#: Samples (spp × pixels) rendered in one pass, by every renderer: bounds the memory of the LLVM/CUDA
+#: wavefront, which holds every sample of a pass at once (the local renderer's ~0.3 kB each with AOVs).
+#: The one definition; a reference's pass count (part of its key) follows from it.
 MAX_SAMPLES_PER_PASS = 1 << 21
 #: Passes a longer render is split into at least (when spp allows): the progress bar ticks once per pass.
 MIN_PASSES = 8
@@ -75,10 +76,11 @@ def pass_seeds(seed: int, passes: int) -> list[int]:
     return [seed * passes + k for k in range(passes)]
 
 
-def check_settings(spp, seed, passes, pixels: int) -> tuple[int, int, int]:
-    """(spp, seed, passes) checked, passes defaulted (:func:`default_passes`); UserError naming the setting."""
+def check_settings(spp, seed, passes, pixels: int, *, min_spp: int = MIN_SPP) -> tuple[int, int, int]:
+    """(spp, seed, passes) checked, passes defaulted (:func:`default_passes`); UserError naming the setting.
+    ``min_spp``: 1 for a render that needs no variance (the render service's 1-spp renders)."""
     try:
-        spp = check_int("spp", spp, MIN_SPP, MAX_SPP)
+        spp = check_int("spp", spp, min_spp, MAX_SPP)
         seed = check_int("seed", seed, 0)
         passes = default_passes(spp, pixels) if passes is None else check_int("passes", passes, 1, spp)
     except ValueError as err:
@@ -107,7 +109,8 @@ def moment_integrator(nested, scale: float = 1.0):
             def __init__(self, props):
                 mi.SamplingIntegrator.__init__(self, props)
                 self.nested = props["nested"]
-                self.inv_scale = 1.0 / props.get("scale", 1.0)
+                # Opaque: the scale is a kernel input, not a constant in the kernel's code.
+                self.inv_scale = dr.opaque(mi.Float, 1.0 / props.get("scale", 1.0))
 
             def sample(self, scene, sampler, ray, medium=None, active=True):
                 spec, valid, aovs = self.nested.sample(scene, sampler, ray, medium, active)
@@ -150,6 +153,8 @@ class MomentRender:
     m2: np.ndarray | None = None
     #: spectral transport: the image is the mean clipped at 0 (colours outside the sRGB gamut)
     clip: bool = False
+    #: the nested integrator's AOVs, name → float32 (H, W) mean over the samples (``render_moments(aovs=True)``)
+    aovs: dict | None = None
 
 
 def _from_moments(m1: np.ndarray, m2: np.ndarray, spp: int, clip: bool, seconds: float, first: float,
@@ -181,9 +186,12 @@ def combine(a: MomentRender, b: MomentRender) -> MomentRender:
 
 def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes: int | None = None,
                    desc: str = "mitsuba", progress: bool | None = None, scale: float = 1.0,
-                   on_pass: Callable[[int], None] | None = None) -> MomentRender:
+                   on_pass: Callable[[int], None] | None = None, aovs: bool = False) -> MomentRender:
     """Render a loaded Mitsuba scene with the moment estimator: with its own integrator (e.g.
     ``path``), or with ``integrator`` (an integrator object, e.g. the local renderer's).
+
+    ``aovs``: also keep the nested integrator's AOV channels (their mean over the samples, in
+    :attr:`MomentRender.aovs`).
 
     ``scale``: the film accumulates the moments of x/scale in float32 and they are scaled back in
     float64, so a scene whose radiance is of order ``scale`` (:func:`emission_scale`) keeps x²
@@ -201,18 +209,27 @@ def render_moments(mi_scene, *, integrator=None, spp: int, seed: int = 0, passes
     width, height = (int(x) for x in film.crop_size())
     spp, seed, passes = check_settings(spp, seed, passes, width * height)
     check_scale(scale)
-    wrapped = moment_integrator(integrator if integrator is not None else mi_scene.integrator(), scale)
+    nested = integrator if integrator is not None else mi_scene.integrator()
+    wrapped = moment_integrator(nested, scale)
+    aov_names = list(nested.aov_names()) if aovs else []
+    aov_sums = np.zeros((height, width, len(aov_names)))
     channels = {}
 
     def pass_sums(k: int, n: int, pass_seed: int):
         out = np.array(mi.render(mi_scene, integrator=wrapped, spp=n, seed=pass_seed), dtype=np.float64)
         if not channels:  # the film's channel order, by name (the film may add channels of its own)
             names = [f.name for f in film.bitmap().struct_()]
-            channels.update(m1=[names.index(f"m1.{c}") for c in "RGB"], m2=[names.index(f"m2.{c}") for c in "RGB"])
+            channels.update(m1=[names.index(f"m1.{c}") for c in "RGB"], m2=[names.index(f"m2.{c}") for c in "RGB"],
+                            aovs=[names.index(a) for a in aov_names])
+        if aov_names:
+            aov_sums[...] += n * out[..., channels["aovs"]]
         return n * out[..., channels["m1"]], n * out[..., channels["m2"]]
 
-    return accumulate(pass_sums, (height, width), spp=spp, seed=seed, passes=passes, scale=scale,
-                      spectral=bool(mi.is_spectral), desc=desc, progress=progress, on_pass=on_pass)
+    out = accumulate(pass_sums, (height, width), spp=spp, seed=seed, passes=passes, scale=scale,
+                     spectral=bool(mi.is_spectral), desc=desc, progress=progress, on_pass=on_pass)
+    if aovs:
+        out.aovs = {a: (aov_sums[..., i] / spp).astype(np.float32) for i, a in enumerate(aov_names)}
+    return out
 
 
 def check_scale(scale) -> None:

@@ -6,11 +6,16 @@ principle 6): the scene's ``path`` integrator through the moment estimator of
 
 Store
     Files are keyed by *content*, not by the scene's name:
-    ``<store>/<name>-<key>-spp<spp>-seed<seed>.exr`` (radiance, half float where the
-    noise hides the rounding, else float32), ``…-var.exr`` (variance of the mean,
-    float32) and ``….json`` (the sidecar: scene hash, BRDF and conversion fingerprints,
-    versions, variant, settings, estimator, render time, and the SHA-256 of both
-    images).  ``<key>`` (:func:`reference_key`) is a digest of what decides the image
+    ``<store>/<name>-<key>-spp<spp>-seed<seed>.exr`` (brdfkit's one render layout,
+    :func:`brdfkit.io.write_render`: float32 radiance with its variance of the mean as the
+    layer ``variance``, and spp, seed, renderer, variant, spectral or RGB, depth, pixel
+    sampling and key in the header) and ``….json`` (the sidecar: scene hash, BRDF and
+    conversion fingerprints, versions, variant, settings, estimator, render time, and the
+    SHA-256 of the image).  References stored in the older layout — radiance (half float
+    where the noise hid the rounding) and ``…-var.exr`` as two files, both digests in the
+    sidecar — are read as they are (:func:`load_reference`, :func:`brdfkit.io.read_render`);
+    :func:`rewrite_layout` rewrites one in the one layout under the same key.
+    ``<key>`` (:func:`reference_key`) is a digest of what decides the image
     the reference estimates: the canonical scene hash (which leaves the scene's name
     out), the BRDF fingerprint (the models' values on fixed directions), the
     conversion fingerprint (the very Mitsuba scene dictionary that is rendered),
@@ -27,7 +32,7 @@ Store
 
     The sidecar is written last and is the commit marker: a reference exists only
     when its sidecar parses, its settings and hashes match the current scene, and
-    both images have the digests it records.  Writers hold an exclusive
+    its files have the digests it records.  Writers hold an exclusive
     ``fcntl.flock`` on ``.<key>-spp…-seed….lock``, readers a shared one, so two
     processes asking for the same missing reference render it once.
 
@@ -51,7 +56,6 @@ import fcntl
 import hashlib
 import json
 import os
-import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterator
@@ -59,22 +63,21 @@ from typing import Callable, Iterator
 import numpy as np
 
 from brdfkit.errors import UserError, quote
-from brdfkit.io import file_sha256
+from brdfkit.io import RenderHeader, file_sha256
 from brdfkit.params import check_int
 
-from .moments import ESTIMATOR, check_settings, emission_scale, render_moments
+from .moments import check_settings
 
-#: Bumped when the file layout, the estimator or the pass seeding changes (old references then re-render).
-#: 2: the conversion fingerprint is that of the rendered dictionary; the BRDF fingerprint covers f only.
-#: 3: files named by content key (:func:`reference_key`), not by scene name and settings.
+#: Bumped when what a reference estimates, the estimator or the pass seeding changes (old references then
+#: re-render).  2: the conversion fingerprint is that of the rendered dictionary; the BRDF fingerprint
+#: covers f only.  3: files named by content key (:func:`reference_key`), not by scene name and settings.
+#: The move from two files to one (:data:`LAYOUT`) left it at 3: both layouts are read, keys stay.
 FORMAT_VERSION = 3
-#: Largest value stored as half float: half's maximum is 65504; a margin keeps rounding from reaching inf.
-HALF_MAX = 60000.0
-#: Radiance is stored as half float (relative step 2⁻¹¹ ≈ 4.9e-4, small committed files) only where that
-#: rounding is at most this fraction of every pixel's own standard error — below the noise, so the
-#: z-test cannot tell — and nothing overflows; otherwise float32 (a bright light, a converged or
-#: noise-free pixel).  The variance is always float32: half would flush a converged pixel's (≲ 6e-8) to 0.
-HALF_NOISE_FRACTION = 0.1
+#: The files of a reference written now: one EXR in brdfkit's render layout (mean, ``variance`` layer,
+#: header), float32 throughout (Mitsuba's EXR writer gives a file one pixel type; half would flush a
+#: converged pixel's variance, ≲ 6e-8, to 0).  Sidecars say it as ``files.image.layers``; a sidecar with
+#: a ``files.variance`` entry is of the older two-file layout.
+LAYOUT = ("R, G, B", "variance.R, variance.G, variance.B")
 #: Significant digits of the BRDF values hashed into the fingerprint: well above float64 libm noise.
 FINGERPRINT_DIGITS = 9
 #: Significant digits of the numbers in the converted Mitsuba scene that are hashed (float32 holds ~7).
@@ -124,7 +127,7 @@ class Reference:
 
 @dataclass(frozen=True)
 class ReferencePaths:
-    """Where the parts of one stored reference live."""
+    """Where the parts of one stored reference live (``variance``: the older layout's second file)."""
 
     image: Path
     variance: Path
@@ -228,8 +231,13 @@ def user_store() -> Path:
     named = os.environ.get(STORE_ENV, "").strip()
     if named:
         return Path(named).expanduser()
+    return cache_dir() / "references"
+
+
+def cache_dir() -> Path:
+    """brdfkit's folder in the user cache: ``$XDG_CACHE_HOME/brdfkit`` (by default ``~/.cache/brdfkit``)."""
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "brdfkit" / "references"
+    return Path(base) / "brdfkit"
 
 
 def default_stores() -> tuple[list[Path], Path]:
@@ -375,7 +383,16 @@ class _Job:
         return reference_paths(store, self.scene.name, key=self.key, spp=self.spp, seed=self.seed)
 
 
-def _job(scene, *, spp, max_depth, seed, passes, effects, pixel_sampling="box") -> _Job:
+def transport(scene, effects=None, spectral: bool | None = None) -> bool:
+    """Whether a reference of ``scene`` is spectral: ``spectral`` where given, else ``effects.spectral``
+    where an :class:`~brdfkit.effects.Effects` is given (it states its transport), else the scene's own
+    choice — spectral where it gives spectra (:meth:`brdfkit.render.service.Method.resolved`)."""
+    if spectral is not None:
+        return bool(spectral)
+    return bool(scene.has_spectra()) if effects is None else bool(effects.spectral)
+
+
+def _job(scene, *, spp, max_depth, seed, passes, effects, pixel_sampling="box", spectral=None) -> _Job:
     from brdfkit.effects import Effects
     from brdfkit.render.mitsuba_scene import mitsuba_scene_dict
     from brdfkit.scene import scene_hash
@@ -386,8 +403,9 @@ def _job(scene, *, spp, max_depth, seed, passes, effects, pixel_sampling="box") 
     pixel_sampling = check_pixel_sampling(pixel_sampling)
     max_depth = check_max_depth(max_depth)
     spp, seed, passes = check_settings(spp, seed, passes, pixels)
+    effects = (Effects() if effects is None else effects).with_(spectral=transport(scene, effects, spectral))
     fx = mitsuba_effects(effects)
-    effects = (Effects() if effects is None else effects).with_(**fx)
+    effects = effects.with_(**fx)
     d = mitsuba_scene_dict(scene, max_depth=max_depth, integrator="path", spp=spp, seed=seed, effects=effects)
     mi = _mitsuba()
     # A reference renders each shape's truth: its identity is that of the scene with every truth drawn (the
@@ -401,10 +419,11 @@ def _job(scene, *, spp, max_depth, seed, passes, effects, pixel_sampling="box") 
 
 
 def expected_meta(scene, *, spp: int, max_depth: int, seed: int, passes: int | None = None, effects=None,
-                  pixel_sampling: str = "box") -> dict:
-    """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings."""
+                  pixel_sampling: str = "box", spectral: bool | None = None) -> dict:
+    """The sidecar fields a stored reference must have to be reused for ``scene`` and these settings
+    (``spectral``: :func:`transport`)."""
     return _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
-                pixel_sampling=pixel_sampling).expected
+                pixel_sampling=pixel_sampling, spectral=spectral).expected
 
 
 def scene_origin(scene) -> str:
@@ -433,51 +452,36 @@ def _mitsuba():
 
 def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: int | None = None,
                      effects=None, progress: bool | None = None,
-                     on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box") -> Reference:
+                     on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box",
+                     spectral: bool | None = None) -> Reference:
     """Render ``scene`` with Mitsuba's ``path`` integrator (``max_depth`` 2 = direct light only) and
     return the image, its variance and the sidecar metadata, without touching any store.
 
     ``effects``: an :class:`~brdfkit.effects.Effects` (ambient, specular and area_lights
-    apply; None = all on).  ``pixel_sampling``: ``"box"`` (the pixel's average) or ``"centre"``
-    (the radiance through each pixel's centre; :mod:`brdfkit.render.pixels`).
+    apply; None = all on).  ``spectral``: None renders a scene that gives spectra spectrally (unless
+    ``effects`` states RGB), True/False forces (:func:`transport`).  ``pixel_sampling``: ``"box"``
+    (the pixel's average) or ``"centre"`` (the radiance through each pixel's centre;
+    :mod:`brdfkit.render.pixels`).  Rendered by the render service (:func:`brdfkit.render.service.render`).
     """
     return _render(_job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
-                        pixel_sampling=pixel_sampling), progress=progress, on_pass=on_pass)
+                        pixel_sampling=pixel_sampling, spectral=spectral), progress=progress, on_pass=on_pass)
 
 
 def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
-    from brdfkit.backend import mitsuba
-
-    mi = mitsuba(spectral=job.effects.spectral)  # first: it picks the libLLVM that Dr.Jit must load
-    import drjit as dr
-
-    import brdfkit
+    from .service import Method, render
 
     scene = job.scene
-    t0 = time.perf_counter()
-    mi_scene = mi.load_dict(job.mitsuba_dict)
-    build_s = time.perf_counter() - t0
-    if job.pixel_sampling == "centre":
-        from .pixels import render_centre_moments
-
-        out = render_centre_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes, progress=progress,
-                                    scale=emission_scale(scene), desc=f"mitsuba {scene.name} (pixel centres)",
-                                    on_pass=on_pass)
-    else:
-        out = render_moments(mi_scene, spp=job.spp, seed=job.seed, passes=job.passes,
-                             desc=f"mitsuba {scene.name}", progress=progress, scale=emission_scale(scene),
-                             on_pass=on_pass)
+    method = Method.mitsuba(max_depth=job.max_depth, effects=job.effects, spectral=bool(job.effects.spectral),
+                            pixel_sampling=job.pixel_sampling, aovs=False)
+    out = render(scene, method, spp=job.spp, seed=job.seed, passes=job.passes, progress=progress, on_pass=on_pass)
     meta = dict(job.expected)
     meta.update({
-        "scene": scene.name, "scene_source": scene_origin(scene), "key": job.key,
-        "resolution": [int(scene.camera.width), int(scene.camera.height)],
-        "integrator": "path", "pass_seeds": "seed*passes + k, k = 0..passes-1",
-        "estimator": ESTIMATOR if job.pixel_sampling == "box" else ESTIMATOR.replace(
-            "(box filter)", "(every camera ray through its pixel's centre)"),
-        "variance_of": "pixel mean", "variant": mi.variant(), "drjit": dr.__version__,
-        "brdfkit": brdfkit.__version__,
-        "render_time_s": round(out.seconds, 3), "first_pass_s": round(out.first_pass_seconds, 3),
-        "scene_build_s": round(build_s, 3),
+        "renderer": "mitsuba", "scene": scene.name, "scene_source": scene_origin(scene), "key": job.key,
+        "resolution": out.meta["resolution"], "integrator": "path", "pass_seeds": out.meta["pass_seeds"],
+        "estimator": out.meta["estimator"], "variance_of": out.meta["variance_of"], "variant": out.meta["variant"],
+        "drjit": out.meta["drjit"], "brdfkit": out.meta["brdfkit"],
+        "render_time_s": round(out.seconds + out.compile_seconds, 3),
+        "first_pass_s": round(out.moments.first_pass_seconds, 3), "scene_build_s": out.meta["scene_build_s"],
         "created_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
     })
     return Reference(out.image, out.variance, meta)
@@ -548,27 +552,24 @@ def read_sidecar(path: Path) -> dict:
 
 
 def load_reference(sidecar: Path) -> Reference:
-    """Load a stored reference by its sidecar, checking both images against the digests it records."""
-    from brdfkit.io import read_exr
+    """Load a stored reference by its sidecar, checking its files against the digests it records: the one
+    EXR of the render layout, or the older layout's image and ``-var.exr``."""
+    from brdfkit.io import read_exr, read_render, sidecar_file
 
     sidecar = Path(sidecar)
     meta = read_sidecar(sidecar)
-    arrays = []
-    for part in ("image", "variance"):
-        entry = meta["files"].get(part) or {}
-        name = str(entry.get("name", ""))
-        if not name or Path(name).name != name:  # a sidecar names files beside itself, nothing else
-            raise UserError(f"{sidecar}: files.{part}.name: expected a file name in the same folder, got {quote(name)}")
-        path = sidecar.parent / name
-        if not path.is_file():
-            raise UserError(f"{sidecar}: files.{part}: {quote(path.name)} is missing")
-        if file_sha256(path, cached=False) != entry.get("sha256"):
-            raise UserError(f"{sidecar}: files.{part}: {path.name} does not match the recorded sha256 "
-                            "(a half-replaced or edited reference)")
-        arrays.append(read_exr(path)[..., :3])
-    if arrays[0].shape != arrays[1].shape:
-        raise UserError(f"{sidecar}: image {arrays[0].shape} and variance {arrays[1].shape} differ in shape")
-    return Reference(arrays[0], arrays[1], meta, sidecar)
+    parts = ("image", "variance") if "variance" in meta["files"] else ("image",)
+    paths = [sidecar_file(sidecar, meta["files"], part) for part in parts]
+    if len(paths) == 2:  # the older layout: the mean and its variance as two files
+        image, variance = (read_exr(path)[..., :3] for path in paths)
+    else:
+        stored = read_render(paths[0])
+        if stored.variance is None:
+            raise UserError(f"{paths[0]}: has no variance layer; a stored reference carries its variance of the mean")
+        image, variance = stored.image[..., :3], stored.variance
+    if image.shape != variance.shape:
+        raise UserError(f"{sidecar}: image {image.shape} and variance {variance.shape} differ in shape")
+    return Reference(image, variance, meta, sidecar)
 
 
 def _try_load(sidecar: Path, expected: dict) -> tuple[Reference | None, list[str]]:
@@ -628,24 +629,14 @@ def stale_candidates(stores: list[Path], scene, *, max_depth: int, effects=None,
     return sorted(out, key=lambda sm: str(sm[1].get("created_utc", "")), reverse=True)
 
 
-def image_storage(image: np.ndarray, variance: np.ndarray) -> str:
-    """``"float16"`` where half precision loses nothing the noise does not hide, else ``"float32"``
-    (see :data:`HALF_NOISE_FRACTION`)."""
-    img = np.asarray(image, dtype=np.float32)
-    if not np.all(np.isfinite(img)) or float(np.abs(img).max(initial=0.0)) >= HALF_MAX:
-        return "float32"
-    rounding = np.abs(img.astype(np.float16).astype(np.float32) - img)
-    allowed = HALF_NOISE_FRACTION * np.sqrt(np.maximum(np.asarray(variance, dtype=np.float64), 0.0))
-    return "float16" if bool(np.all(rounding <= allowed)) else "float32"
-
-
 def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
-    """Write ``ref`` to ``paths``: sidecar removed first, images next, sidecar (with digests) last.
+    """Write ``ref`` to ``paths``: sidecar removed first, the image (mean and variance layer) next, sidecar
+    (with its digest) last; an older layout's ``-var.exr`` goes after the new sidecar is written.
 
     The caller holds the exclusive lock.  A process killed at any point leaves
-    either no sidecar (so no reference) or a sidecar whose digests match.
+    either no sidecar (so no reference) or a sidecar whose digest matches.
     """
-    from brdfkit.io import write_exr, write_text
+    from brdfkit.io import write_render, write_text
 
     for tmp in paths.temp_glob():  # left by a writer that was killed; we hold the lock, so none is live
         with contextlib.suppress(OSError):
@@ -655,24 +646,36 @@ def store_reference(ref: Reference, paths: ReferencePaths) -> Reference:
     if not (np.all(np.isfinite(ref.image)) and np.all(np.isfinite(ref.variance))):
         raise UserError(f"{paths.sidecar}: the render overflowed float32 (a light too bright or too close to a "
                         "surface); nothing stored")
-    dtype = image_storage(ref.image, ref.variance)
-    write_exr(paths.image, ref.image, half=dtype == "float16")
-    write_exr(paths.variance, ref.variance)
     meta = dict(ref.meta)
+    write_render(paths.image, ref.image, ref.variance, header=RenderHeader.from_meta(meta))
     meta["files"] = {
         "image": {"name": paths.image.name, "sha256": file_sha256(paths.image, cached=False),
-                  "dtype": dtype, "content": "radiance, linear Rec.709 RGB"},
-        "variance": {"name": paths.variance.name, "sha256": file_sha256(paths.variance, cached=False),
-                     "dtype": "float32", "content": "variance of the pixel mean"},
+                  "dtype": "float32", "layers": list(LAYOUT),
+                  "content": "radiance, linear Rec.709 RGB, and its variance of the pixel mean (layer 'variance')"},
     }
     write_text(paths.sidecar, json.dumps(meta, indent=1, sort_keys=True) + "\n")
+    with contextlib.suppress(FileNotFoundError):
+        paths.variance.unlink()
     return load_reference(paths.sidecar)
+
+
+def rewrite_layout(sidecar: Path) -> Reference:
+    """Rewrite a reference stored in the older two-file layout in the one layout, under the same name and
+    key (the pixels are unchanged: half floats are exact in float32); a reference already in it is
+    returned as it is."""
+    paths = paths_of(sidecar)
+    with _locked(paths.lock, exclusive=True):
+        ref = load_reference(paths.sidecar)
+        if "variance" not in ref.meta["files"]:
+            return ref
+        return store_reference(ref, paths)
 
 
 def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
                   render_if_missing: bool = True, refresh: bool = False, passes: int | None = None,
                   effects=None, progress: bool | None = None,
-                  on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box") -> Reference:
+                  on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box",
+                  spectral: bool | None = None) -> Reference:
     """The stored reference of ``scene`` for these settings, rendered (and stored) if missing or stale.
 
     ``store``: one folder, read and written; None (the default) reads the user's store and then the
@@ -680,10 +683,10 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
     A stored reference is used when its content key (:func:`reference_key`) and settings match;
     otherwise it is rendered and stored (``refresh`` forces that).  With ``render_if_missing``
     False a missing or stale reference is a :class:`UserError` saying why (for a stale one: what
-    changed since it was stored).
+    changed since it was stored).  ``effects`` and ``spectral`` as for :func:`render_reference`.
     """
     job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
-               pixel_sampling=pixel_sampling)
+               pixel_sampling=pixel_sampling, spectral=spectral)
     if store is None:
         read, write = default_stores()
         check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
@@ -701,14 +704,50 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
             raise UserError(f"{job.paths(write).sidecar}: no usable reference for scene {quote(scene.name)} "
                             f"({'; '.join(reasons) or 'no stored reference'}); render it with "
                             "render_if_missing=True")
-    paths = job.paths(write)
+    return _store_job(job, write, lambda: _render(job, progress=progress, on_pass=on_pass), reuse=not refresh)
+
+
+def _store_job(job: _Job, store: Path, make: Callable[[], Reference], *, reuse: bool = True) -> Reference:
+    """Store ``make()`` as ``job``'s reference in ``store`` under the exclusive lock; with ``reuse``, the
+    reference another process stored while this one waited for the lock instead (``make`` not called)."""
+    paths = job.paths(store)
     with _locked(paths.lock, exclusive=True):
-        if not refresh:
-            # Another process may have rendered it while we waited for the lock.
-            ref, _ = _find_current([write], job, lock=False)
+        if reuse:
+            ref, _ = _find_current([store], job, lock=False)
             if ref is not None:
                 return ref
-        return store_reference(_render(job, progress=progress, on_pass=on_pass), paths)
+        return store_reference(make(), paths)
+
+
+def find_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
+                      effects=None, pixel_sampling: str = "box", spectral: bool | None = None) -> Reference | None:
+    """The current stored reference of ``scene`` for these settings (as :func:`get_reference` finds it), or
+    None where it has to be rendered: what a client that renders references elsewhere (on Dask workers,
+    :mod:`brdfkit.render.dispatch`) asks first."""
+    job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=None, effects=effects,
+               pixel_sampling=pixel_sampling, spectral=spectral)
+    read = default_stores()[0] if store is None else [Path(store)]
+    return _find_current(read, job)[0]
+
+
+def keep_reference(ref: Reference, scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
+                   effects=None, pixel_sampling: str = "box", spectral: bool | None = None) -> Reference:
+    """Store ``ref``, rendered elsewhere (a Dask worker) by :func:`render_reference` with these very
+    arguments, as :func:`get_reference` stores what it renders (the store's lock; images first, sidecar
+    last); where another process stored it meanwhile, that one is kept and returned.  A render whose content
+    key is not this process's (the worker runs another brdfkit or Mitsuba) is a :class:`UserError`."""
+    job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=None, effects=effects,
+               pixel_sampling=pixel_sampling, spectral=spectral)
+    if ref.meta.get("key") != job.key:
+        why = "; ".join(mismatches(ref.meta, job.expected)) or "a different content key"
+        raise UserError(f"{job.paths(Path('.')).sidecar.name}: the reference rendered elsewhere is not this "
+                        f"scene's here ({why}): run the same brdfkit and Mitsuba on the workers as on the client")
+    if store is None:
+        write = default_stores()[1]
+        check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
+    else:
+        write = Path(store)
+    return _store_job(job, write, lambda: ref)
 
 
 def stored_references(store: Path | None = None) -> list[Path]:
@@ -761,11 +800,16 @@ def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path | None = N
     or stale).  ``seed`` in :data:`SUITE_SEEDS` picks one of the two independent references.  A scene
     that gives spectra is rendered spectrally (its truth); an RGB scene in RGB.  ``store`` as for
     :func:`get_reference`."""
+    return get_reference(scene, store=store, render_if_missing=render_if_missing, progress=progress,
+                         **suite_settings(scene, seed))
+
+
+def suite_settings(scene, seed: int = SUITE_SEEDS[0]) -> dict:
+    """The :func:`get_reference` settings of a built-in scene's full-transport reference of ``seed``."""
     from brdfkit.effects import Effects
 
-    return get_reference(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=seed, store=store,
-                         render_if_missing=render_if_missing, progress=progress,
-                         effects=Effects(spectral=scene.has_spectra()))
+    return {"spp": SUITE_SPP, "max_depth": SUITE_MAX_DEPTH, "seed": seed,
+            "effects": Effects(spectral=scene.has_spectra())}
 
 
 #: The direct-light references shipped beside them, one per built-in scene (NPR ones included: their
@@ -791,8 +835,13 @@ def direct_reference(scene, *, store: Path | None = None, render_if_missing: boo
                      progress: bool | None = None) -> Reference:
     """The committed direct-light reference of a built-in scene (rendered and stored if missing or stale);
     ``store`` as for :func:`get_reference`."""
-    return get_reference(scene, spp=DIRECT_SPP, max_depth=DIRECT_MAX_DEPTH, seed=DIRECT_SEED, store=store,
-                         render_if_missing=render_if_missing, progress=progress, effects=direct_effects(scene))
+    return get_reference(scene, store=store, render_if_missing=render_if_missing, progress=progress,
+                         **direct_settings(scene))
+
+
+def direct_settings(scene) -> dict:
+    """The :func:`get_reference` settings of a built-in scene's direct-light reference."""
+    return {"spp": DIRECT_SPP, "max_depth": DIRECT_MAX_DEPTH, "seed": DIRECT_SEED, "effects": direct_effects(scene)}
 
 
 def check_store(store: Path | None = None) -> dict[str, list[str]]:

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import pandas as pd
 
+from brdfkit.compare.metrics import METRICS, heading
+
 from .pareto import pareto_front
 
-#: (column, axis label, transform to "lower is better")
-ERROR_AXES = (("flip_ldr", "LDR-FLIP (mean)", lambda x: x),
-              ("ssim", "1 − SSIM", lambda x: 1.0 - x))
+#: The metrics of the accuracy-vs-time panels, each drawn as its distance from its ideal value (label and
+#: distance from the metric registry: LDR-FLIP itself, 1 − SSIM).
+ERROR_AXES = ("flip_ldr", "ssim")
 #: A floor for log axes: metrics of identical images are exactly 0.
 LOG_FLOOR = 1e-6
 
@@ -37,7 +39,8 @@ def accuracy_vs_time(rows: pd.DataFrame, *, title: str):
     """One panel per error axis; one series per method (its spp ladder joined), the front in black."""
     plt = _plt()
     fig, axes = plt.subplots(1, len(ERROR_AXES), figsize=(10.8, 4.6))
-    for ax, (col, label, to_error) in zip(axes, ERROR_AXES):
+    for ax, col in zip(axes, ERROR_AXES):
+        label, to_error = METRICS[col].gap_label, METRICS[col].gap
         times = [max(float(t), LOG_FLOOR) for t in rows["seconds"]]
         errors = [max(float(to_error(v)), LOG_FLOOR) for v in rows[col]]
         for method, group in rows.groupby("method", sort=False):
@@ -132,7 +135,7 @@ def questions_chart(summary: pd.DataFrame, effects: list[str], *, max_significan
     a2.scatter(s.flip_floor, y, marker="|", s=140, color="k", zorder=5, label="noise floor")
     a2.set_xscale("log")
     a2.set_xlim(1e-3, 1.0)
-    a2.set_xlabel("LDR-FLIP (log): the gap, and each effect's own size")
+    a2.set_xlabel(f"{heading('flip_ldr')} (log): the gap, and each effect's own size")
     a2.set_title("2 · Approximation: gap to full transport, by effect", loc="left")
     a2.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=CHART_FONT_PT - 0.5, frameon=False)
     a2.grid(True, axis="x", alpha=0.25)
@@ -174,7 +177,7 @@ def cost_grid(panels: list[dict], *, cols: int = 5):
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     for ax in axes[:, 0]:
-        ax.set_ylabel("LDR-FLIP")
+        ax.set_ylabel(heading("flip_ldr"))
     for ax in axes[-1, :]:
         ax.set_xlabel("run time [s]")
     handles, labels = [], []

@@ -97,27 +97,21 @@ class Questions:
         return max(vals, key=lambda x: x[0])[1] if vals else None
 
 
-def _pair(scene, p, fx: Effects, *, spp: int, seed: int, builds, local=None, local_only: bool = False):
-    """(local moments, Mitsuba depth-2 RGB moments, seconds) on the same pixel samples: the local
-    renderer's passes and seeds (:func:`brdfkit.render.local.local_passes`), so ``local`` — the suite's
-    own moments of the local render with effects ``fx`` at ``spp`` and ``seed`` — stands for the local
-    half instead of a second render of it."""
+def _pair(scene, p, fx: Effects, *, spp: int, seed: int, local=None, local_only: bool = False):
+    """(local render, Mitsuba depth-2 RGB render, seconds) on the same pixel samples: the local render's
+    passes and seeds, so ``local`` — the suite's own render with effects ``fx`` at ``spp`` and ``seed``
+    (with its variance) — stands for the local half instead of a second render of it."""
     import time
 
-    from brdfkit.render.local import LocalRenderer, local_passes
-    from brdfkit.render.moments import emission_scale, render_moments
+    from brdfkit.render.service import Method, render
 
     t0 = time.perf_counter()
-    passes = local_passes(spp, int(scene.camera.width) * int(scene.camera.height))
-    scale = emission_scale(scene)
     if local is None:
-        renderer = LocalRenderer(scene, effects=fx, mi_scene=builds.local(fx))
-        local = render_moments(renderer.mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=seed,
-                               passes=passes, scale=scale, progress=False)
+        local = render(scene, Method.local(fx, aovs=False), spp=spp, seed=seed)
     if local_only:  # the stand-ins' half of the model step: no path-traced half
         return local, None, time.perf_counter() - t0
-    path = render_moments(builds.get(max_depth=2, effects=Effects(ambient=fx.ambient)), spp=spp, seed=seed,
-                          passes=passes, scale=scale, progress=False)
+    path = render(scene, Method.mitsuba(max_depth=2, effects=Effects(ambient=fx.ambient), spectral=False, aovs=False),
+                  spp=spp, seed=seed, passes=local.passes)
     return local, path, time.perf_counter() - t0
 
 
@@ -144,29 +138,28 @@ def _verdicts(reference, ref_var, test, test_var, spp: int, regions, covered) ->
 
 
 def ask(scene, p, *, reference: np.ndarray, base, candidates, covered: np.ndarray,
-        regions: dict[str, np.ndarray], exposure: float, base_moments, base_seed: int, builds) -> Questions:
+        regions: dict[str, np.ndarray], exposure: float, base_render, base_seed: int) -> Questions:
     """Both questions for one scene: ``base`` is the local render as the scene asks for it (the top of
     its ladder), ``candidates`` every render of the suite (the local variants and Mitsuba's ladders);
-    ``base_moments`` the moments of ``base``'s own samples (seed ``base_seed``), which the correctness pair
-    shares where the scene asks for the physical form with Phong shading at :data:`CORRECTNESS_SPP`;
-    ``builds`` (:class:`brdfkit.report.suite.SceneBuilds`) the suite's loaded Mitsuba scenes."""
+    ``base_render`` ``base``'s :class:`~brdfkit.render.service.Render` (seed ``base_seed``, with its
+    variance), which the correctness pair shares where the scene asks for the physical form with Phong
+    shading at :data:`CORRECTNESS_SPP`."""
     fx = p.local_effects(form="physical", shading="phong", interpolation="perspective")
     occluded_ambient = p.ambient and p.shadows
-    shared = base_moments if fx == p.local_effects() and base.spp == CORRECTNESS_SPP else None
+    shared = base_render if fx == p.local_effects() and base.spp == CORRECTNESS_SPP else None
     # The path tracer renders each material's truth; so does the local half of the correctness pair (it
     # checks the renderer, not the model). Where the scene's materials are stand-ins for truths, the
     # stand-ins drawn the same way are the other side of the model step.
     truths = scene.with_truths() if scene.has_truths else scene
     local1, path1, seconds = _pair(truths, p, fx, spp=CORRECTNESS_SPP, seed=base_seed,
-                                   local=None if scene.has_truths else shared, builds=builds)
+                                   local=None if scene.has_truths else shared)
     stand_in = local1
     if scene.has_truths:
-        stand_in, _, extra = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=base_seed, local=shared, builds=builds,
+        stand_in, _, extra = _pair(scene, p, fx, spp=CORRECTNESS_SPP, seed=base_seed, local=shared,
                                    local_only=True)
         seconds += extra
     if occluded_ambient:  # the correctness pair without the (by design unoccluded) ambient term
-        local_c, path_c, extra = _pair(truths, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=base_seed,
-                                       builds=builds)
+        local_c, path_c, extra = _pair(truths, p, fx.with_(ambient=False), spp=CORRECTNESS_SPP, seed=base_seed)
         seconds += extra
         note = ("ambient light left out of this pair: the local ambient term is unoccluded by design "
                 "(measured as the ambient-occlusion effect)")

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from brdfkit.brdf.multiscatter import MULTIPLE_SCATTERING
+
 from . import html as H
 from .markdown import escape as md_escape
 from .markdown import table as _md_table
@@ -36,8 +38,8 @@ from .markdown import table as _md_table
 ABLATION_FILE = Path(__file__).with_name("data") / "planner-ablation.json"
 #: The scene whose rough microfacet spheres the energy-compensation section renders.
 MS_SCENE = "material-row"
-#: The compensations compared (brdfkit.brdf.microfacet.MULTIPLE_SCATTERING); the first is none.
-MS_METHODS = ("none", "kulla-conty", "turquin")
+#: The compensations compared: every ``multiple_scattering`` a Microfacet takes; the first is none.
+MS_METHODS = MULTIPLE_SCATTERING
 #: What "full transport" is rendered with: path tracing (every depth) of the Kulla–Conty BSDF, the
 #: reciprocal compensation, whose albedo matches a random walk on the microsurface (docs/multiple-scattering.md).
 MS_TRUTH = "kulla-conty"
@@ -45,6 +47,8 @@ MS_TRUTH = "kulla-conty"
 MS_REFERENCE_SPP = 1024
 #: Samples per pixel of its local renders (the report's local variants' count).
 MS_LOCAL_SPP = 64
+#: The metrics of its table, against the truth over the spheres' pixels.
+ENERGY_METRICS = ("flip_ldr", "delta_e2000")
 #: The folder of the shipped store (``references/`` of the checkout) that holds the committed path-traced
 #: renders of this module's sections — apart from the suite's own references, which ``brdfkit references``
 #: checks one by one (``python -m brdfkit.report.sections references`` renders these).
@@ -481,8 +485,9 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
     the reference store (:func:`brdfkit.render.references.get_reference`): rendered once, then read."""
     from brdfkit.compare import compare
     from brdfkit.display import auto_exposure
-    from brdfkit.plan import plan
-    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.service import Method, render
+
+    from .suite import LOCAL_SEED
 
     scenes = {m: rough_spheres(scene, m) for m in MS_METHODS}
     if scenes[MS_TRUTH] is None:
@@ -500,7 +505,7 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
     masks = None
     for m in MS_METHODS:
         s = scenes[m]
-        lr = LocalRenderer(s, effects=plan(s).local_effects()).render(spp=local_spp, seed=7)
+        lr = render(s, Method.local(), spp=local_spp, seed=LOCAL_SEED)  # the plan's effects
         images[f"local, {m}"] = lr.image
         if masks is None:
             masks = [sphere_pixels(lr, k) for k in range(len(s.shapes))]
@@ -513,7 +518,7 @@ def measure_energy(scene, *, store: Path | None = None, reference_spp: int = MS_
     # (one path carries all three): Σ w_c σ_c.
     lum_sd = np.sqrt(np.maximum(truth.variance.astype(np.float64), 0.0)) @ np.asarray(_lum_weights())
     sigma = [float(math.sqrt(np.square(lum_sd[mk]).sum()) / mk.sum()) for mk in masks]
-    names = ["flip_ldr", "delta_e2000"]
+    names = ENERGY_METRICS
     metrics = {}
     for label, img in images.items():
         if label == truth_label:
@@ -605,6 +610,7 @@ def interreflected_share(r, e: EnergyResult) -> tuple[float, int] | None:
 def energy_parts(e: EnergyResult, scene_name: str, *, interreflected=None) -> tuple[list[str], list[str]]:
     """The HTML and Markdown parts of the energy-compensation section for a measured :class:`EnergyResult`;
     ``interreflected``: :func:`interreflected_share` of the whole scene, stated beside the removal."""
+    from brdfkit.compare.metrics import heading
     from brdfkit.display import display_u8
 
     truth_label = f"path traced, {MS_TRUTH} (truth)"
@@ -634,12 +640,12 @@ def energy_parts(e: EnergyResult, scene_name: str, *, interreflected=None) -> tu
         intro += (f" In the whole scene, light reflected more than once is {100 * interreflected[0]:.1f} % of these "
                   f"spheres' light (the report's Mitsuba depth ∞ against depth 2, {interreflected[1]} spp): at most that "
                   "is left out by removing the other shapes.")
-    headers = ["render"] + [f"α {a:g}" for a in e.alphas] + ["LDR-FLIP", "ΔE2000"]
+    headers = ["render"] + [f"α {a:g}" for a in e.alphas] + [heading(m) for m in ENERGY_METRICS]
     rows = [[truth_label] + [f"{v:.4g} ± {s:.1g}" for v, s in zip(e.energy[truth_label], e.truth_sigma)]
-            + [e.floor["flip_ldr"], e.floor["delta_e2000"]]]
+            + [e.floor[m] for m in ENERGY_METRICS]]
     for label in [k for k in e.images if k != truth_label]:
         rows.append([label] + [f"{100 * v / t:.1f} %" for v, t in zip(e.energy[label], e.energy[truth_label])]
-                    + [e.metrics[label]["flip_ldr"], e.metrics[label]["delta_e2000"]])
+                    + [e.metrics[label][m] for m in ENERGY_METRICS])
     note = (f"The truth's row gives its mean luminance per sphere and, in the metric columns, its noise floor (the "
             f"metrics against another seed at {MS_REFERENCE_SPP} spp); the other rows give each sphere's energy as a "
             "share of the truth's and the metrics against the truth over the spheres' pixels.")

@@ -40,23 +40,20 @@ def drawn_by(scene, model: str):
     return replace(scene, shapes=shapes)
 
 
-def stand_in_seconds(scene, effects, builds, *, seed: int) -> dict[str, float]:
+def stand_in_seconds(scene, effects, *, seed: int) -> dict[str, float]:
     """Stand-in model name → seconds of a local render of :func:`drawn_by` (``STAND_IN_SPP`` spp, the
-    median of :data:`STAND_IN_REPEATS`), for each stand-in model of ``scene``."""
-    from brdfkit.render.local import LocalRenderer
-
-    from .timing import timed
+    median of :data:`STAND_IN_REPEATS`; the render service warms each up first), for each stand-in model
+    of ``scene``."""
+    from brdfkit.render.service import Method, render
 
     models = list(dict.fromkeys(model_name(s.material) for s in scene.shapes if s.truth is not None))
-    mi_scene = builds.local(effects)
+    method = Method.local(effects, aovs=False)
     out = {}
     for model in models:
         variant = drawn_by(scene, model)
         if variant is None:
             continue
-        renderer = LocalRenderer(variant, effects=effects, mi_scene=mi_scene)
-        renderer.render(spp=STAND_IN_SPP, seed=seed, aovs=False)  # untimed: tracing and compiling
-        times = [timed(lambda: renderer.render(spp=STAND_IN_SPP, seed=seed, aovs=False)).seconds
+        times = [render(variant, method, spp=STAND_IN_SPP, seed=seed, timed=True).seconds
                  for _ in range(STAND_IN_REPEATS)]
         out[model] = statistics.median(times)
     return out

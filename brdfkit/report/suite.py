@@ -11,8 +11,10 @@ For each scene the planner (:mod:`brdfkit.plan`) decides which variants can diff
 
 Every candidate is compared with the converged global-illumination reference (``max_depth = -1``),
 and every metric is stated next to its noise floor — the same metric between the reference and
-an independent one (another seed) at the same spp.  Run times exclude kernel compilation, which
-is reported beside them (:mod:`brdfkit.report.timing`).
+an independent one (another seed) at the same spp.  Every render goes through the render service
+(:func:`brdfkit.render.service.render`: it builds each scene's Mitsuba scenes once, and every render of
+>= 2 spp carries its own variance); run times exclude kernel compilation, which is reported beside them
+(:mod:`brdfkit.render.timing`).
 """
 
 from __future__ import annotations
@@ -26,11 +28,12 @@ from brdfkit.display import AUTO_EXPOSURE_MEDIAN, auto_exposure  # noqa: F401 - 
 from brdfkit.effects import Effects
 from brdfkit.plan import Plan, plan
 from brdfkit.progress import progress
+from brdfkit.render.references import SUITE_SEEDS, SUITE_SPP
 from brdfkit.scene.model import Scene
 
 from .objects import model_groups, pool_all, regions, scene_objects
 from .questions import ask
-from .timing import timed
+from brdfkit.render.timing import timed
 
 #: Mitsuba spp ladder of the full study (powers of 4 from 1 to 1024).
 FULL_LADDER = (1, 4, 16, 64, 256, 1024)
@@ -38,14 +41,16 @@ FULL_LADDER = (1, 4, 16, 64, 256, 1024)
 QUICK_LADDER = (1, 4, 16, 64)
 #: Path depths studied (2 = direct light only, -1 = unbounded).
 DEPTHS = (2, 3, 5, -1)
-#: Reference: unbounded path tracing at this spp, two seeds (the second gives the noise floor).
-REFERENCE_SPP = 4096
-REFERENCE_SEEDS = (0, 1)
+#: Reference: the committed references' settings, unbounded path tracing at 4096 spp, two seeds (the second
+#: gives the noise floor).
+REFERENCE_SPP, REFERENCE_SEEDS = SUITE_SPP, SUITE_SEEDS
 #: Local renderer supersampling ladder of the base variant: local renders cost milliseconds, so the
 #: ladder goes far enough that pixel integration (antialiasing) stops hiding the shading error.
 LOCAL_SPP = (1, 4, 16, 64, 256)
 #: Sampler seed of every local render (its pixel sample positions; the correctness pair shares them).
 LOCAL_SEED = 7
+#: Seed of a Mitsuba rung: this plus its spp (the rungs of one ladder draw disjoint samples).
+LADDER_SEED_BASE = 1000
 #: spp of the other local variants.
 LOCAL_VARIANT_SPP = 64
 #: The base variant's rung shown in the image grid and the summary: the top of the ladder, where the
@@ -75,10 +80,6 @@ CHAIN_FROM_SPP = 64
 #: by more than that again: the ladder is within noise of converged, and its knee (:mod:`.cost`) is
 #: decided.  A ladder stopped so is stated on the page.
 ADAPTIVE_ABOVE_SPP = 256
-#: Samples (spp × pixels) per pass of the report's Mitsuba renders: one pass per rung for the built-in
-#: scenes up to 256 spp.  Larger passes than the reference store's (render/moments.py) are about 10 %
-#: faster here (fewer launches) and stayed well inside memory (peak RSS 170 MB at 1024 spp, 40,960 px).
-LADDER_SAMPLES_PER_PASS = 1 << 23
 
 
 
@@ -110,8 +111,7 @@ class Candidate:
     by_region: dict[str, dict[str, float]] = field(default_factory=dict)
     #: machine-independent work (:mod:`brdfkit.render.work`), None where it is not counted
     work: object | None = None
-    #: the image the verdict tests against the reference: for a local render, the mean of the moment
-    #: render of its very samples (:func:`_local_variance`); None: ``image`` itself
+    #: the image the verdict tests against the reference where it is not ``image`` itself (None)
     tested: np.ndarray | None = None
 
 
@@ -141,6 +141,8 @@ class SceneResult:
     #: stand-in model → seconds of a local render with every object drawn by it (scenes whose materials
     #: name truths; :mod:`brdfkit.report.standins`)
     stand_in_seconds: dict[str, float] = field(default_factory=dict)
+    #: the Dask worker that rendered, timed and scored this scene (``brdfkit report --scheduler``); "" in one process
+    timed_on: str = ""
 
 
 @dataclass(frozen=True)
@@ -154,55 +156,29 @@ class SuiteOptions:
     all_metrics: bool = False
 
 
-class SceneBuilds:
-    """The Mitsuba scenes of one suite scene, each loaded once (``mi.load_dict`` costs tens of ms) for every
-    render that needs it: key (max_depth, integrator, Effects).  A local renderer's scene carries the
-    vertex or face attributes its shading pre-pass writes, which depend on the Effects only."""
-
-    def __init__(self, scene: Scene):
-        self.scene = scene
-        self._loaded: dict[tuple, object] = {}
-
-    def get(self, *, max_depth: int = -1, integrator: str = "path", effects: Effects | None = None):
-        from brdfkit.render.mitsuba_scene import build_mitsuba_scene
-
-        effects = effects if effects is not None else Effects()
-        key = (max_depth if integrator == "path" else None, integrator, effects)
-        if key not in self._loaded:
-            self._loaded[key] = build_mitsuba_scene(self.scene, max_depth=max_depth, integrator=integrator, spp=1,
-                                                    effects=effects)
-        return self._loaded[key]
-
-    def path(self, depth: int):
-        """The path tracer's scene at ``depth``, in the transport the scene calls for (spectral where it has spectra)."""
-        return self.get(max_depth=depth, effects=Effects(spectral=self.scene.has_spectra()))
-
-    def local(self, effects: Effects):
-        return self.get(integrator="brdfkit_local", effects=effects)
-
-
 def ladder_steps(ladder: tuple[int, ...], pixels: int) -> list[tuple[int, int, int, int]]:
     """How each rung of a Mitsuba spp ladder is rendered: ``(spp, samples, seed, passes)``.
 
     Rungs up to :data:`CHAIN_FROM_SPP` are renders of their own; each rung above adds ``samples`` =
     spp − (the rung below) with its own seed to the rung below (:func:`brdfkit.render.moments.combine`),
     so the top of a powers-of-4 ladder costs 1024 spp of samples, not 1365.  Passes only as memory
-    needs them (:data:`LADDER_SAMPLES_PER_PASS`); pass k uses Mitsuba seed seed·passes + k, and the
-    seeds of one ladder are disjoint (tested)."""
+    needs them (:data:`brdfkit.render.moments.MAX_SAMPLES_PER_PASS`); pass k uses Mitsuba seed
+    seed·passes + k, and the seeds of one ladder are disjoint (tested)."""
     from brdfkit.render.moments import passes_for
 
     out, below = [], 0
     for spp in ladder:
         samples = spp - below if below >= CHAIN_FROM_SPP else spp
-        out.append((spp, samples, 1000 + spp, passes_for(samples, pixels, LADDER_SAMPLES_PER_PASS)))
+        out.append((spp, samples, LADDER_SEED_BASE + spp, min(samples, passes_for(samples, pixels))))
         below = spp
     return out
 
 
-def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar, still_moving,
-                        builds: SceneBuilds) -> tuple[list[Candidate], dict[str, int]]:
+def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar,
+                        still_moving) -> tuple[list[Candidate], dict[str, int]]:
     """The Mitsuba ladders, each render with its own variance of the mean from per-sample moments
-    (:func:`brdfkit.render.moments.render_moments`; timed with the render, the moments included).
+    (the render service's moment estimator; timed with the render, the moments included), and each
+    rung's work (:func:`brdfkit.render.work.path_work`: one probe per depth, scaled per spp).
 
     A rung above :data:`ADAPTIVE_ABOVE_SPP` is rendered only where ``still_moving(lower, upper)`` says the
     two rungs below it differ by more than noise (see :data:`ADAPTIVE_ABOVE_SPP`).  Returns the rungs and, for
@@ -215,14 +191,15 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar, still_mo
     8 passes 41.7 %); with the verdict's 3×3 pooling both give 0 %, and moments catch depth 2 in
     240 of 240 trials where 8 passes (7 degrees of freedom) miss lowpoly at 16 spp in 19 of 20.
     A 1-spp rung has no variance estimate (one sample per pixel) and so no verdict."""
-    from brdfkit.render.mitsuba_scene import render_mitsuba
-    from brdfkit.render.moments import MIN_SPP, combine, emission_scale, render_moments
+    from brdfkit.render.moments import combine
+    from brdfkit.render.service import Method, render
 
     out, stopped = [], {}
-    scale = emission_scale(scene)
     pixels = int(scene.camera.width) * int(scene.camera.height)
     for depth in p.mitsuba_depths(DEPTHS):
-        mi_scene = builds.path(depth)
+        # The transport the scene calls for: spectral where it gives spectra (the service's default).
+        method = Method.mitsuba(max_depth=depth, aovs=False)
+        per_spp = None  # the depth's work per sample per pixel
         name = "∞" if depth == -1 else str(depth)
         rungs: list[Candidate] = []
         below = None  # the MomentRender of the rung below, which a chained rung adds samples to
@@ -233,24 +210,23 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar, still_mo
                 stopped[f"mitsuba depth {name}"] = rungs[-1].spp
                 bar.update(len(steps) - i)
                 break
-            if spp < MIN_SPP:
-                t = timed(lambda: render_mitsuba(mi_scene, spp=spp, seed=seed)[..., :3])
-                # A spectral render's colours outside the sRGB gamut have negative components: clipped
-                # at 0, as render_moments clips its mean (and the display transform every colour).
-                image, variance, seconds, compile_s, below = np.maximum(t.value, 0.0), None, t.seconds, \
-                    t.compile_seconds, None
-            else:
-                t = timed(lambda: render_moments(mi_scene, spp=samples, seed=seed, passes=passes, progress=False,
-                                                 scale=scale))
-                seconds, compile_s = t.seconds, t.compile_seconds
-                m = t.value
-                if samples < spp:  # chained: the rung below's samples and these
-                    m = combine(below, m)
-                    seconds, compile_s = rungs[-1].seconds + seconds, rungs[-1].compile_seconds + compile_s
+            r = render(scene, method, spp=samples, seed=seed, passes=passes, progress=False, timed=True,
+                       work=per_spp is None)
+            if per_spp is None:
+                per_spp = r.work.scaled(1.0 / samples)
+            seconds, compile_s = r.seconds, r.compile_seconds
+            # A 1-spp rung has no variance (and a spectral one's colours outside the sRGB gamut are clipped
+            # at 0, as the moment render clips its mean and the display transform every colour).
+            if samples < spp:  # chained: the rung below's samples and these
+                m = combine(below, r.moments)
+                seconds, compile_s = rungs[-1].seconds + seconds, rungs[-1].compile_seconds + compile_s
                 image, variance, below = m.image, m.variance, m
+            else:
+                image, variance, below = r.image, r.variance, r.moments
             c = Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
                           renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
-                          image=image, seconds=seconds, compile_seconds=compile_s, variance=variance)
+                          image=image, seconds=seconds, compile_seconds=compile_s, variance=variance,
+                          work=per_spp.scaled(spp))
             if samples < spp:
                 c.settings["added_to"] = rungs[-1].spp
             rungs.append(c)
@@ -276,54 +252,28 @@ def local_variants(p: Plan) -> list[tuple[str, str, dict, tuple[int, ...]]]:
     return variants
 
 
-def _local_candidates(scene: Scene, p: Plan, bar, builds: SceneBuilds) -> list[Candidate]:
-    from brdfkit.render.local import LocalRenderer
-    from brdfkit.render.work import local_work
+def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
+    """Every local variant's ladder, timed (the service warms each variant up once, untimed: the per-model
+    albedo tables and the first compilation, which would otherwise move the first rung's knee for a reason
+    that is not its spp), each render of >= 2 spp with its own variance of the mean."""
+    from brdfkit.render.service import Method, render
 
     out = []
     for method, label, changes, ladder in local_variants(p):
         effects = p.local_effects(**changes)  # simulate only what the scene calls for
-        mi_scene = builds.local(effects)
-        # Untimed warm-up: the first renderer of a scene builds the per-model albedo tables (cached for
-        # every later one) and traces the integrator once; without it the first rung of each ladder
-        # alone pays that (up to 0.1 s), and its knee would move for a reason that is not its spp.
-        LocalRenderer(scene, effects=effects, mi_scene=mi_scene).render(spp=1, seed=LOCAL_SEED, aovs=False)
         for spp in ladder:
-            # The Gouraud/flat pre-pass is shading work, so construction is timed with the render.
-            def render_once(spp=spp):
-                renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
-                return renderer, renderer.render(spp=spp, seed=LOCAL_SEED)
-
-            t = timed(render_once)
-            renderer, rendered = t.value
+            # Work is counted for the Phong-shading ladder (every hit shaded per pixel); the
+            # Gouraud/flat variants light vertices or faces in a pre-pass instead.
+            rendered = render(scene, Method.local(effects), spp=spp, seed=LOCAL_SEED, timed=True,
+                              work=method == BASE_METHOD)
             out.append(Candidate(method=method, label=f"{label}, {spp} spp", renderer="local", spp=spp,
                                  max_depth=None, settings=dict(changes), image=rendered.image,
-                                 seconds=t.seconds, compile_seconds=t.compile_seconds))
-            if method == BASE_METHOD:
-                # Work is counted for the Phong-shading ladder (every hit shaded per pixel); the
-                # Gouraud/flat variants light vertices or faces in a pre-pass instead.
-                pixels = rendered.image.shape[0] * rendered.image.shape[1]
-                out[-1].work = local_work(spp=spp, pixels=pixels, covered_fraction=float(np.mean(rendered.mask)),
-                                          light_samples=renderer.n_samples, shadows=effects.shadows)
+                                 seconds=rendered.seconds, compile_seconds=rendered.compile_seconds,
+                                 variance=rendered.variance, work=rendered.work))
             if method == BASE_METHOD and spp == BASE_SPP:
-                out[-1].settings["coverage"] = rendered.mask
-                out[-1].settings["renderer"] = (mi_scene, effects)
                 out[-1].settings["local_render"] = rendered
             bar.update(1)
     return out
-
-
-def _local_variance(scene: Scene, mi_scene, effects, spp: int = BASE_SPP):
-    """The :class:`~brdfkit.render.moments.MomentRender` (image, variance of the mean) of a local render at
-    ``spp`` and :data:`LOCAL_SEED` (untimed).  The passes and their seeds are the local renderer's own
-    (:meth:`LocalRenderer.render`), so the image is that render's and the variance is its own."""
-    from brdfkit.render.local import LocalRenderer, local_passes
-    from brdfkit.render.moments import emission_scale, render_moments
-
-    renderer = LocalRenderer(scene, effects=effects, mi_scene=mi_scene)
-    passes = local_passes(spp, int(scene.camera.width) * int(scene.camera.height))
-    return render_moments(mi_scene, integrator=renderer.integrator(aovs=False), spp=spp, seed=LOCAL_SEED,
-                          passes=passes, progress=False, scale=emission_scale(scene))
 
 
 @dataclass
@@ -336,27 +286,39 @@ class LocalOnlyResult:
     image: np.ndarray
     seconds: float
     compile_seconds: float
+    #: as :attr:`SceneResult.timed_on`
+    timed_on: str = ""
     why: str = ("drawn non-photorealistically (Gooch's tone, lines): no global-illumination counterpart, "
                 "so it is shown without metrics against GI")
 
 
 def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
     """The local render of a scene without a GI counterpart, at the base variant's spp."""
-    from brdfkit.render.local import LocalRenderer
+    from brdfkit.render.service import Method, render
 
     effects = plan(scene).local_effects()
-    t = timed(lambda: LocalRenderer(scene, effects=effects).render(spp=BASE_SPP, seed=LOCAL_SEED, progress=opts.progress))
-    return LocalOnlyResult(scene=scene, effects=effects, image=t.value.image, seconds=t.seconds,
-                           compile_seconds=t.compile_seconds)
+    r = render(scene, Method.local(effects, aovs=False), spp=BASE_SPP, seed=LOCAL_SEED, progress=opts.progress,
+               timed=True)
+    return LocalOnlyResult(scene=scene, effects=effects, image=r.image, seconds=r.seconds,
+                           compile_seconds=r.compile_seconds)
 
 
-def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True) -> SceneResult:
+def reference_settings(scene: Scene, opts: SuiteOptions, seed: int) -> dict:
+    """The :func:`~brdfkit.render.references.get_reference` settings of the scene's reference of ``seed``
+    (one of :data:`REFERENCE_SEEDS`): unbounded path tracing at the suite's spp, in the scene's transport."""
+    return {"spp": opts.reference_spp, "max_depth": -1, "seed": seed, "effects": Effects(spectral=scene.has_spectra())}
+
+
+def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True, references: list | None = None) -> SceneResult:
     """Render every candidate of ``scene`` and, with ``score``, compare each with the reference
     (:func:`score_scene`); without, only what the adaptive ladders need is computed (LDR-FLIP of the
     Mitsuba rungs that decide whether a ladder goes on), and :func:`score_scene` is left to the caller
-    (``brdfkit report`` scores each scene in the background while it renders the next)."""
+    (``brdfkit report`` scores each scene in the background while it renders the next).
+
+    ``references``: the scene's references of :data:`REFERENCE_SEEDS`, in that order, where the caller has
+    them (``brdfkit report --scheduler`` gets them on the client, so a Dask worker needs no store); None:
+    from the store (:func:`~brdfkit.render.references.get_reference`, rendered if missing)."""
     from brdfkit.compare.noise import noise_floor
-    from brdfkit.render.moments import MIN_SPP
     from brdfkit.render.references import get_reference
 
     p = plan(scene)
@@ -365,23 +327,21 @@ def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True) -> SceneR
     with progress(total=n_local + n_mitsuba + len(REFERENCE_SEEDS), desc=f"report {scene.name}",
                   unit="render", enabled=opts.progress) as bar:
         refs = []
-        for seed in REFERENCE_SEEDS:
-            t = timed(lambda: get_reference(scene, spp=opts.reference_spp, max_depth=-1, seed=seed,
-                                            store=opts.store, progress=False,
-                                            effects=Effects(spectral=scene.has_spectra())))
+        for i, seed in enumerate(REFERENCE_SEEDS):
+            t = timed(lambda: get_reference(scene, store=opts.store, progress=False,
+                                            **reference_settings(scene, opts, seed))
+                      if references is None else references[i])
             # A stored reference loads in milliseconds: report the time its render took.
             refs.append((t.value, float(t.value.meta.get("render_time_s", t.seconds + t.compile_seconds))))
             bar.update(1)
         ref = refs[0][0]
-        builds = SceneBuilds(scene)
-        local = _local_candidates(scene, p, bar, builds)
+        local = _local_candidates(scene, p, bar)
 
         # What every comparison needs, from the local render as the scene asks for it (its coverage and
         # objects) and the two references (the exposure and the noise floors).
         base = next(c for c in local if c.method == BASE_METHOD and c.spp == BASE_SPP)
-        mask = np.asarray(base.settings.pop("coverage")) >= COVERAGE_MIN
         base_render = base.settings.pop("local_render")
-        base_moments = _local_variance(scene, *base.settings.pop("renderer"))
+        mask = np.asarray(base_render.mask) >= COVERAGE_MIN
         if not mask.any():
             mask = np.ones(mask.shape, dtype=bool)
         exposure = auto_exposure(ref.image, mask) if opts.exposure is None else opts.exposure
@@ -395,34 +355,23 @@ def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True) -> SceneR
         region_floors = pool_all(floor_results, regs, reference=ref.image, test=refs[1][0].image,
                                  exposure=exposure)
 
-        # The local renders' own variances (per-sample moments of the same samples, untimed): the
-        # verdict tests the moment render's mean, the image of those very samples.
-        base.tested, base.variance = base_moments.image, base_moments.variance
-        for c in local:
-            if c is base or c.spp < MIN_SPP:
-                continue
-            effects = p.local_effects(**c.settings)
-            m = _local_variance(scene, builds.local(effects), effects, spp=c.spp)
-            c.tested, c.variance = m.image, m.variance
-
         def moving(lower: Candidate, upper: Candidate) -> bool:
             for c in (lower, upper):
                 if ADAPTIVE_METRIC not in c.metrics:
                     c.metrics, c.by_region = _adaptive_metric(c, ref.image, mask, exposure, regs)
             return _still_moving(lower, upper, floors, region_floors)
 
-        mitsuba, stopped = _mitsuba_candidates(scene, p, opts, bar, moving, builds)
+        mitsuba, stopped = _mitsuba_candidates(scene, p, opts, bar, moving)
     candidates = local + mitsuba
-    _path_work(p, candidates, builds)
 
     questions = ask(scene, p, reference=ref.image, base=base, candidates=candidates, covered=mask, regions=regs,
-                    exposure=exposure, base_moments=base_moments, base_seed=LOCAL_SEED, builds=builds)
+                    exposure=exposure, base_render=base_render, base_seed=LOCAL_SEED)
     skipped = {k: v for k, v in p.reasons.items()}
     costs = {}
     if scene.has_truths:
         from .standins import stand_in_seconds
 
-        costs = stand_in_seconds(scene, p.local_effects(), builds, seed=LOCAL_SEED)
+        costs = stand_in_seconds(scene, p.local_effects(), seed=LOCAL_SEED)
     result = SceneResult(stand_in_seconds=costs, scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
                          mask=mask, exposure=exposure, candidates=candidates, skipped=skipped, objects=objects,
                          groups=groups, region_floors=region_floors, questions=questions, stopped=stopped,
@@ -535,14 +484,3 @@ def _still_moving(lower: Candidate, upper: Candidate, floors: dict, region_floor
         if abs(a - b) > floor:
             return True
     return False
-
-
-def _path_work(p: Plan, candidates: list[Candidate], builds: SceneBuilds) -> None:
-    """Each Mitsuba rung's work (:func:`brdfkit.render.work.path_work`): one probe per depth, scaled per spp."""
-    from brdfkit.render.work import path_work
-
-    for depth in sorted({c.max_depth for c in candidates if c.renderer == "mitsuba"}):
-        per_spp = path_work(builds.path(depth), max_depth=depth, spp=1)
-        for c in candidates:
-            if c.renderer == "mitsuba" and c.max_depth == depth:
-                c.work = per_spp.scaled(c.spp)

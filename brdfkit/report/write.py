@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 
 from brdfkit.colour import REC709_LUMINANCE
+from brdfkit.compare.metrics import METRICS, heading
 from brdfkit.io import atomic_write, make_dirs, write_text
 
 from . import html as H
@@ -23,9 +24,9 @@ from .questions import CORRECTNESS_SPP, MAX_SIGNIFICANT
 from .suite import (ADAPTIVE_ABOVE_SPP, AUTO_EXPOSURE_MEDIAN, BASE_METHOD, BASE_SPP, CHAIN_FROM_SPP, LOCAL_VARIANT_SPP,
                     REPORT_METRICS, SLOW_METRICS, SceneResult)
 
-#: Quality targets of the "time to reach" table.
-FLIP_TARGET = 0.05
-SSIM_TARGET = 0.95
+#: Quality targets of the "time to reach" table: metric → the value to reach (at most for an error metric,
+#: at least for a similarity; the direction from the metric registry).
+QUALITY_TARGETS = {"flip_ldr": 0.05, "ssim": 0.95}
 #: The metric columns the tables show (headings from the metric registry).
 SHOWN = ("flip_ldr", "ssim", "delta_e2000", "psnr", "relmse")
 #: Signed-difference images are scaled to this percentile of |difference| (so one hot pixel does not wash them out).
@@ -90,12 +91,14 @@ def region_table(results: list[SceneResult]) -> pd.DataFrame:
 def time_to_reach_table(df: pd.DataFrame) -> pd.DataFrame:
     out = []
     for method, g in df.groupby("method", sort=False):
-        out.append({"method": method,
-                    f"time to FLIP ≤ {FLIP_TARGET} [s]": time_to_reach(g["seconds"].tolist(), g["flip_ldr"].tolist(),
-                                                                   FLIP_TARGET),
-                    f"time to SSIM ≥ {SSIM_TARGET} [s]": time_to_reach(g["seconds"].tolist(),
-                                                                    (1 - g["ssim"]).tolist(), 1 - SSIM_TARGET),
-                    "best FLIP": float(g["flip_ldr"].min()), "best SSIM": float(g["ssim"].max())})
+        row = {"method": method}
+        for m, target in QUALITY_TARGETS.items():
+            spec, seconds = METRICS[m], g["seconds"].tolist()
+            row[f"time to {heading(m)} {'≥' if spec.higher_is_better else '≤'} {target} [s]"] = time_to_reach(
+                seconds, [spec.gap(v) for v in g[m]], spec.gap(target))
+        for m in QUALITY_TARGETS:
+            row[f"best {heading(m)}"] = float(g[m].max() if METRICS[m].higher_is_better else g[m].min())
+        out.append(row)
     return pd.DataFrame(out)
 
 
@@ -119,9 +122,10 @@ def _signed_difference_u8(reference: np.ndarray, test: np.ndarray) -> tuple[np.n
 
 def _caption(c, floors) -> list[str]:
     return [c.label,
-            f"FLIP {H.format_cell(c.metrics['flip_ldr'])} (floor {H.format_cell(floors['flip_ldr'])}) · "
-            f"SSIM {H.format_cell(c.metrics['ssim'])}",
-            f"ΔE00 {H.format_cell(c.metrics['delta_e2000'])} · {c.seconds * 1e3:.1f} ms "
+            f"{heading('flip_ldr')} {H.format_cell(c.metrics['flip_ldr'])} "
+            f"(floor {H.format_cell(floors['flip_ldr'])}) · "
+            f"{heading('ssim')} {H.format_cell(c.metrics['ssim'])}",
+            f"{heading('delta_e2000')} {H.format_cell(c.metrics['delta_e2000'])} · {c.seconds * 1e3:.1f} ms "
             f"(+{c.compile_seconds * 1e3:.0f} ms compile)"]
 
 
@@ -210,7 +214,7 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
     html = [f'<p class="fail">{H.escape(banner)}</p>'] if banner else []
     html += [H.table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells], left=len(SUMMARY_HEADERS),
                     classes=[[c for _, c in row] for row in cells], css="summary")]
-    html.append('<p class="note">Green: within noise, agrees, local is cheapest; light green: gap FLIP &lt; 0.05; '
+    html.append('<p class="note">Green: within noise, agrees, local is cheapest; light green: gap LDR-FLIP &lt; 0.05; '
                 "yellow: &lt; 0.15 or not reached; red: above, or local ≠ Mitsuba direct-only. Knee: the cheapest spp "
                 "within noise of the method's own converged error (spp · seconds · rays); path ∞ = Mitsuba path "
                 "tracing, unbounded depth (path 2 where nothing interreflects). How each column is measured: "
@@ -288,7 +292,8 @@ def _objects_rows(r: SceneResult):
     return rows, classes
 
 
-OBJECT_HEADERS = ["object", "model", "parameters (and truth, where it names one)", "pixels", "gap FLIP", "gap ΔE00",
+OBJECT_HEADERS = ["object", "model", "parameters (and truth, where it names one)", "pixels", f"gap {heading('flip_ldr')}",
+                  f"gap {heading('delta_e2000')}",
                   "correct? (px-channels that differ)", "largest effect"]
 
 
@@ -445,7 +450,6 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
 
 
 def _comparison_table(g: pd.DataFrame) -> str:
-    from brdfkit.compare.metrics import heading
 
     headers = (["method", "spp", "time [s]", "compile [s]"] + [heading(m) for m in SHOWN]
                + ["signif. px", "rays", "BRDF evals"])

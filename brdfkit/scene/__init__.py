@@ -2,7 +2,7 @@
 
 - :func:`load_scene` — a scene file path or a built-in name → :class:`Scene`;
 - :func:`builtin_names` — the built-in library (the embedded default suite);
-- :func:`~brdfkit.scene.meshes.triangulate` — a shape → world-space :class:`~brdfkit.scene.meshes.Mesh`;
+- :func:`~brdfkit.scene.shapes.triangulate` — a shape → world-space :class:`~brdfkit.scene.meshes.Mesh`;
 - :func:`scene_hash` — the content hash the reference store keys on;
 - :func:`dumps` — a :class:`Scene` back to TOML.
 
@@ -20,9 +20,9 @@ from .canonical import scene_hash, scene_to_dict
 from .dump import dumps
 from .library import builtin_description, builtin_names, builtin_path, builtin_text, reference_names
 from .load import load, loads
-from .meshes import Mesh, triangulate
+from .meshes import Mesh
 from .model import AmbientLight, AreaLight, Camera, DirectionalLight, PointLight, Scene, Shape, SpotLight
-from .shapes import SHAPES, ShapeType, register_shape
+from .shapes import SHAPES, ShapeType, register_shape, triangulate
 
 
 def load_scene(path_or_builtin_name: str | os.PathLike) -> Scene:

@@ -1,10 +1,10 @@
 """Triangle meshes in world space: OBJ/PLY readers, generated shapes and vertex normals.
 
-:func:`triangulate` turns a :class:`~brdfkit.scene.model.Shape` (or the
-geometry of an :class:`~brdfkit.lights.AreaLight`) into a :class:`Mesh`
-whose vertices, normals and face normals are already in world space (after
-``to_world``).  Both renderers read shapes through it, so the local render
-and the Mitsuba reference see the same triangles.
+:func:`build_mesh` places a shape's local triangles in world space (after ``to_world``) as a
+:class:`Mesh` with vertices, normals and face normals;
+:func:`brdfkit.scene.shapes.triangulate`, which both renderers read shapes through, calls it with
+the triangles of the shape's registry entry, so the local render and the Mitsuba reference see the
+same triangles.
 
 Vertex normals come from the file (OBJ ``vn``, PLY ``nx ny nz``) or, for
 generated shapes, from the exact surface (icosphere, torus) or the flat face
@@ -78,28 +78,6 @@ class Mesh:
     @property
     def n_faces(self) -> int:
         return int(self.faces.shape[0])
-
-
-# --- public entry point --------------------------------------------------------------------------
-
-def triangulate(shape, *, vertex_normals: bool = True) -> Mesh:
-    """The world-space mesh of ``shape``: a :class:`~brdfkit.scene.model.Shape`, or an
-    :class:`~brdfkit.lights.AreaLight` (its rectangle or sphere).
-
-    The local triangles come from the kind's entry in :data:`brdfkit.scene.shapes.SHAPES`;
-    ``to_world`` places them.  Spheres are analytic for the renderers; asked for a mesh, they
-    give an icosphere of :data:`SPHERE_SUBDIVISIONS` with exact normals.
-    """
-    from .shapes import SHAPES, check_params
-
-    if hasattr(shape, "material"):
-        kind, params = shape.kind, shape.params
-    else:  # an area light's geometry
-        kind = shape.shape
-        params = check_params(kind, {"center": shape.center, "radius": shape.radius} if kind == "sphere" else {})
-    to_world = np.eye(4) if shape.to_world is None else np.asarray(shape.to_world, dtype=np.float64)
-    v, f, n = SHAPES[kind].local_mesh(params)
-    return build_mesh(v, f, n, to_world, vertex_normals=vertex_normals)
 
 
 def build_mesh(vertices, faces, normals, to_world=None, *, vertex_normals: bool = True) -> Mesh:

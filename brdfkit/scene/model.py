@@ -19,7 +19,7 @@ import numpy as np
 
 from brdfkit.brdf import BRDF
 from brdfkit.lights import AmbientLight, AreaLight, DirectionalLight, Light, PointLight, SpotLight
-from brdfkit.params import Key, check_choice, check_int, check_scalar, check_string, check_vec3, show
+from brdfkit.params import MIN_VECTOR_LENGTH, Key, check_choice, check_int, check_scalar, check_string, check_vec3, show
 from brdfkit.transform import check_transform, is_identity
 
 from .shapes import SHAPES, check_params
@@ -30,8 +30,6 @@ RGB = tuple[float, float, float]
 CAMERA_TYPES = ("perspective", "orthographic")
 #: Largest image side: keeps a typo (e.g. 25600) from allocating gigabytes.
 MAX_RESOLUTION = 16384
-#: A camera target closer than this to its origin gives no view direction.
-MIN_VIEW_LENGTH = 1e-9
 #: Camera ``up`` within this sine of the view direction gives no usable image orientation.
 MIN_UP_SINE = 1e-6
 #: The field of view a perspective camera gets when the file gives none (degrees, along x).
@@ -90,11 +88,11 @@ class Camera:
                 raise ValueError("fov: only for type = 'perspective'; an orthographic camera uses scale")
             self.scale = DEFAULT_ORTHO_SCALE if self.scale is None else self.scale
         view = np.subtract(self.target, self.origin)
-        if np.linalg.norm(view) < MIN_VIEW_LENGTH:
+        if np.linalg.norm(view) < MIN_VECTOR_LENGTH:
             raise ValueError(f"target: must differ from origin, both are {list(self.origin)}")
         view = view / np.linalg.norm(view)
         up = np.asarray(self.up, dtype=np.float64)
-        if np.linalg.norm(up) < MIN_VIEW_LENGTH or np.linalg.norm(np.cross(view, up)) < MIN_UP_SINE * np.linalg.norm(up):
+        if np.linalg.norm(up) < MIN_VECTOR_LENGTH or np.linalg.norm(np.cross(view, up)) < MIN_UP_SINE * np.linalg.norm(up):
             raise ValueError(f"up: must be non-zero and not parallel to the view direction "
                              f"{[round(float(a), 6) for a in view]}, got {list(self.up)}")
 

@@ -30,7 +30,7 @@ class ShapeType:
     ``local_mesh(params) -> (vertices, faces, normals | None)`` in the shape's own space;
     ``convex``: True when every instance is convex (affine maps keep convexity), False when it
     must be tested on its triangles; ``analytic``: Mitsuba intersects it exactly (a sphere, shaded
-    per pixel in both renderers) instead of through :func:`brdfkit.scene.meshes.triangulate`;
+    per pixel in both renderers) instead of through :func:`triangulate`;
     ``transformable``: it accepts ``to_world``.
     """
 
@@ -76,6 +76,24 @@ def check_params(kind: str, params: dict[str, Any], *, where: str = "") -> dict[
         except ValueError as err:
             raise ValueError(f"{prefix}{err}") from None
     return out
+
+
+def triangulate(shape, *, vertex_normals: bool = True) -> meshes.Mesh:
+    """The world-space mesh of ``shape``: a :class:`~brdfkit.scene.model.Shape`, or an
+    :class:`~brdfkit.lights.AreaLight` (its rectangle or sphere).
+
+    The local triangles come from the kind's entry in :data:`SHAPES`;
+    ``to_world`` places them.  Spheres are analytic for the renderers; asked for a mesh, they
+    give an icosphere of :data:`brdfkit.scene.meshes.SPHERE_SUBDIVISIONS` with exact normals.
+    """
+    if hasattr(shape, "material"):
+        kind, params = shape.kind, shape.params
+    else:  # an area light's geometry
+        kind = shape.shape
+        params = check_params(kind, {"center": shape.center, "radius": shape.radius} if kind == "sphere" else {})
+    to_world = np.eye(4) if shape.to_world is None else np.asarray(shape.to_world, dtype=np.float64)
+    v, f, n = SHAPES[kind].local_mesh(params)
+    return meshes.build_mesh(v, f, n, to_world, vertex_normals=vertex_normals)
 
 
 def _positive(name, value):

@@ -7,8 +7,9 @@ points and references are Dask tasks keyed by content, so a rerun computes only 
 
 - :mod:`.spec` — the file format and its validation; :mod:`.paths` — key paths;
 - :mod:`.plan` — points → scenes, references and content keys;
-- :mod:`.tasks` — what runs on a worker; :mod:`.adapter` — the one place brdfkit's renderers,
-  reference store and metrics are called;
+- :mod:`.tasks` — what runs on a worker: renders through the render service
+  (:func:`brdfkit.render.service.render`), references through the store, comparisons through
+  :mod:`brdfkit.compare` (Mitsuba only through :func:`brdfkit.backend.mitsuba`);
 - :mod:`.execute` — LocalCluster / ``--scheduler`` / serial execution, resume;
 - :mod:`.results` — the results folder and the tidy table; :mod:`.plots`, :mod:`.summary` — figures
   and the HTML page; :mod:`.scaling` — the N-machine estimate of ``brdfkit bench sweep``.

@@ -10,7 +10,8 @@ Flow on the client (this process):
    ``points/<key>.json`` at once, so a sweep killed at any moment keeps everything finished;
 5. the table (Parquet, CSV), plots and summary are written from the point files.
 
-Every wait is bounded: the loop waits at most :data:`POLL_S` at a time, checks the scheduler
+Every wait is bounded (:mod:`brdfkit.cluster`, shared with ``references``/``report --scheduler``):
+the loop waits at most :data:`~brdfkit.cluster.POLL_S` at a time, checks the scheduler
 connection and the workers every :data:`HEALTH_EVERY_S`, and stops with a clear error when the
 scheduler has been unreachable for :data:`SCHEDULER_LOST_S`, when no worker has been connected for
 ``wait_workers_s``, or when every worker has failed to set up Mitsuba.  A point whose task fails
@@ -30,24 +31,17 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from brdfkit import cluster
+from brdfkit.cluster import CONNECT_TIMEOUT_S, route_dask_logs  # noqa: F401 - route_dask_logs: cli/sweep.py's
 from brdfkit.errors import UserError
+from brdfkit.progress import progress
 
-from . import adapter, tasks
+from . import tasks
 from .plan import Plan
 from .results import ResultsFolder
 
-#: Longest single wait for a task to finish before the loop checks on the cluster (seconds).
-POLL_S = 0.5
-#: How often the loop asks the scheduler for its workers (seconds).
-HEALTH_EVERY_S = 2.0
-#: The client gives up on a scheduler it cannot reach for this long (seconds).
-SCHEDULER_LOST_S = 15.0
-#: Connecting to ``--scheduler`` gives up after this long (seconds).
-CONNECT_TIMEOUT_S = 30.0
 #: Starting the LocalCluster (scheduler, nannies, worker processes) gives up after this long (seconds).
 CLUSTER_START_TIMEOUT_S = 120.0
-#: Stopping the cluster waits at most this long (seconds).
-CLOSE_TIMEOUT_S = 20.0
 #: A sweep stops once this many points have died with their workers (``KilledWorker``): workers
 #: that keep dying point to the machine (a crash in Dr.Jit/LLVM, memory), not to one point.
 MAX_KILLED_POINTS = 3
@@ -68,7 +62,7 @@ PRE_SPAWN_ENVIRON = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_N
 # (Dask also sets MALLOC_TRIM_THRESHOLD_; the sweep's LocalCluster does not: see LOCAL_CLUSTER_CONFIG.)
 
 
-class SweepAborted(UserError):
+class SweepAborted(cluster.ClusterAborted):
     """The sweep stopped before every point finished; what finished is saved and a rerun resumes."""
 
 
@@ -168,20 +162,27 @@ def run(plan: Plan, opts: RunOptions) -> RunStats:
 
 
 def _load_stored(plan: Plan, needed: list[str], store: Path) -> dict:
+    from brdfkit.render.references import get_reference
+
     out = {}
     for key in needed:
         job = plan.refs[key]
-        ref = adapter.stored_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
-                                       effects=job.effects(), store=store)
-        if ref is not None:
-            out[key] = ref
+        try:  # the reference in the store for exactly these settings and this scene content
+            out[key] = get_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
+                                     store=Path(store), render_if_missing=False, effects=job.effects(), progress=False)
+        except UserError:
+            pass
     return out
 
 
 def _store(plan: Plan, key: str, ref, store: Path):
+    """Put a reference rendered on a worker into ``store`` (:func:`~brdfkit.render.references.keep_reference`:
+    the store's lock and commit protocol, images first, sidecar last); returns the stored reference."""
+    from brdfkit.render.references import keep_reference
+
     job = plan.refs[key]
-    return adapter.store_reference(ref, job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
-                                   effects=job.effects(), store=store)
+    return keep_reference(ref, job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed, effects=job.effects(),
+                          store=Path(store))
 
 
 def _worker_environ() -> None:
@@ -203,7 +204,7 @@ def _run_serial(plan, todo, needed, results: ResultsFolder, opts: RunOptions, st
     stats.workers, stats.threads = 1, tasks.setup_worker(opts.threads)["threads"]
     refs = _load_stored(plan, needed, opts.store_dir)
     stats.references_loaded = len(refs)
-    with adapter.progress(len(todo), f"sweep {plan.spec.name}", "point", opts.progress) as bar:
+    with progress(len(todo), f"sweep {plan.spec.name}", unit="point", enabled=opts.progress) as bar:
         for job in todo:
             try:
                 for key in job.refs:
@@ -232,13 +233,6 @@ def _run_serial(plan, todo, needed, results: ResultsFolder, opts: RunOptions, st
 
 
 # --- Dask ------------------------------------------------------------------------------------------------
-
-
-def _has_bokeh() -> bool:
-    """Whether this process can serve Dask's dashboard pages (they need bokeh)."""
-    import importlib.util
-
-    return importlib.util.find_spec("bokeh") is not None
 
 
 #: Dask settings of the sweep's own LocalCluster:
@@ -273,18 +267,13 @@ def _connect(opts: RunOptions):
     from distributed import Client
 
     if opts.scheduler:
-        try:
-            client = Client(opts.scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
-        except (OSError, TimeoutError) as err:
-            raise UserError(f"--scheduler {opts.scheduler}: cannot connect within {CONNECT_TIMEOUT_S:g} s "
-                            f"({type(err).__name__}: {err})") from None
-        return client, None, opts.threads
+        return cluster.connect(opts.scheduler), None, opts.threads
     processes, threads = default_layout()
     processes = opts.processes or processes
     threads = opts.threads or max(1, (os.cpu_count() or 1) // processes)
-    cluster = start_local_cluster(processes)
-    client = Client(cluster, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
-    return client, cluster, threads
+    local = start_local_cluster(processes)
+    client = Client(local, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+    return client, local, threads
 
 
 def _run_dask(plan, todo, needed, results: ResultsFolder, opts: RunOptions, stats: RunStats) -> None:
@@ -308,13 +297,13 @@ def _run_dask(plan, todo, needed, results: ResultsFolder, opts: RunOptions, stat
         raise SweepAborted(f"the Dask cluster did not start within {CLUSTER_START_TIMEOUT_S:g} s")
     if "error" in box:
         raise box["error"]
-    client, cluster, threads = box["value"]
+    client, local, threads = box["value"]
     stats.threads = threads
     stats.mode = "dask-scheduler" if opts.scheduler else "dask-local"
     stats.references_loaded = len(stored)
     try:
         stats.scheduler = str(client.scheduler.address)
-        link = _dashboard_link(client)
+        link = cluster.dashboard_link(client)
         stats.dashboard = link
         _say(opts, f"brdfkit sweep: {len(todo)} of {len(plan.points)} points to compute "
                    f"({stats.points_done_before} already in {results.out}); scheduler {stats.scheduler}"
@@ -322,100 +311,13 @@ def _run_dask(plan, todo, needed, results: ResultsFolder, opts: RunOptions, stat
         _submit_and_collect(client, plan, todo, needed, stored, threads, results, opts, stats, box.get("warm", {}))
     finally:
         # Close in the background: the caller writes the outputs meanwhile, then calls wait_closed().
-        closer = threading.Thread(target=_close, args=(client, cluster), name="brdfkit-sweep-close", daemon=True)
-        closer.start()
-        _closing.append(closer)
+        cluster.close_later(client, local)
 
 
-_closing: list[threading.Thread] = []
-
-#: The loggers of Dask and of the libraries it runs on: during a sweep their records (a lost scheduler's
-#: reconnection tracebacks, a closing cluster's warnings) go to :data:`DASK_LOG` in the results folder,
-#: not the terminal, where the sweep says what happened in one line of its own.
-DASK_LOGGERS = ("distributed", "dask", "tornado", "asyncio", "bokeh")
-DASK_LOG = "dask.log"
-
-
-def route_dask_logs(path: Path) -> Path:
-    """Send Dask's logging, uncaught exceptions of its threads and "Exception ignored" reports (an
-    atexit hook of a cluster torn down by Ctrl-C) to the file ``path`` instead of stderr."""
-    import distributed  # noqa: F401 - importing it installs Dask's own stderr handlers, replaced here
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handler = logging.FileHandler(path, encoding="utf-8", delay=True)
-    handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s: %(message)s"))
-    # Dask's configuration gives some of its sub-loggers handlers of their own (distributed.client, ...):
-    # those lose theirs and pass their records up to the file.
-    names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in DASK_LOGGERS]
-    for name in set(names) | set(DASK_LOGGERS):
-        logger = logging.getLogger(name)
-        for old in list(logger.handlers):
-            logger.removeHandler(old)
-        top = name in DASK_LOGGERS
-        if top:
-            logger.addHandler(handler)
-        logger.propagate = not top
-    log = logging.getLogger("distributed")
-
-    def thread_hook(args):
-        log.error("uncaught exception in thread %s", getattr(args.thread, "name", "?"),
-                  exc_info=(args.exc_type, args.exc_value, args.exc_traceback))
-
-    def unraisable_hook(unraisable):
-        log.error("%s: %r", unraisable.err_msg or "Exception ignored in", unraisable.object,
-                  exc_info=(unraisable.exc_type, unraisable.exc_value, unraisable.exc_traceback))
-
-    threading.excepthook = thread_hook
-    sys.unraisablehook = unraisable_hook
-    return path
-
-
-def close_now() -> None:
-    """After an interruption: finish closing the clusters (bounded), and drop distributed's own atexit
-    hook, which would try again on a half-closed cluster at exit."""
-    import atexit
-
-    wait_closed()
-    with contextlib.suppress(Exception):
-        from distributed.deploy import spec as _spec
-
-        atexit.unregister(_spec.close_clusters)
-
-
-def _close(client, cluster) -> None:
-    with contextlib.suppress(Exception):
-        client.close(timeout=CLOSE_TIMEOUT_S)
-    if cluster is not None:
-        with contextlib.suppress(Exception):
-            cluster.close(timeout=CLOSE_TIMEOUT_S)
-
-
-def wait_closed(timeout: float = CLOSE_TIMEOUT_S * 2) -> None:
-    """Wait (bounded) for the clusters of earlier runs to finish closing."""
-    deadline = time.monotonic() + timeout
-    while _closing:
-        _closing.pop().join(max(0.0, deadline - time.monotonic()))
-
-
-def _dashboard_link(client) -> str:
-    """The dashboard's address when the scheduler serves one (its HTTP server runs without bokeh too,
-    but the pages need bokeh), else ""."""
-    try:
-        services = client.scheduler_info().get("services", {})
-        if "dashboard" not in services or not client.run_on_scheduler(_has_bokeh):
-            return ""
-    except Exception:
-        return ""
-    return str(client.dashboard_link)
-
-
-def _killed_worker_type():
-    try:
-        from distributed import KilledWorker
-    except ImportError:  # where distributed does not export it at the top
-        from distributed.scheduler import KilledWorker
-    return KilledWorker
+# Kept under their old names for the sweep's callers (brdfkit/sweep/cli.py, __init__.py).
+DASK_LOG = cluster.DASK_LOG
+close_now = cluster.close_now
+wait_closed = cluster.wait_closed
 
 
 def _warm(client, threads) -> dict:
@@ -428,9 +330,7 @@ def _warm(client, threads) -> dict:
 
 def _submit_and_collect(client, plan, todo, needed, stored, threads, results: ResultsFolder, opts: RunOptions,
                         stats: RunStats, warmed: dict) -> None:
-    from distributed import wait
-
-    KilledWorker = _killed_worker_type()
+    KilledWorker = cluster.killed_worker_type()
     bad_workers: dict[str, str] = {}
 
     def retire(worker: str, why: str) -> None:
@@ -471,24 +371,15 @@ def _submit_and_collect(client, plan, todo, needed, stored, threads, results: Re
 
     killed = 0
     lost: list = []
-    last_health = 0.0
-    unreachable_since: float | None = None
-    no_workers_since: float | None = None
+    health = cluster.Health(client, wait_workers_s=opts.wait_workers_s, saved=lambda: _saved(stats),
+                            error=SweepAborted)
     last_table = time.time()
     desc = f"sweep {plan.spec.name}"
-    with adapter.progress(len(todo), desc, "point", opts.progress) as bar:
+    with progress(len(todo), desc, unit="point", enabled=opts.progress) as bar:
         if stats.points_done_before:
             bar.set_postfix_str(f"{stats.points_done_before} done earlier")
         while live:
-            try:
-                with client.as_current():
-                    done, _ = wait(list(live), timeout=POLL_S, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                done = set()
-            except Exception:  # a comm error while the scheduler goes away: the health check decides
-                done = set()
-                time.sleep(POLL_S)
-            for f in done:
+            for f in cluster.wait_some(client, live):
                 kind, key = live.pop(f)
                 status = f.status
                 if status == "finished":
@@ -519,8 +410,7 @@ def _submit_and_collect(client, plan, todo, needed, stored, threads, results: Re
                     text = f"{type(exc).__name__}: {exc}"
                     if isinstance(exc, KilledWorker):
                         killed += 1
-                        text = (f"the workers running it died ({exc}); a crash inside Dr.Jit/LLVM or the machine "
-                                "running out of memory — the worker logs say which")
+                        text = cluster.killed_text(exc)
                     if kind == "point":
                         stats.points_failed += 1
                         stats.errors[key] = text
@@ -536,16 +426,9 @@ def _submit_and_collect(client, plan, todo, needed, stored, threads, results: Re
                 else:  # cancelled or lost: the scheduler went away, or forgot the task
                     lost.append((f, kind, key, status))
             now = time.time()
-            if now - last_health >= HEALTH_EVERY_S or lost:
-                last_health = now
-                n_workers = _worker_count(client)
-                if n_workers is None:
-                    unreachable_since = unreachable_since or now
-                    if now - unreachable_since > SCHEDULER_LOST_S:
-                        raise SweepAborted(f"lost the Dask scheduler {stats.scheduler} (unreachable for "
-                                           f"{SCHEDULER_LOST_S:g} s); {_saved(stats)}")
-                else:
-                    unreachable_since = None
+            if health.due(now) or lost:
+                n_workers = health.check(now, broken="; ".join(bad_workers.values()))
+                if n_workers is not None:
                     if lost and client.status == "running":
                         for f, kind, key, why in lost:  # the scheduler is fine: these tasks were lost
                             if kind == "point":
@@ -554,33 +437,13 @@ def _submit_and_collect(client, plan, todo, needed, stored, threads, results: Re
                                 results.write_error(jobs[key], f"lost by the scheduler ({why})")
                                 bar.update(1)
                         lost.clear()
-                    if n_workers == 0:
-                        if bad_workers:
-                            raise SweepAborted(f"no worker can render: {'; '.join(bad_workers.values())}; "
-                                               f"{_saved(stats)}")
-                        no_workers_since = no_workers_since or now
-                        if now - no_workers_since > opts.wait_workers_s:
-                            raise SweepAborted(f"no worker connected to {stats.scheduler} for "
-                                               f"{opts.wait_workers_s:g} s; {_saved(stats)}")
-                    else:
-                        no_workers_since = None
-                        stats.workers = max(stats.workers, n_workers)
+                    stats.workers = max(stats.workers, n_workers)
             if now - last_table >= TABLE_EVERY_S:
                 last_table = now
                 with contextlib.suppress(Exception):
                     results.write_table(results.table(plan))
     if lost:
         raise SweepAborted(f"lost the Dask scheduler {stats.scheduler}; {_saved(stats)}")
-
-
-def _worker_count(client) -> int | None:
-    """Workers connected to the scheduler now, or None when the scheduler cannot be reached."""
-    if client.status not in ("running",):
-        return None
-    try:
-        return len(client.nthreads())
-    except Exception:
-        return None
 
 
 def _task_times(stats: RunStats, rec: dict) -> None:

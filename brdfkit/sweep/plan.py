@@ -19,10 +19,10 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from brdfkit.errors import UserError, quote
+from brdfkit.effects import Effects
+from brdfkit.errors import UserError, did_you_mean, quote
 
-from . import adapter
-from .spec import Point, Spec
+from .spec import Point, Spec, build_model
 
 #: Bumped when a point's result changes meaning (columns, estimator): every point is then recomputed.
 FORMAT = 1
@@ -43,7 +43,7 @@ class RefJob:
     switches: dict  # ambient, specular, area_lights, spectral
 
     def effects(self):
-        return adapter.effects(**self.switches)
+        return Effects(**self.switches)
 
 
 @dataclass
@@ -91,7 +91,7 @@ class _Scenes:
 
     def source(self, entry: str, where: str):
         if entry not in self.sources:
-            self.sources[entry] = adapter.scene_source(entry, self.spec.base_dir, label=where)
+            self.sources[entry] = scene_source(entry, self.spec.base_dir, label=where)
         return self.sources[entry]
 
     def base(self, point: Point):
@@ -110,8 +110,10 @@ class _Scenes:
             data["lights"] = [x for x in data.get("lights", []) if isinstance(x, dict) and x.get("type") == "ambient"]
             data["lights"] += ring_lights(point.light_ring)
         default = Path(point.scene).stem if point.scene.endswith(".toml") else point.scene
-        scene = adapter.build_scene(data, label=f"{where}: scene {point.scene}", base_dir=base_dir,
-                                    default_name=default, source=source)
+        from brdfkit.scene.load import from_dict
+
+        scene = from_dict(copy.deepcopy(data), label=f"{where}: scene {point.scene}", base_dir=base_dir,
+                          default_name=default, source=source)
         self.built[cache_key] = scene
         return scene
 
@@ -157,7 +159,7 @@ def make_plan(spec: Spec) -> Plan:
     jobs: list[PointJob] = []
     seen: set[str] = set()
     duplicates = 0
-    hash_of = adapter.scene_hash
+    from brdfkit.scene import scene_hash as hash_of
 
     for point in spec.points:
         where = f"{spec.label}: {point.origin}" if point.origin else spec.label
@@ -165,13 +167,11 @@ def make_plan(spec: Spec) -> Plan:
         targets = _target_shapes(base, point.model_shapes, where)
         local_scene = base
         if point.model is not None:
-            local_scene = adapter.with_materials(base, adapter.build_model(point.model, where=f"{where}: model"),
-                                                 targets)
+            local_scene = with_materials(base, build_model(point.model, where=f"{where}: model"), targets)
         ref_spec = point.reference_model if point.reference_model is not None else point.model
         ref_scene = base
         if ref_spec is not None:
-            ref_scene = adapter.with_materials(base, adapter.build_model(ref_spec, where=f"{where}: reference_model"),
-                                               targets)
+            ref_scene = with_materials(base, build_model(ref_spec, where=f"{where}: reference_model"), targets)
         ref_hash = hash_of(ref_scene)
         ref_scene = replace(ref_scene, name=f"{base.name}-{ref_hash[:NAME_HASH_CHARS]}")
         r = point.reference
@@ -209,3 +209,38 @@ def make_plan(spec: Spec) -> Plan:
         jobs.append(PointJob(key=key, point=point, scene=local_scene, local=dict(point.local),
                              compare=dict(point.compare), refs=tuple(ref_keys), info=info))
     return Plan(spec=spec, points=jobs, refs=refs, duplicates=duplicates)
+
+
+def scene_source(entry: str, spec_dir: Path, *, label: str) -> tuple[dict, Path, str]:
+    """The parsed TOML table of a scene (a built-in name, or a file relative to ``spec_dir``),
+    the folder its mesh files resolve from, and its source string (``builtin:NAME`` or a path)."""
+    import os
+    import tomllib
+
+    from brdfkit.scene import builtin_names
+    from brdfkit.scene.library import builtin_path
+    from brdfkit.scene.load import read_scene_text
+
+    if entry in builtin_names() and not entry.endswith(".toml"):
+        path = builtin_path(entry)
+        source = f"builtin:{entry}"
+        text = path.read_text(encoding="utf-8")
+    else:
+        path = Path(entry)
+        path = path if path.is_absolute() else spec_dir / path
+        if not os.path.lexists(path) and not entry.endswith(".toml"):
+            raise UserError(f"{label}: {quote(entry)}: no such scene file or built-in scene; built-ins: "
+                            f"{', '.join(builtin_names())}{did_you_mean(entry, builtin_names())}")
+        text = read_scene_text(path, label=f"{label}: {entry}")
+        source = str(path.resolve())
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise UserError(f"{label}: {entry}: invalid TOML: {err}") from None
+    return data, path.parent, source
+
+
+def with_materials(scene, model, shapes: list[int]):
+    """A copy of ``scene`` whose shapes at ``shapes`` have material ``model``."""
+    new = [replace(s, material=model) if i in shapes else s for i, s in enumerate(scene.shapes)]
+    return replace(scene, shapes=new)

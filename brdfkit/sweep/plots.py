@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from brdfkit.compare.metrics import heading
+
 #: Lines drawn in one figure at most (a legend of more is unreadable); the rest are named in the caption.
 MAX_SERIES = 10
 #: A numeric axis spanning at least this ratio (all values > 0) is drawn on a log scale by default.
@@ -25,8 +27,6 @@ LOG_RATIO = 20.0
 FIG_SIZE = (5.6, 3.6)
 DPI = 110
 
-METRIC_LABELS = {"flip_ldr": "FLIP (LDR)", "flip_hdr": "FLIP (HDR)", "ssim": "SSIM", "psnr": "PSNR [dB]",
-                 "delta_e2000": "ΔE2000", "rmse": "RMSE", "relmse": "relMSE"}
 
 
 def _numeric(values) -> bool:
@@ -108,9 +108,8 @@ def draw(df: pd.DataFrame, cfg: dict, metric: str, higher_is_better: bool, *, ti
         ax.set_xticks(range(len(order)))
         ax.set_xticklabels(order, rotation=20, ha="right")
     ax.set_xlabel(x)
-    ax.set_ylabel(METRIC_LABELS.get(metric, metric) + (" (higher is better)" if higher_is_better else
-                                                       " (lower is better)"))
-    ax.set_title(f"{METRIC_LABELS.get(metric, metric)} against {x}{title_extra}", fontsize=10)
+    ax.set_ylabel(heading(metric) + (" (higher is better)" if higher_is_better else " (lower is better)"))
+    ax.set_title(f"{heading(metric)} against {x}{title_extra}", fontsize=10)
     ax.grid(True, alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
     if d[floor_col].notna().any() if floor_col in d else False:
@@ -144,7 +143,7 @@ def write_plots(df: pd.DataFrame, axes: list[str], metrics: list[str], explicit:
     """Write the PNGs into ``folder``; returns [{path, x, metric, facet, notes}] in drawing order."""
     import matplotlib.pyplot as plt
 
-    from . import adapter
+    from brdfkit.io import atomic_write
 
     folder = Path(folder)
     out = []
@@ -158,7 +157,7 @@ def write_plots(df: pd.DataFrame, axes: list[str], metrics: list[str], explicit:
                 fig, notes = draw(rows, cfg, metric, higher_is_better(metric), title_extra=facet)
                 name = slug(f"{metric}-vs-{cfg['x']}" + (f"-{k}" if facet else "")) + ".png"
                 path = folder / name
-                with adapter.atomic_write(path, ".png") as tmp:
+                with atomic_write(path, ".png") as tmp:
                     fig.savefig(tmp, format="png", dpi=DPI)
                 plt.close(fig)
                 out.append({"path": path, "x": cfg["x"], "metric": metric, "facet": facet.strip(" —"),

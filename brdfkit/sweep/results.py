@@ -25,7 +25,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import adapter
+from brdfkit.io import atomic_write, make_dirs, write_text
+
 from .plan import FORMAT, Plan
 
 #: Settings shown as columns of every row (when not already a swept parameter).
@@ -45,9 +46,9 @@ class ResultsFolder:
         self.errors = self.out / "errors"
 
     def prepare(self, spec_text: str) -> None:
-        adapter.make_dirs(self.points)
+        make_dirs(self.points)
         if spec_text:
-            adapter.write_text(self.out / "spec.toml", spec_text)
+            write_text(self.out / "spec.toml", spec_text)
 
     # --- points -------------------------------------------------------------------------------------
     def done(self) -> dict[str, dict]:
@@ -71,13 +72,13 @@ class ResultsFolder:
                "overrides": job.point.overrides, "info": job.info, "refs": list(job.refs),
                "result": {k: _jsonable(v) for k, v in result.items()}, "run": run_id,
                "written_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
-        adapter.write_text(self.points / f"{job.key}.json", json.dumps(rec, indent=1, default=str) + "\n")
+        write_text(self.points / f"{job.key}.json", json.dumps(rec, indent=1, default=str) + "\n")
         err = self.errors / f"{job.key}.txt"
         if err.exists():
             err.unlink()
 
     def write_error(self, job, text: str) -> None:
-        adapter.write_text(self.errors / f"{job.key}.txt", f"{job.point.origin}\n{text}\n")
+        write_text(self.errors / f"{job.key}.txt", f"{job.point.origin}\n{text}\n")
 
     def clear_errors(self) -> None:
         if self.errors.is_dir():
@@ -112,9 +113,9 @@ class ResultsFolder:
         return pd.DataFrame(rows)
 
     def write_table(self, df: pd.DataFrame) -> None:
-        with adapter.atomic_write(self.out / "results.csv") as tmp:
+        with atomic_write(self.out / "results.csv") as tmp:
             df.to_csv(tmp, index=False)
-        with adapter.atomic_write(self.out / "results.parquet") as tmp:
+        with atomic_write(self.out / "results.parquet") as tmp:
             _for_parquet(df).to_parquet(tmp, index=False)
 
     # --- the run log ---------------------------------------------------------------------------------
@@ -132,7 +133,7 @@ class ResultsFolder:
 
     def log_run(self, record: dict) -> None:
         lines = [json.dumps(r, default=str) for r in self.runs()] + [json.dumps(record, default=str)]
-        adapter.write_text(self.out / "runs.jsonl", "\n".join(lines) + "\n")
+        write_text(self.out / "runs.jsonl", "\n".join(lines) + "\n")
 
 
 def _for_parquet(df: pd.DataFrame) -> pd.DataFrame:

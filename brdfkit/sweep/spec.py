@@ -17,11 +17,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from brdfkit.compare.metrics import metric_name
+from brdfkit.effects import Effects
 from brdfkit.errors import UserError, did_you_mean, quote
 from brdfkit.io import parse_toml, read_toml_text
-from brdfkit.params import finite_or_inf, show
+from brdfkit.params import check_rgb, finite_or_inf, show
+from brdfkit.render.moments import MAX_SPP
 
-from . import adapter, paths
+from . import paths
 
 TOP_KEYS = ("name", "description", "scenes", "model_shapes", "model", "reference_model", "scene", "light_ring",
             "local", "reference", "compare", "grid", "points", "plots")
@@ -51,8 +54,6 @@ MAX_SPEC_BYTES = 1 << 20
 #: Most points one sweep may expand to: keeps a typo (an axis of 10 000 values squared) from
 #: planning millions of renders.
 MAX_POINTS = 100_000
-#: Most samples per pixel of either renderer (the reference store's passes handle large ones).
-MAX_SPP = 1 << 20
 #: Most lights a light ring may place.
 MAX_RING_LIGHTS = 256
 
@@ -183,7 +184,7 @@ def from_dict(data: dict, *, label: str, base_dir: Path, default_name: str = "sw
                                   f"got {show(name)}")
     if "scenes" not in data:
         raise _err(label, "scenes", "required key is missing; e.g. scenes = [\"sphere-point\"] "
-                                    f"(built-ins: {', '.join(adapter.builtin_scene_names())})")
+                                    f"(built-ins: {', '.join(_builtin_names())})")
     base = {
         "scenes": data["scenes"],
         "model_shapes": data.get("model_shapes", "all"),
@@ -264,7 +265,7 @@ def from_dict(data: dict, *, label: str, base_dir: Path, default_name: str = "sw
 
 
 def _local_keys() -> tuple[str, ...]:
-    return LOCAL_KEYS + tuple(k for k in adapter.effects_fields() if k not in MITSUBA_ONLY)
+    return LOCAL_KEYS + tuple(k for k in Effects.__dataclass_fields__ if k not in MITSUBA_ONLY)
 
 
 def _check_override_path(label: str, origin: str, path: str) -> None:
@@ -326,7 +327,7 @@ def _resolve(label: str, base: dict, origin: str, overrides: list[tuple[str, Any
             if not isinstance(sections[key], dict):
                 raise UserError(f"{pwhere}: {key}: expected a table like {{ model = \"ggx\", roughness = 0.3 }}, "
                                 f"got {show(sections[key])}")
-            adapter.build_model(sections[key], where=f"{pwhere}: {key}")
+            build_model(sections[key], where=f"{pwhere}: {key}")
     shapes = sections["model_shapes"]
     if not (shapes == "all" or (isinstance(shapes, list) and shapes
                                 and all(isinstance(s, str) or (isinstance(s, int) and not isinstance(s, bool)
@@ -356,7 +357,7 @@ def _check_local(where: str, local: dict) -> dict:
            "seed": _int(where, "local.seed", local["seed"], 0, (1 << 32) - 1)}
     switches = {k: v for k, v in local.items() if k not in LOCAL_KEYS}
     try:
-        adapter.effects(**switches)
+        Effects(**switches)
     except UserError as err:
         raise UserError(f"{where}: local.{str(err).removeprefix('effects.')}") from None
     out.update(switches)
@@ -385,14 +386,10 @@ def _check_compare(where: str, cmp: dict) -> dict:
     if not isinstance(cmp, dict):
         raise UserError(f"{where}: compare: expected a table, got {show(cmp)}")
     _table(where, "compare", cmp, COMPARE_KEYS)
-    names = adapter.metric_names()
     metrics = cmp["metrics"]
     if not (isinstance(metrics, list) and metrics and all(isinstance(m, str) for m in metrics)):
         raise UserError(f"{where}: compare.metrics: expected an array of metric names, got {show(metrics)}")
-    for i, m in enumerate(metrics):
-        if m not in names:
-            raise UserError(f"{where}: compare.metrics[{i}]: unknown metric {quote(m)}; allowed: {', '.join(names)}"
-                            f"{did_you_mean(m, names)}")
+    metrics = [metric_name(m, option=f"{where}: compare.metrics[{i}]") for i, m in enumerate(metrics)]
     if len(set(metrics)) != len(metrics):
         raise UserError(f"{where}: compare.metrics: a metric is listed twice: {show(metrics)}")
     exposure = cmp["exposure"]
@@ -432,7 +429,7 @@ def _check_ring(where: str, ring) -> dict | None:
         raise UserError(f"{where}: light_ring.center: expected 3 numbers, got {show(c)}")
     out["center"] = [_number(where, f"light_ring.center[{i}]", x) for i, x in enumerate(c)]
     try:  # a colour, parsed where every colour is (brdfkit.params.check_rgb)
-        out["intensity"] = list(adapter.check_rgb("light_ring.intensity", r["intensity"]))
+        out["intensity"] = list(check_rgb("light_ring.intensity", r["intensity"]))
     except ValueError as err:
         raise UserError(f"{where}: {err} (total W/sr, split between the lights)") from None
     return out
@@ -452,9 +449,10 @@ def _plots(label: str, raw, axes: list[str], points: list[Point]) -> list[dict]:
             raise _err(label, f"{where}.x", f"expected one of the paths the sweep varies ({', '.join(axes) or 'none'}), "
                                             f"got {show(p['x'])}")
         ms = p.get("metrics", metrics)
-        if not (isinstance(ms, list) and ms and all(m in metrics for m in ms)):
+        if not (isinstance(ms, list) and ms and all(isinstance(m, str) for m in ms)):
             raise _err(label, f"{where}.metrics", f"expected an array of the compared metrics "
                                                   f"({', '.join(metrics)}), got {show(ms)}")
+        ms = [metric_name(m, option=f"{label}: {where}.metrics[{j}]", among=metrics) for j, m in enumerate(ms)]
         series = p.get("series")
         if series is not None:
             series = [series] if isinstance(series, str) else series
@@ -467,3 +465,21 @@ def _plots(label: str, raw, axes: list[str], points: list[Point]) -> list[dict]:
         out.append({"x": p["x"], "metrics": list(ms), "series": series, "logx": p.get("logx"),
                     "logy": p.get("logy", False)})
     return out
+
+
+def _builtin_names() -> list[str]:
+    from brdfkit.scene import builtin_names
+
+    return builtin_names()
+
+
+def build_model(spec: dict, *, where: str):
+    """A BRDF from its spec; a :class:`UserError` naming ``where`` for a bad one."""
+    from brdfkit.brdf import from_spec
+
+    try:
+        return from_spec(spec, where=where)
+    except UserError:
+        raise
+    except ValueError as err:
+        raise UserError(str(err)) from None

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import adapter
+from brdfkit.io import write_text
+
 from .plan import Plan
 from .plots import best_table, write_plots
 from .results import ResultsFolder
@@ -30,9 +31,9 @@ def write_outputs(plan: Plan, out: Path, stats=None) -> dict:
     results.write_table(df)
     metrics = plan.points[0].compare["metrics"] if plan.points else []
     plots = write_plots(df, plan.spec.axes, metrics, plan.spec.plots, Path(out) / "plots",
-                        adapter.metric_higher_is_better)
+                        higher_is_better)
     page = render_page(plan, df, plots, results.runs(), results)
-    adapter.write_text(Path(out) / "index.html", page)
+    write_text(Path(out) / "index.html", page)
     return {"table": Path(out) / "results.parquet", "csv": Path(out) / "results.csv",
             "html": Path(out) / "index.html", "plots": [p["path"] for p in plots]}
 
@@ -42,7 +43,7 @@ def _img(path: Path) -> str:
 
 
 def render_page(plan: Plan, df: pd.DataFrame, plots: list[dict], runs: list[dict], results: ResultsFolder) -> str:
-    H = adapter.html_helpers()
+    from brdfkit.report import html as H
     spec = plan.spec
     metrics = plan.points[0].compare["metrics"] if plan.points else []
     parts = [f"<h1>Sweep {escape(spec.name)}</h1>"]
@@ -70,7 +71,7 @@ def render_page(plan: Plan, df: pd.DataFrame, plots: list[dict], runs: list[dict
         parts.append("</div>")
     if metrics and not df.empty:
         m = metrics[0]
-        best = best_table(df, spec.axes, m, adapter.metric_higher_is_better(m))
+        best = best_table(df, spec.axes, m, higher_is_better(m))
         if not best.empty:
             parts.append(f"<h2>Best value per series (by {escape(m)})</h2>")
             parts.append(H.table(list(best.columns), best.itertuples(index=False), left=2))
@@ -105,3 +106,10 @@ def render_page(plan: Plan, df: pd.DataFrame, plots: list[dict], runs: list[dict
                      + escape("\n".join(e.read_text()[:2000] for e in errors[:20])) + "</pre>")
     parts.append("<h2>Sweep file</h2><pre>" + escape(spec.text or "") + "</pre>")
     return H.page(f"Sweep {spec.name}", parts)
+
+
+def higher_is_better(metric: str) -> bool:
+    """Whether a larger value of ``metric`` is better (its registry entry, brdfkit.compare.METRICS)."""
+    from brdfkit.compare import METRICS
+
+    return bool(METRICS[metric].higher_is_better)

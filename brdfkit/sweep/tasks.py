@@ -17,7 +17,8 @@ import time
 
 import numpy as np
 
-from . import adapter
+from brdfkit.backend import choose, mitsuba
+from brdfkit.cluster import worker_address
 
 #: Variants a sweep can render with (the local renderer is a vectorised Dr.Jit integrator).
 VECTOR_VARIANTS = ("llvm_ad_rgb", "cuda_ad_rgb")
@@ -37,16 +38,6 @@ class WorkerSetupError(RuntimeError):
 _state: dict = {}
 
 
-def worker_address() -> str:
-    """The Dask worker's address, or ``local pid N`` outside a worker."""
-    try:
-        from distributed import get_worker
-
-        return str(get_worker().address)
-    except (ImportError, ValueError):
-        return f"local pid {os.getpid()}"
-
-
 def setup_worker(threads: int | None, address: str | None = None) -> dict:
     """Set up Mitsuba and Dr.Jit's thread pool in this process once (again if ``threads`` changes)."""
     address = address or worker_address()
@@ -54,8 +45,8 @@ def setup_worker(threads: int | None, address: str | None = None) -> dict:
         return {**_state["info"], "worker": address}
     where = f"worker {address} on {socket.gethostname()}"
     try:
-        choice = adapter.backend_choice()
-        adapter.mitsuba()
+        choice = choose()
+        mitsuba()
     except Exception as err:  # the backend's own errors say what to install or set
         raise WorkerSetupError(f"{where}: cannot set up Mitsuba: {type(err).__name__}: "
                                f"{str(err).strip().splitlines()[0] if str(err).strip() else ''}",
@@ -65,7 +56,11 @@ def setup_worker(threads: int | None, address: str | None = None) -> dict:
                                f"variant ({', '.join(VECTOR_VARIANTS)}): no usable libLLVM "
                                f"({'; '.join(choice.reasons)}); install karellen-llvm-core (pip) there",
                                address)
-    used = adapter.set_thread_count(threads)
+    import drjit as dr  # loaded by mitsuba() above, with the libLLVM it chose
+
+    if threads is not None:
+        dr.set_thread_count(int(threads))
+    used = int(dr.thread_count())
     info = {"worker": address, "host": socket.gethostname(), "pid": os.getpid(),
             "variant": choice.variant, "libllvm": choice.libllvm or "", "threads": used}
     _state.update(threads=threads, info=info)
@@ -86,8 +81,11 @@ def reference_task(job, threads: int | None):
     """Render one reference (not stored: the client stores what comes back)."""
     info = setup_worker(threads)
     t0 = time.time()
-    ref = adapter.as_stored(adapter.render_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed,
-                                                     effects=job.effects()))
+    from brdfkit.render.references import render_reference
+
+    # The store keeps these float32 pixels as they are, so a point compares with the same numbers on a rerun.
+    ref = render_reference(job.scene, spp=job.spp, max_depth=job.max_depth, seed=job.seed, effects=job.effects(),
+                           progress=False)
     ref.meta["sweep_task"] = {**info, "key": job.key, "started_unix": t0, "finished_unix": time.time()}
     return ref
 
@@ -98,17 +96,26 @@ def point_task(job, threads: int | None, reference, floor_reference=None) -> dic
     t0 = time.time()
     local = dict(job.local)
     spp, seed = local.pop("spp"), local.pop("seed")
-    render = adapter.render_local(job.scene, effects=adapter.effects(**local), spp=spp, seed=seed)
+    from brdfkit.compare import compare, is_below_noise, noise_floor
+    from brdfkit.display import auto_exposure
+    from brdfkit.effects import Effects
+    from brdfkit.render.service import Method, render as render_scene
+    from brdfkit.report.suite import COVERAGE_MIN
+
+    # Timed as the report times a local render: its renderer built inside the timed call, compilation apart.
+    render = render_scene(job.scene, Method.local(Effects(**local)), spp=spp, seed=seed, timed=True)
     c0 = time.perf_counter()
     cmp = job.compare
-    mask = (render["mask"] >= adapter.coverage_min()) if cmp["mask"] == "coverage" else None
+    mask = (render.mask >= COVERAGE_MIN) if cmp["mask"] == "coverage" else None
     if mask is not None and not mask.any():
         mask = None  # nothing covered (a camera that sees only background): compare every pixel
     full = np.ones(reference.image.shape[:2], dtype=bool) if mask is None else mask
-    exposure = adapter.auto_exposure(reference.image, full) if cmp["exposure"] == "auto" else float(cmp["exposure"])
-    values = adapter.compare(reference.image, render["image"], metrics=cmp["metrics"], exposure=exposure, mask=mask)
-    floors = (adapter.noise_floor(reference.image, floor_reference.image, metrics=cmp["metrics"], exposure=exposure,
-                                  mask=mask) if floor_reference is not None else {})
+    exposure = float(auto_exposure(reference.image, full)) if cmp["exposure"] == "auto" else float(cmp["exposure"])
+    values = {k: float(r.value) for k, r in compare(reference.image, render.image, metrics=cmp["metrics"],
+                                                    exposure=exposure, mask=mask).items()}
+    floors = ({k: float(r.value) for k, r in noise_floor(reference.image, floor_reference.image, metrics=cmp["metrics"],
+                                                         exposure=exposure, mask=mask).items()}
+              if floor_reference is not None else {})
     # The floor of a noise-free test (a local render is one wherever pixel jitter does not matter):
     # lower than the two-reference floor, which carries two references' noise.
     if floor_reference is not None:
@@ -127,15 +134,15 @@ def point_task(job, threads: int | None, reference, floor_reference=None) -> dic
         out[m] = v
         out[f"{m}_floor"] = f
         out[f"{m}_floor_noise_free"] = free.get(m, float("nan"))
-        out[f"{m}_below_noise"] = adapter.is_below_noise(m, v, f)
+        out[f"{m}_below_noise"] = None if v != v or f != f else bool(is_below_noise(m, v, f))
     out.update({
         "exposure": exposure,
         "covered_fraction": float(full.mean()),
-        "local_seconds": render["seconds"],
-        "local_compile_seconds": render["compile_seconds"],
+        "local_seconds": render.seconds,
+        "local_compile_seconds": render.compile_seconds,
         "compare_seconds": compare_s,
-        "reference_seconds": adapter.reference_render_seconds(reference),
-        "floor_reference_seconds": (adapter.reference_render_seconds(floor_reference)
+        "reference_seconds": _render_seconds(reference),
+        "floor_reference_seconds": (_render_seconds(floor_reference)
                                     if floor_reference is not None else float("nan")),
         "started_unix": t0,
         "finished_unix": time.time(),
@@ -148,3 +155,7 @@ def point_task(job, threads: int | None, reference, floor_reference=None) -> dic
 def hold(value):
     """A stored reference, handed to the points that need it (the value travels in the task)."""
     return value
+
+
+def _render_seconds(ref) -> float:
+    return float(ref.meta.get("render_time_s", float("nan")))

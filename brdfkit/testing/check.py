@@ -217,7 +217,7 @@ class RegressionStore:
         return folder / f"{stem}.exr", folder / f"{stem}.json"
 
     def read_snapshot(self, test_id: str, *, command: str = "mode='regen'") -> Rendered | None:
-        from brdfkit.io import file_sha256, read_exr_layers
+        from brdfkit.io import file_sha256, read_render
 
         image_path, sidecar = self.snapshot_paths(test_id)
         if not sidecar.is_file():
@@ -230,20 +230,17 @@ class RegressionStore:
         if not image_path.is_file() or file_sha256(image_path, cached=False) != entry.get("sha256"):
             raise UserError(f"{sidecar}: {image_path.name} is missing or does not match the recorded sha256 "
                             f"(a half-written or edited snapshot); regenerate it: {command}")
-        layers = read_exr_layers(image_path)
-        return Rendered(layers[""][..., :3], layers.get("variance"), str(image_path), meta)
+        stored = read_render(image_path)
+        return Rendered(stored.image[..., :3], stored.variance, str(image_path), meta)
 
     def write_snapshot(self, test_id: str, obtained: Rendered) -> Path:
         import brdfkit
-        from brdfkit.io import file_sha256, write_exr, write_exr_layers, write_text
+        from brdfkit.io import RenderHeader, file_sha256, write_render, write_text
 
         image_path, sidecar = self.snapshot_paths(test_id)
         if sidecar.exists():
             sidecar.unlink()  # the commit marker goes first, and comes back last
-        if obtained.variance is not None:
-            write_exr_layers(image_path, {"radiance": obtained.image, "variance": obtained.variance})
-        else:
-            write_exr(image_path, obtained.image)
+        write_render(image_path, obtained.image, obtained.variance, header=RenderHeader.from_meta(obtained.meta))
         meta = {"test": test_id, "created_utc": _utc(), "brdfkit": brdfkit.__version__,
                 "shape": list(obtained.image.shape), "has_variance": obtained.variance is not None,
                 "files": {"image": {"name": image_path.name, "sha256": file_sha256(image_path, cached=False),

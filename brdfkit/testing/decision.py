@@ -41,7 +41,8 @@ import numpy as np
 
 from brdfkit.compare.noise import (VERDICT_ALPHA, VERDICT_PASS_FRACTION, sidak_level,  # noqa: F401 - public here too
                                    sidak_threshold)
-from brdfkit.errors import UserError, did_you_mean, quote
+from brdfkit.compare.metrics import metric_name
+from brdfkit.errors import UserError, quote
 
 #: Family-wise significance level of the per-pixel test (Mitsuba's render tests use 0.01; one home:
 #: brdfkit.compare.noise, whose verdict the report and ``brdfkit compare`` use).
@@ -54,8 +55,6 @@ DEFAULT_RTOL = 1e-4
 DEFAULT_ATOL = 1e-6
 #: Relative tolerance of a closed-form image mean, as pbrt's analytic tests state theirs (1 %).
 DEFAULT_MEAN_RTOL = 0.01
-#: Names the bounds and ``brdfkit compare --fail-on`` accept besides the registry's own.
-METRIC_ALIASES = {"flip": "flip_ldr", "deltae": "delta_e2000", "delta_e": "delta_e2000", "de2000": "delta_e2000"}
 CHANNELS = 3
 
 
@@ -69,17 +68,6 @@ def _warn_unknown_spp(which: str, option: str) -> None:
     warnings.warn(UnknownSampleCount(
         f"{which}: a variance without its samples per pixel is taken as exact, which fails few-sample renders "
         f"too often; give {option}=N (the spp it was estimated from)"), stacklevel=3)
-
-
-def metric_name(name: str) -> str:
-    """A metric's registry name from a name or alias (``flip`` → ``flip_ldr``); UserError if unknown."""
-    from brdfkit.compare import METRICS
-
-    key = METRIC_ALIASES.get(str(name).lower(), str(name).lower())
-    if key not in METRICS:
-        raise UserError(f"metric {quote(name)}: unknown; choose from {', '.join(list(METRICS) + list(METRIC_ALIASES))}"
-                        f"{did_you_mean(str(name), list(METRICS) + list(METRIC_ALIASES))}")
-    return key
 
 
 @dataclass(frozen=True)
@@ -272,7 +260,7 @@ def match_reference(image, reference=None, *, variance=None, test_variance=None,
             raise UserError("metrics: bounds need a reference")
         from brdfkit.compare import METRICS, compare
 
-        bounds = {metric_name(k): float(_number(f"metrics[{k!r}]", v, -math.inf, math.inf)) for k, v in metrics.items()}
+        bounds = {metric_name(k, option=f"metrics[{k!r}]"): float(_number(f"metrics[{k!r}]", v, -math.inf, math.inf)) for k, v in metrics.items()}
         results = compare(r, t, metrics=list(bounds), exposure=exposure, mask=m)
         for k, limit in bounds.items():
             spec, value = METRICS[k], float(results[k].value)

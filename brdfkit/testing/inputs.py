@@ -1,7 +1,8 @@
 """What a regression check accepts: numpy arrays, EXR files, and brdfkit scenes rendered by either renderer.
 
 - :func:`load_image` — an array, an OpenEXR file (its ``variance`` layer, when it has one, is the
-  image's variance: ``brdfkit render --renderer mitsuba -o X.exr`` writes that), or any object
+  image's variance: ``brdfkit render -o X.exr`` and the reference store write that,
+  :func:`brdfkit.io.read_render`), or any object
   with ``image`` and ``variance`` attributes (a :class:`~brdfkit.render.references.Reference`,
   a :class:`Rendered`) → :class:`Rendered`;
 - :func:`render_scene` — a brdfkit scene rendered by ``"mitsuba"`` (path tracing) or ``"local"``
@@ -65,13 +66,12 @@ def load_image(x, *, variance=None, label: str = "image") -> Rendered:
     if isinstance(x, Rendered):
         img, var, label, meta = x.image, x.variance, x.label, dict(x.meta)
     elif isinstance(x, (str, Path)):
-        from brdfkit.io import read_exr_attributes, read_exr_layers
+        from brdfkit.io import read_render
 
-        layers = read_exr_layers(x)
-        img = layers[""]
-        var = layers.get("variance")
+        stored = read_render(x)
+        img, var = stored.image, stored.variance
         label = str(x)
-        meta = exr_meta(read_exr_attributes(x))
+        meta = exr_meta(stored.header)
     elif hasattr(x, "image"):
         img, var = x.image, getattr(x, "variance", None)
         meta = dict(getattr(x, "meta", None) or {})
@@ -91,14 +91,15 @@ def load_image(x, *, variance=None, label: str = "image") -> Rendered:
     return Rendered(img, var, label, meta)
 
 
-def exr_meta(attributes: dict[str, str]) -> dict:
-    """What a check reads from the header of an EXR brdfkit wrote (``brdfkit render -o X.exr``): the spp
-    its variance layer was estimated from, and its pixel sampling."""
+def exr_meta(header) -> dict:
+    """What a check reads from the header of an EXR brdfkit wrote (a :class:`~brdfkit.io.RenderHeader`:
+    ``brdfkit render -o X.exr``, a stored reference): the spp its variance layer was estimated from, and
+    its pixel sampling."""
     meta: dict = {}
-    if attributes.get("spp", "").isdigit():
-        meta["spp"] = int(attributes["spp"])
-    if attributes.get("pixel_sampling"):
-        meta["pixel_sampling"] = attributes["pixel_sampling"]
+    if header.spp is not None and header.spp >= 1:
+        meta["spp"] = header.spp
+    if header.pixel_sampling:
+        meta["pixel_sampling"] = header.pixel_sampling
     return meta
 
 
@@ -132,14 +133,14 @@ def render_scene(scene, *, renderer: str = "mitsuba", spp: int = DEFAULT_TEST_SP
         ref = render_reference(scene, spp=spp, max_depth=max_depth, seed=seed, effects=effects, progress=progress,
                                pixel_sampling=pixel_sampling)
         return Rendered(ref.image, ref.variance, f"mitsuba {scene.name} ({spp} spp, seed {seed})", ref.meta)
-    from brdfkit.plan import plan
-    from brdfkit.render.local import LocalRenderer
-    from brdfkit.render.moments import render_moments
+    from brdfkit.render.moments import MAX_SPP, MIN_SPP
+    from brdfkit.render.service import Method, render
 
-    fx = effects if effects is not None else plan(scene).local_effects(shading=shading)
-    renderer_ = LocalRenderer(scene, effects=fx)
-    m = render_moments(renderer_.mi_scene, integrator=renderer_.integrator(aovs=False), spp=spp, seed=seed,
-                       desc=f"local {scene.name}", progress=progress)
+    if isinstance(spp, int) and spp < MIN_SPP:  # a check compares with the render's own variance
+        raise UserError(f"spp: expected an integer in [{MIN_SPP}, {MAX_SPP}] (a variance needs two samples), got {spp}")
+    method = Method.local(effects, aovs=False) if effects is not None else Method.local(shading=shading, aovs=False)
+    m = render(scene, method, spp=spp, seed=seed, progress=progress)
+    fx = m.method.effects
     return Rendered(m.image, m.variance, f"local {scene.name} ({spp} spp, seed {seed})",
                     {"renderer": "local", "spp": spp, "seed": seed, "effects": dataclasses.asdict(fx),
                      "pixel_sampling": "box"})

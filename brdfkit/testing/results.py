@@ -36,16 +36,14 @@ def write_failure(results: Path, name: str, verdict, obtained, reference, *, exp
     """Write the files of one failed check (see the module docstring); returns its folder."""
     from brdfkit.compare import flip_ldr
     from brdfkit.display import colormap_u8, display_u8
-    from brdfkit.io import write_exr, write_exr_layers, write_png, write_text
+    from brdfkit.io import RenderHeader, write_exr, write_png, write_render, write_text
 
     folder = check_folder(results, name)
     files: dict[str, str] = {}
 
     def image(stem: str, rendered, what: str) -> None:
-        if rendered.variance is not None:
-            write_exr_layers(folder / f"{stem}.exr", {"radiance": rendered.image, "variance": rendered.variance})
-        else:
-            write_exr(folder / f"{stem}.exr", rendered.image)
+        write_render(folder / f"{stem}.exr", rendered.image, rendered.variance,
+                     header=RenderHeader.from_meta(rendered.meta))
         write_png(folder / f"{stem}.png", display_u8(rendered.image, exposure=exposure))
         files[f"{stem}.exr"] = what + (" (with its variance layer)" if rendered.variance is not None else "")
 

@@ -146,9 +146,11 @@ def furnace_predicted_bias(model: BRDF, *, size: Size = QUICK) -> float:
 
 def furnace_render(model: BRDF, *, size: Size = QUICK, seed: int = 0) -> FurnaceResult:
     """Path trace the furnace scene with the plugin; compare the sphere's fully covered pixels with 1."""
+    from brdfkit.render.mitsuba_scene import render_mitsuba
+
     mi = mitsuba()
     scene = mi.load_dict(furnace_scene_dict(model, res=size.furnace_res))
-    img = np.array(mi.render(scene, spp=size.furnace_spp, seed=seed), dtype=np.float64)[..., :3]
+    img = render_mitsuba(scene, spp=size.furnace_spp, seed=seed).astype(np.float64)[..., :3]
     px = img[furnace_mask(size.furnace_res)]
     return FurnaceResult(mean_abs=float(np.mean(np.abs(px - 1.0))), mean_signed=float(np.mean(px - 1.0)),
                          pixels=int(len(px)))

@@ -24,6 +24,7 @@ def _fail():
     raise ValueError("from a worker")
 
 
+@pytest.mark.slow
 def test_background_workers_are_niced_separate_processes_that_leave_ctrl_c_to_the_report():
     from brdfkit.report.background import NICE, Background
 
@@ -35,6 +36,7 @@ def test_background_workers_are_niced_separate_processes_that_leave_ctrl_c_to_th
     assert nice >= min(19, os.nice(0) + NICE)
 
 
+@pytest.mark.slow
 def test_workers_import_what_the_caller_names_while_they_wait():
     # The pool knows nothing of the report: the report names its scoring and figure code to preload.
     from brdfkit.report.background import Background
@@ -54,6 +56,7 @@ def test_without_workers_the_work_runs_here_in_order():
         bg.submit(_fail).result()
 
 
+@pytest.mark.slow
 def test_bench_background_times_both_states(capsys):
     from brdfkit.cli import main
 

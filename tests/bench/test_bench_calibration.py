@@ -16,6 +16,7 @@ def test_crop_window_is_central_and_clipped():
     assert crop_window(132, 88, 9) == (61, 39, 9, 9)
 
 
+@pytest.mark.slow
 def test_a_small_run_has_every_row_and_catches_depth_2(capsys):
     """cornell-box, a 16-pixel central window, 2 seeds at 16 and 64 spp, both estimators: one row per
     render kind × spp × estimator, and depth 2 (no indirect light in a box that is mostly lit by it)

@@ -26,6 +26,7 @@ def test_a_small_run_has_every_row(capsys, monkeypatch, tmp_path):
     assert not (tmp_path / "store").exists(), "the benchmark renders no reference into the user's store"
 
 
+@pytest.mark.slow
 def test_the_numpy_renderer_estimates_what_mitsuba_does():
     """Its mean over many samples against the path tracer's of the same scene: within their noise."""
     from brdfkit.bench.regression import NUMPY_SCENE, numpy_render

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 
 def test_relative_variance_of_two_seeds():
@@ -18,6 +19,7 @@ def test_relative_variance_of_two_seeds():
     assert abs(_relative_variance(a, b) - 0.01) < 0.001
 
 
+@pytest.mark.slow
 def test_bench_spectral_times_both_sides(capsys):
     from brdfkit.cli import main
 

@@ -216,7 +216,6 @@ CHI2_CASES = [
 CHI2_LEVEL = chi2_level(len(CHI2_CASES))
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("model,theta_v_deg", CHI2_CASES,
                          ids=["n0", "classic30", "approx30", "n1000-85deg", "pure-spec-89deg"])
 def test_chi2_sampler_matches_pdf_through_the_plugin(model, theta_v_deg):

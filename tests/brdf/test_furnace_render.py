@@ -23,7 +23,6 @@ def _render(name: str) -> P.FurnaceResult:
     return P.furnace_render(next(c for c in LOSSLESS if c.name == name).build(), size=QUICK)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case", LOSSLESS, ids=[c.name for c in LOSSLESS])
 def test_furnace(case):
     r = _render(case.name)
@@ -35,7 +34,6 @@ def test_furnace(case):
         assert r.mean_signed < -TOLERANCES["furnace_render"], r
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case", LOSSLESS, ids=[c.name for c in LOSSLESS])
 def test_furnace_loses_exactly_what_the_formula_loses(case):
     """The render's bias equals the model's own albedo deficit (quadrature), so any loss is the model's."""

@@ -75,6 +75,7 @@ THETAS_FURNACE = [0, 15, 30, 45, 60, 70, 80, 85, 88, 89]
 QUADRATURE_ROUND_OFF = 1e-8
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls", [GGX, Beckmann], ids=["ggx", "beckmann"])
 def test_weak_white_furnace_holds_for_exact_smith(cls):
     # Heitz 2014: ∫ G1(v, m) max(0, v·m) D(m) dm / cosθv = 1 for every v — the check `brdfkit validate`

@@ -3,7 +3,7 @@ plugin, and a brute-force random walk on the microsurface.
 
 The albedo table is validated on its own first (generator converged, closed form, Monte Carlo,
 the file equal to what the generator computes, interpolation error), then the two compensations
-that use it.  Directional albedo is integrated by :func:`multiscatter.microfacet_albedo`: the
+that use it.  Directional albedo is integrated by :func:`multiscatter_tables.microfacet_albedo`: the
 hemisphere toolbox's rule (refined toward the mirror direction) at the tables' finer resolution.
 """
 
@@ -17,6 +17,7 @@ import pytest
 from brdfkit.brdf import from_spec
 from brdfkit.brdf import hemisphere as H
 from brdfkit.brdf import multiscatter as M
+from brdfkit.brdf import multiscatter_tables as T
 from brdfkit.brdf.fresnel import Conductor, One
 from brdfkit.brdf.microfacet import Microfacet
 from brdfkit.brdf.ops import NP, Table
@@ -39,7 +40,7 @@ def white(distribution="ggx", masking="height-correlated", alpha=0.5, ms="kulla-
 
 
 def albedo(model, theta_deg: float) -> np.ndarray:
-    return M.microfacet_albedo(model, math.cos(math.radians(theta_deg)))
+    return T.microfacet_albedo(model, math.cos(math.radians(theta_deg)))
 
 
 # --- the option -------------------------------------------------------------------------------
@@ -106,7 +107,7 @@ def test_lookup_reproduces_linear_and_bilinear_functions_in_numpy_and_drjit():
 def test_generator_has_the_closed_form_of_ggx_alpha_1_at_normal_incidence(masking):
     # α = 1, v = n: m is cosine distributed, θl = 2θm and 1/(1 + Λ(l)) = 2cosθl/(1 + cosθl), so
     # E = ∫₀¹ x/(1 + x) dx = 1 − ln 2 for either masking (G1(v) = 1).
-    assert abs(M.single_scattering_albedo("ggx", masking, 1.0, 1.0) - (1.0 - math.log(2.0))) < 1e-12
+    assert abs(T.single_scattering_albedo("ggx", masking, 1.0, 1.0) - (1.0 - math.log(2.0))) < 1e-12
 
 
 @pytest.mark.parametrize("d, m, alpha, mu", [
@@ -114,20 +115,21 @@ def test_generator_has_the_closed_form_of_ggx_alpha_1_at_normal_incidence(maskin
     ("ggx", "separable", 0.01, 1e-3), ("beckmann", "separable", 0.3, 0.05), ("ggx", "height-correlated", 1.0, 0.4),
 ])
 def test_generator_is_converged_at_hard_entries(d, m, alpha, mu, monkeypatch):
-    base = M.single_scattering_albedo(d, m, alpha, mu)
-    monkeypatch.setattr(M, "LOBE_RESOLUTION", M.LOBE_RESOLUTION / 100)
-    monkeypatch.setattr(M, "ALBEDO_GAUSS_NODES", 12)
-    monkeypatch.setattr(M, "ALBEDO_UNIFORM_PANELS", 16)
-    assert abs(M.single_scattering_albedo(d, m, alpha, mu) - base) < 1e-9
+    base = T.single_scattering_albedo(d, m, alpha, mu)
+    monkeypatch.setattr(T, "LOBE_RESOLUTION", T.LOBE_RESOLUTION / 100)
+    monkeypatch.setattr(T, "ALBEDO_GAUSS_NODES", 12)
+    monkeypatch.setattr(T, "ALBEDO_UNIFORM_PANELS", 16)
+    assert abs(T.single_scattering_albedo(d, m, alpha, mu) - base) < 1e-9
 
 
+@pytest.mark.slow
 def test_grazing_column_stands_for_the_limit():
     # MU_GRAZING's claim: evaluating the μ = 0 node 10× closer to the horizon moves it < 1e-4
     # for α ≥ 0.01, < 1e-3 below.
     for d, m in KEYS:
         for a in (2.5e-4, 0.01, 0.3, 1.0):
-            e6 = M.single_scattering_albedo(d, m, a, M.MU_GRAZING)
-            e7 = M.single_scattering_albedo(d, m, a, M.MU_GRAZING / 10)
+            e6 = T.single_scattering_albedo(d, m, a, T.MU_GRAZING)
+            e7 = T.single_scattering_albedo(d, m, a, T.MU_GRAZING / 10)
             assert abs(e6 - e7) < (1e-4 if a >= 0.01 else 1e-3), (d, m, a, e6, e7)
 
 
@@ -141,7 +143,7 @@ def test_shipped_table_is_what_the_generator_computes(key):
     picks = [(0, 0), (1, 0), (n - 1, n - 1), (n - 1, 0)] + [tuple(rng.integers(0, n, 2)) for _ in range(4)]
     for i, j in picks:
         # Stored in float32 (TABLE_DTYPE): equal to the generator up to that rounding.
-        e = M.table_entry(d, m, int(i), int(j))
+        e = T.table_entry(d, m, int(i), int(j))
         assert abs(e - tab[i, j]) <= 2.0**-24 * abs(e) + 1e-12, (i, j, e, tab[i, j])
 
 
@@ -155,6 +157,7 @@ def test_table_is_an_albedo_and_bounded_for_turquin(key):
     assert np.all(np.diff(tab[:, -1]) < 1e-9) and tab[-1, -1] < tab[len(tab) // 2, -1] < 1.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", KEYS, ids=KEY_IDS)
 def test_table_agrees_with_monte_carlo_through_the_sampler(key):
     """An independent estimator: the mean sampling weight f·cosθ/pdf of the model's own sampler."""
@@ -184,7 +187,7 @@ def test_interpolation_error_of_the_table(key):
         theta = rng.uniform(0.0, 89.9)
         mu = math.cos(math.radians(theta))
         curve, _ = M.energy_curve(d, m, alpha)
-        err = float(NP.lookup(curve, math.sqrt(mu))) - M.single_scattering_albedo(d, m, alpha, mu)
+        err = float(NP.lookup(curve, math.sqrt(mu))) - T.single_scattering_albedo(d, m, alpha, mu)
         if theta <= 80.0:
             worst80 = max(worst80, abs(err))
         gain = max(gain, -err)
@@ -201,6 +204,7 @@ def test_e_avg_is_the_integral_of_the_curve_the_kernels_use():
 
 # --- white furnace: directional albedo with F = 1 -------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ms", ["kulla-conty", "turquin"])
 @pytest.mark.parametrize("key", KEYS, ids=KEY_IDS)
 def test_white_furnace_albedo_is_one_within_1_percent_at_every_alpha(key, ms):
@@ -217,10 +221,11 @@ def test_white_furnace_albedo_is_one_within_1_percent_at_every_alpha(key, ms):
             assert a <= 1.0 + 1e-3, (alpha, t, a)  # no energy created, up to the albedo check's 1e-3
 
 
+@pytest.mark.slow
 def test_uncompensated_loss_is_what_the_issue_measured():
     """Regression figures quoted in issue 12 (GGX, F = 1, height-correlated): average albedo 2∫E μ dμ."""
     for alpha, quoted in ((0.3, 0.847), (0.6, 0.631), (1.0, 0.409)):
-        e_avg = M.hemispherical_albedo(white(alpha=alpha, ms="none"))
+        e_avg = T.hemispherical_albedo(white(alpha=alpha, ms="none"))
         assert abs(e_avg - quoted) < 1e-3, (alpha, e_avg)
         assert abs(M.energy_curve("ggx", "height-correlated", alpha)[1] - e_avg) < 2e-4
 
@@ -306,7 +311,6 @@ CHI2_VIEWS_DEG = (0.0, 45.0, 85.0)
 CHI2_LEVEL = chi2_level(len(SAMPLED) * len(CHI2_VIEWS_DEG))
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("deg", CHI2_VIEWS_DEG)
 @pytest.mark.parametrize("name, kw", SAMPLED, ids=SAMPLED_IDS)
 def test_chi2(name, kw, deg):
@@ -322,7 +326,7 @@ def test_walk_visible_normals_below_the_horizon_have_the_visible_normal_density(
     alpha = 0.5
     rng = np.random.default_rng(5)
     wi = np.array([math.sin(math.radians(120.0)), 0.0, math.cos(math.radians(120.0))])
-    m = M._ggx_visible_normal_any(alpha, np.broadcast_to(wi, (400_000, 3)), rng.random(400_000), rng.random(400_000))
+    m = T._ggx_visible_normal_any(alpha, np.broadcast_to(wi, (400_000, 3)), rng.random(400_000), rng.random(400_000))
     assert np.all(m[:, 2] > 0) and np.all(m @ wi > -1e-12)
     # Moments of max(0, wi·m) D(m) by quadrature over the hemisphere of m (hemisphere_quadrature about +z).
     from brdfkit.brdf.microfacet import GGX
@@ -335,12 +339,13 @@ def test_walk_visible_normals_below_the_horizon_have_the_visible_normal_density(
         assert abs(got - want) < 5 * err, (got, want, err)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("alpha", [0.1, 0.3, 0.6, 1.0])
 def test_walk_first_order_is_the_height_correlated_single_scattering_lobe(alpha):
     """The walk and the model are independent derivations of one microsurface: order 1 = E(μ)."""
     for theta in (0.0, 50.0, 80.0):
-        r = M.random_walk(alpha, math.radians(theta), paths=300_000, seed=int(100 * alpha + theta))
-        e = M.single_scattering_albedo("ggx", "height-correlated", alpha, math.cos(math.radians(theta)))
+        r = T.random_walk(alpha, math.radians(theta), paths=300_000, seed=int(100 * alpha + theta))
+        e = T.single_scattering_albedo("ggx", "height-correlated", alpha, math.cos(math.radians(theta)))
         assert abs(r.single[0] - e) < 5 * r.by_order_stderr[0, 0], (theta, r.single[0], e)
         assert r.unfinished < 1e-4
         assert abs(r.albedo[0] + r.unfinished - 1.0) < 1e-12  # F = 1: every path leaves with weight 1
@@ -349,13 +354,14 @@ def test_walk_first_order_is_the_height_correlated_single_scattering_lobe(alpha)
 @pytest.mark.parametrize("alpha", [0.3, 0.6, 1.0])
 def test_compensated_albedo_agrees_with_the_walk_at_f_one(alpha):
     for theta in (0.0, 60.0, 80.0):
-        r = M.random_walk(alpha, math.radians(theta), paths=100_000, seed=int(10 * alpha + theta))
+        r = T.random_walk(alpha, math.radians(theta), paths=100_000, seed=int(10 * alpha + theta))
         for ms in ("kulla-conty", "turquin"):
             a = float(albedo(white(alpha=alpha, ms=ms), theta)[0])
             # The walk is exact here (zero variance: each path leaves with weight 1).
             assert abs(a - r.albedo[0] - r.unfinished) < 2e-4, (ms, theta, a, r.albedo[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("alpha", [0.3, 1.0])
 def test_coloured_fresnel_against_the_walk(alpha):
     """With gold's Fresnel the compensations are approximations (each bounce weighted by F_avg or F0).
@@ -368,7 +374,7 @@ def test_coloured_fresnel_against_the_walk(alpha):
     docs/multiple-scattering.md.
     """
     for theta in (0.0, 60.0, 80.0):
-        r = M.random_walk(alpha, math.radians(theta), fresnel=GOLD, paths=200_000, seed=int(10 * alpha + theta))
+        r = T.random_walk(alpha, math.radians(theta), fresnel=GOLD, paths=200_000, seed=int(10 * alpha + theta))
         single = albedo(Microfacet(alpha=alpha, fresnel=GOLD, masking="height-correlated"), theta)
         assert np.all(np.abs(r.single - single) < 5 * r.by_order_stderr[0]), (theta, r.single, single)
         gap = r.albedo - single

@@ -42,7 +42,6 @@ def test_the_cases_cover_the_hard_parameters():
     assert any(c.build().p_diffuse not in (0.0, 1.0) for c in CASES)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("case,deg", VIEW_CASES, ids=VIEW_IDS)
 def test_chi2(case, deg):
     model, plugin = _plugin(case)

@@ -134,6 +134,7 @@ def test_user_errors_exit_2_with_one_line(files, capsys, tmp_path, args, message
     assert re.search(message, err), err
 
 
+@pytest.mark.slow
 def test_no_traceback_from_the_real_command(files, tmp_path):
     out = tmp_path / "never"
     proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "compare", files["ref"], files["not_exr"],
@@ -290,3 +291,55 @@ def test_bad_spp_is_one_line(ci_files, capsys, args, message):
 def test_fail_on_verdict_needs_a_variance(ci_files, capsys):
     assert main(["compare", ci_files["plain_same"], ci_files["plain_same"], "--fail-on", "verdict"]) == 2
     assert "--fail-on verdict: needs a variance" in capsys.readouterr().err
+
+
+# --- stored references and brdfkit's own renders: the one layout ---------------------------------------
+
+
+def test_compare_on_a_stored_reference_needs_no_variance_option(tmp_path, capsys):
+    """A reference of the store, in the one layout or the older two-file one: its variance and spp come with
+    it (the variance layer and header, or the -var.exr and sidecar), so no --variance and no --reference-spp."""
+    from brdfkit.io import RenderHeader, write_render
+    from brdfkit.render import references as R
+    from brdfkit.scene import load_scene
+    from layouts import to_two_file_layout
+    from scenes import tiny_scene_toml
+
+    (tmp_path / "tiny.toml").write_text(tiny_scene_toml(width=24, height=16, radius=0.8, light="area",
+                                                        ground='{ model = "lambert", albedo = 0.5 }'))
+    scene = load_scene(tmp_path / "tiny.toml")
+    ref = R.get_reference(scene, spp=16, max_depth=2, store=tmp_path / "store")
+    image = tmp_path / "store" / ref.meta["files"]["image"]["name"]
+    test = R.render_reference(scene, spp=32, max_depth=2, seed=9)
+    write_render(tmp_path / "test.exr", test.image, test.variance, header=RenderHeader.from_meta(test.meta))
+    for layout in ("one file", "two files"):
+        if layout == "two files":
+            _, variance_file = to_two_file_layout(ref.path)
+        assert main(["compare", str(image), str(tmp_path / "test.exr"), "--json", "--metrics", "rmse",
+                     "--fail-on", "verdict"]) == 0, layout
+        data = _strict_json(capsys.readouterr().out)
+        assert data["verdict"]["passed"] and (data["verdict"]["reference_spp"], data["verdict"]["test_spp"]) == (16, 32)
+        assert data["z_test"]["variance"] == (f"{image} (variance layer)" if layout == "one file" else str(variance_file))
+        assert data["z_test"]["test_variance"] == f"{tmp_path / 'test.exr'} (variance layer)"
+
+
+@pytest.mark.slow
+def test_a_64_spp_local_render_agrees_with_a_256_spp_direct_light_render(tmp_path, capsys):
+    """Issue 18's case: a correct local render at 64 spp against Mitsuba's direct light at 256 spp.  Without
+    its variance the local image was taken as noise-free and "differed" (its antialiasing noise at the
+    sphere's silhouette is real); with the variance layer `brdfkit render` now writes, it agrees."""
+    from brdfkit.io import read_render, write_render
+
+    local, direct = tmp_path / "local.exr", tmp_path / "direct.exr"
+    assert main(["render", "sphere-point", "--renderer", "local", "--spp", "64", "-o", str(local)]) == 0
+    assert main(["render", "sphere-point", "--renderer", "mitsuba", "--spp", "256", "--max-depth", "2",
+                 "-o", str(direct)]) == 0
+    capsys.readouterr()
+    assert main(["compare", str(direct), str(local), "--json", "--metrics", "flip_ldr", "--fail-on", "verdict"]) == 0
+    verdict = _strict_json(capsys.readouterr().out)["verdict"]
+    assert verdict["passed"] and (verdict["reference_spp"], verdict["test_spp"]) == (256, 64)
+    # The same image without its variance layer, as the local EXR used to be: it "differs".
+    stripped = tmp_path / "no-variance.exr"
+    write_render(stripped, read_render(local).image)
+    assert main(["compare", str(direct), str(stripped), "--json", "--metrics", "flip_ldr", "--fail-on", "verdict"]) == 1
+    assert not _strict_json(capsys.readouterr().out)["verdict"]["passed"]

@@ -4,12 +4,10 @@ independent references at the same spp agree at the chosen α, and a real differ
 import math
 
 import numpy as np
-import pytest
 
 from brdfkit.compare import z_test
 
 
-@pytest.mark.slow
 def test_two_independent_mitsuba_references_pass_the_z_test():
     from brdfkit.render.references import render_reference
     from brdfkit.scene import load_scene

@@ -87,6 +87,7 @@ def _heavy(rng, mu, n, *, share, jitter):
     return mean, np.maximum(s2 / n - mean**2, 0.0) / (n - 1)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [16, 64])
 def test_heavy_tails_own_variance_holds_borrowed_fails(n):
     """Both images are unbiased estimates of one image.  Judged with each one's own variance they agree
@@ -113,6 +114,7 @@ def _rare(rng, mu, n, p):
     return mean, np.maximum((x * x).mean(axis=0) - mean**2, 0.0) / (n - 1)
 
 
+@pytest.mark.slow
 def test_rare_paths_missed_by_a_pixel_are_seen_by_its_neighbours():
     """A 16-sample render misses a rare path (p = 1/16) in about a third of its pixels: their mean is
     low and their own variance tiny, so each pixel's variance alone calls two unbiased estimates
@@ -141,6 +143,7 @@ def test_pooled_variance_is_the_larger_of_own_and_window_mean():
     np.testing.assert_array_equal(pooled_variance(v, 0), v)
 
 
+@pytest.mark.slow
 def test_heavy_tails_a_one_percent_bias_is_caught():
     """A rarer, smaller heavy part (2 % of the mean) and a tight bounded part: 1 % too bright is caught
     in every trial at 256 spp, while the unbiased render agrees in every one."""

@@ -66,8 +66,10 @@ def open_page(drv, server, query: str = "", *, reload: bool = False):
 
 
 def wait_drawn(drv, views=("polar", "lobe", "slice", "sphere", "albedo")):
-    """Until every view has drawn the latest change."""
-    js = "return %s.every(v => explore.drawn[v] && explore.drawn[v].seq === explore.seq)" % list(views)
+    """Until every view has drawn the latest change and the URL holds it (it follows the last change
+    by a quarter of a second)."""
+    js = ("return %s.every(v => explore.drawn[v] && explore.drawn[v].seq === explore.seq) && !explore.urlTimer"
+          % list(views))
     wait(drv, js, f"{', '.join(views)} to draw")
 
 
@@ -195,6 +197,32 @@ def _sphere_pixels(browser, i: int) -> np.ndarray:
     src = browser.execute_script("return document.querySelectorAll('#sphere img')[arguments[0]].src", i)
     assert src.startswith("data:image/png;base64,")
     return np.asarray(Image.open(io.BytesIO(base64.b64decode(src.split(",", 1)[1]))).convert("RGB"))
+
+
+def test_legends_show_whole_labels_and_a_typed_roughness_becomes_alpha(browser, server):
+    open_page(browser, server, "m=ggx:alpha=0.2,kd=0.5,fresnel.type=schlick,fresnel.f0=0.3&m=phong:exponent=20")
+    labels = browser.execute_script("return explore.lastLabels")
+    assert len(labels[0]) > 80  # longer than the 70 characters the legends used to keep
+    legend = browser.execute_script("return explore.polarData.legend")
+    assert len(legend[0]) > 1  # wrapped, not cut: every character of each label is drawn
+    assert ["".join(lines).replace(" ", "") for lines in legend] == [lab.replace(" ", "") for lab in labels]
+    captions = browser.execute_script("return Array.from(document.querySelectorAll('#sphere figcaption'), e => e.textContent)")
+    assert captions == labels
+    # roughness typed: the model's own rule makes it alpha = roughness², and the controls show that
+    set_text(browser, "m0-roughness", "0.5")
+    wait_drawn(browser)
+    assert browser.execute_script("return [document.getElementById('m0-alpha').value, "
+                                  "document.getElementById('m0-roughness').value]") == ["0.25", ""]
+    query = urlsplit(browser.current_url).query
+    assert "alpha=0.25" in query and "roughness" not in query
+    after = polar_curves(browser)[0]
+    model = X.parse_model("ggx:alpha=0.25,kd=0.5,fresnel.type=schlick,fresnel.f0=0.3", index=0)
+    np.testing.assert_allclose(after["f"], eval_in_plane(model, np.array(after["theta"]), 45.0), rtol=1e-12, atol=0)
+    # so moving the alpha slider next sends alpha alone (not alpha and roughness: the model refuses both)
+    browser.execute_script("const s = document.getElementById('m0-alpha-slider'); s.value = '600';"
+                           "s.dispatchEvent(new Event('input'));")
+    wait_drawn(browser)
+    assert browser.execute_script("return explore.error") is None
 
 
 def test_the_lit_sphere_updates_with_the_light(browser, server):

@@ -34,7 +34,23 @@ def test_bad_queries_are_400_with_one_line_and_the_server_keeps_serving(server):
     assert json.loads(err.value.read()) == {"error": "model 1 (ggx).alpha: expected a number > 0, got 0.0"}
     with urllib.request.urlopen(server.url + "api/views?m=lambert&views=polar") as ok:
         body = json.loads(ok.read())
+        timing = ok.headers["Server-Timing"]
     assert ok.status == 200 and body["query"] == "m=lambert" and list(body["views"]) == ["polar"]
+    # where the time went, for the page's breakdown: the server's queue, the worker's wall clock and CPU
+    parts = dict(p.strip().split(";dur=") for p in timing.split(","))
+    assert set(parts) == {"wait", "compute", "cpu"} and all(float(v) >= 0 for v in parts.values())
+    assert float(parts["compute"]) > 0
+
+
+@pytest.mark.slow  # every view of two models, in this process: ~1-3 s
+def test_an_answer_is_the_same_whether_the_worker_parsed_its_state_before_or_not():
+    from brdfkit.explore.server import answer
+
+    query = "m=ggx:alpha=0.3,kd=0.2&m=phong:exponent=20&view=20&phi_d=70"
+    every = "&views=polar,lobe,slice,albedo,sphere"
+    fresh = answer(query)  # no views=: parsed whole
+    assert answer(query + every) == answer(query + every) == fresh  # parsed once, then kept
+    assert json.loads(answer(query + "&views=lobe"))["views"] == {"lobe": json.loads(fresh)["views"]["lobe"]}
 
 
 @pytest.mark.slow
@@ -82,8 +98,12 @@ def test_ctrl_c_ends_it_with_one_line_and_a_public_host_is_warned_about():
                             env=env, cwd=REPO, start_new_session=True, preexec_fn=default_sigint)
     try:
         line = proc.stdout.readline()
-        assert line.startswith("brdfkit explore: http://0.0.0.0:") and line.rstrip().endswith("(Ctrl-C stops it)")
-        url = line.split()[2].replace("0.0.0.0", "127.0.0.1")
+        # listening on every interface, the address printed (and opened) is this machine's own
+        assert line.startswith("brdfkit explore: http://127.0.0.1:") and line.rstrip().endswith("(Ctrl-C stops it)")
+        url = line.split()[2]
+        assert url.endswith("/?m=lambert")
+        with urllib.request.urlopen(url) as r:
+            assert r.status == 200
         with urllib.request.urlopen(url.split("?")[0] + "api/views?m=lambert&views=polar") as r:
             assert r.status == 200
         os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C does: the worker processes get it too

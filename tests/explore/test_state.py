@@ -13,9 +13,10 @@ from brdfkit.cli import build_parser
 from brdfkit.errors import UserError
 from brdfkit.explore import state as X
 from brdfkit.explore import views as V
-from brdfkit.params import check_colour, check_scalar, recording
+from brdfkit.params import check_scalar, recording
+from brdfkit.spectra import check_colour
 from brdfkit.plot import spec as S
-from brdfkit.plot.cli import _primary_model
+from brdfkit.cli.plot import _primary_model
 
 
 def test_recording_collects_each_check_with_its_range():
@@ -167,16 +168,18 @@ def test_stand_ins_of_a_bad_request_are_one_line(query, message):
     assert stand_in_plan(query) == (400, json.dumps({"error": message}, separators=(",", ":")))
 
 
-@pytest.mark.slow  # the full quadrature of four lobes: ~2 s
+@pytest.mark.slow  # the full quadrature of six lobes: ~3 s
 def test_the_albedo_view_is_within_its_stated_accuracy_of_the_full_quadrature():
     from brdfkit.brdf.hemisphere import directional_albedo
     from brdfkit.plot import data as D
 
-    for spec in ("ggx:alpha=0.01", "ggx:alpha=0.2,kd=0.5", "blinn-phong:exponent=1000", "phong:exponent=5"):
+    # ALBEDO_QUADRATURE's stated bound, 1e-5; Beckmann α 0.02 is the worst case measured (8.4e-6)
+    for spec in ("ggx:alpha=0.01", "ggx:alpha=0.2,kd=0.5", "blinn-phong:exponent=1000", "phong:exponent=5",
+                 "beckmann:alpha=0.02", "lambert"):
         model = S.parse_spec(spec)
         view = V.albedo(X.parse_query(f"m={spec}&channel=R"))["curves"][0]["albedo"]
         full = [directional_albedo(model, np.radians(t))[0] for t in D.ALBEDO_THETAS_DEG]
-        assert np.max(np.abs(np.array(view) - full)) <= 2.5e-6, spec
+        assert np.max(np.abs(np.array(view) - full)) <= 1e-5, spec
         assert not np.array_equal(view, full)  # it is a cheaper rule, not the full one
 
 

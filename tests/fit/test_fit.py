@@ -52,6 +52,7 @@ def test_fixed_parameters_stay_fixed():
     assert r.parameters["kd"] == [0.2] * 3 and r.parameters["ks"] == [0.8] * 3
 
 
+@pytest.mark.slow
 def test_folk_rules():
     r = fit("blinn-phong", to="ggx:alpha=0.3,kd=0.2")
     assert r.folk_values == pytest.approx({"exponent": 2 / 0.3**2 - 2, "kd": 0.2, "ks": 0.04})

@@ -91,6 +91,7 @@ def test_silhouette_error_falls_with_the_square_of_the_edge_length():
         assert r["mean_radial_error_px"] <= r["max_radial_error_bound_px"] * 1.05 + 0.05
 
 
+@pytest.mark.slow
 def test_lecture_artefacts_command_writes_figures_and_numbers(tmp_path, capsys):
     assert main(["lecture", "artefacts", "--only", "orientation,t-junction", "--spp", "2", "-o", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["artefacts.json", "orientation.png", "t-junction.png"]

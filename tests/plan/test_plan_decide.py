@@ -104,6 +104,7 @@ def _small(name, factor=4):
     return scene
 
 
+@pytest.mark.slow
 def test_the_planner_renders_the_colorchecker_spectrally_and_a_grey_sphere_in_rgb():
     from brdfkit.plan.decide import make_plan
 
@@ -148,6 +149,15 @@ def test_plan_json_on_a_scene_file(tiny_scene_file, capsys):
         assert all(math.isfinite(v) and v >= 0 for v in e["value"].values())
     # the tiny scene is one Lambertian sphere under a point light: no bounces beyond the first
     assert out["reference"]["max_depth"] == 2 and not out["reference"]["spectral"]
+    # The noise model is stated with its uncertainty and its evidence: pilots at 16, 32 and 64 spp.
+    noise = out["noise"]["rgb"]
+    for key in ("a", "beta", "sigma_log_a", "sigma_beta", "textbook_beta"):
+        assert set(noise[key]) == {"flip_ldr", "delta_e2000", "relmse"}, key
+    assert noise["evidence"]["pilot_spp"] == [16, 32, 64] and len(noise["evidence"]["seeds"]) == 8
+    assert [len(v) for v in noise["evidence"]["measured"]["flip_ldr"].values()] == [4, 2, 1]
+    assert 0 < noise["beta"]["flip_ldr"] < 1.5 and noise["sigma_beta"]["flip_ldr"] >= 0
+    # ... and the configuration it would render for the target: the cheaper of local and reference that fits.
+    assert out["choice"]["renderer"] in ("local", "mitsuba") and out["choice"]["bound"] <= 0.05
     assert out["unplanned"]["max_depth"] == -1
     assert out["seconds"]["pilots"] <= out["seconds"]["planner"]
 

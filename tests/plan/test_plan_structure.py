@@ -2,7 +2,7 @@
 
 from brdfkit.brdf import Lambert
 from brdfkit.plan import mesh_is_convex, plan
-from brdfkit.scene.meshes import triangulate
+from brdfkit.scene.shapes import triangulate
 from brdfkit.scene.model import AmbientLight, Camera, PointLight, Scene, Shape
 
 M = Lambert(0.5)

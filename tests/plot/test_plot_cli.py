@@ -122,6 +122,7 @@ def test_bad_calls_exit_2_with_one_line_and_write_nothing(tmp_path, capsys, argv
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_a_user_error_has_no_traceback_from_the_installed_command(tmp_path):
     # The real entry point, in a fresh process: exit 2, one line, no traceback.
     proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "plot", "ggx", "--alpha", "x",

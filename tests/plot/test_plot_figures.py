@@ -76,6 +76,7 @@ def test_lobe_3d_figure_has_3d_axes_and_log_radius():
     assert F.lobe_radius(r, scale="normalised", peak=10.0) == pytest.approx(r / 10.0)
 
 
+@pytest.mark.slow
 def test_slice_figure_images_are_the_data_on_a_shared_log_scale():
     fig = F.half_diff_slice([LAMBERT, GGX], channel="luminance")
     images = [ax.get_images()[0] for ax in fig.axes if ax.get_images()]
@@ -127,6 +128,7 @@ def all_figure() -> Figure:
     return F.all_plots([LAMBERT, GGX], log=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("suffix", [".png", ".svg", ".pdf"])
 def test_all_plots_saved_in_each_format_is_valid(tmp_path, suffix, all_figure):
     path = F.save_figure(all_figure, tmp_path / f"all{suffix}")
@@ -190,6 +192,6 @@ def test_package_exports_resolve_and_defer_matplotlib():
     with pytest.raises(AttributeError, match="has no attribute 'lobe3d'"):
         P.lobe3d  # noqa: B018 (the attribute access is the test)
     # `brdfkit --help` imports every subcommand: the plot command must not pull matplotlib in.
-    code = "import sys, brdfkit.plot, brdfkit.plot.cli; print('matplotlib' in sys.modules)"
+    code = "import sys, brdfkit.plot, brdfkit.cli.plot; print('matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.stdout.strip() == "False", out.stderr

@@ -156,6 +156,7 @@ def test_a_mixed_legend_leaves_out_what_the_models_or_their_kind_share():
             assert f"{k}={F._fmt(v)}" in label + shared
 
 
+@pytest.mark.slow
 def test_the_legend_never_shrinks_the_plot():
     many = [Microfacet(distribution="ggx", alpha=a, kd=k) for a in (0.1, 0.2, 0.3, 0.5) for k in (0.0, 0.3)]
 

@@ -81,7 +81,7 @@ def test_flat_gives_each_face_its_centroid_lighting():
     light = PointLight((0.7, -0.4, 1.5), (6.0, 5.0, 4.0))
     scene = Scene("flat", _top_camera(scale=1.2, width=40, height=40), [_plane()], [light])
     r = LocalRenderer(scene, effects=Effects(shading="flat")).render(spp=1)
-    from brdfkit.scene.meshes import triangulate
+    from brdfkit.scene.shapes import triangulate
 
     m = triangulate(scene.shapes[0])
     want = [_lambert_point(m.vertices[f].mean(0), m.face_normals[i], light) for i, f in enumerate(m.faces)]

@@ -17,7 +17,10 @@ def test_side_by_side_reports_both_renderers():
     assert (r["scene"], r["size"], r["spp"]) == ("ground-shadows", 24, 1)
     for key in ("build_s", "first_call_s", "warm_median_s", "warm_min_s"):
         assert set(r[key]) == {"local", "local+aovs", "direct", "direct e=L"}
-        assert all(v > 0 and math.isfinite(v) for v in r[key].values())
+        # one local renderer draws with and without AOVs (the render service's cache): one build
+        values = [v for k, v in r[key].items() if not (key == "build_s" and k == "local+aovs")]
+        assert all(v > 0 and math.isfinite(v) for v in values), (key, r[key])
+    assert r["build_s"]["local+aovs"] == 0
     assert all(len(v) == 2 for v in r["warm_all_s"].values())
     # The summary is derived from the raw timings: medians, minima and the ratio, recomputed here.
     import statistics

@@ -12,7 +12,7 @@ from brdfkit.errors import UserError
 from brdfkit.effects import Effects
 from brdfkit.render.local import LocalRenderer
 from brdfkit.render.mitsuba_scene import build_mitsuba_scene, mitsuba_scene_dict, render_mitsuba
-from brdfkit.scene.meshes import triangulate
+from brdfkit.scene.shapes import triangulate
 from brdfkit.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, PointLight, Scene, Shape,
                                  SpotLight)
 

@@ -60,9 +60,9 @@ def test_reuse_then_rerender_when_the_scene_changes(tmp_path):
     assert count.n == first.meta["passes"], "a current reference must be reused, not rendered"
     assert np.array_equal(again.image, first.image) and np.array_equal(again.variance, first.variance)
 
-    # The stored image is half float: equal to the render up to half's rounding.
+    # The store keeps the render's float32 pixels as they are: a fresh render of the same seed is the stored one.
     fresh = R.render_reference(scene, spp=16, max_depth=3)
-    np.testing.assert_allclose(first.image, fresh.image, rtol=2**-11, atol=1e-7)
+    assert np.array_equal(first.image, fresh.image) and np.array_equal(first.variance, fresh.variance)
 
     changed = tiny_scene(tmp_path, albedo="[0.2, 0.8, 0.3]")  # the same file, edited
     assert R.stale_reasons(first.path, changed), "a changed material must make the reference stale"
@@ -200,12 +200,11 @@ CHILD = textwrap.dedent("""
             time.sleep(0.25)
     if mode == "kill-in-write":
         import brdfkit.io, signal
-        real = brdfkit.io.write_exr
+        real = brdfkit.io.write_render
         def write_then_die(path, *a, **k):
             real(path, *a, **k)
-            if str(path).endswith(".exr") and not str(path).endswith("-var.exr"):
-                os.kill(os.getpid(), signal.SIGKILL)   # after the image, before variance and sidecar
-        brdfkit.io.write_exr = write_then_die
+            os.kill(os.getpid(), signal.SIGKILL)   # after the image (mean and variance), before the sidecar
+        brdfkit.io.write_render = write_then_die
     if mode == "slow":
         print("ready", flush=True)
         while not (store / "go").exists():
@@ -252,8 +251,7 @@ def test_killed_render_leaves_no_reference(tmp_path):
     assert _reference_files(store) == [], "a render killed mid-way must leave nothing but its lock file"
     # The next caller renders it cleanly.
     ref = R.get_reference(scene, spp=16, max_depth=2, store=store)
-    assert _reference_files(store) == sorted([ref.path.name, ref.meta["files"]["image"]["name"],
-                                              ref.meta["files"]["variance"]["name"]])
+    assert _reference_files(store) == sorted([ref.path.name, ref.meta["files"]["image"]["name"]])
 
 
 def test_kill_while_replacing_never_pairs_old_sidecar_with_new_image(tmp_path):
@@ -275,6 +273,7 @@ def test_kill_while_replacing_never_pairs_old_sidecar_with_new_image(tmp_path):
     assert R.load_reference(ref.path).meta["files"] == ref.meta["files"]
 
 
+@pytest.mark.slow
 def test_two_processes_render_once(tmp_path):
     tiny_scene(tmp_path)
     store = tmp_path / "store"
@@ -429,6 +428,7 @@ def test_the_shipped_store_is_the_checkouts_references_folder():
     assert R.package_store().resolve() == (REPO / "references").resolve() == R.REPO_STORE.resolve()
 
 
+@pytest.mark.slow
 def test_committed_references_are_current():
     """Every built-in scene has its committed references, and each still matches the scene, the
     BRDF code and the Mitsuba conversion (re-render stale ones: ``brdfkit references``)."""
@@ -452,10 +452,11 @@ def test_committed_references_are_small_and_independent():
     for sidecar in R.stored_references(R.REPO_STORE):
         meta = R.read_sidecar(sidecar)
         assert meta["files"]["image"]["dtype"] in ("float16", "float32")
-        size = sum((R.REPO_STORE / meta["files"][k]["name"]).stat().st_size for k in ("image", "variance"))
+        size = sum((R.REPO_STORE / entry["name"]).stat().st_size for entry in meta["files"].values())
         width, height = meta["resolution"]
-        # Half floats where the noise allows, float32 otherwise: never more than raw float32 radiance and
-        # variance (24 bytes a pixel) plus the EXR header.
+        # One float32 file of radiance and variance (or, in the older layout, radiance in half floats where
+        # the noise allowed and the variance in float32): never more than raw float32 radiance and variance
+        # (24 bytes a pixel) plus the EXR header.
         budget = (12 if meta["files"]["image"]["dtype"] == "float32" else 6) * width * height + 12 * width * height
         assert size < budget + 40_000, f"{sidecar.name}: {size} bytes for {width}×{height}; keep committed references small"
     # The two seeds of a scene are independent estimates: their difference is noise of the stated size.
@@ -466,6 +467,7 @@ def test_committed_references_are_small_and_independent():
     assert ok.mean() > 0.5 and abs(z.mean()) < 0.05 and 0.8 < z.std() < 1.25
 
 
+@pytest.mark.slow
 def test_references_check_json_lists_every_committed_reference(capsys):
     import json as _json
 
@@ -476,3 +478,40 @@ def test_references_check_json_lists_every_committed_reference(capsys):
     states = {r["state"] for r in out["references"]}
     assert rc == (0 if out["current"] else 1)
     assert states <= {"current", "STALE"} and len(out["references"]) >= 22  # 11 scenes × 2 seeds
+
+
+# --- the file layout ---------------------------------------------------------------------------------
+
+
+def test_a_reference_is_one_exr_and_the_older_two_file_layout_is_used_and_rewritten(tmp_path):
+    from brdfkit.io import read_exr_layers, read_render
+    from layouts import to_two_file_layout
+
+    store = tmp_path / "store"
+    scene = tiny_scene(tmp_path)
+    ref = R.get_reference(scene, spp=8, max_depth=2, store=store)
+    # The one layout: the mean with its variance layer, and what identifies the render in the header.
+    image_file = store / ref.meta["files"]["image"]["name"]
+    assert list(ref.meta["files"]) == ["image"] and set(read_exr_layers(image_file)) == {"", "variance"}
+    stored = read_render(image_file)
+    assert np.array_equal(stored.variance, ref.variance) and np.array_equal(stored.image, ref.image)
+    h = stored.header
+    assert (h.spp, h.seed, h.max_depth, h.renderer, h.spectral, h.pixel_sampling, h.key) == (
+        8, 0, 2, "mitsuba", False, "box", ref.meta["key"])
+    assert h.variant == ref.meta["variant"] and h.scene == "tiny"
+
+    # The older layout (image, -var.exr, sidecar with both digests) under the same name is current: reused.
+    _, variance_file = to_two_file_layout(ref.path)
+    count = PassCounter()
+    old = R.get_reference(scene, spp=8, max_depth=2, store=store, on_pass=count)
+    assert count.n == 0 and old.path == ref.path and "variance" in old.meta["files"]
+    assert np.array_equal(old.variance, ref.variance)
+    np.testing.assert_allclose(old.image, ref.image, rtol=2**-11, atol=1e-7)  # its radiance was half float
+    assert R.stale_reasons(ref.path, scene) == []
+
+    # Rewritten in the one layout: the same key and name, the same pixels, the -var.exr gone.
+    new = R.rewrite_layout(ref.path)
+    assert new.path == ref.path and new.meta["key"] == ref.meta["key"] and list(new.meta["files"]) == ["image"]
+    assert np.array_equal(new.image, old.image) and np.array_equal(new.variance, old.variance)
+    assert not variance_file.exists() and _reference_files(store) == sorted([ref.path.name, image_file.name])
+    assert R.rewrite_layout(ref.path).meta["files"] == new.meta["files"], "one in the layout is left as it is"

@@ -93,6 +93,9 @@ def test_reference_store_is_used_and_reused(scene_file, tmp_path, capsys):
     (["{scene}", "--out", "{tmp}/x.png", "--exposure", "bright"], "--exposure: expected a number of stops"),
     (["{scene}", "--out", "{tmp}/x.exr", "--exposure", "1"], "--exposure: applies to a .png output only"),
     (["{tmp}/broken.toml"], "broken.toml: invalid TOML"),
+    (["{scene}", "--spectral"], "--spectral: applies to --renderer mitsuba only (the local renderer transports "
+                                "light in RGB"),
+    (["{scene}", "--renderer", "mitsuba", "--spectral", "--rgb"], "argument --rgb: not allowed with argument --spectral"),
 ])
 def test_errors_are_one_line_with_exit_2(argv, message, scene_file, tmp_path, capsys):
     (tmp_path / "broken.toml").write_text("[camera\nwidth = ")
@@ -105,6 +108,7 @@ def test_errors_are_one_line_with_exit_2(argv, message, scene_file, tmp_path, ca
     assert sorted(p.name for p in tmp_path.rglob("*")) == before, "an error must write nothing"
 
 
+@pytest.mark.slow
 def test_command_line_error_has_no_traceback(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "render", str(tmp_path / "missing.toml")],
                           capture_output=True, text=True, timeout=120)
@@ -133,3 +137,50 @@ def test_a_varying_image_prints_its_mean_not_a_uniform_value(scene_file, tmp_pat
     assert result["uniform"] is False and len(result["radiance"]) == 3
     assert main(["render", str(scene_file), "--renderer", "local", "-o", str(tmp_path / "a.exr")]) == 0
     assert "mean radiance: (" in capsys.readouterr().out
+
+
+def test_a_local_exr_carries_its_variance_and_what_rendered_it(scene_file, tmp_path):
+    from brdfkit.io import read_exr_layers, read_render
+    from brdfkit.cli.render import local_effects
+    from brdfkit.render.local import LocalRenderer
+    from brdfkit.scene import load_scene
+
+    out = tmp_path / "l.exr"
+    assert main(["render", str(scene_file), "--renderer", "local", "--spp", "8", "--seed", "3", "-o", str(out)]) == 0
+    stored = read_render(out)
+    assert set(read_exr_layers(out)) == {"", "variance"}
+    assert stored.variance.shape == stored.image.shape == (12, 20, 3) and np.all(stored.variance >= 0)
+    assert stored.variance.max() > 0, "the sphere's silhouette pixels vary between samples"
+    h = stored.header
+    assert (h.spp, h.seed, h.renderer, h.spectral, h.pixel_sampling, h.scene) == (8, 3, "local", False, "box", "tiny")
+    assert h.variant.endswith("_rgb") and h.max_depth is None
+    # The mean is the local renderer's own image at these samples (the moments come from the same passes).
+    scene = load_scene(scene_file)
+    plain = LocalRenderer(scene, effects=local_effects(scene, {})).render(spp=8, seed=3).image
+    np.testing.assert_allclose(stored.image, plain, rtol=1e-5, atol=1e-7)
+    # One sample per pixel gives no variance to estimate: no layer, and the header says 1 spp.
+    one = tmp_path / "one.exr"
+    assert main(["render", str(scene_file), "--renderer", "local", "--spp", "1", "-o", str(one)]) == 0
+    assert read_render(one).variance is None and read_render(one).header.spp == 1
+
+
+@pytest.mark.slow  # four Mitsuba renders, two of them spectral (their kernels compile apart)
+def test_spectral_and_rgb_switch_mitsubas_transport_and_the_file_says_which(scene_file, tmp_path, capsys):
+    from brdfkit.io import read_render
+
+    spectral_scene = tmp_path / "spectral.toml"
+    spectral_scene.write_text(tiny_scene_toml(material='{ model = "lambert", albedo = 0.5 }').replace(
+        "intensity = [20, 20, 20]", 'intensity = { type = "spectrum", value = [[400, 10], [550, 30], [700, 20]] }'))
+    runs = {}
+    for name, scene, flags in (("default", spectral_scene, []), ("rgb", spectral_scene, ["--rgb"]),
+                               ("rgb-scene", scene_file, []), ("spectral", scene_file, ["--spectral"])):
+        out = tmp_path / f"{name}.exr"
+        assert main(["render", str(scene), "--renderer", "mitsuba", "--spp", "4", "--max-depth", "2", *flags,
+                     "-o", str(out)]) == 0
+        runs[name] = (read_render(out), capsys.readouterr().out)
+    # A scene that gives spectra renders spectrally by default, in RGB with --rgb; an RGB scene the other way.
+    for name, spectral in (("default", True), ("rgb", False), ("rgb-scene", False), ("spectral", True)):
+        header = runs[name][0].header
+        assert header.spectral is spectral and header.variant.endswith("_spectral" if spectral else "_rgb"), name
+    assert ", spectral," in runs["default"][1] and ", RGB," in runs["rgb"][1]
+    assert not np.array_equal(runs["default"][0].image, runs["rgb"][0].image)

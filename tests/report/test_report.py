@@ -143,12 +143,15 @@ def test_page_loads_every_image_without_console_errors(report):
     assert act["shown_side"] == act["flip_views"] and act["side_loaded"]
 
 
-def test_bad_options_are_one_line_errors(tmp_path):
+def test_bad_options_are_one_line_errors(tmp_path, capsys):
+    # In process (an uncaught exception fails the test as a traceback would); the installed command's
+    # exit status and stderr are tests/robustness's subject.
+    from brdfkit.cli import main
+
     (tmp_path / "file").write_text("")
     for args, needle in ((["-o", str(tmp_path / "file")], "-o/--out"), (["--reference-spp", "1"], "--reference-spp"),
                          (["--scenes", "no-such-scene"], "no-such-scene")):
-        proc = subprocess.run([sys.executable, "-m", "brdfkit.cli", "report", "-o", str(tmp_path / "r"), *args],
-                              capture_output=True, text=True, timeout=120)
-        assert proc.returncode == 2, proc.stderr
-        assert needle in proc.stderr and "Traceback" not in proc.stderr
+        assert main(["report", "-o", str(tmp_path / "r"), *args]) == 2
+        err = capsys.readouterr().err
+        assert needle in err and err.count("\n") == 1 and "Traceback" not in err, err
     assert [p.name for p in tmp_path.iterdir()] == ["file"]

@@ -37,6 +37,7 @@ def tiny_run(tmp_path_factory):
                                                 store=tmp_path_factory.mktemp("store"), progress=False))
 
 
+@pytest.mark.slow
 def test_every_render_compared_carries_its_own_variance_and_verdict(tiny_run):
     """Each candidate of ≥ 2 spp has a variance of its own (no 1-spp render has one) and the verdict
     of noise_verdict on it; a Mitsuba render's variance is the per-sample moments of that very render
@@ -131,6 +132,7 @@ def test_still_moving_looks_at_every_region_against_its_own_floor():
     assert not _still_moving(rung(0.1, float("nan")), rung(0.1, 0.0), floors, region_floors)  # unscored region
 
 
+@pytest.mark.slow
 def test_a_ladder_stops_exactly_where_its_last_step_is_within_noise(tmp_path):
     from brdfkit.report.suite import ADAPTIVE_ABOVE_SPP, FULL_LADDER, SuiteOptions, _still_moving, run_scene
     from brdfkit.scene import loads
@@ -184,6 +186,7 @@ def test_scores_computed_elsewhere_are_the_scores(tmp_path):
     assert set(SCORED_FIELDS) <= set(vars(there.candidates[0]))
 
 
+@pytest.mark.slow  # its fixture, tiny_run, is the slow part (shared with the test above)
 def test_an_effect_local_simulates_is_measured_at_the_same_spp_and_seed(tiny_run):
     """A local variant (no shadows, 64 spp) against the base ladder's 64-spp rung of the same seed, so
     the step is the effect alone (material-row's "no shadows 0.0066" was 64-spp noise against the

@@ -179,7 +179,7 @@ COMMANDS = [
     # plan, and render --plan
     (["plan"], "the following arguments are required: SCENE"),
     (["plan", "{missing}"], "no such scene file"),
-    (["plan", "{scene}", "--target", "ssim=0.1"], "--target: expected METRIC=VALUE"),
+    (["plan", "{scene}", "--target", "ssim=0.1"], "--target: metric 'ssim' is not offered here; choose from flip_ldr"),
     (["plan", "{scene}", "--target", "flip"], "--target: expected METRIC=VALUE"),
     (["plan", "{scene}", "--target", "flip=-0.1"], "--target: expected a finite number > 0"),
     (["plan", "{scene}", "--target", "flip=0"], "--target: expected a finite number > 0"),
@@ -188,7 +188,7 @@ COMMANDS = [
     (["plan", "{scene}", "--target", "flip=x"], "--target"),
     (["plan", "{scene}", "--reference-spp", "1"], "--reference-spp"),
     (["plan", "{scene}", "--reference-spp", "x"], "--reference-spp"),
-    (["render", "{scene}", "--target", "flip=0.02"], "--target: only meaningful with --plan"),
+    (["render", "{scene}", "--verify"], "--verify: only meaningful with --target"),
     (["render", "{scene}", "--plan", "--target", "flip=-1"], "--target"),
     (["render", "{scene}", "--plan", "-o", "{dir}/x.jpg"], "expected a file name ending in .exr or .png"),
     # validate
@@ -267,6 +267,7 @@ def test_the_installed_command_prints_no_traceback(argv, needle, files, tmp_path
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and needle in proc.stderr, proc.stderr
 
 
+@pytest.mark.slow
 def test_interrupt_and_broken_pipe_print_no_traceback(files, tmp_path):
     import signal
     import time
@@ -286,7 +287,7 @@ def test_interrupt_and_broken_pipe_print_no_traceback(files, tmp_path):
 
 def test_an_interrupt_inside_an_extensions_import_is_an_interruption(monkeypatch, capsys):
     # Ctrl-C while Mitsuba's modules load reaches Python as the SystemError it caused.
-    import brdfkit.scene.cli as scenes_cli
+    import brdfkit.cli.scenes as scenes_cli
 
     def interrupted(*a, **k):
         try:

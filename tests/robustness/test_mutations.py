@@ -167,7 +167,7 @@ def test_a_write_the_check_let_through_is_still_one_line(argv, tmp_path, monkeyp
     assert _listing(tmp_path) == before
 
 
-@pytest.mark.parametrize("write", ["text", "exr", "layers", "png", "folder"])
+@pytest.mark.parametrize("write", ["text", "exr", "layers", "render", "png", "folder"])
 def test_every_writer_of_brdfkit_io_names_the_path(write, tmp_path):
     from brdfkit import io
     from brdfkit.errors import UserError
@@ -176,6 +176,7 @@ def test_every_writer_of_brdfkit_io_names_the_path(write, tmp_path):
     target = Path(UNWRITABLE) / "sub" / f"x.{ {'text': 'txt', 'png': 'png', 'folder': 'd'}.get(write, 'exr') }"
     do = {"text": lambda: io.write_text(target, "x"), "exr": lambda: io.write_exr(target, img),
           "layers": lambda: io.write_exr_layers(target, {"radiance": img, "variance": img}),
+          "render": lambda: io.write_render(target, img, img, header=io.RenderHeader(spp=4, seed=0)),
           "png": lambda: io.write_png(target, np.zeros((4, 4, 3), np.uint8)), "folder": lambda: io.make_dirs(target)}
     with pytest.raises(UserError, match="cannot write") as err:
         do[write]()

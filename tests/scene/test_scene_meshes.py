@@ -11,7 +11,8 @@ import pytest
 from brdfkit.brdf import Lambert
 from brdfkit.errors import UserError
 from brdfkit.scene import meshes
-from brdfkit.scene.meshes import FALLBACK_NORMAL, build_mesh, read_mesh, triangulate
+from brdfkit.scene.meshes import FALLBACK_NORMAL, build_mesh, read_mesh
+from brdfkit.scene.shapes import triangulate
 from brdfkit.scene.model import AreaLight, Shape
 
 

@@ -11,7 +11,8 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from _sweep_helpers import brdfkit, cluster, kill_group, point_files, runs, spec_text, start_sweep, wait_for
+from _sweep_helpers import (LONG_POINTS, brdfkit, cluster, kill_group, long_spec, point_files, runs, spec_text,
+                            start_sweep, wait_for)
 
 pytestmark = pytest.mark.slow
 
@@ -20,13 +21,6 @@ LLVM15 = sorted(glob.glob("/usr/lib/x86_64-linux-gnu/libLLVM-15.so*"))
 PRELOAD = Path(__file__).with_name("llvm15_preload.py")
 #: A sweep on a broken cluster must end by itself within this long (seconds).
 BOUNDED_S = 120
-
-
-def long_spec(tmp_path: Path) -> Path:
-    spec = tmp_path / "t.toml"
-    spec.write_text(spec_text(size=32, exponents=(5, 10, 20, 50, 100, 200), roughness=(0.2, 0.3, 0.4, 0.6, 0.8),
-                              ref_spp=256, local_spp=4))
-    return spec
 
 
 def test_two_workers_share_the_sweep(tmp_path):
@@ -58,8 +52,8 @@ def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path):
     assert "sweep t:" in stderr and "point" in stderr  # the progress bar (asked for: stderr is no terminal)
     assert "Traceback" not in stderr and "distributed." not in stderr, stderr  # Dask's own lines: out/dask.log
     df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == 30 and df["key"].is_unique
-    assert runs(out)[0]["points_computed"] == 30
+    assert len(df) == LONG_POINTS and df["key"].is_unique
+    assert runs(out)[0]["points_computed"] == LONG_POINTS
 
 
 def test_a_killed_scheduler_stops_the_sweep_with_a_clear_error_and_a_rerun_resumes(tmp_path):
@@ -82,15 +76,15 @@ def test_a_killed_scheduler_stops_the_sweep_with_a_clear_error_and_a_rerun_resum
     assert f"Dask's log: {out / 'dask.log'}" in stderr and (out / "dask.log").is_file()
     assert took < 60
     first = point_files(out)
-    assert 3 <= len(first) < 30
+    assert 3 <= len(first) < LONG_POINTS
     with cluster(tmp_path / "cluster-2") as c2:
         res = brdfkit("sweep", spec, "--out", out, "--scheduler", c2.address, timeout=BOUNDED_S * 2)
         assert res.returncode == 0, res.stderr + c2.logs()
     r = runs(out)[-1]
-    assert r["points_done_before"] == len(first) and r["points_computed"] == 30 - len(first)
+    assert r["points_done_before"] == len(first) and r["points_computed"] == LONG_POINTS - len(first)
     final = point_files(out)
     assert {k: final[k] for k in first} == first
-    assert len(pd.read_parquet(out / "results.parquet")) == 30
+    assert len(pd.read_parquet(out / "results.parquet")) == LONG_POINTS
 
 
 def test_a_worker_that_cannot_set_up_mitsuba_is_retired_and_the_others_finish(tmp_path):

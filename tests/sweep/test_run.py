@@ -9,7 +9,8 @@ import signal
 import pandas as pd
 import pytest
 
-from _sweep_helpers import brdfkit, kill_group, point_files, runs, spec_text, start_sweep, wait_for
+from _sweep_helpers import (LONG_POINTS, brdfkit, kill_group, long_spec, point_files, runs, spec_text, start_sweep,
+                            wait_for)
 
 METRICS = ("flip_ldr", "ssim", "relmse")
 
@@ -26,6 +27,7 @@ def done_sweep(tmp_path_factory):
     return spec, out, first, second
 
 
+@pytest.mark.slow
 def test_local_cluster_sweep_writes_one_row_per_point_with_metrics_floors_and_times(done_sweep):
     spec, out, first, _ = done_sweep
     assert first.returncode == 0, first.stderr
@@ -52,6 +54,7 @@ def test_local_cluster_sweep_writes_one_row_per_point_with_metrics_floors_and_ti
     assert run["mode"] == "dask-local" and run["points_computed"] == 4 and run["references_rendered"] == 4
 
 
+@pytest.mark.slow  # its fixture, done_sweep, runs two sweeps
 def test_a_rerun_computes_nothing_and_changes_no_point(done_sweep):
     spec, out, first, second = done_sweep
     assert second.returncode == 0, second.stderr
@@ -60,6 +63,7 @@ def test_a_rerun_computes_nothing_and_changes_no_point(done_sweep):
     assert "4 of 4 points" in second.stderr
 
 
+@pytest.mark.slow
 def test_growing_the_grid_computes_only_the_new_points_and_reuses_stored_references(done_sweep, tmp_path):
     spec, done, _, _ = done_sweep
     out = tmp_path / "out"
@@ -77,6 +81,7 @@ def test_growing_the_grid_computes_only_the_new_points_and_reuses_stored_referen
     assert len(pd.read_csv(out / "results.csv")) == 6
 
 
+@pytest.mark.slow
 def test_outputs_only_rewrites_the_page_from_the_folder(done_sweep, tmp_path):
     spec, done, _, _ = done_sweep
     out = tmp_path / "out"
@@ -89,6 +94,7 @@ def test_outputs_only_rewrites_the_page_from_the_folder(done_sweep, tmp_path):
     assert len(runs(out)) == 2  # no run: nothing computed, nothing logged
 
 
+@pytest.mark.slow
 def test_dask_and_serial_give_the_same_numbers(done_sweep, tmp_path):
     spec, out, _, _ = done_sweep
     serial = tmp_path / "serial"
@@ -103,12 +109,11 @@ def test_dask_and_serial_give_the_same_numbers(done_sweep, tmp_path):
     assert runs(serial)[0]["mode"] == "serial"
 
 
+@pytest.mark.slow
 def test_killed_mid_sweep_resumes_without_recomputing_or_losing_points(tmp_path):
     """Kill `brdfkit sweep` (client, scheduler and its LocalCluster workers: the whole process group)
     once a few points are saved; the rerun computes exactly the others and the table has every point once."""
-    spec = tmp_path / "t.toml"
-    spec.write_text(spec_text(size=32, exponents=(5, 10, 20, 50, 100, 200), roughness=(0.2, 0.3, 0.4, 0.6, 0.8),
-                              ref_spp=256, local_spp=4))
+    spec = long_spec(tmp_path)
     out = tmp_path / "out"
     proc = start_sweep(spec, "--out", out)
     try:
@@ -117,12 +122,12 @@ def test_killed_mid_sweep_resumes_without_recomputing_or_losing_points(tmp_path)
         kill_group(proc, signal.SIGKILL)
     first = point_files(out)
     first_refs = {p.name: p.stat().st_mtime_ns for p in (out / "references").glob("*.json")}
-    assert 3 <= len(first) < 30, f"the sweep was not interrupted mid-way ({len(first)} points saved)"
+    assert 3 <= len(first) < LONG_POINTS, f"the sweep was not interrupted mid-way ({len(first)} points saved)"
     assert not list((out / "points").glob("*.tmp"))
     res = brdfkit("sweep", spec, "--out", out)
     assert res.returncode == 0, res.stderr
     r = runs(out)[-1]
-    assert r["points_done_before"] == len(first) and r["points_computed"] == 30 - len(first)
+    assert r["points_done_before"] == len(first) and r["points_computed"] == LONG_POINTS - len(first)
     final = point_files(out)
     assert {k: final[k] for k in first} == first  # finished points: not recomputed, not rewritten
     # References stored before the kill are loaded, not rendered again.
@@ -130,9 +135,10 @@ def test_killed_mid_sweep_resumes_without_recomputing_or_losing_points(tmp_path)
         == first_refs
     assert r["references_loaded"] + r["references_rendered"] == r["references_needed"]
     df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == 30 and df["key"].is_unique and set(df["key"]) == {k[:-5] for k in final}
+    assert len(df) == LONG_POINTS and df["key"].is_unique and set(df["key"]) == {k[:-5] for k in final}
 
 
+@pytest.mark.slow
 def test_cli_check_lists_points_and_errors_are_one_line_exit_2(tmp_path):
     spec = tmp_path / "t.toml"
     spec.write_text(spec_text())

@@ -40,9 +40,18 @@ def _shipped(name):
     return Rendered(ref.image, ref.variance, str(ref.path), ref.meta)
 
 
+def _trial(name: str, spp: int, seed: int, max_depth: int = -1):
+    """One trial's Mitsuba render of the built-in scene ``name``, rendered once per process
+    (tests/renders.py): the pure-noise and the brightness-bias measurements draw the same trials (same
+    seeds), and so see the same renders. Callers must not change it in place."""
+    from renders import render_once
+
+    return render_once(name, spp=spp, seed=seed, max_depth=max_depth)
+
+
 def pure_noise(name: str, trials: int, spp: int | None = None) -> dict:
     """Renders against the shipped reference, and consecutive renders against each other."""
-    from brdfkit.testing import DEFAULT_TEST_SPP, render_scene
+    from brdfkit.testing import DEFAULT_TEST_SPP
 
     spp = spp or DEFAULT_TEST_SPP
     ref = _shipped(name)
@@ -50,7 +59,7 @@ def pure_noise(name: str, trials: int, spp: int | None = None) -> dict:
     worst = 0.0
     previous = None
     for k in range(trials):
-        r = render_scene(name, spp=spp, seed=SEED0 + k)
+        r = _trial(name, spp, SEED0 + k)
         v = _verdict(r, ref)
         against_ref += not v.passed
         worst = max(worst, 1.0 - v.criteria[0].value)
@@ -63,24 +72,26 @@ def pure_noise(name: str, trials: int, spp: int | None = None) -> dict:
 
 
 def brightness_bias(name: str, trials: int, bias: float = 0.01, spp: int | None = None) -> dict:
-    from brdfkit.testing import DEFAULT_TEST_SPP, render_scene
+    from brdfkit.testing import DEFAULT_TEST_SPP
+    from brdfkit.testing.inputs import Rendered
 
     spp = spp or DEFAULT_TEST_SPP
     ref = _shipped(name)
     caught = 0
     for k in range(trials):
-        r = render_scene(name, spp=spp, seed=SEED0 + k)
-        r.image = r.image * (1.0 + bias)
-        r.variance = r.variance * (1.0 + bias) ** 2
+        r = _trial(name, spp, SEED0 + k)
+        r = Rendered(r.image * (1.0 + bias), r.variance * (1.0 + bias) ** 2, r.label, r.meta)
         caught += not _verdict(r, ref).passed
     return {"scene": name, "spp": spp, "trials": trials, "bias": bias, "detected": caught}
 
 
 def missing_bounce(name: str, trials: int, depths=(3, 4, 5), spp: int | None = None, store: Path | None = None,
-                   reference_spp: int = 4096) -> dict:
+                   reference_spp: int = 4096, vs_full_transport: bool = True) -> dict:
+    """Detection rates of renders one bounce short; with ``vs_full_transport`` also of renders at each
+    depth k against the shipped full-transport reference (twice the renders)."""
     from brdfkit.render.references import get_reference
     from brdfkit.scene import load_scene
-    from brdfkit.testing import DEFAULT_TEST_SPP, render_scene
+    from brdfkit.testing import DEFAULT_TEST_SPP
     from brdfkit.testing.inputs import Rendered
 
     spp = spp or DEFAULT_TEST_SPP
@@ -93,12 +104,14 @@ def missing_bounce(name: str, trials: int, depths=(3, 4, 5), spp: int | None = N
         ref = Rendered(ref.image, ref.variance, str(ref.path), ref.meta)
         short = full_caught = 0
         for t in range(trials):
-            r = render_scene(scene, spp=spp, max_depth=k - 1, seed=SEED0 + t)
+            r = _trial(name, spp, SEED0 + t, max_depth=k - 1)
             short += not _verdict(r, ref).passed
-            rk = render_scene(scene, spp=spp, max_depth=k, seed=SEED0 + 10_000 + t)
-            full_caught += not _verdict(rk, full).passed
+            if vs_full_transport:
+                rk = _trial(name, spp, SEED0 + 10_000 + t, max_depth=k)
+                full_caught += not _verdict(rk, full).passed
         out["one_bounce_short"][f"max_depth {k - 1} vs reference at {k}"] = short
-        out["vs_full_transport"][f"max_depth {k} vs reference at -1"] = full_caught
+        if vs_full_transport:
+            out["vs_full_transport"][f"max_depth {k} vs reference at -1"] = full_caught
     return out
 
 
@@ -109,6 +122,7 @@ def main(argv=None) -> int:
     parser.add_argument("--depths", default="3,4,5", help="reference depths k of the missing-bounce test")
     parser.add_argument("--parts", default="bias,noise,bounce", help="which measurements (default: all three)")
     args = parser.parse_args(argv)
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/, for renders.py (pytest puts it there)
     parts = {p.strip() for p in args.parts.split(",")}
     t0 = time.perf_counter()
 

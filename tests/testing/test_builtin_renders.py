@@ -14,6 +14,7 @@ import pytest
 from brdfkit.scene import builtin_names, reference_names
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", reference_names())  # NPR scenes have no GI counterpart, no reference
 def test_mitsuba_render_matches_the_shipped_reference(render_regression, name):
     render_regression.check_render(name, renderer="mitsuba")

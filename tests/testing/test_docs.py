@@ -20,12 +20,13 @@ def _blocks(text: str, info: str) -> list[tuple[str, str]]:
             if m.group(1).strip().split(" ")[0] == info]
 
 
+@pytest.mark.slow
 def test_api_page_examples_run(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("BRDFKIT_REFERENCES", str(tmp_path / "store"))
     blocks = _blocks((DOCS / "api.md").read_text(), "python")
     assert len(blocks) >= 8
-    namespace: dict = {"Path": Path}
+    namespace: dict = {}  # the page imports what it uses, as a user copying it would
     for i, (_, body) in enumerate(blocks):
         exec(compile(body, f"docs/api.md block {i + 1}", "exec"), namespace)
     assert (tmp_path / "lobes.png").stat().st_size > 0

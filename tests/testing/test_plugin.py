@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from brdfkit.io import read_exr_layers
 from scenes import tiny_scene_toml
 
 SNAPSHOT_TEST = textwrap.dedent("""
@@ -76,6 +77,7 @@ def test_the_plugin_is_registered_by_the_entry_point():
         assert option in out
 
 
+@pytest.mark.slow
 def test_snapshot_update_flow(tmp_path):
     root = _project(tmp_path, SNAPSHOT_TEST)
     first = _run(root)
@@ -111,6 +113,7 @@ def test_snapshot_update_flow(tmp_path):
     assert not (root / "cache" / "brdfkit" / "references").exists(), "no reference in the user's cache"
 
 
+@pytest.mark.slow
 def test_scene_reference_update_flow(tmp_path):
     root = _project(tmp_path, SCENE_TEST)
     scene = root / "scene.toml"
@@ -136,10 +139,12 @@ def test_scene_reference_update_flow(tmp_path):
     new_meta = json.loads(new.read_text())
     assert new_meta["spp"] == meta["spp"], "rendered at the spp of the reference it replaces"
     assert new_meta["seed"] != meta["seed"] and new_meta["key"] != meta["key"]
-    assert (root / "refs" / new_meta["files"]["variance"]["name"]).is_file()
+    assert list(new_meta["files"]) == ["image"], "one file: the mean and its variance layer"
+    assert "variance" in read_exr_layers(root / "refs" / new_meta["files"]["image"]["name"])
     assert _run(root).returncode == 0
 
 
+@pytest.mark.slow
 def test_the_store_is_where_the_user_names_it(tmp_path):
     root = _project(tmp_path, SNAPSHOT_TEST, ini="[pytest]\n")
     named = tmp_path / "by-env"

@@ -14,6 +14,9 @@ const explore = {
   pending: {},           // view name -> true when a change came in meanwhile
   error: null,
   only: null,            // when set, the views still asked for (brdfkit bench explore times one alone)
+  watch: null,           // when set, called after each view is drawn and on an error (brdfkit bench explore)
+  urlTimer: null,        // set while the URL is still to follow the latest change (URL_DELAY_MS)
+  urlQuery: null,        // the latest good state's canonical query, for the URL
 };
 window.explore = explore;
 
@@ -25,16 +28,20 @@ function showError(message) {
   const box = $("error");
   box.textContent = message || "";
   box.hidden = !message;
+  if (message && explore.watch) explore.watch();
 }
 
 // --- the state as a URL query --------------------------------------------------------------------
 
 function specText(m) {
   const controls = explore.schema.models[m.name] || [];
+  // a parameter typed in another form (roughness for alpha) is sent instead of it
+  const replaced = new Set(controls.filter((c) => c.instead_of && (m.values[c.name] ?? "").trim() !== "")
+                                   .map((c) => c.instead_of));
   const pairs = [];
   for (const c of controls) {
     const text = (m.values[c.name] ?? "").trim();
-    if (text === "" || text === c.default) continue;
+    if (text === "" || text === c.default || replaced.has(c.name)) continue;
     if (c.kind === "text" && text.includes("=")) {   // a table: key=value pairs become dotted keys
       for (const piece of text.split(",")) {
         if (piece.includes("=")) pairs.push(c.name + "." + piece.trim());
@@ -68,6 +75,8 @@ function changed(keys) {
   // keys: the settings that changed, or null when the models did (every view then)
   explore.seq += 1;
   explore.changedAt[explore.seq] = performance.now();
+  clearTimeout(explore.urlTimer);  // the URL waits for this change (it would otherwise land among its views)
+  explore.urlTimer = null;
   for (const view of explore.schema.views) {
     if (explore.only && !explore.only.includes(view)) continue;  // a benchmark timing one view alone
     if (keys === null || keys.some((k) => explore.schema.reads[view].includes(k))) {
@@ -82,22 +91,30 @@ function request(view) {
   explore.pending[view] = false;
   const seq = explore.seq;
   const q = query();
-  const t = {sent: performance.now()};  // where the time goes: sent, answered, drawn, on screen
+  const t = {sent: performance.now()};  // where the time goes: sent, received, parsed, drawn, on screen
   fetch("/api/views?" + q + (q ? "&" : "") + "views=" + view)
-    .then((r) => r.json().then((body) => ({ok: r.ok, body})))
-    .then(({ok, body}) => {
-      t.answered = performance.now();
-      if (!ok) { showError(body.error || "the server could not compute this view"); return; }
+    .then((r) => r.text().then((text) => {
+      t.received = performance.now();
+      const body = JSON.parse(text);
+      t.parsed = performance.now();
+      return {ok: r.ok, body, server: serverTiming(r.headers.get("Server-Timing"))};
+    }))
+    .then(({ok, body, server}) => {
+      if (!ok) { showError(body.error || "the server could not compute this view"); followUrl(); return; }
       if (explore.error) showError(null);
       // drawn, then on screen: the next frame after the canvas (or the image decoder) is done
       return draw(view, body).then(() => { t.drawn = performance.now(); })
         .then(() => new Promise((r) => requestAnimationFrame(() => r()))).then(() => {
         const t0 = explore.changedAt[seq];
         const now = performance.now();
+        const inServer = (server.wait || 0) + (server.compute || 0);
         explore.drawn[view] = {seq, ms: t0 === undefined ? null : now - t0,
-                               stages: {wait: t.sent - t0, server: t.answered - t.sent, draw: t.drawn - t.answered,
+                               stages: {wait: t.sent - t0, server_wait: server.wait, compute: server.compute,
+                                        cpu: server.cpu, network: t.received - t.sent - inServer,
+                                        parse: t.parsed - t.received, draw: t.drawn - t.parsed,
                                         frame: now - t.drawn}};
-        afterResponse(body);
+        afterResponse(body, seq, view);
+        if (explore.watch) explore.watch();  // brdfkit bench explore and the tests: a view was drawn
       });
     })
     .catch((err) => showError("no answer from the brdfkit explore server (" + err + "); is it still running?"))
@@ -107,21 +124,75 @@ function request(view) {
     });
 }
 
-function afterResponse(body) {
-  history.replaceState(null, "", "?" + body.query);
-  $("plot-command").textContent = body.plot_command;
-  $("materials").textContent = body.materials;
-  $("shared").textContent = body.legend.shared ? "Shared by the models: " + body.legend.shared : "";
-  explore.legend = body.legend;
-  paintModelColours(body.legend.colours);
+// The server's Server-Timing header ("wait;dur=1.2, compute;dur=8.0, cpu;dur=7.9") as {wait: 1.2, ...}, ms.
+function serverTiming(header) {
+  const out = {};
+  for (const part of (header || "").split(",")) {
+    const m = /^\s*(\w+);dur=([0-9.]+)\s*$/.exec(part);
+    if (m) out[m[1]] = Number(m[2]);
+  }
+  return out;
 }
 
-// An array the server sent as float64 bytes: a Float64Array, or rows of one for a 2-D array.
+// What every answer carries besides its view: the legend, the exports and the URL, set by the last
+// answer of the latest change.  The URL follows URL_DELAY_MS after the last answer of the last change
+// (a drag updates it when it stops; a new change cancels the wait): one history.replaceState costs
+// Chromium ~10–25 ms of CPU, which a change's views would otherwise wait for on a busy machine.
+const URL_DELAY_MS = 250;
+
+function afterResponse(body, seq, view) {
+  explore.legend = body.legend;
+  paintModelColours(body.legend.colours);
+  const busy = explore.schema.views.some((v) => v !== view && (explore.inflight[v] || explore.pending[v]));
+  if (seq !== explore.seq || busy) return;
+  setText("plot-command", body.plot_command);
+  setText("materials", body.materials);
+  setText("shared", body.legend.shared ? "Shared by the models: " + body.legend.shared : "");
+  adoptConsumed(body);
+  explore.urlQuery = body.query;
+  followUrl();
+}
+
+// The URL, URL_DELAY_MS from now: the last good state's (a change refused leaves it at the one before).
+function followUrl() {
+  clearTimeout(explore.urlTimer);
+  explore.urlTimer = explore.urlQuery === null ? null : setTimeout(() => {
+    explore.urlTimer = null;
+    const q = "?" + explore.urlQuery;
+    if (location.search !== q) history.replaceState(null, "", q);
+  }, URL_DELAY_MS);
+}
+
+// A value typed in a form the model turns into another parameter (roughness: the model sets alpha =
+// roughness², its own rule) comes back from the server as that parameter; the controls then show what
+// the model holds, so the next move of the alpha slider does not send both.
+function adoptConsumed(body) {
+  let any = false;
+  explore.models.forEach((m, i) => {
+    const held = body.models[i];
+    if (!held || held.name !== m.name) return;
+    const consumed = (explore.schema.models[m.name] || []).some((c) => c.kind === "text" &&
+      (m.values[c.name] ?? "").trim() !== "" && held.values[c.name] === "");
+    if (consumed) { m.values = {...held.values}; any = true; }
+  });
+  if (any) renderModels();
+}
+
+function setText(id, text) {
+  const e = $(id);
+  if (e.textContent !== text) e.textContent = text;
+}
+
+// An array the server sent as bytes (brdfkit/explore/views.py, _array): float64 (f64), float32 (f32)
+// or uint8 (u8); a typed array, or rows of one for a 2-D array.
+const ARRAY_TYPES = {f64: Float64Array, f32: Float32Array, u8: Uint8Array};
+
 function arr(o) {
-  const bin = atob(o.f64);
+  const key = Object.keys(ARRAY_TYPES).find((k) => k in o);
+  const bin = atob(o[key]);
   const bytes = new Uint8Array(bin.length);
   for (let i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
-  const flat = new Float64Array(bytes.buffer);
+  const flat = new ARRAY_TYPES[key](bytes.buffer);
   if (o.shape.length === 1) return flat;
   const [rows, cols] = o.shape;
   return Array.from({length: rows}, (_, i) => flat.subarray(i * cols, (i + 1) * cols));
@@ -164,6 +235,37 @@ function niceTicks(top, count) {
   return out;
 }
 
+// A canvas view's legend: each model's whole label in its colour, wrapped after ", " or " (" to fit
+// the width (a label names every parameter that differs: cut, it could hide the one that matters).
+function legendLines(ctx, labels, width) {
+  return labels.map((label) => {
+    const lines = [];
+    let line = "";
+    for (const piece of label.split(/(?<=, )|(?<= \()/)) {
+      if (line && ctx.measureText(line + piece).width > width) { lines.push(line.trimEnd()); line = "   " + piece; }
+      else line += piece;
+    }
+    return lines.concat(line ? [line.trimEnd()] : []);
+  });
+}
+
+function legendHeight(lines) {
+  return 8 + 16 * lines.reduce((n, l) => n + l.length, 0);
+}
+
+// Draws the legend from the top left; returns the y below it.
+function drawLegend(ctx, lines, colours) {
+  let y = 8;
+  ctx.textAlign = "left";
+  lines.forEach((ls, m) => {
+    ctx.fillStyle = colours[m];
+    ctx.fillRect(8, y, 12, 10);
+    ctx.fillStyle = "#333";
+    for (const l of ls) { ctx.fillText(l, 26, y + 9); y += 16; }
+  });
+  return y;
+}
+
 function canvasIn(id) {
   const box = $(id);
   let canvas = box.querySelector("canvas");
@@ -183,7 +285,9 @@ function paintPolar() {
   const P = explore.polarData;
   if (!P) return;
   const {ctx, w, h} = canvasIn("polar");
-  const legendH = 16 * P.labels.length + 8;
+  const legend = legendLines(ctx, P.labels, w - 34);
+  P.legend = legend;
+  const legendH = legendHeight(legend);
   const cx = w / 2, cy = h - 42, R = Math.max(40, Math.min(w / 2 - 34, cy - legendH - 16));
   const [lo, hi] = P.range, log = P.scale === "log";
   const rho = (r) => (log ? (Math.log10(r) - Math.log10(lo)) / (Math.log10(hi) - Math.log10(lo)) : (r - lo) / (hi - lo)) * R;
@@ -240,13 +344,7 @@ function paintPolar() {
     }
     ctx.stroke();
   });
-  ctx.textAlign = "left";
-  P.labels.forEach((lab, m) => {
-    ctx.fillStyle = P.colours[m];
-    ctx.fillRect(8, 8 + 16 * m, 12, 10);
-    ctx.fillStyle = "#333";
-    ctx.fillText(lab.length > 70 ? lab.slice(0, 69) + "…" : lab, 26, 17 + 16 * m);
-  });
+  drawLegend(ctx, legend, P.colours);
 }
 
 // The 3-D lobe is a wireframe on a 2-D canvas, turned by dragging: the server's surface points
@@ -321,26 +419,26 @@ function paintLobe() {
     ctx.fillText(name, u + 3, v - 3);
   }
   ctx.globalAlpha = L.surfaces.length > 1 ? 0.75 : 0.9;
-  L.surfaces.forEach((s, m) => {
+  ctx.setLineDash([]);
+  L.surfaces.forEach((s, m) => {  // one path a model: its rings of constant θ and every other meridian
     const rows = s.x.length, cols = s.x[0].length;
-    for (let i = 0; i < rows; i++) {  // rings of constant θ
-      line(Array.from({length: cols}, (_, j) => [s.x[i][j], s.y[i][j], s.z[i][j]]), L.colours[m], 0.7);
-    }
-    for (let j = 0; j < cols; j += 2) {  // meridians of constant φ
-      line(Array.from({length: rows}, (_, i) => [s.x[i][j], s.y[i][j], s.z[i][j]]), L.colours[m], 0.7);
-    }
+    const to = (i, j, first) => {
+      const [u, v] = P(s.x[i][j], s.y[i][j], s.z[i][j]);
+      if (first) ctx.moveTo(u, v); else ctx.lineTo(u, v);
+    };
+    ctx.beginPath();
+    for (let i = 0; i < rows; i++) for (let j = 0; j < cols; j++) to(i, j, j === 0);
+    for (let j = 0; j < cols; j += 2) for (let i = 0; i < rows; i++) to(i, j, i === 0);
+    ctx.strokeStyle = L.colours[m];
+    ctx.lineWidth = 0.7;
+    ctx.stroke();
   });
   ctx.globalAlpha = 1;
   line([[0, 0, 0], [L.v[0] * e, L.v[1] * e, L.v[2] * e]], "#333", 1.5, [5, 4]);
   const [vu, vv] = P(L.v[0] * e, L.v[1] * e, L.v[2] * e);
   ctx.fillStyle = "#333";
   ctx.fillText("v", vu - 12, vv);
-  L.labels.forEach((lab, m) => {
-    ctx.fillStyle = L.colours[m];
-    ctx.fillRect(8, 8 + 16 * m, 12, 10);
-    ctx.fillStyle = "#333";
-    ctx.fillText(lab.length > 70 ? lab.slice(0, 69) + "…" : lab, 26, 17 + 16 * m);
-  });
+  drawLegend(ctx, legendLines(ctx, L.labels, w - 34), L.colours);
   ctx.setLineDash([]);
 }
 
@@ -358,6 +456,17 @@ function scaleColour(scale, t) {
   return rgb(scale[scale.length - 1][1]);
 }
 
+// The colour scale sampled at 256 steps (the slice's pixels and its colour bar), kept while the
+// server sends the same scale.
+function scaleLut(scale) {
+  const key = JSON.stringify(scale);
+  if (explore.lutKey !== key) {
+    explore.lut = Array.from({length: 256}, (_, i) => scaleColour(scale, i / 255));
+    explore.lutKey = key;
+  }
+  return explore.lut;
+}
+
 function hexRgb(hex) {
   return [1, 3, 5].map((i) => parseInt(hex.slice(i, i + 2), 16));
 }
@@ -369,11 +478,20 @@ function drawSlice(d, leg) {
                        floor: d.floor, peak: d.peak, labels: leg.labels, colours: leg.colours};
   const {ctx, w, h} = canvasIn("slice");
   const n = d.images.length, lo = Math.log10(d.floor), hi = Math.log10(d.peak > 0 ? d.peak : 1);
-  const barW = 70, gap = 46, left = 50, top = 28, bottom = 42;
-  const side = Math.max(60, Math.min(h - top - bottom, (w - left - barW - gap * (n - 1)) / n));
+  const barW = 70, gap = 46, left = 50, bottom = 42;
+  const width = Math.max(60, (w - left - barW - gap * (n - 1)) / n);
+  // each image's label, wrapped to the image's width (the last one's: the colour bar is beside it)
+  const wrap = (room) => leg.labels.map((lab, m) => legendLines(ctx, [lab], m < n - 1 ? room + gap - 8 : room)[0]);
+  const topOf = (labels) => 12 + 14 * Math.max(...labels.map((l) => l.length));
+  let labels = wrap(width), top = topOf(labels), side = Math.max(60, Math.min(h - top - bottom, width));
+  if (side < width) {  // the height limits the images: wrap to their side
+    labels = wrap(side);
+    top = topOf(labels);
+    side = Math.max(60, Math.min(h - top - bottom, width));
+  }
   const floorRgb = hexRgb(d.below_floor_colour), horizonRgb = hexRgb(d.below_horizon_colour);
   const ticks = [0, 20, 40, 60, 80];
-  const lut = Array.from({length: 256}, (_, i) => scaleColour(d.colourscale, i / 255));  // the scale, sampled once
+  const lut = scaleLut(d.colourscale);
   explore.sliceData.images.forEach((im, m) => {
     const rows = im.log10_f.length, cols = im.log10_f[0].length;
     const img = ctx.createImageData(cols, rows);
@@ -402,10 +520,9 @@ function drawSlice(d, leg) {
       if (m === 0) { ctx.textAlign = "right"; ctx.fillText(String(t), x0 - 4, top + side * (1 - t / 90) + 4); ctx.textAlign = "center"; }
     }
     ctx.fillText("θh (deg)", x0 + side / 2, top + side + 30);
-    const room = Math.max(12, Math.floor(side / 6.5));
-    const lab = leg.labels[m].length > room ? leg.labels[m].slice(0, room - 1) + "…" : leg.labels[m];
     ctx.fillStyle = leg.colours[m];
-    ctx.fillText(lab, x0 + side / 2, top - 8);
+    ctx.textAlign = "left";
+    labels[m].forEach((l, k) => ctx.fillText(l, x0, top - 6 - 14 * (labels[m].length - 1 - k)));
   });
   ctx.save();
   ctx.translate(14, top + side / 2);
@@ -417,7 +534,7 @@ function drawSlice(d, leg) {
   // the colour bar, with a tick at each decade
   const bx = left + n * side + (n - 1) * gap + 18;
   for (let y = 0; y < side; y++) {
-    const c = scaleColour(d.colourscale, 1 - y / side);
+    const c = lut[Math.round(255 * (1 - y / side))];
     ctx.fillStyle = `rgb(${c[0]},${c[1]},${c[2]})`;
     ctx.fillRect(bx, top + y, 14, 1.5);
   }
@@ -454,7 +571,7 @@ function drawSphere(d, leg) {
     img.src = src;
     img.dataset.model = String(i);
     const cap = fig.querySelector("figcaption");
-    cap.textContent = leg.labels[i].slice(0, 40);
+    cap.textContent = leg.labels[i];
     cap.style.color = leg.colours[i];
   });
   $("sphere-note").textContent = `directional light ${d.irradiance.toPrecision(4)} W/m² at θ = ${explore.settings.light}°, ` +
@@ -467,7 +584,8 @@ function drawSphere(d, leg) {
 function drawAlbedo(d, leg) {
   explore.albedoData = d;
   const {ctx, w, h} = canvasIn("albedo");
-  const legendH = 16 * (leg.labels.length + 1) + 8;
+  const legend = legendLines(ctx, leg.labels, w - 34);
+  const legendH = legendHeight(legend) + 16;  // and the line that says which curve is which
   const left = 52, right = 12, top = legendH + 8, bottom = 40;
   const pw = w - left - right, ph = Math.max(60, h - top - bottom);
   const ymax = 1.1 * Math.max(1, ...d.curves.map((c) => Math.max(...c.albedo)));
@@ -505,15 +623,9 @@ function drawAlbedo(d, leg) {
     ctx.fillStyle = leg.colours[m];
     c.theta_deg.forEach((t, i) => ctx.fillRect(X(t) - 1.5, Y(c.albedo[i]) - 1.5, 3, 3));
   });
-  ctx.textAlign = "left";
-  leg.labels.forEach((lab, m) => {
-    ctx.fillStyle = leg.colours[m];
-    ctx.fillRect(8, 8 + 16 * m, 12, 10);
-    ctx.fillStyle = "#333";
-    ctx.fillText(lab.length > 70 ? lab.slice(0, 69) + "…" : lab, 26, 17 + 16 * m);
-  });
+  const below = drawLegend(ctx, legend, leg.colours);
   ctx.fillStyle = "#333";
-  ctx.fillText("solid: albedo · dotted: energy lost, 1 − albedo · dashed: 1 (energy conservation)", 8, 17 + 16 * leg.labels.length);
+  ctx.fillText("solid: albedo · dotted: energy lost, 1 − albedo · dashed: 1 (energy conservation)", 8, below + 9);
   const lost0 = d.curves.map((c) => `${(100 * c.lost[0]).toFixed(1)} %`).join(", ");
   $("albedo-note").textContent = `deterministic quadrature (the validation's); energy lost at normal view: ${lost0}`;
   return Promise.resolve();
@@ -758,7 +870,8 @@ function addStandIns(i, button) {
 
 function paintModelColours(colours) {
   document.querySelectorAll("#models .model").forEach((card, i) => {
-    card.style.borderLeftColor = colours[i] || "#888";
+    const colour = colours[i] || "#888";
+    if (card.dataset.colour !== colour) { card.dataset.colour = colour; card.style.borderLeftColor = colour; }
   });
 }
 

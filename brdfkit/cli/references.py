@@ -1,0 +1,176 @@
+"""``brdfkit references [--check] [NAME ...]``: the built-in suite's committed references.
+
+Without ``--check``, renders (and stores) every reference of the named built-in scenes (default:
+all that have a global-illumination counterpart — not the NPR ones) that is missing or stale, and removes the stale files it replaces; with it, only lists each
+stored reference as current or STALE (and why), exiting 1 when any is stale or missing.  Besides the
+suite's full-transport references (4096 spp, two seeds) it keeps one direct-light reference per
+built-in scene (1024 spp, max_depth 2, NPR scenes included: :func:`~brdfkit.render.references.direct_reference`),
+which ``render_regression.check_render(scene, renderer="local")`` checks the local renderer against.
+With ``--scheduler ADDRESS`` each missing reference is one task on that Dask cluster, stored here as it
+finishes (:mod:`brdfkit.render.dispatch`; the same images as in one process).
+
+The default folder is the checkout's ``references/`` (what the package ships as
+``brdfkit.references``).  In an installed wheel there is no checkout: ``--check`` reads the
+shipped store, and rendering needs ``--store DIR`` (nothing is written into site-packages).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from brdfkit.errors import UserError, did_you_mean, quote
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("names", nargs="*", metavar="NAME", help="built-in scenes (default: all with a GI "
+                        "counterpart)")
+    parser.add_argument("--check", action="store_true", help="only report current / stale / missing")
+    parser.add_argument("--store", default=None,
+                        help="the reference store folder (default: the checkout's references/; "
+                             "--check without a checkout: the references shipped with brdfkit)")
+    from brdfkit.cli import add_json
+
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="render the missing references as tasks on this Dask scheduler (tcp://host:8786); "
+                             "stored here as they finish (docs/references.md)")
+    add_json(parser)
+
+
+def dask_log() -> Path:
+    """Where ``--scheduler`` sends Dask's own log lines: brdfkit's user cache folder, never a reference store."""
+    from brdfkit.render.references import cache_dir
+
+    return cache_dir() / "dask-references.log"
+
+
+def _store(args) -> Path:
+    from brdfkit.render.references import REPO_STORE, check_writable_store, package_store
+
+    if args.store is not None:
+        store = Path(args.store)
+        if store.exists() and not store.is_dir():
+            raise UserError(f"--store {store}: exists and is not a folder")
+        if not args.check and store.resolve() != REPO_STORE.resolve():
+            check_writable_store(store, name="--store")  # never into site-packages or the shipped store
+        return store
+    if REPO_STORE.is_dir():
+        return REPO_STORE
+    if args.check and package_store() is not None:
+        return package_store()
+    raise UserError("no checkout to write references into (brdfkit is installed from a wheel, whose shipped "
+                    "references are read-only); give --store DIR")
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.scheduler and args.check:
+        raise UserError("--check and --scheduler: choose one (--check renders nothing)")
+    if args.scheduler:
+        from brdfkit.cluster import check_address
+
+        check_address(args.scheduler)  # before any scene is loaded
+    from brdfkit.effects import Effects
+    from brdfkit.scene import builtin_names, load_scene, reference_names
+
+    from brdfkit.render.dispatch import ReferenceRequest
+    from brdfkit.render.references import (DIRECT_MAX_DEPTH, DIRECT_SEED, DIRECT_SPP, SUITE_MAX_DEPTH, SUITE_SEEDS, SUITE_SPP,
+                             check_store, direct_effects, direct_settings, expected_meta, find_sidecars,
+                             get_reference, reference_key, remove_reference, stale_candidates, suite_settings)
+
+    names = args.names or reference_names()
+    unknown = [n for n in names if n not in builtin_names()]
+    if unknown:
+        raise UserError(f"{quote(unknown[0])}: not a built-in scene; built-ins: {', '.join(builtin_names())}"
+                        f"{did_you_mean(unknown[0], builtin_names())}")
+    npr = [n for n in names if n not in reference_names()]
+    if npr:
+        raise UserError(f"{quote(npr[0])}: has no global-illumination counterpart (drawn non-photorealistically), so "
+                        "no reference; built-ins with references: " + ", ".join(reference_names()))
+    # The direct-light references (check_render(renderer="local")): every built-in scene, NPR ones included.
+    direct_names = args.names or builtin_names()
+    store = _store(args)
+    if args.check:
+        state = check_store(store)
+        missing = []
+        for name in names:
+            scene = load_scene(name)
+            for seed in SUITE_SEEDS:
+                key = reference_key(expected_meta(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=seed,
+                                                  effects=Effects(spectral=scene.has_spectra())))
+                if not find_sidecars(store, key, spp=SUITE_SPP, seed=seed):
+                    missing.append(f"{name} seed {seed}")
+        for name in direct_names:
+            scene = load_scene(name)
+            key = reference_key(expected_meta(scene, spp=DIRECT_SPP, max_depth=DIRECT_MAX_DEPTH, seed=DIRECT_SEED,
+                                              effects=direct_effects(scene)))
+            if not find_sidecars(store, key, spp=DIRECT_SPP, seed=DIRECT_SEED):
+                missing.append(f"{name} direct light (spp {DIRECT_SPP}, max_depth {DIRECT_MAX_DEPTH})")
+        ok = not any(state.values()) and not missing
+        if args.json:
+            from brdfkit.cli import print_json
+
+            print_json({"store": str(store), "current": ok,
+                        "references": [{"sidecar": str(k), "state": "STALE" if v else "current", "reasons": v}
+                                       for k, v in state.items()],
+                        "missing": [{"what": m, "spp": SUITE_SPP, "max_depth": SUITE_MAX_DEPTH} for m in missing]})
+            return 0 if ok else 1
+        for sidecar, reasons in state.items():
+            print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {'; '.join(reasons)}")
+        for what in missing:
+            print(f"MISSING  {what} (spp {SUITE_SPP}, max_depth {SUITE_MAX_DEPTH})")
+        return 0 if ok else 1
+    # Every reference this command keeps: the suite's (each seed), then the direct-light ones.
+    todo = []
+    for name in names:
+        scene = load_scene(name)
+        for seed in SUITE_SEEDS:
+            todo.append(ReferenceRequest(scene, suite_settings(scene, seed), f"{name} seed {seed}"))
+    for name in direct_names:
+        scene = load_scene(name)
+        todo.append(ReferenceRequest(scene, direct_settings(scene), f"{name} direct light"))
+    rendered: list = [None] * len(todo)
+
+    def ready(i: int, ref, where: str = "") -> None:
+        req = todo[i]
+        entry = {"sidecar": str(ref.path), "render_time_s": ref.meta["render_time_s"], "passes": ref.meta["passes"]}
+        if where and where != "store":
+            entry["worker"] = where
+        rendered[i] = entry
+        if not args.json:
+            direct = " (direct light)" if req.settings["max_depth"] == DIRECT_MAX_DEPTH else ""
+            on = f" on {where}" if where and where != "store" else ""
+            print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render{on}, {ref.meta['passes']} passes{direct}",
+                  flush=True)
+        fx = req.settings["effects"]
+        for sidecar, _ in stale_candidates([store], req.scene, max_depth=req.settings["max_depth"], effects=fx,
+                                           spp=req.settings["spp"], seed=req.settings["seed"], key=ref.meta["key"]):
+            remove_reference(sidecar)
+            entry.setdefault("removed_stale", []).append(str(sidecar))
+            if not args.json:
+                print(f"removed stale {sidecar.name}", flush=True)
+
+    if args.scheduler:
+        import sys
+
+        from brdfkit import cluster
+
+        from brdfkit.render.dispatch import ensure_references
+
+        log = cluster.route_dask_logs(dask_log())
+        client = cluster.connect(args.scheduler)  # before anything renders
+        try:
+            ensure_references(todo, client, store=store, on_ready=ready)
+        except cluster.ClusterAborted as err:  # what finished is stored; the same command renders the rest
+            print(f"brdfkit references: stopped: {err} (Dask's log: {log})", file=sys.stderr)
+            return 1
+        finally:
+            cluster.close_later(client)
+            cluster.wait_closed()
+    else:
+        for i, req in enumerate(todo):
+            ready(i, get_reference(req.scene, store=store, **req.settings))
+    if args.json:
+        from brdfkit.cli import print_json
+
+        print_json({"store": str(store), "references": rendered})
+    return 0

@@ -1,0 +1,21 @@
+"""Renders shared by the tests of one run: each built-in scene at given settings is rendered once per
+test process and handed to every test that asks for the same one (the ``render_once`` fixture of
+tests/conftest.py, and tests/testing/acceptance.py's trials).
+
+The one line that renders is in :func:`render_once`. When brdfkit.render.service lands it becomes
+``service.render(load_scene(name), Method.mitsuba(max_depth=max_depth), spp=spp, seed=seed)`` (or
+``Method.local()`` for the local renderer); callers read ``image``, ``variance`` and ``meta`` either way.
+"""
+
+from __future__ import annotations
+
+import functools
+
+
+@functools.lru_cache(maxsize=None)
+def render_once(name: str, *, renderer: str = "mitsuba", spp: int, seed: int = 0, max_depth: int = -1):
+    """The render of built-in scene ``name`` (image, its variance of the mean, meta), made once per process.
+    It is shared: a caller that needs a changed image makes a new one instead of writing into it."""
+    from brdfkit.testing import render_scene
+
+    return render_scene(name, renderer=renderer, spp=spp, seed=seed, max_depth=max_depth)
