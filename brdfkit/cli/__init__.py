@@ -15,6 +15,7 @@ import contextlib
 import errno
 import functools
 import importlib
+import re
 import signal
 import sys
 
@@ -222,9 +223,14 @@ _WRITE_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EIO, errno.EFBIG, errno.EROFS
 
 
 def _caused_by_interrupt(err: BaseException) -> bool:
+    """Whether ``err`` is, or was caused by, a Ctrl-C. Mitsuba turns an exception raised inside a Python
+    plugin's constructor during ``load_dict`` into a RuntimeError carrying only the text of its traceback,
+    whose last line then names the KeyboardInterrupt."""
     seen = set()
     while err is not None and id(err) not in seen:
         if isinstance(err, KeyboardInterrupt):
+            return True
+        if isinstance(err, RuntimeError) and re.search(r"^KeyboardInterrupt\b", str(err), re.MULTILINE):
             return True
         seen.add(id(err))
         err = err.__cause__ or err.__context__

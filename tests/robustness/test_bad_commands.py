@@ -298,3 +298,16 @@ def test_an_interrupt_inside_an_extensions_import_is_an_interruption(monkeypatch
     monkeypatch.setattr(scenes_cli, "builtin_names", interrupted)
     assert main(["scenes"]) == 130
     assert capsys.readouterr().err.strip() == "brdfkit scenes: interrupted"
+
+
+def test_ctrl_c_inside_a_mitsuba_plugin_constructor_counts_as_an_interruption():
+    # Mitsuba's load_dict turns a KeyboardInterrupt raised in a Python plugin's constructor into a
+    # RuntimeError holding the traceback's text (seen when Ctrl-C lands while a scene loads).
+    from brdfkit.cli import _caused_by_interrupt
+
+    wrapped = RuntimeError('[parser.cpp:1718] At dictionary node "shape_0.bsdf": failed to instantiate unknown '
+                           'plugin of type "brdfkit": Traceback (most recent call last):\n  File "x.py", line 43, '
+                           'in <lambda>\nKeyboardInterrupt: ')
+    assert _caused_by_interrupt(wrapped)
+    assert not _caused_by_interrupt(RuntimeError("plugin failed: no KeyboardInterrupt here"))
+    assert not _caused_by_interrupt(RuntimeError("[parser.cpp:1718] failed to instantiate plugin: ValueError: alpha"))
