@@ -2,9 +2,9 @@
 test process and handed to every test that asks for the same one (the ``render_once`` fixture of
 tests/conftest.py, and tests/testing/acceptance.py's trials).
 
-The one line that renders is in :func:`render_once`. When brdfkit.render.service lands it becomes
-``service.render(load_scene(name), Method.mitsuba(max_depth=max_depth), spp=spp, seed=seed)`` (or
-``Method.local()`` for the local renderer); callers read ``image``, ``variance`` and ``meta`` either way.
+The one line that renders is in :func:`render_once`: ``brdfkit.testing.render_scene``, which renders through
+the render service (``brdfkit.render.service.render``: Mitsuba by way of ``render_reference``, the local
+renderer directly), the path a user's regression test takes; callers read ``image``, ``variance`` and ``meta``.
 """
 
 from __future__ import annotations

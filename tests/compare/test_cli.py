@@ -296,6 +296,7 @@ def test_fail_on_verdict_needs_a_variance(ci_files, capsys):
 # --- stored references and brdfkit's own renders: the one layout ---------------------------------------
 
 
+@pytest.mark.slow  # ~1.3 s CPU (--cost-report): a Mitsuba render stored, then compared
 def test_compare_on_a_stored_reference_needs_no_variance_option(tmp_path, capsys):
     """A reference of the store, in the one layout or the older two-file one: its variance and spp come with
     it (the variance layer and header, or the -var.exr and sidecar), so no --variance and no --reference-spp."""

@@ -136,6 +136,7 @@ def test_what_a_proof_leaves_out_changes_no_pixel_of_the_reference(mi):
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)
 
 
+@pytest.mark.slow  # ~1.5 s CPU (--cost-report): the planner's pilot renders
 def test_plan_json_on_a_scene_file(tiny_scene_file, capsys):
     from brdfkit.cli import main
 
@@ -162,6 +163,7 @@ def test_plan_json_on_a_scene_file(tiny_scene_file, capsys):
     assert out["seconds"]["pilots"] <= out["seconds"]["planner"]
 
 
+@pytest.mark.slow  # ~1.5 s CPU (--cost-report): the planner's pilots and the planned render
 def test_render_plan_says_what_it_chose(tiny_scene_file, tmp_path, capsys):
     from brdfkit.cli import main
 

@@ -133,6 +133,7 @@ def test_a_user_error_has_no_traceback_from_the_installed_command(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow  # ~1.7 s CPU (--cost-report): two figures saved at two resolutions
 def test_dpi_sets_the_png_resolution(tmp_path):
     import struct
 

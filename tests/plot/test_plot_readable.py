@@ -114,7 +114,7 @@ SHARP = [BlinnPhong(kd=0.1, ks=0.9, exponent=e) for e in (20.0, 60.0, 200.0)]
     lambda: F.polar_slice(GGX_SWEEP),
     lambda: F.polar_slice(MIXED, cos=True),
     lambda: F.lobe_3d(GGX_SWEEP),
-    lambda: F.half_diff_slice(MIXED[:2]),
+    pytest.param(lambda: F.half_diff_slice(MIXED[:2]), marks=pytest.mark.slow),  # ~1.5 s: the θh/θd grid
     lambda: F.albedo_curve(MIXED),
 ], ids=["polar-issue", "polar-one", "polar-linear", "polar-log", "polar-auto", "polar-cos", "lobe3d", "slice", "albedo"])
 def test_no_tick_labels_overlap(make):

@@ -238,6 +238,7 @@ def _reference_files(store: Path) -> list[str]:
     return sorted(p.name for p in store.iterdir() if not p.name.endswith(".lock")) if store.exists() else []
 
 
+@pytest.mark.slow  # ~1.2 s CPU (--cost-report): a render process started and killed
 def test_killed_render_leaves_no_reference(tmp_path):
     scene = tiny_scene(tmp_path)
     store = tmp_path / "store"
@@ -254,6 +255,7 @@ def test_killed_render_leaves_no_reference(tmp_path):
     assert _reference_files(store) == sorted([ref.path.name, ref.meta["files"]["image"]["name"]])
 
 
+@pytest.mark.slow  # ~1.2 s CPU (--cost-report): a render process started and killed
 def test_kill_while_replacing_never_pairs_old_sidecar_with_new_image(tmp_path):
     scene = tiny_scene(tmp_path)
     store = tmp_path / "store"
