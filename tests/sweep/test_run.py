@@ -12,6 +12,8 @@ import pytest
 from _sweep_helpers import (LONG_POINTS, brdfkit, kill_group, long_spec, point_files, runs, spec_text, start_sweep,
                             wait_for)
 
+from brdfkit.cli import main
+
 METRICS = ("flip_ldr", "ssim", "relmse")
 
 
@@ -82,13 +84,14 @@ def test_growing_the_grid_computes_only_the_new_points_and_reuses_stored_referen
 
 
 @pytest.mark.slow
-def test_outputs_only_rewrites_the_page_from_the_folder(done_sweep, tmp_path):
+def test_outputs_only_rewrites_the_page_from_the_folder(done_sweep, tmp_path, capsys):
     spec, done, _, _ = done_sweep
     out = tmp_path / "out"
     shutil.copytree(done, out)
     (out / "index.html").unlink()
-    res = brdfkit("sweep", spec, "--out", out, "--outputs-only")
-    assert res.returncode == 0 and res.stdout.strip() == str(out / "index.html")
+    # in this process (no interpreter, Dr.Jit and Dask start-up): brdfkit sweep's other tests run the command
+    code = main(["sweep", str(spec), "--out", str(out), "--outputs-only"])
+    assert code == 0 and capsys.readouterr().out.strip() == str(out / "index.html")
     page = (out / "index.html").read_text()
     assert "Sweep t" in page and "4 of 4 points finished" in page and "Best value per series" in page
     assert len(runs(out)) == 2  # no run: nothing computed, nothing logged
@@ -139,18 +142,20 @@ def test_killed_mid_sweep_resumes_without_recomputing_or_losing_points(tmp_path)
 
 
 @pytest.mark.slow
-def test_cli_check_lists_points_and_errors_are_one_line_exit_2(tmp_path):
+def test_cli_check_lists_points_and_errors_are_one_line_exit_2(tmp_path, capsys):
     spec = tmp_path / "t.toml"
     spec.write_text(spec_text())
     res = brdfkit("sweep", spec, "--check")
     assert res.returncode == 0 and "4 points (0 duplicates merged), 4 references" in res.stdout
+    # The errors in this process: the same main() and stderr as the command above (started as a process), without
+    # an interpreter's and Dask's start-up each; an exception escaping main() would fail the test here.
+    capsys.readouterr()
     bad = tmp_path / "bad.toml"
     bad.write_text(spec_text(exponents=(10, "high")))
-    res = brdfkit("sweep", bad, "--out", tmp_path / "o")
-    assert res.returncode == 2
-    assert res.stderr.strip().splitlines() == [
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
         f"brdfkit sweep: error: {bad}: grid: model.exponent[1], reference_model.roughness[0]: model.exponent: "
         "expected a number ≥ 0, got 'high'"]
     assert not (tmp_path / "o").exists()  # nothing written for a file that does not validate
-    res = brdfkit("sweep", spec, "--processes", "0")
-    assert res.returncode == 2 and "--processes: expected an integer >= 1, got 0" in res.stderr
+    assert main(["sweep", str(spec), "--processes", "0"]) == 2
+    assert "--processes: expected an integer >= 1, got 0" in capsys.readouterr().err
