@@ -84,14 +84,13 @@ def test_growing_the_grid_computes_only_the_new_points_and_reuses_stored_referen
 
 
 @pytest.mark.slow
-def test_outputs_only_rewrites_the_page_from_the_folder(done_sweep, tmp_path, capsys):
+def test_outputs_only_rewrites_the_page_from_the_folder(done_sweep, tmp_path):
     spec, done, _, _ = done_sweep
     out = tmp_path / "out"
     shutil.copytree(done, out)
     (out / "index.html").unlink()
-    # in this process (no interpreter, Dr.Jit and Dask start-up): brdfkit sweep's other tests run the command
-    code = main(["sweep", str(spec), "--out", str(out), "--outputs-only"])
-    assert code == 0 and capsys.readouterr().out.strip() == str(out / "index.html")
+    res = brdfkit("sweep", spec, "--out", out, "--outputs-only")
+    assert res.returncode == 0 and res.stdout.strip() == str(out / "index.html")
     page = (out / "index.html").read_text()
     assert "Sweep t" in page and "4 of 4 points finished" in page and "Best value per series" in page
     assert len(runs(out)) == 2  # no run: nothing computed, nothing logged
