@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import glob
+import itertools
 import os
 import time
 from pathlib import Path
@@ -23,12 +24,36 @@ PRELOAD = Path(__file__).with_name("llvm15_preload.py")
 BOUNDED_S = 120
 
 
-def test_two_workers_share_the_sweep(tmp_path):
+@pytest.fixture(scope="module")
+def pair(tmp_path_factory):
+    """A scheduler and two healthy workers (w0, w1), started once for the tests that leave its scheduler up:
+    two workers share a sweep, a sweep resumes on it after its first cluster's scheduler was killed, one broken
+    worker joins them and is retired, and (last) w0 is killed mid-sweep.
+    Each test asks for it through :func:`_two_healthy`, which replaces a worker an earlier test killed."""
+    with cluster(tmp_path_factory.mktemp("cluster")) as c:
+        yield c
+
+
+_REPLACEMENTS = itertools.count()
+
+
+def _two_healthy(c):
+    """``c`` with two live healthy workers in ``c.workers[:2]``: a dead one (killed by an earlier test) is
+    replaced and waited for.  Tests that add a worker stop it before they end."""
+    alive = [w for w in c.workers if w.poll() is None]
+    while len(alive) < 2:
+        alive.append(c.start_worker(f"replacement-{next(_REPLACEMENTS)}"))  # worker names must be unique
+    c.workers[:] = alive
+    c.wait_workers(2)
+    return c
+
+
+def test_two_workers_share_the_sweep(tmp_path, pair):
     spec = tmp_path / "t.toml"
     spec.write_text(spec_text(exponents=(5, 10, 50, 100), roughness=(0.2, 0.5)))
-    with cluster(tmp_path / "cluster") as c:
-        res = brdfkit("sweep", spec, "--out", tmp_path / "out", "--scheduler", c.address, timeout=BOUNDED_S)
-        assert res.returncode == 0, res.stderr + c.logs()
+    c = _two_healthy(pair)
+    res = brdfkit("sweep", spec, "--out", tmp_path / "out", "--scheduler", c.address, timeout=BOUNDED_S)
+    assert res.returncode == 0, res.stderr + c.logs()
     df = pd.read_parquet(tmp_path / "out" / "results.parquet")
     assert len(df) == 8
     r = runs(tmp_path / "out")[0]
@@ -37,26 +62,7 @@ def test_two_workers_share_the_sweep(tmp_path):
     assert df["worker"].nunique() == 2, df["worker"].tolist()
 
 
-def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path):
-    spec = long_spec(tmp_path)
-    out = tmp_path / "out"
-    with cluster(tmp_path / "cluster") as c:
-        proc = start_sweep(spec, "--out", out, "--scheduler", c.address, "--progress")
-        try:
-            wait_for(lambda: len(point_files(out)) >= 2 or proc.poll() is not None, BOUNDED_S, "2 points")
-            kill_group(c.workers[0])  # the machine is gone: nanny and worker
-            stdout, stderr = proc.communicate(timeout=BOUNDED_S * 2)
-        finally:
-            kill_group(proc)
-        assert proc.returncode == 0, stderr + c.logs()
-    assert "sweep t:" in stderr and "point" in stderr  # the progress bar (asked for: stderr is no terminal)
-    assert "Traceback" not in stderr and "distributed." not in stderr, stderr  # Dask's own lines: out/dask.log
-    df = pd.read_parquet(out / "results.parquet")
-    assert len(df) == LONG_POINTS and df["key"].is_unique
-    assert runs(out)[0]["points_computed"] == LONG_POINTS
-
-
-def test_a_killed_scheduler_stops_the_sweep_with_a_clear_error_and_a_rerun_resumes(tmp_path):
+def test_a_killed_scheduler_stops_the_sweep_with_a_clear_error_and_a_rerun_resumes(tmp_path, pair):
     spec = long_spec(tmp_path)
     out = tmp_path / "out"
     with cluster(tmp_path / "cluster-1") as c:
@@ -77,9 +83,9 @@ def test_a_killed_scheduler_stops_the_sweep_with_a_clear_error_and_a_rerun_resum
     assert took < 60
     first = point_files(out)
     assert 3 <= len(first) < LONG_POINTS
-    with cluster(tmp_path / "cluster-2") as c2:
-        res = brdfkit("sweep", spec, "--out", out, "--scheduler", c2.address, timeout=BOUNDED_S * 2)
-        assert res.returncode == 0, res.stderr + c2.logs()
+    c2 = _two_healthy(pair)  # the rerun: on another cluster, the shared one
+    res = brdfkit("sweep", spec, "--out", out, "--scheduler", c2.address, timeout=BOUNDED_S * 2)
+    assert res.returncode == 0, res.stderr + c2.logs()
     r = runs(out)[-1]
     assert r["points_done_before"] == len(first) and r["points_computed"] == LONG_POINTS - len(first)
     final = point_files(out)
@@ -87,20 +93,43 @@ def test_a_killed_scheduler_stops_the_sweep_with_a_clear_error_and_a_rerun_resum
     assert len(pd.read_parquet(out / "results.parquet")) == LONG_POINTS
 
 
-def test_a_worker_that_cannot_set_up_mitsuba_is_retired_and_the_others_finish(tmp_path):
+def test_a_worker_that_cannot_set_up_mitsuba_is_retired_and_the_others_finish(tmp_path, pair):
     spec = tmp_path / "t.toml"
     spec.write_text(spec_text())
-    with cluster(tmp_path / "cluster", workers=1) as c:
-        c.start_worker("broken", BRDFKIT_VARIANT="nonsense_rgb")
-        c.wait_workers(2)
+    c = _two_healthy(pair)
+    broken = c.start_worker("broken", BRDFKIT_VARIANT="nonsense_rgb")
+    try:
+        c.wait_workers(3)
         res = brdfkit("sweep", spec, "--out", tmp_path / "out", "--scheduler", c.address, timeout=BOUNDED_S)
         assert res.returncode == 0, res.stderr + c.logs()
+    finally:
+        kill_group(broken)  # retired already; the shared cluster goes on with its two healthy workers
+        c.workers.remove(broken)
     r = runs(tmp_path / "out")[0]
     assert len(r["retired_workers"]) == 1
     why = r["retired_workers"][0]["why"]
     assert "cannot set up Mitsuba" in why and "BRDFKIT_VARIANT=nonsense_rgb: not a Mitsuba variant" in why
     assert "retiring worker tcp://127.0.0.1:" in res.stderr
     assert len(pd.read_parquet(tmp_path / "out" / "results.parquet")) == 4
+
+
+def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path, pair):
+    spec = long_spec(tmp_path)
+    out = tmp_path / "out"
+    c = _two_healthy(pair)
+    proc = start_sweep(spec, "--out", out, "--scheduler", c.address, "--progress")
+    try:
+        wait_for(lambda: len(point_files(out)) >= 2 or proc.poll() is not None, BOUNDED_S, "2 points")
+        kill_group(c.workers[0])  # the machine is gone: nanny and worker
+        stdout, stderr = proc.communicate(timeout=BOUNDED_S * 2)
+    finally:
+        kill_group(proc)
+    assert proc.returncode == 0, stderr + c.logs()
+    assert "sweep t:" in stderr and "point" in stderr  # the progress bar (asked for: stderr is no terminal)
+    assert "Traceback" not in stderr and "distributed." not in stderr, stderr  # Dask's own lines: out/dask.log
+    df = pd.read_parquet(out / "results.parquet")
+    assert len(df) == LONG_POINTS and df["key"].is_unique
+    assert runs(out)[0]["points_computed"] == LONG_POINTS
 
 
 def test_a_cluster_of_broken_workers_fails_fast_with_their_reason(tmp_path):
