@@ -133,9 +133,11 @@ def path_work(mi_scene, *, max_depth: int, spp: int, probe_spp: int = PROBE_SPP,
 
     state = dr.while_loop(state=(sampler, ray, mi.UInt32(0), throughput, eta, active, zero, zero, zero, zero),
                           cond=lambda *st: st[5], body=body, mode="symbolic", label="brdfkit path-length probe")
+    # One launch of the loop for all four counters (each reduction of an unevaluated output would run it again).
+    dr.eval(*state[6:])
+    totals = [dr.sum(mi.UInt64(x)) for x in state[6:]]
     counts = dict(zip(("rays", "shadow", "evals", "vertices"),
-                      (int(dr.sum(mi.UInt64(x))[0]) if hasattr(dr.sum(x), "__len__") else int(dr.sum(mi.UInt64(x)))
-                       for x in state[6:])))
+                      (int(t[0]) if hasattr(t, "__len__") else int(t) for t in totals)))
     per = 1.0 / n
     samples = float(spp) * w * h
     return Work(camera_samples=samples, rays=counts["rays"] * per * samples,
