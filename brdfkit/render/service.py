@@ -22,6 +22,9 @@ service owns:
   is preceded by an untimed warm-up (its first pass: the local renderer's albedo tables, the kernels'
   first compilation), whose compilation is added to ``compile_seconds``; a timed local render builds its
   renderer (the Gouraud/flat pre-pass is shading work) on the cached Mitsuba scene inside the timed call;
+  with ``repeat_timing=True`` a cheap render is timed again (the same render, its image not kept) until
+  the timings add up to :data:`~brdfkit.render.timing.REPEAT_UNTIL_S` or number
+  :data:`~brdfkit.render.timing.MAX_TIMINGS`: ``seconds`` is their median, ``timings`` all of them;
 - **caching**: the Mitsuba scene (and the local renderer on it) of a scene and method is built once and
   reused for every spp and seed, keyed by the scene's content (:func:`brdfkit.scene.scene_hash`: a scene
   changed in place, or loaded again, is found by what it holds); :data:`CACHE_SIZE` kept, the least
@@ -45,6 +48,7 @@ from brdfkit.errors import UserError, quote
 
 from .moments import MIN_SPP, check_settings
 from .pixels import PIXEL_SAMPLINGS
+from .timing import median
 
 RENDERERS = ("local", "mitsuba")
 #: Mitsuba's integrators a :class:`Method` can name (the local renderer is ``renderer="local"``).
@@ -204,6 +208,8 @@ class Render:
     method: Method  # resolved for the scene (:meth:`Method.resolved`)
     seconds: float  # wall time of the passes, kernel compilation excluded
     compile_seconds: float  # Dr.Jit's kernel compilation (the warm-up's with timed=True); 0 when warm
+    #: every timing of the render (``repeat_timing=True``: the repeats too); ``seconds`` is their median
+    timings: tuple = ()
     work: Any = None  # brdfkit.render.work.Work where asked (work=True)
     meta: dict = field(default_factory=dict)  # variant, versions, passes, estimator, scene name and hash, ...
     mask: np.ndarray | None = None  # (H, W) coverage (local with aovs)
@@ -307,21 +313,23 @@ def check_request(scene, method: Method, *, spp, seed, passes) -> tuple[int, int
 
 def render(scene, method: Method, *, spp: int, seed: int = 0, passes: int | None = None,
            progress: bool | None = None, on_pass: Callable[[int], None] | None = None, work: bool = False,
-           timed: bool = False) -> Render:
+           timed: bool = False, repeat_timing: bool = False) -> Render:
     """Render ``scene`` by ``method`` with ``spp`` samples per pixel and sampler ``seed``.
 
     ``passes``: None chooses them (see the module docstring); ``progress``: True/False forces the bar,
     None shows it on a terminal after a delay; ``on_pass(k)`` is called after pass k; ``work``: count the
     render's machine-independent work (:mod:`brdfkit.render.work`); ``timed``: run an untimed warm-up
-    first (see the module docstring).
+    first; ``repeat_timing``: time a cheap render again, for a median and its spread (see the module
+    docstring; implies ``timed``).
     """
+    timed = timed or repeat_timing
     spp, seed, passes = check_request(scene, method, spp=spp, seed=seed, passes=passes)
     method = method.resolved(scene)
     if method.renderer == "local":
         return _render_local(scene, method, spp=spp, seed=seed, passes=passes, progress=progress,
-                             on_pass=on_pass, work=work, timed=timed)
+                             on_pass=on_pass, work=work, timed=timed, repeat=repeat_timing)
     return _render_mitsuba(scene, method, spp=spp, seed=seed, passes=passes, progress=progress,
-                           on_pass=on_pass, work=work, timed=timed)
+                           on_pass=on_pass, work=work, timed=timed, repeat=repeat_timing)
 
 
 def _meta(scene, method: Method, *, spp: int, seed: int, passes: int, estimator: str | None, **extra) -> dict:
@@ -347,12 +355,14 @@ def _meta(scene, method: Method, *, spp: int, seed: int, passes: int, estimator:
     return meta
 
 
-def _run(fn: Callable[[], Any], warm_up: Callable[[], Any] | None, key: tuple = ()):
-    """(value, seconds, compile seconds, warm-up seconds, kernel counts) of ``fn()``, after ``warm_up()``
-    when given and ``key`` has not been warmed up before."""
+def _run(fn: Callable[[], Any], warm_up: Callable[[], Any] | None, key: tuple = (),
+         again: Callable[[], Any] | None = None):
+    """(value, timings, compile seconds, warm-up seconds, kernel counts) of ``fn()``, after ``warm_up()``
+    when given and ``key`` has not been warmed up before; ``again``: the same render without its
+    progress and hooks, timed again while the timings are short (:func:`brdfkit.render.timing.repeat`)."""
     import time
 
-    from .timing import timed
+    from .timing import repeat, timed
 
     warm_s = compile_s = 0.0
     kernels = [0, 0]
@@ -365,7 +375,8 @@ def _run(fn: Callable[[], Any], warm_up: Callable[[], Any] | None, key: tuple = 
         kernels = [w.kernels, w.cached_kernels]
     t = timed(fn)
     counts = {"kernels": kernels[0] + t.kernels, "cached_kernels": kernels[1] + t.cached_kernels}
-    return t.value, t.seconds, compile_s + t.compile_seconds, warm_s, counts
+    timings = repeat(again, t.seconds) if again is not None else (t.seconds,)
+    return t.value, timings, compile_s + t.compile_seconds, warm_s, counts
 
 
 def _first_pass(spp: int, seed: int, passes: int) -> tuple[int, int]:
@@ -375,7 +386,7 @@ def _first_pass(spp: int, seed: int, passes: int) -> tuple[int, int]:
     return split_passes(spp, passes)[0], pass_seeds(seed, passes)[0]
 
 
-def _render_local(scene, method: Method, *, spp, seed, passes, progress, on_pass, work, timed) -> Render:
+def _render_local(scene, method: Method, *, spp, seed, passes, progress, on_pass, work, timed, repeat) -> Render:
     import time
 
     from brdfkit.backend import mitsuba
@@ -405,15 +416,17 @@ def _render_local(scene, method: Method, *, spp, seed, passes, progress, on_pass
     if timed:
         first_spp, first_seed = _first_pass(spp, seed, passes)
 
-        def fresh():
+        def fresh(bar=progress, hook=on_pass):
             # The Gouraud/flat pre-pass is shading work: a timed render builds its renderer (on the cached
             # Mitsuba scene; the albedo tables are cached) inside the timed call.
-            return once(LocalRenderer(scene, effects=method.effects, mi_scene=renderer.mi_scene), spp, seed, passes)
+            return once(LocalRenderer(scene, effects=method.effects, mi_scene=renderer.mi_scene), spp, seed, passes,
+                        bar, hook)
 
-        (plain, m), seconds, compile_s, warm_s, counts = _run(
-            fresh, lambda: once(renderer, first_spp, first_seed, 1, False, None), key)
+        (plain, m), timings, compile_s, warm_s, counts = _run(
+            fresh, lambda: once(renderer, first_spp, first_seed, 1, False, None), key,
+            (lambda: fresh(False, None)) if repeat else None)
     else:
-        (plain, m), seconds, compile_s, warm_s, counts = _run(lambda: once(renderer, spp, seed, passes), None)
+        (plain, m), timings, compile_s, warm_s, counts = _run(lambda: once(renderer, spp, seed, passes), None)
     if m is None:
         image, variance = plain.image, None
         mask, normal, depth, shape = plain.mask, plain.normal, plain.depth, plain.shape_moments
@@ -443,11 +456,12 @@ def _render_local(scene, method: Method, *, spp, seed, passes, progress, on_pass
                                                                   "area_lights", "area_samples", "form",
                                                                   "interpolation", "lines")})
     return Render(image=np.ascontiguousarray(image), variance=variance, spp=spp, seed=seed, method=method,
-                  seconds=seconds, compile_seconds=compile_s, work=counted, meta=meta, mask=mask, normal=normal,
+                  seconds=median(timings), timings=timings, compile_seconds=compile_s, work=counted, meta=meta,
+                  mask=mask, normal=normal,
                   depth=depth, shape_moments=shape, moments=m)
 
 
-def _render_mitsuba(scene, method: Method, *, spp, seed, passes, progress, on_pass, work, timed) -> Render:
+def _render_mitsuba(scene, method: Method, *, spp, seed, passes, progress, on_pass, work, timed, repeat) -> Render:
     import time
 
     from brdfkit.backend import mitsuba
@@ -479,7 +493,8 @@ def _render_mitsuba(scene, method: Method, *, spp, seed, passes, progress, on_pa
         first_spp, first_seed = _first_pass(spp, seed, passes)
         warm = (lambda: once(first_spp, first_seed, 1, False, None)) if spp > 1 else (lambda: once(1, seed, 1, False, None))
     key = ("mitsuba", _content(scene), method, spp == 1)
-    (plain, m), seconds, compile_s, warm_s, counts = _run(lambda: once(spp, seed, passes), warm, key)
+    (plain, m), timings, compile_s, warm_s, counts = _run(
+        lambda: once(spp, seed, passes), warm, key, (lambda: once(spp, seed, passes, False, None)) if repeat else None)
     image, variance = (plain, None) if m is None else (m.image, m.variance)
     counted = None
     if work:
@@ -495,7 +510,8 @@ def _render_mitsuba(scene, method: Method, *, spp, seed, passes, progress, on_pa
     meta = _meta(scene, method, spp=spp, seed=seed, passes=passes, estimator=estimator,
                  scene_build_s=round(build_s, 3), warmup_s=round(warm_s, 3), **counts)
     return Render(image=np.ascontiguousarray(image, dtype=np.float32), variance=variance, spp=spp, seed=seed,
-                  method=method, seconds=seconds, compile_seconds=compile_s, work=counted, meta=meta, moments=m)
+                  method=method, seconds=median(timings), timings=timings, compile_seconds=compile_s, work=counted,
+                  meta=meta, moments=m)
 
 
 __all__ = ["Method", "Render", "render", "clear_cache", "check_request", "RENDERERS", "MITSUBA_INTEGRATORS",

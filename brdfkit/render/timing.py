@@ -45,3 +45,37 @@ def timed(fn: Callable[[], Any]) -> Timed:
     cached = sum(1 for k in history if k.get("cache_hit") or k.get("cache_disk"))
     return Timed(value=value, seconds=wall - compile_s, compile_seconds=compile_s, kernels=len(history),
                  cached_kernels=cached)
+
+
+#: Repeats of a cheap render's timing (``render(..., repeat_timing=True)``): timed again, the same render,
+#: until the timings add up to :data:`REPEAT_UNTIL_S` or there are :data:`MAX_TIMINGS` of them.  A render of
+#: milliseconds is timed several times (its median and spread are what a cost column can rank by); one of
+#: 0.2 s or more once, where a second would cost as much as the render itself.
+REPEAT_UNTIL_S = 0.2
+MAX_TIMINGS = 5
+#: A timing's noise at the least, relative to its median: the spread a single timing (or a few that happen
+#: to agree) cannot show, so two figures closer than this are never ranked (:func:`spread`).
+MIN_RELATIVE_SPREAD = 0.10
+
+
+def repeat(fn: Callable[[], Any], first: float) -> tuple[float, ...]:
+    """``first`` (the seconds of a timed call of ``fn``) and the seconds of further :func:`timed` calls
+    of ``fn``, until they add up to :data:`REPEAT_UNTIL_S` or number :data:`MAX_TIMINGS`."""
+    out = [float(first)]
+    while sum(out) < REPEAT_UNTIL_S and len(out) < MAX_TIMINGS:
+        out.append(timed(fn).seconds)
+    return tuple(out)
+
+
+def median(timings) -> float:
+    """The median of ``timings`` (seconds)."""
+    import statistics
+
+    return float(statistics.median(timings))
+
+
+def spread(timings) -> tuple[float, float]:
+    """(low, high): the range of ``timings``, widened to at least ±:data:`MIN_RELATIVE_SPREAD` of their
+    median — what two figures must not overlap in to be ranked."""
+    m = median(timings)
+    return min(min(timings), m * (1 - MIN_RELATIVE_SPREAD)), max(max(timings), m * (1 + MIN_RELATIVE_SPREAD))

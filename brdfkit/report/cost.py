@@ -27,10 +27,19 @@ class Rung:
     seconds: float
     error: float
     work: object | None = None  # brdfkit.render.work.Work
+    #: the timing noise of ``seconds``: (low, high) (:attr:`brdfkit.report.suite.Candidate.seconds_spread`);
+    #: NaN where unknown, read as ``seconds`` itself
+    low: float = math.nan
+    high: float = math.nan
 
     @property
     def rays(self) -> float:
         return self.work.total_rays if self.work is not None else float("nan")
+
+    @property
+    def spread(self) -> tuple[float, float]:
+        """(low, high) seconds, ``seconds`` for a bound not measured."""
+        return (self.low if self.low == self.low else self.seconds, self.high if self.high == self.high else self.seconds)
 
 
 @dataclass(frozen=True)
@@ -48,7 +57,8 @@ def ladder(candidates, method: str, key: str, metric: str = "flip_ldr") -> list[
         if c.method != method:
             continue
         err = c.metrics.get(metric, math.nan) if key == "all" else c.by_region.get(key, {}).get(metric, math.nan)
-        out.append(Rung(method, c.spp, c.seconds, err, c.work))
+        low, high = getattr(c, "seconds_spread", (math.nan, math.nan))
+        out.append(Rung(method, c.spp, c.seconds, err, c.work, low, high))
     return sorted(out, key=lambda r: r.spp)
 
 
@@ -75,3 +85,16 @@ def cheapest(ladders: dict[str, list[Rung]], target: float) -> Rung | None:
     then the fastest of those (methods differ in what a sample costs, so time decides between them)."""
     best = [r for r in (to_match(rs, target) for rs in ladders.values()) if r is not None]
     return min(best, key=lambda r: r.seconds) if best else None
+
+
+def tied(ladders: dict[str, list[Rung]], target: float) -> list[Rung]:
+    """The rungs that reach ``target`` (each method's fewest spp) no slower than :func:`cheapest`'s
+    beyond timing noise: those whose timing spread overlaps the cheapest's (its low end at most the
+    cheapest's high end), the cheapest first; empty where none reaches it.  More than one is a tie: which
+    of them times fastest in one run is the timings' noise, not the methods' cost."""
+    best = cheapest(ladders, target)
+    if best is None:
+        return []
+    others = [r for r in (to_match(rs, target) for rs in ladders.values())
+              if r is not None and r is not best and r.spread[0] <= best.spread[1]]
+    return [best] + sorted(others, key=lambda r: r.seconds)

@@ -20,7 +20,7 @@ import re
 import numpy as np
 import pandas as pd
 
-from .cost import SUMMARY_TARGET, cheapest, knee, ladder, to_match
+from .cost import SUMMARY_TARGET, cheapest, knee, ladder, tied, to_match
 from .objects import MIN_OBJECT_PIXELS
 from .questions import MODEL_STEP
 from .suite import BASE_METHOD
@@ -92,6 +92,10 @@ def summary_rows(results) -> pd.DataFrame:
             best = cheapest(ladders, SUMMARY_TARGET)
             row["cheapest_method"] = best.method if best else None
             row.update(_rung("cheapest", best))
+            row["cheapest_seconds_low"], row["cheapest_seconds_high"] = best.spread if best else (math.nan, math.nan)
+            # every other method within the cheapest's timing noise: a tie, "method spp" each, "; "-separated
+            row["cheapest_tied_with"] = "; ".join(f"{r.method} {r.spp} spp"
+                                                  for r in tied(ladders, SUMMARY_TARGET)[1:]) or None
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -189,9 +193,19 @@ def summary_cells(row, ladder_spp: tuple[int, int]) -> list[tuple[str, str]]:
     if not isinstance(row.cheapest_method, str):
         best = ("none reaches it", "na")
     else:
-        best = (f"{_short_method(row.cheapest_method)} {int(row.cheapest_spp)} spp · {fmt_seconds(row.cheapest_seconds, 2)}",
-                "good" if str(row.cheapest_method).startswith("local") else "")
+        text = f"{_short_method(row.cheapest_method)} {int(row.cheapest_spp)} spp · {fmt_seconds(row.cheapest_seconds, 2)}"
+        ties = getattr(row, "cheapest_tied_with", None)
+        if isinstance(ties, str) and ties:
+            # within timing noise of each other: no method is the cheapest
+            text = "tie: " + " = ".join([text] + [_tie_text(t) for t in ties.split("; ")])
+        best = (text, "good" if str(row.cheapest_method).startswith("local") else "")
     return scene_model + [correct, (gap_text, cls), largest, local, match, best]
+
+
+def _tie_text(method_spp: str) -> str:
+    """``"mitsuba depth 2 16 spp"`` as the summary's cell writes a method and its spp."""
+    method, spp, _ = method_spp.rsplit(" ", 2)
+    return f"{_short_method(method)} {spp} spp"
 
 
 MIN_PIXELS_TEXT = f"{MIN_OBJECT_PIXELS} px"

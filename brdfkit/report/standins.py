@@ -4,20 +4,18 @@ Where a scene's materials stand in for truths (docs/scene-format.md), one local 
 stand-in at once, so its time says nothing about any one model. Here the scene is drawn once per
 stand-in model — every object by that model's stand-in for its truth, wherever the scene has one —
 and timed like the report's other renders (kernel compilation apart, an untimed warm-up first, the
-median of a few repeats).
+median of the render service's repeats of a cheap render).
 """
 
 from __future__ import annotations
 
 import json
-import statistics
 from dataclasses import replace
 
 from .objects import model_name
 
-#: Samples per pixel and repeats of each stand-in model's timed render.
+#: Samples per pixel of each stand-in model's timed render.
 STAND_IN_SPP = 16
-STAND_IN_REPEATS = 3
 
 
 def _truth_key(shape) -> str:
@@ -42,8 +40,8 @@ def drawn_by(scene, model: str):
 
 def stand_in_seconds(scene, effects, *, seed: int) -> dict[str, float]:
     """Stand-in model name → seconds of a local render of :func:`drawn_by` (``STAND_IN_SPP`` spp, the
-    median of :data:`STAND_IN_REPEATS`; the render service warms each up first), for each stand-in model
-    of ``scene``."""
+    median of the render service's timings, ``repeat_timing``; it warms each up first), for each stand-in
+    model of ``scene``."""
     from brdfkit.render.service import Method, render
 
     models = list(dict.fromkeys(model_name(s.material) for s in scene.shapes if s.truth is not None))
@@ -53,7 +51,5 @@ def stand_in_seconds(scene, effects, *, seed: int) -> dict[str, float]:
         variant = drawn_by(scene, model)
         if variant is None:
             continue
-        times = [render(variant, method, spp=STAND_IN_SPP, seed=seed, timed=True).seconds
-                 for _ in range(STAND_IN_REPEATS)]
-        out[model] = statistics.median(times)
+        out[model] = render(variant, method, spp=STAND_IN_SPP, seed=seed, repeat_timing=True).seconds
     return out

@@ -33,7 +33,7 @@ from brdfkit.scene.model import Scene
 
 from .objects import model_groups, pool_all, regions, scene_objects
 from .questions import ask
-from brdfkit.render.timing import timed
+from brdfkit.render.timing import spread, timed
 
 #: Mitsuba spp ladder of the full study (powers of 4 from 1 to 1024).
 FULL_LADDER = (1, 4, 16, 64, 256, 1024)
@@ -113,6 +113,11 @@ class Candidate:
     work: object | None = None
     #: the image the verdict tests against the reference where it is not ``image`` itself (None)
     tested: np.ndarray | None = None
+    #: the timing noise of ``seconds`` (the median of the render's timings): (low, high), the timings' range
+    #: widened to at least ±MIN_RELATIVE_SPREAD (:func:`brdfkit.render.timing.spread`); a chained rung adds its two renders'
+    seconds_spread: tuple[float, float] = (float("nan"), float("nan"))
+    #: how many timings ``seconds`` is the median of (a chained rung: those of its own render)
+    timings: int = 1
 
 
 @dataclass
@@ -210,23 +215,24 @@ def _mitsuba_candidates(scene: Scene, p: Plan, opts: SuiteOptions, bar,
                 stopped[f"mitsuba depth {name}"] = rungs[-1].spp
                 bar.update(len(steps) - i)
                 break
-            r = render(scene, method, spp=samples, seed=seed, passes=passes, progress=False, timed=True,
+            r = render(scene, method, spp=samples, seed=seed, passes=passes, progress=False, repeat_timing=True,
                        work=per_spp is None)
             if per_spp is None:
                 per_spp = r.work.scaled(1.0 / samples)
-            seconds, compile_s = r.seconds, r.compile_seconds
+            seconds, compile_s, (low, high) = r.seconds, r.compile_seconds, spread(r.timings)
             # A 1-spp rung has no variance (and a spectral one's colours outside the sRGB gamut are clipped
             # at 0, as the moment render clips its mean and the display transform every colour).
             if samples < spp:  # chained: the rung below's samples and these
                 m = combine(below, r.moments)
                 seconds, compile_s = rungs[-1].seconds + seconds, rungs[-1].compile_seconds + compile_s
+                low, high = rungs[-1].seconds_spread[0] + low, rungs[-1].seconds_spread[1] + high
                 image, variance, below = m.image, m.variance, m
             else:
                 image, variance, below = r.image, r.variance, r.moments
             c = Candidate(method=f"mitsuba depth {name}", label=f"Mitsuba path, depth {name}, {spp} spp",
                           renderer="mitsuba", spp=spp, max_depth=depth, settings={"integrator": "path"},
                           image=image, seconds=seconds, compile_seconds=compile_s, variance=variance,
-                          work=per_spp.scaled(spp))
+                          work=per_spp.scaled(spp), seconds_spread=(low, high), timings=len(r.timings))
             if samples < spp:
                 c.settings["added_to"] = rungs[-1].spp
             rungs.append(c)
@@ -264,12 +270,13 @@ def _local_candidates(scene: Scene, p: Plan, bar) -> list[Candidate]:
         for spp in ladder:
             # Work is counted for the Phong-shading ladder (every hit shaded per pixel); the
             # Gouraud/flat variants light vertices or faces in a pre-pass instead.
-            rendered = render(scene, Method.local(effects), spp=spp, seed=LOCAL_SEED, timed=True,
+            rendered = render(scene, Method.local(effects), spp=spp, seed=LOCAL_SEED, repeat_timing=True,
                               work=method == BASE_METHOD)
             out.append(Candidate(method=method, label=f"{label}, {spp} spp", renderer="local", spp=spp,
                                  max_depth=None, settings=dict(changes), image=rendered.image,
                                  seconds=rendered.seconds, compile_seconds=rendered.compile_seconds,
-                                 variance=rendered.variance, work=rendered.work))
+                                 variance=rendered.variance, work=rendered.work,
+                                 seconds_spread=spread(rendered.timings), timings=len(rendered.timings)))
             if method == BASE_METHOD and spp == BASE_SPP:
                 out[-1].settings["local_render"] = rendered
             bar.update(1)

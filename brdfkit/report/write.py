@@ -10,6 +10,7 @@ import pandas as pd
 from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.compare.metrics import METRICS, heading
 from brdfkit.io import atomic_write, make_dirs, write_text
+from brdfkit.render.timing import MAX_TIMINGS, MIN_RELATIVE_SPREAD, REPEAT_UNTIL_S
 
 from . import html as H
 from .markdown import escape as md_escape
@@ -47,7 +48,8 @@ def metrics_table(results: list[SceneResult]) -> pd.DataFrame:
                    "shadows": c.settings.get("shadows", True) if c.renderer == "local" else True,
                    "ambient": c.settings.get("ambient", True),
                    "area_samples": c.settings.get("area_samples") if c.renderer == "local" else None,
-                   "seconds": c.seconds, "compile_seconds": c.compile_seconds}
+                   "seconds": c.seconds, "seconds_low": c.seconds_spread[0], "seconds_high": c.seconds_spread[1],
+                   "timings": c.timings, "compile_seconds": c.compile_seconds}
             for m in REPORT_METRICS + SLOW_METRICS:
                 row[m] = c.metrics[m]
                 row[f"{m}_floor"] = r.floors[m]
@@ -176,13 +178,18 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         "after a step within noise the rest of the ladder could not move it by more than that again). Path "
         "tracing to match local: the fewest-spp full-transport rung whose "
         "error is at most local's at its knee. The cheapest method for a FLIP target: of each method's "
-        f"fewest-spp rung reaching it, the fastest (targets {', '.join(map(str, T))} per scene below).",
+        f"fewest-spp rung reaching it, the fastest (targets {', '.join(map(str, T))} per scene below); where "
+        "another method's time is within the timing noise of the fastest's (their spreads overlap), the cell "
+        "says tie and names both.",
         "Times: wall-clock seconds on this machine with Dr.Jit's kernel compilation excluded (shown apart as "
         "compile time). The local renderer is itself a Mitsuba integrator (a Python SamplingIntegrator run by "
         "mi.render on the very scene the path tracer renders: the same ray tracer, film and sampler), so its "
         "times and path tracing's compare like with like; they include tracing the Python integrator, which "
         "every render does (each local variant is rendered once untimed first, so the albedo tables every "
-        "later render reuses are not charged to one rung). Work, which does not depend on the machine: camera "
+        f"later render reuses are not charged to one rung). A render under {REPEAT_UNTIL_S:g} s is timed "
+        f"again, the same render, until its timings add up to {REPEAT_UNTIL_S:g} s or number {MAX_TIMINGS}: its "
+        f"time is their median, its spread their range (at least ±{MIN_RELATIVE_SPREAD:.0%}; metrics.csv: seconds_low, "
+        "seconds_high, timings). Work, which does not depend on the machine: camera "
         "samples (exact), rays, shadow rays, BRDF evaluations and path vertices. Local: counted from its loop "
         "(BRDF evaluations = hits × light samples; shadow rays at most that). Path tracing: measured by a probe "
         "that follows the path integrator's loop (depth limit, Russian roulette from depth 5) at a few spp, "
@@ -200,7 +207,7 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
               figures: Figures) -> tuple[list[str], list[str]]:
     """(HTML parts, Markdown lines) of the overview: the summary table, the charts, the method notes."""
     from .overview import SUMMARY_HEADERS, stand_in_table, summary_cells
-    from .standins import STAND_IN_REPEATS, STAND_IN_SPP
+    from .standins import STAND_IN_SPP
 
     span = (min(ladder), max(ladder))
     cells = [summary_cells(row, span) for row in summary.itertuples(index=False)]
@@ -228,7 +235,7 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
                  "for GGX copper with multiple-scattering compensation; the parameters are in its scene section). Each "
                  "stand-in's model step (LDR-FLIP of the stand-in against its "
                  "truth, both drawn by the local renderer on the same samples) · its gap to full transport · the "
-                 f"local time of the scene drawn by that model ({STAND_IN_SPP} spp, median of {STAND_IN_REPEATS}), "
+                 f"local time of the scene drawn by that model ({STAND_IN_SPP} spp, the median of its timings), "
                  "over each object's own pixels; green: the closest. " + " ".join(shared))
         html += ['<h3 id="stand-ins">Stand-ins against one truth</h3>',
                  H.table(headers, [[t for t, _ in row] for row in stand_ins], left=2,
