@@ -134,6 +134,33 @@ def test_timed_renders_warm_up_once_and_state_compilation_apart():
     assert render(scene, Method.local(), spp=4, seed=1).meta["warmup_s"] == 0  # untimed: none
 
 
+@pytest.mark.parametrize("method", [Method.local(), Method.mitsuba(max_depth=2, aovs=False)])
+def test_a_cheap_render_is_timed_again_and_its_time_is_the_median(method):
+    from brdfkit.render.timing import MAX_TIMINGS, REPEAT_UNTIL_S, median
+
+    scene = _tiny(width=16, height=12)
+    clear_cache()
+    calls = []
+    once = render(scene, method, spp=4, seed=3, timed=True)
+    r = render(scene, method, spp=4, seed=3, repeat_timing=True, on_pass=calls.append)
+    assert len(once.timings) == 1 and once.seconds == once.timings[0]
+    # a render of milliseconds: timed until the timings add up to REPEAT_UNTIL_S or number MAX_TIMINGS
+    assert 2 <= len(r.timings) <= MAX_TIMINGS
+    assert len(r.timings) == MAX_TIMINGS or sum(r.timings) >= REPEAT_UNTIL_S
+    assert sum(r.timings[:-1]) < REPEAT_UNTIL_S
+    assert r.seconds == median(r.timings) and all(t > 0 for t in r.timings)
+    assert calls == [0]  # the repeats are the render's timing only: no hooks, and the image is the first's
+    np.testing.assert_array_equal(r.image, once.image)
+    np.testing.assert_array_equal(r.variance, once.variance)
+
+
+def test_a_timings_spread_is_its_range_at_least_the_relative_floor():
+    from brdfkit.render.timing import MIN_RELATIVE_SPREAD, spread
+
+    assert spread((1.0, 1.0, 1.0)) == (1.0 - MIN_RELATIVE_SPREAD, 1.0 + MIN_RELATIVE_SPREAD)
+    assert spread((0.5, 1.0, 2.0)) == (0.5, 2.0)
+
+
 # --- the spectral choice -----------------------------------------------------------------------------
 
 def _spectral_scene():

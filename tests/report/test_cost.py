@@ -2,7 +2,7 @@
 
 import math
 
-from brdfkit.report.cost import Rung, cheapest, knee, to_match
+from brdfkit.report.cost import Rung, cheapest, knee, tied, to_match
 
 
 def _ladder(method, errors, t0=0.01):
@@ -41,3 +41,19 @@ def test_the_knee_is_chosen_by_spp_not_by_noisy_seconds():
     # 1 and 4 spp cost about the same; a timing blip must not move the knee
     rungs = [Rung("local", 1, 0.030, 0.171), Rung("local", 4, 0.028, 0.166), Rung("local", 16, 0.05, 0.164)]
     assert knee(rungs, floor=0.014).rung.spp == 1
+
+
+def test_a_cheapest_within_the_timing_noise_of_another_is_a_tie():
+    local = [Rung("local", 1, 0.030, 0.04, low=0.025, high=0.036)]
+    path = [Rung("path", 1, 0.050, 0.2), Rung("path", 16, 0.033, 0.04, low=0.028, high=0.041)]
+    far = [Rung("far", 4, 0.5, 0.01, low=0.45, high=0.55)]
+    ladders = {"local": local, "path": path, "far": far}
+    # the fastest first, then every other method whose spread overlaps it; one far slower is no tie
+    assert [(r.method, r.spp) for r in tied(ladders, 0.05)] == [("local", 1), ("path", 16)]
+    assert cheapest(ladders, 0.05).method == "local"
+    # spreads apart: the cheapest alone
+    apart = {"local": local, "path": [Rung("path", 16, 0.045, 0.04, low=0.040, high=0.050)]}
+    assert [r.method for r in tied(apart, 0.05)] == ["local"]
+    # a rung without a measured spread is its seconds on both sides
+    assert Rung("x", 1, 0.2, 0.1).spread == (0.2, 0.2)
+    assert tied(ladders, 0.001) == []
