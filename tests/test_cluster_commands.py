@@ -118,10 +118,11 @@ def test_references_on_the_cluster_are_the_images_of_one_process(tmp_path, sched
     assert _sidecars(there) == b
 
 
-#: Columns that hold times, or a choice made by time (cost.cheapest: the fastest method to reach a target):
-#: they differ between any two runs, in one process or not.
+#: Columns that hold times, their spread and count (seconds_low, seconds_high, timings), or a choice made by
+#: time (cost.cheapest: the fastest method to reach a target): they differ between any two runs, in one
+#: process or not.
 def _timing(column: str) -> bool:
-    return column.endswith("seconds") or column.startswith("cheapest_")
+    return column.endswith("seconds") or column.startswith(("cheapest_", "seconds_")) or column == "timings"
 
 
 @pytest.mark.slow
