@@ -54,8 +54,11 @@ def timed(fn: Callable[[], Any]) -> Timed:
 REPEAT_UNTIL_S = 0.2
 MAX_TIMINGS = 5
 #: A timing's noise at the least, relative to its median: the spread a single timing (or a few that happen
-#: to agree) cannot show, so two figures closer than this are never ranked (:func:`spread`).
-MIN_RELATIVE_SPREAD = 0.10
+#: to agree) cannot show, so two figures closer than this are never ranked (:func:`spread`).  Measured on
+#: 2026-12-22 between two `brdfkit report` runs on the shared 2-core machine (load ~10): the same Mitsuba
+#: rungs' times differed by a median 16 % (14 % for the repeated ones) once the runs' overall ratio is
+#: taken out; a quiet machine varies less.
+MIN_RELATIVE_SPREAD = 0.15
 
 
 def repeat(fn: Callable[[], Any], first: float) -> tuple[float, ...]:
