@@ -70,3 +70,9 @@ def test_a_row_is_correct_only_when_each_of_its_objects_is():
     check.passed = {}
     assert group_correct(check, group) == (None, "")
     assert _cells(correct=False, correct_wrong_objects="barrel 0.34 %")[2] == ("NO · barrel 0.34 %", "bad")
+
+
+def test_a_cheapest_within_timing_noise_of_another_says_tie_and_names_both():
+    cells = _cells(cheapest_tied_with="mitsuba depth ∞ 64 spp; local (Phong shading) 4 spp")
+    assert cells[7][0] == "tie: path 5 64 spp · 146 ms = path ∞ 64 spp = local 4 spp"
+    assert _cells(cheapest_tied_with=None)[7][0] == "path 5 64 spp · 146 ms"
