@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1] / "brdfkit"
 #: ``brdfkit`` itself (``__init__``: the version and lazy exports) is below everything.
 LAYERS = (
     "brdfkit", "errors", "progress", "cluster", "backend", "colour", "io", "params", "spectra", "transform", "display",
-    "brdf", "npr", "effects", "lights", "scene", "plan.structure", "render", "compare", "plan", "testing", "fit", "plot",
+    "brdf", "npr", "effects", "lights", "scene", "plan.structure", "compare", "render", "plan", "testing", "fit", "plot",
     "explore", "report", "sweep", "lecture", "validate", "cli", "bench", "__main__",
 )
 

@@ -62,6 +62,12 @@ def _store(args) -> Path:
                     "references are read-only); give --store DIR")
 
 
+def _convergence(sidecar: Path):
+    from brdfkit.render.references import read_sidecar
+
+    return read_sidecar(sidecar).get("convergence")
+
+
 def run(args: argparse.Namespace) -> int:
     if args.scheduler and args.check:
         raise UserError("--check and --scheduler: choose one (--check renders nothing)")
@@ -69,13 +75,12 @@ def run(args: argparse.Namespace) -> int:
         from brdfkit.cluster import check_address
 
         check_address(args.scheduler)  # before any scene is loaded
-    from brdfkit.effects import Effects
     from brdfkit.scene import builtin_names, load_scene, reference_names
 
     from brdfkit.render.dispatch import ReferenceRequest
-    from brdfkit.render.references import (DIRECT_MAX_DEPTH, DIRECT_SEED, DIRECT_SPP, SUITE_MAX_DEPTH, SUITE_SEEDS, SUITE_SPP,
-                             check_store, direct_effects, direct_settings, expected_meta, find_sidecars,
-                             get_reference, reference_key, remove_reference, stale_candidates, suite_settings)
+    from brdfkit.render.references import (DIRECT_MAX_DEPTH, SUITE_SEEDS, check_store, convergence_line,
+                                           direct_settings, find_reference, find_sidecars, get_reference,
+                                           read_sidecar, remove_reference, stale_candidates, suite_settings)
 
     names = args.names or reference_names()
     unknown = [n for n in names if n not in builtin_names()]
@@ -92,32 +97,29 @@ def run(args: argparse.Namespace) -> int:
     if args.check:
         state = check_store(store)
         missing = []
-        for name in names:
-            scene = load_scene(name)
-            for seed in SUITE_SEEDS:
-                key = reference_key(expected_meta(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=seed,
-                                                  effects=Effects(spectral=scene.has_spectra())))
-                if not find_sidecars(store, key, spp=SUITE_SPP, seed=seed):
-                    missing.append(f"{name} seed {seed}")
-        for name in direct_names:
-            scene = load_scene(name)
-            key = reference_key(expected_meta(scene, spp=DIRECT_SPP, max_depth=DIRECT_MAX_DEPTH, seed=DIRECT_SEED,
-                                              effects=direct_effects(scene)))
-            if not find_sidecars(store, key, spp=DIRECT_SPP, seed=DIRECT_SEED):
-                missing.append(f"{name} direct light (spp {DIRECT_SPP}, max_depth {DIRECT_MAX_DEPTH})")
+        wanted = [(load_scene(n), suite_settings(load_scene(n), seed), f"{n} seed {seed}")
+                  for n in names for seed in SUITE_SEEDS]
+        wanted += [(load_scene(n), direct_settings(load_scene(n)), f"{n} direct light") for n in direct_names]
+        for scene, settings, what in wanted:
+            # A reference counts only when rendered to the convergence criterion (converged or budget spent).
+            if find_reference(scene, store=store, **settings) is None:
+                c = settings["converge"]
+                missing.append(f"{what} (max_depth {settings['max_depth']}, to the convergence criterion: {c.text()})")
         ok = not any(state.values()) and not missing
         if args.json:
             from brdfkit.cli import print_json
 
             print_json({"store": str(store), "current": ok,
-                        "references": [{"sidecar": str(k), "state": "STALE" if v else "current", "reasons": v}
+                        "references": [{"sidecar": str(k), "state": "STALE" if v else "current", "reasons": v,
+                                        "convergence": _convergence(store / k) if not v else None}
                                        for k, v in state.items()],
-                        "missing": [{"what": m, "spp": SUITE_SPP, "max_depth": SUITE_MAX_DEPTH} for m in missing]})
+                        "missing": [{"what": m} for m in missing]})
             return 0 if ok else 1
         for sidecar, reasons in state.items():
-            print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {'; '.join(reasons)}")
+            why = "; ".join(reasons) if reasons else convergence_line(read_sidecar(store / sidecar))
+            print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {why}")
         for what in missing:
-            print(f"MISSING  {what} (spp {SUITE_SPP}, max_depth {SUITE_MAX_DEPTH})")
+            print(f"MISSING  {what}")
         return 0 if ok else 1
     # Every reference this command keeps: the suite's (each seed), then the direct-light ones.
     todo = []
@@ -132,22 +134,28 @@ def run(args: argparse.Namespace) -> int:
 
     def ready(i: int, ref, where: str = "") -> None:
         req = todo[i]
-        entry = {"sidecar": str(ref.path), "render_time_s": ref.meta["render_time_s"], "passes": ref.meta["passes"]}
+        entry = {"sidecar": str(ref.path), "render_time_s": ref.meta["render_time_s"], "passes": ref.meta["passes"],
+                 "spp": ref.meta["spp"], "convergence": ref.meta.get("convergence")}
         if where and where != "store":
             entry["worker"] = where
         rendered[i] = entry
         if not args.json:
             direct = " (direct light)" if req.settings["max_depth"] == DIRECT_MAX_DEPTH else ""
             on = f" on {where}" if where and where != "store" else ""
-            print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render{on}, {ref.meta['passes']} passes{direct}",
-                  flush=True)
+            print(f"{ref.path.name}: {ref.meta['render_time_s']:.1f} s render{on}, {ref.meta['passes']} passes{direct}; "
+                  f"{convergence_line(ref.meta)}", flush=True)
         fx = req.settings["effects"]
-        for sidecar, _ in stale_candidates([store], req.scene, max_depth=req.settings["max_depth"], effects=fx,
-                                           spp=req.settings["spp"], seed=req.settings["seed"], key=ref.meta["key"]):
+        # What this reference replaces: the scene's references of other content keys (stale), and those of its
+        # own key and seed at another spp or not rendered to the criterion (superseded).
+        old = [(s, "stale") for s, _ in stale_candidates([store], req.scene, max_depth=req.settings["max_depth"],
+                                                         effects=fx, seed=req.settings["seed"], key=ref.meta["key"])]
+        old += [(s, "superseded") for s in find_sidecars(store, ref.meta["key"], seed=req.settings["seed"])
+                if s.resolve() != Path(ref.path).resolve()]
+        for sidecar, why in old:
             remove_reference(sidecar)
             entry.setdefault("removed_stale", []).append(str(sidecar))
             if not args.json:
-                print(f"removed stale {sidecar.name}", flush=True)
+                print(f"removed {why} {sidecar.name}", flush=True)
 
     if args.scheduler:
         import sys

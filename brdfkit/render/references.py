@@ -66,6 +66,7 @@ from brdfkit.errors import UserError, quote
 from brdfkit.io import RenderHeader, file_sha256
 from brdfkit.params import check_int
 
+from .converge import Criterion
 from .moments import check_settings
 
 #: Bumped when what a reference estimates, the estimator or the pass seeding changes (old references then
@@ -450,10 +451,10 @@ def _mitsuba():
     return mitsuba()
 
 
-def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: int | None = None,
+def render_reference(scene, *, spp: int | None = None, max_depth: int, seed: int = 0, passes: int | None = None,
                      effects=None, progress: bool | None = None,
                      on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box",
-                     spectral: bool | None = None) -> Reference:
+                     spectral: bool | None = None, converge: Criterion | None = None) -> Reference:
     """Render ``scene`` with Mitsuba's ``path`` integrator (``max_depth`` 2 = direct light only) and
     return the image, its variance and the sidecar metadata, without touching any store.
 
@@ -462,29 +463,134 @@ def render_reference(scene, *, spp: int, max_depth: int, seed: int = 0, passes: 
     ``effects`` states RGB), True/False forces (:func:`transport`).  ``pixel_sampling``: ``"box"``
     (the pixel's average) or ``"centre"`` (the radiance through each pixel's centre;
     :mod:`brdfkit.render.pixels`).  Rendered by the render service (:func:`brdfkit.render.service.render`).
+    ``converge``: a :class:`~brdfkit.render.converge.Criterion` instead of ``spp`` — rendered until it holds
+    or its budget is spent (the sidecar's ``convergence`` table says which).
     """
+    if _check_converge(spp, passes, converge):
+        return _render_converged(scene, converge, max_depth=max_depth, seed=seed, effects=effects,
+                                 pixel_sampling=pixel_sampling, spectral=spectral, progress=progress)
     return _render(_job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
                         pixel_sampling=pixel_sampling, spectral=spectral), progress=progress, on_pass=on_pass)
 
 
-def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
-    from .service import Method, render
+def _check_converge(spp, passes, converge) -> bool:
+    """Whether a request is for a converged reference (``converge``, no spp or passes), else one of ``spp``."""
+    if converge is None:
+        if spp is None:
+            raise UserError("spp: a reference needs spp, or a convergence criterion (converge=Criterion())")
+        return False
+    if not isinstance(converge, Criterion):
+        raise UserError(f"converge: expected a brdfkit.render.converge.Criterion, got {quote(converge)}")
+    if spp is not None or passes is not None:
+        raise UserError("spp/passes and converge: a converged reference chooses its own spp (criterion.start_spp "
+                        "to criterion.max_spp); give one or the other")
+    return True
 
-    scene = job.scene
-    method = Method.mitsuba(max_depth=job.max_depth, effects=job.effects, spectral=bool(job.effects.spectral),
-                            pixel_sampling=job.pixel_sampling, aovs=False)
+
+def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
+    from .service import render
+
+    method = _method(job)
     out = render(scene, method, spp=job.spp, seed=job.seed, passes=job.passes, progress=progress, on_pass=on_pass)
+    meta = _meta(job, out, seconds=out.seconds + out.compile_seconds, pass_seeds=out.meta["pass_seeds"])
+    return Reference(out.image, out.variance, meta)
+
+
+def _method(job: _Job):
+    from .service import Method
+
+    return Method.mitsuba(max_depth=job.max_depth, effects=job.effects, spectral=bool(job.effects.spectral),
+                          pixel_sampling=job.pixel_sampling, aovs=False)
+
+
+def _meta(job: _Job, out, *, seconds: float, pass_seeds: str) -> dict:
+    """The sidecar of ``job``'s reference rendered as ``out`` (a service :class:`~brdfkit.render.service.Render`,
+    the first batch's for a converged reference)."""
     meta = dict(job.expected)
     meta.update({
-        "renderer": "mitsuba", "scene": scene.name, "scene_source": scene_origin(scene), "key": job.key,
-        "resolution": out.meta["resolution"], "integrator": "path", "pass_seeds": out.meta["pass_seeds"],
+        "renderer": "mitsuba", "scene": job.scene.name, "scene_source": scene_origin(job.scene), "key": job.key,
+        "resolution": out.meta["resolution"], "integrator": "path", "pass_seeds": pass_seeds,
         "estimator": out.meta["estimator"], "variance_of": out.meta["variance_of"], "variant": out.meta["variant"],
         "drjit": out.meta["drjit"], "brdfkit": out.meta["brdfkit"],
-        "render_time_s": round(out.seconds + out.compile_seconds, 3),
+        "render_time_s": round(seconds, 3),
         "first_pass_s": round(out.moments.first_pass_seconds, 3), "scene_build_s": out.meta["scene_build_s"],
         "created_utc": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
     })
-    return Reference(out.image, out.variance, meta)
+    return meta
+
+
+# --- references that converge ------------------------------------------------------------------------
+
+
+def _render_converged(scene, criterion: Criterion, *, max_depth, seed, effects, pixel_sampling="box", spectral=None,
+                      progress=None, on_round=None) -> Reference:
+    """Render a reference until ``criterion`` holds or its budget is spent (:mod:`brdfkit.render.converge`);
+    the sidecar's ``convergence`` table states the criterion, the values reached and the spp."""
+    from .converge import record, render_converged
+
+    start = _job(scene, spp=criterion.start_spp, max_depth=max_depth, seed=seed, passes=None, effects=effects,
+                 pixel_sampling=pixel_sampling, spectral=spectral)
+    c = render_converged(scene, _method(start), seed=start.seed, criterion=criterion, progress=progress,
+                         on_round=on_round)
+    job = _job(scene, spp=c.moments.spp, max_depth=max_depth, seed=seed, passes=c.batches * c.passes_per_batch,
+               effects=effects, pixel_sampling=pixel_sampling, spectral=spectral)
+    conv = record(c, criterion)
+    meta = _meta(job, c.first, seconds=c.seconds, pass_seeds=conv["batches"]["seeds"])
+    meta["convergence"] = conv
+    return Reference(c.moments.image, c.moments.variance, meta)
+
+
+def _find_converged(stores: list[Path], scene, criterion: Criterion, *, max_depth, seed, effects,
+                    pixel_sampling="box", spectral=None) -> tuple[Reference | None, list[str]]:
+    """The stored reference of these settings rendered to ``criterion`` (at whatever spp it reached)."""
+    start = _job(scene, spp=criterion.start_spp, max_depth=max_depth, seed=seed, passes=None, effects=effects,
+                 pixel_sampling=pixel_sampling, spectral=spectral)
+    reasons: list[str] = []
+    for store in stores:
+        for sidecar in find_sidecars(store, start.key, seed=start.seed):
+            try:
+                meta = read_sidecar(sidecar)
+            except UserError as err:
+                reasons.append(str(err))
+                continue
+            conv = meta.get("convergence")
+            if not isinstance(conv, dict) or conv.get("criterion") != criterion.to_meta():
+                reasons.append(f"{sidecar.name}: not rendered to this convergence criterion")
+                continue
+            try:
+                job = _job(scene, spp=meta.get("spp"), max_depth=max_depth, seed=seed, passes=meta.get("passes"),
+                           effects=effects, pixel_sampling=pixel_sampling, spectral=spectral)
+            except UserError as err:
+                reasons.append(f"{sidecar.name}: {err}")
+                continue
+            with _locked(paths_of(sidecar).lock, exclusive=False):
+                ref, why = _try_load(sidecar, job.expected)
+            if ref is not None:
+                return ref, []
+            reasons += why
+    return None, reasons
+
+
+def reference_pass_seeds(meta: dict) -> list[int]:
+    """Every Mitsuba seed a stored reference's samples were drawn with (a converged one's batches,
+    :func:`brdfkit.render.converge.batch_pass_seeds`; else ``seed·passes + k``)."""
+    from .converge import batch_pass_seeds
+    from .moments import pass_seeds
+
+    conv = meta.get("convergence")
+    if isinstance(conv, dict):
+        b = conv["batches"]
+        return batch_pass_seeds(int(meta["seed"]), int(b["count"]), int(b["passes"]))
+    return pass_seeds(int(meta["seed"]), int(meta.get("passes", 1)))
+
+
+def convergence_line(meta: dict) -> str:
+    """One line on a reference's measured convergence (its sidecar's ``convergence`` table), or that it
+    was rendered at a fixed spp."""
+    from .converge import summary
+
+    conv = meta.get("convergence")
+    return summary(conv) if isinstance(conv, dict) else f"fixed {meta.get('spp')} spp (no convergence criterion)"
 
 
 # --- the store ---------------------------------------------------------------------------------------
@@ -671,11 +777,11 @@ def rewrite_layout(sidecar: Path) -> Reference:
         return store_reference(ref, paths)
 
 
-def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
+def get_reference(scene, *, spp: int | None = None, max_depth: int, seed: int = 0, store: Path | None = None,
                   render_if_missing: bool = True, refresh: bool = False, passes: int | None = None,
                   effects=None, progress: bool | None = None,
                   on_pass: Callable[[int], None] | None = None, pixel_sampling: str = "box",
-                  spectral: bool | None = None) -> Reference:
+                  spectral: bool | None = None, converge: Criterion | None = None) -> Reference:
     """The stored reference of ``scene`` for these settings, rendered (and stored) if missing or stale.
 
     ``store``: one folder, read and written; None (the default) reads the user's store and then the
@@ -683,8 +789,13 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
     A stored reference is used when its content key (:func:`reference_key`) and settings match;
     otherwise it is rendered and stored (``refresh`` forces that).  With ``render_if_missing``
     False a missing or stale reference is a :class:`UserError` saying why (for a stale one: what
-    changed since it was stored).  ``effects`` and ``spectral`` as for :func:`render_reference`.
+    changed since it was stored).  ``effects``, ``spectral`` and ``converge`` as for :func:`render_reference`:
+    a converged reference is found by its criterion, at whatever spp it reached.
     """
+    if _check_converge(spp, passes, converge):
+        return _get_converged(scene, converge, max_depth=max_depth, seed=seed, store=store, effects=effects,
+                              pixel_sampling=pixel_sampling, spectral=spectral, render_if_missing=render_if_missing,
+                              refresh=refresh, progress=progress)
     job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
                pixel_sampling=pixel_sampling, spectral=spectral)
     if store is None:
@@ -707,6 +818,40 @@ def get_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path
     return _store_job(job, write, lambda: _render(job, progress=progress, on_pass=on_pass), reuse=not refresh)
 
 
+def _get_converged(scene, criterion, *, max_depth, seed, store, effects, pixel_sampling, spectral,
+                   render_if_missing, refresh, progress) -> Reference:
+    if store is None:
+        read, write = default_stores()
+        check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
+    else:
+        read, write = [Path(store)], Path(store)
+    settings = dict(max_depth=max_depth, seed=seed, effects=effects, pixel_sampling=pixel_sampling, spectral=spectral)
+    if not refresh:
+        ref, reasons = _find_converged(read, scene, criterion, **settings)
+        if ref is not None:
+            return ref
+        if not render_if_missing:
+            start = _job(scene, spp=criterion.start_spp, passes=None, **settings)
+            raise UserError(f"{write}: no reference of scene {quote(scene.name)} (key {start.key}, seed {start.seed}) "
+                            f"rendered to the convergence criterion ({'; '.join(reasons) or 'no stored reference'}); "
+                            "render it with render_if_missing=True (brdfkit references)")
+    ref = _render_converged(scene, criterion, progress=progress, **settings)
+    return _keep_converged(ref, scene, criterion, write, settings)
+
+
+def _keep_converged(ref: Reference, scene, criterion: Criterion, store: Path, settings: dict) -> Reference:
+    """Store a converged reference under the job of the spp and passes it reached."""
+    meta = ref.meta
+    if not isinstance(meta.get("convergence"), dict) or meta["convergence"].get("criterion") != criterion.to_meta():
+        raise UserError(f"{store}: the reference given was not rendered to this convergence criterion")
+    job = _job(scene, spp=meta.get("spp"), passes=meta.get("passes"), **settings)
+    if meta.get("key") != job.key:
+        why = "; ".join(mismatches(meta, job.expected)) or "a different content key"
+        raise UserError(f"{job.paths(Path('.')).sidecar.name}: the reference rendered elsewhere is not this "
+                        f"scene's here ({why}): run the same brdfkit and Mitsuba on the workers as on the client")
+    return _store_job(job, store, lambda: ref, reuse=False)
+
+
 def _store_job(job: _Job, store: Path, make: Callable[[], Reference], *, reuse: bool = True) -> Reference:
     """Store ``make()`` as ``job``'s reference in ``store`` under the exclusive lock; with ``reuse``, the
     reference another process stored while this one waited for the lock instead (``make`` not called)."""
@@ -719,23 +864,34 @@ def _store_job(job: _Job, store: Path, make: Callable[[], Reference], *, reuse: 
         return store_reference(make(), paths)
 
 
-def find_reference(scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
-                      effects=None, pixel_sampling: str = "box", spectral: bool | None = None) -> Reference | None:
+def find_reference(scene, *, spp: int | None = None, max_depth: int, seed: int = 0, store: Path | None = None,
+                   effects=None, pixel_sampling: str = "box", spectral: bool | None = None,
+                   converge: Criterion | None = None) -> Reference | None:
     """The current stored reference of ``scene`` for these settings (as :func:`get_reference` finds it), or
     None where it has to be rendered: what a client that renders references elsewhere (on Dask workers,
     :mod:`brdfkit.render.dispatch`) asks first."""
+    read = default_stores()[0] if store is None else [Path(store)]
+    if _check_converge(spp, None, converge):
+        return _find_converged(read, scene, converge, max_depth=max_depth, seed=seed, effects=effects,
+                               pixel_sampling=pixel_sampling, spectral=spectral)[0]
     job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=None, effects=effects,
                pixel_sampling=pixel_sampling, spectral=spectral)
-    read = default_stores()[0] if store is None else [Path(store)]
     return _find_current(read, job)[0]
 
 
-def keep_reference(ref: Reference, scene, *, spp: int, max_depth: int, seed: int = 0, store: Path | None = None,
-                   effects=None, pixel_sampling: str = "box", spectral: bool | None = None) -> Reference:
+def keep_reference(ref: Reference, scene, *, spp: int | None = None, max_depth: int, seed: int = 0,
+                   store: Path | None = None, effects=None, pixel_sampling: str = "box", spectral: bool | None = None,
+                   converge: Criterion | None = None) -> Reference:
     """Store ``ref``, rendered elsewhere (a Dask worker) by :func:`render_reference` with these very
     arguments, as :func:`get_reference` stores what it renders (the store's lock; images first, sidecar
     last); where another process stored it meanwhile, that one is kept and returned.  A render whose content
     key is not this process's (the worker runs another brdfkit or Mitsuba) is a :class:`UserError`."""
+    if _check_converge(spp, None, converge):
+        write = default_stores()[1] if store is None else Path(store)
+        if store is None:
+            check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
+        return _keep_converged(ref, scene, converge, write, dict(max_depth=max_depth, seed=seed, effects=effects,
+                                                                   pixel_sampling=pixel_sampling, spectral=spectral))
     job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=None, effects=effects,
                pixel_sampling=pixel_sampling, spectral=spectral)
     if ref.meta.get("key") != job.key:
@@ -788,8 +944,10 @@ def remove_reference(sidecar: Path) -> None:
 #: checkout (absent in a wheel install, whose shipped store is read-only: :func:`package_store`).
 REPO_STORE = Path(__file__).resolve().parents[2] / "references"
 #: Settings of the committed references: full light transport (unbounded depth, Russian roulette),
-#: 4096 spp, two independent seeds so every metric can be reported next to its noise floor.
-SUITE_SPP = 4096
+#: rendered to :data:`SUITE_CRITERION` (from 4096 spp, within a budget of 16384), two independent seeds so
+#: every metric can be reported next to its noise floor.  :data:`SUITE_SPP` is the criterion's first round.
+SUITE_CRITERION = Criterion()
+SUITE_SPP = SUITE_CRITERION.start_spp
 SUITE_MAX_DEPTH = -1
 SUITE_SEEDS = (0, 1)
 
@@ -805,10 +963,11 @@ def suite_reference(scene, *, seed: int = SUITE_SEEDS[0], store: Path | None = N
 
 
 def suite_settings(scene, seed: int = SUITE_SEEDS[0]) -> dict:
-    """The :func:`get_reference` settings of a built-in scene's full-transport reference of ``seed``."""
+    """The :func:`get_reference` settings of a built-in scene's full-transport reference of ``seed``:
+    rendered to :data:`SUITE_CRITERION`."""
     from brdfkit.effects import Effects
 
-    return {"spp": SUITE_SPP, "max_depth": SUITE_MAX_DEPTH, "seed": seed,
+    return {"converge": SUITE_CRITERION, "max_depth": SUITE_MAX_DEPTH, "seed": seed,
             "effects": Effects(spectral=scene.has_spectra())}
 
 
@@ -816,6 +975,8 @@ def suite_settings(scene, seed: int = SUITE_SEEDS[0]) -> dict:
 #: geometry is checked in the physical form): what ``render_regression.check_render(scene,
 #: renderer="local")`` checks the local renderer against (brdfkit.testing), offline.
 DIRECT_SPP = 1024
+#: Their convergence criterion: from :data:`DIRECT_SPP`, within a budget of 4× that.
+DIRECT_CRITERION = Criterion(start_spp=DIRECT_SPP, max_spp=4 * DIRECT_SPP)
 DIRECT_MAX_DEPTH = 2
 DIRECT_SEED = 0
 
@@ -841,7 +1002,7 @@ def direct_reference(scene, *, store: Path | None = None, render_if_missing: boo
 
 def direct_settings(scene) -> dict:
     """The :func:`get_reference` settings of a built-in scene's direct-light reference."""
-    return {"spp": DIRECT_SPP, "max_depth": DIRECT_MAX_DEPTH, "seed": DIRECT_SEED, "effects": direct_effects(scene)}
+    return {"converge": DIRECT_CRITERION, "max_depth": DIRECT_MAX_DEPTH, "seed": DIRECT_SEED, "effects": direct_effects(scene)}
 
 
 def check_store(store: Path | None = None) -> dict[str, list[str]]:
