@@ -29,6 +29,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--store", default=None,
                         help="the reference store folder (default: the checkout's references/; "
                              "--check without a checkout: the references shipped with brdfkit)")
+    parser.add_argument("--max-spp", metavar="N", default=None,
+                        help="the sample budget of the full-transport references (default: the suite criterion's, "
+                             "brdfkit.render.references.SUITE_CRITERION); a reference that reaches it unconverged "
+                             "is stored marked NOT converged")
     from brdfkit.cli import add_json
 
     parser.add_argument("--scheduler", metavar="ADDRESS",
@@ -82,6 +86,18 @@ def run(args: argparse.Namespace) -> int:
                                            direct_settings, find_reference, find_sidecars, get_reference,
                                            read_sidecar, remove_reference, stale_candidates, suite_settings)
 
+    budget = None
+    if args.max_spp is not None:
+        from dataclasses import replace
+
+        from brdfkit.params import parse_int
+        from brdfkit.render.references import SUITE_CRITERION
+
+        try:
+            n = parse_int("--max-spp", args.max_spp, SUITE_CRITERION.start_spp)
+            budget = replace(SUITE_CRITERION, max_spp=n)  # its checks: a multiple of two batches, within MAX_BATCHES
+        except (ValueError, UserError) as err:
+            raise UserError(f"--max-spp: {str(err).split(': ', 1)[-1]}") from None
     names = args.names or reference_names()
     unknown = [n for n in names if n not in builtin_names()]
     if unknown:
@@ -126,7 +142,10 @@ def run(args: argparse.Namespace) -> int:
     for name in names:
         scene = load_scene(name)
         for seed in SUITE_SEEDS:
-            todo.append(ReferenceRequest(scene, suite_settings(scene, seed), f"{name} seed {seed}"))
+            settings = suite_settings(scene, seed)
+            if budget is not None:
+                settings["converge"] = budget
+            todo.append(ReferenceRequest(scene, settings, f"{name} seed {seed}"))
     for name in direct_names:
         scene = load_scene(name)
         todo.append(ReferenceRequest(scene, direct_settings(scene), f"{name} direct light"))

@@ -33,11 +33,14 @@ import numpy as np
 
 from brdfkit.errors import UserError, quote
 
-#: The LDR-FLIP between two independent halves a converged reference stays below: half the noise
-#: floor the report measures its candidates against is well below any model gap it shows (≥ 0.02).
-FLIP_HALVES = 0.01
-#: Relative standard error of the pixel mean, on the covered pixels, at :data:`PERCENTILE`.
-REL_STDERR = 0.02
+#: The LDR-FLIP between two independent halves a converged reference stays below.  The halves have N/2
+#: samples each; the whole reference's own FLIP from the noise-free image is then about
+#: 0.015 · 2^−0.5 · 2^−0.36 ≈ 0.008 (FLIP noise falls as spp^−0.36, issue 20): under half the 0.02 the
+#: planner targets, so a truth's noise never decides a verdict at that target.
+FLIP_HALVES = 0.015
+#: Relative standard error of the pixel mean, on the covered pixels, at :data:`PERCENTILE`: 95 % of the
+#: visible pixels within ±3 % (one standard error) of their converged value.
+REL_STDERR = 0.03
 PERCENTILE = 95.0
 #: Heavy-tailed pixels a converged reference may keep.
 FIREFLIES = 0
@@ -103,6 +106,14 @@ class Criterion:
 
     def to_meta(self) -> dict:
         return asdict(self)
+
+    def serves(self, stored: dict) -> bool:
+        """Whether a reference stored with criterion ``stored`` (a sidecar's table) was rendered to this one's
+        thresholds and rounds (its budget aside: the store takes one that converged, or that spent a budget at
+        least this one's — what rendering to this criterion would give, or better)."""
+        if not isinstance(stored, dict):
+            return False
+        return all(stored.get(k) == v for k, v in self.to_meta().items() if k != "max_spp")
 
     @classmethod
     def from_meta(cls, meta) -> "Criterion":

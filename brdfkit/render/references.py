@@ -554,7 +554,8 @@ def _find_converged(stores: list[Path], scene, criterion: Criterion, *, max_dept
                 reasons.append(str(err))
                 continue
             conv = meta.get("convergence")
-            if not isinstance(conv, dict) or conv.get("criterion") != criterion.to_meta():
+            if not (isinstance(conv, dict) and criterion.serves(conv.get("criterion"))
+                    and (conv.get("converged") or conv["criterion"].get("max_spp", 0) >= criterion.max_spp)):
                 reasons.append(f"{sidecar.name}: not rendered to this convergence criterion")
                 continue
             try:
@@ -842,7 +843,7 @@ def _get_converged(scene, criterion, *, max_depth, seed, store, effects, pixel_s
 def _keep_converged(ref: Reference, scene, criterion: Criterion, store: Path, settings: dict) -> Reference:
     """Store a converged reference under the job of the spp and passes it reached."""
     meta = ref.meta
-    if not isinstance(meta.get("convergence"), dict) or meta["convergence"].get("criterion") != criterion.to_meta():
+    if not isinstance(meta.get("convergence"), dict) or not criterion.serves(meta["convergence"].get("criterion")):
         raise UserError(f"{store}: the reference given was not rendered to this convergence criterion")
     job = _job(scene, spp=meta.get("spp"), passes=meta.get("passes"), **settings)
     if meta.get("key") != job.key:
