@@ -135,7 +135,7 @@ def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int,
     from brdfkit.effects import Effects
     from brdfkit.progress import progress as progress_bar
     from brdfkit.render.moments import emission_scale, render_passes
-    from brdfkit.render.references import SUITE_MAX_DEPTH, SUITE_SEEDS, SUITE_SPP, get_reference
+    from brdfkit.render.references import SUITE_SEEDS, get_reference, suite_settings
     from brdfkit.scene import load_scene
 
     from brdfkit.compare.noise import VERDICT_POOL_RADIUS
@@ -153,8 +153,7 @@ def calibrate(names: list[str], *, size: int, spps: tuple[int, ...], seeds: int,
     rows = []
     with progress_bar(total=total, desc="calibration", unit="render", enabled=progress) as bar:
         for scene in scenes:
-            ref = get_reference(scene, spp=SUITE_SPP, max_depth=SUITE_MAX_DEPTH, seed=SUITE_SEEDS[0],
-                                render_if_missing=False, progress=False, effects=Effects(spectral=scene.has_spectra()))
+            ref = get_reference(scene, render_if_missing=False, progress=False, **suite_settings(scene, SUITE_SEEDS[0]))
             window = crop_window(scene.camera.width, scene.camera.height, size)
             scale = emission_scale(scene)
             for ci, (kind, depth) in enumerate(plans[scene.name]):

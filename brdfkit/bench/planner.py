@@ -48,11 +48,11 @@ def run(args) -> int:
     planned = sum(t.planned_seconds for t in timings)
     unplanned = sum(t.unplanned_seconds for t in timings)
     equal = sum(t.equal_noise_seconds for t in timings)
-    from brdfkit.render.references import SUITE_SPP, suite_reference
+    from brdfkit.render.references import suite_reference
     from brdfkit.scene import load_scene
 
-    reference_seconds = sum(float(suite_reference(load_scene(n), progress=False).meta.get("render_time_s", 0.0))
-                            for n in names)
+    suite_refs = {n: suite_reference(load_scene(n), progress=False) for n in names}
+    reference_seconds = sum(float(r.meta.get("render_time_s", 0.0)) for r in suite_refs.values())
     pilots = sum(p.seconds["pilots"] for p in plans.values())
     summary = {"target": {"metric": target[0], "value": target[1]}, "effects_measured": len(measured),
                "agreeing": agree, "agreement_share": agree / max(len(measured), 1), "misses": len(misses),
@@ -61,7 +61,7 @@ def run(args) -> int:
                "equal_noise_seconds": equal, "time_ratio_equal_noise": planned / equal if equal else float("nan"),
                "pilot_seconds": pilots, "reference_seconds": reference_seconds,
                "pilot_share": pilots / reference_seconds if reference_seconds else float("nan"),
-               "reference_spp": SUITE_SPP,
+               "reference_spp": {n: int(r.meta["spp"]) for n, r in suite_refs.items()},
                "planner_warm_seconds": {n: p.seconds["planner"] for n, p in plans.items()}}
     if args.json:
         print_json({"summary": summary, "rows": [dict(asdict(r), agrees=r.agrees, miss=r.miss(target[1]))
@@ -96,6 +96,8 @@ def run(args) -> int:
     slowest = max(warm, key=warm.get)
     print(f"planner, warm: {', '.join(f'{n} {t:.2f} s' for n, t in warm.items())}; slowest {slowest} "
           f"{warm[slowest]:.2f} s (goal ≤ 5 s)")
-    print(f"pilots: {pilots:.2f} s against {reference_seconds:.1f} s for the committed {SUITE_SPP}-spp references "
+    print(f"pilots: {pilots:.2f} s against {reference_seconds:.1f} s for the committed references "
+          f"(rendered to their convergence criterion, {min(summary['reference_spp'].values())}–"
+          f"{max(summary['reference_spp'].values())} spp) "
           f"= {100 * summary['pilot_share']:.1f} % (goal ≤ 10 %)")
     return 0

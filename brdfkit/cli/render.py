@@ -385,7 +385,7 @@ def verify(scene, chosen, image, *, renderer: str, spp: int, seed: int, passes: 
         for suite_seed in references.SUITE_SEEDS:
             settings = references.suite_settings(scene, suite_seed)
             found = references.find_reference(scene, **settings)
-            if found is not None and side[2].isdisjoint(pass_seeds(suite_seed, int(found.meta.get("passes", 1)))):
+            if found is not None and side[2].isdisjoint(references.reference_pass_seeds(found.meta)):
                 ref, measured_side = found, side
                 break
         if ref is not None:
@@ -394,7 +394,8 @@ def verify(scene, chosen, image, *, renderer: str, spp: int, seed: int, passes: 
         shipped = references.package_store()
         committed = shipped is not None and Path(ref.path).resolve().is_relative_to(Path(shipped).resolve())
         truth = {"kind": ("committed" if committed else "stored") + " suite reference", "path": str(ref.path),
-                 "spp": settings["spp"], "seed": settings["seed"]}
+                 "spp": int(ref.meta["spp"]), "seed": settings["seed"],
+                 "convergence": references.convergence_line(ref.meta)}
     else:
         measured_side = sides[0]
         truth_spp = verify_spp(spp)

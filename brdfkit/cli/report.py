@@ -31,7 +31,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="the reference store folder (default: the references shipped with brdfkit, and "
                              "$BRDFKIT_REFERENCES or the user cache for any other)")
     parser.add_argument("--reference-spp", default=None,
-                        help="spp of the global-illumination references (default: the suite's, 4096)")
+                        help="spp of the global-illumination references (default: the suite's, rendered to their "
+                             "convergence criterion: docs/references.md)")
     parser.add_argument("--all-metrics", action="store_true",
                         help="compute HDR-FLIP too, for every render (about 1 s per image; the page shows LDR-FLIP)")
     parser.add_argument("--exposure", default=None,
@@ -48,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from brdfkit.scene import builtin_names, load_scene
 
     from brdfkit.report.environment import environment
-    from brdfkit.report.suite import FULL_LADDER, QUICK_LADDER, REFERENCE_SPP, SuiteOptions
+    from brdfkit.report.suite import FULL_LADDER, QUICK_LADDER, SuiteOptions
     from brdfkit.report.write import write_report
 
     from brdfkit.io import check_output_folder
@@ -69,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     except UserError as err:
         raise UserError(f"--scenes: {err}") from None
     try:
-        ref_spp = REFERENCE_SPP if args.reference_spp is None else parse_int("--reference-spp", args.reference_spp, 2)
+        ref_spp = None if args.reference_spp is None else parse_int("--reference-spp", args.reference_spp, 2)
     except ValueError as err:
         raise UserError(f"{err} (a variance needs two samples)") from None
     store = Path(args.store) if args.store else default_store()

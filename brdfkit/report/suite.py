@@ -143,12 +143,16 @@ class SceneResult:
     stand_in_seconds: dict[str, float] = field(default_factory=dict)
     #: the Dask worker that rendered, timed and scored this scene (``brdfkit report --scheduler``); "" in one process
     timed_on: str = ""
+    #: one line per reference (seeds 0 and 1) on its measured convergence (:func:`~brdfkit.render.references.convergence_line`)
+    reference_convergence: tuple = ()
 
 
 @dataclass(frozen=True)
 class SuiteOptions:
     ladder: tuple[int, ...] = FULL_LADDER
-    reference_spp: int = REFERENCE_SPP
+    #: None: the suite's references, rendered to their convergence criterion (the committed ones); an spp:
+    #: references of exactly that many samples
+    reference_spp: int | None = None
     store: Path | None = None  # None: the default stores (brdfkit.render.references.default_stores)
     #: display exposure in stops for every scene; None chooses one per scene (:func:`auto_exposure`)
     exposure: float | None = None
@@ -305,7 +309,12 @@ def run_local_only(scene: Scene, opts: SuiteOptions) -> LocalOnlyResult:
 
 def reference_settings(scene: Scene, opts: SuiteOptions, seed: int) -> dict:
     """The :func:`~brdfkit.render.references.get_reference` settings of the scene's reference of ``seed``
-    (one of :data:`REFERENCE_SEEDS`): unbounded path tracing at the suite's spp, in the scene's transport."""
+    (one of :data:`REFERENCE_SEEDS`): unbounded path tracing in the scene's transport, rendered to the suite's
+    convergence criterion (:func:`~brdfkit.render.references.suite_settings`), or at ``opts.reference_spp``."""
+    from brdfkit.render.references import suite_settings
+
+    if opts.reference_spp is None:
+        return suite_settings(scene, seed)
     return {"spp": opts.reference_spp, "max_depth": -1, "seed": seed, "effects": Effects(spectral=scene.has_spectra())}
 
 
@@ -319,7 +328,7 @@ def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True, reference
     them (``brdfkit report --scheduler`` gets them on the client, so a Dask worker needs no store); None:
     from the store (:func:`~brdfkit.render.references.get_reference`, rendered if missing)."""
     from brdfkit.compare.noise import noise_floor
-    from brdfkit.render.references import get_reference
+    from brdfkit.render.references import convergence_line, get_reference
 
     p = plan(scene)
     n_local = sum(len(v[3]) for v in local_variants(p))
@@ -375,7 +384,9 @@ def run_scene(scene: Scene, opts: SuiteOptions, *, score: bool = True, reference
     result = SceneResult(stand_in_seconds=costs, scene=scene, plan=p, reference=ref, reference_seconds=refs[0][1], floors=floors,
                          mask=mask, exposure=exposure, candidates=candidates, skipped=skipped, objects=objects,
                          groups=groups, region_floors=region_floors, questions=questions, stopped=stopped,
-                         floor_image=refs[1][0].image)
+                         floor_image=refs[1][0].image,
+                         reference_convergence=tuple(f"seed {seed}: {convergence_line(r.meta)}"
+                                                     for seed, (r, _) in zip(REFERENCE_SEEDS, refs)))
     return score_scene(result, opts.all_metrics) if score else result
 
 

@@ -56,6 +56,8 @@ def metrics_table(results: list[SceneResult]) -> pd.DataFrame:
             row["significant_fraction"] = c.significant_fraction
             row["verdict"] = c.verdict  # noise_verdict with both renders' own variances; None without one
             row["reference_spp"] = r.reference.meta.get("spp")
+            conv = r.reference.meta.get("convergence") or {}
+            row["reference_converged"] = conv.get("converged")
             row.update(_work_columns(c.work))
             rows.append(row)
     return pd.DataFrame(rows)
@@ -367,6 +369,11 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
     parts.append('<p class="note">Effects this scene calls for: ' + H.escape(", ".join(simulated) or "none")
                  + ". Skipped: " + H.escape("; ".join(f"{k} ({v})" for k, v in r.skipped.items()) or "nothing")
                  + f". Display exposure {exposure:+.2f} stops.</p>")
+    if r.reference_convergence:
+        conv = "Reference convergence — " + "; ".join(r.reference_convergence) + "."
+        parts.append(f'<p class="{"note" if all("NOT" not in c for c in r.reference_convergence) else "fail"}">'
+                     f"{H.escape(conv)}</p>")
+        md += [md_escape(conv), ""]
 
     rows, classes = _objects_rows(r)
     parts += ["<h3>Objects</h3>", H.table(OBJECT_HEADERS, rows, left=3, classes=classes)]

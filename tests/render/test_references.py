@@ -412,15 +412,11 @@ def test_reading_a_store_creates_nothing_in_it(tmp_path):
 
 
 def _suite_sidecar(store: Path, scene_name: str, seed: int) -> Path:
-    from brdfkit.effects import Effects
-
     scene = load_scene(scene_name)
-    key = R.reference_key(R.expected_meta(scene, spp=R.SUITE_SPP, max_depth=R.SUITE_MAX_DEPTH, seed=seed,
-                                          effects=Effects(spectral=scene.has_spectra())))
-    found = R.find_sidecars(store, key, spp=R.SUITE_SPP, seed=seed)
-    assert found, f"built-in scene {scene_name!r} seed {seed} has no current committed reference (key {key}); " \
-                  "render it: brdfkit references"
-    return found[0]
+    found = R.find_reference(scene, store=store, **R.suite_settings(scene, seed))
+    assert found is not None, f"built-in scene {scene_name!r} seed {seed} has no current committed reference " \
+                              "rendered to the suite's convergence criterion; render it: brdfkit references"
+    return found.path
 
 
 def test_the_shipped_store_is_the_checkouts_references_folder():
@@ -441,9 +437,15 @@ def test_committed_references_are_current():
         for seed in R.SUITE_SEEDS:
             assert _suite_sidecar(R.REPO_STORE, scene, seed).name in state
     for scene in builtin_names():  # the direct-light references of check_render(renderer="local")
-        key = R.reference_key(R.expected_meta(load_scene(scene), spp=R.DIRECT_SPP, max_depth=R.DIRECT_MAX_DEPTH,
-                                              seed=R.DIRECT_SEED, effects=R.direct_effects(load_scene(scene))))
-        assert len(R.find_sidecars(R.REPO_STORE, key, spp=R.DIRECT_SPP, seed=R.DIRECT_SEED)) == 1, scene
+        found = R.find_reference(load_scene(scene), store=R.REPO_STORE, **R.direct_settings(load_scene(scene)))
+        assert found is not None, scene
+        assert len(R.find_sidecars(R.REPO_STORE, found.meta["key"], seed=R.DIRECT_SEED)) == 1, scene
+    # Each states its measured convergence: the criterion, the values reached, the spp, converged or not.
+    for sidecar in state:
+        conv = R.read_sidecar(R.REPO_STORE / sidecar).get("convergence")
+        assert isinstance(conv, dict), f"{sidecar}: no convergence table; re-render it: brdfkit references"
+        assert conv["spp"] == R.read_sidecar(R.REPO_STORE / sidecar)["spp"] and conv["values"]["spp"] == conv["spp"]
+        assert conv["converged"] == conv["values"]["converged"] != conv["budget_exhausted"]
     assert len(state) == len(reference_names()) * len(R.SUITE_SEEDS) + len(builtin_names()), \
         "no references but the suite's and the direct-light ones"
 
