@@ -491,7 +491,7 @@ def _render(job: _Job, *, progress=None, on_pass=None) -> Reference:
     from .service import render
 
     method = _method(job)
-    out = render(scene, method, spp=job.spp, seed=job.seed, passes=job.passes, progress=progress, on_pass=on_pass)
+    out = render(job.scene, method, spp=job.spp, seed=job.seed, passes=job.passes, progress=progress, on_pass=on_pass)
     meta = _meta(job, out, seconds=out.seconds + out.compile_seconds, pass_seeds=out.meta["pass_seeds"])
     return Reference(out.image, out.variance, meta)
 
