@@ -103,7 +103,7 @@ def test_references_on_the_cluster_are_the_images_of_one_process(tmp_path, sched
     assert res.returncode == 0, res.stderr + scheduler.logs()
     assert "Traceback" not in res.stderr and "distributed." not in res.stderr, res.stderr
     # Every reference rendered on the worker (the store was empty), none by the client.
-    lines = [line for line in res.stdout.splitlines() if line.endswith(("passes", "(direct light)"))]
+    lines = [line for line in res.stdout.splitlines() if ".json: " in line and " s render" in line]
     assert len(lines) == 3 and all(" on w0 (tcp://127.0.0.1:" in line for line in lines), res.stdout
     a, b = _sidecars(here), _sidecars(there)
     assert sorted(a) == sorted(b) and len(a) == 3  # two full-transport seeds and the direct-light reference
