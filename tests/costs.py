@@ -13,6 +13,7 @@ import csv
 import io
 import resource
 import time
+from pathlib import Path
 
 import pytest
 
@@ -52,8 +53,22 @@ def pytest_unconfigure(config):
     rows = config.stash.get(_ROWS_KEY, None)
     if rows is None:
         return
+    out = Path(config.getoption("--cost-report"))
+    header = ["test", "wall_s", "cpu_s", "children_cpu_s", "slow"]
+    worker = getattr(config, "workerinput", {}).get("workerid")
+    if worker is not None:  # a pytest-xdist worker: its rows beside the file, for the controller to gather
+        _write(out.with_name(f".{out.name}.{worker}"), header, rows)
+        return
+    for part in sorted(out.parent.glob(f".{out.name}.gw*")):  # the workers are done before the controller
+        with open(part, newline="") as f:
+            rows += [tuple(r) for r in list(csv.reader(f))[1:]]
+        part.unlink()
+    _write(out, header, sorted(rows))
+
+
+def _write(path: Path, header: list[str], rows) -> None:
     text = io.StringIO()
     writer = csv.writer(text, lineterminator="\n")
-    writer.writerow(["test", "wall_s", "cpu_s", "children_cpu_s", "slow"])
+    writer.writerow(header)
     writer.writerows(rows)
-    write_text(config.getoption("--cost-report"), text.getvalue())
+    write_text(path, text.getvalue())

@@ -18,7 +18,7 @@ The test renderers:
 - ``local`` — brdfkit's local renderer on the built-in ``cornell-box`` (an area light sampled with 16
   stratified samples per camera sample, soft shadows, every edge of the box), through
   :func:`brdfkit.testing.render_scene` (its result carries its spp), against the shipped direct-light
-  reference (1024 spp) that ``render_regression.check_render(..., renderer="local")`` uses;
+  reference (from 1024 spp, rendered to its convergence criterion) that ``render_regression.check_render(..., renderer="local")`` uses;
 - ``numpy`` — a small Monte Carlo renderer in numpy (:func:`numpy_render`): a Lambertian plane lit by
   a square area light outside the view, one uniformly random point of the pixel and one uniformly
   random point of the light per sample, its variance from per-sample moments; the array and its
@@ -107,7 +107,7 @@ def numpy_render(spp: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
 def calibrate(renderers, *, spps, seeds: int, progress: bool | None = None) -> dict:
     """Run the trials; one row per renderer × spp."""
     from brdfkit.progress import progress as progress_bar
-    from brdfkit.render.references import get_reference, render_reference
+    from brdfkit.render.references import direct_reference, render_reference
     from brdfkit.scene import load_scene, loads
     from brdfkit.testing.decision import UnknownSampleCount
     from brdfkit.testing.inputs import Rendered, local_check_effects, render_scene
@@ -116,9 +116,8 @@ def calibrate(renderers, *, spps, seeds: int, progress: bool | None = None) -> d
     refs = {}
     if "local" in renderers:
         scene = load_scene(LOCAL_SCENE)
-        fx, ref_fx = local_check_effects(scene)
-        ref = get_reference(scene, spp=1024, max_depth=2, seed=0, effects=ref_fx, render_if_missing=False,
-                            progress=False)
+        fx, _ = local_check_effects(scene)  # the reference's effects are direct_reference's
+        ref = direct_reference(scene, render_if_missing=False, progress=False)
         refs["local"] = (ref, fx, scene)
     if "numpy" in renderers:
         scene = loads(NUMPY_SCENE, label="brdfkit.bench.regression", source="brdfkit.bench.regression")

@@ -62,7 +62,7 @@ VISIBLE_LINEAR = 0.5 / 255 / 12.92
 #: Samples per pixel of one batch, the first round's and the budget, for the suite's references.
 BATCH_SPP = 512
 START_SPP = 4096
-MAX_SPP = 16384
+BUDGET_SPP = 16384
 #: Batches one reference may hold at most: batch b of seed s has service seed s·MAX_BATCHES + b.
 MAX_BATCHES = 1024
 
@@ -83,7 +83,7 @@ class Criterion:
     fireflies: int = FIREFLIES
     batch_spp: int = BATCH_SPP
     start_spp: int = START_SPP
-    max_spp: int = MAX_SPP
+    max_spp: int = BUDGET_SPP
 
     def __post_init__(self):
         from brdfkit.params import check_int

@@ -83,7 +83,8 @@ def builtin_agreement(model: BRDF, *, size: Size = QUICK, seed: int = 0,
     if entry is None:
         raise ValueError(f"{quote(model)}: no Mitsuba built-in computes this model")
     l, v = agreement_pairs(model, size.pairs, seed)  # ≥ 10⁴ at every size, as the issue asks
-    ref, ref_pdf = bsdf_eval_pdf(mitsuba().load_dict(entry), l, v)
+    # RGB: the checks compare three channels (a spectral variant left active by other work has four)
+    ref, ref_pdf = bsdf_eval_pdf(mitsuba(spectral=False).load_dict(entry), l, v)
     plug, _ = bsdf_eval_pdf(load_plugin(model), l, v)
     f, pdf = model.eval(l=l, v=v), model.pdf(l=l, v=v)
     ours = f * l[:, 2:3]

@@ -78,7 +78,7 @@ def furnace_scene_dict(model: BRDF, *, res: int) -> dict:
     """A unit sphere of ``model`` inside a ``constant`` environment of radiance 1, seen by a pinhole camera."""
     from brdfkit.brdf.mitsuba_plugin import to_mitsuba
 
-    mi = mitsuba()
+    mi = mitsuba(spectral=False)  # the checks compare RGB (three channels)
     return {
         "type": "scene",
         "integrator": {"type": "path", "max_depth": FURNACE_MAX_DEPTH, "rr_depth": FURNACE_MAX_DEPTH + 1},
@@ -148,7 +148,7 @@ def furnace_render(model: BRDF, *, size: Size = QUICK, seed: int = 0) -> Furnace
     """Path trace the furnace scene with the plugin; compare the sphere's fully covered pixels with 1."""
     from brdfkit.render.mitsuba_scene import render_mitsuba
 
-    mi = mitsuba()
+    mi = mitsuba(spectral=False)  # the checks compare RGB (three channels)
     scene = mi.load_dict(furnace_scene_dict(model, res=size.furnace_res))
     img = render_mitsuba(scene, spp=size.furnace_spp, seed=seed).astype(np.float64)[..., :3]
     px = img[furnace_mask(size.furnace_res)]

@@ -46,7 +46,7 @@ class LobeDomain:
     """
 
     def __init__(self, axis: np.ndarray, power: float = CHI2_WARP_POWER):
-        self.mi = mitsuba()
+        self.mi = mitsuba(spectral=False)  # the checks compare RGB (three channels)
         c = np.asarray(axis, dtype=np.float64)
         c = c / np.linalg.norm(c)
         helper = np.array([0.0, 0.0, 1.0]) if abs(c[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
@@ -104,7 +104,7 @@ def chi2_test(model: BRDF, *, theta_v: float, size: Size = QUICK, seed: int = 0,
     :class:`LobeDomain` about the mirror direction of v.  ``test.p_value`` is the p-value;
     ``test.messages`` says why.
     """
-    mi = mitsuba()
+    mi = mitsuba(spectral=False)  # the checks compare RGB (three channels)
     import drjit as dr
     from mitsuba import chi2
 

@@ -12,6 +12,7 @@ import pytest
 def test_a_small_run_has_every_row(capsys, monkeypatch, tmp_path):
     from brdfkit.cli import main
     from brdfkit.render import references as R
+    from brdfkit.scene import load_scene
 
     # The checkout's references/ is the shipped store (as in an editable install of this checkout).
     monkeypatch.setattr(R, "package_store", lambda: R.REPO_STORE)
@@ -22,7 +23,8 @@ def test_a_small_run_has_every_row(capsys, monkeypatch, tmp_path):
     assert {(r["renderer"], r["spp"]) for r in rows} == {(n, s) for n in ("local", "numpy") for s in (2, 16)}
     assert all(r["trials"] == 3 and 0 <= r["false_failures"] <= 3 and 0 <= r["caught"] <= 3 for r in rows)
     local = [r for r in rows if r["renderer"] == "local"]
-    assert all(r["scene"] == "cornell-box" and r["reference_spp"] == 1024 for r in local)
+    shipped = R.direct_reference(load_scene("cornell-box"), render_if_missing=False, progress=False)
+    assert all(r["scene"] == "cornell-box" and r["reference_spp"] == int(shipped.meta["spp"]) >= 1024 for r in local)
     assert not (tmp_path / "store").exists(), "the benchmark renders no reference into the user's store"
 
 

@@ -101,3 +101,16 @@ def test_bad_directions_are_refused_with_the_argument_named():
     # float32 rounding of a unit vector (~1e-7) is not a mistake.
     d = np.array([0.6, 0.0, 0.8], dtype=np.float32).astype(np.float64)
     np.testing.assert_allclose(m.eval(l=d, v=up), 0.5 / math.pi, rtol=1e-15)
+
+
+def test_builtin_agreement_holds_after_a_spectral_render_left_its_variant():
+    # The agreement compares three channels; a spectral variant active from earlier work has four.
+    from brdfkit.backend import mitsuba
+    from brdfkit.brdf.lambert import Lambert
+    from brdfkit.validate.builtin import builtin_agreement
+    from brdfkit.validate.tolerances import builtin_tolerance
+
+    mitsuba(spectral=True)
+    model = Lambert([0.2, 0.5, 0.8])
+    r = builtin_agreement(model)
+    assert r.value <= builtin_tolerance(model), r

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from brdfkit.errors import QUOTE_LIMIT
 from mutations import (GOOD_MESHES, UNWRITABLE, long_name_cases, mesh_cases, option_cases, path_cases, scene_cases,
                        scene_name_cases, sweep_cases, write_cases)
 
@@ -103,7 +104,11 @@ def check_rule(case, rc: int, err: str, values: dict[str, str]) -> None:
     assert err.startswith("brdfkit") and ": error: " in err, err
     assert len(err) <= MAX_LINE, f"{len(err)} characters: {err[:200]}..."
     names = [n.format(**values) for n in case.names]
-    assert any(n in err for n in names), f"the line must name one of {names}: {err}"
+    # brdfkit.errors.quote keeps a long value's first QUOTE_LIMIT - 12 characters and says its length: a
+    # folder longer than that (pytest-xdist's tmp_path is) is named by the start quote keeps of it.
+    kept = max(QUOTE_LIMIT - 12, 8)
+    assert any(n in err or (len(n) > kept and repr(n[:kept])[:-1] in err and " characters)" in err) for n in names), \
+        f"the line must name one of {names}: {err}"
     for key in ("@where", "@also"):
         if key in case.files:
             assert case.files[key] in err, f"the line must name {case.files[key]!r}: {err}"
