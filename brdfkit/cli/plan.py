@@ -80,7 +80,10 @@ def print_plan(p) -> None:
           f"at {r['spp']} spp: {r['noise']['predicted']:.4f} (bound {r['noise']['upper']:.4f})")
     c = p.choice
     if c:
-        print(f"cheapest to meet the target: {c['renderer']} (predicted {c['predicted']:.4f}, bound {c['bound']:.4f}, "
+        meets = c["bound"] <= c["target"]
+        print(("cheapest to meet the target: " if meets else
+               f"no configuration meets the target within the spp cap (bounds above {c['target']:g}); closest: ")
+              + f"{c['renderer']} (predicted {c['predicted']:.4f}, bound {c['bound']:.4f}, "
               f"about {c['seconds']:.3g} s; {c['alternative']['renderer']}: bound {c['alternative']['bound']:.4f}) — "
               "brdfkit render SCENE --target renders it")
     print(f"planner: {p.seconds['planner']:.2f} s ({p.seconds['pilots']:.2f} s of Mitsuba pilots, "

@@ -171,3 +171,22 @@ def test_render_plan_says_what_it_chose(tiny_scene_file, tmp_path, capsys):
     assert main(["render", str(tiny_scene_file), "--renderer", "mitsuba", "--plan", "-o", str(out)]) == 0
     text = capsys.readouterr().out
     assert "as planned for flip_ldr ≤ 0.02" in text and out.exists()
+
+
+@pytest.mark.slow  # the planner's pilots on the tiny scene
+def test_plan_says_when_no_configuration_meets_the_target(tiny_scene_file, capsys):
+    # A choice whose bound exceeds the target (the reference's spp cap reached, as on material-row) is not
+    # "the cheapest to meet the target": the line says that none meets it and names the closest.
+    from dataclasses import replace
+
+    from brdfkit.cli.plan import print_plan
+    from brdfkit.plan.decide import make_plan
+    from brdfkit.scene import load_scene
+
+    p = make_plan(load_scene(tiny_scene_file), target=("flip_ldr", 0.05))
+    print_plan(p)
+    assert "cheapest to meet the target: " in capsys.readouterr().out
+    print_plan(replace(p, choice=dict(p.choice, bound=0.0224, predicted=0.0202, target=0.02)))
+    out = capsys.readouterr().out
+    assert "cheapest to meet the target" not in out
+    assert "no configuration meets the target within the spp cap (bounds above 0.02); closest: " in out
