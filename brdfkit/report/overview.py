@@ -71,6 +71,9 @@ def summary_rows(results) -> pd.DataFrame:
             key = g.key
             floor = r.region_floors[key]["flip_ldr"]
             correct, wrong = group_correct(q.check, g)
+            # False where the reference the gap is measured against ran out of budget before its convergence
+            # criterion held (its sidecar says so); None for a reference stored before references converged
+            row["reference_converged"] = (r.reference.meta.get("convergence") or {}).get("converged")
             row.update({"correct_significant_fraction": q.check.significant.get(key, math.nan),
                         "correct": correct, "correct_wrong_objects": wrong,
                         "correct_flip": q.check.metrics.get(key, {}).get("flip_ldr", math.nan),
@@ -175,6 +178,11 @@ def summary_cells(row, ladder_spp: tuple[int, int]) -> list[tuple[str, str]]:
     gap, floor = row.gap_flip, row.flip_floor
     cls = "good" if gap <= 1.5 * floor else next((c for c, t in GAP_BANDS if gap < t), "bad")
     gap_text = f"{gap:.3g} (noise {floor:.2g})"
+    converged = getattr(row, "reference_converged", None)
+    if isinstance(converged, (bool, np.bool_)) and not converged:
+        # the truth itself has not converged: its own error is in this figure (the scene's section says how much)
+        gap_text += " · reference not converged"
+        cls = "warn" if cls in ("good", "ok") else cls
     if not isinstance(row.largest_effect, str):
         largest = ("none (all 0 by proof)", "good")
     else:

@@ -224,7 +224,9 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
     html += [H.table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells], left=len(SUMMARY_HEADERS),
                     classes=[[c for _, c in row] for row in cells], css="summary")]
     html.append('<p class="note">Green: within noise, agrees, local is cheapest; light green: gap LDR-FLIP &lt; 0.05; '
-                "yellow: &lt; 0.15 or not reached; red: above, or local ≠ Mitsuba direct-only. Knee: the cheapest spp "
+                "yellow: &lt; 0.15 or not reached; red: above, or local ≠ Mitsuba direct-only. \"reference not converged\": "
+                "the path-traced truth of that scene ran out of its sample budget before meeting its convergence "
+                "criterion, so its own noise is part of the gap (the scene's section gives its figures). Knee: the cheapest spp "
                 "within noise of the method's own converged error (spp · seconds · rays); path ∞ = Mitsuba path "
                 "tracing, unbounded depth (path 2 where nothing interreflects). How each column is measured: "
                 "<a href=\"#method\">below</a>.</p>")

@@ -76,3 +76,21 @@ def test_a_cheapest_within_timing_noise_of_another_says_tie_and_names_both():
     cells = _cells(cheapest_tied_with="mitsuba depth ∞ 64 spp; local (Phong shading) 4 spp")
     assert cells[7][0] == "tie: path 5 64 spp · 146 ms = path ∞ 64 spp = local 4 spp"
     assert _cells(cheapest_tied_with=None)[7][0] == "path 5 64 spp · 146 ms"
+
+
+def test_a_gap_against_a_reference_that_did_not_converge_says_so():
+    # material-row's truth ran out of budget (fireflies): its gap cell must not read as settled
+    assert _cells(gap_flip=0.012, reference_converged=False)[3] == (
+        "0.012 (noise 0.01) · reference not converged", "warn")
+    assert _cells(gap_flip=0.15, reference_converged=False)[3] == (
+        "0.15 (noise 0.01) · reference not converged", "bad")
+    assert _cells(gap_flip=0.012, reference_converged=True)[3] == ("0.012 (noise 0.01)", "good")
+    assert "not converged" not in _cells()[3][0]  # a reference stored before references converged: no claim
+
+
+def test_the_not_converged_mark_survives_a_column_of_booleans():
+    # every row of a report with converged references: pandas stores the column as numpy booleans
+    rows = pd.DataFrame([{**ROW, "reference_converged": False}, {**ROW, "reference_converged": True}])
+    first, second = rows.itertuples(index=False)
+    assert "reference not converged" in summary_cells(first, (1, 1024))[3][0]
+    assert "not converged" not in summary_cells(second, (1, 1024))[3][0]
