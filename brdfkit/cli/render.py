@@ -163,6 +163,9 @@ def run(args: argparse.Namespace) -> int:
     auto = args.target is not None and not args.plan and args.renderer is None
     if args.verify and args.target is None:
         raise UserError("--verify: only meaningful with --target (the error it measures is the target's)")
+    if args.verify and not auto:
+        raise UserError("--verify: measures the configuration --target alone chooses; with --renderer or --plan the "
+                        "configuration is yours: leave --verify out, or --renderer/--plan out")
     if auto:
         _check_auto(args)
     elif args.target is not None:
@@ -312,7 +315,13 @@ def run(args: argparse.Namespace) -> int:
         depth += ", lines" if result["lines"] else ""
         depth += "" if result["gi_counterpart"] else " (no GI counterpart)"
     if chosen is not None:
+        # what the plan chose: everything with --target alone; with --renderer, its effects (and for Mitsuba the
+        # depth and spp) unless an option fixed them
+        fixed = [flag for flag, v in (("--spp", args.spp), ("--max-depth", args.max_depth)) if v is not None]
         depth += f", as planned for {chosen.target[0]} ≤ {chosen.target[1]:g}"
+        depth += f" (but {' and '.join(fixed)} as given)" if fixed and not auto else ""
+        depth += " (spp: the default; the plan chooses spp for a Mitsuba render)" if (
+            not auto and renderer == "local" and args.spp is None) else ""
     if args.reference:
         how = "wrote" if result["reference_status"] == "rendered" else "reused current"
         print(f"{how} reference {result['reference']}")

@@ -59,6 +59,9 @@ def test_render_to_a_target_says_what_it_chose(scene_file, tmp_path, capsys, mon
     (["--target", "flip=0.02", "--max-depth", "3"], "--max-depth: --target alone lets the planner choose"),
     (["--target", "flip=0.02", "--rgb"], "--rgb: --target alone lets the planner choose"),
     (["--target", "flip=0.02", "--reference"], "--reference: --target alone lets the planner choose"),
+    (["--target", "flip=0.02", "--renderer", "local", "--verify"],
+     "--verify: measures the configuration --target alone chooses"),
+    (["--plan", "--verify"], "--verify: only meaningful with --target"),
 ])
 def test_bad_targets_are_one_line_with_exit_2(argv, message, scene_file, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -68,3 +71,12 @@ def test_bad_targets_are_one_line_with_exit_2(argv, message, scene_file, tmp_pat
     assert err.startswith("brdfkit render: error: ") and message in err, err
     assert err.count("\n") == 1
     assert sorted(p.name for p in tmp_path.rglob("*")) == before, "an error must write nothing"
+
+
+def test_a_planned_render_says_which_options_it_took_as_given(scene_file, tmp_path, capsys):
+    # --renderer with --target renders that renderer's planned configuration, except what an option fixes
+    out = tmp_path / "x.exr"
+    assert main(["render", str(scene_file), "--target", "flip=0.05", "--renderer", "local", "--spp", "8",
+                 "-o", str(out)]) == 0
+    line = capsys.readouterr().out
+    assert "as planned for flip_ldr ≤ 0.05 (but --spp as given)" in line and "8 spp" in line, line
