@@ -30,7 +30,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
                         help="the reference store folder (default: the checkout's references/; "
                              "--check without a checkout: the references shipped with brdfkit)")
     parser.add_argument("--max-spp", metavar="N", default=None,
-                        help="the sample budget of the full-transport references (default: the suite criterion's, "
+                        help="the sample budget of the full-transport references: an integer at least their first "
+                             "round's 4096 spp (default: the suite criterion's 16384, "
                              "brdfkit.render.references.SUITE_CRITERION); a reference that reaches it unconverged "
                              "is stored marked NOT converged")
     from brdfkit.cli import add_json
@@ -131,11 +132,22 @@ def run(args: argparse.Namespace) -> int:
                                        for k, v in state.items()],
                         "missing": [{"what": m} for m in missing]})
             return 0 if ok else 1
+        unconverged = 0
         for sidecar, reasons in state.items():
-            why = "; ".join(reasons) if reasons else convergence_line(read_sidecar(store / sidecar))
+            if reasons:
+                why = "; ".join(reasons)
+            else:
+                meta = read_sidecar(store / sidecar)
+                kind = "direct light" if meta.get("max_depth") == DIRECT_MAX_DEPTH else "full transport"
+                why = f"{kind}, {convergence_line(meta)}"
+                unconverged += (meta.get("convergence") or {}).get("converged") is False
             print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {why}")
         for what in missing:
             print(f"MISSING  {what}")
+        stale = sum(bool(v) for v in state.values())
+        # Not converged is not stale: such a reference is what the criterion's budget allows (exit 0).
+        print(f"{len(state)} stored: {len(state) - stale} current ({unconverged} of them NOT converged within their "
+              f"budget), {stale} stale, {len(missing)} missing")
         return 0 if ok else 1
     # Every reference this command keeps: the suite's (each seed), then the direct-light ones.
     todo = []

@@ -484,6 +484,26 @@ def test_references_check_json_lists_every_committed_reference(capsys):
     assert states <= {"current", "STALE"} and len(out["references"]) >= 22  # 11 scenes × 2 seeds
 
 
+@pytest.mark.slow
+def test_references_check_says_each_references_kind_and_counts_the_unconverged(capsys):
+    import json as _json
+    import re
+
+    from brdfkit.cli import main
+
+    main(["references", "--check", "--json"])
+    listed = _json.loads(capsys.readouterr().out)["references"]
+    rc = main(["references", "--check"])
+    lines = capsys.readouterr().out.splitlines()
+    current = [line for line in lines if line.startswith("current  ")]
+    assert current and all(re.match(r"current  \S+\.json  (direct light|full transport), ", line) for line in current)
+    unconverged = sum((r["convergence"] or {}).get("converged") is False for r in listed)
+    stale = sum(r["state"] == "STALE" for r in listed)
+    assert lines[-1] == (f"{len(listed)} stored: {len(listed) - stale} current ({unconverged} of them NOT converged "
+                         f"within their budget), {stale} stale, 0 missing"), lines[-1]
+    assert rc == (0 if stale == 0 else 1)  # not converged within the budget is not stale
+
+
 # --- the file layout ---------------------------------------------------------------------------------
 
 
