@@ -211,3 +211,14 @@ def test_a_bad_budget_on_the_command_line_is_one_line(tmp_path, value, message):
                         "--max-spp", value], capture_output=True, text=True, cwd=REPO)
     assert r.returncode == 2 and r.stderr.strip() == message and r.stdout == ""
     assert not any(tmp_path.iterdir())
+
+
+def test_the_references_help_states_the_suite_criterions_numbers(capsys):
+    # --max-spp's help spells out the first round and the budget: they must be SUITE_CRITERION's
+    from brdfkit.cli import main
+    from brdfkit.render.references import SUITE_CRITERION
+
+    assert main(["references", "--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"at least their first round's {SUITE_CRITERION.start_spp} spp" in text
+    assert f"the suite criterion's {SUITE_CRITERION.max_spp}," in text
