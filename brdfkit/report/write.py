@@ -406,7 +406,7 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
     parts += ["<h3>Fair cost: each method at its knee</h3>", H.table(headers, cost, left=2)]
     md += ["### Fair cost: each method at its knee", "", md_table(headers, cost), ""]
     if r.stopped:
-        text = ("Converged ladders, stopped below the top rung (the step to their last rung changed LDR-FLIP by "
+        text = ("spp ladders stopped below their top rung (the step to their last rung changed LDR-FLIP by "
                 "less than the noise floor over all pixels and every model, so further rungs could not change it "
                 "by more than that): " + ", ".join(f"{m} at {spp} spp" for m, spp in r.stopped.items()) + ".")
         parts.append(f'<p class="note">{H.escape(text)}</p>')
