@@ -799,11 +799,7 @@ def get_reference(scene, *, spp: int | None = None, max_depth: int, seed: int = 
                               refresh=refresh, progress=progress)
     job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=passes, effects=effects,
                pixel_sampling=pixel_sampling, spectral=spectral)
-    if store is None:
-        read, write = default_stores()
-        check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
-    else:
-        read, write = [Path(store)], Path(store)
+    read, write = _stores(store)
     if not refresh:
         ref, reasons = _find_current(read, job)
         if ref is not None:
@@ -821,11 +817,7 @@ def get_reference(scene, *, spp: int | None = None, max_depth: int, seed: int = 
 
 def _get_converged(scene, criterion, *, max_depth, seed, store, effects, pixel_sampling, spectral,
                    render_if_missing, refresh, progress) -> Reference:
-    if store is None:
-        read, write = default_stores()
-        check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
-    else:
-        read, write = [Path(store)], Path(store)
+    read, write = _stores(store)
     settings = dict(max_depth=max_depth, seed=seed, effects=effects, pixel_sampling=pixel_sampling, spectral=spectral)
     if not refresh:
         ref, reasons = _find_converged(read, scene, criterion, **settings)
@@ -846,11 +838,26 @@ def _keep_converged(ref: Reference, scene, criterion: Criterion, store: Path, se
     if not isinstance(meta.get("convergence"), dict) or not criterion.serves(meta["convergence"].get("criterion")):
         raise UserError(f"{store}: the reference given was not rendered to this convergence criterion")
     job = _job(scene, spp=meta.get("spp"), passes=meta.get("passes"), **settings)
+    _check_rendered_here(meta, job)
+    return _store_job(job, store, lambda: ref, reuse=False)
+
+
+def _stores(store: Path | None) -> tuple[list[Path], Path]:
+    """(folders read, folder written) for a ``store`` argument: None = :func:`default_stores`, the written
+    one checked writable; a folder = that folder alone."""
+    if store is not None:
+        return [Path(store)], Path(store)
+    read, write = default_stores()
+    check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
+    return read, write
+
+
+def _check_rendered_here(meta: dict, job: "_Job") -> None:
+    """A reference rendered elsewhere (a Dask worker) must carry this process's content key for ``job``."""
     if meta.get("key") != job.key:
         why = "; ".join(mismatches(meta, job.expected)) or "a different content key"
         raise UserError(f"{job.paths(Path('.')).sidecar.name}: the reference rendered elsewhere is not this "
                         f"scene's here ({why}): run the same brdfkit and Mitsuba on the workers as on the client")
-    return _store_job(job, store, lambda: ref, reuse=False)
 
 
 def _store_job(job: _Job, store: Path, make: Callable[[], Reference], *, reuse: bool = True) -> Reference:
@@ -888,23 +895,12 @@ def keep_reference(ref: Reference, scene, *, spp: int | None = None, max_depth: 
     last); where another process stored it meanwhile, that one is kept and returned.  A render whose content
     key is not this process's (the worker runs another brdfkit or Mitsuba) is a :class:`UserError`."""
     if _check_converge(spp, None, converge):
-        write = default_stores()[1] if store is None else Path(store)
-        if store is None:
-            check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
-        return _keep_converged(ref, scene, converge, write, dict(max_depth=max_depth, seed=seed, effects=effects,
+        return _keep_converged(ref, scene, converge, _stores(store)[1], dict(max_depth=max_depth, seed=seed, effects=effects,
                                                                    pixel_sampling=pixel_sampling, spectral=spectral))
     job = _job(scene, spp=spp, max_depth=max_depth, seed=seed, passes=None, effects=effects,
                pixel_sampling=pixel_sampling, spectral=spectral)
-    if ref.meta.get("key") != job.key:
-        why = "; ".join(mismatches(ref.meta, job.expected)) or "a different content key"
-        raise UserError(f"{job.paths(Path('.')).sidecar.name}: the reference rendered elsewhere is not this "
-                        f"scene's here ({why}): run the same brdfkit and Mitsuba on the workers as on the client")
-    if store is None:
-        write = default_stores()[1]
-        check_writable_store(write, name=f"${STORE_ENV}" if os.environ.get(STORE_ENV) else "the user store")
-    else:
-        write = Path(store)
-    return _store_job(job, write, lambda: ref)
+    _check_rendered_here(ref.meta, job)
+    return _store_job(job, _stores(store)[1], lambda: ref)
 
 
 def stored_references(store: Path | None = None) -> list[Path]:
