@@ -90,11 +90,15 @@ def cheapest(ladders: dict[str, list[Rung]], target: float) -> Rung | None:
 def tied(ladders: dict[str, list[Rung]], target: float) -> list[Rung]:
     """The rungs that reach ``target`` (each method's fewest spp) no slower than :func:`cheapest`'s
     beyond timing noise: those whose timing spread overlaps the cheapest's (its low end at most the
-    cheapest's high end), the cheapest first; empty where none reaches it.  More than one is a tie: which
-    of them times fastest in one run is the timings' noise, not the methods' cost."""
+    cheapest's high end); empty where none reaches it.  More than one is a tie: which of them times
+    fastest in one run is the timings' noise, not the methods' cost, so a tie is listed in an order no
+    timing decides — the least machine-independent work (:attr:`Rung.rays`) first, then by method and spp
+    — and two runs that find the same tie write the same cell."""
     best = cheapest(ladders, target)
     if best is None:
         return []
-    others = [r for r in (to_match(rs, target) for rs in ladders.values())
-              if r is not None and r is not best and r.spread[0] <= best.spread[1]]
-    return [best] + sorted(others, key=lambda r: r.seconds)
+    group = [best] + [r for r in (to_match(rs, target) for rs in ladders.values())
+                      if r is not None and r is not best and r.spread[0] <= best.spread[1]]
+    if len(group) == 1:
+        return group
+    return sorted(group, key=lambda r: (r.rays if r.rays == r.rays else math.inf, r.method, r.spp))

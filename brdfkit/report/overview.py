@@ -20,7 +20,7 @@ import re
 import numpy as np
 import pandas as pd
 
-from .cost import SUMMARY_TARGET, cheapest, knee, ladder, tied, to_match
+from .cost import SUMMARY_TARGET, knee, ladder, tied, to_match
 from .objects import MIN_OBJECT_PIXELS
 from .questions import MODEL_STEP
 from .suite import BASE_METHOD
@@ -92,13 +92,14 @@ def summary_rows(results) -> pd.DataFrame:
                 row["path_method"] = deep
                 row.update(_rung("path_knee", k_path.rung if k_path else None))
                 row.update(_rung("path_match_local", to_match(ladders[deep], k_local.rung.error) if k_local else None))
-            best = cheapest(ladders, SUMMARY_TARGET)
+            # the cheapest, or a tie of methods within timing noise of it in an order no timing decides
+            # (cost.tied): the first is "cheapest", the others "method spp seconds" each, "; "-separated
+            group = tied(ladders, SUMMARY_TARGET)
+            best = group[0] if group else None
             row["cheapest_method"] = best.method if best else None
             row.update(_rung("cheapest", best))
             row["cheapest_seconds_low"], row["cheapest_seconds_high"] = best.spread if best else (math.nan, math.nan)
-            # every other method within the cheapest's timing noise: a tie, "method spp" each, "; "-separated
-            row["cheapest_tied_with"] = "; ".join(f"{r.method} {r.spp} spp"
-                                                  for r in tied(ladders, SUMMARY_TARGET)[1:]) or None
+            row["cheapest_tied_with"] = "; ".join(f"{r.method} {r.spp} spp {r.seconds:.6g} s" for r in group[1:]) or None
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -210,10 +211,11 @@ def summary_cells(row, ladder_spp: tuple[int, int]) -> list[tuple[str, str]]:
     return scene_model + [correct, (gap_text, cls), largest, local, match, best]
 
 
-def _tie_text(method_spp: str) -> str:
-    """``"mitsuba depth 2 16 spp"`` as the summary's cell writes a method and its spp."""
-    method, spp, _ = method_spp.rsplit(" ", 2)
-    return f"{_short_method(method)} {spp} spp"
+def _tie_text(member: str) -> str:
+    """``"mitsuba depth 2 16 spp 0.0123 s"`` (a ``cheapest_tied_with`` member) as the summary's cell writes a
+    method, its spp and its time."""
+    method, spp, _, seconds, _ = member.rsplit(" ", 4)
+    return f"{_short_method(method)} {spp} spp · {fmt_seconds(float(seconds), 2)}"
 
 
 MIN_PIXELS_TEXT = f"{MIN_OBJECT_PIXELS} px"

@@ -48,8 +48,8 @@ def test_a_cheapest_within_the_timing_noise_of_another_is_a_tie():
     path = [Rung("path", 1, 0.050, 0.2), Rung("path", 16, 0.033, 0.04, low=0.028, high=0.041)]
     far = [Rung("far", 4, 0.5, 0.01, low=0.45, high=0.55)]
     ladders = {"local": local, "path": path, "far": far}
-    # the fastest first, then every other method whose spread overlaps it; one far slower is no tie
-    assert [(r.method, r.spp) for r in tied(ladders, 0.05)] == [("local", 1), ("path", 16)]
+    # every method whose spread overlaps the fastest's; one far slower is no tie
+    assert sorted((r.method, r.spp) for r in tied(ladders, 0.05)) == [("local", 1), ("path", 16)]
     assert cheapest(ladders, 0.05).method == "local"
     # spreads apart: the cheapest alone
     apart = {"local": local, "path": [Rung("path", 16, 0.045, 0.04, low=0.040, high=0.050)]}
@@ -57,3 +57,22 @@ def test_a_cheapest_within_the_timing_noise_of_another_is_a_tie():
     # a rung without a measured spread is its seconds on both sides
     assert Rung("x", 1, 0.2, 0.1).spread == (0.2, 0.2)
     assert tied(ladders, 0.001) == []
+
+
+def test_a_tie_is_listed_in_an_order_no_timing_decides():
+    from brdfkit.render.work import Work
+
+    def rung(method, seconds, rays):
+        w = Work(camera_samples=rays, rays=rays, shadow_rays=0, brdf_evaluations=0, path_vertices=0,
+                 how="exact") if rays else None
+        return Rung(method, 64, seconds, 0.04, w, low=0.85 * seconds, high=1.15 * seconds)
+
+    # two runs of the same two methods, the faster one differing by timing noise: the same list both times,
+    # the one of less work first
+    run_a = {"path 5": [rung("path 5", 1.20, 3_134_720)], "path ∞": [rung("path ∞", 1.25, 3_150_560)]}
+    run_b = {"path 5": [rung("path 5", 1.26, 3_134_720)], "path ∞": [rung("path ∞", 1.19, 3_150_560)]}
+    assert cheapest(run_a, 0.05).method != cheapest(run_b, 0.05).method
+    assert [r.method for r in tied(run_a, 0.05)] == [r.method for r in tied(run_b, 0.05)] == ["path 5", "path ∞"]
+    # without counted work: by name
+    no_work = {"b": [rung("b", 1.0, 0)], "a": [rung("a", 1.1, 0)]}
+    assert [r.method for r in tied(no_work, 0.05)] == ["a", "b"]

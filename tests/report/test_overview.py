@@ -72,9 +72,9 @@ def test_a_row_is_correct_only_when_each_of_its_objects_is():
     assert _cells(correct=False, correct_wrong_objects="barrel 0.34 %")[2] == ("NO · barrel 0.34 %", "bad")
 
 
-def test_a_cheapest_within_timing_noise_of_another_says_tie_and_names_both():
-    cells = _cells(cheapest_tied_with="mitsuba depth ∞ 64 spp; local (Phong shading) 4 spp")
-    assert cells[7][0] == "tie: path 5 64 spp · 146 ms = path ∞ 64 spp = local 4 spp"
+def test_a_cheapest_within_timing_noise_of_another_says_tie_and_names_each_with_its_time():
+    cells = _cells(cheapest_tied_with="mitsuba depth ∞ 64 spp 0.151 s; local (Phong shading) 4 spp 0.13 s")
+    assert cells[7][0] == "tie: path 5 64 spp · 146 ms = path ∞ 64 spp · 151 ms = local 4 spp · 130 ms"
     assert _cells(cheapest_tied_with=None)[7][0] == "path 5 64 spp · 146 ms"
 
 
