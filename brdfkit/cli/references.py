@@ -1,7 +1,7 @@
 """``brdfkit references [--check] [NAME ...]``: the built-in suite's committed references.
 
-Without ``--check``, renders (and stores) every reference of the named built-in scenes (default:
-all that have a global-illumination counterpart — not the NPR ones) that is missing or stale, and removes the stale files it replaces; with it, only lists each
+Without ``--check``, renders (and stores) every reference of the named built-in scenes (default: all;
+an NPR scene, which has no global-illumination counterpart, has only its direct-light one) that is missing or stale, and removes the stale files it replaces; with it, only lists each
 stored reference as current or STALE (and why), exiting 1 when any is stale or missing.  Besides the
 suite's full-transport references (4096 spp, two seeds) it keeps one direct-light reference per
 built-in scene (1024 spp, max_depth 2, NPR scenes included: :func:`~brdfkit.render.references.direct_reference`),
@@ -23,8 +23,8 @@ from brdfkit.errors import UserError, did_you_mean, quote
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("names", nargs="*", metavar="NAME", help="built-in scenes (default: all with a GI "
-                        "counterpart)")
+    parser.add_argument("names", nargs="*", metavar="NAME", help="built-in scenes (default: all; an NPR "
+                        "scene, with no GI counterpart, has only its direct-light reference)")
     parser.add_argument("--check", action="store_true", help="only report current / stale / missing")
     parser.add_argument("--store", default=None,
                         help="the reference store folder (default: the checkout's references/; "
@@ -32,8 +32,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-spp", metavar="N", default=None,
                         help="the sample budget of the full-transport references: an integer at least their first "
                              "round's 4096 spp (default: the suite criterion's 16384, "
-                             "brdfkit.render.references.SUITE_CRITERION); a reference that reaches it unconverged "
-                             "is stored marked NOT converged")
+                             "brdfkit.render.references.SUITE_CRITERION, which the direct-light ones also have); a "
+                             "reference that reaches it unconverged is stored marked NOT converged")
     from brdfkit.cli import add_json
 
     parser.add_argument("--scheduler", metavar="ADDRESS",
@@ -99,15 +99,13 @@ def run(args: argparse.Namespace) -> int:
             budget = replace(SUITE_CRITERION, max_spp=n)  # its checks: a multiple of two batches, within MAX_BATCHES
         except (ValueError, UserError) as err:
             raise UserError(f"--max-spp: {str(err).split(': ', 1)[-1]}") from None
-    names = args.names or reference_names()
-    unknown = [n for n in names if n not in builtin_names()]
+    unknown = [n for n in args.names or () if n not in builtin_names()]
     if unknown:
         raise UserError(f"{quote(unknown[0])}: not a built-in scene; built-ins: {', '.join(builtin_names())}"
                         f"{did_you_mean(unknown[0], builtin_names())}")
-    npr = [n for n in names if n not in reference_names()]
-    if npr:
-        raise UserError(f"{quote(npr[0])}: has no global-illumination counterpart (drawn non-photorealistically), so "
-                        "no reference; built-ins with references: " + ", ".join(reference_names()))
+    # The full-transport references: the named scenes that have a GI counterpart (a named NPR scene has
+    # only its direct-light one).
+    names = [n for n in args.names if n in reference_names()] if args.names else reference_names()
     # The direct-light references (check_render(renderer="local")): every built-in scene, NPR ones included.
     direct_names = args.names or builtin_names()
     store = _store(args)

@@ -177,7 +177,12 @@ def make_plan(scene: Scene, *, target: tuple[str, float] = DEFAULT_TARGET, refer
             why = "rendered spectrally" if sp else "RGB transport"
         else:
             kept = not (p.setting["max_depth"] >= depth != -1)
-            why = f"paths stop at depth {depth}" if depth != -1 else "full path depth"
+            if depth == -1:
+                why = "the reference's paths are unbounded"
+            elif kept:
+                why = f"the reference's paths go on to depth {depth}"
+            else:
+                why = f"the reference's paths stop at depth {depth}, before these bounces"
         decisions.append(Decision(p, kept, why))
     planned_noise = noise_spectral if sp else noise_rgb
     planned_seconds = _reference_seconds(ctx, planned_noise, spp, depth, bounces)

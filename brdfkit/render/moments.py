@@ -62,6 +62,21 @@ def passes_for(samples: int, pixels: int, per_pass: int = MAX_SAMPLES_PER_PASS) 
     return max(1, -(-samples * pixels // per_pass))
 
 
+def power_of_two_passes(samples: int, pixels: int, per_pass: int = MAX_SAMPLES_PER_PASS) -> int:
+    """Passes for ``samples`` spp on ``pixels`` pixels that each take the same power-of-two spp, where that
+    needs at most 4× the passes of :func:`passes_for`; else :func:`passes_for`'s.
+
+    Mitsuba compiles one kernel for a 1-spp render, one for a power-of-two spp and one for any other spp (the
+    pixel index is the sample index shifted, or divided, by the spp), so renders whose passes keep to powers of
+    two share one compiled kernel: a chained ladder rung of 192 spp as 6 passes of 32, not 4 of 48, costs a
+    first run no kernel compilation of its own (issue 18)."""
+    base = passes_for(samples, pixels, per_pass)
+    each = 1 << max(0, (samples // base).bit_length() - 1)  # the largest power of two ≤ samples / base
+    while each > 1 and samples % each:
+        each >>= 1
+    return samples // each if samples // each <= 4 * base else base
+
+
 def default_passes(spp: int, pixels: int) -> int:
     """Passes for ``spp`` samples on ``pixels`` pixels: one for a small render (at most
     :data:`SINGLE_PASS_SAMPLES`), else at least :data:`MIN_PASSES` (≤ spp) and enough that no

@@ -66,7 +66,7 @@ from brdfkit.errors import UserError, quote
 from brdfkit.io import RenderHeader, file_sha256
 from brdfkit.params import check_int
 
-from .converge import Criterion
+from .converge import BUDGET_SPP, Criterion
 from .moments import check_settings
 
 #: Bumped when what a reference estimates, the estimator or the pass seeding changes (old references then
@@ -972,8 +972,10 @@ def suite_settings(scene, seed: int = SUITE_SEEDS[0]) -> dict:
 #: geometry is checked in the physical form): what ``render_regression.check_render(scene,
 #: renderer="local")`` checks the local renderer against (brdfkit.testing), offline.
 DIRECT_SPP = 1024
-#: Their convergence criterion: from :data:`DIRECT_SPP`, within a budget of 4× that.
-DIRECT_CRITERION = Criterion(start_spp=DIRECT_SPP, max_spp=4 * DIRECT_SPP)
+#: Their convergence criterion: from :data:`DIRECT_SPP`, within the full-transport references' budget
+#: (:data:`~brdfkit.render.converge.BUDGET_SPP`; a budget of 4096 left four of the twelve unconverged, by
+#: FLIP(halves) 0.0198 or by 1–5 fireflies).
+DIRECT_CRITERION = Criterion(start_spp=DIRECT_SPP, max_spp=BUDGET_SPP)
 DIRECT_MAX_DEPTH = 2
 DIRECT_SEED = 0
 

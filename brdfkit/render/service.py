@@ -22,7 +22,8 @@ service owns:
   is preceded by an untimed warm-up (its first pass: the local renderer's albedo tables, the kernels'
   first compilation), whose compilation is added to ``compile_seconds``; a timed local render builds its
   renderer (the Gouraud/flat pre-pass is shading work) on the cached Mitsuba scene inside the timed call;
-  with ``repeat_timing=True`` a cheap render is timed again (the same render, its image not kept) until
+  with ``repeat_timing=True`` a render whose first timing is under
+  :data:`~brdfkit.render.timing.REPEAT_BELOW_S` is timed again (the same render, its image not kept) until
   the timings add up to :data:`~brdfkit.render.timing.REPEAT_UNTIL_S` or number
   :data:`~brdfkit.render.timing.MAX_TIMINGS`: ``seconds`` is their median, ``timings`` all of them;
 - **caching**: the Mitsuba scene (and the local renderer on it) of a scene and method is built once and

@@ -170,15 +170,16 @@ def ladder_steps(ladder: tuple[int, ...], pixels: int) -> list[tuple[int, int, i
 
     Rungs up to :data:`CHAIN_FROM_SPP` are renders of their own; each rung above adds ``samples`` =
     spp − (the rung below) with its own seed to the rung below (:func:`brdfkit.render.moments.combine`),
-    so the top of a powers-of-4 ladder costs 1024 spp of samples, not 1365.  Passes only as memory
-    needs them (:data:`brdfkit.render.moments.MAX_SAMPLES_PER_PASS`); pass k uses Mitsuba seed
-    seed·passes + k, and the seeds of one ladder are disjoint (tested)."""
-    from brdfkit.render.moments import passes_for
+    so the top of a powers-of-4 ladder costs 1024 spp of samples, not 1365.  Passes as memory needs them
+    (:data:`brdfkit.render.moments.MAX_SAMPLES_PER_PASS`), each of one power-of-two spp where it can
+    (:func:`~brdfkit.render.moments.power_of_two_passes`: every rung above 1 spp then runs one compiled
+    kernel); pass k uses Mitsuba seed seed·passes + k, and the seeds of one ladder are disjoint (tested)."""
+    from brdfkit.render.moments import power_of_two_passes
 
     out, below = [], 0
     for spp in ladder:
         samples = spp - below if below >= CHAIN_FROM_SPP else spp
-        out.append((spp, samples, LADDER_SEED_BASE + spp, min(samples, passes_for(samples, pixels))))
+        out.append((spp, samples, LADDER_SEED_BASE + spp, min(samples, power_of_two_passes(samples, pixels))))
         below = spp
     return out
 

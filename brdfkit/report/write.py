@@ -10,7 +10,7 @@ import pandas as pd
 from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.compare.metrics import METRICS, heading
 from brdfkit.io import atomic_write, make_dirs, write_text
-from brdfkit.render.timing import MAX_TIMINGS, MIN_RELATIVE_SPREAD, REPEAT_UNTIL_S
+from brdfkit.render.timing import MAX_TIMINGS, MIN_RELATIVE_SPREAD, REPEAT_BELOW_S, REPEAT_UNTIL_S
 
 from . import html as H
 from .markdown import escape as md_escape
@@ -188,9 +188,11 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         "mi.render on the very scene the path tracer renders: the same ray tracer, film and sampler), so its "
         "times and path tracing's compare like with like; they include tracing the Python integrator, which "
         "every render does (each local variant is rendered once untimed first, so the albedo tables every "
-        f"later render reuses are not charged to one rung). A render under {REPEAT_UNTIL_S:g} s is timed "
-        f"again, the same render, until its timings add up to {REPEAT_UNTIL_S:g} s or number {MAX_TIMINGS}: its "
-        f"time is their median, its spread their range (at least ±{MIN_RELATIVE_SPREAD:.0%}; metrics.csv: seconds_low, "
+        f"later render reuses are not charged to one rung). A render whose first timing is under "
+        f"{REPEAT_BELOW_S:g} s is timed again, the same render, until its timings add up to {REPEAT_UNTIL_S:g} s or "
+        f"number {MAX_TIMINGS}: its time is their median; a render's spread is its timings' range, at least "
+        f"±{MIN_RELATIVE_SPREAD:.0%} (a slower render's single timing is within that of its median at the 90th "
+        f"percentile, measured; metrics.csv: seconds_low, "
         "seconds_high, timings). Work, which does not depend on the machine: camera "
         "samples (exact), rays, shadow rays, BRDF evaluations and path vertices. Local: counted from its loop "
         "(BRDF evaluations = hits × light samples; shadow rays at most that). Path tracing: measured by a probe "
@@ -228,7 +230,11 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
                 "the path-traced truth of that scene ran out of its sample budget before meeting its convergence "
                 "criterion, so its own noise is part of the gap (the scene's section gives its figures). Knee: the cheapest spp "
                 "within noise of the method's own converged error (spp · seconds · rays); path ∞ = Mitsuba path "
-                "tracing, unbounded depth (path 2 where nothing interreflects). How each column is measured: "
+                "tracing, unbounded depth (path 2 where nothing interreflects). Path tracing to match local: the fewest "
+                "spp at which it is as close to the truth as local at its knee; \"not reached ≤ N spp\": no rung of its "
+                "ladder is (so where local's gap is within noise, as in white-furnace, local is the better answer at "
+                "every spp measured). A tie: methods whose timings overlap within their noise, fewest rays first. "
+                "How each column is measured: "
                 "<a href=\"#method\">below</a>.</p>")
     md = ["## Summary per model", ""] + ([f"**{md_escape(banner)}**", ""] if banner else []) + [
         md_table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]

@@ -1,7 +1,9 @@
 """Kernels per render configuration: through the render service, a render of one scene and method at
 another spp (≥ 2) and seed compiles nothing new — spp and seed are kernel inputs, and the moments' scale is
 an opaque one — once a power-of-two spp and another have been rendered (Mitsuba's sampler compiles one
-kernel for each kind): a report's ladder of one configuration compiles two kernels, not one per rung."""
+kernel for each kind): a report's ladder of one configuration, whose passes keep to powers of two
+(brdfkit.render.moments.power_of_two_passes), compiles one kernel for its 1-spp rung and one for the rest, not
+one per rung."""
 
 from __future__ import annotations
 

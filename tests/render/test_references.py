@@ -504,6 +504,18 @@ def test_references_check_says_each_references_kind_and_counts_the_unconverged(c
     assert rc == (0 if stale == 0 else 1)  # not converged within the budget is not stale
 
 
+def test_a_named_npr_scene_has_only_its_direct_light_reference(tmp_path, capsys):
+    # npr-gooch has no GI counterpart, so no full-transport references, but the command keeps its direct-light
+    # one (check_render(renderer="local") checks its geometry): naming it asks for that one alone
+    from brdfkit.cli import main
+
+    rc = main(["references", "--check", "--store", str(tmp_path / "empty"), "npr-gooch"])
+    out = capsys.readouterr()
+    missing = [line for line in out.out.splitlines() if line.startswith("MISSING")]
+    assert rc == 1 and "error" not in out.err
+    assert len(missing) == 1 and missing[0].startswith("MISSING  npr-gooch direct light (max_depth 2"), missing
+
+
 # --- the file layout ---------------------------------------------------------------------------------
 
 

@@ -154,6 +154,14 @@ def test_a_cheap_render_is_timed_again_and_its_time_is_the_median(method):
     np.testing.assert_array_equal(r.variance, once.variance)
 
 
+def test_a_render_timed_slower_than_the_repeat_bound_is_timed_once():
+    from brdfkit.render.timing import REPEAT_BELOW_S, repeat
+
+    calls = []
+    assert repeat(lambda: calls.append(1), REPEAT_BELOW_S) == (REPEAT_BELOW_S,) and calls == []
+    assert len(repeat(lambda: calls.append(1), REPEAT_BELOW_S / 10)) >= 2 and calls
+
+
 def test_a_timings_spread_is_its_range_at_least_the_relative_floor():
     from brdfkit.render.timing import MIN_RELATIVE_SPREAD, spread
 

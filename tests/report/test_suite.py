@@ -98,6 +98,27 @@ def test_ladder_steps_chain_the_upper_rungs_and_keep_every_pass_seed_apart():
             assert len(seeds) == len(set(seeds)), (pixels, ladder)
     top = ladder_steps(FULL_LADDER, 128 * 128)
     assert sum(s[1] for s in top) == 1 + 4 + 16 + 64 + 192 + 768  # not 1365
+    # every pass of every rung above 1 spp of the suite's ladders takes one power-of-two spp: one compiled
+    # kernel for them all (Mitsuba compiles apart for 1 spp, powers of two and other counts)
+    from brdfkit.render.moments import split_passes
+
+    for pixels in sizes:
+        for ladder in (FULL_LADDER, QUICK_LADDER):
+            per_pass = {n for _, samples, _, passes in ladder_steps(ladder, pixels) for n in split_passes(samples, passes)}
+            assert all(n & (n - 1) == 0 for n in per_pass), (pixels, sorted(per_pass))
+
+
+def test_power_of_two_passes_keep_the_memory_bound_and_fall_back_where_no_power_fits():
+    from brdfkit.render.moments import MAX_SAMPLES_PER_PASS, passes_for, power_of_two_passes, split_passes
+
+    for samples, pixels in [(192, 256 * 256), (192, 256 * 160), (768, 256 * 160), (512, 64 * 64), (4, 512 * 512)]:
+        passes = power_of_two_passes(samples, pixels)
+        sizes = set(split_passes(samples, passes))
+        assert len(sizes) == 1, (samples, pixels, passes)
+        n = sizes.pop()
+        assert n & (n - 1) == 0 and n * pixels <= MAX_SAMPLES_PER_PASS and passes >= passes_for(samples, pixels)
+    # an odd count has no power-of-two split but 1 spp passes: the memory bound's passes instead
+    assert power_of_two_passes(999, 256 * 256) == passes_for(999, 256 * 256)
 
 
 def test_a_chained_rung_is_one_render_of_all_its_samples():
