@@ -87,10 +87,24 @@ def cheapest(ladders: dict[str, list[Rung]], target: float) -> Rung | None:
     return min(best, key=lambda r: r.seconds) if best else None
 
 
+def same_work(a: Rung, b: Rung) -> bool:
+    """Whether two rungs of one renderer (the method's first word: ``local``, ``mitsuba``) do the same
+    machine-independent work within the timing floor (:data:`~brdfkit.render.timing.MIN_RELATIVE_SPREAD`):
+    then they cost the same, whatever one run's timings say (Mitsuba at depth 5 and at depth ∞, whose Russian
+    roulette starts at depth 5, trace rays within 0.5 % of each other, yet a single timing under load can put
+    either 30 % ahead)."""
+    from brdfkit.render.timing import MIN_RELATIVE_SPREAD
+
+    if a.method.split()[0] != b.method.split()[0] or not (a.rays > 0 and b.rays > 0):
+        return False
+    return abs(a.rays - b.rays) <= MIN_RELATIVE_SPREAD * max(a.rays, b.rays)
+
+
 def tied(ladders: dict[str, list[Rung]], target: float) -> list[Rung]:
     """The rungs that reach ``target`` (each method's fewest spp) no slower than :func:`cheapest`'s
     beyond timing noise: those whose timing spread overlaps the cheapest's (its low end at most the
-    cheapest's high end); empty where none reaches it.  More than one is a tie: which of them times
+    cheapest's high end), or that do the same work on the same renderer (:func:`same_work`); empty where
+    none reaches it.  More than one is a tie: which of them times
     fastest in one run is the timings' noise, not the methods' cost, so a tie is listed in an order no
     timing decides — the least machine-independent work (:attr:`Rung.rays`) first, then by method and spp
     — and two runs that find the same tie write the same cell."""
@@ -98,7 +112,7 @@ def tied(ladders: dict[str, list[Rung]], target: float) -> list[Rung]:
     if best is None:
         return []
     group = [best] + [r for r in (to_match(rs, target) for rs in ladders.values())
-                      if r is not None and r is not best and r.spread[0] <= best.spread[1]]
+                      if r is not None and r is not best and (r.spread[0] <= best.spread[1] or same_work(r, best))]
     if len(group) == 1:
         return group
     return sorted(group, key=lambda r: (r.rays if r.rays == r.rays else math.inf, r.method, r.spp))

@@ -76,3 +76,22 @@ def test_a_tie_is_listed_in_an_order_no_timing_decides():
     # without counted work: by name
     no_work = {"b": [rung("b", 1.0, 0)], "a": [rung("a", 1.1, 0)]}
     assert [r.method for r in tied(no_work, 0.05)] == ["a", "b"]
+
+
+def test_the_same_work_on_one_renderer_is_a_tie_whatever_the_timings_say():
+    from brdfkit.render.work import Work
+
+    def rung(method, seconds, rays):
+        w = Work(camera_samples=rays, rays=rays, shadow_rays=0, brdf_evaluations=0, path_vertices=0, how="probe")
+        return Rung(method, 64, seconds, 0.04, w, low=0.85 * seconds, high=1.15 * seconds)
+
+    # depth 5 and depth ∞ trace rays within 0.5 %; one run under load timed them 40 % apart
+    ladders = {"mitsuba depth 5": [rung("mitsuba depth 5", 0.45, 3_134_720)],
+               "mitsuba depth ∞": [rung("mitsuba depth ∞", 0.63, 3_150_560)]}
+    assert [r.method for r in tied(ladders, 0.05)] == ["mitsuba depth 5", "mitsuba depth ∞"]
+    # twice the work is no tie; nor is the same ray count on another renderer (a local ray costs otherwise)
+    ladders["mitsuba depth ∞"] = [rung("mitsuba depth ∞", 0.63, 6_300_000)]
+    assert [r.method for r in tied(ladders, 0.05)] == ["mitsuba depth 5"]
+    other = {"mitsuba depth 5": [rung("mitsuba depth 5", 0.45, 3_134_720)],
+             "local (Phong shading)": [rung("local (Phong shading)", 0.63, 3_134_720)]}
+    assert [r.method for r in tied(other, 0.05)] == ["mitsuba depth 5"]
