@@ -126,8 +126,8 @@ def _signed_difference_u8(reference: np.ndarray, test: np.ndarray) -> tuple[np.n
 
 def _caption(c, floors) -> list[str]:
     return [c.label,
-            f"{heading('flip_ldr')} {H.format_cell(c.metrics['flip_ldr'])} "
-            f"(floor {H.format_cell(floors['flip_ldr'])}) · "
+            f"{heading('flip_ldr')} {H.format_cell(c.metrics['flip_ldr'])} over every covered pixel "
+            f"(floor {H.format_cell(floors['flip_ldr'])}; the summary's gap is each model's own pixels) · "
             f"{heading('ssim')} {H.format_cell(c.metrics['ssim'])}",
             f"{heading('delta_e2000')} {H.format_cell(c.metrics['delta_e2000'])} · {c.seconds * 1e3:.1f} ms "
             f"(+{c.compile_seconds * 1e3:.0f} ms compile)"]
