@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from user_pytest import user_env
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
@@ -53,7 +54,7 @@ def test_regression_testing_walkthrough_runs(tmp_path):
     """Writes each file the page shows, runs each ``$`` command in order and checks the exit status it
     states (``# exit N``) and the lines it says the output contains (``# shows: TEXT``)."""
     text = (DOCS / "regression-testing.md").read_text()
-    env = dict(os.environ, BRDFKIT_PROGRESS="0")
+    env = user_env(dict(os.environ, BRDFKIT_PROGRESS="0"))  # the page's commands, Hypothesis's plugin left out
     env.pop("BRDFKIT_REFERENCES", None)
     steps = 0
     for m in re.finditer(r"^```([^\n]*)\n(.*?)^```", text, re.S | re.M):

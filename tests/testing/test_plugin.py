@@ -16,6 +16,7 @@ import pytest
 
 from brdfkit.io import read_exr_layers
 from scenes import tiny_scene_toml
+from user_pytest import user_env
 
 SNAPSHOT_TEST = textwrap.dedent("""
     import os
@@ -47,7 +48,7 @@ def _run(folder: Path, *args: str, env: dict | None = None) -> subprocess.Comple
         mine = folder / "cache" / probes.relative_to(probes.parents[1])
         mine.parent.mkdir(parents=True, exist_ok=True)
         mine.write_bytes(probes.read_bytes())
-    full_env = dict(os.environ, BRDFKIT_PROGRESS="0", HOME=str(folder / "home"), XDG_CACHE_HOME=str(folder / "cache"))
+    full_env = user_env(dict(os.environ, BRDFKIT_PROGRESS="0", XDG_CACHE_HOME=str(folder / "cache")), folder / "home")
     full_env.pop("BRDFKIT_REFERENCES", None)
     full_env.update(env or {})
     return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *args], cwd=folder,
