@@ -49,25 +49,28 @@ def _trial(name: str, spp: int, seed: int, max_depth: int = -1):
     return render_once(name, spp=spp, seed=seed, max_depth=max_depth)
 
 
-def pure_noise(name: str, trials: int, spp: int | None = None) -> dict:
-    """Renders against the shipped reference, and consecutive renders against each other."""
+def pure_noise(name: str, trials: int, spp: int | None = None, all_pairs: bool = False) -> dict:
+    """Renders against the shipped reference, and consecutive renders against each other; with
+    ``all_pairs`` every pair of renders (trials·(trials−1)/2 comparisons from the same renders: the
+    comparisons cost milliseconds, the renders seconds)."""
     from brdfkit.testing import DEFAULT_TEST_SPP
 
     spp = spp or DEFAULT_TEST_SPP
     ref = _shipped(name)
-    against_ref = against_each_other = 0
+    against_ref = against_each_other = pairs = 0
     worst = 0.0
-    previous = None
+    earlier = []
     for k in range(trials):
         r = _trial(name, spp, SEED0 + k)
         v = _verdict(r, ref)
         against_ref += not v.passed
         worst = max(worst, 1.0 - v.criteria[0].value)
-        if previous is not None:
-            against_each_other += not _verdict(r, previous).passed
-        previous = r
+        for other in (earlier if all_pairs else earlier[-1:]):
+            against_each_other += not _verdict(r, other).passed
+            pairs += 1
+        earlier.append(r)
     return {"scene": name, "spp": spp, "trials": trials, "false_failures_vs_reference": against_ref,
-            "false_failures_render_vs_render": against_each_other, "render_vs_render_pairs": trials - 1,
+            "false_failures_render_vs_render": against_each_other, "render_vs_render_pairs": pairs,
             "largest_failing_fraction": worst}
 
 
