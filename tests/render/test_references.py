@@ -309,8 +309,10 @@ def test_two_processes_render_once(tmp_path):
 @pytest.mark.slow
 def test_variance_estimate_matches_the_spread_of_independent_references(tmp_path):
     """Var[pixel mean] estimated inside one reference ≈ the variance across independent references."""
-    scene = tiny_scene(tmp_path, width=48, height=32)
-    m, spp = 100, 4
+    # 25 seeds of 96×64 pixels (not 100 of 48×32): the same power (sigma below ≈ 0.011 either way: it
+    # shrinks with the seeds and with the pixels), a quarter of the renders, each dominated by its set-up.
+    scene = tiny_scene(tmp_path, width=96, height=64)
+    m, spp = 25, 4
     refs = [R.render_reference(scene, spp=spp, max_depth=3, seed=s) for s in range(m)]
     # One channel: R, G and B of a pixel come from the same samples, so they are not independent.
     images = np.stack([r.image[..., 1] for r in refs]).astype(np.float64)
