@@ -21,7 +21,11 @@ from scenes import tiny_scene_toml
 
 from brdfkit.io import read_exr_layers
 
-TRIALS = 32
+TRIALS = 16
+# The kills fall in [0.5, 1.2] × the time of a whole run: the first ~60 % of a run is Python's and Mitsuba's
+# start-up, where a kill cannot touch the output, so 16 kills there land about as often in the render and
+# its write (the window this test is about) as 32 drawn over the whole run did.
+KILL_FROM, KILL_TO = 0.5, 1.2
 
 
 def _start(scene, out, spp):
@@ -50,7 +54,7 @@ def test_random_kills_leave_whole_outputs_and_no_temporary_files(tmp_path):
     killed = 0
     for trial in range(TRIALS):
         proc = _start(scene, out, rng.choice((16, 64, 256)))
-        time.sleep(rng.uniform(0.0, 1.2 * full))
+        time.sleep(rng.uniform(KILL_FROM * full, KILL_TO * full))
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
             killed += 1
