@@ -94,10 +94,11 @@ def _sidecars(store: Path) -> dict[str, dict]:
 
 
 @pytest.mark.slow
-def test_references_on_the_cluster_are_the_images_of_one_process(tmp_path, scheduler):
+def test_references_on_the_cluster_are_the_images_of_one_process(tmp_path, scheduler, monkeypatch):
     here, there = tmp_path / "here", tmp_path / "there"
-    res = brdfkit("references", "white-furnace", "--store", here, timeout=BOUNDED_S)
-    assert res.returncode == 0, res.stderr
+    # One process: this one (the runs on the cluster below are the command in processes of their own).
+    monkeypatch.setenv("BRDFKIT_PROGRESS", "0")
+    assert main(["references", "white-furnace", "--store", str(here)]) == 0
     res = brdfkit("references", "white-furnace", "--store", there, "--scheduler", scheduler.address,
                   timeout=BOUNDED_S)
     assert res.returncode == 0, res.stderr + scheduler.logs()
@@ -126,10 +127,11 @@ def _timing(column: str) -> bool:
 
 
 @pytest.mark.slow
-def test_report_on_the_cluster_has_the_numbers_of_one_process(tmp_path, scheduler):
+def test_report_on_the_cluster_has_the_numbers_of_one_process(tmp_path, scheduler, monkeypatch):
     common = ["--scenes", "white-furnace,npr-gooch", "--quick", "--reference-spp", "64", "--no-progress"]
-    res = brdfkit("report", *common, "-o", tmp_path / "here", "--store", tmp_path / "store-here", timeout=BOUNDED_S)
-    assert res.returncode == 0, res.stderr
+    # One process: this one (the run on the cluster below is the command in a process of its own).
+    monkeypatch.setenv("BRDFKIT_PROGRESS", "0")
+    assert main(["report", *common, "-o", str(tmp_path / "here"), "--store", str(tmp_path / "store-here")]) == 0
     res = brdfkit("report", *common, "-o", tmp_path / "there", "--store", tmp_path / "store-there",
                   "--scheduler", scheduler.address, timeout=BOUNDED_S)
     assert res.returncode == 0, res.stderr + scheduler.logs()
