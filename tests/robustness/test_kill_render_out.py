@@ -21,11 +21,12 @@ from scenes import tiny_scene_toml
 
 from brdfkit.io import read_exr_layers
 
-TRIALS = 16
-# The kills fall in [0.5, 1.2] × the time of a whole run: the first ~60 % of a run is Python's and Mitsuba's
-# start-up, where a kill cannot touch the output, so 16 kills there land about as often in the render and
-# its write (the window this test is about) as 32 drawn over the whole run did.
-KILL_FROM, KILL_TO = 0.5, 1.2
+TRIALS = 20
+# The kills fall in [0.4, 1.0] × the time of a whole 64-spp run: the first ~60 % of a run is Python's and
+# Mitsuba's start-up, where a kill cannot touch the output, so these kills land about as often in the render
+# and its write (the window this test is about) as 32 drawn over the whole run did. A window reaching past the
+# run's end ([0.5, 1.2]) let a loaded machine finish most 16-spp runs first (7 of 16 killed in one CI-like run).
+KILL_FROM, KILL_TO = 0.4, 1.0
 
 
 def _start(scene, out, spp):
