@@ -93,13 +93,14 @@ def summary_rows(results) -> pd.DataFrame:
                 row.update(_rung("path_knee", k_path.rung if k_path else None))
                 row.update(_rung("path_match_local", to_match(ladders[deep], k_local.rung.error) if k_local else None))
             # the cheapest, or a tie of methods within timing noise of it in an order no timing decides
-            # (cost.tied): the first is "cheapest", the others "method spp seconds" each, "; "-separated
+            # (cost.tied): the first is "cheapest", the others "method N spp SECONDS s (LOW–HIGH s)", "; "-separated
             group = tied(ladders, SUMMARY_TARGET)
             best = group[0] if group else None
             row["cheapest_method"] = best.method if best else None
             row.update(_rung("cheapest", best))
             row["cheapest_seconds_low"], row["cheapest_seconds_high"] = best.spread if best else (math.nan, math.nan)
-            row["cheapest_tied_with"] = "; ".join(f"{r.method} {r.spp} spp {r.seconds:.6g} s" for r in group[1:]) or None
+            row["cheapest_tied_with"] = "; ".join(
+                f"{r.method} {r.spp} spp {r.seconds:.6g} s ({r.spread[0]:.6g}–{r.spread[1]:.6g} s)" for r in group[1:]) or None
             rows.append(row)
     return pd.DataFrame(rows)
 
@@ -205,17 +206,32 @@ def summary_cells(row, ladder_spp: tuple[int, int]) -> list[tuple[str, str]]:
         text = f"{_short_method(row.cheapest_method)} {int(row.cheapest_spp)} spp · {fmt_seconds(row.cheapest_seconds, 2)}"
         ties = getattr(row, "cheapest_tied_with", None)
         if isinstance(ties, str) and ties:
-            # within timing noise of each other: no method is the cheapest
-            text = "tie: " + " = ".join([text] + [_tie_text(t) for t in ties.split("; ")])
+            # within timing noise of each other (or the same work): no method is the cheapest. Each with its
+            # timings' spread, the reason they are not ranked; "~", not "=": their medians may differ.
+            first = (f"{_short_method(row.cheapest_method)} {int(row.cheapest_spp)} spp · "
+                     f"{_spread_text(row.cheapest_seconds_low, row.cheapest_seconds_high)}")
+            text = "tie: " + " ~ ".join([first] + [_tie_text(t) for t in ties.split("; ")])
         best = (text, "good" if str(row.cheapest_method).startswith("local") else "")
     return scene_model + [correct, (gap_text, cls), largest, local, match, best]
 
 
+def _spread_text(low: float, high: float) -> str:
+    """A timing spread as the summary's tie cell writes it: ``"2.8–7.9 ms"``."""
+    if high < 1.0:
+        return f"{_sig(low * 1e3, 2)}–{_sig(high * 1e3, 2)} ms"
+    return f"{_sig(low, 2)}–{_sig(high, 2)} s"
+
+
 def _tie_text(member: str) -> str:
-    """``"mitsuba depth 2 16 spp 0.0123 s"`` (a ``cheapest_tied_with`` member) as the summary's cell writes a
-    method, its spp and its time."""
-    method, spp, _, seconds, _ = member.rsplit(" ", 4)
-    return f"{_short_method(method)} {spp} spp · {fmt_seconds(float(seconds), 2)}"
+    """``"mitsuba depth 2 16 spp 0.0123 s (0.0104–0.0141 s)"`` (a ``cheapest_tied_with`` member: method, spp,
+    median and spread of its timings) as the summary's tie cell writes it: ``"path 2 16 spp · 10–14 ms"``."""
+    import re
+
+    m = re.fullmatch(r"(.+) (\d+) spp (\S+) s \((\S+)–(\S+) s\)", member)
+    if m is None:
+        raise ValueError(f"cheapest_tied_with: not 'method N spp SECONDS s (LOW–HIGH s)': {member!r}")
+    method, spp, _, low, high = m.groups()
+    return f"{_short_method(method)} {spp} spp · {_spread_text(float(low), float(high))}"
 
 
 MIN_PIXELS_TEXT = f"{MIN_OBJECT_PIXELS} px"

@@ -126,8 +126,8 @@ def _signed_difference_u8(reference: np.ndarray, test: np.ndarray) -> tuple[np.n
 
 def _caption(c, floors) -> list[str]:
     return [c.label,
-            f"{heading('flip_ldr')} {H.format_cell(c.metrics['flip_ldr'])} over every covered pixel "
-            f"(floor {H.format_cell(floors['flip_ldr'])}; the summary's gap is each model's own pixels) · "
+            f"{heading('flip_ldr')} {H.format_cell(c.metrics['flip_ldr'])} over every covered pixel, silhouettes "
+            f"included (floor {H.format_cell(floors['flip_ldr'])}) · "
             f"{heading('ssim')} {H.format_cell(c.metrics['ssim'])}",
             f"{heading('delta_e2000')} {H.format_cell(c.metrics['delta_e2000'])} · {c.seconds * 1e3:.1f} ms "
             f"(+{c.compile_seconds * 1e3:.0f} ms compile)"]
@@ -181,8 +181,10 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         "tracing to match local: the fewest-spp full-transport rung whose "
         "error is at most local's at its knee. The cheapest method for a FLIP target: of each method's "
         f"fewest-spp rung reaching it, the fastest (targets {', '.join(map(str, T))} per scene below); where "
-        "another method's time is within the timing noise of the fastest's (their spreads overlap), the cell "
-        "says tie and names both.",
+        "another method's time is within the timing noise of the fastest's (their spreads overlap) or it does "
+        "the same work on the same renderer (rays within 15 %), the cell says tie and names each with its "
+        "timings' spread, joined by ~, the one of fewest rays first (an order no timing decides, so two runs "
+        "that find the same tie write the same cell); summary.csv's cheapest_method is that first one.",
         "Times: wall-clock seconds on this machine with Dr.Jit's kernel compilation excluded (shown apart as "
         "compile time). The local renderer is itself a Mitsuba integrator (a Python SamplingIntegrator run by "
         "mi.render on the very scene the path tracer renders: the same ray tracer, film and sampler), so its "
@@ -225,19 +227,20 @@ def _overview(results, summary: pd.DataFrame, ladder: tuple[int, ...],
     html = [f'<p class="fail">{H.escape(banner)}</p>'] if banner else []
     html += [H.table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells], left=len(SUMMARY_HEADERS),
                     classes=[[c for _, c in row] for row in cells], css="summary")]
-    html.append('<p class="note">Green: within noise, agrees, local is cheapest; light green: gap LDR-FLIP &lt; 0.05; '
-                "yellow: &lt; 0.15 or not reached; red: above, or local ≠ Mitsuba direct-only. \"reference not converged\": "
-                "the path-traced truth of that scene ran out of its sample budget before meeting its convergence "
-                "criterion, so its own noise is part of the gap (the scene's section gives its figures). Knee: the cheapest spp "
-                "within noise of the method's own converged error (spp · seconds · rays); path ∞ = Mitsuba path "
-                "tracing, unbounded depth (path 2 where nothing interreflects). Path tracing to match local: the fewest "
-                "spp at which it is as close to the truth as local at its knee; \"not reached ≤ N spp\": no rung of its "
-                "ladder is (so where local's gap is within noise, as in white-furnace, local is the better answer at "
-                "every spp measured). A tie: methods whose timings overlap within their noise, fewest rays first. "
-                "How each column is measured: "
-                "<a href=\"#method\">below</a>.</p>")
+    legend = ("Green: within noise, agrees, local is cheapest; light green: gap LDR-FLIP < 0.05; "
+              "yellow: < 0.15 or not reached; red: above, or local ≠ Mitsuba direct-only. Gap: over each model's own "
+              "pixels (a silhouette pixel counts for none; an image caption's LDR-FLIP is over every covered pixel). "
+              "\"reference not converged\": the path-traced truth of that scene ran out of its sample budget before "
+              "meeting its convergence criterion, so its own noise is part of the gap (the scene's section gives its "
+              "figures). Knee: the cheapest spp within noise of the method's own converged error (spp · seconds · "
+              "rays); path ∞ = Mitsuba path tracing, unbounded depth (path 2 where nothing interreflects). Path "
+              "tracing to match local: the fewest spp at which it is as close to the truth as local at its knee; "
+              "\"not reached ≤ N spp\": no rung of its ladder is (so where local's gap is within noise, as in "
+              "white-furnace, local is the better answer at every spp measured). A tie (~): methods whose timing "
+              "spreads overlap, or that do the same work on one renderer, each with its spread, fewest rays first.")
+    html.append(f'<p class="note">{H.escape(legend)} How each column is measured: <a href="#method">below</a>.</p>')
     md = ["## Summary per model", ""] + ([f"**{md_escape(banner)}**", ""] if banner else []) + [
-        md_table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), ""]
+        md_table(SUMMARY_HEADERS, [[t for t, _ in row] for row in cells]), "", md_escape(legend), ""]
     headers, stand_ins, shared = stand_in_table(results)
     if stand_ins:
         intro = ("Which model, for one material: the stand-ins are what the scene's materials draw for their truths "

@@ -518,6 +518,20 @@ def test_a_named_npr_scene_has_only_its_direct_light_reference(tmp_path, capsys)
     assert len(missing) == 1 and missing[0].startswith("MISSING  npr-gooch direct light (max_depth 2"), missing
 
 
+def test_references_check_of_named_scenes_lists_their_references_only(capsys):
+    import json as _json
+
+    from brdfkit.cli import main
+
+    main(["references", "--check", "--json", "npr-gooch", "sphere-point"])
+    listed = [Path(r["sidecar"]).name for r in _json.loads(capsys.readouterr().out)["references"]]
+    # npr-gooch keeps its direct-light reference only; sphere-point its two suite seeds and its direct light
+    assert sorted(n.split("-")[0] for n in listed) == ["npr", "sphere", "sphere", "sphere"], listed
+    main(["references", "--check", "npr-gooch"])
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 2 and "npr-gooch-" in lines[0] and lines[-1].startswith("1 stored: 1 current"), lines
+
+
 # --- the file layout ---------------------------------------------------------------------------------
 
 

@@ -73,8 +73,11 @@ def test_a_row_is_correct_only_when_each_of_its_objects_is():
 
 
 def test_a_cheapest_within_timing_noise_of_another_says_tie_and_names_each_with_its_time():
-    cells = _cells(cheapest_tied_with="mitsuba depth ∞ 64 spp 0.151 s; local (Phong shading) 4 spp 0.13 s")
-    assert cells[7][0] == "tie: path 5 64 spp · 146 ms = path ∞ 64 spp · 151 ms = local 4 spp · 130 ms"
+    cells = _cells(cheapest_tied_with="mitsuba depth ∞ 64 spp 0.151 s (0.128–0.174 s); "
+                                      "local (Phong shading) 4 spp 0.13 s (0.0028–0.0079 s)",
+                   cheapest_seconds_low=0.124, cheapest_seconds_high=0.168)
+    # each member with its timings' spread, the reason no method is ranked first
+    assert cells[7][0] == "tie: path 5 64 spp · 124–168 ms ~ path ∞ 64 spp · 128–174 ms ~ local 4 spp · 2.8–7.9 ms"
     assert _cells(cheapest_tied_with=None)[7][0] == "path 5 64 spp · 146 ms"
 
 
