@@ -383,7 +383,8 @@ def _scene_section(r: SceneResult, df: pd.DataFrame, figures: Figures) -> tuple[
     slug = _slug(name)
     md = [f"## {md_escape(name)}", "", md_escape(r.scene.description), ""]
     parts = [f"<p>{H.escape(r.scene.description)}</p>"]
-    simulated = r.plan.simulated()
+    # the scene's structure (brdfkit.plan.structure), and spectral transport where it gives spectra
+    simulated = r.plan.simulated() + (["spectral transport"] if r.scene.has_spectra() else [])
     parts.append('<p class="note">Effects this scene calls for: ' + H.escape(", ".join(simulated) or "none")
                  + ". Skipped: " + H.escape("; ".join(f"{k} ({v})" for k, v in r.skipped.items()) or "nothing")
                  + f". Display exposure {exposure:+.2f} stops.</p>")
