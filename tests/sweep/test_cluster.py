@@ -114,7 +114,12 @@ def test_a_worker_that_cannot_set_up_mitsuba_is_retired_and_the_others_finish(tm
 
 
 def test_a_worker_killed_mid_sweep_loses_no_point(tmp_path, pair):
-    spec = long_spec(tmp_path)
+    # 4× long_spec's reference samples: with warm kernels long_spec's sweep took 1.2 s in one run, so its
+    # progress bar (drawn after PROGRESS_DELAY_S) never showed, and the kill came near the end
+    from _sweep_helpers import LONG_EXPONENTS, LONG_ROUGHNESS
+
+    spec = tmp_path / "t.toml"
+    spec.write_text(spec_text(size=32, exponents=LONG_EXPONENTS, roughness=LONG_ROUGHNESS, ref_spp=1024, local_spp=4))
     out = tmp_path / "out"
     c = _two_healthy(pair)
     proc = start_sweep(spec, "--out", out, "--scheduler", c.address, "--progress")
