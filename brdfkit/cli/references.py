@@ -110,12 +110,7 @@ def run(args: argparse.Namespace) -> int:
     direct_names = args.names or builtin_names()
     store = _store(args)
     if args.check:
-        state = check_store(store)
-        if args.names:  # the named scenes' stored references only (a sidecar is named SCENE-KEY-sppN-seedS.json)
-            import re
-
-            named = re.compile(rf"({'|'.join(map(re.escape, args.names))})-[0-9a-f]{{16}}-")
-            state = {k: v for k, v in state.items() if named.match(Path(k).name)}
+        state = check_store(store, names=args.names or None)  # named: those scenes' references only
         missing = []
         wanted = [(load_scene(n), suite_settings(load_scene(n), seed), f"{n} seed {seed}")
                   for n in names for seed in SUITE_SEEDS]

@@ -1004,9 +1004,10 @@ def direct_settings(scene) -> dict:
     return {"converge": DIRECT_CRITERION, "max_depth": DIRECT_MAX_DEPTH, "seed": DIRECT_SEED, "effects": direct_effects(scene)}
 
 
-def check_store(store: Path | None = None) -> dict[str, list[str]]:
+def check_store(store: Path | None = None, names=None) -> dict[str, list[str]]:
     """Every stored reference in ``store`` (default: the shipped one), with why it is stale (empty
-    list: current); a reference of anything but a built-in scene is listed as such."""
+    list: current); a reference of anything but a built-in scene is listed as such.  ``names``: only the
+    references of those built-in scenes (by the sidecar's ``scene_source``)."""
     from brdfkit.scene import builtin_names, load_scene
 
     out: dict[str, list[str]] = {}
@@ -1018,6 +1019,8 @@ def check_store(store: Path | None = None) -> dict[str, list[str]]:
             out[sidecar.name] = [str(err)]
             continue
         name = source.removeprefix("builtin:")
+        if names is not None and (not source.startswith("builtin:") or name not in names):
+            continue
         if not source.startswith("builtin:") or name not in builtins:
             out[sidecar.name] = [f"scene source {source!r} is not a built-in scene"]
             continue
