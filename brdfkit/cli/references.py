@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     from brdfkit.scene import builtin_names, load_scene, reference_names
 
     from brdfkit.render.dispatch import ReferenceRequest
-    from brdfkit.render.references import (DIRECT_MAX_DEPTH, SUITE_SEEDS, check_store, convergence_line,
+    from brdfkit.render.references import (DIRECT_MAX_DEPTH, SUITE_SEEDS, check_store, converged, convergence_line,
                                            direct_settings, find_reference, find_sidecars, get_reference,
                                            read_sidecar, remove_reference, stale_candidates, suite_settings)
 
@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
                 meta = read_sidecar(store / sidecar)
                 kind = "direct light" if meta.get("max_depth") == DIRECT_MAX_DEPTH else "full transport"
                 why = f"{kind}, {convergence_line(meta)}"
-                unconverged += (meta.get("convergence") or {}).get("converged") is False
+                unconverged += converged(meta) is False
             print(f"{'current' if not reasons else 'STALE'}  {sidecar}  {why}")
         for what in missing:
             print(f"MISSING  {what}")

@@ -585,6 +585,13 @@ def reference_pass_seeds(meta: dict) -> list[int]:
     return pass_seeds(int(meta["seed"]), int(meta.get("passes", 1)))
 
 
+def converged(meta: dict) -> bool | None:
+    """Whether a reference met its convergence criterion (its sidecar's ``convergence`` table): False where
+    it spent its budget first, None for one rendered at a fixed spp."""
+    conv = meta.get("convergence")
+    return conv.get("converged") if isinstance(conv, dict) else None
+
+
 def convergence_line(meta: dict) -> str:
     """One line on a reference's measured convergence (its sidecar's ``convergence`` table), or that it
     was rendered at a fixed spp."""

@@ -20,6 +20,8 @@ import re
 import numpy as np
 import pandas as pd
 
+from brdfkit.render.references import converged
+
 from .cost import SUMMARY_TARGET, knee, ladder, tied, to_match
 from .objects import MIN_OBJECT_PIXELS
 from .questions import MODEL_STEP
@@ -73,7 +75,7 @@ def summary_rows(results) -> pd.DataFrame:
             correct, wrong = group_correct(q.check, g)
             # False where the reference the gap is measured against ran out of budget before its convergence
             # criterion held (its sidecar says so); None for a reference stored before references converged
-            row["reference_converged"] = (r.reference.meta.get("convergence") or {}).get("converged")
+            row["reference_converged"] = converged(r.reference.meta)
             row.update({"correct_significant_fraction": q.check.significant.get(key, math.nan),
                         "correct": correct, "correct_wrong_objects": wrong,
                         "correct_flip": q.check.metrics.get(key, {}).get("flip_ldr", math.nan),

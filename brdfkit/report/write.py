@@ -10,6 +10,7 @@ import pandas as pd
 from brdfkit.colour import REC709_LUMINANCE
 from brdfkit.compare.metrics import METRICS, heading
 from brdfkit.io import atomic_write, make_dirs, write_text
+from brdfkit.render.references import converged
 from brdfkit.render.timing import MAX_TIMINGS, MIN_RELATIVE_SPREAD, REPEAT_BELOW_S, REPEAT_UNTIL_S
 
 from . import html as H
@@ -58,8 +59,7 @@ def metrics_table(results: list[SceneResult]) -> pd.DataFrame:
             row["significant_fraction"] = c.significant_fraction
             row["verdict"] = c.verdict  # noise_verdict with both renders' own variances; None without one
             row["reference_spp"] = r.reference.meta.get("spp")
-            conv = r.reference.meta.get("convergence") or {}
-            row["reference_converged"] = conv.get("converged")
+            row["reference_converged"] = converged(r.reference.meta)
             row.update(_work_columns(c.work))
             rows.append(row)
     return pd.DataFrame(rows)
@@ -182,7 +182,7 @@ def method_notes(ladder: tuple[int, ...]) -> list[str]:
         "error is at most local's at its knee. The cheapest method for a FLIP target: of each method's "
         f"fewest-spp rung reaching it, the fastest (targets {', '.join(map(str, T))} per scene below); where "
         "another method's time is within the timing noise of the fastest's (their spreads overlap) or it does "
-        "the same work on the same renderer (rays within 15 %), the cell says tie and names each with its "
+        f"the same work on the same renderer (rays within {MIN_RELATIVE_SPREAD:.0%}), the cell says tie and names each with its "
         "timings' spread, joined by ~, the one of fewest rays first (an order no timing decides, so two runs "
         "that find the same tie write the same cell); summary.csv's cheapest_method is that first one.",
         "Times: wall-clock seconds on this machine with Dr.Jit's kernel compilation excluded (shown apart as "
